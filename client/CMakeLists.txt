@@ -1,0 +1,1 @@
+# libkvpclient (HTTP), kvpctl, libkvpdriver (DDS) (see README.md).

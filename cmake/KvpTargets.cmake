@@ -1,0 +1,66 @@
+# Helpers shared by every KVP target: warnings, sanitizers, test registration.
+
+# kvp_warnings(target): the project's warning set; errors when KVP_WERROR is on.
+function(kvp_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  if(KVP_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(KVP_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+endfunction()
+
+# kvp_module(NAME SOURCES ... DEPS ... PRIVATE_DEPS ...): the library kvp_NAME
+# for the engine module in engine/NAME. DEPS are other kvp_* modules (the
+# arrows of docs/design.md); PRIVATE_DEPS the third-party libraries it wraps.
+function(kvp_module name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  if(NOT ARG_SOURCES)
+    # A module that is, so far, only interfaces (headers).
+    add_library(kvp_${name} INTERFACE)
+    add_library(kvp::${name} ALIAS kvp_${name})
+    target_include_directories(kvp_${name} INTERFACE ${PROJECT_SOURCE_DIR}/engine)
+    target_link_libraries(kvp_${name} INTERFACE ${ARG_DEPS})
+    return()
+  endif()
+  add_library(kvp_${name} STATIC ${ARG_SOURCES})
+  add_library(kvp::${name} ALIAS kvp_${name})
+  target_include_directories(kvp_${name} PUBLIC ${PROJECT_SOURCE_DIR}/engine)
+  target_link_libraries(kvp_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  set_target_properties(kvp_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  kvp_warnings(kvp_${name})
+endfunction()
+
+# kvp_test(NAME SOURCES ... LIBS ... LABEL unit|service|e2e): one GoogleTest
+# binary whose tests CTest discovers, each labelled.
+function(kvp_test name)
+  cmake_parse_arguments(ARG "" "LABEL" "SOURCES;LIBS" ${ARGN})
+  if(NOT ARG_LABEL)
+    set(ARG_LABEL unit)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    KVP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    KVP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    KVP_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  kvp_warnings(${name})
+  gtest_discover_tests(${name}
+    PROPERTIES LABELS ${ARG_LABEL}
+    DISCOVERY_MODE PRE_TEST
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+# kvp_bench(NAME SOURCES ... LIBS ...): a benchmark program (built only with
+# KVP_BENCH=ON, never run by ctest).
+function(kvp_bench name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  target_compile_definitions(${name} PRIVATE
+    KVP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    KVP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+  kvp_warnings(${name})
+endfunction()

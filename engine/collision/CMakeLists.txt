@@ -1,0 +1,1 @@
+kvp_module(collision DEPS kvp_geometry)

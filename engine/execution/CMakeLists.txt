@@ -1,0 +1,1 @@
+kvp_module(execution DEPS kvp_kvp)

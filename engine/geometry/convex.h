@@ -1,0 +1,99 @@
+#pragma once
+// Convex bodies and sets of them: KVP's volumes (robots, objects, obstacles,
+// swept volumes of motions, sensor view cones). Units: metres; poses map a
+// body's frame into its parent (usually the world) frame.
+
+#include <Eigen/Geometry>
+#include <array>
+#include <vector>
+
+namespace kvp::geometry {
+
+using Vec3 = Eigen::Vector3d;
+using Pose = Eigen::Isometry3d;
+using Triangle = std::array<int, 3>;  // indices into a point list
+
+// Axis-aligned bounding box; an empty box has min > max.
+struct Aabb {
+  Vec3 min = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 max = Vec3::Constant(-std::numeric_limits<double>::infinity());
+
+  bool empty() const { return (min.array() > max.array()).any(); }
+  void extend(const Vec3& p) {
+    min = min.cwiseMin(p);
+    max = max.cwiseMax(p);
+  }
+  void extend(const Aabb& b) {
+    if (b.empty()) return;
+    min = min.cwiseMin(b.min);
+    max = max.cwiseMax(b.max);
+  }
+  bool overlaps(const Aabb& b) const {
+    return !empty() && !b.empty() && (min.array() <= b.max.array()).all() && (b.min.array() <= max.array()).all();
+  }
+};
+
+// A convex polyhedron: its vertices and, when computed, its outer triangles
+// (counter-clockwise seen from outside). A body may be *support-only* — points
+// without faces — which is all GJK needs; faces() computes them on demand.
+class ConvexBody {
+ public:
+  ConvexBody() = default;
+
+  // The convex hull of `points` (robust; duplicate and interior points are
+  // dropped). Throws kvp::ValidationError if the points span no volume and
+  // `allow_flat` is false.
+  static ConvexBody hull(const std::vector<Vec3>& points, bool allow_flat = false);
+  // Points taken as the vertices of a convex body without computing faces.
+  static ConvexBody supportOnly(std::vector<Vec3> points);
+
+  // Primitives centred at the origin (URDF conventions: cylinder axis along z).
+  static ConvexBody box(const Vec3& size);
+  // A cylinder approximated by a prism with `segments` sides that *contains*
+  // the true cylinder (circumscribed polygon).
+  static ConvexBody cylinder(double radius, double length, int segments = 16);
+  // A sphere approximated by a polyhedron that contains the true sphere.
+  static ConvexBody sphere(double radius, int subdivisions = 1);
+
+  const std::vector<Vec3>& points() const { return points_; }
+  bool hasFaces() const { return !faces_.empty(); }
+  // Outer triangles; computed (and cached) on first call for support-only bodies.
+  const std::vector<Triangle>& faces() const;
+
+  const Aabb& aabb() const { return aabb_; }
+  double volume() const;
+  Vec3 centroid() const;
+  // The body with every point mapped by `pose`.
+  ConvexBody transformed(const Pose& pose) const;
+  // True if `p` lies inside or on the body, within `tolerance` metres.
+  bool contains(const Vec3& p, double tolerance = 1e-9) const;
+
+ private:
+  std::vector<Vec3> points_;
+  mutable std::vector<Triangle> faces_;
+  Aabb aabb_;
+};
+
+// A volume: a list of convex bodies in one frame, with their combined box.
+struct ConvexSet {
+  std::vector<ConvexBody> bodies;
+
+  Aabb aabb() const {
+    Aabb box;
+    for (const auto& b : bodies) box.extend(b.aabb());
+    return box;
+  }
+  ConvexSet transformed(const Pose& pose) const {
+    ConvexSet out;
+    out.bodies.reserve(bodies.size());
+    for (const auto& b : bodies) out.bodies.push_back(b.transformed(pose));
+    return out;
+  }
+  std::size_t vertexCount() const {
+    std::size_t n = 0;
+    for (const auto& b : bodies) n += b.points().size();
+    return n;
+  }
+};
+
+}  // namespace kvp::geometry

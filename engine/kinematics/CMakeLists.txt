@@ -1,0 +1,1 @@
+kvp_module(kinematics DEPS kvp_geometry)

@@ -1,0 +1,1 @@
+kvp_module(knowledge DEPS kvp_core)

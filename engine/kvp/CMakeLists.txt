@@ -1,0 +1,13 @@
+find_package(CLI11 REQUIRED)
+
+kvp_module(kvp
+  SOURCES version.cpp
+  DEPS kvp_knowledge kvp_motion)
+
+# The `kvp` command line: one executable, one file per command family
+# (cli/cmd_*.cpp), each registering its subcommands with cli/command.h.
+file(GLOB kvp_cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(kvp_cli ${kvp_cli_sources})
+set_target_properties(kvp_cli PROPERTIES OUTPUT_NAME kvp)
+target_link_libraries(kvp_cli PRIVATE kvp_kvp CLI11::CLI11)
+kvp_warnings(kvp_cli)

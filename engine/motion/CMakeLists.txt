@@ -1,0 +1,1 @@
+kvp_module(motion DEPS kvp_kinematics kvp_collision)

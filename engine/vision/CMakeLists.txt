@@ -1,0 +1,1 @@
+kvp_module(vision DEPS kvp_geometry)

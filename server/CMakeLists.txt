@@ -1,0 +1,1 @@
+# kvp-server: HTTP handlers, DDS bridge, configuration, main (see README.md).
