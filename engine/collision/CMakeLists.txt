@@ -1,1 +1,16 @@
-kvp_module(collision DEPS kvp_geometry)
+find_package(Bullet REQUIRED)
+
+# Bullet's double-precision build, PRIVATE to this module (see geometry/CMakeLists.txt).
+find_library(KVP_BULLETCOLLISION64 NAMES BulletCollision-float64 REQUIRED)
+find_library(KVP_LINEARMATH64 NAMES LinearMath-float64 REQUIRED)
+if(NOT TARGET kvp_bullet64_collision)
+  add_library(kvp_bullet64_collision INTERFACE IMPORTED GLOBAL)
+  target_include_directories(kvp_bullet64_collision SYSTEM INTERFACE /usr/include/bullet)
+  target_compile_definitions(kvp_bullet64_collision INTERFACE BT_USE_DOUBLE_PRECISION)
+  target_link_libraries(kvp_bullet64_collision INTERFACE ${KVP_BULLETCOLLISION64} ${KVP_LINEARMATH64})
+endif()
+
+kvp_module(collision
+  SOURCES collide.cpp world.cpp pair_cache.cpp
+  DEPS kvp_geometry
+  PRIVATE_DEPS kvp_bullet64_collision)

@@ -5,6 +5,8 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <cstddef>
+#include <limits>
 #include <vector>
 
 namespace kvp::geometry {
@@ -46,6 +48,10 @@ class ConvexBody {
   static ConvexBody hull(const std::vector<Vec3>& points, bool allow_flat = false);
   // Points taken as the vertices of a convex body without computing faces.
   static ConvexBody supportOnly(std::vector<Vec3> points);
+  // A body from stored hull data (the volume cache): `faces` index `points`.
+  // Throws kvp::ValidationError on a bad index or a non-finite coordinate;
+  // convexity is the caller's promise (the data came from hull()).
+  static ConvexBody fromHull(std::vector<Vec3> points, std::vector<Triangle> faces);
 
   // Primitives centred at the origin (URDF conventions: cylinder axis along z).
   static ConvexBody box(const Vec3& size);
@@ -67,6 +73,15 @@ class ConvexBody {
   ConvexBody transformed(const Pose& pose) const;
   // True if `p` lies inside or on the body, within `tolerance` metres.
   bool contains(const Vec3& p, double tolerance = 1e-9) const;
+  // Euclidean distance from `p` to the body: 0 inside or on it, metres.
+  double distance(const Vec3& p) const;
+  // The point of the body farthest along `direction` (any length > 0).
+  const Vec3& support(const Vec3& direction) const;
+  // A copy with at most `max_vertices` vertices that still contains this body
+  // (see simplifyContaining in convex.cpp: a greedy vertex subset scaled
+  // about the centroid until every original point is inside). max_vertices
+  // >= 4; a body that already fits is returned unchanged.
+  ConvexBody simplified(int max_vertices) const;
 
  private:
   std::vector<Vec3> points_;
@@ -88,6 +103,18 @@ struct ConvexSet {
     out.bodies.reserve(bodies.size());
     for (const auto& b : bodies) out.bodies.push_back(b.transformed(pose));
     return out;
+  }
+  // Sum of the body volumes (an upper bound of the volume of their union).
+  double volumeSum() const {
+    double v = 0;
+    for (const auto& b : bodies) v += b.volume();
+    return v;
+  }
+  // True if some body contains `p` within `tolerance` metres.
+  bool contains(const Vec3& p, double tolerance = 1e-9) const {
+    for (const auto& b : bodies)
+      if (b.contains(p, tolerance)) return true;
+    return false;
   }
   std::size_t vertexCount() const {
     std::size_t n = 0;

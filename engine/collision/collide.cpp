@@ -1,0 +1,159 @@
+// Set-versus-set queries: each body of b, boxed in a's frame, walks a's
+// bounding-volume tree; overlapping leaves go to Bullet's GJK
+// (btGjkEpaSolver2::Distance, EPA only when depth is asked for). First-contact
+// queries stop at the first pair in contact; distance queries prune nodes
+// whose box is farther than the best distance so far.
+
+#include <atomic>
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include "collision/bullet_detail.h"
+#include "core/error.h"
+
+namespace kvp::collision {
+namespace {
+
+std::atomic<VolumeId> next_auto_id{kFirstAutoId};
+
+std::shared_ptr<const CollisionVolume::Impl> prepare(const geometry::ConvexSet& set, VolumeId id) {
+  auto impl = std::make_shared<CollisionVolume::Impl>();
+  impl->id = id == kAutoId ? next_auto_id.fetch_add(1, std::memory_order_relaxed) : id;
+  impl->set = set;
+  impl->shapes.reserve(set.bodies.size());
+  for (std::size_t i = 0; i < set.bodies.size(); ++i) {
+    const auto& pts = set.bodies[i].points();
+    if (pts.empty()) throw ValidationError("collision volume: body " + std::to_string(i) + " has no points");
+    static_assert(sizeof(Vec3) == 3 * sizeof(btScalar), "Bullet must be the double-precision build");
+    auto shape = std::make_unique<btConvexHullShape>(pts.front().data(), static_cast<int>(pts.size()),
+                                                     static_cast<int>(sizeof(Vec3)));
+    shape->setMargin(0);
+    impl->shapes.push_back(std::move(shape));
+    const geometry::Aabb& box = set.bodies[i].aabb();
+    impl->boxes.push_back(box);
+    impl->centers.push_back((box.min + box.max) / 2);
+    impl->aabb.extend(box);
+    const btDbvtVolume vol = btDbvtVolume::FromMM(detail::toBt(box.min), detail::toBt(box.max));
+    impl->tree.insert(vol, reinterpret_cast<void*>(static_cast<std::intptr_t>(i)));
+  }
+  impl->tree.optimizeTopDown();
+  return impl;
+}
+
+void checkRequest(const CollisionRequest& request) {
+  if (!(request.tolerance >= 0) || !std::isfinite(request.tolerance)) {
+    std::ostringstream msg;
+    msg << "collision request: tolerance must be a finite number >= 0, got " << request.tolerance;
+    throw ValidationError(msg.str());
+  }
+}
+
+}  // namespace
+
+CollisionVolume::CollisionVolume() : impl_(prepare({}, kAutoId)) {}
+CollisionVolume::CollisionVolume(const geometry::ConvexSet& set, VolumeId id) : impl_(prepare(set, id)) {}
+CollisionVolume::CollisionVolume(const geometry::ConvexBody& body, VolumeId id)
+    : impl_(prepare(geometry::ConvexSet{{body}}, id)) {}
+
+VolumeId CollisionVolume::id() const { return impl_->id; }
+std::size_t CollisionVolume::size() const { return impl_->shapes.size(); }
+const geometry::Aabb& CollisionVolume::aabb() const { return impl_->aabb; }
+const geometry::ConvexSet& CollisionVolume::set() const { return impl_->set; }
+
+bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume& b, const Pose& pose_b,
+             const CollisionRequest& request, CollisionResult& result) {
+  checkRequest(request);
+  result.clear();
+  const auto& A = a.impl();
+  const auto& B = b.impl();
+  if (A.shapes.empty() || B.shapes.empty()) return false;
+
+  // b's boxes in a's frame.
+  const Pose b_in_a = pose_a.inverse() * pose_b;
+  const double tol = request.tolerance;
+  const geometry::Aabb b_all = detail::transformBox(B.aabb, b_in_a);
+  const bool distance_mode = request.mode == QueryMode::kDistance;
+  if (!distance_mode) {
+    geometry::Aabb grown = A.aabb;
+    grown.min.array() -= tol;
+    grown.max.array() += tol;
+    if (!grown.overlaps(b_all)) return false;
+  }
+  const btTransform ta = detail::toBt(pose_a);
+  const btTransform tb = detail::toBt(pose_b);
+  const bool want_depth = request.penetration;
+
+  double best = std::numeric_limits<double>::infinity();
+  bool stop = false;
+  for (std::size_t j = 0; j < B.shapes.size() && !stop; ++j) {
+    const geometry::Aabb bj = detail::transformBox(B.boxes[j], b_in_a);
+    const Vec3 cj_world = pose_b * B.centers[j];
+    auto enter = [&](const btDbvtVolume& v) {
+      if (distance_mode) return detail::boxDistance(v, bj) < best || (want_depth && detail::overlaps(v, bj, 0));
+      return detail::overlaps(v, bj, tol);
+    };
+    auto leaf = [&](int i) {
+      ++result.narrow_tests;
+      const Vec3 ci_world = pose_a * A.centers[static_cast<std::size_t>(i)];
+      const detail::PairOutcome o = detail::testPair(A.shapes[static_cast<std::size_t>(i)].get(), ta, B.shapes[j].get(),
+                                                     tb, detail::toBt(Vec3(cj_world - ci_world)), tol, want_depth);
+      if (distance_mode) {
+        const double d = o.penetrating && !want_depth ? 0.0 : o.distance;
+        if (o.contact) result.collides = true;
+        if (d < best) {
+          best = d;
+          result.distance = d;
+          result.body_a = i;
+          result.body_b = static_cast<int>(j);
+          result.nearest_a = o.point_a;
+          result.nearest_b = o.point_b;
+        }
+        // Without depth, overlap (distance 0) is the smallest possible answer.
+        if (o.penetrating && !want_depth) {
+          stop = true;
+          return false;
+        }
+        return true;
+      }
+      if (!o.contact) return true;
+      result.collides = true;
+      Contact c;
+      c.body_a = i;
+      c.body_b = static_cast<int>(j);
+      c.has_points = o.has_points;
+      c.point_a = o.point_a;
+      c.point_b = o.point_b;
+      c.normal = o.normal;
+      c.depth = o.distance < 0 ? -o.distance : 0.0;
+      result.contacts.push_back(c);
+      if (request.mode == QueryMode::kFirstContact || result.contacts.size() >= request.max_contacts) {
+        stop = true;
+        return false;
+      }
+      return true;
+    };
+    detail::walk(A.tree.m_root, enter, leaf);
+  }
+  if (distance_mode && result.body_a < 0) result.distance = std::numeric_limits<double>::infinity();
+  return result.collides;
+}
+
+bool collides(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume& b, const Pose& pose_b,
+              double tolerance) {
+  CollisionResult r;
+  return collide(a, pose_a, b, pose_b, CollisionRequest::firstContact(tolerance), r);
+}
+
+double distance(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume& b, const Pose& pose_b) {
+  CollisionResult r;
+  collide(a, pose_a, b, pose_b, CollisionRequest::distance(), r);
+  return r.distance;
+}
+
+bool collides(const geometry::ConvexSet& a, const Pose& pose_a, const geometry::ConvexSet& b, const Pose& pose_b,
+              double tolerance) {
+  return collides(CollisionVolume(a), pose_a, CollisionVolume(b), pose_b, tolerance);
+}
+
+}  // namespace kvp::collision

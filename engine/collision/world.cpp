@@ -1,0 +1,161 @@
+// CollisionWorld: one btDbvt over every body of every static object, in the
+// world frame; a query boxes each body of the dynamic volume in the world
+// frame and walks the tree, testing overlapping leaves with GJK.
+
+#include "collision/world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "collision/bullet_detail.h"
+#include "core/error.h"
+
+namespace kvp::collision {
+
+struct CollisionWorld::Impl {
+  struct Object {
+    CollisionVolume volume;
+    Pose pose;
+    btTransform transform;
+    std::string name;
+  };
+  struct Leaf {
+    std::size_t object;
+    int body;
+  };
+  std::vector<Object> objects;
+  std::vector<Leaf> leaves;
+  btDbvt tree;
+  geometry::Aabb aabb;
+  bool dirty = false;
+};
+
+CollisionWorld::CollisionWorld() : impl_(std::make_unique<Impl>()) {}
+CollisionWorld::~CollisionWorld() = default;
+CollisionWorld::CollisionWorld(CollisionWorld&&) noexcept = default;
+CollisionWorld& CollisionWorld::operator=(CollisionWorld&&) noexcept = default;
+
+std::size_t CollisionWorld::add(const CollisionVolume& volume, const Pose& pose, std::string name) {
+  if (!pose.matrix().allFinite()) {
+    throw ValidationError("collision world: object '" + name + "' has a non-finite pose");
+  }
+  auto& w = *impl_;
+  const std::size_t index = w.objects.size();
+  w.objects.push_back({volume, pose, detail::toBt(pose), std::move(name)});
+  const auto& set = volume.set();
+  for (std::size_t b = 0; b < set.bodies.size(); ++b) {
+    // Exact world box of the body (its transformed points), tighter than a
+    // transformed local box.
+    geometry::Aabb box;
+    for (const auto& p : set.bodies[b].points()) box.extend(pose * p);
+    w.aabb.extend(box);
+    const std::size_t leaf = w.leaves.size();
+    w.leaves.push_back({index, static_cast<int>(b)});
+    w.tree.insert(btDbvtVolume::FromMM(detail::toBt(box.min), detail::toBt(box.max)),
+                  reinterpret_cast<void*>(static_cast<std::intptr_t>(leaf)));
+  }
+  w.dirty = true;
+  // Rebuild for a balanced tree; adding is a setup step, not a hot path.
+  w.tree.optimizeTopDown();
+  return index;
+}
+
+std::size_t CollisionWorld::size() const { return impl_->objects.size(); }
+const std::string& CollisionWorld::name(std::size_t object) const { return impl_->objects.at(object).name; }
+const CollisionVolume& CollisionWorld::volume(std::size_t object) const { return impl_->objects.at(object).volume; }
+const Pose& CollisionWorld::pose(std::size_t object) const { return impl_->objects.at(object).pose; }
+geometry::Aabb CollisionWorld::aabb() const { return impl_->aabb; }
+
+bool CollisionWorld::collide(const CollisionVolume& volume, const Pose& pose, const CollisionRequest& request,
+                             WorldResult& result) const {
+  if (!(request.tolerance >= 0) || !std::isfinite(request.tolerance)) {
+    std::ostringstream msg;
+    msg << "collision request: tolerance must be a finite number >= 0, got " << request.tolerance;
+    throw ValidationError(msg.str());
+  }
+  result.clear();
+  const auto& w = *impl_;
+  const auto& Q = volume.impl();
+  if (Q.shapes.empty() || w.leaves.empty()) return false;
+  const double tol = request.tolerance;
+  const bool distance_mode = request.mode == QueryMode::kDistance;
+  const bool want_depth = request.penetration;
+  const btTransform tq = detail::toBt(pose);
+  double best = std::numeric_limits<double>::infinity();
+  bool stop = false;
+  std::vector<char> hit(w.objects.size(), 0);
+
+  for (std::size_t j = 0; j < Q.shapes.size() && !stop; ++j) {
+    const geometry::Aabb qj = detail::transformBox(Q.boxes[j], pose);
+    const Vec3 cq = pose * Q.centers[j];
+    auto enter = [&](const btDbvtVolume& v) {
+      if (distance_mode) return detail::boxDistance(v, qj) < best || (want_depth && detail::overlaps(v, qj, 0));
+      return detail::overlaps(v, qj, tol);
+    };
+    auto leaf = [&](int li) {
+      const Impl::Leaf& L = w.leaves[static_cast<std::size_t>(li)];
+      const Impl::Object& obj = w.objects[L.object];
+      const auto& O = obj.volume.impl();
+      const std::size_t b = static_cast<std::size_t>(L.body);
+      // With kFirstContact, an object already hit needs no more tests.
+      ++result.narrow_tests;
+      const Vec3 co = obj.pose * O.centers[b];
+      const detail::PairOutcome o = detail::testPair(Q.shapes[j].get(), tq, O.shapes[b].get(), obj.transform,
+                                                     detail::toBt(Vec3(co - cq)), tol, want_depth);
+      if (distance_mode) {
+        const double d = o.penetrating && !want_depth ? 0.0 : o.distance;
+        if (o.contact) {
+          result.collides = true;
+          hit[L.object] = 1;
+        }
+        if (d < best) {
+          best = d;
+          result.distance = d;
+          result.nearest_object = L.object;
+          result.nearest_query = o.point_a;
+          result.nearest_object_point = o.point_b;
+        }
+        if (o.penetrating && !want_depth) {
+          stop = true;
+          return false;
+        }
+        return true;
+      }
+      if (!o.contact) return true;
+      result.collides = true;
+      hit[L.object] = 1;
+      Contact c;
+      c.body_a = static_cast<int>(j);
+      c.body_b = L.body;
+      c.has_points = o.has_points;
+      c.point_a = o.point_a;
+      c.point_b = o.point_b;
+      c.normal = o.normal;
+      c.depth = o.distance < 0 ? -o.distance : 0.0;
+      result.contacts.push_back(c);
+      result.object_of_contact.push_back(L.object);
+      if (request.mode == QueryMode::kFirstContact || result.contacts.size() >= request.max_contacts) {
+        stop = true;
+        return false;
+      }
+      return true;
+    };
+    detail::walk(w.tree.m_root, enter, leaf);
+  }
+  for (std::size_t i = 0; i < hit.size(); ++i)
+    if (hit[i]) result.objects.push_back(i);
+  return result.collides;
+}
+
+bool CollisionWorld::collide(const CollisionVolume& volume, const Pose& pose, std::size_t object,
+                             const CollisionRequest& request, CollisionResult& result) const {
+  if (object >= impl_->objects.size()) {
+    throw ValidationError("collision world: no object " + std::to_string(object) + " (world has " +
+                          std::to_string(impl_->objects.size()) + ")");
+  }
+  const auto& obj = impl_->objects[object];
+  return kvp::collision::collide(volume, pose, obj.volume, obj.pose, request, result);
+}
+
+}  // namespace kvp::collision
