@@ -3,6 +3,11 @@
 # kvp_warnings(target): the project's warning set; errors when KVP_WERROR is on.
 function(kvp_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  # GCC 12 reports -Wrestrict false positives inside libstdc++ for ordinary
+  # std::string concatenation at -O2/-O3 (GCC bug 105329).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(${target} PRIVATE -Wno-restrict)
+  endif()
   if(KVP_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

@@ -1,0 +1,267 @@
+#pragma once
+// The ground task: every atom and function instance a task can mention gets
+// an index, actions are instantiated with their preconditions compiled to
+// ground conditions (static facts folded away), and knowledge states are flat
+// bitsets over those indices. This is what the searches run on.
+//
+// Inference (docs/language.md, "Inference rules") is applied whenever a state
+// changes, so that every state the search sees is closed under it:
+//  R1  Kx: one literal of an exclusive-or known true  -> the others known false.
+//  R2  Kx: all literals but one known false           -> the last known true.
+//  R3  Kx: every literal known false                  -> the state is inconsistent.
+//  R4  K(p) or K(!p)                                  -> Kw(p)      (at query time)
+//  R5  K(f = c)                                       -> Kv(f)      (at query time)
+//  R6  LCW(p(..)) and p(c) not known true             -> K(!p(c))   (at query time)
+//  R7  an atom that becomes known leaves Kw; a function whose value becomes
+//      known leaves Kv (normal form, so equal knowledge hashes equal).
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "core/timing.h"
+#include "knowledge/domain.h"
+#include "knowledge/extern.h"
+
+namespace kvp::knowledge {
+
+// A term after substitution: a constant, or a ground function instance whose
+// value is looked up in the state.
+struct GroundTerm {
+  bool is_fn = false;
+  int id = 0;  // constant or ground function index
+  bool operator==(const GroundTerm&) const = default;
+};
+
+// A compiled query. Children live in the owning GroundCondition's arena.
+struct CondNode {
+  enum class Op : std::uint8_t {
+    kTrue, kFalse,
+    kPos,      // K(p)                 a = atom
+    kNeg,      // K(!p)                a = atom
+    kWhether,  // Kw(p)                a = atom
+    kPosDyn, kNegDyn, kWhetherDyn,  // the same, a = dynamic atom (args hold function terms)
+    kValue,    // Kv(f)                a = fn
+    kEq,       // K(t1 = t2)           t1, t2
+    kNeq,      // K(t1 != t2)
+    kExtern,   // extern call          a = call index
+    kNot, kAnd, kOr,  // children [first, first + count) in the arena
+  };
+  Op op = Op::kTrue;
+  int a = 0;
+  GroundTerm t1, t2;
+  int first = 0, count = 0;
+};
+
+struct GroundCondition {
+  std::vector<CondNode> nodes;  // nodes[root] is the query; children indexed
+  int root = 0;
+  bool isTrue() const { return nodes[root].op == CondNode::Op::kTrue; }
+  bool isFalse() const { return nodes[root].op == CondNode::Op::kFalse; }
+};
+
+struct GroundEffect {
+  enum class Kind : std::uint8_t {
+    kAddPos, kAddNeg, kDelPos, kDelNeg,  // Kf literals; a = atom (or dynamic atom when dyn)
+    kAddWhether, kDelWhether,            // a = atom
+    kAssign, kUnassign,                  // a = fn, value
+    kAddValue, kDelValue,                // a = fn
+    kAddXor,                             // a = clause index (task.clauses)
+    kAddLcw, kDelLcw,                    // a = pattern index
+    kWhen,                               // condition, body
+  };
+  Kind kind = Kind::kAddPos;
+  bool dyn = false;
+  int a = 0;
+  GroundTerm value;
+  GroundCondition condition;
+  std::vector<GroundEffect> body;
+};
+
+struct GroundAction {
+  int schema = 0;
+  std::vector<int> args;  // constants
+  GroundCondition pre;
+  std::vector<GroundEffect> effects;
+  bool sensing = false;   // adds to Kw or Kv
+};
+
+// A literal of a Kx clause: atom * 2 + (negative ? 1 : 0).
+using Lit = std::int32_t;
+inline Lit makeLit(int atom, bool negative) { return atom * 2 + (negative ? 1 : 0); }
+inline int litAtom(Lit l) { return l >> 1; }
+inline bool litNegative(Lit l) { return (l & 1) != 0; }
+
+// A knowledge state. Bitsets are laid out in one word array:
+// [Kf positive | Kf negative | Kw | Kv | LCW], followed by function values and
+// the open exclusive-or clauses (sorted, so equal knowledge compares equal).
+struct KState {
+  std::vector<std::uint64_t> bits;
+  std::vector<std::int32_t> values;  // per ground function: constant, or -1 unknown
+  std::vector<int> xors;             // indices of open Kx clauses, sorted
+  std::size_t hash = 0;
+
+  bool operator==(const KState& o) const { return hash == o.hash && bits == o.bits && values == o.values && xors == o.xors; }
+  std::size_t bytes() const { return bits.size() * 8 + values.size() * 4 + xors.size() * 4 + sizeof(KState); }
+};
+
+struct KStateHash {
+  std::size_t operator()(const KState& s) const { return s.hash; }
+};
+
+// What the planner may branch on in a state.
+struct BranchPoint {
+  bool on_value = false;  // false: Kw atom (outcomes true/false); true: Kv function (one per value)
+  int id = 0;             // atom or ground function
+};
+
+class GroundTask {
+ public:
+  // Grounds `domain`/`problem`. `externs` answers extern calls (may be null
+  // when the domain declares none); it must outlive the task. Timing and
+  // extern counters go to `timing` (may be null). Throws TypeError for an
+  // extern the registry does not provide, UnsupportedError for constructs
+  // outside what grounding handles.
+  GroundTask(const Domain& domain, const Problem& problem, ExternRegistry* externs = nullptr,
+             TimingRegistry* timing = nullptr);
+  ~GroundTask();
+  GroundTask(const GroundTask&) = delete;
+  GroundTask& operator=(const GroundTask&) = delete;
+
+  const Domain& domain() const { return domain_; }
+  const Problem& problem() const { return problem_; }
+
+  int numAtoms() const { return static_cast<int>(atoms_.size()); }
+  int numFunctions() const { return static_cast<int>(fns_.size()); }
+  const std::vector<GroundAction>& actions() const { return actions_; }
+  const GroundCondition& goal() const { return goal_; }
+  const KState& initial() const { return initial_; }
+  // False when the initial knowledge already contradicts its Kx clauses.
+  bool initialConsistent() const { return initial_consistent_; }
+
+  std::string atomName(int atom) const;
+  std::string functionName(int fn) const;
+  std::string actionName(const GroundAction& a) const;  // "pickUp(robotleft, bottle0, l0)"
+  std::string constantName(int c) const { return domain_.constants[c].name; }
+  // The constants a function's value may take (its value type's constants).
+  const std::vector<int>& valuesOf(int fn) const { return fn_values_[fn]; }
+
+  // Index lookups for plans read back from JSON; -1 if unknown.
+  int findAtom(const std::string& predicate, const std::vector<int>& args) const;
+  int findFunction(const std::string& function, const std::vector<int>& args) const;
+  int findGroundAction(const std::string& name, const std::vector<int>& args) const;
+  // An action instance for any (schema, args), even one grounding dropped as
+  // never applicable (its precondition then compiles to false).
+  GroundAction instantiate(int schema, const std::vector<int>& args) const;
+
+  // --- queries and updates on states -------------------------------------
+  bool holds(const GroundCondition& c, const KState& s) const;
+  bool isGoal(const KState& s) const { return holds(goal_, s); }
+  bool knownTrue(const KState& s, int atom) const { return bit(s, kPos, atom); }
+  bool knownFalse(const KState& s, int atom) const;
+  bool knownWhether(const KState& s, int atom) const {
+    return bit(s, kWhetherBits, atom) || knownTrue(s, atom) || knownFalse(s, atom);
+  }
+  int value(const KState& s, int fn) const { return s.values[fn]; }
+
+  // The state after `a` in `s` (the caller checked its precondition).
+  // Returns false if the result is inconsistent (rule R3).
+  bool apply(const GroundAction& a, const KState& s, KState& out) const;
+  // Branch points of `s`: Kw atoms not known, Kv functions of finite type
+  // without a known value. In index order.
+  void branchPoints(const KState& s, std::vector<BranchPoint>& out) const;
+  // The outcomes of branching: (label, child) for each consistent outcome.
+  // Labels are "true"/"false" or the value constant's name.
+  void branchOutcomes(const KState& s, const BranchPoint& b, std::vector<std::pair<std::string, KState>>& out) const;
+  std::string branchLabel(const BranchPoint& b) const { return b.on_value ? functionName(b.id) : atomName(b.id); }
+
+  // A readable dump of a state's knowledge (tests, debugging).
+  std::string describe(const KState& s) const;
+
+  // Counters for the stats: extern calls answered by the registry and from the cache.
+  std::int64_t externCalls() const { return extern_calls_; }
+  std::int64_t externCacheHits() const { return extern_hits_; }
+  std::vector<std::pair<std::string, std::pair<std::int64_t, std::int64_t>>> externCountsByName() const;
+
+  // Static relevance: for each ground action, its regression distance to the
+  // goal (0 = achieves a goal fact); a large value if it can never matter.
+  const std::vector<int>& relevance() const { return relevance_; }
+  // Relevance of branching on an atom / function (distance of its facts).
+  int atomRelevance(int atom) const { return atom_relevance_[atom]; }
+  int functionRelevance(int fn) const { return fn_relevance_[fn]; }
+  static constexpr int kIrrelevant = 1 << 20;
+
+  // --- layout ---------------------------------------------------------------
+  enum Region { kPos = 0, kNegBits = 1, kWhetherBits = 2, kValueBits = 3, kLcwBits = 4 };
+  struct Clause {
+    std::vector<Lit> lits;
+  };
+  const std::vector<Clause>& clauses() const { return clauses_; }
+  void finishState(KState& s) const { rehash(s); }
+
+ private:
+  friend class Grounder;
+  struct Impl;
+
+  bool bit(const KState& s, Region r, int i) const {
+    std::size_t w = region_offset_[r] + static_cast<std::size_t>(i >> 6);
+    return (s.bits[w] >> (i & 63)) & 1u;
+  }
+  void setBit(KState& s, Region r, int i, bool on) const {
+    std::size_t w = region_offset_[r] + static_cast<std::size_t>(i >> 6);
+    std::uint64_t m = std::uint64_t{1} << (i & 63);
+    s.bits[w] = on ? (s.bits[w] | m) : (s.bits[w] & ~m);
+  }
+  bool eval(const GroundCondition& c, int node, const KState& s) const;
+  bool resolve(const GroundTerm& t, const KState& s, int& constant) const;
+  int resolveDyn(int dyn, const KState& s) const;
+  bool callExtern(int call, const KState& s) const;
+  // Closes `s` under R1-R3 and R7; false if inconsistent.
+  bool infer(KState& s) const;
+  void rehash(KState& s) const;
+  void collectEffects(const std::vector<GroundEffect>& effects, const KState& pre, std::vector<const GroundEffect*>& out) const;
+
+  const Domain& domain_;
+  const Problem& problem_;
+  ExternRegistry* externs_;
+  TimingRegistry* timing_;
+
+  // Atoms and ground functions: key = symbol index followed by constant args.
+  std::vector<std::vector<int>> atoms_, fns_;
+  std::unordered_map<std::string, int> atom_index_, fn_index_;
+  std::vector<std::vector<int>> fn_values_;
+  struct DynAtom {
+    int predicate;
+    std::vector<GroundTerm> args;
+  };
+  std::vector<DynAtom> dyn_atoms_;
+  struct ExternCall {
+    int extern_id;
+    std::vector<GroundTerm> args;
+  };
+  std::vector<ExternCall> calls_;
+  mutable std::unordered_map<std::string, bool> extern_cache_;  // key: extern id + constant args
+  mutable std::int64_t extern_calls_ = 0, extern_hits_ = 0;
+  mutable std::vector<std::pair<std::int64_t, std::int64_t>> extern_counts_;  // per extern: calls, hits
+  std::vector<TimingRegistry::Slot*> extern_slots_;
+
+  std::vector<Clause> clauses_;
+  std::vector<std::vector<int>> lcw_patterns_;        // predicate, then constant or -1 per arg
+  std::vector<std::vector<int>> atom_lcw_;            // per atom: patterns that cover it
+  std::vector<std::vector<int>> atom_clauses_;        // per atom: clauses that mention it
+
+  std::vector<GroundAction> actions_;
+  std::unordered_map<std::string, int> action_index_;
+  GroundCondition goal_;
+  KState initial_;
+  bool initial_consistent_ = true;
+  std::size_t region_offset_[5] = {0, 0, 0, 0, 0};
+  std::size_t words_per_region_atoms_ = 0, words_fn_ = 0, words_lcw_ = 0;
+  std::vector<bool> finite_fn_;
+
+  std::vector<int> relevance_, atom_relevance_, fn_relevance_;
+};
+
+}  // namespace kvp::knowledge
