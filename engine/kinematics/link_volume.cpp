@@ -1,0 +1,37 @@
+#include "kinematics/link_volume.h"
+
+#include "core/error.h"
+
+namespace kvp::kinematics {
+
+geometry::ConvexSet linkVolumeFromShapes(const Link& link, const LinkVolumeOptions& options) {
+  using Kind = CollisionShape::Kind;
+  geometry::ConvexSet out;
+  for (const auto& s : link.collision) {
+    switch (s.kind) {
+      case Kind::kBox: out.bodies.push_back(geometry::ConvexBody::box(s.size).transformed(s.origin)); break;
+      case Kind::kCylinder:
+        out.bodies.push_back(
+            geometry::ConvexBody::cylinder(s.radius, s.length, options.cylinder_segments).transformed(s.origin));
+        break;
+      case Kind::kSphere:
+        out.bodies.push_back(geometry::ConvexBody::sphere(s.radius, options.sphere_subdivisions).transformed(s.origin));
+        break;
+      case Kind::kMesh: {
+        if (!options.mesh_loader) {
+          throw UnsupportedError("link '" + link.name + "': mesh '" + s.mesh_uri + "' needs a mesh loader",
+                                 Location{{}, 0, 0, "link[@name='" + link.name + "']/collision"});
+        }
+        for (auto& b : options.mesh_loader(s.mesh_file, s.scale).bodies) out.bodies.push_back(b.transformed(s.origin));
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+VolumeBuilder makeVolumeBuilder(LinkVolumeOptions options) {
+  return [options = std::move(options)](const Link& link) { return linkVolumeFromShapes(link, options); };
+}
+
+}  // namespace kvp::kinematics

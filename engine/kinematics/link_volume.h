@@ -1,0 +1,31 @@
+#pragma once
+// A link's collision shapes as one geometry::ConvexSet in the link frame.
+// Primitives become the geometry module's containing polytopes (box,
+// circumscribed cylinder prism, sphere polytope); meshes go through a
+// caller-supplied loader (the geometry module's mesh loader / decomposition
+// and its volume cache, wired up by the `kvp` layer).
+
+#include <functional>
+#include <string>
+
+#include "kinematics/robot_model.h"
+
+namespace kvp::kinematics {
+
+// Convex bodies of one mesh file (scaled), in the mesh's own frame.
+using MeshVolumeLoader = std::function<geometry::ConvexSet(const std::string& file, const Vec3& scale)>;
+
+struct LinkVolumeOptions {
+  int cylinder_segments = 16;
+  int sphere_subdivisions = 1;
+  MeshVolumeLoader mesh_loader;  // required if a link has a mesh
+};
+
+// The link's shapes, each posed by its <origin>.
+// @throws kvp::UnsupportedError naming the link if it has a mesh and no loader.
+geometry::ConvexSet linkVolumeFromShapes(const Link& link, const LinkVolumeOptions& options);
+
+// A VolumeBuilder for UrdfOptions over linkVolumeFromShapes.
+VolumeBuilder makeVolumeBuilder(LinkVolumeOptions options);
+
+}  // namespace kvp::kinematics
