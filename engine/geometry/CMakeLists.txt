@@ -1,6 +1,7 @@
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(assimp REQUIRED)
 find_package(Bullet REQUIRED)
+find_package(spdlog REQUIRED)
 
 # KVP uses Bullet's double-precision build (the "-float64" libraries, with
 # BT_USE_DOUBLE_PRECISION) so that hulls and distances keep 1e-12 relative
@@ -16,6 +17,6 @@ if(NOT TARGET kvp_bullet64_math)
 endif()
 
 kvp_module(geometry
-  SOURCES convex.cpp
+  SOURCES convex.cpp mesh.cpp decompose.cpp volume_cache.cpp view_cone.cpp
   DEPS kvp_core Eigen3::Eigen
-  PRIVATE_DEPS kvp_bullet64_math ${KVP_HACD} assimp::assimp)
+  PRIVATE_DEPS kvp_bullet64_math ${KVP_HACD} assimp::assimp spdlog::spdlog)

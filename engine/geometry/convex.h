@@ -86,6 +86,7 @@ class ConvexBody {
  private:
   std::vector<Vec3> points_;
   mutable std::vector<Triangle> faces_;
+  mutable bool flat_ = false;  // spans no volume: faces are both sides of a polygon
   Aabb aabb_;
 };
 

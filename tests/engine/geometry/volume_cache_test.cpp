@@ -1,0 +1,116 @@
+#include "geometry/volume_cache.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/error.h"
+#include "test_meshes.h"
+
+namespace kvp::geometry {
+namespace {
+
+namespace fs = std::filesystem;
+
+class Cache : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::path(KVP_BINARY_DIR) / "test_tmp" / ("cache_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+void expectSameVolume(const Decomposition& a, const Decomposition& b) {
+  ASSERT_EQ(a.volume.bodies.size(), b.volume.bodies.size());
+  for (std::size_t i = 0; i < a.volume.bodies.size(); ++i) {
+    EXPECT_EQ(a.volume.bodies[i].points(), b.volume.bodies[i].points());
+    EXPECT_EQ(a.volume.bodies[i].faces(), b.volume.bodies[i].faces());
+  }
+  EXPECT_EQ(a.report.hull_count, b.report.hull_count);
+  EXPECT_EQ(a.report.union_volume, b.report.union_volume);
+}
+
+TEST_F(Cache, SecondLookupIsAHitAndEqual) {
+  VolumeCache cache(dir_.string());
+  const std::string mesh = testing::model("ur5/meshes/collision/wrist1.stl");
+  const Decomposition cold = cache.decomposeFile(mesh);
+  EXPECT_FALSE(cold.report.from_cache);
+  EXPECT_EQ(cache.misses(), 1);
+  const Decomposition warm = cache.decomposeFile(mesh);
+  EXPECT_TRUE(warm.report.from_cache);
+  EXPECT_EQ(cache.hits(), 1);
+  expectSameVolume(cold, warm);
+  // Other parameters: another key.
+  DecomposeParams p;
+  p.max_vertices = 12;
+  EXPECT_FALSE(cache.decomposeFile(mesh, p).report.from_cache);
+  EXPECT_EQ(cache.misses(), 2);
+  // In-memory meshes are keyed by content.
+  const auto u = testing::uShape();
+  EXPECT_FALSE(cache.decompose(u).report.from_cache);
+  EXPECT_TRUE(cache.decompose(u).report.from_cache);
+  auto u2 = u;
+  u2.vertices[0].x() -= 0.001;
+  EXPECT_FALSE(cache.decompose(u2).report.from_cache);
+}
+
+TEST_F(Cache, CorruptTruncatedAndForeignFilesAreRecomputed) {
+  VolumeCache cache(dir_.string());
+  const std::string mesh = testing::model("ur5/meshes/collision/wrist3.stl");
+  const Decomposition good = cache.decomposeFile(mesh);
+  const std::uint64_t key = VolumeCache::keyFor(hashFile(mesh), DecomposeParams{});
+  const std::string file = cache.pathFor(key);
+  ASSERT_TRUE(fs::exists(file));
+  std::string bytes;
+  {
+    std::ifstream in(file, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const auto damage = [&](const std::string& content) {
+    std::ofstream(file, std::ios::binary | std::ios::trunc) << content;
+    const auto rejected = cache.rejected();
+    const Decomposition d = cache.decomposeFile(mesh);
+    EXPECT_FALSE(d.report.from_cache);
+    EXPECT_EQ(cache.rejected(), rejected + 1);
+    expectSameVolume(good, d);
+    // ... and the file was rewritten: the next lookup is a hit again.
+    EXPECT_TRUE(cache.decomposeFile(mesh).report.from_cache);
+  };
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x10;
+  damage(flipped);                            // checksum
+  damage(bytes.substr(0, bytes.size() / 3));  // truncated
+  damage("");                                 // empty
+  damage(std::string(4096, 'x'));             // foreign
+  // A valid file for another key, copied under this name.
+  const auto u = testing::uShape();
+  cache.decompose(u);
+  const std::string other = cache.pathFor(VolumeCache::keyFor(hashMesh(u), DecomposeParams{}));
+  std::string other_bytes;
+  {
+    std::ifstream in(other, std::ios::binary);
+    other_bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  damage(other_bytes);
+  // Direct reads name the file and the problem.
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << "KVPVOL1\nrubbish";
+  try {
+    readVolumeFile(file, key);
+    ADD_FAILURE();
+  } catch (const ValidationError& e) {
+    EXPECT_EQ(e.where().file, file);
+    EXPECT_NE(e.message().find("checksum"), std::string::npos) << e.message();
+  }
+}
+
+TEST_F(Cache, MissingMeshIsAnErrorNotACacheMiss) {
+  VolumeCache cache(dir_.string());
+  EXPECT_THROW(cache.decomposeFile((dir_ / "nope.stl").string()), NotFoundError);
+  EXPECT_THROW(VolumeCache("/proc/kvp_cannot_create_here"), IoError);
+}
+
+}  // namespace
+}  // namespace kvp::geometry
