@@ -158,6 +158,17 @@ void Chain::jointFrames(const Eigen::VectorXd& q, std::vector<Pose>& frames) con
   frames.back() = t;
 }
 
+void Chain::childFrames(const Eigen::VectorXd& q, std::vector<Pose>& frames) const {
+  frames.resize(segments_.size());
+  Pose t = prefix_;
+  for (std::size_t i = 0; i < segments_.size(); ++i) {
+    const Segment& s = segments_[i];
+    applyMotion(t, s.axis, s.prismatic, q[static_cast<Eigen::Index>(i)]);
+    frames[i] = t;
+    t = t * s.after;
+  }
+}
+
 void Chain::checkSize(const Eigen::VectorXd& q) const {
   if (q.size() != dof()) {
     throw ValidationError("chain '" + base_name_ + "' -> '" + tip_name_ + "' has " + std::to_string(dof()) +

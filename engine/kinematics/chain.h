@@ -49,6 +49,9 @@ class Chain {
   // Frame of each chain joint (before its motion) and the tool frame, in the base frame.
   void jointFrames(const Eigen::VectorXd& q, std::vector<Pose>& frames) const;
 
+  // Frame of each chain joint *after* its motion (= its child link frame), in the base frame.
+  void childFrames(const Eigen::VectorXd& q, std::vector<Pose>& frames) const;
+
   // @throws kvp::ValidationError on a wrong size or a non-finite value.
   void checkSize(const Eigen::VectorXd& q) const;
   // True if every value is within limits (± tolerance).

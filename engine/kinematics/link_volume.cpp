@@ -1,6 +1,7 @@
 #include "kinematics/link_volume.h"
 
 #include "core/error.h"
+#include "geometry/mesh.h"
 
 namespace kvp::kinematics {
 
@@ -28,6 +29,39 @@ geometry::ConvexSet linkVolumeFromShapes(const Link& link, const LinkVolumeOptio
     }
   }
   return out;
+}
+
+namespace {
+
+geometry::ConvexBody scaledBody(const geometry::ConvexBody& body, const Vec3& scale) {
+  if (scale == Vec3::Ones()) return body;
+  std::vector<Vec3> pts;
+  pts.reserve(body.points().size());
+  for (const auto& p : body.points()) pts.push_back(p.cwiseProduct(scale));
+  return geometry::ConvexBody::hull(pts, true);
+}
+
+}  // namespace
+
+MeshVolumeLoader hullMeshLoader() {
+  return [](const std::string& file, const Vec3& scale) {
+    const auto loaded = geometry::loadMesh(file);
+    std::vector<Vec3> pts;
+    pts.reserve(loaded.mesh.vertices.size());
+    for (const auto& p : loaded.mesh.vertices) pts.push_back(p.cwiseProduct(scale));
+    geometry::ConvexSet out;
+    out.bodies.push_back(geometry::ConvexBody::hull(pts, true));
+    return out;
+  };
+}
+
+MeshVolumeLoader decomposingMeshLoader(const geometry::DecomposeParams& params, geometry::VolumeCache* cache) {
+  return [params, cache](const std::string& file, const Vec3& scale) {
+    geometry::Decomposition d = cache ? cache->decomposeFile(file, params) : geometry::decomposeFile(file, params);
+    geometry::ConvexSet out;
+    for (const auto& b : d.volume.bodies) out.bodies.push_back(scaledBody(b, scale));
+    return out;
+  };
 }
 
 VolumeBuilder makeVolumeBuilder(LinkVolumeOptions options) {

@@ -8,6 +8,8 @@
 #include <functional>
 #include <string>
 
+#include "geometry/decompose.h"
+#include "geometry/volume_cache.h"
 #include "kinematics/robot_model.h"
 
 namespace kvp::kinematics {
@@ -24,6 +26,16 @@ struct LinkVolumeOptions {
 // The link's shapes, each posed by its <origin>.
 // @throws kvp::UnsupportedError naming the link if it has a mesh and no loader.
 geometry::ConvexSet linkVolumeFromShapes(const Link& link, const LinkVolumeOptions& options);
+
+// Mesh loaders over the geometry module. Both read the mesh with
+// geometry::loadMesh; scale is applied to the resulting points.
+// hullMeshLoader: one body, the convex hull of all mesh vertices (cheap; an
+// over-approximation of a concave link). decomposingMeshLoader: HACD
+// decomposition (geometry::decomposeFile), through `cache` when given (it
+// must outlive the loader).
+MeshVolumeLoader hullMeshLoader();
+MeshVolumeLoader decomposingMeshLoader(const geometry::DecomposeParams& params = {},
+                                       geometry::VolumeCache* cache = nullptr);
 
 // A VolumeBuilder for UrdfOptions over linkVolumeFromShapes.
 VolumeBuilder makeVolumeBuilder(LinkVolumeOptions options);
