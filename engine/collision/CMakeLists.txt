@@ -11,6 +11,6 @@ if(NOT TARGET kvp_bullet64_collision)
 endif()
 
 kvp_module(collision
-  SOURCES collide.cpp world.cpp pair_cache.cpp
+  SOURCES collide.cpp narrow.cpp world.cpp pair_cache.cpp
   DEPS kvp_geometry
   PRIVATE_DEPS kvp_bullet64_collision)

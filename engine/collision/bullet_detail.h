@@ -109,38 +109,19 @@ struct PairOutcome {
   bool has_points = false;
 };
 
-inline PairOutcome testPair(const btConvexShape* sa, const btTransform& ta, const btConvexShape* sb,
-                            const btTransform& tb, const btVector3& guess, double tolerance, bool want_depth) {
-  PairOutcome out;
-  btGjkEpaSolver2::sResults r;
-  const bool separated = btGjkEpaSolver2::Distance(sa, ta, sb, tb, guess, r);
-  if (separated) {
-    out.distance = r.distance;
-    out.point_a = toEigen(r.witnesses[0]);
-    out.point_b = toEigen(r.witnesses[1]);
-    const Vec3 d = out.point_b - out.point_a;
-    const double len = d.norm();
-    out.normal = len > 0 ? Vec3(d / len) : Vec3::Zero();
-    out.has_points = true;
-    out.contact = r.distance <= tolerance;
-    return out;
-  }
-  out.contact = true;
-  out.penetrating = true;
-  out.distance = 0;
-  if (want_depth) {
-    btGjkEpaSolver2::sResults p;
-    if (btGjkEpaSolver2::Penetration(sa, ta, sb, tb, guess, p, false)) {
-      out.distance = p.distance;  // negative: minus the depth
-      out.point_a = toEigen(p.witnesses[0]);
-      out.point_b = toEigen(p.witnesses[1]);
-      // Bullet's normal points from b into a; ours from a towards b.
-      out.normal = -toEigen(p.normal).normalized();
-      out.has_points = true;
-    }
-  }
-  return out;
-}
+// Brute-force answer for two bodies in the world frame: overlap (an edge of
+// one crossing a face of the other, or one containing the other's vertex) or
+// the exact distance and its witness points. O(faces^2): the rare fallback
+// when GJK's answer cannot be certified.
+PairOutcome exactPair(const geometry::ConvexBody& a, const geometry::ConvexBody& b, double tolerance);
+
+// One pair of bodies. GJK (btGjkEpaSolver2::Distance) first; a separated
+// answer is certified by the support gap along its normal (a lower bound of
+// the distance); an uncertified one is retried from GJK's last direction and
+// then, if still uncertified, answered by exactPair.
+PairOutcome testPair(const btConvexShape* sa, const btTransform& ta, const geometry::ConvexBody& ba, const Pose& pa,
+                     const btConvexShape* sb, const btTransform& tb, const geometry::ConvexBody& bb, const Pose& pb,
+                     const btVector3& guess, double tolerance, bool want_depth);
 
 }  // namespace detail
 }  // namespace kvp::collision

@@ -96,8 +96,9 @@ bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume
     auto leaf = [&](int i) {
       ++result.narrow_tests;
       const Vec3 ci_world = pose_a * A.centers[static_cast<std::size_t>(i)];
-      const detail::PairOutcome o = detail::testPair(A.shapes[static_cast<std::size_t>(i)].get(), ta, B.shapes[j].get(),
-                                                     tb, detail::toBt(Vec3(cj_world - ci_world)), tol, want_depth);
+      const detail::PairOutcome o = detail::testPair(
+          A.shapes[static_cast<std::size_t>(i)].get(), ta, A.set.bodies[static_cast<std::size_t>(i)], pose_a,
+          B.shapes[j].get(), tb, B.set.bodies[j], pose_b, detail::toBt(Vec3(cj_world - ci_world)), tol, want_depth);
       if (distance_mode) {
         const double d = o.penetrating && !want_depth ? 0.0 : o.distance;
         if (o.contact) result.collides = true;

@@ -107,7 +107,7 @@ std::vector<int> hacdPartition(const TriangleMesh& mesh, const DecomposeParams& 
   hacd.SetNVerticesPerCH(100);
   hacd.SetAddExtraDistPoints(p.extra_dist_points);
   hacd.SetAddNeighboursDistPoints(false);
-  hacd.SetAddFacesPoints(false);
+  hacd.SetAddFacesPoints(true);
   if (!hacd.Compute(false, false) || hacd.GetPartition() == nullptr) {
     clusters = 1;
     return part;  // one cluster: the whole mesh
@@ -217,9 +217,20 @@ Decomposition decompose(const TriangleMesh& mesh, const DecomposeParams& params,
   rep.diagnostics = diagnostics;
   rep.input_triangles = mesh.triangles.size();
 
-  // (1) + (2)
+  // (0) A mesh whose own hull adds little volume is one cluster: HACD would
+  // spend its quadratic time merging everything anyway.
   std::vector<int> tri_cluster;  // per original triangle
-  if (static_cast<int>(mesh.triangles.size()) > params.max_triangles) {
+  const double mesh_vol = std::abs(mesh.volume());
+  bool convex_enough = false;
+  if (mesh_vol > 0) {
+    const ConvexBody whole = ConvexBody::hull(mesh.vertices, true);
+    convex_enough = whole.volume() <= mesh_vol * (1 + params.concavity);
+  }
+  if (convex_enough) {
+    tri_cluster.assign(mesh.triangles.size(), 0);
+    rep.hacd_triangles = 0;
+    rep.hacd_clusters = 1;
+  } else if (static_cast<int>(mesh.triangles.size()) > params.max_triangles) {
     std::vector<int> cell_of;
     const TriangleMesh coarse = clusterVertices(mesh, params.max_triangles, cell_of);
     rep.hacd_triangles = coarse.triangles.size();

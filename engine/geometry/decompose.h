@@ -36,9 +36,11 @@ struct DecomposeParams {
   // Separate shells closer than this fraction of the diagonal may be joined
   // by HACD into one cluster.
   double connect_distance = 0.03;
+  // A mesh whose hull exceeds its volume by less than `concavity` (as a
+  // fraction) is taken as one hull without running HACD.
   // Meshes with more triangles are simplified (vertex clustering) before
   // HACD runs; the hulls are still fitted to every vertex of the full mesh.
-  int max_triangles = 1500;
+  int max_triangles = 600;
   // HACD's extra sample points for concavity (slower, quadratic).
   bool extra_dist_points = false;
   // Grid resolution (per axis) of the union-volume estimate in the report.

@@ -96,7 +96,7 @@ TEST_F(Cache, CorruptTruncatedAndForeignFilesAreRecomputed) {
   }
   damage(other_bytes);
   // Direct reads name the file and the problem.
-  std::ofstream(file, std::ios::binary | std::ios::trunc) << "KVPVOL1\nrubbish";
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << "KVPVOL1\nrubbish, rubbish, rubbish, rubbish, rubbish";
   try {
     readVolumeFile(file, key);
     ADD_FAILURE();
