@@ -5,6 +5,8 @@
 
 #include "geometry/convex.h"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -630,7 +632,7 @@ bool containsAll(const std::vector<Vec3>& cand, const std::vector<Vec3>& must, d
 
 }  // namespace
 
-ConvexBody ConvexBody::simplified(int max_vertices) const {
+ConvexBody ConvexBody::simplifiedByPoints(int max_vertices) const {
   if (max_vertices < 4)
     throw ValidationError("a simplified hull needs at least 4 vertices, got " + std::to_string(max_vertices));
   if (static_cast<int>(points_.size()) <= max_vertices || faces().empty()) return *this;
@@ -683,21 +685,55 @@ ConvexBody ConvexBody::simplified(int max_vertices) const {
     inner = hull(cand);
   }
 
-  // 2. Scale the inner polytope about its centroid until it holds every point.
+  // 2. Scale the inner polytope about its centroid, separately along its
+  //    principal axes, until it holds every point: M = E diag(k) E^T, and p
+  //    is held when c + M^-1 (p - c) lies in the inner polytope.
   const Vec3 c = inner.centroid();
   const Planes pl = planesOf(inner.points_, inner.faces(), c);
-  double s = 1.0;
-  for (const auto& p : all) s = std::max(s, gauge(pl, p, c));
-  s *= 1 + 1e-9;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : all) cov += (p - c) * (p - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  const Eigen::Matrix3d E = eig.eigenvectors();
+  std::vector<Vec3> local;  // points in the principal frame, about c
+  local.reserve(all.size());
+  for (const auto& p : all) local.push_back(E.transpose() * (p - c));
+  auto fits = [&](const Vec3& k) {
+    for (const auto& q : local) {
+      const Vec3 x = c + E * q.cwiseQuotient(k);
+      if (gauge(pl, x, c) > 1.0) return false;
+    }
+    return true;
+  };
+  double s0 = 1.0;
+  for (const auto& p : all) s0 = std::max(s0, gauge(pl, p, c));
+  Vec3 k = Vec3::Constant(s0 * (1 + 1e-9));
+  for (int round = 0; round < 4; ++round) {
+    for (int axis = 0; axis < 3; ++axis) {
+      double hi = k[axis], lo = 0.5 * hi;
+      for (int it = 0; it < 20; ++it) {
+        Vec3 t = k;
+        t[axis] = (lo + hi) / 2;
+        if (fits(t)) {
+          hi = t[axis];
+        } else {
+          lo = t[axis];
+        }
+      }
+      // Early rounds take half the slack so that no axis grabs all of it.
+      k[axis] = round < 3 ? (k[axis] + hi) / 2 : hi;
+    }
+  }
+  k *= 1 + 1e-9;
+  const Eigen::Matrix3d M = E * k.asDiagonal() * E.transpose();
   std::vector<Vec3> outer;
-  for (const auto& p : inner.points_) outer.push_back(c + s * (p - c));
+  for (const auto& p : inner.points_) outer.push_back(c + M * (p - c));
 
   // 3. Pull each vertex back towards the centre as far as containment allows
   //    (bisection on its own scale factor; two sweeps).
   for (int sweep = 0; sweep < 2; ++sweep) {
     for (std::size_t v = 0; v < outer.size(); ++v) {
       const Vec3 full = outer[v];
-      double lo = 0.8 / s, hi = 1.0;  // fraction of (full - c) kept; hi is known valid
+      double lo = 0.8 / k.maxCoeff(), hi = 1.0;  // fraction of (full - c) kept; hi is known valid
       for (int it = 0; it < 6; ++it) {
         const double mid = (lo + hi) / 2;
         outer[v] = c + mid * (full - c);
@@ -712,6 +748,146 @@ ConvexBody ConvexBody::simplified(int max_vertices) const {
   }
   ConvexBody result = hull(outer);
   return result;
+}
+
+namespace {
+
+struct Plane {
+  Vec3 n;
+  double d;  // n . x <= d
+};
+
+// Vertices of the bounded intersection of half-spaces (all triples of
+// planes; a few planes only), deduplicated. Empty if some vertex is missing.
+std::vector<Vec3> planeVertices(const std::vector<Plane>& planes, double eps) {
+  std::vector<Vec3> out;
+  const std::size_t m = planes.size();
+  for (std::size_t i = 0; i < m; ++i)
+    for (std::size_t j = i + 1; j < m; ++j)
+      for (std::size_t k = j + 1; k < m; ++k) {
+        Eigen::Matrix3d A;
+        A.row(0) = planes[i].n.transpose();
+        A.row(1) = planes[j].n.transpose();
+        A.row(2) = planes[k].n.transpose();
+        const double det = A.determinant();
+        if (std::abs(det) < 1e-9) continue;
+        const Vec3 x = A.inverse() * Vec3(planes[i].d, planes[j].d, planes[k].d);
+        bool ok = x.allFinite();
+        for (std::size_t q = 0; ok && q < m; ++q) ok = planes[q].n.dot(x) <= planes[q].d + eps;
+        if (!ok) continue;
+        bool dup = false;
+        for (const auto& y : out) dup = dup || (x - y).squaredNorm() <= eps * eps;
+        if (!dup) out.push_back(x);
+      }
+  return out;
+}
+
+}  // namespace
+
+ConvexBody ConvexBody::simplified(int max_vertices) const {
+  if (max_vertices < 4) {
+    throw ValidationError("a simplified hull needs at least 4 vertices, got " + std::to_string(max_vertices));
+  }
+  if (static_cast<int>(points_.size()) <= max_vertices || faces().empty() || flat_) return *this;
+  // Two constructions, the smaller volume wins:
+  //  (a) a subset of the vertices, scaled until it holds all of them;
+  //  (b) an intersection of support planes (each holds all points), grown
+  //      greedily from a box or a prism along the principal axes.
+  ConvexBody best = simplifiedByPoints(max_vertices);
+  double best_volume = best.volume();
+  const double diag = (aabb_.max - aabb_.min).norm();
+  const double eps = 1e-12 * std::max(diag, 1e-300) + 1e-12 * aabb_.max.cwiseAbs().maxCoeff();
+  auto support = [&](const Vec3& n) {
+    double d = -std::numeric_limits<double>::infinity();
+    for (const auto& p : points_) d = std::max(d, n.dot(p));
+    return Plane{n, d + eps};
+  };
+  const Vec3 c = centroid();
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : points_) cov += (p - c) * (p - c).transpose();
+  const Eigen::Matrix3d E = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors();
+  // Candidate normals: the hull's own faces, largest first, at most 40.
+  std::vector<std::pair<double, Vec3>> by_area;
+  for (const auto& t : faces_) {
+    const Vec3 n = (points_[static_cast<std::size_t>(t[1])] - points_[static_cast<std::size_t>(t[0])])
+                       .cross(points_[static_cast<std::size_t>(t[2])] - points_[static_cast<std::size_t>(t[0])]);
+    const double area = n.norm();
+    if (area > 0) by_area.emplace_back(area, n / area);
+  }
+  std::sort(by_area.begin(), by_area.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<Vec3> normals;
+  for (const auto& [area, n] : by_area) {
+    bool dup = false;
+    for (const auto& m : normals) dup = dup || m.dot(n) > 1 - 1e-6;
+    if (!dup) normals.push_back(n);
+    if (normals.size() >= 40) break;
+  }
+  auto volumeOf = [&](const std::vector<Vec3>& v) {
+    try {
+      return hull(v).volume();
+    } catch (const ValidationError&) {
+      return std::numeric_limits<double>::infinity();
+    }
+  };
+  auto grow = [&](std::vector<Plane> planes) {
+    std::vector<Vec3> verts = planeVertices(planes, eps);
+    if (static_cast<int>(verts.size()) > max_vertices || verts.size() < 4) return;
+    double vol = volumeOf(verts);
+    for (;;) {
+      double best_cut = vol;
+      std::vector<Vec3> best_verts;
+      Plane best_plane{};
+      for (const auto& n : normals) {
+        const Plane pl = support(n);
+        // Skip planes that cut nothing.
+        bool cuts = false;
+        for (const auto& v : verts) cuts = cuts || n.dot(v) > pl.d + eps;
+        if (!cuts) continue;
+        planes.push_back(pl);
+        std::vector<Vec3> nv = planeVertices(planes, eps);
+        planes.pop_back();
+        if (static_cast<int>(nv.size()) > max_vertices || nv.size() < 4) continue;
+        const double v = volumeOf(nv);
+        if (v < best_cut) {
+          best_cut = v;
+          best_verts = std::move(nv);
+          best_plane = pl;
+        }
+      }
+      if (best_verts.empty()) break;
+      planes.push_back(best_plane);
+      verts = std::move(best_verts);
+      vol = best_cut;
+    }
+    if (vol < best_volume) {
+      ConvexBody candidate = hull(verts);
+      for (const auto& p : points_)
+        if (!candidate.contains(p, 1e-9 * std::max(diag, 1e-9))) return;  // cannot happen; belt and braces
+      best = std::move(candidate);
+      best_volume = vol;
+    }
+  };
+  // (b1) principal box.
+  std::vector<Plane> box;
+  for (int a = 0; a < 3; ++a)
+    for (double sg : {1.0, -1.0}) box.push_back(support(sg * Vec3(E.col(a))));
+  grow(box);
+  // (b2) prisms with k sides around each principal axis.
+  const int k = std::min(max_vertices / 2, 8);
+  if (k >= 3) {
+    for (int axis = 0; axis < 3; ++axis) {
+      const Vec3 z = E.col(axis), x = E.col((axis + 1) % 3), y = E.col((axis + 2) % 3);
+      for (int rot = 0; rot < 2; ++rot) {
+        std::vector<Plane> prism = {support(z), support(-z)};
+        for (int j = 0; j < k; ++j) {
+          const double a = 2 * M_PI * (j + rot / 2.0) / k;
+          prism.push_back(support(std::cos(a) * x + std::sin(a) * y));
+        }
+        grow(prism);
+      }
+    }
+  }
+  return best;
 }
 
 }  // namespace kvp::geometry

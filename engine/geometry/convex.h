@@ -77,13 +77,15 @@ class ConvexBody {
   double distance(const Vec3& p) const;
   // The point of the body farthest along `direction` (any length > 0).
   const Vec3& support(const Vec3& direction) const;
-  // A copy with at most `max_vertices` vertices that still contains this body
-  // (see simplifyContaining in convex.cpp: a greedy vertex subset scaled
-  // about the centroid until every original point is inside). max_vertices
-  // >= 4; a body that already fits is returned unchanged.
+  // A copy with at most `max_vertices` vertices that still contains this body:
+  // the smaller of a scaled vertex subset and an intersection of support
+  // planes (box or prism along the principal axes, then greedy cuts).
+  // max_vertices >= 4; a body that already fits is returned unchanged.
   ConvexBody simplified(int max_vertices) const;
 
  private:
+  ConvexBody simplifiedByPoints(int max_vertices) const;
+
   std::vector<Vec3> points_;
   mutable std::vector<Triangle> faces_;
   mutable bool flat_ = false;  // spans no volume: faces are both sides of a polygon

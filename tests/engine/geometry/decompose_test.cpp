@@ -63,24 +63,25 @@ TEST(Decompose, RealMeshesAreCovered) {
     const char* file;
     double max_ratio;
   };
-  // Bounds on union / mesh volume, as measured with the default parameters
-  // (10 vertices a hull inflate each part; thin-walled dishes inflate most).
+  // Bounds on union / mesh volume (docs/volumes.md), measured with the
+  // default parameters plus a margin: 10 vertices a hull inflate each part;
+  // thin-walled dishes (a hull closes over their curved walls) inflate most.
   const Case cases[] = {
-      {"ur5/meshes/collision/base.stl", 2.2},
-      {"ur5/meshes/collision/shoulder.stl", 2.2},
-      {"ur5/meshes/collision/upperarm.stl", 2.2},
-      {"ur5/meshes/collision/forearm.stl", 2.2},
-      {"ur5/meshes/collision/wrist1.stl", 2.2},
-      {"ur5/meshes/collision/wrist2.stl", 2.2},
-      {"ur5/meshes/collision/wrist3.stl", 2.2},
-      {"yumi/meshes/coarse/body.stl", 2.2},
-      {"yumi/meshes/coarse/link_1.stl", 2.2},
-      {"yumi/meshes/coarse/link_4.stl", 2.2},
-      {"yumi/meshes/coarse/link_7.stl", 2.2},
-      {"yumi/meshes/gripper/coarse/finger.stl", 2.2},
-      {"objects/ycb_006_mustard_bottle/006_mustard_bottle_textured.obj", 2.2},
-      {"objects/tri_evo_bowl/evo_bowl_col.obj", 8.0},
-      {"objects/tri_plate_8in/plate_8in_col.obj", 8.0},
+      {"ur5/meshes/collision/base.stl", 1.9},
+      {"ur5/meshes/collision/shoulder.stl", 1.9},
+      {"ur5/meshes/collision/upperarm.stl", 1.9},
+      {"ur5/meshes/collision/forearm.stl", 1.9},
+      {"ur5/meshes/collision/wrist1.stl", 1.9},
+      {"ur5/meshes/collision/wrist2.stl", 1.9},
+      {"ur5/meshes/collision/wrist3.stl", 1.9},
+      {"yumi/meshes/coarse/body.stl", 2.1},
+      {"yumi/meshes/coarse/link_1.stl", 2.1},
+      {"yumi/meshes/coarse/link_4.stl", 2.1},
+      {"yumi/meshes/coarse/link_7.stl", 2.1},
+      {"yumi/meshes/gripper/coarse/finger.stl", 2.1},
+      {"objects/ycb_006_mustard_bottle/006_mustard_bottle_textured.obj", 1.9},
+      {"objects/tri_evo_bowl/evo_bowl_col.obj", 5.0},
+      {"objects/tri_plate_8in/plate_8in_col.obj", 5.0},
   };
   for (const auto& c : cases) {
     const LoadedMesh m = loadMesh(testing::model(c.file));
