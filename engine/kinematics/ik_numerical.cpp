@@ -15,6 +15,8 @@ namespace {
 
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
+constexpr int kStallWindow = 10;
+
 // Pose error as a twist in the base frame: translation, then rotation vector.
 Vec6 poseError(const Pose& target, const Pose& current) {
   Vec6 e;
@@ -26,8 +28,14 @@ Vec6 poseError(const Pose& target, const Pose& current) {
 
 // Range used for random restarts: continuous joints draw from [-π, π].
 void sampleRange(const Chain& chain, Eigen::Index i, double& lo, double& hi) {
+  // Revolute joints turning more than a full circle repeat themselves:
+  // [-π, π] (within the limits) covers every orientation.
   lo = chain.lowerLimits()[i];
   hi = chain.upperLimits()[i];
+  if (!chain.isPrismatic(static_cast<int>(i)) && hi - lo > 2 * M_PI) {
+    lo = std::max(lo, -M_PI);
+    hi = std::min(hi, M_PI);
+  }
   if (!std::isfinite(lo)) lo = -M_PI;
   if (!std::isfinite(hi)) hi = M_PI;
 }
@@ -53,16 +61,23 @@ bool NumericalIk::descend(const Pose& target, Eigen::VectorXd& q, const IkOption
   Eigen::VectorXd g(n), trial(n);
   Pose trial_pose;
   Jacobian trial_jac(6, n);
+  double checkpoint = cost;
   for (int it = 0; it < options.max_iterations; ++it) {
     if (e.head<3>().norm() <= options.position_tolerance && e.tail<3>().norm() <= options.rotation_tolerance) {
       return true;
+    }
+    // A descent that has not halved its error in kStallWindow iterations is
+    // in a local minimum or against a limit: give up, the caller restarts.
+    if (it > 0 && it % kStallWindow == 0) {
+      if (cost > 0.25 * checkpoint) break;
+      checkpoint = cost;
     }
     ++iterations;
     h.noalias() = jac.transpose() * jac;
     g.noalias() = jac.transpose() * e;
     bool improved = false;
     // Raise the damping until a step lowers the error (at most a few tries).
-    for (int tries = 0; tries < 8 && !improved; ++tries) {
+    for (int tries = 0; tries < 6 && !improved; ++tries) {
       Eigen::MatrixXd damped = h;
       damped.diagonal().array() += lambda * (1.0 + h.diagonal().array());
       trial = q + damped.ldlt().solve(g);

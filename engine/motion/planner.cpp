@@ -247,7 +247,8 @@ PlanResult planPath(const ArmBody& arm, const StateValidity& valid, const PlanRe
     planner->params().setParam("range", std::to_string(request.range));
   }
   planner->setProblemDefinition(pdef);
-  planner->setup();
+  // (Choosing linear nearest neighbours already ran setup for some planners.)
+  if (!planner->isSetup()) planner->setup();
   const ob::PlannerStatus status = planner->solve(ob::timedPlannerTerminationCondition(request.time_limit));
   result.stats.checks += ompl_checks;
   result.stats.ompl_ms = msSince(t1);
