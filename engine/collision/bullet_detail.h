@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "collision/collide.h"
@@ -69,8 +70,10 @@ inline double boxDistance(const btDbvtAabbMm& v, const geometry::Aabb& b) {
 
 // Depth-first walk: `enter(volume)` decides whether to open a node, `leaf(index)`
 // returns false to stop the walk. Returns false if stopped.
-template <class Enter, class Leaf>
-bool walk(const btDbvtNode* root, Enter&& enter, Leaf&& leaf) {
+// `key(volume)` orders the two children of a node: the smaller key is
+// visited first (distance queries visit the nearer child first).
+template <class Enter, class Leaf, class Key>
+bool walk(const btDbvtNode* root, Enter&& enter, Leaf&& leaf, Key&& key) {
   if (root == nullptr) return true;
   const btDbvtNode* stack[128];
   int top = 0;
@@ -88,7 +91,10 @@ bool walk(const btDbvtNode* root, Enter&& enter, Leaf&& leaf) {
     if (n->isleaf()) {
       if (!leaf(leafIndex(n))) return false;
     } else {
-      for (const btDbvtNode* c : n->childs) {
+      const btDbvtNode* first = n->childs[0];
+      const btDbvtNode* second = n->childs[1];
+      if (key(second->volume) < key(first->volume)) std::swap(first, second);
+      for (const btDbvtNode* c : {second, first}) {  // popped: first, then second
         if (top < 128) {
           stack[top++] = c;
         } else {
@@ -122,6 +128,11 @@ PairOutcome exactPair(const geometry::ConvexBody& a, const geometry::ConvexBody&
 PairOutcome testPair(const btConvexShape* sa, const btTransform& ta, const geometry::ConvexBody& ba, const Pose& pa,
                      const btConvexShape* sb, const btTransform& tb, const geometry::ConvexBody& bb, const Pose& pb,
                      const btVector3& guess, double tolerance, bool want_depth);
+
+template <class Enter, class Leaf>
+bool walk(const btDbvtNode* root, Enter&& enter, Leaf&& leaf) {
+  return walk(root, enter, leaf, [](const btDbvtVolume&) { return 0.0; });
+}
 
 }  // namespace detail
 }  // namespace kvp::collision

@@ -4,6 +4,7 @@
 // queries stop at the first pair in contact; distance queries prune nodes
 // whose box is farther than the best distance so far.
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <sstream>
@@ -84,10 +85,41 @@ bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume
   const btTransform tb = detail::toBt(pose_b);
   const bool want_depth = request.penetration;
 
+  // Distance without depth: overlap anywhere makes it 0, and a first-contact
+  // pass finds that far sooner than the distance walk.
+  if (distance_mode && !want_depth) {
+    CollisionRequest first = request;
+    first.mode = QueryMode::kFirstContact;
+    if (collide(a, pose_a, b, pose_b, first, result)) {
+      const Contact c = result.contacts.front();
+      result.contacts.clear();
+      result.distance = 0;
+      result.body_a = c.body_a;
+      result.body_b = c.body_b;
+      result.nearest_a = c.point_a;
+      result.nearest_b = c.has_points ? c.point_b : c.point_a;
+      return true;
+    }
+  }
+  const std::size_t tests_before = result.narrow_tests;
+  result.clear();
+  result.narrow_tests = tests_before;
+
+  // Bodies of b nearest a's box first (distance queries tighten sooner).
+  std::vector<std::pair<double, std::size_t>> order(B.shapes.size());
+  std::vector<geometry::Aabb> b_boxes(B.shapes.size());
+  for (std::size_t j = 0; j < B.shapes.size(); ++j) {
+    b_boxes[j] = detail::transformBox(B.boxes[j], b_in_a);
+    const Vec3 gap = (b_boxes[j].min - A.aabb.max).cwiseMax(A.aabb.min - b_boxes[j].max).cwiseMax(Vec3::Zero());
+    order[j] = {distance_mode ? gap.squaredNorm() : 0.0, j};
+  }
+  if (distance_mode) std::sort(order.begin(), order.end());
+
   double best = std::numeric_limits<double>::infinity();
   bool stop = false;
-  for (std::size_t j = 0; j < B.shapes.size() && !stop; ++j) {
-    const geometry::Aabb bj = detail::transformBox(B.boxes[j], b_in_a);
+  for (std::size_t oj = 0; oj < order.size() && !stop; ++oj) {
+    const std::size_t j = order[oj].second;
+    const geometry::Aabb& bj = b_boxes[j];
     const Vec3 cj_world = pose_b * B.centers[j];
     auto enter = [&](const btDbvtVolume& v) {
       if (distance_mode) return detail::boxDistance(v, bj) < best || (want_depth && detail::overlaps(v, bj, 0));
@@ -134,7 +166,11 @@ bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume
       }
       return true;
     };
-    detail::walk(A.tree.m_root, enter, leaf);
+    if (distance_mode) {
+      detail::walk(A.tree.m_root, enter, leaf, [&](const btDbvtVolume& v) { return detail::boxDistance(v, bj); });
+    } else {
+      detail::walk(A.tree.m_root, enter, leaf);
+    }
   }
   if (distance_mode && result.body_a < 0) result.distance = std::numeric_limits<double>::infinity();
   return result.collides;

@@ -109,7 +109,15 @@ struct CollisionResult {
   Vec3 nearest_b = Vec3::Zero();
   std::size_t narrow_tests = 0;  // body pairs given to GJK (for statistics)
 
-  void clear() { *this = CollisionResult{}; }
+  // Resets every field; keeps the contacts' storage for reuse.
+  void clear() {
+    collides = false;
+    contacts.clear();
+    distance = std::numeric_limits<double>::infinity();
+    body_a = body_b = -1;
+    nearest_a = nearest_b = Vec3::Zero();
+    narrow_tests = 0;
+  }
 };
 
 // The query. Returns result.collides. `result` is cleared first.

@@ -142,7 +142,11 @@ bool CollisionWorld::collide(const CollisionVolume& volume, const Pose& pose, co
       }
       return true;
     };
-    detail::walk(w.tree.m_root, enter, leaf);
+    if (distance_mode) {
+      detail::walk(w.tree.m_root, enter, leaf, [&](const btDbvtVolume& v) { return detail::boxDistance(v, qj); });
+    } else {
+      detail::walk(w.tree.m_root, enter, leaf);
+    }
   }
   for (std::size_t i = 0; i < hit.size(); ++i)
     if (hit[i]) result.objects.push_back(i);

@@ -30,7 +30,17 @@ struct WorldResult {
   Vec3 nearest_object_point = Vec3::Zero();
   std::size_t narrow_tests = 0;
 
-  void clear() { *this = WorldResult{}; }
+  // Resets every field; keeps the vectors' storage for reuse.
+  void clear() {
+    collides = false;
+    objects.clear();
+    contacts.clear();
+    object_of_contact.clear();
+    distance = std::numeric_limits<double>::infinity();
+    nearest_object = static_cast<std::size_t>(-1);
+    nearest_query = nearest_object_point = Vec3::Zero();
+    narrow_tests = 0;
+  }
 };
 
 class CollisionWorld {

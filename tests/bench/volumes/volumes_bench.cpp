@@ -119,15 +119,17 @@ int main(int argc, char** argv) {
   // 2. Set versus set, 40 x 40 hulls.
   struct SetCase {
     const char* name;
-    double offset;
+    Vec3 centre;
+    double radius, phase;
   };
-  for (const SetCase c :
-       {SetCase{"crossing (in contact)", 0.0}, SetCase{"near miss (boxes overlap)", 0.12}, SetCase{"apart", 1.0}}) {
+  for (const SetCase& c :
+       {SetCase{"crossing (in contact)", Vec3(0, 0.35, 0), 0.5, -0.9},
+        SetCase{"near miss (boxes overlap)", Vec3::Zero(), 0.62, 0.0}, SetCase{"apart", Vec3(1, 1.35, 0), 0.5, -0.9}}) {
     const int n = 40, kSets = 50;
     std::vector<CollisionVolume> sa, sb;
     for (int k = 0; k < kSets; ++k) {
       sa.emplace_back(sweptSet(rng, n, Vec3::Zero(), 0.5, 0.0));
-      sb.emplace_back(sweptSet(rng, n, Vec3(c.offset, 0.35 + c.offset, 0), 0.5, -0.9));
+      sb.emplace_back(sweptSet(rng, n, c.centre, c.radius, c.phase));
     }
     int in_contact = 0;
     for (int k = 0; k < kSets; ++k) in_contact += collision::collides(sa[k], Pose::Identity(), sb[k], Pose::Identity());
@@ -147,7 +149,7 @@ int main(int argc, char** argv) {
                                       res);
                  }),
         1e6, "us");
-    if (c.offset == 0.0) {
+    if (c.radius == 0.5 && c.centre.norm() < 1) {
       collision::PairCache cache;
       for (int k = 0; k < kSets; ++k) cache.collides(sa[k], sb[k]);
       row("40x40 sets, pair cache hit", perQuery(batches, kSets, [&](int k) { cache.collides(sa[k], sb[k]); }), 1e6,
