@@ -40,7 +40,7 @@ struct DecomposeParams {
   // fraction) is taken as one hull without running HACD.
   // Meshes with more triangles are simplified (vertex clustering) before
   // HACD runs; the hulls are still fitted to every vertex of the full mesh.
-  int max_triangles = 600;
+  int max_triangles = 400;
   // HACD's extra sample points for concavity (slower, quadratic).
   bool extra_dist_points = false;
   // Grid resolution (per axis) of the union-volume estimate in the report.
