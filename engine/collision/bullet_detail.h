@@ -124,10 +124,12 @@ PairOutcome exactPair(const geometry::ConvexBody& a, const geometry::ConvexBody&
 // One pair of bodies. GJK (btGjkEpaSolver2::Distance) first; a separated
 // answer is certified by the support gap along its normal (a lower bound of
 // the distance); an uncertified one is retried from GJK's last direction and
-// then, if still uncertified, answered by exactPair.
+// then, if still uncertified, answered by exactPair. Without need_distance
+// (yes/no queries) a separating plane along `guess` with a gap above the
+// tolerance answers at once (distance then holds that gap, a lower bound).
 PairOutcome testPair(const btConvexShape* sa, const btTransform& ta, const geometry::ConvexBody& ba, const Pose& pa,
                      const btConvexShape* sb, const btTransform& tb, const geometry::ConvexBody& bb, const Pose& pb,
-                     const btVector3& guess, double tolerance, bool want_depth);
+                     const btVector3& guess, double tolerance, bool want_depth, bool need_distance = true);
 
 template <class Enter, class Leaf>
 bool walk(const btDbvtNode* root, Enter&& enter, Leaf&& leaf) {

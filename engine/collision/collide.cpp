@@ -85,6 +85,31 @@ bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume
   const btTransform tb = detail::toBt(pose_b);
   const bool want_depth = request.penetration;
 
+  // One body each (the common pair test): no trees, no passes.
+  if (A.shapes.size() == 1 && B.shapes.size() == 1) {
+    ++result.narrow_tests;
+    const detail::PairOutcome o =
+        detail::testPair(A.shapes[0].get(), ta, A.set.bodies[0], pose_a, B.shapes[0].get(), tb, B.set.bodies[0], pose_b,
+                         detail::toBt(Vec3(pose_b * B.centers[0] - pose_a * A.centers[0])), tol, want_depth);
+    result.collides = o.contact;
+    if (distance_mode) {
+      result.distance = o.penetrating && !want_depth ? 0.0 : o.distance;
+      result.body_a = result.body_b = 0;
+      result.nearest_a = o.point_a;
+      result.nearest_b = o.has_points ? o.point_b : o.point_a;
+    } else if (o.contact) {
+      Contact c;
+      c.body_a = c.body_b = 0;
+      c.has_points = o.has_points;
+      c.point_a = o.point_a;
+      c.point_b = o.point_b;
+      c.normal = o.normal;
+      c.depth = o.distance < 0 ? -o.distance : 0.0;
+      result.contacts.push_back(c);
+    }
+    return result.collides;
+  }
+
   // Distance without depth: overlap anywhere makes it 0, and a first-contact
   // pass finds that far sooner than the distance walk.
   if (distance_mode && !want_depth) {
@@ -106,8 +131,11 @@ bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume
   result.narrow_tests = tests_before;
 
   // Bodies of b nearest a's box first (distance queries tighten sooner).
-  std::vector<std::pair<double, std::size_t>> order(B.shapes.size());
-  std::vector<geometry::Aabb> b_boxes(B.shapes.size());
+  // Per-thread scratch: no allocation per query.
+  thread_local std::vector<std::pair<double, std::size_t>> order;
+  thread_local std::vector<geometry::Aabb> b_boxes;
+  order.resize(B.shapes.size());
+  b_boxes.resize(B.shapes.size());
   for (std::size_t j = 0; j < B.shapes.size(); ++j) {
     b_boxes[j] = detail::transformBox(B.boxes[j], b_in_a);
     const Vec3 gap = (b_boxes[j].min - A.aabb.max).cwiseMax(A.aabb.min - b_boxes[j].max).cwiseMax(Vec3::Zero());
@@ -128,9 +156,10 @@ bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume
     auto leaf = [&](int i) {
       ++result.narrow_tests;
       const Vec3 ci_world = pose_a * A.centers[static_cast<std::size_t>(i)];
-      const detail::PairOutcome o = detail::testPair(
-          A.shapes[static_cast<std::size_t>(i)].get(), ta, A.set.bodies[static_cast<std::size_t>(i)], pose_a,
-          B.shapes[j].get(), tb, B.set.bodies[j], pose_b, detail::toBt(Vec3(cj_world - ci_world)), tol, want_depth);
+      const detail::PairOutcome o =
+          detail::testPair(A.shapes[static_cast<std::size_t>(i)].get(), ta, A.set.bodies[static_cast<std::size_t>(i)],
+                           pose_a, B.shapes[j].get(), tb, B.set.bodies[j], pose_b,
+                           detail::toBt(Vec3(cj_world - ci_world)), tol, want_depth, distance_mode);
       if (distance_mode) {
         const double d = o.penetrating && !want_depth ? 0.0 : o.distance;
         if (o.contact) result.collides = true;

@@ -125,8 +125,18 @@ PairOutcome exactPair(const geometry::ConvexBody& a, const geometry::ConvexBody&
 
 PairOutcome testPair(const btConvexShape* sa, const btTransform& ta, const geometry::ConvexBody& ba, const Pose& pa,
                      const btConvexShape* sb, const btTransform& tb, const geometry::ConvexBody& bb, const Pose& pb,
-                     const btVector3& guess, double tolerance, bool want_depth) {
+                     const btVector3& guess, double tolerance, bool want_depth, bool need_distance) {
   PairOutcome out;
+  if (!need_distance && guess.length2() > 0) {
+    const btVector3 n = guess.normalized();
+    const btVector3 sa_w = ta(sa->localGetSupportVertexWithoutMarginNonVirtual(n * ta.getBasis()));
+    const btVector3 sb_w = tb(sb->localGetSupportVertexWithoutMarginNonVirtual(-n * tb.getBasis()));
+    const double gap = n.dot(sb_w) - n.dot(sa_w);
+    if (gap > tolerance) {
+      out.distance = gap;
+      return out;
+    }
+  }
   auto penetrating = [&](const btVector3& dir) {
     out = PairOutcome{};
     out.contact = out.penetrating = true;
@@ -159,6 +169,10 @@ PairOutcome testPair(const btConvexShape* sa, const btTransform& ta, const geome
     const bool separated = btGjkEpaSolver2::Distance(sa, ta, sb, tb, dir, r);
     if (!separated) {
       if (r.status != btGjkEpaSolver2::sResults::Penetrating) break;  // GJK failed: decide exactly
+      // A point of both bodies certifies overlap: try each centroid in the other.
+      if (inside_votes == 0 && (bb.contains(pb.inverse() * (pa * ba.centroid()), 0.0) ||
+                                ba.contains(pa.inverse() * (pb * bb.centroid()), 0.0)))
+        return penetrating(guess);
       if (++inside_votes >= 3) return penetrating(guess);
       dir = dirs[inside_votes];
       continue;

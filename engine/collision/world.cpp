@@ -103,7 +103,7 @@ bool CollisionWorld::collide(const CollisionVolume& volume, const Pose& pose, co
       const Vec3 co = obj.pose * O.centers[b];
       const detail::PairOutcome o =
           detail::testPair(Q.shapes[j].get(), tq, Q.set.bodies[j], pose, O.shapes[b].get(), obj.transform,
-                           O.set.bodies[b], obj.pose, detail::toBt(Vec3(co - cq)), tol, want_depth);
+                           O.set.bodies[b], obj.pose, detail::toBt(Vec3(co - cq)), tol, want_depth, distance_mode);
       if (distance_mode) {
         const double d = o.penetrating && !want_depth ? 0.0 : o.distance;
         if (o.contact) {

@@ -65,7 +65,18 @@ geometry::ConvexSet sweptSet(std::mt19937& rng, int n, const Vec3& centre, doubl
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bool quick = argc > 1 && std::string(argv[1]) == "--quick";
+  bool quick = false, collision_only = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--quick") {
+      quick = true;
+    } else if (arg == "--collision-only") {
+      collision_only = true;
+    } else {
+      std::fprintf(stderr, "usage: volumes_bench [--quick] [--collision-only]\n");
+      return 2;
+    }
+  }
   const int batches = quick ? 5 : 21;
   std::mt19937 rng(1);
   std::printf("%-58s %12s %12s\n", "case", "median", "p90");
@@ -156,6 +167,8 @@ int main(int argc, char** argv) {
           "us");
     }
   }
+
+  if (collision_only) return 0;
 
   // 3. Decomposition.
   const std::string models = std::string(KVP_SHARED_DIR) + "/models/";
