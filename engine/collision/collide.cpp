@@ -22,6 +22,9 @@ std::shared_ptr<const CollisionVolume::Impl> prepare(const geometry::ConvexSet& 
   auto impl = std::make_shared<CollisionVolume::Impl>();
   impl->id = id == kAutoId ? next_auto_id.fetch_add(1, std::memory_order_relaxed) : id;
   impl->set = set;
+  // Faces now (support-only bodies compute them lazily), so that queries on
+  // several threads only ever read them.
+  for (const auto& body : impl->set.bodies) (void)body.faces();
   impl->shapes.reserve(set.bodies.size());
   for (std::size_t i = 0; i < set.bodies.size(); ++i) {
     const auto& pts = set.bodies[i].points();
