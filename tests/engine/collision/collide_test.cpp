@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <thread>
+
 #include "collision/pair_cache.h"
 #include "core/error.h"
 #include "random_hulls.h"
@@ -134,6 +137,56 @@ TEST(PairCache, CountsHitsAndMissesAndAnswersSymmetrically) {
   EXPECT_EQ(cache.size(), 3u);
   cache.clear();
   EXPECT_EQ(cache.size(), 0u);
+}
+
+TEST(Collide, SupportOnlyBodiesWork) {
+  std::mt19937 rng(4);
+  const auto hull = testing::randomHull(rng, 12, 0.1);
+  // The same body given as points only (interior points included).
+  std::vector<Vec3> pts = hull.points();
+  pts.push_back(hull.centroid());
+  const CollisionVolume a(ConvexBody::supportOnly(pts)), b(hull);
+  const CollisionVolume box(ConvexBody::box(Vec3(0.1, 0.1, 0.1)));
+  for (double x : {0.0, 0.05, 0.1, 0.2, 0.4}) {
+    EXPECT_EQ(collides(a, Pose::Identity(), box, at(x)), collides(b, Pose::Identity(), box, at(x))) << x;
+    EXPECT_NEAR(distance(a, Pose::Identity(), box, at(x)), distance(b, Pose::Identity(), box, at(x)), 1e-12) << x;
+  }
+}
+
+TEST(Collide, ConcurrentQueriesAndCacheAgreeWithSerialOnes) {
+  std::mt19937 rng(8);
+  std::vector<CollisionVolume> vols;
+  for (int i = 0; i < 40; ++i) {
+    ConvexSet s;
+    for (int k = 0; k < 5; ++k)
+      s.bodies.push_back(testing::randomHull(rng, 10, 0.05).transformed(testing::randomPose(rng, 0.3)));
+    vols.emplace_back(s);
+  }
+  std::vector<char> serial(vols.size() * vols.size());
+  for (std::size_t i = 0; i < vols.size(); ++i)
+    for (std::size_t j = 0; j < vols.size(); ++j)
+      serial[i * vols.size() + j] = collides(vols[i], Pose::Identity(), vols[j], Pose::Identity());
+  TimingRegistry timing;
+  PairCache cache(&timing);
+  std::vector<std::thread> threads;
+  std::atomic<int> mismatches{0};
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      for (int round = 0; round < 2; ++round)
+        for (std::size_t i = 0; i < vols.size(); ++i)
+          for (std::size_t j = 0; j < vols.size(); ++j) {
+            const bool direct = collides(vols[i], Pose::Identity(), vols[j], Pose::Identity());
+            const bool cached = cache.collides(vols[(i + t) % vols.size()], vols[j]);
+            if (direct != serial[i * vols.size() + j]) ++mismatches;
+            if (cached != serial[((i + t) % vols.size()) * vols.size() + j]) ++mismatches;
+          }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(mismatches.load(), 0);
+  EXPECT_EQ(cache.hits() + cache.misses(), 4 * 2 * 40 * 40);
+  EXPECT_EQ(timing.get("collision/pair_cache/hit").count, cache.hits());
+  EXPECT_GE(cache.misses(), 40 * 41 / 2);  // each unordered pair computed at least once
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "core/error.h"
 #include "test_meshes.h"
@@ -104,6 +105,24 @@ TEST_F(Cache, CorruptTruncatedAndForeignFilesAreRecomputed) {
     EXPECT_EQ(e.where().file, file);
     EXPECT_NE(e.message().find("checksum"), std::string::npos) << e.message();
   }
+}
+
+TEST_F(Cache, ConcurrentDecompositionsAreSerializedAndEqual) {
+  // HACD keeps global state: concurrent callers must still get the serial answer.
+  const auto u = testing::uShape();
+  const auto t = testing::torus(0.1, 0.03, 24, 12);
+  const Decomposition du = decompose(u), dt = decompose(t);
+  std::vector<Decomposition> out(4);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 4; ++i) threads.emplace_back([&, i] { out[i] = decompose(i % 2 ? t : u); });
+  for (auto& th : threads) th.join();
+  for (int i = 0; i < 4; ++i) expectSameVolume(out[i], i % 2 ? dt : du);
+  // And through one cache from several threads.
+  VolumeCache cache(dir_.string());
+  threads.clear();
+  for (int i = 0; i < 4; ++i) threads.emplace_back([&, i] { out[i] = cache.decompose(i % 2 ? t : u); });
+  for (auto& th : threads) th.join();
+  for (int i = 0; i < 4; ++i) expectSameVolume(out[i], i % 2 ? dt : du);
 }
 
 TEST_F(Cache, MissingMeshIsAnErrorNotACacheMiss) {
