@@ -47,9 +47,13 @@ ArmBody::ArmBody(const RobotModel& model, const Manipulator& arm, const Eigen::V
   }
   kinematics::RobotData data(model);
   kinematics::forwardKinematics(model, rest, data);
+  rest_chain_ = chain_.fromModel(rest);
+  // The chain base in the root frame, at rest (fixed joints only lie between them).
+  const Pose base_in_root = data.link_poses[static_cast<std::size_t>(model.findLink(chain_.baseLink()))];
   const auto& chain_joints = chain_.joints();
   auto childOf = [&](int k) { return model.joint(chain_joints[static_cast<std::size_t>(k)]).child_link; };
-  auto addPart = [&](std::string name, int link, int k, const Pose& link_to_part, const geometry::ConvexSet& volume) {
+  auto addPart = [&](std::string name, int link, int k, const Pose& link_to_part, const geometry::ConvexSet& volume,
+                     int parent_link) {
     Part part;
     part.name = std::move(name);
     part.link = link;
@@ -57,6 +61,7 @@ ArmBody::ArmBody(const RobotModel& model, const Manipulator& arm, const Eigen::V
     const auto& child_pose = data.link_poses[static_cast<std::size_t>(childOf(k))];
     part.offset = child_pose.inverse() * data.link_poses[static_cast<std::size_t>(link)] * link_to_part;
     part.volume = volume;
+    part.parent_link = parent_link;
     part.points = containingPoints(volume, options.max_part_vertices);
     double radius = 0.0;
     for (const auto& p : part.points) radius = std::max(radius, p.norm());
@@ -73,12 +78,19 @@ ArmBody::ArmBody(const RobotModel& model, const Manipulator& arm, const Eigen::V
     int k = -1;
     for (int j = chain_.dof() - 1; j >= 0 && k < 0; --j)
       if (model.isAncestor(childOf(j), static_cast<int>(l))) k = j;
-    if (k < 0) continue;  // not moved by this manipulator
-    addPart(link.name, static_cast<int>(l), k, Pose::Identity(), link.volume);
+    if (k < 0) {  // not moved by this manipulator
+      const int pj = link.parent_joint;
+      static_parts_.push_back({link.name, static_cast<int>(l), pj < 0 ? -1 : model.joint(pj).parent_link,
+                               base_pose_ * base_in_root.inverse() * data.link_poses[l], link.volume});
+      continue;
+    }
+    addPart(link.name, static_cast<int>(l), k, Pose::Identity(), link.volume,
+            model.joint(link.parent_joint).parent_link);
   }
   if (!attached.bodies.empty()) {
     if (chain_.dof() == 0) throw ValidationError("manipulator '" + arm.name + "' has no joints to carry an object");
-    addPart("attached", model.findLink(chain_.tipLink()), chain_.dof() - 1, chain_.tool(), attached);
+    const int tip = model.findLink(chain_.tipLink());
+    addPart("attached", tip, chain_.dof() - 1, chain_.tool(), attached, tip);
   }
 }
 

@@ -38,6 +38,7 @@ class ArmBody {
     Pose offset;                 // part frame in that joint's child frame (constant)
     geometry::ConvexSet volume;  // in the part frame (as given)
     std::vector<Vec3> points;    // one containing hull of the whole part, in the part frame
+    int parent_link = -1;        // the link it hangs from (the tip link for the attached object)
     // reach[j]: upper bound of |x - o_j| over the part's points x and joint
     // j's axis point o_j, for every configuration (j <= last_joint).
     std::vector<double> reach;
@@ -49,7 +50,20 @@ class ArmBody {
   ArmBody(const RobotModel& model, const Manipulator& arm, const Eigen::VectorXd& rest,
           const geometry::ConvexSet& attached = {}, const ArmBodyOptions& options = {});
 
+  // A link of the robot with a volume that this manipulator does not move
+  // (the torso, the other arm at its rest configuration), in the world frame.
+  struct StaticPart {
+    std::string name;
+    int link = -1;
+    int parent_link = -1;
+    Pose pose;
+    geometry::ConvexSet volume;
+  };
+
   const Chain& chain() const { return chain_; }
+  const std::vector<StaticPart>& staticParts() const { return static_parts_; }
+  // The chain's values in the rest configuration.
+  const Eigen::VectorXd& restChain() const { return rest_chain_; }
   const std::vector<Part>& parts() const { return parts_; }
   // The chain base frame in the world (the manipulator's base pose).
   const Pose& basePose() const { return base_pose_; }
@@ -70,6 +84,8 @@ class ArmBody {
   Chain chain_;
   Pose base_pose_;
   std::vector<Part> parts_;
+  std::vector<StaticPart> static_parts_;
+  Eigen::VectorXd rest_chain_;
   double max_reach_ = 0.0;
 };
 

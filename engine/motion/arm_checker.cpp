@@ -6,10 +6,78 @@
 
 namespace kvp::motion {
 
-ArmCollisionChecker::ArmCollisionChecker(const ArmBody& arm, const collision::CollisionWorld& world, double clearance)
+ArmCollisionChecker::ArmCollisionChecker(const ArmBody& arm, const collision::CollisionWorld& world, double clearance,
+                                         bool self_collision)
     : arm_(arm), world_(world), clearance_(clearance) {
   if (!(clearance >= 0) || !std::isfinite(clearance)) throw ValidationError("collision clearance must be >= 0 m");
-  for (const auto& part : arm.parts()) volumes_.emplace_back(part.volume);
+  const auto& parts = arm.parts();
+  for (const auto& part : parts) volumes_.emplace_back(part.volume);
+  if (!self_collision) return;
+  // Self-collision uses each part's containing simplified hull (ArmBody::Part::points):
+  // conservative, and GJK on ~30 vertices instead of hundreds.
+  for (const auto& part : parts) {
+    self_volumes_.emplace_back(part.points.size() >= 4
+                                   ? collision::CollisionVolume(geometry::ConvexBody::supportOnly(part.points))
+                                   : collision::CollisionVolume(part.volume));
+  }
+  const auto& statics = arm.staticParts();
+  for (const auto& s : statics) static_volumes_.emplace_back(s.volume);
+  // Candidate pairs, minus adjacent ones and those touching at rest.
+  std::vector<Pose> rest, frames;
+  arm.partPoses(arm.restChain(), rest, frames);
+  auto adjacent = [](int link_a, int parent_a, int link_b, int parent_b) {
+    return link_a == link_b || parent_a == link_b || parent_b == link_a;
+  };
+  const auto contact = collision::CollisionRequest::firstContact();
+  collision::CollisionResult r;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    for (std::size_t j = i + 1; j < parts.size(); ++j) {
+      if (adjacent(parts[i].link, parts[i].parent_link, parts[j].link, parts[j].parent_link)) continue;
+      if (collision::collide(self_volumes_[i], rest[i], self_volumes_[j], rest[j], contact, r)) continue;
+      pairs_.emplace_back(i, j);
+    }
+    for (std::size_t s = 0; s < statics.size(); ++s) {
+      if (adjacent(parts[i].link, parts[i].parent_link, statics[s].link, statics[s].parent_link)) continue;
+      if (collision::collide(self_volumes_[i], rest[i], static_volumes_[s], statics[s].pose, contact, r)) continue;
+      pairs_.emplace_back(i, kStatic + s);
+    }
+  }
+}
+
+namespace {
+
+// A box containing `box` moved by `pose`.
+geometry::Aabb movedBox(const geometry::Aabb& box, const Pose& pose) {
+  geometry::Aabb out;
+  if (box.empty()) return out;
+  const Vec3 c = pose * (0.5 * (box.min + box.max));
+  const Vec3 h = pose.linear().cwiseAbs() * (0.5 * (box.max - box.min));
+  out.min = c - h;
+  out.max = c + h;
+  return out;
+}
+
+}  // namespace
+
+bool ArmCollisionChecker::selfCollides(const std::vector<Pose>& poses) const {
+  if (pairs_.empty()) return false;
+  const auto contact = collision::CollisionRequest::firstContact();
+  const auto& statics = arm_.staticParts();
+  boxes_.resize(poses.size());
+  for (std::size_t i = 0; i < poses.size(); ++i) boxes_[i] = movedBox(self_volumes_[i].aabb(), poses[i]);
+  static_boxes_.resize(statics.size());
+  for (std::size_t s = 0; s < statics.size(); ++s)
+    static_boxes_[s] = movedBox(static_volumes_[s].aabb(), statics[s].pose);
+  for (const auto& [a, b] : pairs_) {
+    const geometry::Aabb& other = b >= kStatic ? static_boxes_[b - kStatic] : boxes_[b];
+    if (!boxes_[a].overlaps(other)) continue;
+    const bool hit = b >= kStatic ? collision::collide(self_volumes_[a], poses[a], static_volumes_[b - kStatic],
+                                                       statics[b - kStatic].pose, contact, pair_result_)
+                                  : collision::collide(self_volumes_[a], poses[a], self_volumes_[b], poses[b], contact,
+                                                       pair_result_);
+    if (hit) return true;
+  }
+  return false;
 }
 
 bool ArmCollisionChecker::valid(const Eigen::VectorXd& q) const {
@@ -20,7 +88,7 @@ bool ArmCollisionChecker::valid(const Eigen::VectorXd& q) const {
   for (std::size_t i = 0; i < volumes_.size(); ++i) {
     if (world_.collide(volumes_[i], poses_[i], request, result_)) return false;
   }
-  return true;
+  return !selfCollides(poses_);
 }
 
 std::vector<std::size_t> ArmCollisionChecker::contacts(const Eigen::VectorXd& q) const {

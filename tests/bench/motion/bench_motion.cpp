@@ -201,24 +201,31 @@ int main() {
     world.add(collision::CollisionVolume(geometry::ConvexBody::cylinder(0.035, h)),
               geometry::Pose(Eigen::Translation3d(at.x(), at.y(), h / 2)), "bottle");
   }
-  motion::ArmCollisionChecker checker(bare, world);
-  int planned = 0;
-  std::vector<double> checks, waypoints;
-  bench("OMPL RRTConnect + shortcut, bartender-like", 20, 1, [&](int i) {
-    motion::PlanRequest r;
-    r.start = pick;
-    r.goal = place;
-    r.seed = static_cast<std::uint64_t>(i + 1);
-    const auto res = motion::planPath(bare, checker.validity(), r);
-    planned += res.status == motion::PlanStatus::kPlanned;
-    checks.push_back(static_cast<double>(res.stats.checks));
-    waypoints.push_back(static_cast<double>(res.path.size()));
-  });
-  std::snprintf(note, sizeof note, "planned %d/20; checks median %.0f; waypoints median %.0f", planned, median(checks),
-                median(waypoints));
-  rows.back().note = note;
-  bench("validity check (6 links vs 4 objects)", 2000, 1,
-        [&](int i) { sink = sink + checker.valid(qs[static_cast<std::size_t>(i)]); });
+  motion::ArmCollisionChecker checker(bare, world), world_only(bare, world, 0.0, false);
+  for (const bool self : {true, false}) {
+    const motion::ArmCollisionChecker& c = self ? checker : world_only;
+    int planned = 0;
+    std::vector<double> checks, waypoints;
+    bench(self ? "OMPL RRTConnect + shortcut, bartender-like" : "  same, without self-collision", 20, 1, [&](int i) {
+      motion::PlanRequest r;
+      r.start = pick;
+      r.goal = place;
+      r.seed = static_cast<std::uint64_t>(i + 1);
+      const auto res = motion::planPath(bare, c.validity(), r);
+      planned += res.status == motion::PlanStatus::kPlanned;
+      checks.push_back(static_cast<double>(res.stats.checks));
+      waypoints.push_back(static_cast<double>(res.path.size()));
+    });
+    std::snprintf(note, sizeof note, "planned %d/20; checks median %.0f; waypoints median %.0f", planned,
+                  median(checks), median(waypoints));
+    rows.back().note = note;
+  }
+  std::snprintf(note, sizeof note, "%zu self pairs", checker.selfPairs().size());
+  bench(
+      "validity check, world + self", 2000, 1,
+      [&](int i) { sink = sink + checker.valid(qs[static_cast<std::size_t>(i)]); }, note);
+  bench("validity check, world only (7 links, 4 objects)", 2000, 1,
+        [&](int i) { sink = sink + world_only.valid(qs[static_cast<std::size_t>(i)]); });
 
   std::printf("%-44s %12s %12s %6s  %s\n", "benchmark", "median µs", "mean µs", "runs", "note");
   for (const auto& r : rows) {

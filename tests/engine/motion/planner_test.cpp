@@ -107,3 +107,31 @@ TEST_F(PlannerTest, OtherPlannersByName) {
 
 }  // namespace
 }  // namespace kvp::motion
+
+namespace kvp::motion {
+namespace {
+
+TEST(ArmCollisionChecker, SelfCollision) {
+  const auto& model = test::ur5WithVolumes();
+  const kinematics::Manipulator arm{model, {"ur5", "base_link", "wrist_3_link", Pose::Identity()}};
+  const ArmBody body{model, arm, Eigen::VectorXd::Zero(6)};
+  collision::CollisionWorld empty;
+  const ArmCollisionChecker with(body, empty), without(body, empty, 0.0, false);
+  EXPECT_FALSE(with.selfPairs().empty());
+  EXPECT_TRUE(without.selfPairs().empty());
+  // No pair of a link and its parent is checked.
+  for (const auto& [a, b] : with.selfPairs()) {
+    if (b >= ArmCollisionChecker::kStatic) continue;
+    EXPECT_NE(body.parts()[a].link, body.parts()[b].parent_link);
+    EXPECT_NE(body.parts()[b].link, body.parts()[a].parent_link);
+  }
+  Eigen::VectorXd home(6), folded(6);
+  home << 0, -1.57, 1.57, -1.57, -1.57, 0;
+  folded << 0, -1.57, 3.1, -1.57, -1.57, 0;  // elbow folded: the wrist meets the upper arm
+  EXPECT_TRUE(with.valid(home));
+  EXPECT_TRUE(without.valid(folded));
+  EXPECT_FALSE(with.valid(folded));
+}
+
+}  // namespace
+}  // namespace kvp::motion
