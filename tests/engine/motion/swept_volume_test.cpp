@@ -134,3 +134,50 @@ TEST_F(SweptVolumeTest, StillPathAndBadInput) {
 
 }  // namespace
 }  // namespace kvp::motion
+
+namespace kvp::motion {
+namespace {
+
+TEST(YumiArms, TwoManipulatorsOfOneRobot) {
+  kinematics::UrdfOptions o;
+  kinematics::LinkVolumeOptions vo;
+  vo.mesh_loader = kinematics::hullMeshLoader();
+  o.volume_builder = kinematics::makeVolumeBuilder(vo);
+  const auto model = kinematics::RobotModel::fromUrdfFile(std::string(KVP_SHARED_DIR) + "/models/yumi/yumi.urdf", o);
+  const auto specs = kinematics::detectManipulators(model);
+  ASSERT_EQ(specs.size(), 2u);
+  Pose base = Pose::Identity();
+  base.translation() = Vec3(0.3, 0, 0.75);  // the robot on a bar
+  const Eigen::VectorXd rest = model.neutralConfiguration();
+  std::vector<ArmBody> arms;
+  for (const auto& spec : specs) arms.emplace_back(model, kinematics::Manipulator(model, spec, base), rest);
+  for (std::size_t a = 0; a < 2; ++a) {
+    const auto& body = arms[a];
+    const auto& other = specs[1 - a];
+    // Seven arm links, the gripper base and two fingers move with the arm.
+    EXPECT_EQ(body.parts().size(), 10u);
+    bool sees_body = false, sees_other_arm = false;
+    for (const auto& s : body.staticParts()) {
+      sees_body = sees_body || s.name == "yumi_body";
+      sees_other_arm = sees_other_arm || s.name == other.tip_link;
+    }
+    EXPECT_TRUE(sees_body);
+    EXPECT_TRUE(sees_other_arm);
+    // The base pose is applied: the arm's parts sit above the bar.
+    std::vector<Pose> poses, frames;
+    body.partPoses(body.restChain(), poses, frames);
+    for (const auto& p : poses) EXPECT_GT(p.translation().z(), 0.75);
+    // A swept volume of one arm holds only that arm's parts.
+    Eigen::VectorXd goal = body.restChain();
+    goal[0] += 0.5;
+    goal[3] -= 0.4;
+    const auto sv = sweptVolume(body, {body.restChain(), goal});
+    EXPECT_GT(sv.stats.bodies, 0);
+    std::size_t parts = 0;
+    for (const auto& g : sv.groups) parts += g.size();
+    EXPECT_EQ(parts, body.parts().size());
+  }
+}
+
+}  // namespace
+}  // namespace kvp::motion
