@@ -133,32 +133,46 @@ class UrdfLoader {
   }
 
  private:
-  // Depth-first, children in urdfdom's order (by joint name): deterministic.
-  void addLink(const urdf::ModelInterface& parsed, const urdf::LinkConstSharedPtr& ulink, int parent_joint) {
-    const int index = static_cast<int>(model_.links_.size());
-    Link link;
-    link.name = ulink->name;
-    link.parent_joint = parent_joint;
-    for (std::size_t c = 0; c < ulink->collision_array.size(); ++c) {
-      const auto& col = ulink->collision_array[c];
-      if (!col || !col->geometry) continue;
-      link.collision.push_back(shape(*col, link.name, c));
-    }
-    model_.links_.push_back(std::move(link));
-    std::vector<urdf::JointSharedPtr> children = ulink->child_joints;
-    std::sort(children.begin(), children.end(), [](const auto& a, const auto& b) { return a->name < b->name; });
-    for (const auto& ujoint : children) {
-      const int joint_index = static_cast<int>(model_.joints_.size());
-      model_.joints_.push_back(joint(*ujoint, index));
-      model_.links_[static_cast<std::size_t>(index)].child_joints.push_back(joint_index);
-      auto child = parsed.getLink(ujoint->child_link_name);
-      if (!child) {
-        throw ValidationError(
-            "joint '" + ujoint->name + "' names child link '" + ujoint->child_link_name + "', which does not exist",
-            where(source_, elementPath("joint", ujoint->name) + "/child"));
+  // Depth-first preorder, children by joint name: deterministic. Iterative,
+  // so that a very deep tree cannot exhaust the stack.
+  void addLink(const urdf::ModelInterface& parsed, const urdf::LinkConstSharedPtr& root, int) {
+    struct Item {
+      urdf::LinkConstSharedPtr link;
+      urdf::JointConstSharedPtr joint;  // null for the root
+      int parent_link;
+    };
+    std::vector<Item> stack{{root, nullptr, -1}};
+    while (!stack.empty()) {
+      Item item = std::move(stack.back());
+      stack.pop_back();
+      int parent_joint = -1;
+      if (item.joint) {
+        parent_joint = static_cast<int>(model_.joints_.size());
+        model_.joints_.push_back(joint(*item.joint, item.parent_link));
+        model_.joints_.back().child_link = static_cast<int>(model_.links_.size());
+        model_.links_[static_cast<std::size_t>(item.parent_link)].child_joints.push_back(parent_joint);
       }
-      model_.joints_[static_cast<std::size_t>(joint_index)].child_link = static_cast<int>(model_.links_.size());
-      addLink(parsed, child, joint_index);
+      const int index = static_cast<int>(model_.links_.size());
+      Link link;
+      link.name = item.link->name;
+      link.parent_joint = parent_joint;
+      for (std::size_t c = 0; c < item.link->collision_array.size(); ++c) {
+        const auto& col = item.link->collision_array[c];
+        if (!col || !col->geometry) continue;
+        link.collision.push_back(shape(*col, link.name, c));
+      }
+      model_.links_.push_back(std::move(link));
+      std::vector<urdf::JointSharedPtr> children = item.link->child_joints;
+      std::sort(children.begin(), children.end(), [](const auto& a, const auto& b) { return a->name > b->name; });
+      for (const auto& ujoint : children) {  // reverse order onto the stack: popped by name
+        auto child = parsed.getLink(ujoint->child_link_name);
+        if (!child) {
+          throw ValidationError(
+              "joint '" + ujoint->name + "' names child link '" + ujoint->child_link_name + "', which does not exist",
+              where(source_, elementPath("joint", ujoint->name) + "/child"));
+        }
+        stack.push_back({child, ujoint, index});
+      }
     }
   }
 

@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "core/error.h"
+#include "geometry/mesh.h"
+#include "geometry/volume_cache.h"
 #include "kinematics/chain.h"
 #include "kinematics/forward.h"
 #include "kinematics/link_volume.h"
@@ -203,6 +206,76 @@ TEST(Chain, RejectsABaseThatMoves) {
   Chain c(model, "base", "tool0");
   EXPECT_EQ(c.dof(), 6);
   EXPECT_THROW(c.checkSize(Eigen::VectorXd::Zero(5)), ValidationError);
+}
+
+}  // namespace
+}  // namespace kvp::kinematics
+
+namespace kvp::kinematics {
+namespace {
+
+TEST(LinkVolume, HullLoaderContainsEveryMeshVertex) {
+  UrdfOptions o;
+  LinkVolumeOptions vo;
+  vo.mesh_loader = hullMeshLoader();
+  o.volume_builder = makeVolumeBuilder(vo);
+  const auto model = RobotModel::fromUrdfFile(test::ur5Path(), o);
+  int meshes = 0;
+  for (const auto& link : model.links()) {
+    for (const auto& shape : link.collision) {
+      if (shape.kind != CollisionShape::Kind::kMesh) continue;
+      ++meshes;
+      ASSERT_EQ(link.volume.bodies.size(), 1u) << link.name;
+      const auto mesh = geometry::loadMesh(shape.mesh_file);
+      for (const auto& v : mesh.mesh.vertices) ASSERT_TRUE(link.volume.contains(shape.origin * v, 1e-9)) << link.name;
+    }
+  }
+  EXPECT_EQ(meshes, 7);
+}
+
+TEST(LinkVolume, DecomposingLoaderUsesTheVolumeCache) {
+  const std::string folder = std::string(KVP_BINARY_DIR) + "/kinematics_test_cache";
+  std::filesystem::remove_all(folder);
+  geometry::VolumeCache cache(folder);
+  UrdfOptions o;
+  o.package_paths = {test::dataPath("pkg")};
+  LinkVolumeOptions vo;
+  vo.mesh_loader = decomposingMeshLoader({}, &cache);
+  o.volume_builder = makeVolumeBuilder(vo);
+  const auto first = RobotModel::fromUrdfFile(test::dataPath("toy_arm.urdf"), o);
+  const auto second = RobotModel::fromUrdfFile(test::dataPath("toy_arm.urdf"), o);
+  EXPECT_EQ(cache.misses(), 1);
+  EXPECT_EQ(cache.hits(), 1);
+  const auto& volume = second.link(second.findLink("l3")).volume;
+  ASSERT_FALSE(volume.bodies.empty());
+  // The mesh is the unit corner tetrahedron, scaled by 0.5.
+  for (const Vec3& v : {Vec3(0, 0, 0), Vec3(0.5, 0, 0), Vec3(0, 0.5, 0), Vec3(0, 0, 0.5)}) {
+    EXPECT_TRUE(volume.contains(v, 1e-9)) << v.transpose();
+  }
+  EXPECT_FALSE(volume.contains(Vec3(0.6, 0, 0), 1e-9));
+  std::filesystem::remove_all(folder);
+}
+
+}  // namespace
+}  // namespace kvp::kinematics
+
+namespace kvp::kinematics {
+namespace {
+
+TEST(RobotModel, DeepChainLoadsWithoutRecursion) {
+  const int n = 5000;
+  std::string xml = "<robot name='snake'><link name='l0'/>";
+  for (int i = 1; i <= n; ++i) {
+    xml +=
+        "<link name='l" + std::to_string(i) + "'/><joint name='j" + std::to_string(i) +
+        "' type='revolute'><parent link='l" + std::to_string(i - 1) + "'/><child link='l" + std::to_string(i) +
+        "'/><origin xyz='0 0 0.01'/><axis xyz='0 1 0'/><limit lower='-1' upper='1' velocity='1' effort='1'/></joint>";
+  }
+  xml += "</robot>";
+  const auto model = RobotModel::fromUrdfString(xml, "snake", ".");
+  EXPECT_EQ(model.variableCount(), n);
+  const Chain chain(model, "l0", "l" + std::to_string(n));
+  EXPECT_NEAR(chain.fk(Eigen::VectorXd::Zero(n)).translation().z(), 0.01 * n, 1e-9);
 }
 
 }  // namespace
