@@ -17,7 +17,8 @@ constexpr int kMaxCornersPerBody = 2;
 
 }  // namespace
 
-SweptVolume sweptVolume(const ArmBody& arm, const JointPath& path, const SweptVolumeOptions& options) {
+SweptVolume sweptVolume(const ArmBody& arm, const JointPath& path, const SweptVolumeOptions& options,
+                        TimingRegistry* timing) {
   if (!(options.tolerance > 0) || !std::isfinite(options.tolerance)) {
     throw ValidationError("swept volume: tolerance must be > 0 m");
   }
@@ -153,6 +154,11 @@ SweptVolume sweptVolume(const ArmBody& arm, const JointPath& path, const SweptVo
   out.stats.sampling_ms = ms(t0, t1);
   out.stats.merging_ms = ms(t1, t2);
   out.stats.hulls_ms = ms(t2, t3);
+  if (timing) {
+    timing->add("motion/swept/sampling", t1 - t0);
+    timing->add("motion/swept/merging", t2 - t1);
+    timing->add("motion/swept/bodies", t3 - t2);
+  }
   return out;
 }
 

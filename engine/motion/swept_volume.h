@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "core/timing.h"
 #include "motion/arm_body.h"
 #include "motion/path.h"
 
@@ -49,7 +50,9 @@ struct SweptVolume {
 };
 
 // @throws kvp::ValidationError on an empty path, wrong sizes, or a
-//   non-positive tolerance.
-SweptVolume sweptVolume(const ArmBody& arm, const JointPath& path, const SweptVolumeOptions& options = {});
+//   non-positive tolerance. Stage times go to `timing` (may be null) under
+//   "motion/swept/{sampling,merging,bodies}".
+SweptVolume sweptVolume(const ArmBody& arm, const JointPath& path, const SweptVolumeOptions& options = {},
+                        TimingRegistry* timing = nullptr);
 
 }  // namespace kvp::motion

@@ -118,7 +118,10 @@ TEST_F(SweptVolumeTest, StillPathAndBadInput) {
   const ArmBody body(model, arm, Eigen::VectorXd::Zero(6));
   Eigen::VectorXd q(6);
   q << 0.2, -1.0, 1.0, -1.0, -1.0, 0;
-  const auto sv = sweptVolume(body, {q}, {});
+  TimingRegistry timing;
+  const auto sv = sweptVolume(body, {q}, {}, &timing);
+  EXPECT_EQ(timing.get("motion/swept/sampling").count, 1);
+  EXPECT_EQ(timing.get("motion/swept/bodies").count, 1);
   EXPECT_EQ(sv.stats.bodies, static_cast<int>(sv.groups.size()));
   SweptVolumeOptions ungrouped;
   ungrouped.group_radius = 0;
