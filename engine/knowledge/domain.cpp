@@ -13,7 +13,7 @@ const char* toString(Database db) {
   return "?";
 }
 
-Domain::Domain() { addType({"object", -1, {}}); }
+Domain::Domain() { addType({"any", -1, {}}); }
 
 namespace {
 template <class Decl>

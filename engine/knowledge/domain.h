@@ -160,7 +160,7 @@ class Domain {
   std::string name;
   Location where;
 
-  std::vector<TypeDecl> types;          // types[0] is "object", the root
+  std::vector<TypeDecl> types;          // types[0] is "any", the implicit root of every type
   std::vector<ConstantDecl> constants;
   std::vector<PredicateDecl> predicates;
   std::vector<FunctionDecl> functions;

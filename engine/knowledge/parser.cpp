@@ -181,7 +181,7 @@ class Parser {
       const Token& n = expectKind(Tok::kIdent, "a type name");
       int parent = 0;
       if (accept(Tok::kColon)) parent = typeRef();
-      if (d_.findType(n.text) == 0) continue;  // "object" is predeclared
+      if (d_.findType(n.text) == 0) continue;  // "any" is predeclared
       d_.addType({n.text, parent, n.where});
     } while (accept(Tok::kComma));
   }

@@ -69,6 +69,13 @@ class Grounder {
   explicit Grounder(GroundTask& t) : t_(t), d_(t.domain_) {}
 
   void run() {
+    t_.extern_counts_.assign(d_.externs.size(), {0, 0});
+    t_.extern_slots_.assign(d_.externs.size(), nullptr);
+    if (t_.timing_) {
+      for (std::size_t e = 0; e < d_.externs.size(); ++e) {
+        t_.extern_slots_[e] = &t_.timing_->slot("planning/externs/" + d_.externs[e].name);
+      }
+    }
     findFluents();
     readInit();
     groundActions();
@@ -300,11 +307,18 @@ class Grounder {
       }
       case Formula::Op::kExtern: {
         GroundTask::ExternCall call{f.extern_id, {}};
+        bool all_constant = true;
         for (const auto& a : f.extern_args) {
           bool u = false;
           GroundTerm g = groundTerm(a, binding, u);
           if (u) return leaf(Op::kFalse);
+          all_constant = all_constant && !g.is_fn;
           call.args.push_back(g);
+        }
+        if (all_constant && t_.options_.eager_externs && t_.domain_.externs[f.extern_id].cached) {
+          std::vector<int> args;
+          for (const auto& g : call.args) args.push_back(g.id);
+          return leaf(t_.callExternOn(f.extern_id, args) ? Op::kTrue : Op::kFalse);
         }
         int id = static_cast<int>(t_.calls_.size());
         t_.calls_.push_back(std::move(call));
@@ -677,52 +691,67 @@ class Grounder {
     }
     t_.finite_fn_.assign(t_.fns_.size(), false);
     for (int f = 0; f < t_.numFunctions(); ++f) t_.finite_fn_[f] = !t_.fn_values_[f].empty();
-    t_.extern_counts_.assign(d_.externs.size(), {0, 0});
-    t_.extern_slots_.assign(d_.externs.size(), nullptr);
-    if (t_.timing_) {
-      for (std::size_t e = 0; e < d_.externs.size(); ++e) {
-        t_.extern_slots_[e] = &t_.timing_->slot("planning/externs/" + d_.externs[e].name);
-      }
-    }
   }
 
   // --- relevance ------------------------------------------------------------------
-  void touched(const GroundCondition& c, std::vector<int>& atoms, std::vector<int>& fns) const {
+  // Facts for relevance: every atom, and every value a ground function may
+  // take (so that "the bottle is at the dishwasher" and "the bottle is at the
+  // hand-off" are told apart). Polarity is ignored, which keeps the analysis
+  // an over-approximation: an action it calls irrelevant can never matter.
+  int valueFact(int fn, int c) const {
+    const auto& vs = t_.fn_values_[fn];
+    auto it = std::find(vs.begin(), vs.end(), c);
+    return it == vs.end() ? -1 : value_base_[fn] + static_cast<int>(it - vs.begin());
+  }
+  void allValues(int fn, std::vector<int>& out) const {
+    for (std::size_t i = 0; i < t_.fn_values_[fn].size(); ++i) out.push_back(value_base_[fn] + static_cast<int>(i));
+  }
+  void termFacts(const GroundTerm& a, const GroundTerm& b, std::vector<int>& out) const {
+    if (a.is_fn && !b.is_fn) {
+      int f = valueFact(a.id, b.id);
+      if (f >= 0) out.push_back(f);
+    } else if (a.is_fn) {
+      allValues(a.id, out);
+    }
+    if (b.is_fn && !a.is_fn) {
+      int f = valueFact(b.id, a.id);
+      if (f >= 0) out.push_back(f);
+    } else if (b.is_fn) {
+      allValues(b.id, out);
+    }
+  }
+  void touched(const GroundCondition& c, std::vector<int>& facts) const {
     using Op = CondNode::Op;
     for (const CondNode& n : c.nodes) {
       switch (n.op) {
         case Op::kPos:
         case Op::kNeg:
-        case Op::kWhether: atoms.push_back(n.a); break;
+        case Op::kWhether: facts.push_back(n.a); break;
         case Op::kPosDyn:
         case Op::kNegDyn:
-        case Op::kWhetherDyn: dynAtoms(n.a, atoms, fns); break;
-        case Op::kValue: fns.push_back(n.a); break;
+        case Op::kWhetherDyn: dynAtoms(n.a, facts); break;
+        case Op::kValue: allValues(n.a, facts); break;
         case Op::kEq:
-        case Op::kNeq:
-          if (n.t1.is_fn) fns.push_back(n.t1.id);
-          if (n.t2.is_fn) fns.push_back(n.t2.id);
-          break;
+        case Op::kNeq: termFacts(n.t1, n.t2, facts); break;
         case Op::kExtern:
           for (const auto& g : t_.calls_[n.a].args) {
-            if (g.is_fn) fns.push_back(g.id);
+            if (g.is_fn) allValues(g.id, facts);
           }
           break;
         default: break;
       }
     }
   }
-  void dynAtoms(int dyn, std::vector<int>& atoms, std::vector<int>& fns) const {
+  void dynAtoms(int dyn, std::vector<int>& facts) const {
     const auto& da = t_.dyn_atoms_[dyn];
     for (const auto& g : da.args) {
-      if (g.is_fn) fns.push_back(g.id);
+      if (g.is_fn) allValues(g.id, facts);
     }
     for (int a = 0; a < t_.numAtoms(); ++a) {
-      if (t_.atoms_[a][0] == da.predicate) atoms.push_back(a);  // coarse: any instance
+      if (t_.atoms_[a][0] == da.predicate) facts.push_back(a);  // coarse: any instance
     }
   }
-  void effectTargets(const std::vector<GroundEffect>& effects, std::vector<int>& atoms, std::vector<int>& fns,
-                     std::vector<int>& cond_atoms, std::vector<int>& cond_fns) const {
+  void effectTargets(const std::vector<GroundEffect>& effects, std::vector<int>& adds, std::vector<int>& needs) const {
     using K = GroundEffect::Kind;
     for (const auto& e : effects) {
       switch (e.kind) {
@@ -731,108 +760,114 @@ class Grounder {
         case K::kDelPos:
         case K::kDelNeg:
           if (e.dyn) {
-            dynAtoms(e.a, atoms, cond_fns);
+            dynAtoms(e.a, adds);
           } else {
-            atoms.push_back(e.a);
+            adds.push_back(e.a);
           }
           break;
         case K::kAddWhether:
-        case K::kDelWhether: atoms.push_back(e.a); break;
+        case K::kDelWhether: adds.push_back(e.a); break;
         case K::kAssign:
         case K::kUnassign:
-          fns.push_back(e.a);
-          if (e.value.is_fn) cond_fns.push_back(e.value.id);
+          if (e.value.is_fn) {
+            allValues(e.a, adds);
+            allValues(e.value.id, needs);
+          } else if (e.value.id >= 0) {
+            int f = valueFact(e.a, e.value.id);
+            if (f >= 0) adds.push_back(f);
+          } else {
+            allValues(e.a, adds);
+          }
           break;
         case K::kAddValue:
-        case K::kDelValue: fns.push_back(e.a); break;
+        case K::kDelValue: allValues(e.a, adds); break;
         case K::kAddXor:
-          for (Lit l : t_.clauses_[e.a].lits) atoms.push_back(litAtom(l));
+          for (Lit l : t_.clauses_[e.a].lits) adds.push_back(litAtom(l));
           break;
         case K::kAddLcw:
         case K::kDelLcw:
           for (int a = 0; a < t_.numAtoms(); ++a) {
             for (int p : t_.atom_lcw_[a]) {
-              if (p == e.a) atoms.push_back(a);
+              if (p == e.a) adds.push_back(a);
             }
           }
           break;
         case K::kWhen:
-          touched(e.condition, cond_atoms, cond_fns);
-          effectTargets(e.body, atoms, fns, cond_atoms, cond_fns);
+          touched(e.condition, needs);
+          effectTargets(e.body, adds, needs);
           break;
       }
     }
   }
 
+  std::vector<int> value_base_;
+
   void computeRelevance() {
     const int inf = GroundTask::kIrrelevant;
-    t_.atom_relevance_.assign(t_.atoms_.size(), inf);
-    t_.fn_relevance_.assign(t_.fns_.size(), inf);
+    int facts = t_.numAtoms();
+    value_base_.resize(t_.fns_.size());
+    for (int f = 0; f < t_.numFunctions(); ++f) {
+      value_base_[f] = facts;
+      facts += static_cast<int>(t_.fn_values_[f].size());
+    }
+    std::vector<int> dist(facts, inf);
     t_.relevance_.assign(t_.actions_.size(), inf);
     struct Info {
-      std::vector<int> add_atoms, add_fns, pre_atoms, pre_fns;
+      std::vector<int> adds, needs;
     };
     std::vector<Info> info(t_.actions_.size());
     for (std::size_t i = 0; i < t_.actions_.size(); ++i) {
       const auto& a = t_.actions_[i];
-      touched(a.pre, info[i].pre_atoms, info[i].pre_fns);
-      effectTargets(a.effects, info[i].add_atoms, info[i].add_fns, info[i].pre_atoms, info[i].pre_fns);
+      touched(a.pre, info[i].needs);
+      effectTargets(a.effects, info[i].adds, info[i].needs);
     }
-    std::vector<int> ga, gf;
-    touched(t_.goal_, ga, gf);
-    // Layered: facts at distance d make their achievers distance d + 1 - 1
-    // (an achiever of a goal fact is at 0), whose preconditions are at d + 1.
-    std::vector<int> frontier_atoms = ga, frontier_fns = gf;
-    for (int a : ga) t_.atom_relevance_[a] = 0;
-    for (int f : gf) t_.fn_relevance_[f] = 0;
-    auto linkClauses = [&](int dist) {
+    std::vector<int> goal_facts;
+    touched(t_.goal_, goal_facts);
+    for (int f : goal_facts) dist[f] = 0;
+    // Atoms of one exclusive-or clause are linked by inference: equally relevant.
+    auto linkClauses = [&](int d) {
       for (int a = 0; a < t_.numAtoms(); ++a) {
-        if (t_.atom_relevance_[a] != dist) continue;
+        if (dist[a] != d) continue;
         for (int c : t_.atom_clauses_[a]) {
-          for (Lit l : t_.clauses_[c].lits) {
-            if (t_.atom_relevance_[litAtom(l)] > dist) {
-              t_.atom_relevance_[litAtom(l)] = dist;
-              frontier_atoms.push_back(litAtom(l));
-            }
-          }
+          for (Lit l : t_.clauses_[c].lits) dist[litAtom(l)] = std::min(dist[litAtom(l)], d);
         }
       }
     };
     linkClauses(0);
-    for (int dist = 0; !frontier_atoms.empty() || !frontier_fns.empty(); ++dist) {
-      std::vector<int> next_atoms, next_fns;
+    // An action at distance d touches a fact at distance d; its needs are at d + 1.
+    for (int d = 0; d <= static_cast<int>(t_.actions_.size()); ++d) {
+      bool any = false;
       for (std::size_t i = 0; i < t_.actions_.size(); ++i) {
         if (t_.relevance_[i] != inf) continue;
         bool hit = false;
-        for (int a : info[i].add_atoms) hit |= t_.atom_relevance_[a] <= dist;
-        for (int f : info[i].add_fns) hit |= t_.fn_relevance_[f] <= dist;
+        for (int f : info[i].adds) hit = hit || dist[f] <= d;
         if (!hit) continue;
-        t_.relevance_[i] = dist;
-        for (int a : info[i].pre_atoms) {
-          if (t_.atom_relevance_[a] > dist + 1) {
-            t_.atom_relevance_[a] = dist + 1;
-            next_atoms.push_back(a);
-          }
-        }
-        for (int f : info[i].pre_fns) {
-          if (t_.fn_relevance_[f] > dist + 1) {
-            t_.fn_relevance_[f] = dist + 1;
-            next_fns.push_back(f);
-          }
-        }
+        t_.relevance_[i] = d;
+        any = true;
+        for (int f : info[i].needs) dist[f] = std::min(dist[f], d + 1);
       }
-      frontier_atoms = std::move(next_atoms);
-      frontier_fns = std::move(next_fns);
-      linkClauses(dist + 1);
-      if (dist > static_cast<int>(t_.actions_.size()) + 2) break;
+      linkClauses(d + 1);
+      if (!any) {
+        bool later = false;
+        for (int x : dist) later = later || (x > d && x < inf);
+        if (!later) break;
+      }
+    }
+    t_.atom_relevance_.assign(dist.begin(), dist.begin() + t_.numAtoms());
+    t_.fn_relevance_.assign(t_.fns_.size(), inf);
+    for (int f = 0; f < t_.numFunctions(); ++f) {
+      for (std::size_t i = 0; i < t_.fn_values_[f].size(); ++i) {
+        t_.fn_relevance_[f] = std::min(t_.fn_relevance_[f], dist[value_base_[f] + static_cast<int>(i)]);
+      }
     }
   }
 };
 
 // ---------------------------------------------------------------------------
 
-GroundTask::GroundTask(const Domain& domain, const Problem& problem, ExternRegistry* externs, TimingRegistry* timing)
-    : domain_(domain), problem_(problem), externs_(externs), timing_(timing) {
+GroundTask::GroundTask(const Domain& domain, const Problem& problem, ExternRegistry* externs, TimingRegistry* timing,
+                       GroundingOptions options)
+    : domain_(domain), problem_(problem), externs_(externs), timing_(timing), options_(options) {
   for (const auto& e : domain_.externs) {
     if (!externs_ || !externs_->provides(e.name, e.arg_types.size())) {
       throw TypeError("unknown extern '" + e.name + "/" + std::to_string(e.arg_types.size()) +
@@ -929,30 +964,37 @@ int GroundTask::resolveDyn(int dyn, const KState& s) const {
 
 bool GroundTask::callExtern(int call_index, const KState& s) const {
   const ExternCall& call = calls_[call_index];
-  std::vector<int> k{call.extern_id};
+  thread_local std::vector<int> args;
+  args.clear();
   for (const auto& g : call.args) {
     int c;
     if (!resolve(g, s, c)) return false;  // an argument whose value is not known
-    k.push_back(c);
+    args.push_back(c);
   }
-  const ExternDecl& decl = domain_.externs[call.extern_id];
+  return callExternOn(call.extern_id, args);
+}
+
+bool GroundTask::callExternOn(int extern_id, const std::vector<int>& args) const {
+  std::vector<int> k{extern_id};
+  k.insert(k.end(), args.begin(), args.end());
+  const ExternDecl& decl = domain_.externs[extern_id];
   std::string ks = key(k);
   if (decl.cached) {
     auto it = extern_cache_.find(ks);
     if (it != extern_cache_.end()) {
       ++extern_hits_;
-      ++extern_counts_[call.extern_id].second;
+      ++extern_counts_[extern_id].second;
       return it->second;
     }
   }
   std::vector<std::string> names;
-  names.reserve(k.size() - 1);
-  for (std::size_t i = 1; i < k.size(); ++i) names.push_back(domain_.constants[k[i]].name);
+  names.reserve(args.size());
+  for (int c : args) names.push_back(domain_.constants[c].name);
   auto start = std::chrono::steady_clock::now();
   bool answer = externs_->evaluate(decl.name, names);
-  if (extern_slots_[call.extern_id]) extern_slots_[call.extern_id]->add(std::chrono::steady_clock::now() - start);
+  if (extern_slots_[extern_id]) extern_slots_[extern_id]->add(std::chrono::steady_clock::now() - start);
   ++extern_calls_;
-  ++extern_counts_[call.extern_id].first;
+  ++extern_counts_[extern_id].first;
   if (decl.cached) extern_cache_.emplace(std::move(ks), answer);
   return answer;
 }
@@ -1232,6 +1274,21 @@ std::string GroundTask::describe(const KState& s) const {
     line("LCW", t + ")");
   }
   return out;
+}
+
+}  // namespace kvp::knowledge
+
+namespace kvp::knowledge {
+
+TableExterns tableExterns(const Domain& domain, const Problem& problem) {
+  TableExterns t;
+  for (const auto& e : domain.externs) t.declare(e.name, e.arg_types.size());
+  for (const auto& f : problem.extern_table) {
+    std::vector<std::string> args;
+    for (int c : f.args) args.push_back(domain.constants[c].name);
+    t.addTrue(domain.externs[f.extern_id].name, std::move(args));
+  }
+  return t;
 }
 
 }  // namespace kvp::knowledge

@@ -117,6 +117,13 @@ struct BranchPoint {
   int id = 0;             // atom or ground function
 };
 
+struct GroundingOptions {
+  // Answer extern calls whose arguments are all constants while grounding,
+  // so that actions they rule out are never generated. Each ground call is
+  // still made at most once; off, calls are made lazily during search.
+  bool eager_externs = true;
+};
+
 class GroundTask {
  public:
   // Grounds `domain`/`problem`. `externs` answers extern calls (may be null
@@ -125,7 +132,7 @@ class GroundTask {
   // extern the registry does not provide, UnsupportedError for constructs
   // outside what grounding handles.
   GroundTask(const Domain& domain, const Problem& problem, ExternRegistry* externs = nullptr,
-             TimingRegistry* timing = nullptr);
+             TimingRegistry* timing = nullptr, GroundingOptions options = {});
   ~GroundTask();
   GroundTask(const GroundTask&) = delete;
   GroundTask& operator=(const GroundTask&) = delete;
@@ -158,6 +165,20 @@ class GroundTask {
 
   // --- queries and updates on states -------------------------------------
   bool holds(const GroundCondition& c, const KState& s) const;
+  // One node of a condition (heuristics evaluate extern leaves this way).
+  bool holdsNode(const GroundCondition& c, int node, const KState& s) const { return eval(c, node, s); }
+  // True if the extern call's arguments are all constants (its answer is static).
+  bool externIsStatic(int call) const {
+    for (const auto& g : calls_[call].args) {
+      if (g.is_fn) return false;
+    }
+    return true;
+  }
+  // LCW patterns covering an atom.
+  const std::vector<int>& lcwCovering(int atom) const { return atom_lcw_[atom]; }
+  int numLcwPatterns() const { return static_cast<int>(lcw_patterns_.size()); }
+  bool lcwActive(const KState& s, int pattern) const { return bit(s, kLcwBits, pattern); }
+  bool valueKnownWhether(const KState& s, int fn) const { return bit(s, kValueBits, fn); }
   bool isGoal(const KState& s) const { return holds(goal_, s); }
   bool knownTrue(const KState& s, int atom) const { return bit(s, kPos, atom); }
   bool knownFalse(const KState& s, int atom) const;
@@ -227,6 +248,9 @@ class GroundTask {
   const Problem& problem_;
   ExternRegistry* externs_;
   TimingRegistry* timing_;
+  GroundingOptions options_;
+  // Answers a call on constants through the cache (counts calls and hits).
+  bool callExternOn(int extern_id, const std::vector<int>& args) const;
 
   // Atoms and ground functions: key = symbol index followed by constant args.
   std::vector<std::vector<int>> atoms_, fns_;
@@ -263,5 +287,13 @@ class GroundTask {
 
   std::vector<int> relevance_, atom_relevance_, fn_relevance_;
 };
+
+}  // namespace kvp::knowledge
+
+namespace kvp::knowledge {
+
+// The externs of a problem's `extern-table:` section: every extern the domain
+// declares is provided; the listed calls answer true, all others false.
+TableExterns tableExterns(const Domain& domain, const Problem& problem);
 
 }  // namespace kvp::knowledge

@@ -1,0 +1,425 @@
+#include "knowledge/heuristics/relaxed_plan.h"
+
+#include <algorithm>
+#include <functional>
+
+namespace kvp::knowledge {
+
+namespace {
+constexpr int kInf = RelaxedPlanHeuristic::kDeadEnd;
+int addCost(int a, int b) { return (a == kInf || b == kInf) ? kInf : a + b; }
+constexpr int kInitial = -1;
+// achiever_ < kDerivedBase encodes "derived for free from fact (kDerivedBase - a)".
+constexpr int kDerivedBase = -3;
+}  // namespace
+
+int RelaxedPlanHeuristic::factEq(int f, int c) const {
+  int off = eq_index_[f][c];
+  return off < 0 ? -1 : eq_base_[f] + off;
+}
+
+RelaxedPlanHeuristic::RelaxedPlanHeuristic(const GroundTask& task) : task_(task) {
+  atoms_ = task.numAtoms();
+  fns_ = task.numFunctions();
+  int next = 3 * atoms_ + fns_;
+  int constants = static_cast<int>(task.domain().constants.size());
+  eq_base_.resize(fns_);
+  eq_index_.assign(fns_, std::vector<int>(constants, -1));
+  for (int f = 0; f < fns_; ++f) {
+    eq_base_[f] = next;
+    const auto& values = task.valuesOf(f);
+    for (std::size_t i = 0; i < values.size(); ++i) eq_index_[f][values[i]] = static_cast<int>(i);
+    next += static_cast<int>(values.size());
+  }
+  lcw_base_ = next;
+  facts_ = next + task.numLcwPatterns();
+  atom_forgettable_.assign(atoms_, 0);
+  fn_forgettable_.assign(fns_, 0);
+  std::function<void(const std::vector<GroundEffect>&)> forget = [&](const std::vector<GroundEffect>& effects) {
+    using K = GroundEffect::Kind;
+    for (const auto& e : effects) {
+      if (e.kind == K::kDelPos || e.kind == K::kDelNeg) {
+        if (e.dyn) {
+          std::fill(atom_forgettable_.begin(), atom_forgettable_.end(), 1);
+        } else {
+          atom_forgettable_[e.a] = 1;
+        }
+      }
+      if (e.kind == K::kUnassign || (e.kind == K::kAssign && e.value.is_fn)) fn_forgettable_[e.a] = 1;
+      if (e.kind == K::kWhen) forget(e.body);
+    }
+  };
+  for (int i = 0; i < static_cast<int>(task.actions().size()); ++i) {
+    const GroundAction& a = task.actions()[i];
+    addEffects(a.effects, i, &a.pre, nullptr);
+    forget(a.effects);
+  }
+  // Exclusive-or knowledge as free operators (rules R1, R2).
+  for (const auto& clause : task.clauses()) {
+    auto truth = [&](Lit l, bool value) {
+      bool positive = litNegative(l) ? !value : value;
+      return positive ? factPos(litAtom(l)) : factNeg(litAtom(l));
+    };
+    for (Lit l : clause.lits) {
+      Op r2;  // all others false -> l true
+      for (Lit o : clause.lits) {
+        if (o != l) r2.pre_facts.push_back(truth(o, false));
+      }
+      r2.adds.push_back(truth(l, true));
+      ops_.push_back(std::move(r2));
+      Op r1;  // l true -> others false
+      r1.pre_facts.push_back(truth(l, true));
+      for (Lit o : clause.lits) {
+        if (o != l) r1.adds.push_back(truth(o, false));
+      }
+      ops_.push_back(std::move(r1));
+    }
+  }
+  cost_.assign(facts_, kInf);
+  achiever_.assign(facts_, kInitial);
+  marked_.assign(facts_, 0);
+  fact_ops_.assign(facts_, {});
+  for (std::size_t i = 0; i < ops_.size(); ++i) {
+    std::vector<int> deps = ops_[i].pre_facts;
+    if (ops_[i].pre) condFacts(*ops_[i].pre, deps);
+    if (ops_[i].cond) condFacts(*ops_[i].cond, deps);
+    for (const auto& [from, to] : ops_[i].copies) deps.push_back(from);
+    std::sort(deps.begin(), deps.end());
+    deps.erase(std::unique(deps.begin(), deps.end()), deps.end());
+    for (int f : deps) fact_ops_[f].push_back(static_cast<int>(i));
+  }
+}
+
+void RelaxedPlanHeuristic::condFacts(const GroundCondition& c, std::vector<int>& out) const {
+  using Op = CondNode::Op;
+  for (const CondNode& n : c.nodes) {
+    switch (n.op) {
+      case Op::kPos: out.push_back(factPos(n.a)); break;
+      case Op::kNeg: out.push_back(factNeg(n.a)); break;
+      case Op::kWhether:
+        out.push_back(factWhether(n.a));
+        out.push_back(factPos(n.a));
+        out.push_back(factNeg(n.a));
+        break;
+      case Op::kValue:
+        out.push_back(factValue(n.a));
+        for (int v : task_.valuesOf(n.a)) out.push_back(factEq(n.a, v));
+        break;
+      case Op::kEq:
+      case Op::kNeq:
+        for (const GroundTerm* t : {&n.t1, &n.t2}) {
+          if (!t->is_fn) continue;
+          for (int v : task_.valuesOf(t->id)) out.push_back(factEq(t->id, v));
+        }
+        break;
+      default: break;
+    }
+  }
+}
+
+void RelaxedPlanHeuristic::addEffects(const std::vector<GroundEffect>& effects, int action, const GroundCondition* pre,
+                                      const GroundCondition* cond) {
+  using K = GroundEffect::Kind;
+  Op op;
+  op.pre = pre;
+  op.cond = cond;
+  op.action = action;
+  for (const auto& e : effects) {
+    switch (e.kind) {
+      case K::kAddPos:
+      case K::kAddNeg: {
+        auto push = [&](int atom) { op.adds.push_back(e.kind == K::kAddPos ? factPos(atom) : factNeg(atom)); };
+        if (!e.dyn) {
+          push(e.a);
+        } else {
+          // Any instance the dynamic atom may resolve to (optimistic).
+          for (int atom = 0; atom < atoms_; ++atom) push(atom);
+        }
+        break;
+      }
+      case K::kAddWhether: op.adds.push_back(factWhether(e.a)); break;
+      case K::kAssign:
+        if (!e.value.is_fn) {
+          int fact = factEq(e.a, e.value.id);
+          if (fact >= 0) op.adds.push_back(fact);
+        } else {
+          for (int c : task_.valuesOf(e.a)) {
+            int from = factEq(e.value.id, c), to = factEq(e.a, c);
+            if (from >= 0 && to >= 0) op.copies.emplace_back(from, to);
+          }
+        }
+        break;
+      case K::kAddValue: op.adds.push_back(factValue(e.a)); break;
+      case K::kAddLcw: op.adds.push_back(factLcw(e.a)); break;
+      case K::kWhen: addEffects(e.body, action, pre, &e.condition); break;
+      default: break;  // deletes are ignored; Kx additions only restrict
+    }
+  }
+  if (!op.adds.empty() || !op.copies.empty()) ops_.push_back(std::move(op));
+}
+
+int RelaxedPlanHeuristic::leafFacts(const CondNode& n, const KState& s, std::vector<int>& facts) const {
+  using Op = CondNode::Op;
+  (void)s;
+  facts.clear();
+  auto eqCost = [&](const GroundTerm& a, const GroundTerm& b, bool equal) {
+    if (a.is_fn && !b.is_fn) {
+      if (equal) {
+        int f = factEq(a.id, b.id);
+        if (f < 0) return kInf;
+        facts.push_back(f);
+        return cost_[f];
+      }
+      int best = kInf, best_fact = -1;
+      for (int c : task_.valuesOf(a.id)) {
+        if (c == b.id) continue;
+        int f = factEq(a.id, c);
+        if (cost_[f] < best) best = cost_[f], best_fact = f;
+      }
+      if (best_fact >= 0) facts.push_back(best_fact);
+      return best;
+    }
+    // Both functions: the cheapest common value (or, for !=, the cheapest values).
+    int best = kInf, bf1 = -1, bf2 = -1;
+    for (int c : task_.valuesOf(a.id)) {
+      int f1 = factEq(a.id, c);
+      for (int d : task_.valuesOf(b.id)) {
+        if ((c == d) != equal) continue;
+        int f2 = factEq(b.id, d);
+        int cost = addCost(cost_[f1], cost_[f2]);
+        if (cost < best) best = cost, bf1 = f1, bf2 = f2;
+      }
+    }
+    if (bf1 >= 0) {
+      facts.push_back(bf1);
+      facts.push_back(bf2);
+    }
+    return best;
+  };
+  switch (n.op) {
+    case Op::kPos: facts.push_back(factPos(n.a)); return cost_[factPos(n.a)];
+    case Op::kNeg: facts.push_back(factNeg(n.a)); return cost_[factNeg(n.a)];
+    case Op::kWhether: {
+      int best = factWhether(n.a);
+      for (int f : {factPos(n.a), factNeg(n.a)}) {
+        if (cost_[f] < cost_[best]) best = f;
+      }
+      facts.push_back(best);
+      return cost_[best];
+    }
+    case Op::kValue: {
+      int best = factValue(n.a);
+      for (int v : task_.valuesOf(n.a)) {
+        int f = factEq(n.a, v);
+        if (cost_[f] < cost_[best]) best = f;
+      }
+      facts.push_back(best);
+      return cost_[best];
+    }
+    case Op::kEq:
+    case Op::kNeq: {
+      GroundTerm a = n.t1, b = n.t2;
+      if (!a.is_fn) std::swap(a, b);
+      return eqCost(a, b, n.op == Op::kEq);
+    }
+    default: return 0;
+  }
+}
+
+int RelaxedPlanHeuristic::condCost(const GroundCondition& c, int node, const KState& s) const {
+  using Op = CondNode::Op;
+  const CondNode& n = c.nodes[node];
+  switch (n.op) {
+    case Op::kTrue: return 0;
+    case Op::kFalse: return kInf;
+    case Op::kNot: return 0;  // negated queries: optimistic
+    case Op::kPosDyn:
+    case Op::kNegDyn:
+    case Op::kWhetherDyn: return 0;
+    case Op::kExtern:
+      // Static calls have one answer forever; calls on function values are optimistic.
+      if (!task_.externIsStatic(n.a)) return 0;
+      return task_.holdsNode(c, node, s) ? 0 : kInf;
+    case Op::kAnd: {
+      int sum = 0;
+      for (int i = 0; i < n.count && sum != kInf; ++i) sum = addCost(sum, condCost(c, n.first + i, s));
+      return sum;
+    }
+    case Op::kOr: {
+      int best = kInf;
+      for (int i = 0; i < n.count; ++i) best = std::min(best, condCost(c, n.first + i, s));
+      return best;
+    }
+    default: {
+      thread_local std::vector<int> facts;
+      return leafFacts(n, s, facts);
+    }
+  }
+}
+
+void RelaxedPlanHeuristic::markNeeded(const GroundCondition& c, int node, const KState& s, std::vector<int>& stack) const {
+  using Op = CondNode::Op;
+  const CondNode& n = c.nodes[node];
+  switch (n.op) {
+    case Op::kAnd:
+      for (int i = 0; i < n.count; ++i) markNeeded(c, n.first + i, s, stack);
+      return;
+    case Op::kOr: {
+      int best = kInf, pick = -1;
+      for (int i = 0; i < n.count; ++i) {
+        int cost = condCost(c, n.first + i, s);
+        if (cost < best) best = cost, pick = n.first + i;
+      }
+      if (pick >= 0) markNeeded(c, pick, s, stack);
+      return;
+    }
+    case Op::kTrue:
+    case Op::kFalse:
+    case Op::kNot:
+    case Op::kPosDyn:
+    case Op::kNegDyn:
+    case Op::kWhetherDyn:
+    case Op::kExtern: return;
+    default: {
+      std::vector<int> facts;
+      leafFacts(n, s, facts);
+      for (int f : facts) stack.push_back(f);
+    }
+  }
+}
+
+int RelaxedPlanHeuristic::evaluate(const KState& s) {
+  std::fill(cost_.begin(), cost_.end(), kInf);
+  std::fill(achiever_.begin(), achiever_.end(), kInitial);
+  std::vector<int> work;
+  // Free derivations: Kw(p) gives both K(p) and K(!p) (branching);
+  // Kv(f) gives every K(f = c) and back; LCW gives K(!p) for covered atoms.
+  changed_.clear();
+  auto set = [&](int fact, int cost, int achiever) {
+    if (cost >= cost_[fact]) return false;
+    cost_[fact] = cost;
+    achiever_[fact] = achiever;
+    work.push_back(fact);
+    changed_.push_back(fact);
+    return true;
+  };
+  auto propagate = [&] {
+    while (!work.empty()) {
+      int f = work.back();
+      work.pop_back();
+      int c = cost_[f];
+      // K(p) and K(!p) imply Kw(p) too, but that is read off at query time
+      // (a Kw fact derived from K(p) must not yield K(!p)).
+      if (f < 2 * atoms_) {
+        continue;
+      } else if (f < 3 * atoms_) {
+        int a = f - 2 * atoms_;
+        if (!branchable_atom_[a]) continue;
+        set(factPos(a), c, kDerivedBase - f);
+        set(factNeg(a), c, kDerivedBase - f);
+      } else if (f < 3 * atoms_ + fns_) {
+        int fn = f - 3 * atoms_;
+        if (!branchable_fn_[fn]) continue;
+        for (int v : task_.valuesOf(fn)) set(factEq(fn, v), c, kDerivedBase - f);
+      } else if (f < lcw_base_) {
+        continue;  // K(f = c) implies Kv(f), read off at query time (as for Kw)
+      } else {
+        int p = f - lcw_base_;
+        for (int a = 0; a < atoms_; ++a) {
+          const auto& cov = task_.lcwCovering(a);
+          if (std::find(cov.begin(), cov.end(), p) != cov.end()) set(factNeg(a), c, kDerivedBase - f);
+        }
+      }
+    }
+  };
+  branchable_atom_.resize(atoms_);
+  branchable_fn_.resize(fns_);
+  for (int a = 0; a < atoms_; ++a) {
+    branchable_atom_[a] = atom_forgettable_[a] || !(task_.knownTrue(s, a) || task_.knownFalse(s, a));
+  }
+  for (int f = 0; f < fns_; ++f) branchable_fn_[f] = fn_forgettable_[f] || task_.value(s, f) < 0;
+  for (int a = 0; a < atoms_; ++a) {
+    if (task_.knownTrue(s, a)) set(factPos(a), 0, kInitial);
+    if (task_.knownFalse(s, a)) set(factNeg(a), 0, kInitial);
+    if (!task_.knownTrue(s, a) && !task_.knownFalse(s, a) && task_.knownWhether(s, a)) set(factWhether(a), 0, kInitial);
+  }
+  for (int f = 0; f < fns_; ++f) {
+    int v = task_.value(s, f);
+    if (v >= 0 && factEq(f, v) >= 0) set(factEq(f, v), 0, kInitial);
+    if (v < 0 && task_.valueKnownWhether(s, f)) set(factValue(f), 0, kInitial);
+  }
+  for (int p = 0; p < task_.numLcwPatterns(); ++p) {
+    if (task_.lcwActive(s, p)) set(factLcw(p), 0, kInitial);
+  }
+  propagate();
+  // Operators are (re)evaluated when a fact they depend on gets cheaper.
+  std::vector<int> queue;
+  std::vector<char> queued(ops_.size(), 1);
+  queue.reserve(ops_.size());
+  for (int i = static_cast<int>(ops_.size()) - 1; i >= 0; --i) queue.push_back(i);
+  auto improved = [&](int fact) {
+    for (int o : fact_ops_[fact]) {
+      if (!queued[o]) {
+        queued[o] = 1;
+        queue.push_back(o);
+      }
+    }
+  };
+  while (!queue.empty()) {
+    int i = queue.back();
+    queue.pop_back();
+    queued[i] = 0;
+    const Op& op = ops_[i];
+    int c = 0;
+    for (int f : op.pre_facts) c = addCost(c, cost_[f]);
+    if (c != kInf && op.pre) c = addCost(c, condCost(*op.pre, op.pre->root, s));
+    if (c != kInf && op.cond) c = addCost(c, condCost(*op.cond, op.cond->root, s));
+    if (c == kInf) continue;
+    int after = op.action >= 0 ? c + 1 : c;
+    changed_.clear();
+    for (int f : op.adds) set(f, after, static_cast<int>(i));
+    for (const auto& [from, to] : op.copies) {
+      if (cost_[from] != kInf) set(to, addCost(after, cost_[from]), static_cast<int>(i));
+    }
+    propagate();
+    for (int f : changed_) improved(f);
+  }
+  const GroundCondition& goal = task_.goal();
+  if (condCost(goal, goal.root, s) == kInf) {
+    used_.assign(task_.actions().size(), 0);
+    return kDeadEnd;
+  }
+  // Extract a relaxed plan: best supporters back from the goal.
+  std::fill(marked_.begin(), marked_.end(), 0);
+  used_.assign(task_.actions().size(), 0);
+  std::vector<char>& used = used_;
+  std::vector<int> stack;
+  markNeeded(goal, goal.root, s, stack);
+  int count = 0;
+  while (!stack.empty()) {
+    int f = stack.back();
+    stack.pop_back();
+    if (marked_[f]) continue;
+    marked_[f] = 1;
+    int ach = achiever_[f];
+    if (ach == kInitial) continue;
+    if (ach <= kDerivedBase) {
+      stack.push_back(kDerivedBase - ach);
+      continue;
+    }
+    const Op& op = ops_[ach];
+    if (op.action >= 0 && !used[op.action]) {
+      used[op.action] = 1;
+      ++count;
+    }
+    for (int pf : op.pre_facts) stack.push_back(pf);
+    if (op.pre) markNeeded(*op.pre, op.pre->root, s, stack);
+    if (op.cond) markNeeded(*op.cond, op.cond->root, s, stack);
+    for (const auto& [from, to] : op.copies) {
+      if (to == f) stack.push_back(from);
+    }
+  }
+  return count;
+}
+
+}  // namespace kvp::knowledge

@@ -1,0 +1,250 @@
+#include "knowledge/plan.h"
+
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <map>
+
+#include "core/error.h"
+
+namespace kvp::knowledge {
+
+int Plan::addDone() {
+  nodes.push_back(PlanNode{});
+  return static_cast<int>(nodes.size()) - 1;
+}
+
+int Plan::addAction(std::string action, std::vector<std::string> args, int next) {
+  PlanNode n;
+  n.kind = PlanNode::Kind::kAction;
+  n.action = std::move(action);
+  n.args = std::move(args);
+  n.next = next;
+  nodes.push_back(std::move(n));
+  return static_cast<int>(nodes.size()) - 1;
+}
+
+int Plan::addBranch(std::string branch, bool on_value, std::vector<std::pair<std::string, int>> on) {
+  PlanNode n;
+  n.kind = PlanNode::Kind::kBranch;
+  n.branch = std::move(branch);
+  n.on_value = on_value;
+  n.on = std::move(on);
+  nodes.push_back(std::move(n));
+  return static_cast<int>(nodes.size()) - 1;
+}
+
+PlanShape Plan::shape() const {
+  PlanShape total;
+  if (root < 0) return total;
+  // Per node: shape of the subtree below it (memoized; plans are acyclic).
+  std::vector<PlanShape> memo(nodes.size());
+  std::vector<char> done(nodes.size(), 0);
+  std::function<PlanShape(int)> visit = [&](int i) -> PlanShape {
+    if (done[i]) return memo[i];
+    const PlanNode& n = nodes[i];
+    PlanShape s;
+    switch (n.kind) {
+      case PlanNode::Kind::kDone: s.leaves = 1; break;
+      case PlanNode::Kind::kAction: {
+        PlanShape c = visit(n.next);
+        s = c;
+        s.actions += 1;
+        s.depth = c.depth + 1;
+        break;
+      }
+      case PlanNode::Kind::kBranch:
+        s.branches = 1;
+        for (const auto& [label, child] : n.on) {
+          PlanShape c = visit(child);
+          s.actions += c.actions;
+          s.branches += c.branches;
+          s.leaves += c.leaves;
+          s.depth = std::max(s.depth, c.depth);
+        }
+        break;
+    }
+    done[i] = 1;
+    return memo[i] = s;
+  };
+  return visit(root);
+}
+
+std::string Plan::toJson(int indent) const {
+  nlohmann::json j;
+  j["root"] = root;
+  nlohmann::json arr = nlohmann::json::array();
+  for (const PlanNode& n : nodes) {
+    nlohmann::json o;
+    switch (n.kind) {
+      case PlanNode::Kind::kDone: o["done"] = true; break;
+      case PlanNode::Kind::kAction:
+        o["action"] = n.action;
+        o["args"] = n.args;
+        o["next"] = n.next;
+        break;
+      case PlanNode::Kind::kBranch: {
+        o["branch"] = n.branch;
+        o["kind"] = n.on_value ? "Kv" : "Kw";
+        nlohmann::json on = nlohmann::json::object();
+        for (const auto& [label, child] : n.on) on[label] = child;
+        o["on"] = on;
+        break;
+      }
+    }
+    arr.push_back(std::move(o));
+  }
+  j["nodes"] = std::move(arr);
+  return j.dump(indent);
+}
+
+std::string Plan::toText() const {
+  std::string out;
+  if (root < 0) return "(no plan)\n";
+  std::function<void(int, int)> walk = [&](int i, int depth) {
+    std::string pad(static_cast<std::size_t>(2 * depth), ' ');
+    while (true) {
+      const PlanNode& n = nodes[i];
+      if (n.kind == PlanNode::Kind::kDone) {
+        out += pad + "done\n";
+        return;
+      }
+      if (n.kind == PlanNode::Kind::kAction) {
+        std::string args;
+        for (std::size_t k = 0; k < n.args.size(); ++k) args += (k ? ", " : "") + n.args[k];
+        out += pad + n.action + "(" + args + ")\n";
+        i = n.next;
+        continue;
+      }
+      out += pad + "branch " + n.branch + (n.on_value ? " (value)" : "") + "\n";
+      for (const auto& [label, child] : n.on) {
+        out += pad + "  " + label + ":\n";
+        walk(child, depth + 2);
+      }
+      return;
+    }
+  };
+  walk(root, 0);
+  return out;
+}
+
+std::string Plan::toDot() const {
+  auto esc = [](const std::string& s) {
+    std::string o;
+    for (char c : s) {
+      if (c == '"' || c == '\\') o += '\\';
+      o += c;
+    }
+    return o;
+  };
+  std::string out = "digraph plan {\n  node [fontname=\"Helvetica\"];\n";
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    const PlanNode& n = nodes[i];
+    std::string id = "n" + std::to_string(i);
+    switch (n.kind) {
+      case PlanNode::Kind::kDone: out += "  " + id + " [shape=doublecircle,label=\"done\"];\n"; break;
+      case PlanNode::Kind::kAction: {
+        std::string args;
+        for (std::size_t k = 0; k < n.args.size(); ++k) args += (k ? ", " : "") + n.args[k];
+        out += "  " + id + " [shape=box,label=\"" + esc(n.action + "(" + args + ")") + "\"];\n";
+        out += "  " + id + " -> n" + std::to_string(n.next) + ";\n";
+        break;
+      }
+      case PlanNode::Kind::kBranch:
+        out += "  " + id + " [shape=diamond,label=\"" + esc(n.branch) + "\"];\n";
+        for (const auto& [label, child] : n.on) {
+          out += "  " + id + " -> n" + std::to_string(child) + " [label=\"" + esc(label) + "\"];\n";
+        }
+        break;
+    }
+  }
+  if (root >= 0) out += "  start [shape=point];\n  start -> n" + std::to_string(root) + ";\n";
+  return out + "}\n";
+}
+
+Plan Plan::fromJson(std::string_view text, const std::string& file) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw ParseError(std::string("not valid JSON: ") + e.what(), Location{file, 0, 0, {}});
+  }
+  auto fail = [&](const std::string& path, const std::string& what) -> void {
+    throw ValidationError(what, Location{file, 0, 0, path});
+  };
+  std::string prefix;
+  if (j.is_object() && j.contains("plan") && !j.contains("nodes")) {
+    j = j["plan"];
+    prefix = "plan.";
+  }
+  if (!j.is_object()) fail(prefix.empty() ? "$" : prefix.substr(0, prefix.size() - 1), "expected a plan object");
+  if (!j.contains("root") || !j["root"].is_number_integer()) fail(prefix + "root", "expected an integer node index");
+  if (!j.contains("nodes") || !j["nodes"].is_array()) fail(prefix + "nodes", "expected an array of nodes");
+  Plan p;
+  const auto& arr = j["nodes"];
+  const int count = static_cast<int>(arr.size());
+  auto index = [&](const nlohmann::json& v, const std::string& path) -> int {
+    if (!v.is_number_integer()) fail(path, "expected an integer node index");
+    long long x = v.get<long long>();
+    if (x < 0 || x >= count) {
+      fail(path, "refers to node " + std::to_string(x) + ", but there are " + std::to_string(count) + " nodes");
+    }
+    return static_cast<int>(x);
+  };
+  p.root = index(j["root"], prefix + "root");
+  for (int i = 0; i < count; ++i) {
+    const auto& o = arr[i];
+    std::string path = prefix + "nodes[" + std::to_string(i) + "]";
+    if (!o.is_object()) fail(path, "expected an object");
+    PlanNode n;
+    if (o.contains("done")) {
+      if (!o["done"].is_boolean() || !o["done"].get<bool>()) fail(path + ".done", "expected true");
+    } else if (o.contains("action")) {
+      n.kind = PlanNode::Kind::kAction;
+      if (!o["action"].is_string()) fail(path + ".action", "expected a string");
+      n.action = o["action"].get<std::string>();
+      if (o.contains("args")) {
+        if (!o["args"].is_array()) fail(path + ".args", "expected an array of strings");
+        for (std::size_t k = 0; k < o["args"].size(); ++k) {
+          if (!o["args"][k].is_string()) fail(path + ".args[" + std::to_string(k) + "]", "expected a string");
+          n.args.push_back(o["args"][k].get<std::string>());
+        }
+      }
+      if (!o.contains("next")) fail(path + ".next", "missing: an action node needs 'next'");
+      n.next = index(o["next"], path + ".next");
+    } else if (o.contains("branch")) {
+      n.kind = PlanNode::Kind::kBranch;
+      if (!o["branch"].is_string()) fail(path + ".branch", "expected a string");
+      n.branch = o["branch"].get<std::string>();
+      if (o.contains("kind")) {
+        if (!o["kind"].is_string() || (o["kind"] != "Kw" && o["kind"] != "Kv")) fail(path + ".kind", "expected \"Kw\" or \"Kv\"");
+        n.on_value = o["kind"] == "Kv";
+      }
+      if (!o.contains("on") || !o["on"].is_object() || o["on"].empty()) {
+        fail(path + ".on", "expected an object mapping outcomes to node indices");
+      }
+      for (auto it = o["on"].begin(); it != o["on"].end(); ++it) {
+        n.on.emplace_back(it.key(), index(it.value(), path + ".on." + it.key()));
+      }
+      if (!o.contains("kind")) n.on_value = !(o["on"].contains("true") || o["on"].contains("false"));
+    } else {
+      fail(path, "expected an action, branch or done node");
+    }
+    p.nodes.push_back(std::move(n));
+  }
+  // Plans must be acyclic (every path ends in a leaf).
+  std::vector<int> state(p.nodes.size(), 0);
+  std::function<void(int, const std::string&)> dfs = [&](int i, const std::string& path) {
+    if (state[i] == 2) return;
+    if (state[i] == 1) fail(path, "the plan has a cycle through node " + std::to_string(i));
+    state[i] = 1;
+    const PlanNode& n = p.nodes[i];
+    if (n.kind == PlanNode::Kind::kAction) dfs(n.next, prefix + "nodes[" + std::to_string(i) + "].next");
+    for (const auto& [label, child] : n.on) dfs(child, prefix + "nodes[" + std::to_string(i) + "].on." + label);
+    state[i] = 2;
+  };
+  dfs(p.root, prefix + "root");
+  return p;
+}
+
+}  // namespace kvp::knowledge

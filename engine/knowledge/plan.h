@@ -1,0 +1,60 @@
+#pragma once
+// Plans: trees of actions and branches (api/schemas/plan.schema.json).
+// Nodes are stored in a table and refer to each other by index, so a subplan
+// shared by several branches is stored once; read as a tree, it repeats.
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace kvp::knowledge {
+
+struct PlanNode {
+  enum class Kind { kAction, kBranch, kDone };
+  Kind kind = Kind::kDone;
+  // kAction
+  std::string action;
+  std::vector<std::string> args;
+  int next = -1;
+  // kBranch: on a Kw formula (outcomes "true"/"false") or a Kv term (one per value)
+  std::string branch;
+  bool on_value = false;
+  std::vector<std::pair<std::string, int>> on;
+};
+
+struct PlanShape {
+  std::int64_t actions = 0;   // action nodes on all root-to-leaf paths, counted once per path position
+  std::int64_t branches = 0;
+  std::int64_t leaves = 0;
+  int depth = 0;              // most actions on one root-to-leaf path
+};
+
+class Plan {
+ public:
+  std::vector<PlanNode> nodes;
+  int root = -1;
+
+  bool empty() const { return root < 0; }
+  int addDone();
+  int addAction(std::string action, std::vector<std::string> args, int next);
+  int addBranch(std::string branch, bool on_value, std::vector<std::pair<std::string, int>> on);
+
+  // Counts over the plan read as a tree (shared subplans counted per use).
+  PlanShape shape() const;
+
+  // {"root": N, "nodes": [...]} — see api/schemas/plan.schema.json.
+  std::string toJson(int indent = -1) const;
+  // Indented text in the style of the KVP paper's Figure 6.
+  std::string toText() const;
+  // Graphviz DOT.
+  std::string toDot() const;
+
+  // Reads toJson's format, or a whole plan response that has it under "plan".
+  // Throws kvp::ValidationError naming the JSON path of the first problem
+  // (e.g. "nodes[3].next: refers to node 17, but there are 9 nodes").
+  static Plan fromJson(std::string_view text, const std::string& file = "");
+};
+
+}  // namespace kvp::knowledge

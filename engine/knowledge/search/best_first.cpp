@@ -1,0 +1,297 @@
+// Best-first AND-OR search ("best"), AO*-style: keeps the explored part of
+// the knowledge-state graph, marks at every state the connector (action or
+// branch) of least estimated cost, expands a tip of the marked partial plan,
+// and revises costs back up to the root. Estimates come from the
+// knowledge-level relaxed-plan heuristic; its dead ends are pruned.
+//
+// Cost of a state: 0 at the goal; for an action 1 + cost(successor); for a
+// branch the largest cost of its outcomes (the plan's depth); capped at the
+// depth limit, beyond which a state counts as unsolvable.
+
+#include <algorithm>
+#include <deque>
+#include <unordered_map>
+
+#include "knowledge/heuristics/relaxed_plan.h"
+#include "knowledge/search/search_common.h"
+
+namespace kvp::knowledge {
+namespace {
+
+using detail::Connector;
+using detail::LimitGuard;
+using detail::LimitReached;
+using detail::SolutionGraph;
+
+constexpr int kInf = RelaxedPlanHeuristic::kDeadEnd;
+
+struct Edge {
+  bool is_branch = false;
+  int action = -1;
+  BranchPoint branch;
+  std::vector<std::pair<std::string, int>> children;  // label, node
+};
+
+struct Node {
+  KState state;
+  int cost = 0;
+  bool expanded = false;
+  bool solved = false;
+  int best = -1;  // marked edge
+  std::vector<Edge> edges;
+  std::vector<int> parents;
+};
+
+class AoStar {
+ public:
+  AoStar(const GroundTask& task, const SearchLimits& limits, SearchStats& stats)
+      : task_(task), limits_(limits), stats_(stats), guard_(limits, stats), h_(task) {}
+
+  PlanStatus run(Plan& plan) {
+    int root = node(task_.initial());
+    while (!nodes_[root].solved) {
+      if (nodes_[root].cost >= kInf) return noPlan();
+      int tip = findTip(root);
+      if (tip < 0) return noPlan();  // only cycles remain under the marks
+      expand(tip);
+      revise(tip);
+    }
+    SolutionGraph graph;
+    std::unordered_map<int, int> out;
+    plan = graph.toPlan(task_, extract(root, graph, out));
+    return PlanStatus::kSolved;
+  }
+
+ private:
+  const GroundTask& task_;
+  const SearchLimits& limits_;
+  SearchStats& stats_;
+  LimitGuard guard_;
+  RelaxedPlanHeuristic h_;
+  std::vector<Node> nodes_;
+  std::unordered_map<KState, int, KStateHash> index_;
+  std::size_t bytes_ = 0;
+  bool capped_ = false;  // some cost was cut at the depth limit
+
+  PlanStatus noPlan() {
+    if (!capped_) return PlanStatus::kUnsolvable;
+    stats_.limit = "depth";
+    return PlanStatus::kLimit;
+  }
+
+  int node(const KState& s) {
+    auto it = index_.find(s);
+    if (it != index_.end()) return it->second;
+    Node n;
+    n.state = s;
+    if (task_.isGoal(s)) {
+      n.solved = true;
+      n.expanded = true;
+      n.cost = 0;
+    } else {
+      int h = h_.evaluate(s);
+      n.cost = h >= limits_.max_depth ? kInf : h;
+    }
+    int id = static_cast<int>(nodes_.size());
+    bytes_ += s.bytes() * 2 + sizeof(Node) + 32;
+    nodes_.push_back(std::move(n));
+    index_.emplace(s, id);
+    return id;
+  }
+
+  // Follows marked edges from the root to an unexpanded, unsolved state.
+  // At a branch, descends into the unsolved outcome of largest cost.
+  int findTip(int root) {
+    std::vector<char> seen(nodes_.size(), 0);
+    int at = root;
+    while (true) {
+      if (seen[at]) return fallbackTip(root);
+      seen[at] = 1;
+      Node& n = nodes_[at];
+      if (!n.expanded) return at;
+      if (n.best < 0) return fallbackTip(root);
+      const Edge& e = n.edges[n.best];
+      int pick = -1, worst = -1;
+      for (const auto& [label, child] : e.children) {
+        const Node& c = nodes_[child];
+        if (c.solved) continue;
+        if (c.cost > worst) worst = c.cost, pick = child;
+      }
+      if (pick < 0) return fallbackTip(root);
+      at = pick;
+    }
+  }
+
+  // When the marks run into a cycle: any unexpanded state reachable through
+  // marked edges (breadth-first), else none.
+  int fallbackTip(int root) {
+    std::vector<char> seen(nodes_.size(), 0);
+    std::deque<int> queue{root};
+    seen[root] = 1;
+    while (!queue.empty()) {
+      int at = queue.front();
+      queue.pop_front();
+      const Node& n = nodes_[at];
+      if (n.solved) continue;
+      if (!n.expanded) return at;
+      if (n.best < 0) continue;
+      for (const auto& [label, child] : n.edges[n.best].children) {
+        if (!seen[child]) {
+          seen[child] = 1;
+          queue.push_back(child);
+        }
+      }
+    }
+    return -1;
+  }
+
+  void expand(int id) {
+    ++stats_.expanded;
+    guard_.tick(bytes_);
+    std::vector<Connector> options;
+    KState s = nodes_[id].state;
+    detail::connectors(task_, s, options, stats_, limits_.eager_branching);
+    std::vector<Edge> edges;
+    for (Connector& c : options) {
+      Edge e;
+      e.is_branch = c.is_branch;
+      e.action = c.action;
+      e.branch = c.branch;
+      for (auto& [label, child] : c.children) {
+        int cid = node(child);
+        e.children.emplace_back(label, cid);
+      }
+      edges.push_back(std::move(e));
+    }
+    Node& n = nodes_[id];
+    n.expanded = true;
+    n.edges = std::move(edges);
+    for (const Edge& e : n.edges) {
+      for (const auto& [label, child] : e.children) {
+        auto& ps = nodes_[child].parents;
+        if (std::find(ps.begin(), ps.end(), id) == ps.end()) ps.push_back(id);
+      }
+    }
+  }
+
+  int edgeCost(const Edge& e) const {
+    if (!e.is_branch) {
+      int c = nodes_[e.children[0].second].cost;
+      return c >= kInf ? kInf : c + 1;
+    }
+    int worst = 0;
+    for (const auto& [label, child] : e.children) worst = std::max(worst, nodes_[child].cost);
+    return worst;
+  }
+
+  bool edgeSolved(const Edge& e) const {
+    for (const auto& [label, child] : e.children) {
+      if (!nodes_[child].solved) return false;
+    }
+    return true;
+  }
+
+  // Recomputes cost, mark and solved label from `start` up through parents.
+  void revise(int start) {
+    std::deque<int> queue{start};
+    std::vector<char> queued(nodes_.size(), 0);
+    queued[start] = 1;
+    while (!queue.empty()) {
+      int id = queue.front();
+      queue.pop_front();
+      queued[id] = 0;
+      Node& n = nodes_[id];
+      if (n.solved && id != start) continue;  // solved states keep their plan
+      int best = -1, best_cost = kInf;
+      for (int i = 0; i < static_cast<int>(n.edges.size()); ++i) {
+        int c = edgeCost(n.edges[i]);
+        if (c < best_cost) best_cost = c, best = i;
+      }
+      if (best_cost != kInf && best_cost > limits_.max_depth) {
+        best_cost = kInf;
+        capped_ = true;
+      }
+      bool solved = best >= 0 && best_cost < kInf && edgeSolved(n.edges[best]);
+      // Prefer a solved edge among those of least cost (deterministic: lowest index).
+      if (!solved && best >= 0) {
+        for (int i = 0; i < static_cast<int>(n.edges.size()); ++i) {
+          if (edgeCost(n.edges[i]) == best_cost && edgeSolved(n.edges[i]) && best_cost < kInf) {
+            best = i;
+            solved = true;
+            break;
+          }
+        }
+      }
+      bool changed = n.cost != best_cost || n.best != best || n.solved != solved;
+      n.cost = best_cost;
+      n.best = best;
+      n.solved = solved;
+      if (!changed && id != start) continue;
+      for (int p : n.parents) {
+        if (!queued[p] && !nodes_[p].solved) {
+          queued[p] = 1;
+          queue.push_back(p);
+        }
+      }
+    }
+  }
+
+  int extract(int id, SolutionGraph& graph, std::unordered_map<int, int>& out) {
+    auto it = out.find(id);
+    if (it != out.end()) return it->second;
+    const Node& n = nodes_[id];
+    int result;
+    if (task_.isGoal(n.state)) {
+      result = graph.done();
+    } else {
+      const Edge& e = n.edges[n.best];
+      if (!e.is_branch) {
+        result = graph.action(e.action, extract(e.children[0].second, graph, out));
+      } else {
+        std::vector<std::pair<std::string, int>> on;
+        for (const auto& [label, child] : e.children) on.emplace_back(label, extract(child, graph, out));
+        result = graph.branch(e.branch, std::move(on));
+      }
+    }
+    out[id] = result;
+    return result;
+  }
+};
+
+class BestFirstPlanner : public Planner {
+ public:
+  PlanResult solve(const GroundTask& task, const SearchLimits& limits) override {
+    PlanResult r;
+    auto start = std::chrono::steady_clock::now();
+    try {
+      if (!task.initialConsistent()) {
+        r.status = PlanStatus::kUnsolvable;
+      } else {
+        AoStar search(task, limits, r.stats);
+        r.status = search.run(r.plan);
+      }
+    } catch (const LimitReached& stop) {
+      r.status = stop.status;
+      r.stats.limit = stop.which;
+    }
+    r.stats.time_ms = millisSince(start);
+    return r;
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Planner> makeDepthFirstPlanner(bool iterative);
+
+std::unique_ptr<Planner> makeBestFirstPlanner() { return std::make_unique<BestFirstPlanner>(); }
+
+std::unique_ptr<Planner> makePlanner(SearchKind kind) {
+  switch (kind) {
+    case SearchKind::kDepthFirst: return makeDepthFirstPlanner(false);
+    case SearchKind::kBreadthFirst: return makeDepthFirstPlanner(true);
+    case SearchKind::kBestFirst: return makeBestFirstPlanner();
+  }
+  return makeDepthFirstPlanner(false);
+}
+
+}  // namespace kvp::knowledge

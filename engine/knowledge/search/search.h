@@ -1,0 +1,67 @@
+#pragma once
+// The searches over knowledge states. A search returns a status with its
+// result (OMPL-style): "no plan" and "limit reached" are outcomes, not
+// exceptions. The same task and limits always give the same plan.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "knowledge/plan.h"
+#include "knowledge/task.h"
+
+namespace kvp::knowledge {
+
+enum class SearchKind {
+  kDepthFirst,    // "dfs": depth-first with heuristic ordering (fast; PKS's default)
+  kBreadthFirst,  // "bfs": fewest steps on the longest branch (PKS's breadth-first)
+  kBestFirst,     // "best": AO*-style best-first AND-OR search, relaxed-plan heuristic
+};
+
+// "dfs" | "bfs" | "best"; throws ValidationError otherwise.
+SearchKind parseSearchKind(const std::string& name);
+const char* toString(SearchKind kind);
+
+struct SearchLimits {
+  std::int64_t max_nodes = 2'000'000;      // expanded knowledge states
+  int max_depth = 256;                     // actions on one branch
+  std::int64_t timeout_ms = 0;             // 0: none
+  std::size_t max_memory_bytes = std::size_t{4} << 30;  // states kept by the search
+  const std::atomic<bool>* cancel = nullptr;  // set to true to stop the search
+  // Branch on a goal-relevant Kw/Kv fact as soon as a state has one, instead
+  // of also trying every action first. Branching costs nothing and knowing
+  // more enables more, so this loses plans only in domains whose actions
+  // require *not* knowing a fact that has just been sensed (docs/language.md).
+  bool eager_branching = true;
+};
+
+enum class PlanStatus { kSolved, kUnsolvable, kLimit, kCancelled };
+const char* toString(PlanStatus status);
+
+struct SearchStats {
+  std::int64_t expanded = 0;    // states whose successors were generated
+  std::int64_t generated = 0;   // successor states produced (actions and branch outcomes)
+  double time_ms = 0;
+  std::size_t peak_memory_bytes = 0;  // states held by the search at its peak
+  std::string limit;            // which limit stopped the search ("nodes", "time", "memory", "depth")
+};
+
+struct PlanResult {
+  PlanStatus status = PlanStatus::kUnsolvable;
+  Plan plan;
+  SearchStats stats;
+};
+
+class Planner {
+ public:
+  virtual ~Planner() = default;
+  virtual PlanResult solve(const GroundTask& task, const SearchLimits& limits) = 0;
+};
+
+std::unique_ptr<Planner> makePlanner(SearchKind kind);
+
+// Convenience: makePlanner(kind)->solve(task, limits).
+PlanResult plan(const GroundTask& task, SearchKind kind, const SearchLimits& limits = {});
+
+}  // namespace kvp::knowledge

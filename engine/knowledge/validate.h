@@ -1,0 +1,30 @@
+#pragma once
+// Replays a plan at the knowledge level: from the initial knowledge state
+// down every branch, checking each action's precondition, that each branch
+// is on something known-whether (or known-value) and covers every outcome
+// consistent with the knowledge, and the goal at every leaf.
+
+#include <string>
+
+#include "knowledge/plan.h"
+#include "knowledge/task.h"
+
+namespace kvp::knowledge {
+
+struct PlanCheck {
+  bool valid = true;
+  int node = -1;          // the first failing node
+  std::string path;       // how the replay got there: "nodes[0] senseIfEmpty(..) > nodes[1] isEmpty(b0)=true > ..."
+  std::string message;    // what failed
+  std::int64_t steps = 0; // nodes visited over all paths
+  std::int64_t leaves = 0;
+
+  std::string str() const { return valid ? "valid" : "invalid at " + path + ": " + message; }
+};
+
+PlanCheck validatePlan(const GroundTask& task, const Plan& plan);
+
+// "name(a, b)" → name and args; false if malformed.
+bool splitGroundName(const std::string& text, std::string& name, std::vector<std::string>& args);
+
+}  // namespace kvp::knowledge

@@ -1,0 +1,125 @@
+// `kvp plan` and `kvp validate`: the knowledge-level planner on domain and
+// problem files (KVP notation or PKS XML).
+
+#include <chrono>
+#include <iostream>
+#include <optional>
+
+#include "core/error.h"
+#include "core/timing.h"
+#include "knowledge/parser.h"
+#include "knowledge/report.h"
+#include "knowledge/search/search.h"
+#include "knowledge/task.h"
+#include "knowledge/validate.h"
+#include "kvp/cli/command.h"
+
+namespace kvp::cli {
+namespace {
+
+using namespace kvp::knowledge;
+
+struct PlanOptions {
+  std::vector<std::string> files;
+  std::string search = "dfs";
+  std::string format = "text";
+  std::int64_t max_nodes = 2'000'000;
+  std::int64_t timeout_ms = 0;
+  int max_depth = 256;
+  bool no_validate = false;
+};
+
+// Files: DOMAIN [PROBLEM]. Externs come from the problem's extern-table.
+struct Loaded {
+  Task task;
+  TableExterns externs;
+};
+
+Loaded load(const std::vector<std::string>& files) {
+  Loaded l{files.size() > 1 ? loadTask(files[0], files[1]) : loadTask(files[0]), {}};
+  if (!l.task.domain.externs.empty() && l.task.problem.extern_table.empty()) {
+    throw ValidationError("the domain declares extern '" + l.task.domain.externs[0].name +
+                              "' but the problem has no 'extern-table:' to answer it (or plan with a scene)",
+                          l.task.problem.where);
+  }
+  l.externs = tableExterns(l.task.domain, l.task.problem);
+  return l;
+}
+
+int runPlan(const PlanOptions& o) {
+  if (o.format != "text" && o.format != "json" && o.format != "dot") {
+    throw ValidationError("unknown format '" + o.format + "' (expected text, json or dot)");
+  }
+  SearchKind kind = parseSearchKind(o.search);
+  if (o.max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(o.max_nodes));
+  if (o.timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");
+  if (o.max_depth <= 0) throw ValidationError("--max-depth must be positive");
+  TimingRegistry timing;
+  auto start = std::chrono::steady_clock::now();
+  Loaded l = load(o.files);
+  timing.add("domain definition", std::chrono::steady_clock::now() - start);
+  GroundTask task(l.task.domain, l.task.problem, &l.externs, &timing);
+  SearchLimits limits;
+  limits.max_nodes = o.max_nodes;
+  limits.timeout_ms = o.timeout_ms;
+  limits.max_depth = o.max_depth;
+  PlanResult result;
+  {
+    ScopedTimer t(timing, "planning");
+    result = makePlanner(kind)->solve(task, limits);
+  }
+  if (result.status == PlanStatus::kSolved && !o.no_validate) {
+    PlanCheck check = validatePlan(task, result.plan);
+    if (!check.valid) {
+      std::cerr << "kvp: internal error: the plan found does not validate: " << check.str() << "\n";
+      return kExitInternal;
+    }
+  }
+  if (o.format == "json") {
+    std::cout << resultToJson(task, result, &timing) << "\n";
+  } else if (o.format == "dot") {
+    std::cout << result.plan.toDot();
+  } else {
+    std::cout << resultSummary(task, result);
+    if (result.status == PlanStatus::kSolved) std::cout << "\n" << result.plan.toText();
+    std::cout << "\n" << timing.table();
+  }
+  return result.status == PlanStatus::kSolved ? kExitOk : kExitNoResult;
+}
+
+int runValidate(const std::vector<std::string>& files) {
+  std::vector<std::string> task_files(files.begin(), files.end() - 1);
+  Loaded l = load(task_files);
+  GroundTask task(l.task.domain, l.task.problem, &l.externs);
+  Plan plan = Plan::fromJson(readTextFile(files.back()), files.back());
+  PlanCheck check = validatePlan(task, plan);
+  std::cout << check.str() << "\n";
+  if (check.valid) std::cout << check.leaves << " leaves, " << check.steps << " nodes replayed\n";
+  return check.valid ? kExitOk : kExitNoResult;
+}
+
+void addPlanCommands(CLI::App& app, int& exit_code) {
+  auto opts = std::make_shared<PlanOptions>();
+  CLI::App* plan = app.add_subcommand("plan", "Plan on a domain and problem (KVP notation or PKS XML)");
+  plan->add_option("files", opts->files, "DOMAIN [PROBLEM]: the problem may also be inside the domain file")
+      ->required()
+      ->expected(1, 2)
+      ->check(CLI::ExistingFile);
+  plan->add_option("--search", opts->search, "dfs | bfs | best")->check(CLI::IsMember({"dfs", "bfs", "best"}));
+  plan->add_option("--format", opts->format, "text | json | dot")->check(CLI::IsMember({"text", "json", "dot"}));
+  plan->add_option("--max-nodes", opts->max_nodes, "stop after expanding this many knowledge states");
+  plan->add_option("--timeout-ms", opts->timeout_ms, "stop after this many milliseconds (0: no limit)");
+  plan->add_option("--max-depth", opts->max_depth, "most actions on one branch");
+  plan->add_flag("--no-validate", opts->no_validate, "skip re-checking the plan found");
+  plan->callback([opts, &exit_code] { exit_code = runPlan(*opts); });
+
+  auto files = std::make_shared<std::vector<std::string>>();
+  CLI::App* validate = app.add_subcommand("validate", "Replay a plan (JSON) against a domain and problem");
+  validate->add_option("files", *files, "DOMAIN [PROBLEM] PLAN.json")->required()->expected(2, 3)->check(CLI::ExistingFile);
+  validate->callback([files, &exit_code] { exit_code = runValidate(*files); });
+}
+
+Registrar registrar{"plan", &addPlanCommands};
+
+}  // namespace
+}  // namespace kvp::cli
