@@ -25,8 +25,9 @@ class ArmCollisionChecker {
   // `clearance` (m, >= 0): parts closer than this to an obstacle collide
   // (self-collision pairs use contact only). The arm and world must outlive
   // the checker. @throws kvp::ValidationError on a negative clearance.
+  // `prune`: leave out self pairs that provably never touch (provenApart).
   ArmCollisionChecker(const ArmBody& arm, const collision::CollisionWorld& world, double clearance = 0.0,
-                      bool self_collision = true);
+                      bool self_collision = true, bool prune = true);
 
   // True if no part touches (or comes within `clearance` of) any world
   // object, nor another part or the static robot (when enabled).
@@ -38,6 +39,8 @@ class ArmCollisionChecker {
   // or (part, kStatic + s) for static part s.
   static constexpr std::size_t kStatic = std::size_t{1} << 20;
   const std::vector<std::pair<std::size_t, std::size_t>>& selfPairs() const { return pairs_; }
+  // Pairs left out because they provably never touch (see provenApart).
+  std::size_t prunedPairs() const { return pruned_; }
   std::int64_t checks() const { return checks_; }
 
   StateValidity validity() const {
@@ -51,6 +54,14 @@ class ArmCollisionChecker {
   std::vector<collision::CollisionVolume> volumes_, self_volumes_, static_volumes_;
   std::vector<std::pair<std::size_t, std::size_t>> pairs_;
   bool selfCollides(const std::vector<Pose>& poses) const;
+  // True if the pair can be shown never to touch: at most kMaxProofJoints
+  // chain joints move one relative to the other, and branch and bound over
+  // their joint box (distance at a box centre minus Σ reach·half-width)
+  // proves a positive distance everywhere within kProofBudget evaluations.
+  bool provenApart(std::size_t a, std::size_t b) const;
+  static constexpr int kMaxProofJoints = 2;
+  static constexpr int kProofBudget = 3000;
+  std::size_t pruned_ = 0;
   mutable collision::CollisionResult pair_result_;
   mutable std::vector<geometry::Aabb> boxes_, static_boxes_;
   mutable std::vector<Pose> poses_, frames_;

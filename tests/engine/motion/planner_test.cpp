@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "collision/world.h"
 #include "core/error.h"
 #include "fixtures.h"
@@ -131,6 +133,21 @@ TEST(ArmCollisionChecker, SelfCollision) {
   EXPECT_TRUE(with.valid(home));
   EXPECT_TRUE(without.valid(folded));
   EXPECT_FALSE(with.valid(folded));
+  // Pruning provably-apart pairs never changes an answer.
+  const ArmCollisionChecker unpruned(body, empty, 0.0, true, false);
+  EXPECT_GT(with.prunedPairs(), 0u);
+  EXPECT_EQ(with.selfPairs().size() + with.prunedPairs(), unpruned.selfPairs().size());
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-M_PI, M_PI);
+  int invalid = 0;
+  for (int k = 0; k < 3000; ++k) {
+    Eigen::VectorXd q(6);
+    for (int i = 0; i < 6; ++i) q[i] = u(rng);
+    const bool a = with.valid(q), b = unpruned.valid(q);
+    ASSERT_EQ(a, b) << q.transpose();
+    invalid += !b;
+  }
+  EXPECT_GT(invalid, 100);  // the sample does reach self-collisions
 }
 
 }  // namespace
