@@ -471,7 +471,14 @@ std::string toJson(const Decomposition& d) {
     << ", \"seconds\": " << r.seconds << ", \"from_cache\": " << (r.from_cache ? "true" : "false")
     << ", \"warnings\": [";
   const auto w = r.diagnostics.warnings();
-  for (std::size_t i = 0; i < w.size(); ++i) s << (i ? ", " : "") << '"' << w[i] << '"';
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    s << (i ? ", " : "") << '"';
+    for (char ch : w[i]) {
+      if (ch == '"' || ch == '\\') s << '\\';
+      s << ch;
+    }
+    s << '"';
+  }
   s << "]},\n  \"hulls\": [";
   for (std::size_t h = 0; h < d.volume.bodies.size(); ++h) {
     const auto& b = d.volume.bodies[h];

@@ -27,6 +27,13 @@ void runDecompose(const DecomposeOptions& o, int& exit_code) {
   if (!o.out.empty() && ext != ".json" && ext != ".obj") {
     throw ValidationError("--out must name a .json or .obj file, got '" + o.out + "'");
   }
+  if (!o.out.empty()) {
+    // Fail before the work, not after it.
+    const auto parent = std::filesystem::absolute(o.out).parent_path();
+    if (!std::filesystem::is_directory(parent)) {
+      throw IoError("the folder of --out does not exist", Location{o.out, 0, 0, {}});
+    }
+  }
   geometry::Decomposition d;
   if (o.cache.empty()) {
     d = geometry::decomposeFile(o.mesh, o.params);
