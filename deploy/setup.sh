@@ -16,7 +16,7 @@ packages=(
   libcpp-httplib-dev libssl-dev libfastrtps-dev libfastcdr-dev fastddsgen
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev libccd-dev
-  cyclonedds-dev cyclonedds-tools wrk
+  cyclonedds-dev cyclonedds-tools wrk python3-jsonschema
 )
 
 missing=()

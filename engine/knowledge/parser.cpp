@@ -523,6 +523,9 @@ class Parser {
       Location w = next().where;
       return parseExternCall(s, w);
     }
+    if (at(Tok::kIdent) && peek(1).kind == Tok::kLParen && d_.findFunction(peek().text) < 0 && !atPredicate()) {
+      throw TypeError("unknown predicate or function '" + peek().text + "'", peek().where);
+    }
     if (atPredicate()) {
       f.op = Formula::Op::kKnowAtom;
       f.atom = parseAtom(s);

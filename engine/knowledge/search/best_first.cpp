@@ -73,8 +73,49 @@ class AoStar {
   std::size_t bytes_ = 0;
   bool capped_ = false;  // some cost was cut at the depth limit
 
+  // The root cannot be solved within the depth limit. If costs were cut at
+  // the limit, decide on the explored graph whether any plan exists at all:
+  // when every reachable state is expanded and none can reach the goal
+  // (least fixed point of "some connector has all outcomes solvable"), the
+  // task is unsolvable; otherwise the depth limit stopped the search.
   PlanStatus noPlan() {
     if (!capped_) return PlanStatus::kUnsolvable;
+    std::vector<char> reach(nodes_.size(), 0);
+    std::deque<int> queue{0};
+    reach[0] = 1;
+    bool open = false;
+    while (!queue.empty()) {
+      int at = queue.front();
+      queue.pop_front();
+      const Node& n = nodes_[at];
+      if (!n.expanded && n.cost < kInf) open = true;
+      for (const Edge& e : n.edges) {
+        for (const auto& [label, child] : e.children) {
+          if (!reach[child]) {
+            reach[child] = 1;
+            queue.push_back(child);
+          }
+        }
+      }
+    }
+    std::vector<char> solvable(nodes_.size(), 0);
+    for (std::size_t i = 0; i < nodes_.size(); ++i) solvable[i] = task_.isGoal(nodes_[i].state);
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (std::size_t i = 0; i < nodes_.size(); ++i) {
+        if (solvable[i]) continue;
+        for (const Edge& e : nodes_[i].edges) {
+          bool all = true;
+          for (const auto& [label, child] : e.children) all = all && solvable[child];
+          if (all) {
+            solvable[i] = 1;
+            changed = true;
+            break;
+          }
+        }
+      }
+    }
+    if (!open && !solvable[0]) return PlanStatus::kUnsolvable;
     stats_.limit = "depth";
     return PlanStatus::kLimit;
   }

@@ -1,0 +1,181 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "test_util.h"
+
+namespace kvp::knowledge {
+namespace {
+
+using testing::Fixture;
+
+// The paper's Table I, as printed (plus the declarations it relies on).
+const char* kTableOne = R"(
+type robot, location, object
+predicate handEmpty(robot)
+predicate inHand(object, robot)
+predicate isEmptyBottle(object)
+function getObjectLocation(object): location
+constant dishwasher: location
+extern cached isReachable(location, robot)
+
+action pickUp(?r:robot, ?o:object, ?l:location)
+preconds:
+  K(?l = getObjectLocation(?o)) &
+  K(handEmpty(?r)) &
+  K(extern(isReachable(?l, ?r)))
+effects:
+  del(Kf, ?l = getObjectLocation(?o)),
+  del(Kf, handEmpty(?r)),
+  add(Kf, inHand(?o, ?r))
+
+goal: forallK(?o:object)
+        (K(getObjectLocation(?o) = dishwasher) |
+        K(!isEmptyBottle(?o)))
+)";
+
+TEST(Parser, AcceptsTableOneAsPrinted) {
+  Domain d;
+  EXPECT_FALSE(parseInto(d, kTableOne, "table1.kvp").has_value());
+  ASSERT_EQ(d.actions.size(), 1u);
+  const ActionDecl& a = d.actions[0];
+  EXPECT_EQ(a.name, "pickUp");
+  ASSERT_EQ(a.params.size(), 3u);
+  EXPECT_EQ(d.types[a.params[0].type].name, "robot");
+  EXPECT_EQ(a.precondition.op, Formula::Op::kAnd);
+  ASSERT_EQ(a.precondition.kids.size(), 3u);
+  EXPECT_EQ(a.precondition.kids[2].op, Formula::Op::kExtern);
+  ASSERT_EQ(a.effects.size(), 3u);
+  // "?l = getObjectLocation(?o)" assigns the function, whichever side it is on.
+  EXPECT_EQ(a.effects[0].kind, Effect::Kind::kAssign);
+  EXPECT_FALSE(a.effects[0].add);
+  EXPECT_EQ(a.effects[0].lhs.kind, Term::Kind::kFunction);
+  ASSERT_TRUE(d.goal.has_value());
+  EXPECT_EQ(d.goal->op, Formula::Op::kForall);
+}
+
+TEST(Parser, AcceptsUnicodeNegationAndCaretConjunction) {
+  Domain d;
+  parseInto(d, "type t\npredicate p(t)\npredicate q(t)\naction a(?x:t) preconds: K(¬p(?x)) ^ K(q(?x)) effects: add(Kf, p(?x))",
+            "u.kvp");
+  const Formula& pre = d.actions[0].precondition;
+  ASSERT_EQ(pre.op, Formula::Op::kAnd);
+  EXPECT_TRUE(pre.kids[0].negative);
+}
+
+TEST(Parser, ReadsThePksRoomDomainAndSolvesIt) {
+  auto f = Fixture::fromFiles(testing::sharedPath("benchmarks/pks/room.xml"));
+  EXPECT_EQ(f->task.domain.name, "room");
+  EXPECT_EQ(f->task.problem.name, "cut-paper");
+  EXPECT_GE(f->task.domain.actions.size(), 4u);
+  PlanResult r = testing::planChecked(*f->ground, SearchKind::kDepthFirst);
+  EXPECT_EQ(r.status, PlanStatus::kSolved);
+  PlanResult b = testing::planChecked(*f->ground, SearchKind::kBreadthFirst);
+  EXPECT_EQ(b.status, PlanStatus::kSolved);
+}
+
+// Each bad input: the message and the exact place.
+struct BadInput {
+  const char* text;
+  const char* message;
+  int line, column;
+};
+
+class ParserErrors : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(ParserErrors, NameFileLineColumnAndWhatWasExpected) {
+  const BadInput& b = GetParam();
+  Domain d;
+  try {
+    parseInto(d, b.text, "bad.kvp");
+    FAIL() << "no error for: " << b.text;
+  } catch (const Error& e) {
+    EXPECT_NE(e.message().find(b.message), std::string::npos) << "message: " << e.what();
+    EXPECT_EQ(e.where().file, "bad.kvp");
+    EXPECT_EQ(e.where().line, b.line) << e.what();
+    EXPECT_EQ(e.where().column, b.column) << e.what();
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, ParserErrors,
+    ::testing::Values(
+        BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(q(?x))", "unknown predicate or function 'q'", 3, 28},
+        BadInput{"type t\npredicate p(t, t)\naction a(?x:t) preconds: K(p(?x))",
+                 "predicate 'p' takes 2 argument(s), found 1", 3, 28},
+        BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(p(?y))", "unbound variable ?y", 3, 30},
+        BadInput{"type t\npredicate p(t)\npredicate p(t)", "duplicate definition of predicate 'p'", 3, 11},
+        BadInput{"type t, u\npredicate p(t)\nconstant c: u\naction a() preconds: K(p(c))",
+                 "argument 1 of predicate 'p' must be of type t", 4, 26},
+        BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(p(?x) effects:", "expected ')', found 'effects'",
+                 3, 34},
+        BadInput{"type t\nfrobnicate", "expected a declaration", 2, 1},
+        BadInput{"type t\naction a(?x:nosuch)", "unknown type 'nosuch'", 2, 13},
+        BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(extern(isFar(?x)))", "unknown extern 'isFar'", 3,
+                 35},
+        BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(p(?x)) $", "unexpected character '$'", 3, 35},
+        BadInput{"type t\nfunction f(t): t\naction a(?x:t) preconds: Kv(?x)", "Kv(...) needs a function term", 3,
+                 29}));
+
+TEST(Parser, PksErrorsPointIntoTheXmlFile) {
+  const char* xml =
+      "<pks>\n<domain name=\"d\">\n<symbols><predicates>p/1</predicates></symbols>\n<actions>\n"
+      "<action name=\"a\"><params>?x</params>\n<preconds>K(q(?x))</preconds></action>\n</actions></domain></pks>";
+  Domain d;
+  try {
+    parseInto(d, xml, "bad.xml");
+    FAIL();
+  } catch (const TypeError& e) {
+    EXPECT_NE(e.message().find("unknown predicate or function 'q'"), std::string::npos) << e.what();
+    EXPECT_EQ(e.where().line, 6);
+    EXPECT_EQ(e.where().column, 13);
+  }
+}
+
+TEST(Parser, ProblemErrorsNameTheProblemFile) {
+  std::string domain = "type t\npredicate p(t)\n";
+  try {
+    parseTask(domain, "d.kvp", std::string_view("problem x\nobjects: a: t\ninit: K(p(b))\ngoal: K(p(a))"), "p.kvp");
+    FAIL();
+  } catch (const TypeError& e) {
+    EXPECT_EQ(e.where().file, "p.kvp");
+    EXPECT_EQ(e.where().line, 3);
+    EXPECT_NE(e.message().find("unknown constant 'b'"), std::string::npos);
+  }
+  EXPECT_THROW(parseTask(domain, "d.kvp"), ParseError);  // no problem anywhere
+  EXPECT_THROW(loadTask("/nonexistent/domain.kvp"), NotFoundError);
+}
+
+TEST(Parser, DetectsFormat) {
+  EXPECT_EQ(detectFormat("<?xml version=\"1.0\"?>\n<!-- c -->\n<pks>"), Format::kPks);
+  EXPECT_EQ(detectFormat("type t"), Format::kKvp);
+}
+
+// Random garbage and random truncations of real files: an Error, never a crash or hang.
+TEST(Parser, GarbageNeverCrashes) {
+  std::mt19937 rng(7);
+  std::string real = readTextFile(testing::sourcePath("models/domains/bartender/domain.kvp"));
+  std::string xml = readTextFile(testing::sharedPath("benchmarks/pks/room.xml"));
+  const std::string alphabet = "()?:,;&|!=>{}<>/ aK_wvfx\n\"'-#^";
+  int errors = 0;
+  for (int i = 0; i < 2000; ++i) {
+    std::string text;
+    if (i % 3 == 0) {
+      for (int k = 0; k < 60; ++k) text += alphabet[rng() % alphabet.size()];
+    } else {
+      const std::string& base = i % 3 == 1 ? real : xml;
+      text = base.substr(0, rng() % base.size());
+      if (!text.empty()) text[rng() % text.size()] = alphabet[rng() % alphabet.size()];
+    }
+    Domain d;
+    try {
+      parseInto(d, text, "fuzz");
+    } catch (const Error&) {
+      ++errors;
+    }
+  }
+  EXPECT_GT(errors, 1000);
+}
+
+}  // namespace
+}  // namespace kvp::knowledge

@@ -1,0 +1,175 @@
+// The three searches against one another (an abstract suite over every
+// Planner), and the limits every search must honour.
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <thread>
+
+#include "test_util.h"
+
+namespace kvp::knowledge {
+namespace {
+
+using testing::Fixture;
+
+std::unique_ptr<Fixture> bartender(int bottles) {
+  char name[64];
+  std::snprintf(name, sizeof name, "models/domains/bartender/p%02d.kvp", bottles);
+  return Fixture::fromFiles(testing::sourcePath("models/domains/bartender/domain.kvp"), testing::sourcePath(name));
+}
+
+class EverySearch : public ::testing::TestWithParam<SearchKind> {};
+
+TEST_P(EverySearch, SolvesBartenderWithAHandOff) {
+  auto f = bartender(1);
+  PlanResult r = testing::planChecked(*f->ground, GetParam());
+  ASSERT_EQ(r.status, PlanStatus::kSolved);
+  // The far-left bottle: left arm to the hand-off, right arm to the dishwasher.
+  std::string text = r.plan.toText();
+  auto at = [&](const std::string& s) { return text.find(s); };
+  ASSERT_NE(at("pickUp(robotleft, bottle0, l0)"), std::string::npos) << text;
+  ASSERT_NE(at("putDown(robotleft, bottle0, handoff)"), std::string::npos) << text;
+  ASSERT_NE(at("pickUp(robotright, bottle0, handoff)"), std::string::npos) << text;
+  ASSERT_NE(at("putDown(robotright, bottle0, dishwasher)"), std::string::npos) << text;
+  EXPECT_LT(at("pickUp(robotleft, bottle0, l0)"), at("putDown(robotleft, bottle0, handoff)"));
+  EXPECT_LT(at("putDown(robotleft, bottle0, handoff)"), at("pickUp(robotright, bottle0, handoff)"));
+  EXPECT_EQ(r.plan.shape().branches, 1);
+  EXPECT_EQ(r.plan.shape().leaves, 2);
+}
+
+TEST_P(EverySearch, SolvesFourBottlesAndIsDeterministic) {
+  auto f = bartender(4);
+  SearchLimits limits;
+  limits.max_nodes = 500'000;
+  PlanResult a = testing::planChecked(*f->ground, GetParam(), limits);
+  ASSERT_EQ(a.status, PlanStatus::kSolved);
+  EXPECT_EQ(a.plan.shape().leaves, 16);  // one per combination of empty and full
+  auto g = bartender(4);
+  PlanResult b = plan(*g->ground, GetParam(), limits);
+  EXPECT_EQ(a.plan.toJson(), b.plan.toJson());
+  EXPECT_EQ(a.stats.expanded, b.stats.expanded);
+}
+
+TEST_P(EverySearch, ReportsUnsolvable) {
+  // Reachability removed from the hand-off: the empty far-left bottle cannot be cleared.
+  std::string problem = readTextFile(testing::sourcePath("models/domains/bartender/p01.kvp"));
+  std::size_t at = problem.find("isReachable(handoff, robotright),");
+  ASSERT_NE(at, std::string::npos);
+  problem.erase(at, std::string("isReachable(handoff, robotright),").size());
+  auto f = Fixture::fromText(readTextFile(testing::sourcePath("models/domains/bartender/domain.kvp")), problem);
+  PlanResult r = plan(*f->ground, GetParam());
+  EXPECT_EQ(r.status, PlanStatus::kUnsolvable);
+  EXPECT_TRUE(r.plan.empty());
+}
+
+TEST_P(EverySearch, StopsAtTheNodeLimit) {
+  auto f = bartender(6);
+  SearchLimits limits;
+  limits.max_nodes = 5;
+  PlanResult r = plan(*f->ground, GetParam(), limits);
+  EXPECT_EQ(r.status, PlanStatus::kLimit);
+  EXPECT_EQ(r.stats.limit, "nodes");
+  EXPECT_LE(r.stats.expanded, 5);
+}
+
+TEST_P(EverySearch, StopsWhenCancelled) {
+  auto f = bartender(8);
+  std::atomic<bool> cancel{true};
+  SearchLimits limits;
+  limits.cancel = &cancel;
+  limits.max_nodes = 100'000'000;
+  PlanResult r = plan(*f->ground, GetParam(), limits);
+  // DFS may find a plan for 8 bottles in fewer than the 256 expansions
+  // between checks; every other outcome must be "cancelled".
+  if (r.status != PlanStatus::kSolved) {
+    EXPECT_EQ(r.status, PlanStatus::kCancelled);
+  }
+}
+
+TEST_P(EverySearch, StopsAtTheTimeLimit) {
+  auto f = bartender(8);
+  SearchLimits limits;
+  limits.timeout_ms = 1;
+  limits.max_nodes = 100'000'000;
+  PlanResult r = plan(*f->ground, GetParam(), limits);
+  if (r.status != PlanStatus::kSolved) {
+    EXPECT_EQ(r.status, PlanStatus::kLimit);
+    EXPECT_EQ(r.stats.limit, "time");
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Searches, EverySearch,
+                         ::testing::Values(SearchKind::kDepthFirst, SearchKind::kBreadthFirst, SearchKind::kBestFirst),
+                         [](const auto& info) { return std::string(toString(info.param)); });
+
+TEST(Search, BreadthFirstFindsFewestSteps) {
+  for (int n : {1, 2, 3, 4}) {
+    auto f = bartender(n);
+    PlanResult bfs = testing::planChecked(*f->ground, SearchKind::kBreadthFirst);
+    PlanResult dfs = testing::planChecked(*f->ground, SearchKind::kDepthFirst);
+    ASSERT_EQ(bfs.status, PlanStatus::kSolved);
+    ASSERT_EQ(dfs.status, PlanStatus::kSolved);
+    // Each bottle: one sensing action; left ones four moves, right ones two.
+    int left = (n + 1) / 2, right = n - left;
+    EXPECT_EQ(bfs.plan.shape().depth, n + 4 * left + 2 * right) << n << " bottles";
+    EXPECT_LE(bfs.plan.shape().depth, dfs.plan.shape().depth);
+  }
+}
+
+TEST(Search, DepthLimitIsALimitNotUnsolvable) {
+  auto f = bartender(1);
+  SearchLimits limits;
+  limits.max_depth = 3;  // the plan needs 5
+  for (SearchKind k : {SearchKind::kDepthFirst, SearchKind::kBreadthFirst, SearchKind::kBestFirst}) {
+    PlanResult r = plan(*f->ground, k, limits);
+    EXPECT_EQ(r.status, PlanStatus::kLimit) << toString(k);
+    EXPECT_EQ(r.stats.limit, "depth") << toString(k);
+  }
+}
+
+TEST(Search, LazyBranchingFindsTheSamePlanDepth) {
+  auto f = bartender(2);
+  SearchLimits lazy;
+  lazy.eager_branching = false;
+  PlanResult a = testing::planChecked(*f->ground, SearchKind::kBreadthFirst, lazy);
+  PlanResult b = testing::planChecked(*f->ground, SearchKind::kBreadthFirst);
+  ASSERT_EQ(a.status, PlanStatus::kSolved);
+  EXPECT_EQ(a.plan.shape().depth, b.plan.shape().depth);
+  EXPECT_GE(a.stats.expanded, b.stats.expanded);
+}
+
+TEST(Search, ExternsAreCalledOncePerGroundCallAndCounted) {
+  auto f = bartender(2);
+  // 4 locations x 2 robots: every isReachable call made at most once.
+  testing::planChecked(*f->ground, SearchKind::kBreadthFirst);
+  EXPECT_LE(f->ground->externCalls(), 8);
+  EXPECT_GT(f->ground->externCalls(), 0);
+  auto counts = f->ground->externCountsByName();
+  ASSERT_EQ(counts.size(), 1u);
+  EXPECT_EQ(counts[0].first, "isReachable");
+  EXPECT_EQ(counts[0].second.first, f->ground->externCalls());
+}
+
+TEST(Search, LazyExternsAreCachedDuringSearch) {
+  std::string domain = readTextFile(testing::sourcePath("models/domains/bartender/domain.kvp"));
+  std::string problem = readTextFile(testing::sourcePath("models/domains/bartender/p02.kvp"));
+  GroundingOptions lazy;
+  lazy.eager_externs = false;
+  auto f = Fixture::fromText(domain, problem, lazy);
+  PlanResult r = testing::planChecked(*f->ground, SearchKind::kDepthFirst);
+  ASSERT_EQ(r.status, PlanStatus::kSolved);
+  EXPECT_LE(f->ground->externCalls(), 8);
+  EXPECT_GT(f->ground->externCacheHits(), 0);
+}
+
+TEST(Search, UnknownExternIsALoadError) {
+  Task t = parseTask("type t\nextern cached far(t)\nconstant c: t\ngoal: K(extern(far(c)))", "d.kvp",
+                     std::string_view("problem p"), "p.kvp");
+  TableExterns none;
+  EXPECT_THROW(GroundTask(t.domain, t.problem, &none), TypeError);
+  EXPECT_THROW(GroundTask(t.domain, t.problem, nullptr), TypeError);
+}
+
+}  // namespace
+}  // namespace kvp::knowledge

@@ -1,0 +1,140 @@
+#include <gtest/gtest.h>
+
+#include "test_util.h"
+
+namespace kvp::knowledge {
+namespace {
+
+using testing::Fixture;
+
+std::unique_ptr<Fixture> bartender1() {
+  return Fixture::fromFiles(testing::sourcePath("models/domains/bartender/domain.kvp"),
+                            testing::sourcePath("models/domains/bartender/p01.kvp"));
+}
+
+Plan solved(const GroundTask& t) {
+  PlanResult r = plan(t, SearchKind::kBreadthFirst);
+  EXPECT_EQ(r.status, PlanStatus::kSolved);
+  return r.plan;
+}
+
+int findNode(const Plan& p, const std::string& action, const std::string& first_arg = "") {
+  for (int i = 0; i < static_cast<int>(p.nodes.size()); ++i) {
+    if (p.nodes[i].action == action && (first_arg.empty() || p.nodes[i].args[0] == first_arg)) return i;
+  }
+  return -1;
+}
+
+TEST(Validator, AcceptsThePlanFoundAndItsJsonRoundTrip) {
+  auto f = bartender1();
+  Plan p = solved(*f->ground);
+  PlanCheck c = validatePlan(*f->ground, p);
+  EXPECT_TRUE(c.valid) << c.str();
+  EXPECT_EQ(c.leaves, 2);
+  Plan back = Plan::fromJson(p.toJson());
+  EXPECT_EQ(back.toJson(), p.toJson());
+  EXPECT_TRUE(validatePlan(*f->ground, back).valid);
+}
+
+TEST(Validator, CatchesAViolatedPrecondition) {
+  auto f = bartender1();
+  Plan p = solved(*f->ground);
+  int hand = findNode(p, "pickUp", "robotleft");
+  ASSERT_GE(hand, 0);
+  p.nodes[hand].args[0] = "robotright";  // the right arm cannot reach the far left
+  PlanCheck c = validatePlan(*f->ground, p);
+  EXPECT_FALSE(c.valid);
+  EXPECT_EQ(c.node, hand);
+  EXPECT_NE(c.message.find("precondition of pickUp(robotright, bottle0, l0)"), std::string::npos) << c.str();
+  EXPECT_NE(c.path.find("isEmptyBottle(bottle0)=true"), std::string::npos) << c.path;
+}
+
+TEST(Validator, CatchesAMissingSensingAction) {
+  auto f = bartender1();
+  Plan p = solved(*f->ground);
+  ASSERT_EQ(p.nodes[p.root].action, "senseIfEmpty");
+  p.root = p.nodes[p.root].next;  // branch without having sensed
+  PlanCheck c = validatePlan(*f->ground, p);
+  EXPECT_FALSE(c.valid);
+  EXPECT_NE(c.message.find("not known-whether"), std::string::npos) << c.str();
+}
+
+TEST(Validator, CatchesAWrongBranch) {
+  auto f = bartender1();
+  Plan p = solved(*f->ground);
+  for (auto& n : p.nodes) {
+    if (n.kind != PlanNode::Kind::kBranch) continue;
+    std::swap(n.on[0].second, n.on[1].second);  // full bottle into the dishwasher, empty one left standing
+  }
+  PlanCheck c = validatePlan(*f->ground, p);
+  EXPECT_FALSE(c.valid);
+}
+
+TEST(Validator, CatchesAMissingOutcomeAndAGoalNotReached) {
+  auto f = bartender1();
+  Plan p = solved(*f->ground);
+  Plan missing = p;
+  for (auto& n : missing.nodes) {
+    if (n.kind == PlanNode::Kind::kBranch) n.on.pop_back();
+  }
+  PlanCheck c = validatePlan(*f->ground, missing);
+  EXPECT_FALSE(c.valid);
+  EXPECT_NE(c.message.find("no branch for the outcome"), std::string::npos) << c.str();
+
+  Plan early = p;
+  int put = findNode(early, "putDown");
+  ASSERT_GE(put, 0);
+  early.nodes[put] = PlanNode{};  // stop after the hand-off, before the dishwasher
+  PlanCheck g = validatePlan(*f->ground, early);
+  EXPECT_FALSE(g.valid);
+  EXPECT_NE(g.message.find("goal"), std::string::npos) << g.str();
+}
+
+TEST(Validator, RejectsUnknownNamesWithoutCrashing) {
+  auto f = bartender1();
+  Plan p = solved(*f->ground);
+  p.nodes[p.root].action = "teleport";
+  EXPECT_NE(validatePlan(*f->ground, p).message.find("unknown action 'teleport'"), std::string::npos);
+  p.nodes[p.root].action = "senseIfEmpty";
+  p.nodes[p.root].args = {"bottle9", "l0"};
+  EXPECT_NE(validatePlan(*f->ground, p).message.find("unknown constant 'bottle9'"), std::string::npos);
+  p.nodes[p.root].args = {"bottle0"};
+  EXPECT_NE(validatePlan(*f->ground, p).message.find("takes 2 argument(s)"), std::string::npos);
+}
+
+TEST(PlanJson, ErrorsNameTheJsonPath) {
+  auto err = [](const std::string& text) {
+    try {
+      Plan::fromJson(text, "plan.json");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(err("{").find("not valid JSON"), std::string::npos);
+  EXPECT_NE(err(R"({"root": 0})").find("nodes: expected an array"), std::string::npos);
+  EXPECT_NE(err(R"({"root": 0, "nodes": [{"action": "a", "next": 7}]})").find("nodes[0].next: refers to node 7"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"root": 0, "nodes": [{"action": "a", "next": 0}]})").find("cycle"), std::string::npos);
+  EXPECT_NE(err(R"J({"root": 0, "nodes": [{"branch": "p(a)", "on": {"true": "x"}}]})J").find("nodes[0].on.true"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"root": 0, "nodes": [{"what": 1}]})").find("nodes[0]: expected an action"), std::string::npos);
+  // A whole `kvp plan --format json` response is accepted too.
+  Plan p = Plan::fromJson(R"({"status": "solved", "plan": {"root": 0, "nodes": [{"done": true}]}})");
+  EXPECT_EQ(p.nodes.size(), 1u);
+}
+
+TEST(PlanOutput, TextAndDotShowTheTree) {
+  auto f = bartender1();
+  Plan p = solved(*f->ground);
+  std::string text = p.toText();
+  EXPECT_EQ(text.rfind("senseIfEmpty(bottle0, l0)", 0), 0u) << text;
+  EXPECT_NE(text.find("branch isEmptyBottle(bottle0)"), std::string::npos);
+  EXPECT_NE(text.find("  true:"), std::string::npos);
+  std::string dot = p.toDot();
+  EXPECT_EQ(dot.rfind("digraph plan {", 0), 0u);
+  EXPECT_NE(dot.find("[label=\"true\"]"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace kvp::knowledge
