@@ -28,7 +28,7 @@ struct CollisionWorld::Impl {
   std::vector<Leaf> leaves;
   btDbvt tree;
   geometry::Aabb aabb;
-  bool dirty = false;
+  std::size_t optimized_at = 0;  // leaf count at the last rebuild
 };
 
 CollisionWorld::CollisionWorld() : impl_(std::make_unique<Impl>()) {}
@@ -55,9 +55,12 @@ std::size_t CollisionWorld::add(const CollisionVolume& volume, const Pose& pose,
     w.tree.insert(btDbvtVolume::FromMM(detail::toBt(box.min), detail::toBt(box.max)),
                   reinterpret_cast<void*>(static_cast<std::intptr_t>(leaf)));
   }
-  w.dirty = true;
-  // Rebuild for a balanced tree; adding is a setup step, not a hot path.
-  w.tree.optimizeTopDown();
+  // Rebalance whenever the tree has doubled since the last rebuild: balanced
+  // queries at amortised O(n log n) set-up cost.
+  if (w.leaves.size() >= 2 * w.optimized_at) {
+    w.tree.optimizeTopDown();
+    w.optimized_at = w.leaves.size();
+  }
   return index;
 }
 
