@@ -13,6 +13,7 @@
 
 #include "collision/collide.h"
 #include "collision/pair_cache.h"
+#include "collision/world.h"
 #include "geometry/decompose.h"
 #include "geometry/volume_cache.h"
 #include "random_hulls.h"
@@ -166,6 +167,35 @@ int main(int argc, char** argv) {
       row("40x40 sets, pair cache hit", perQuery(batches, kSets, [&](int k) { cache.collides(sa[k], sb[k]); }), 1e6,
           "us");
     }
+  }
+
+  // Set versus world: a 40-hull set against 200 static objects of 4 hulls.
+  {
+    collision::CollisionWorld world;
+    for (int o = 0; o < 200; ++o) {
+      geometry::ConvexSet s;
+      for (int k = 0; k < 4; ++k)
+        s.bodies.push_back(
+            collision::testing::randomHull(rng, 10, 0.05).transformed(collision::testing::randomPose(rng, 0.1)));
+      world.add(CollisionVolume(s), collision::testing::randomPose(rng, 1.0));
+    }
+    std::vector<CollisionVolume> queries;
+    std::vector<Pose> poses;
+    for (int k = 0; k < 50; ++k) {
+      queries.emplace_back(sweptSet(rng, 40, Vec3::Zero(), 0.3, 0.0));
+      poses.push_back(collision::testing::randomPose(rng, 1.0));
+    }
+    collision::WorldResult wr;
+    int hit = 0;
+    for (int k = 0; k < 50; ++k) hit += world.collide(queries[k], poses[k], CollisionRequest::firstContact(), wr);
+    const std::string tag = "40-hull set vs world of 200 objects [" + std::to_string(hit) + "/50 hit]";
+    row(tag + ", first-contact",
+        perQuery(batches, 50,
+                 [&](int k) { world.collide(queries[k], poses[k], CollisionRequest::firstContact(), wr); }),
+        1e6, "us");
+    row(tag + ", all contacts",
+        perQuery(batches, 50, [&](int k) { world.collide(queries[k], poses[k], CollisionRequest::allContacts(), wr); }),
+        1e6, "us");
   }
 
   if (collision_only) return 0;
