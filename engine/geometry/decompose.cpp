@@ -442,7 +442,12 @@ Decomposition decompose(const TriangleMesh& mesh, const DecomposeParams& params,
   rep.hull_volume_sum = out.volume.volumeSum();
   rep.union_volume = unionVolume(out.volume, params.report_samples);
   double worst = 0;
-  for (const auto& v : mesh.vertices) {
+  std::vector<char> on_surface(mesh.vertices.size(), 0);
+  for (const auto& t : mesh.triangles)
+    for (int v : t) on_surface[static_cast<std::size_t>(v)] = 1;
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    if (!on_surface[i]) continue;  // not part of the surface
+    const Vec3& v = mesh.vertices[i];
     if (out.volume.contains(v, 1e-9 * std::max(diag, 1e-9))) continue;
     double d = std::numeric_limits<double>::infinity();
     for (const auto& b : out.volume.bodies) d = std::min(d, b.distance(v));

@@ -61,7 +61,7 @@ struct DecompositionReport {
   double mesh_volume = 0;  // |divergence volume| (approximate for open meshes)
   double hull_volume_sum = 0;
   double union_volume = 0;   // grid estimate of the volume of the union of hulls
-  double max_uncovered = 0;  // largest distance from a mesh vertex to the hull set (m)
+  double max_uncovered = 0;  // largest distance from a vertex of a triangle to the hull set (m)
   double seconds = 0;        // wall time of the decomposition (not of a cache read)
   bool from_cache = false;
   MeshDiagnostics diagnostics;

@@ -140,6 +140,20 @@ LoadedMesh cleanMesh(TriangleMesh mesh) {
     }
     out.mesh.triangles.push_back(w);
   }
+  // Drop vertices no triangle uses (they are not part of the surface).
+  {
+    std::vector<int> keep(V.size(), -1);
+    std::vector<Vec3> used_vertices;
+    for (auto& t : out.mesh.triangles)
+      for (int& k : t) {
+        if (keep[static_cast<std::size_t>(k)] < 0) {
+          keep[static_cast<std::size_t>(k)] = static_cast<int>(used_vertices.size());
+          used_vertices.push_back(V[static_cast<std::size_t>(k)]);
+        }
+        k = keep[static_cast<std::size_t>(k)];
+      }
+    V = std::move(used_vertices);
+  }
   // Edges and shells.
   std::unordered_map<std::uint64_t, int> edge_use;
   edge_use.reserve(out.mesh.triangles.size() * 3);

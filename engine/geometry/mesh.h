@@ -49,7 +49,7 @@ struct LoadedMesh {
 LoadedMesh loadMesh(const std::string& path);
 
 // Welds vertices with identical coordinates, drops degenerate triangles and
-// computes the diagnostics (used by loadMesh; useful for generated meshes).
+// vertices no triangle uses, and computes the diagnostics (used by loadMesh; useful for generated meshes).
 LoadedMesh cleanMesh(TriangleMesh mesh);
 
 // Writes bodies as Wavefront OBJ, one object ("o hull_<i>") per body.

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <random>
 
 #include "core/error.h"
 #include "test_meshes.h"
@@ -112,6 +113,43 @@ TEST(Decompose, ParametersAreValidatedAndLimitsHold) {
   bad([](DecomposeParams& q) { q.compacity_weight = -1; });
   bad([](DecomposeParams& q) { q.max_triangles = 1; });
   EXPECT_THROW(decompose(TriangleMesh{}, DecomposeParams{}), ValidationError);
+}
+
+TEST(Decompose, TriangleSoupsAndOpenSurfacesAreCoveredWithoutCrashing) {
+  // Non-manifold, self-intersecting, open: HACD must still return, and the
+  // hulls must still cover every triangle.
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> u(-0.1, 0.1);
+  for (int trial = 0; trial < 5; ++trial) {
+    TriangleMesh soup;
+    const int n = 20 + 30 * trial;
+    for (int i = 0; i < 3 * n; ++i) soup.vertices.emplace_back(u(rng), u(rng), u(rng));
+    for (int i = 0; i < n; ++i) soup.triangles.push_back({3 * i, 3 * i + 1, 3 * i + 2});
+    // Share some vertices so that HACD's graph has edges.
+    for (int i = 1; i < n; i += 2) soup.triangles[i][0] = soup.triangles[i - 1][1];
+    const LoadedMesh m = cleanMesh(soup);
+    DecomposeParams p;
+    const Decomposition d = decompose(m.mesh, p, m.diagnostics);
+    EXPECT_GE(d.report.hull_count, 1u);
+    EXPECT_LE(d.report.max_uncovered, 1e-9);
+    for (const auto& t : m.mesh.triangles) {
+      const Vec3 c = (m.mesh.vertices[t[0]] + m.mesh.vertices[t[1]] + m.mesh.vertices[t[2]]) / 3;
+      EXPECT_TRUE(d.volume.contains(c, 1e-9)) << trial;
+    }
+  }
+  // A flat open sheet: one flat hull of zero volume, still covering it.
+  TriangleMesh sheet;
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 5; ++j) sheet.vertices.emplace_back(0.1 * i, 0.1 * j, 0);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) {
+      sheet.triangles.push_back({i * 5 + j, (i + 1) * 5 + j, (i + 1) * 5 + j + 1});
+      sheet.triangles.push_back({i * 5 + j, (i + 1) * 5 + j + 1, i * 5 + j + 1});
+    }
+  const Decomposition flat = decompose(sheet);
+  EXPECT_LE(flat.report.max_uncovered, 1e-9);
+  EXPECT_TRUE(flat.volume.contains(Vec3(0.15, 0.15, 0), 1e-9));
+  EXPECT_FALSE(flat.volume.contains(Vec3(0.15, 0.15, 0.01), 1e-9));
 }
 
 TEST(Decompose, IsDeterministic) {
