@@ -26,6 +26,9 @@ namespace kvp::geometry {
 namespace {
 
 constexpr double kHacdScale = 1000.0;  // HACD normalises the diagonal to 2 * scale
+// Part of every cache key: bump it whenever decompose() can give a different
+// answer for the same mesh and parameters, so old cache files stop matching.
+constexpr const char* kAlgorithmVersion = "kvp-decompose-2";
 
 std::mutex& hacdMutex() {
   static std::mutex m;
@@ -154,7 +157,7 @@ void DecomposeParams::validate() const {
 
 std::uint64_t DecomposeParams::hash() const {
   std::ostringstream s;
-  s << std::setprecision(17) << "v1|" << concavity << '|' << max_hulls << '|' << max_vertices << '|' << compacity_weight
+  s << std::setprecision(17) << kAlgorithmVersion << '|' << concavity << '|' << max_hulls << '|' << max_vertices << '|' << compacity_weight
     << '|' << volume_weight << '|' << small_cluster << '|' << connect_distance << '|' << max_triangles << '|'
     << extra_dist_points << '|' << report_samples;
   const std::string t = s.str();
