@@ -157,9 +157,9 @@ void DecomposeParams::validate() const {
 
 std::uint64_t DecomposeParams::hash() const {
   std::ostringstream s;
-  s << std::setprecision(17) << kAlgorithmVersion << '|' << concavity << '|' << max_hulls << '|' << max_vertices << '|' << compacity_weight
-    << '|' << volume_weight << '|' << small_cluster << '|' << connect_distance << '|' << max_triangles << '|'
-    << extra_dist_points << '|' << report_samples;
+  s << std::setprecision(17) << kAlgorithmVersion << '|' << concavity << '|' << max_hulls << '|' << max_vertices << '|'
+    << compacity_weight << '|' << volume_weight << '|' << small_cluster << '|' << connect_distance << '|'
+    << max_triangles << '|' << extra_dist_points << '|' << report_samples;
   const std::string t = s.str();
   return hashBytes(t.data(), t.size());
 }
