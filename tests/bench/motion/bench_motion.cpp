@@ -172,7 +172,11 @@ int main() {
 
   // Swept vs swept (prepared volumes), neighbouring motions.
   std::vector<collision::CollisionVolume> prepared;
-  for (const auto& sv : volumes) prepared.emplace_back(sv.volume);
+  prepared.reserve(volumes.size());
+  bench(
+      "CollisionVolume from a swept volume", kMotions, 1,
+      [&](int i) { prepared.emplace_back(volumes[static_cast<std::size_t>(i)].volume); },
+      "collision module: prepares Bullet shapes");
   geometry::Pose shifted = geometry::Pose::Identity();
   shifted.translation() = Eigen::Vector3d(0.9, 0.0, 0.0);  // a second arm 0.9 m away
   int hits = 0;
