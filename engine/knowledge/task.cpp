@@ -626,6 +626,7 @@ class Grounder {
           ga.args.assign(binding.begin(), binding.begin() + params);
           ga.pre = finish(compile(a.precondition, binding));
           if (ga.pre.isFalse()) return;
+          setQuickReject(ga);
           compileEffects(a.effects, binding, ga.effects, &ga.sensing);
           t_.action_index_.emplace(a.name + key(ga.args), static_cast<int>(t_.actions_.size()));
           t_.actions_.push_back(std::move(ga));
@@ -645,6 +646,33 @@ class Grounder {
         binding[i] = -1;
       };
       rec(0);
+    }
+  }
+
+  // The first top-level K(fn = constant) conjunct, else the first K(atom).
+  static void setQuickReject(GroundAction& ga) {
+    using Op = CondNode::Op;
+    const CondNode& root = ga.pre.nodes[ga.pre.root];
+    std::vector<const CondNode*> conj;
+    if (root.op == Op::kAnd) {
+      for (int i = 0; i < root.count; ++i) conj.push_back(&ga.pre.nodes[root.first + i]);
+    } else {
+      conj.push_back(&root);
+    }
+    for (const CondNode* n : conj) {
+      if (n->op == Op::kEq && n->t1.is_fn != n->t2.is_fn) {
+        const GroundTerm& fn = n->t1.is_fn ? n->t1 : n->t2;
+        const GroundTerm& value = n->t1.is_fn ? n->t2 : n->t1;
+        ga.quick_fn = fn.id;
+        ga.quick_value = value.id;
+        return;
+      }
+    }
+    for (const CondNode* n : conj) {
+      if (n->op == Op::kPos) {
+        ga.quick_atom = n->a;
+        return;
+      }
     }
   }
 

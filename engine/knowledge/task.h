@@ -84,6 +84,10 @@ struct GroundAction {
   int schema = 0;
   std::vector<int> args;  // constants
   GroundCondition pre;
+  // A necessary condition checked before `pre` (the successor generator's
+  // quick reject): K(atom) when quick_atom >= 0, K(fn = value) when quick_fn >= 0.
+  int quick_atom = -1;
+  int quick_fn = -1, quick_value = -1;
   std::vector<GroundEffect> effects;
   bool sensing = false;   // adds to Kw or Kv
 };
@@ -165,6 +169,12 @@ class GroundTask {
 
   // --- queries and updates on states -------------------------------------
   bool holds(const GroundCondition& c, const KState& s) const;
+  // Whether `a`'s precondition holds in `s` (the quick reject, then the condition).
+  bool applicable(const GroundAction& a, const KState& s) const {
+    if (a.quick_atom >= 0 && !bit(s, kPos, a.quick_atom)) return false;
+    if (a.quick_fn >= 0 && s.values[a.quick_fn] != a.quick_value) return false;
+    return holds(a.pre, s);
+  }
   // One node of a condition (heuristics evaluate extern leaves this way).
   bool holdsNode(const GroundCondition& c, int node, const KState& s) const { return eval(c, node, s); }
   // True if the extern call's arguments are all constants (its answer is static).

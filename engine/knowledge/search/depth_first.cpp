@@ -9,7 +9,6 @@
 // current path depends on that path and is not recorded.
 
 #include <algorithm>
-#include <tuple>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -130,28 +129,17 @@ class DepthFirst {
     return result;
   }
 
-  // Successors by relaxed-plan estimate; ties go to actions of the current
-  // state's relaxed plan, then to the static order.
+  // One relaxed plan per expanded state: a state it proves dead has no
+  // successors; otherwise the actions of the relaxed plan ("helpful"
+  // actions) go first, each group in the static order.
   void order(const KState& s, std::vector<Connector>& options) {
     if (options.size() == 1 && options[0].is_branch) return;
-    h_->evaluate(s);
-    std::vector<char> helpful(options.size(), 0);
-    for (std::size_t i = 0; i < options.size(); ++i) {
-      if (!options[i].is_branch) helpful[i] = h_->inRelaxedPlan(options[i].action);
+    if (h_->evaluate(s) == RelaxedPlanHeuristic::kDeadEnd) {
+      options.clear();
+      return;
     }
-    std::vector<std::tuple<int, int, std::size_t>> keyed;
-    for (std::size_t i = 0; i < options.size(); ++i) {
-      const Connector& c = options[i];
-      int h = c.is_branch ? 0 : h_->evaluate(c.children[0].second);
-      keyed.emplace_back(h, helpful[i] ? 0 : 1, i);
-    }
-    std::stable_sort(keyed.begin(), keyed.end());
-    std::vector<Connector> sorted;
-    for (const auto& [h, unhelpful, i] : keyed) {
-      if (h == RelaxedPlanHeuristic::kDeadEnd) continue;
-      sorted.push_back(std::move(options[i]));
-    }
-    options = std::move(sorted);
+    std::stable_partition(options.begin(), options.end(),
+                          [&](const Connector& c) { return c.is_branch || h_->inRelaxedPlan(c.action); });
   }
 
   void record(const KState& s, std::unordered_map<KState, Memo, KStateHash>::iterator it, int solved, int failed_with) {

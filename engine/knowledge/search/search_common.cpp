@@ -107,7 +107,7 @@ void connectors(const GroundTask& task, const KState& s, std::vector<Connector>&
   KState next;
   for (int i = 0; i < static_cast<int>(actions.size()); ++i) {
     if (relevance[i] >= GroundTask::kIrrelevant) continue;
-    if (!task.holds(actions[i].pre, s)) continue;
+    if (!task.applicable(actions[i], s)) continue;
     ++stats.generated;
     if (!task.apply(actions[i], s, next)) continue;
     if (next == s) continue;
