@@ -137,27 +137,78 @@ std::vector<std::string> knownPlanners() {
   return names;
 }
 
+namespace {
+
+// The points strictly between a and b at the resolution, checked in
+// bisection order (a collision is found sooner on average than walking).
+bool interiorValid(const ArmBody& arm, const StateValidity& valid, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                   double resolution, std::int64_t& checks) {
+  const int n = stepsFor(arm, a, b, resolution);
+  if (n < 2) return true;
+  std::vector<std::pair<int, int>> queue{{0, n}};
+  for (std::size_t k = 0; k < queue.size(); ++k) {
+    const auto [lo, hi] = queue[k];
+    if (hi - lo < 2) continue;
+    const int mid = (lo + hi) / 2;
+    ++checks;
+    if (!valid(a + (b - a) * (static_cast<double>(mid) / n))) return false;
+    queue.emplace_back(lo, mid);
+    queue.emplace_back(mid, hi);
+  }
+  return true;
+}
+
+// OMPL's local planner, at our resolution (L1 joint step times the arm's
+// reach) instead of OMPL's L2 fraction of the space extent.
+class ArmMotionValidator : public ob::MotionValidator {
+ public:
+  ArmMotionValidator(const ob::SpaceInformationPtr& si, const ArmBody& arm, const StateValidity& valid,
+                     double resolution, std::int64_t& checks)
+      : ob::MotionValidator(si), arm_(arm), valid_fn_(valid), resolution_(resolution), checks_(checks) {}
+
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    const Eigen::VectorXd a = vec(s1), b = vec(s2);
+    ++checks_;
+    const bool ok = valid_fn_(b) && interiorValid(arm_, valid_fn_, a, b, resolution_, checks_);
+    ok ? ++valid_ : ++invalid_;
+    return ok;
+  }
+
+  bool checkMotion(const ob::State* s1, const ob::State* s2, std::pair<ob::State*, double>& last) const override {
+    const Eigen::VectorXd a = vec(s1), b = vec(s2);
+    const int n = stepsFor(arm_, a, b, resolution_);
+    for (int k = 1; k <= n; ++k) {
+      ++checks_;
+      if (!valid_fn_(a + (b - a) * (static_cast<double>(k) / n))) {
+        last.second = static_cast<double>(k - 1) / n;
+        if (last.first) si_->getStateSpace()->interpolate(s1, s2, last.second, last.first);
+        ++invalid_;
+        return false;
+      }
+    }
+    ++valid_;
+    return true;
+  }
+
+ private:
+  Eigen::VectorXd vec(const ob::State* s) const {
+    const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
+    Eigen::VectorXd q(arm_.chain().dof());
+    for (Eigen::Index i = 0; i < q.size(); ++i) q[i] = v->values[i];
+    return q;
+  }
+  const ArmBody& arm_;
+  const StateValidity& valid_fn_;
+  double resolution_;
+  std::int64_t& checks_;
+};
+
+}  // namespace
+
 bool segmentValid(const ArmBody& arm, const StateValidity& valid, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
                   double resolution, std::int64_t* checks) {
-  const int n = stepsFor(arm, a, b, resolution);
-  // Check the ends first, then bisect (collisions are found sooner on average).
-  std::int64_t local = 0;
-  auto check = [&](const Eigen::VectorXd& q) {
-    ++local;
-    return valid(q);
-  };
-  bool ok = check(a) && check(b);
-  if (ok && n > 1) {
-    std::vector<std::pair<int, int>> queue{{0, n}};
-    for (std::size_t k = 0; k < queue.size() && ok; ++k) {
-      const auto [lo, hi] = queue[k];
-      if (hi - lo < 2) continue;
-      const int mid = (lo + hi) / 2;
-      ok = check(a + (b - a) * (static_cast<double>(mid) / n));
-      queue.emplace_back(lo, mid);
-      queue.emplace_back(mid, hi);
-    }
-  }
+  std::int64_t local = 2;
+  const bool ok = valid(a) && valid(b) && interiorValid(arm, valid, a, b, resolution, local);
   if (checks) *checks += local;
   return ok;
 }
@@ -221,8 +272,8 @@ PlanResult planPath(const ArmBody& arm, const StateValidity& valid, const PlanRe
   const std::uint_fast32_t sampler_seed = mixSeed(request.seed, 1);
   space->setStateSamplerAllocator(
       [sampler_seed](const ob::StateSpace* s) { return std::make_shared<SeededSampler>(s, sampler_seed); });
-  // OMPL's motion validator steps by the L2 distance; one step must move no
-  // arm point more than the resolution: L1 <= sqrt(n) L2.
+  // Motions are checked by ArmMotionValidator; where OMPL still steps by its
+  // own L2 fraction (e.g. interpolation), keep it as fine: L1 <= sqrt(n) L2.
   const double step = request.resolution / (arm.maxReach() * std::sqrt(static_cast<double>(n)));
   space->setLongestValidSegmentFraction(std::min(1.0, step / space->getMaximumExtent()));
   auto si = std::make_shared<ob::SpaceInformation>(space);
@@ -234,6 +285,9 @@ PlanResult planPath(const ArmBody& arm, const StateValidity& valid, const PlanRe
     ++ompl_checks;
     return valid(scratch);
   });
+  // Motion checks count their own validity calls (ArmMotionValidator).
+  const StateValidity counted = valid;
+  si->setMotionValidator(std::make_shared<ArmMotionValidator>(si, arm, counted, request.resolution, ompl_checks));
   si->setup();
   auto pdef = std::make_shared<ob::ProblemDefinition>(si);
   ob::ScopedState<ob::RealVectorStateSpace> start(space), goal(space);
