@@ -53,6 +53,7 @@ function(kvp_test name)
     KVP_BINARY_DIR="${PROJECT_BINARY_DIR}")
   kvp_warnings(${name})
   gtest_discover_tests(${name}
+    TEST_PREFIX "${name}."
     PROPERTIES LABELS ${ARG_LABEL}
     DISCOVERY_MODE PRE_TEST
     DISCOVERY_TIMEOUT 60)

@@ -148,6 +148,7 @@ struct Problem {
     Location where;
   };
   std::vector<ExternFact> extern_table;
+  bool has_extern_table = false;  // an `extern-table:` section was given (it may be empty)
   std::optional<Formula> goal;
   int goal_slots = 0;
   Location where;

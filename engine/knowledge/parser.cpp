@@ -28,6 +28,16 @@ struct Scope {
   int* slots = nullptr;         // the owner's slot counter (action, goal, init)
   bool wildcards = false;       // unknown variables become wildcard slots (LCW patterns)
 
+  // Names by slot, for messages ("?o" rather than a slot number).
+  std::vector<std::string> names() const {
+    std::vector<std::string> out;
+    for (const auto& v : vars) {
+      if (v.slot >= static_cast<int>(out.size())) out.resize(v.slot + 1);
+      out[v.slot] = v.name;
+    }
+    return out;
+  }
+
   const Var* find(const std::string& n) const {
     for (auto it = vars.rbegin(); it != vars.rend(); ++it) {
       if (it->name == n) return &*it;
@@ -54,6 +64,9 @@ class Parser {
                                                 "goal or problem)");
       const std::string& w = t.text;
       if (w == "domain") {
+        if (!d_.name.empty()) {
+          throw TypeError("duplicate domain name (already '" + d_.name + "' at " + d_.where.str() + ")", t.where);
+        }
         d_.name = expectKind(Tok::kIdent, "a domain name").text;
         d_.where = t.where;
       } else if (w == "type" || w == "types") {
@@ -69,6 +82,7 @@ class Parser {
       } else if (w == "action") {
         parseAction(t.where);
       } else if (w == "goal") {
+        if (d_.goal) throw TypeError("duplicate goal: the domain already has one", t.where);
         expect(Tok::kColon);
         Scope scope;
         scope.slots = &d_.goal_slots;
@@ -310,6 +324,7 @@ class Parser {
         auto items = parseInit(scope);
         p.init.insert(p.init.end(), items.begin(), items.end());
       } else if (atWord("goal")) {
+        if (p.goal) throw TypeError("duplicate goal in problem " + p.name, peek().where);
         next();
         expect(Tok::kColon);
         Scope scope;
@@ -318,6 +333,7 @@ class Parser {
       } else if (atWord("extern-table")) {
         next();
         expect(Tok::kColon);
+        p.has_extern_table = true;
         parseExternTable(p);
       } else {
         return p;
@@ -371,8 +387,9 @@ class Parser {
       if (args[i].kind == Term::Kind::kVariable && args[i].id < 0) continue;  // wildcard
       int have = termType(args[i], s);
       if (!d_.typesRelated(have, types[i])) {
+        auto names = s.names();
         throw TypeError("argument " + std::to_string(i + 1) + " of " + what + " '" + name + "' must be of type " +
-                            d_.types[types[i]].name + ", found " + termToString(d_, args[i]) + " of type " +
+                            d_.types[types[i]].name + ", found " + termToString(d_, args[i], &names) + " of type " +
                             d_.types[have].name,
                         args[i].where);
       }
@@ -438,11 +455,20 @@ class Parser {
 
   bool atPredicate() const { return at(Tok::kIdent) && d_.findPredicate(peek().text) >= 0; }
 
+  // Where a predicate or a function may stand: a name that is neither.
+  void rejectUnknownCall() const {
+    if (!at(Tok::kIdent) || atPredicate() || d_.findFunction(peek().text) >= 0) return;
+    if (peek(1).kind == Tok::kLParen || d_.findConstant(peek().text) < 0) {
+      throw TypeError("unknown predicate or function '" + peek().text + "'", peek().where);
+    }
+  }
+
   void checkComparable(const Term& a, const Term& b, const Scope& s, const Location& where) {
     int ta = termType(a, s), tb = termType(b, s);
     if (!d_.typesRelated(ta, tb)) {
-      throw TypeError("cannot compare " + termToString(d_, a) + " of type " + d_.types[ta].name + " with " +
-                          termToString(d_, b) + " of type " + d_.types[tb].name,
+      auto names = s.names();
+      throw TypeError("cannot compare " + termToString(d_, a, &names) + " of type " + d_.types[ta].name + " with " +
+                          termToString(d_, b, &names) + " of type " + d_.types[tb].name,
                       where);
     }
   }
@@ -523,9 +549,7 @@ class Parser {
       Location w = next().where;
       return parseExternCall(s, w);
     }
-    if (at(Tok::kIdent) && peek(1).kind == Tok::kLParen && d_.findFunction(peek().text) < 0 && !atPredicate()) {
-      throw TypeError("unknown predicate or function '" + peek().text + "'", peek().where);
-    }
+    rejectUnknownCall();
     if (atPredicate()) {
       f.op = Formula::Op::kKnowAtom;
       f.atom = parseAtom(s);
@@ -646,6 +670,7 @@ class Parser {
           e.atom = parseAtom(s);
           return;
         }
+        rejectUnknownCall();
         Term a = parseTerm(s);
         Location eq = peek().where;
         expectKind(Tok::kEqual, "'=' in a function assignment");
@@ -1143,7 +1168,9 @@ Format detectFormat(std::string_view text) {
       break;
     }
   }
-  return text.substr(i, 4) == "<pks" ? Format::kPks : Format::kKvp;
+  if (text.substr(i, 4) != "<pks") return Format::kKvp;
+  char after = i + 4 < text.size() ? text[i + 4] : '\0';
+  return (after == '>' || std::isspace(static_cast<unsigned char>(after))) ? Format::kPks : Format::kKvp;
 }
 
 std::optional<Problem> parseInto(Domain& domain, std::string_view text, const std::string& file) {
@@ -1169,6 +1196,11 @@ Task parseTask(std::string_view domain_text, const std::string& domain_name, std
   Task task;
   std::optional<Problem> embedded = parseInto(task.domain, domain_text, domain_name);
   if (problem_text) {
+    if (embedded) {
+      throw ParseError("the domain file already holds problem '" + embedded->name +
+                           "': give no problem file, or move that problem into its own file",
+                       embedded->where);
+    }
     std::optional<Problem> p = parseInto(task.domain, *problem_text, problem_name);
     if (!p) throw ParseError("no problem found (expected 'problem NAME ...' or <problem>)", Location{problem_name, 1, 1, {}});
     task.problem = std::move(*p);

@@ -538,6 +538,9 @@ class Grounder {
         }
         case Effect::Kind::kAssign: {
           std::vector<int> fk = symbolKey(e.lhs.id, e.lhs.args, binding);
+          if (std::find(fk.begin() + 1, fk.end(), -1) != fk.end()) {
+            throw TypeError("variables are allowed only in LCW patterns", e.where);
+          }
           if (e.rhs.kind != Term::Kind::kConstant) {
             throw TypeError("initial function values must be constants", e.rhs.where);
           }
@@ -547,12 +550,22 @@ class Grounder {
           }
           break;
         }
-        case Effect::Kind::kValue:
-          init_known_value_.insert(key(symbolKey(e.lhs.id, e.lhs.args, binding)));
+        case Effect::Kind::kValue: {
+          std::vector<int> fk = symbolKey(e.lhs.id, e.lhs.args, binding);
+          if (std::find(fk.begin() + 1, fk.end(), -1) != fk.end()) {
+            throw TypeError("variables are allowed only in LCW patterns", e.where);
+          }
+          init_known_value_.insert(key(fk));
           break;
+        }
         case Effect::Kind::kXor: {
           std::vector<std::pair<std::vector<int>, bool>> lits;
-          for (const auto& [atom, neg] : e.literals) lits.emplace_back(groundArgs(atom), neg);
+          for (const auto& [atom, neg] : e.literals) {
+            lits.emplace_back(groundArgs(atom), neg);
+            if (std::find(lits.back().first.begin() + 1, lits.back().first.end(), -1) != lits.back().first.end()) {
+              throw TypeError("variables are allowed only in LCW patterns", atom.where);
+            }
+          }
           init_xor_.push_back(std::move(lits));
           break;
         }
@@ -731,8 +744,10 @@ class Grounder {
     auto it = std::find(vs.begin(), vs.end(), c);
     return it == vs.end() ? -1 : value_base_[fn] + static_cast<int>(it - vs.begin());
   }
+  // Every value fact of `fn`, and its "value known" fact (the last of its
+  // range), which exists even for a value type without constants.
   void allValues(int fn, std::vector<int>& out) const {
-    for (std::size_t i = 0; i < t_.fn_values_[fn].size(); ++i) out.push_back(value_base_[fn] + static_cast<int>(i));
+    for (std::size_t i = 0; i <= t_.fn_values_[fn].size(); ++i) out.push_back(value_base_[fn] + static_cast<int>(i));
   }
   void termFacts(const GroundTerm& a, const GroundTerm& b, std::vector<int>& out) const {
     if (a.is_fn && !b.is_fn) {
@@ -836,7 +851,7 @@ class Grounder {
     value_base_.resize(t_.fns_.size());
     for (int f = 0; f < t_.numFunctions(); ++f) {
       value_base_[f] = facts;
-      facts += static_cast<int>(t_.fn_values_[f].size());
+      facts += static_cast<int>(t_.fn_values_[f].size()) + 1;
     }
     std::vector<int> dist(facts, inf);
     t_.relevance_.assign(t_.actions_.size(), inf);
@@ -884,7 +899,7 @@ class Grounder {
     t_.atom_relevance_.assign(dist.begin(), dist.begin() + t_.numAtoms());
     t_.fn_relevance_.assign(t_.fns_.size(), inf);
     for (int f = 0; f < t_.numFunctions(); ++f) {
-      for (std::size_t i = 0; i < t_.fn_values_[f].size(); ++i) {
+      for (std::size_t i = 0; i <= t_.fn_values_[f].size(); ++i) {
         t_.fn_relevance_[f] = std::min(t_.fn_relevance_[f], dist[value_base_[f] + static_cast<int>(i)]);
       }
     }
@@ -1107,12 +1122,15 @@ bool GroundTask::apply(const GroundAction& a, const KState& s, KState& out) cons
                                   }),
                    out.xors.end());
   };
-  for (int phase = 0; phase < 2; ++phase) {
+  // Phases: deletes, then additions, then new exclusive-or clauses (so that
+  // a clause added with a literal of its own is not dropped by that literal).
+  for (int phase = 0; phase < 3; ++phase) {
     for (const GroundEffect* ep : effects) {
       const GroundEffect& e = *ep;
       bool is_del = e.kind == K::kDelPos || e.kind == K::kDelNeg || e.kind == K::kDelWhether ||
                     e.kind == K::kUnassign || e.kind == K::kDelValue || e.kind == K::kDelLcw;
-      if (is_del != (phase == 0)) continue;
+      int want = is_del ? 0 : (e.kind == K::kAddXor ? 2 : 1);
+      if (want != phase) continue;
       switch (e.kind) {
         case K::kAddPos:
         case K::kAddNeg:

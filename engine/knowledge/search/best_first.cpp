@@ -50,9 +50,9 @@ class AoStar {
   PlanStatus run(Plan& plan) {
     int root = node(task_.initial());
     while (!nodes_[root].solved) {
-      if (nodes_[root].cost >= kInf) return noPlan();
+      if (nodes_[root].cost >= kInf) return capped_ ? complete(plan) : PlanStatus::kUnsolvable;
       int tip = findTip(root);
-      if (tip < 0) return noPlan();  // only cycles remain under the marks
+      if (tip < 0) return complete(plan);  // only cycles remain under the marks
       expand(tip);
       revise(tip);
     }
@@ -73,51 +73,72 @@ class AoStar {
   std::size_t bytes_ = 0;
   bool capped_ = false;  // some cost was cut at the depth limit
 
-  // The root cannot be solved within the depth limit. If costs were cut at
-  // the limit, decide on the explored graph whether any plan exists at all:
-  // when every reachable state is expanded and none can reach the goal
-  // (least fixed point of "some connector has all outcomes solvable"), the
-  // task is unsolvable; otherwise the depth limit stopped the search.
-  PlanStatus noPlan() {
-    if (!capped_) return PlanStatus::kUnsolvable;
-    std::vector<char> reach(nodes_.size(), 0);
-    std::deque<int> queue{0};
-    reach[0] = 1;
-    bool open = false;
-    while (!queue.empty()) {
-      int at = queue.front();
-      queue.pop_front();
-      const Node& n = nodes_[at];
-      if (!n.expanded && n.cost < kInf) open = true;
-      for (const Edge& e : n.edges) {
-        for (const auto& [label, child] : e.children) {
-          if (!reach[child]) {
-            reach[child] = 1;
-            queue.push_back(child);
+  // The marked partial plans ran out: costs climbed past the depth limit
+  // (around cycles, typically) or only cycles remain. Decide exactly on the
+  // whole reachable graph: expand every open state, then take the least fixed
+  // point of "some connector has all outcomes solvable", ranking states by
+  // the round they became solvable. A solvable root yields a plan along
+  // strictly decreasing ranks (so it is acyclic); if its depth exceeds the
+  // limit, that is a depth limit; an unsolvable root means no plan exists.
+  PlanStatus complete(Plan& plan) {
+    while (true) {
+      std::vector<int> open;
+      std::vector<char> reach(nodes_.size(), 0);
+      std::deque<int> queue{0};
+      reach[0] = 1;
+      while (!queue.empty()) {
+        int at = queue.front();
+        queue.pop_front();
+        const Node& n = nodes_[at];
+        if (!n.expanded && n.cost < kInf) open.push_back(at);
+        for (const Edge& e : n.edges) {
+          for (const auto& [label, child] : e.children) {
+            if (!reach[child]) {
+              reach[child] = 1;
+              queue.push_back(child);
+            }
           }
         }
       }
+      if (open.empty()) break;
+      for (int id : open) expand(id);
     }
-    std::vector<char> solvable(nodes_.size(), 0);
-    for (std::size_t i = 0; i < nodes_.size(); ++i) solvable[i] = task_.isGoal(nodes_[i].state);
-    for (bool changed = true; changed;) {
-      changed = false;
-      for (std::size_t i = 0; i < nodes_.size(); ++i) {
-        if (solvable[i]) continue;
-        for (const Edge& e : nodes_[i].edges) {
+    const int count = static_cast<int>(nodes_.size());
+    std::vector<int> rank(count, -1), via(count, -1);
+    for (int i = 0; i < count; ++i) {
+      if (task_.isGoal(nodes_[i].state)) rank[i] = 0;
+    }
+    for (int round = 1;; ++round) {
+      bool changed = false;
+      for (int i = 0; i < count; ++i) {
+        if (rank[i] >= 0) continue;
+        const auto& edges = nodes_[i].edges;
+        for (int e = 0; e < static_cast<int>(edges.size()); ++e) {
           bool all = true;
-          for (const auto& [label, child] : e.children) all = all && solvable[child];
+          for (const auto& [label, child] : edges[e].children) all = all && rank[child] >= 0 && rank[child] < round;
           if (all) {
-            solvable[i] = 1;
+            rank[i] = round;
+            via[i] = e;
             changed = true;
             break;
           }
         }
       }
+      if (!changed) break;
     }
-    if (!open && !solvable[0]) return PlanStatus::kUnsolvable;
-    stats_.limit = "depth";
-    return PlanStatus::kLimit;
+    if (rank[0] < 0) return PlanStatus::kUnsolvable;
+    for (int i = 0; i < count; ++i) {
+      if (via[i] >= 0) nodes_[i].best = via[i];
+    }
+    SolutionGraph graph;
+    std::unordered_map<int, int> out;
+    int root = extract(0, graph, out);
+    if (graph[root].depth > limits_.max_depth) {
+      stats_.limit = "depth";
+      return PlanStatus::kLimit;
+    }
+    plan = graph.toPlan(task_, root);
+    return PlanStatus::kSolved;
   }
 
   int node(const KState& s) {

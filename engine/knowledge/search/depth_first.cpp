@@ -9,6 +9,7 @@
 // current path depends on that path and is not recorded.
 
 #include <algorithm>
+#include <limits>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -36,18 +37,29 @@ class DepthFirst {
   int run(const KState& s, int bound) {
     bound_ = bound;
     on_path_.clear();
-    bool path_dependent = false;
-    return solve(s, 0, path_dependent);
+    Why why;
+    int root = solve(s, 0, why);
+    hit_bound_ = root < 0 && why.depth_cut;
+    return root;
   }
 
   const SolutionGraph& graph() const { return graph_; }
+  // After a failed run: whether the depth bound cut the search (a deeper
+  // bound might succeed); otherwise the task is unsolvable.
   bool hitDepthBound() const { return hit_bound_; }
-  void resetDepthFlag() { hit_bound_ = false; }
 
  private:
+  static constexpr int kForever = std::numeric_limits<int>::max();
+
   struct Memo {
     int solved = -1;           // solution node
-    int failed_with = -1;      // most spare actions with which it was refuted
+    int failed_with = -1;      // most spare actions with which it was refuted (kForever: a dead end)
+  };
+  // Why a state failed: a cycle on the current path (not recorded), or the
+  // depth bound somewhere below (recorded with its spare depth only).
+  struct Why {
+    bool path_dependent = false;
+    bool depth_cut = false;
   };
 
   const GroundTask& task_;
@@ -62,22 +74,25 @@ class DepthFirst {
   int bound_ = 0;
   bool hit_bound_ = false;
 
-  int solve(const KState& s, int depth, bool& path_dependent) {
-    path_dependent = false;
+  int solve(const KState& s, int depth, Why& why) {
+    why = Why{};
     if (task_.isGoal(s)) return graph_.done();
     const int spare = bound_ - depth;
     auto it = memo_.find(s);
     if (it != memo_.end()) {
       const Memo& m = it->second;
       if (m.solved >= 0 && graph_[m.solved].depth <= spare) return m.solved;
-      if (m.failed_with >= spare) return -1;
+      if (m.failed_with >= spare) {
+        why.depth_cut = m.failed_with != kForever;
+        return -1;
+      }
     }
     if (on_path_.count(s)) {
-      path_dependent = true;
+      why.path_dependent = true;
       return -1;
     }
     if (spare <= 0) {
-      hit_bound_ = true;
+      why.depth_cut = true;
       record(s, it, -1, 0);
       return -1;
     }
@@ -87,13 +102,14 @@ class DepthFirst {
     detail::connectors(task_, s, options, stats_, limits_.eager_branching);
     if (h_) order(s, options);
     on_path_.insert(s);
-    bool any_path_dependent = false;
+    Why below;
     int result = -1;
     for (Connector& c : options) {
       if (!c.is_branch) {
-        bool pd = false;
-        int sub = solve(c.children[0].second, depth + 1, pd);
-        any_path_dependent |= pd;
+        Why w;
+        int sub = solve(c.children[0].second, depth + 1, w);
+        below.path_dependent |= w.path_dependent;
+        below.depth_cut |= w.depth_cut;
         if (sub >= 0) {
           result = graph_.action(c.action, sub);
           break;
@@ -104,9 +120,10 @@ class DepthFirst {
       std::vector<std::pair<std::string, int>> on;
       bool ok = true;
       for (auto& [label, child] : c.children) {
-        bool pd = false;
-        int sub = solve(child, depth, pd);
-        any_path_dependent |= pd;
+        Why w;
+        int sub = solve(child, depth, w);
+        below.path_dependent |= w.path_dependent;
+        below.depth_cut |= w.depth_cut;
         if (sub < 0) {
           ok = false;
           break;
@@ -121,25 +138,40 @@ class DepthFirst {
     on_path_.erase(s);
     if (result >= 0) {
       record(s, memo_.find(s), result, -1);
-    } else if (!any_path_dependent) {
-      record(s, memo_.find(s), -1, spare);
-    } else {
-      path_dependent = true;
+      return result;
     }
+    why = below;
+    if (!below.path_dependent) record(s, memo_.find(s), -1, below.depth_cut ? spare : kForever);
     return result;
   }
 
-  // One relaxed plan per expanded state: a state it proves dead has no
+  // The relaxed plan of the expanded state: a state it proves dead has no
   // successors; otherwise the actions of the relaxed plan ("helpful"
-  // actions) go first, each group in the static order.
+  // actions) go first, ordered by their successors' estimates, then the
+  // others in the static order.
   void order(const KState& s, std::vector<Connector>& options) {
     if (options.size() == 1 && options[0].is_branch) return;
     if (h_->evaluate(s) == RelaxedPlanHeuristic::kDeadEnd) {
       options.clear();
       return;
     }
-    std::stable_partition(options.begin(), options.end(),
-                          [&](const Connector& c) { return c.is_branch || h_->inRelaxedPlan(c.action); });
+    auto helpful_end = std::stable_partition(options.begin(), options.end(), [&](const Connector& c) {
+      return c.is_branch || h_->inRelaxedPlan(c.action);
+    });
+    // Helpful actions by their successor's estimate (dead successors dropped).
+    std::vector<std::pair<int, std::size_t>> keyed;
+    std::size_t helpful = static_cast<std::size_t>(helpful_end - options.begin());
+    for (std::size_t i = 0; i < helpful; ++i) {
+      keyed.emplace_back(options[i].is_branch ? 0 : h_->evaluate(options[i].children[0].second), i);
+    }
+    std::stable_sort(keyed.begin(), keyed.end());
+    std::vector<Connector> sorted;
+    sorted.reserve(options.size());
+    for (const auto& [h, i] : keyed) {
+      if (h != RelaxedPlanHeuristic::kDeadEnd) sorted.push_back(std::move(options[i]));
+    }
+    for (std::size_t i = helpful; i < options.size(); ++i) sorted.push_back(std::move(options[i]));
+    options = std::move(sorted);
   }
 
   void record(const KState& s, std::unordered_map<KState, Memo, KStateHash>::iterator it, int solved, int failed_with) {
@@ -167,14 +199,29 @@ class DepthFirstPlanner : public Planner {
         int root = search.run(task.initial(), limits.max_depth);
         finish(r, task, search, root);
       } else {
+        // A guided depth-first probe first: it proves unsolvability (which
+        // deepening alone cannot, where cycles leave long acyclic paths) and
+        // bounds the depth to deepen to.
+        DepthFirst probe(task, limits, r.stats, true);
+        int found = probe.run(task.initial(), limits.max_depth);
+        if (found < 0) {
+          finish(r, task, probe, found);
+          r.stats.time_ms = millisSince(start);
+          return r;
+        }
+        const int upper = probe.graph()[found].depth;
         int root = -1;
-        for (int bound = 0; bound <= limits.max_depth; ++bound) {
-          search.resetDepthFlag();
+        for (int bound = 0; bound <= upper; ++bound) {
           root = search.run(task.initial(), bound);
-          // Without a cut at the bound, a deeper bound cannot find more.
           if (root >= 0 || !search.hitDepthBound()) break;
         }
-        finish(r, task, search, root);
+        // Deepening to the probe's depth always succeeds; should it not, the
+        // probe's plan is still a valid answer.
+        if (root >= 0) {
+          finish(r, task, search, root);
+        } else {
+          finish(r, task, probe, found);
+        }
       }
     } catch (const detail::LimitReached& stop) {
       r.status = stop.status;

@@ -37,7 +37,7 @@ struct Loaded {
 
 Loaded load(const std::vector<std::string>& files) {
   Loaded l{files.size() > 1 ? loadTask(files[0], files[1]) : loadTask(files[0]), {}};
-  if (!l.task.domain.externs.empty() && l.task.problem.extern_table.empty()) {
+  if (!l.task.domain.externs.empty() && !l.task.problem.has_extern_table) {
     throw ValidationError("the domain declares extern '" + l.task.domain.externs[0].name +
                               "' but the problem has no 'extern-table:' to answer it (or plan with a scene)",
                           l.task.problem.where);

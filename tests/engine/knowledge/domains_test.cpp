@@ -15,6 +15,7 @@ namespace {
 struct Expected {
   std::string domain, problem, status;
   int bfs_depth = -1, dfs_depth = -1;
+  bool bfs_in_tests = true;  // false: too slow for the unit tests, checked with dfs
 };
 
 std::vector<Expected> loadExpected() {
@@ -29,6 +30,7 @@ std::vector<Expected> loadExpected() {
     x.status = e.at("status").get<std::string>();
     if (e.contains("bfs_depth") && e["bfs_depth"].is_number()) x.bfs_depth = e["bfs_depth"].get<int>();
     if (e.contains("dfs_depth") && e["dfs_depth"].is_number()) x.dfs_depth = e["dfs_depth"].get<int>();
+    if (e.contains("bfs_in_tests")) x.bfs_in_tests = e["bfs_in_tests"].get<bool>();
     out.push_back(x);
   }
   return out;
@@ -50,7 +52,7 @@ TEST(Domains, EachProblemHasItsExpectedStatusAndDepth) {
                                          e.problem.empty() ? "" : testing::sourcePath(e.problem));
     SearchLimits limits;
     limits.max_nodes = 200'000;
-    if (e.bfs_depth >= 0 || e.dfs_depth < 0) {
+    if (e.bfs_in_tests && (e.bfs_depth >= 0 || e.dfs_depth < 0)) {
       PlanResult bfs = testing::planChecked(*f->ground, SearchKind::kBreadthFirst, limits);
       EXPECT_EQ(toString(bfs.status), e.status);
       if (e.bfs_depth >= 0) {
