@@ -288,7 +288,8 @@ double signedVolume(const std::vector<Vec3>& pts, const std::vector<Triangle>& f
   return v / 6.0;
 }
 
-// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5).
+}  // namespace
+
 Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 ab = b - a, ac = c - a, ap = p - a;
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
@@ -308,8 +309,6 @@ Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& 
   const double denom = 1.0 / (va + vb + vc);
   return a + ab * (vb * denom) + ac * (vc * denom);
 }
-
-}  // namespace
 
 ConvexBody ConvexBody::hull(const std::vector<Vec3>& points, bool allow_flat) {
   if (points.empty()) throw ValidationError("convex hull of no points");

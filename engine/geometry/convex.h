@@ -92,6 +92,10 @@ class ConvexBody {
   Aabb aabb_;
 };
 
+// The point of triangle abc closest to p (by Voronoi regions of the
+// triangle; Ericson, Real-Time Collision Detection, 5.1.5).
+Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+
 // A volume: a list of convex bodies in one frame, with their combined box.
 struct ConvexSet {
   std::vector<ConvexBody> bodies;
