@@ -9,14 +9,14 @@ namespace kvp {
 
 // What went wrong, coarsely; the server maps each code to one HTTP status.
 enum class ErrorCode {
-  kParse,         // text that does not follow its grammar
-  kType,          // well-formed but ill-typed: arity, type, unknown symbol
-  kValidation,    // a value outside what is allowed (scene, request, limits)
-  kNotFound,      // a named file, object or resource that does not exist
-  kIo,            // a file that exists but cannot be read or written
-  kUnsupported,   // a construct KVP knows but does not handle
-  kConflict,      // the request contradicts current state
-  kInternal,      // a broken invariant inside KVP (a bug)
+  kParse,        // text that does not follow its grammar
+  kType,         // well-formed but ill-typed: arity, type, unknown symbol
+  kValidation,   // a value outside what is allowed (scene, request, limits)
+  kNotFound,     // a named file, object or resource that does not exist
+  kIo,           // a file that exists but cannot be read or written
+  kUnsupported,  // a construct KVP knows but does not handle
+  kConflict,     // the request contradicts current state
+  kInternal,     // a broken invariant inside KVP (a bug)
 };
 
 // "parse", "type", ... — stable strings used in error JSON and logs.
@@ -88,10 +88,11 @@ class UnsupportedError : public Error {
 };
 
 // Internal invariant check: throws kInternal with the failing condition.
-#define KVP_ASSERT(cond, msg)                                                                  \
-  do {                                                                                         \
-    if (!(cond)) throw ::kvp::Error(::kvp::ErrorCode::kInternal, std::string("internal: ") + (msg), \
-                                    ::kvp::Location{__FILE__, __LINE__, 0, {}});               \
+#define KVP_ASSERT(cond, msg)                                                            \
+  do {                                                                                   \
+    if (!(cond))                                                                         \
+      throw ::kvp::Error(::kvp::ErrorCode::kInternal, std::string("internal: ") + (msg), \
+                         ::kvp::Location{__FILE__, __LINE__, 0, {}});                    \
   } while (0)
 
 }  // namespace kvp

@@ -19,8 +19,8 @@ std::vector<TimingRegistry::Entry> TimingRegistry::entries() const {
   std::vector<Entry> out;
   out.reserve(slots_.size());
   for (std::size_t i = 0; i < slots_.size(); ++i) {
-    out.push_back({names_[i], slots_[i].nanos.load(std::memory_order_relaxed),
-                   slots_[i].count.load(std::memory_order_relaxed)});
+    out.push_back(
+        {names_[i], slots_[i].nanos.load(std::memory_order_relaxed), slots_[i].count.load(std::memory_order_relaxed)});
   }
   return out;
 }

@@ -63,8 +63,8 @@ class TimingRegistry {
 
  private:
   mutable std::mutex mutex_;
-  std::deque<Slot> slots_;                       // stable addresses
-  std::vector<std::string> names_;               // parallel to slots_
+  std::deque<Slot> slots_;          // stable addresses
+  std::vector<std::string> names_;  // parallel to slots_
   std::unordered_map<std::string, std::size_t> index_;
 };
 

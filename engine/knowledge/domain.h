@@ -53,8 +53,8 @@ struct ExternDecl {
 struct Term {
   enum class Kind { kVariable, kConstant, kFunction };
   Kind kind = Kind::kConstant;
-  int id = 0;               // variable slot, constant index or function index
-  std::vector<Term> args;   // function arguments (variables or constants)
+  int id = 0;              // variable slot, constant index or function index
+  std::vector<Term> args;  // function arguments (variables or constants)
   Location where;
 
   static Term variable(int slot, Location at = {}) { return {Kind::kVariable, slot, {}, std::move(at)}; }
@@ -71,24 +71,24 @@ struct Atom {
 struct Formula {
   enum class Op {
     kTrue,
-    kKnowAtom,   // K(p) or, with `negative`, K(!p)
-    kKnowEqual,  // K(t1 = t2) or, with `negative`, K(t1 != t2)
+    kKnowAtom,     // K(p) or, with `negative`, K(!p)
+    kKnowEqual,    // K(t1 = t2) or, with `negative`, K(t1 != t2)
     kKnowWhether,  // Kw(p)
     kKnowValue,    // Kv(t)
-    kExtern,     // extern(name(args)): true when the procedure answers true
-    kNot,        // !query (negation of a knowledge query: "not known")
+    kExtern,       // extern(name(args)): true when the procedure answers true
+    kNot,          // !query (negation of a knowledge query: "not known")
     kAnd,
     kOr,
-    kForall,     // forallK(?x:type) body — over the problem's constants
-    kExists,     // existsK(?x:type) body
+    kForall,  // forallK(?x:type) body — over the problem's constants
+    kExists,  // existsK(?x:type) body
   };
   Op op = Op::kTrue;
   bool negative = false;
-  Atom atom;                  // kKnowAtom, kKnowWhether
-  Term lhs, rhs;              // kKnowEqual; lhs is the term of kKnowValue
-  int extern_id = -1;         // kExtern
+  Atom atom;           // kKnowAtom, kKnowWhether
+  Term lhs, rhs;       // kKnowEqual; lhs is the term of kKnowValue
+  int extern_id = -1;  // kExtern
   std::vector<Term> extern_args;
-  std::vector<Formula> kids;  // kNot (one), kAnd, kOr, kForall/kExists (one: the body)
+  std::vector<Formula> kids;    // kNot (one), kAnd, kOr, kForall/kExists (one: the body)
   int var = -1, var_type = -1;  // kForall, kExists: the bound slot and its type
   Location where;
 };
@@ -98,23 +98,23 @@ const char* toString(Database db);
 
 struct Effect {
   enum class Kind {
-    kAtom,      // add/del(D, p) or (D = Kf) add/del(Kf, !p); D in Kf, Kw, LCW
-    kAssign,    // add(Kf, f(args) = t) / del(Kf, f(args) = t)
-    kValue,     // add/del(Kv, f(args))
-    kXor,       // add(Kx, l1 | l2 | ...)
-    kWhen,      // cond => effects
-    kForall,    // forallK(?x:type) effects (each usually a kWhen)
+    kAtom,    // add/del(D, p) or (D = Kf) add/del(Kf, !p); D in Kf, Kw, LCW
+    kAssign,  // add(Kf, f(args) = t) / del(Kf, f(args) = t)
+    kValue,   // add/del(Kv, f(args))
+    kXor,     // add(Kx, l1 | l2 | ...)
+    kWhen,    // cond => effects
+    kForall,  // forallK(?x:type) effects (each usually a kWhen)
   };
   Kind kind = Kind::kAtom;
   bool add = true;
   Database db = Database::kKf;
-  bool negative = false;          // kAtom in Kf: the literal !p
-  Atom atom;                      // kAtom
-  Term lhs, rhs;                  // kAssign: lhs = f(args), rhs = value term; kValue: lhs
+  bool negative = false;                        // kAtom in Kf: the literal !p
+  Atom atom;                                    // kAtom
+  Term lhs, rhs;                                // kAssign: lhs = f(args), rhs = value term; kValue: lhs
   std::vector<std::pair<Atom, bool>> literals;  // kXor: (atom, negative)
-  Formula condition;              // kWhen
-  std::vector<Effect> body;       // kWhen, kForall
-  int var = -1, var_type = -1;    // kForall
+  Formula condition;                            // kWhen
+  std::vector<Effect> body;                     // kWhen, kForall
+  int var = -1, var_type = -1;                  // kForall
   Location where;
 };
 
@@ -152,6 +152,9 @@ struct Problem {
   std::optional<Formula> goal;
   int goal_slots = 0;
   Location where;
+  // What a front end approximated or left out for this problem (PDDL: dropped
+  // `or` clauses in :init, ignored action costs, ...); empty for KVP notation.
+  std::vector<std::string> notes;
 };
 
 // A domain together with the constants of one problem. Constants declared in
@@ -161,14 +164,15 @@ class Domain {
   std::string name;
   Location where;
 
-  std::vector<TypeDecl> types;          // types[0] is "any", the implicit root of every type
+  std::vector<TypeDecl> types;  // types[0] is "any", the implicit root of every type
   std::vector<ConstantDecl> constants;
   std::vector<PredicateDecl> predicates;
   std::vector<FunctionDecl> functions;
   std::vector<ExternDecl> externs;
   std::vector<ActionDecl> actions;
-  std::optional<Formula> goal;          // a domain-level default goal (Table I style)
+  std::optional<Formula> goal;  // a domain-level default goal (Table I style)
   int goal_slots = 0;
+  std::vector<std::string> notes;  // what a front end approximated in the domain (copied to problems)
 
   Domain();
 
@@ -200,8 +204,8 @@ class Domain {
     auto it = m.find(n);
     return it == m.end() ? -1 : it->second;
   }
-  std::unordered_map<std::string, int> type_index_, constant_index_, predicate_index_, function_index_,
-      extern_index_, action_index_;
+  std::unordered_map<std::string, int> type_index_, constant_index_, predicate_index_, function_index_, extern_index_,
+      action_index_;
 };
 
 // Human-readable forms, used by plan output and error messages.

@@ -12,8 +12,13 @@ namespace kvp::knowledge {
 enum class Tok {
   kIdent,     // names, keywords and integer literals
   kVariable,  // ?name (text holds the name without '?')
-  kLParen, kRParen, kLBrace, kRBrace,
-  kComma, kColon, kSemicolon,
+  kLParen,
+  kRParen,
+  kLBrace,
+  kRBrace,
+  kComma,
+  kColon,
+  kSemicolon,
   kAnd,       // & or ^ (PKS)
   kOr,        // |
   kNot,       // ! or ¬

@@ -217,7 +217,8 @@ Plan Plan::fromJson(std::string_view text, const std::string& file) {
       if (!o["branch"].is_string()) fail(path + ".branch", "expected a string");
       n.branch = o["branch"].get<std::string>();
       if (o.contains("kind")) {
-        if (!o["kind"].is_string() || (o["kind"] != "Kw" && o["kind"] != "Kv")) fail(path + ".kind", "expected \"Kw\" or \"Kv\"");
+        if (!o["kind"].is_string() || (o["kind"] != "Kw" && o["kind"] != "Kv"))
+          fail(path + ".kind", "expected \"Kw\" or \"Kv\"");
         n.on_value = o["kind"] == "Kv";
       }
       if (!o.contains("on") || !o["on"].is_object() || o["on"].empty()) {

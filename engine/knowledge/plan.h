@@ -25,10 +25,10 @@ struct PlanNode {
 };
 
 struct PlanShape {
-  std::int64_t actions = 0;   // action nodes on all root-to-leaf paths, counted once per path position
+  std::int64_t actions = 0;  // action nodes on all root-to-leaf paths, counted once per path position
   std::int64_t branches = 0;
   std::int64_t leaves = 0;
-  int depth = 0;              // most actions on one root-to-leaf path
+  int depth = 0;  // most actions on one root-to-leaf path
 };
 
 class Plan {

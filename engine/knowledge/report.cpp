@@ -9,7 +9,8 @@ namespace kvp::knowledge {
 std::string resultToJson(const GroundTask& task, const PlanResult& result, const TimingRegistry* timing, int indent) {
   nlohmann::ordered_json j;
   j["status"] = toString(result.status);
-  j["plan"] = result.plan.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json::parse(result.plan.toJson());
+  j["plan"] =
+      result.plan.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json::parse(result.plan.toJson());
   PlanShape shape = result.plan.shape();
   nlohmann::ordered_json stats;
   stats["expanded"] = result.stats.expanded;
@@ -56,6 +57,7 @@ std::string resultSummary(const GroundTask& task, const PlanResult& result) {
                   static_cast<long long>(counts.first), static_cast<long long>(counts.second));
     out += line;
   }
+  for (const auto& note : task.problem().notes) out += "note: " + note + "\n";
   return out;
 }
 

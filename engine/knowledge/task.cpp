@@ -92,10 +92,10 @@ class Grounder {
   // Initial knowledge by atom/function key, for static folding and the initial state.
   std::unordered_map<std::string, bool> init_literal_;  // atom key -> true (pos) / false (neg)
   std::set<std::string> init_whether_;
-  std::unordered_map<std::string, int> init_value_;      // fn key -> constant
-  std::set<std::string> init_known_value_;              // Kv
+  std::unordered_map<std::string, int> init_value_;                       // fn key -> constant
+  std::set<std::string> init_known_value_;                                // Kv
   std::vector<std::vector<std::pair<std::vector<int>, bool>>> init_xor_;  // atom keys (pred+args), negative
-  std::vector<std::vector<int>> init_lcw_;              // patterns
+  std::vector<std::vector<int>> init_lcw_;                                // patterns
   std::vector<int> init_lcw_index_;
   std::vector<int> init_xor_index_;
 
@@ -208,9 +208,9 @@ class Grounder {
   struct AtomRef {
     bool dyn = false;
     int id = -1;
-    bool fixed = false;       // static atom with folded truth
+    bool fixed = false;  // static atom with folded truth
     bool pos = false, neg = false;
-    bool unknown_arg = false; // a static function argument without value
+    bool unknown_arg = false;  // a static function argument without value
   };
 
   AtomRef groundAtom(const Atom& atom, const std::vector<int>& binding) {
@@ -404,7 +404,8 @@ class Grounder {
           if (e.db == Database::kLcw) {
             std::vector<int> pat{e.atom.predicate};
             for (const auto& a : e.atom.args) {
-              if (a.kind == Term::Kind::kFunction) throw UnsupportedError("function terms in LCW patterns are not supported", a.where);
+              if (a.kind == Term::Kind::kFunction)
+                throw UnsupportedError("function terms in LCW patterns are not supported", a.where);
               pat.push_back(a.kind == Term::Kind::kVariable && a.id < 0 ? -1 : bound(a, binding));
             }
             g.kind = e.add ? K::kAddLcw : K::kDelLcw;
@@ -505,9 +506,8 @@ class Grounder {
       std::vector<int> ak{atom.predicate};
       for (const auto& a : atom.args) {
         if (a.kind == Term::Kind::kFunction) {
-          throw UnsupportedError("initial knowledge must name constants, found a function term in " +
-                                     atomToString(d_, atom),
-                                 a.where);
+          throw UnsupportedError(
+              "initial knowledge must name constants, found a function term in " + atomToString(d_, atom), a.where);
         }
         ak.push_back(a.kind == Term::Kind::kVariable ? -1 : a.id);
       }
@@ -569,7 +569,8 @@ class Grounder {
           init_xor_.push_back(std::move(lits));
           break;
         }
-        default: throw UnsupportedError("conditional or quantified effects are not allowed in initial knowledge", e.where);
+        default:
+          throw UnsupportedError("conditional or quantified effects are not allowed in initial knowledge", e.where);
       }
     }
   }
@@ -1230,7 +1231,8 @@ bool GroundTask::infer(KState& s) const {
   // R7: known atoms leave Kw, known values leave Kv.
   std::size_t wa = words_per_region_atoms_;
   for (std::size_t w = 0; w < wa; ++w) {
-    s.bits[region_offset_[kWhetherBits] + w] &= ~(s.bits[region_offset_[kPos] + w] | s.bits[region_offset_[kNegBits] + w]);
+    s.bits[region_offset_[kWhetherBits] + w] &=
+        ~(s.bits[region_offset_[kPos] + w] | s.bits[region_offset_[kNegBits] + w]);
   }
   if (!lcw_patterns_.empty()) {
     for (int a = 0; a < numAtoms(); ++a) {
@@ -1309,14 +1311,16 @@ std::string GroundTask::describe(const KState& s) const {
   }
   for (int c : s.xors) {
     std::string lits;
-    for (Lit l : clauses_[c].lits) lits += (lits.empty() ? "" : " | ") + std::string(litNegative(l) ? "!" : "") + atomName(litAtom(l));
+    for (Lit l : clauses_[c].lits)
+      lits += (lits.empty() ? "" : " | ") + std::string(litNegative(l) ? "!" : "") + atomName(litAtom(l));
     line("Kx", lits);
   }
   for (std::size_t p = 0; p < lcw_patterns_.size(); ++p) {
     if (!bit(s, kLcwBits, static_cast<int>(p))) continue;
     const auto& pat = lcw_patterns_[p];
     std::string t = domain_.predicates[pat[0]].name + "(";
-    for (std::size_t i = 1; i < pat.size(); ++i) t += (i > 1 ? ", " : "") + (pat[i] < 0 ? std::string("?") : constantName(pat[i]));
+    for (std::size_t i = 1; i < pat.size(); ++i)
+      t += (i > 1 ? ", " : "") + (pat[i] < 0 ? std::string("?") : constantName(pat[i]));
     line("LCW", t + ")");
   }
   return out;

@@ -38,16 +38,21 @@ struct GroundTerm {
 // A compiled query. Children live in the owning GroundCondition's arena.
 struct CondNode {
   enum class Op : std::uint8_t {
-    kTrue, kFalse,
+    kTrue,
+    kFalse,
     kPos,      // K(p)                 a = atom
     kNeg,      // K(!p)                a = atom
     kWhether,  // Kw(p)                a = atom
-    kPosDyn, kNegDyn, kWhetherDyn,  // the same, a = dynamic atom (args hold function terms)
-    kValue,    // Kv(f)                a = fn
-    kEq,       // K(t1 = t2)           t1, t2
-    kNeq,      // K(t1 != t2)
-    kExtern,   // extern call          a = call index
-    kNot, kAnd, kOr,  // children [first, first + count) in the arena
+    kPosDyn,
+    kNegDyn,
+    kWhetherDyn,  // the same, a = dynamic atom (args hold function terms)
+    kValue,       // Kv(f)                a = fn
+    kEq,          // K(t1 = t2)           t1, t2
+    kNeq,         // K(t1 != t2)
+    kExtern,      // extern call          a = call index
+    kNot,
+    kAnd,
+    kOr,  // children [first, first + count) in the arena
   };
   Op op = Op::kTrue;
   int a = 0;
@@ -64,13 +69,20 @@ struct GroundCondition {
 
 struct GroundEffect {
   enum class Kind : std::uint8_t {
-    kAddPos, kAddNeg, kDelPos, kDelNeg,  // Kf literals; a = atom (or dynamic atom when dyn)
-    kAddWhether, kDelWhether,            // a = atom
-    kAssign, kUnassign,                  // a = fn, value
-    kAddValue, kDelValue,                // a = fn
-    kAddXor,                             // a = clause index (task.clauses)
-    kAddLcw, kDelLcw,                    // a = pattern index
-    kWhen,                               // condition, body
+    kAddPos,
+    kAddNeg,
+    kDelPos,
+    kDelNeg,  // Kf literals; a = atom (or dynamic atom when dyn)
+    kAddWhether,
+    kDelWhether,  // a = atom
+    kAssign,
+    kUnassign,  // a = fn, value
+    kAddValue,
+    kDelValue,  // a = fn
+    kAddXor,    // a = clause index (task.clauses)
+    kAddLcw,
+    kDelLcw,  // a = pattern index
+    kWhen,    // condition, body
   };
   Kind kind = Kind::kAddPos;
   bool dyn = false;
@@ -89,7 +101,7 @@ struct GroundAction {
   int quick_atom = -1;
   int quick_fn = -1, quick_value = -1;
   std::vector<GroundEffect> effects;
-  bool sensing = false;   // adds to Kw or Kv
+  bool sensing = false;  // adds to Kw or Kv
 };
 
 // A literal of a Kx clause: atom * 2 + (negative ? 1 : 0).
@@ -107,7 +119,9 @@ struct KState {
   std::vector<int> xors;             // indices of open Kx clauses, sorted
   std::size_t hash = 0;
 
-  bool operator==(const KState& o) const { return hash == o.hash && bits == o.bits && values == o.values && xors == o.xors; }
+  bool operator==(const KState& o) const {
+    return hash == o.hash && bits == o.bits && values == o.values && xors == o.xors;
+  }
   std::size_t bytes() const { return bits.size() * 8 + values.size() * 4 + xors.size() * 4 + sizeof(KState); }
 };
 
@@ -252,7 +266,8 @@ class GroundTask {
   // Closes `s` under R1-R3 and R7; false if inconsistent.
   bool infer(KState& s) const;
   void rehash(KState& s) const;
-  void collectEffects(const std::vector<GroundEffect>& effects, const KState& pre, std::vector<const GroundEffect*>& out) const;
+  void collectEffects(const std::vector<GroundEffect>& effects, const KState& pre,
+                      std::vector<const GroundEffect*>& out) const;
 
   const Domain& domain_;
   const Problem& problem_;
@@ -282,9 +297,9 @@ class GroundTask {
   std::vector<TimingRegistry::Slot*> extern_slots_;
 
   std::vector<Clause> clauses_;
-  std::vector<std::vector<int>> lcw_patterns_;        // predicate, then constant or -1 per arg
-  std::vector<std::vector<int>> atom_lcw_;            // per atom: patterns that cover it
-  std::vector<std::vector<int>> atom_clauses_;        // per atom: clauses that mention it
+  std::vector<std::vector<int>> lcw_patterns_;  // predicate, then constant or -1 per arg
+  std::vector<std::vector<int>> atom_lcw_;      // per atom: patterns that cover it
+  std::vector<std::vector<int>> atom_clauses_;  // per atom: clauses that mention it
 
   std::vector<GroundAction> actions_;
   std::unordered_map<std::string, int> action_index_;

@@ -95,8 +95,9 @@ class Replayer {
         }
         const ActionDecl& decl = task_.domain().actions[schema];
         if (decl.params.size() != n.args.size()) {
-          fail(i, here, "action " + n.action + " takes " + std::to_string(decl.params.size()) + " argument(s), the plan gives " +
-                            std::to_string(n.args.size()));
+          fail(i, here,
+               "action " + n.action + " takes " + std::to_string(decl.params.size()) + " argument(s), the plan gives " +
+                   std::to_string(n.args.size()));
           return;
         }
         std::vector<int> args;
@@ -111,7 +112,8 @@ class Replayer {
         here = (path.empty() ? "" : path + " > ") + "nodes[" + std::to_string(i) + "] " + call;
         for (std::size_t k = 0; k < args.size(); ++k) {
           if (!task_.domain().isSubtype(task_.domain().constants[args[k]].type, decl.params[k].type)) {
-            fail(i, here, "argument " + n.args[k] + " is not of type " + task_.domain().types[decl.params[k].type].name);
+            fail(i, here,
+                 "argument " + n.args[k] + " is not of type " + task_.domain().types[decl.params[k].type].name);
             return;
           }
         }
@@ -144,16 +146,19 @@ class Replayer {
       b.on_value = n.on_value;
       b.id = n.on_value ? task_.findFunction(name, args) : task_.findAtom(name, args);
       if (b.id < 0) {
-        fail(i, here, std::string("'") + n.branch + "' is not a " + (n.on_value ? "function" : "predicate") +
-                          " instance of this task");
+        fail(i, here,
+             std::string("'") + n.branch + "' is not a " + (n.on_value ? "function" : "predicate") +
+                 " instance of this task");
         return;
       }
       std::vector<std::pair<std::string, KState>> outcomes;
-      bool known = n.on_value ? task_.value(state, b.id) >= 0 : (task_.knownTrue(state, b.id) || task_.knownFalse(state, b.id));
+      bool known =
+          n.on_value ? task_.value(state, b.id) >= 0 : (task_.knownTrue(state, b.id) || task_.knownFalse(state, b.id));
       bool sensed = n.on_value ? task_.valueKnownWhether(state, b.id) : task_.knownWhether(state, b.id);
       if (!sensed && !known) {
-        fail(i, here, std::string("branching on ") + n.branch + ", but it is not " +
-                          (n.on_value ? "known-value (Kv)" : "known-whether (Kw)") + " here");
+        fail(i, here,
+             std::string("branching on ") + n.branch + ", but it is not " +
+                 (n.on_value ? "known-value (Kv)" : "known-whether (Kw)") + " here");
         return;
       }
       if (known) {

@@ -13,10 +13,10 @@ namespace kvp::knowledge {
 
 struct PlanCheck {
   bool valid = true;
-  int node = -1;          // the first failing node
-  std::string path;       // how the replay got there: "nodes[0] senseIfEmpty(..) > nodes[1] isEmpty(b0)=true > ..."
-  std::string message;    // what failed
-  std::int64_t steps = 0; // nodes visited over all paths
+  int node = -1;           // the first failing node
+  std::string path;        // how the replay got there: "nodes[0] senseIfEmpty(..) > nodes[1] isEmpty(b0)=true > ..."
+  std::string message;     // what failed
+  std::int64_t steps = 0;  // nodes visited over all paths
   std::int64_t leaves = 0;
 
   std::string str() const { return valid ? "valid" : "invalid at " + path + ": " + message; }

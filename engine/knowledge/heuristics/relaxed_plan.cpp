@@ -257,7 +257,8 @@ int RelaxedPlanHeuristic::condCost(const GroundCondition& c, int node, const KSt
   }
 }
 
-void RelaxedPlanHeuristic::markNeeded(const GroundCondition& c, int node, const KState& s, std::vector<int>& stack) const {
+void RelaxedPlanHeuristic::markNeeded(const GroundCondition& c, int node, const KState& s,
+                                      std::vector<int>& stack) const {
   using Op = CondNode::Op;
   const CondNode& n = c.nodes[node];
   switch (n.op) {

@@ -31,12 +31,12 @@ class RelaxedPlanHeuristic {
 
  private:
   struct Op {
-    const GroundCondition* pre = nullptr;    // action precondition
-    const GroundCondition* cond = nullptr;   // condition of a conditional effect (or null)
-    std::vector<int> pre_facts;              // extra fact preconditions (free operators)
+    const GroundCondition* pre = nullptr;   // action precondition
+    const GroundCondition* cond = nullptr;  // condition of a conditional effect (or null)
+    std::vector<int> pre_facts;             // extra fact preconditions (free operators)
     std::vector<int> adds;
-    std::vector<std::pair<int, int>> copies; // (from fact, to fact): value copies f := g
-    int action = -1;                         // -1 for free (zero-cost) operators
+    std::vector<std::pair<int, int>> copies;  // (from fact, to fact): value copies f := g
+    int action = -1;                          // -1 for free (zero-cost) operators
   };
 
   int factPos(int a) const { return a; }
@@ -54,8 +54,8 @@ class RelaxedPlanHeuristic {
 
   const GroundTask& task_;
   int atoms_ = 0, fns_ = 0, facts_ = 0, lcw_base_ = 0;
-  std::vector<int> eq_base_;               // per function: first K(f = c) fact
-  std::vector<std::vector<int>> eq_index_; // per function: constant -> offset or -1
+  std::vector<int> eq_base_;                // per function: first K(f = c) fact
+  std::vector<std::vector<int>> eq_index_;  // per function: constant -> offset or -1
   void condFacts(const GroundCondition& c, std::vector<int>& out) const;
 
   // Whether an atom's / function's knowledge can be lost by some action; a

@@ -52,8 +52,8 @@ class DepthFirst {
   static constexpr int kForever = std::numeric_limits<int>::max();
 
   struct Memo {
-    int solved = -1;           // solution node
-    int failed_with = -1;      // most spare actions with which it was refuted (kForever: a dead end)
+    int solved = -1;       // solution node
+    int failed_with = -1;  // most spare actions with which it was refuted (kForever: a dead end)
   };
   // Why a state failed: a cycle on the current path (not recorded), or the
   // depth bound somewhere below (recorded with its spare depth only).
@@ -155,9 +155,8 @@ class DepthFirst {
       options.clear();
       return;
     }
-    auto helpful_end = std::stable_partition(options.begin(), options.end(), [&](const Connector& c) {
-      return c.is_branch || h_->inRelaxedPlan(c.action);
-    });
+    auto helpful_end = std::stable_partition(
+        options.begin(), options.end(), [&](const Connector& c) { return c.is_branch || h_->inRelaxedPlan(c.action); });
     // Helpful actions by their successor's estimate (dead successors dropped).
     std::vector<std::pair<int, std::size_t>> keyed;
     std::size_t helpful = static_cast<std::size_t>(helpful_end - options.begin());
@@ -249,6 +248,8 @@ class DepthFirstPlanner : public Planner {
 
 }  // namespace
 
-std::unique_ptr<Planner> makeDepthFirstPlanner(bool iterative) { return std::make_unique<DepthFirstPlanner>(iterative); }
+std::unique_ptr<Planner> makeDepthFirstPlanner(bool iterative) {
+  return std::make_unique<DepthFirstPlanner>(iterative);
+}
 
 }  // namespace kvp::knowledge

@@ -24,11 +24,11 @@ SearchKind parseSearchKind(const std::string& name);
 const char* toString(SearchKind kind);
 
 struct SearchLimits {
-  std::int64_t max_nodes = 2'000'000;      // expanded knowledge states
-  int max_depth = 256;                     // actions on one branch
-  std::int64_t timeout_ms = 0;             // 0: none
+  std::int64_t max_nodes = 2'000'000;                   // expanded knowledge states
+  int max_depth = 256;                                  // actions on one branch
+  std::int64_t timeout_ms = 0;                          // 0: none
   std::size_t max_memory_bytes = std::size_t{4} << 30;  // states kept by the search
-  const std::atomic<bool>* cancel = nullptr;  // set to true to stop the search
+  const std::atomic<bool>* cancel = nullptr;            // set to true to stop the search
   // Branch on a goal-relevant Kw/Kv fact as soon as a state has one, instead
   // of also trying every action first. Branching costs nothing and knowing
   // more enables more, so this loses plans only in domains whose actions
@@ -40,11 +40,11 @@ enum class PlanStatus { kSolved, kUnsolvable, kLimit, kCancelled };
 const char* toString(PlanStatus status);
 
 struct SearchStats {
-  std::int64_t expanded = 0;    // states whose successors were generated
-  std::int64_t generated = 0;   // successor states produced (actions and branch outcomes)
+  std::int64_t expanded = 0;   // states whose successors were generated
+  std::int64_t generated = 0;  // successor states produced (actions and branch outcomes)
   double time_ms = 0;
   std::size_t peak_memory_bytes = 0;  // states held by the search at its peak
-  std::string limit;            // which limit stopped the search ("nodes", "time", "memory", "depth")
+  std::string limit;                  // which limit stopped the search ("nodes", "time", "memory", "depth")
 };
 
 struct PlanResult {

@@ -51,7 +51,7 @@ struct SolutionNode {
   int next = -1;
   BranchPoint branch;
   std::vector<std::pair<std::string, int>> on;
-  int depth = 0;    // most actions on one path below
+  int depth = 0;  // most actions on one path below
 };
 
 class SolutionGraph {

@@ -115,7 +115,10 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
 
   auto files = std::make_shared<std::vector<std::string>>();
   CLI::App* validate = app.add_subcommand("validate", "Replay a plan (JSON) against a domain and problem");
-  validate->add_option("files", *files, "DOMAIN [PROBLEM] PLAN.json")->required()->expected(2, 3)->check(CLI::ExistingFile);
+  validate->add_option("files", *files, "DOMAIN [PROBLEM] PLAN.json")
+      ->required()
+      ->expected(2, 3)
+      ->check(CLI::ExistingFile);
   validate->callback([files, &exit_code] { exit_code = runValidate(*files); });
 }
 

@@ -15,10 +15,10 @@ namespace kvp::cli {
 
 // Documented exit codes of `kvp` (docs/cli.md).
 enum ExitCode : int {
-  kExitOk = 0,         // solved / valid / done
-  kExitNoResult = 1,   // unsolvable, limit reached, plan invalid
-  kExitBadInput = 2,   // a parse, type or validation error in the input
-  kExitInternal = 3,   // a bug in KVP
+  kExitOk = 0,        // solved / valid / done
+  kExitNoResult = 1,  // unsolvable, limit reached, plan invalid
+  kExitBadInput = 2,  // a parse, type or validation error in the input
+  kExitInternal = 3,  // a bug in KVP
 };
 
 using AddCommands = std::function<void(CLI::App& app, int& exit_code)>;

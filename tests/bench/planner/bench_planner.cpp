@@ -66,7 +66,8 @@ int main(int argc, char** argv) {
         PlanResult r = plan(ground, kind, limits);
         PlanShape shape = r.plan.shape();
         std::string valid = "-";
-        if (r.status == PlanStatus::kSolved && shape.leaves <= 70'000) valid = validatePlan(ground, r.plan).valid ? "yes" : "NO";
+        if (r.status == PlanStatus::kSolved && shape.leaves <= 70'000)
+          valid = validatePlan(ground, r.plan).valid ? "yes" : "NO";
         double rate = r.stats.time_ms > 0 ? r.stats.expanded / (r.stats.time_ms / 1000.0) : 0;
         std::printf("%7d %4d %6s %-10s %10lld %11.2f %12.0f %9.2f %6d %7lld %6s\n", bottles, arms, toString(kind),
                     toString(r.status), static_cast<long long>(r.stats.expanded), r.stats.time_ms, rate,

@@ -43,7 +43,8 @@ TEST(Inference, R1_OneXorLiteralTrueMakesTheOthersFalse) {
 }
 
 TEST(Inference, R2_AllButOneFalseMakesTheLastTrue) {
-  auto f = Fixture::fromText(kDoors, "problem p init: Kx(open(d1) | open(d2) | open(d3)), K(!open(d1)) goal: K(open(d3))");
+  auto f =
+      Fixture::fromText(kDoors, "problem p init: Kx(open(d1) | open(d2) | open(d3)), K(!open(d1)) goal: K(open(d3))");
   const GroundTask& t = *f->ground;
   std::vector<std::pair<std::string, KState>> out;
   t.branchOutcomes(t.initial(), BranchPoint{false, atom(t, "open", {"d2"})}, out);
@@ -60,7 +61,8 @@ TEST(Inference, R3_AllFalseIsInconsistentAndThatOutcomeIsPruned) {
   const GroundTask& t = *f->ground;
   // R2 already made open(d2) true in the initial state.
   EXPECT_TRUE(t.knownTrue(t.initial(), atom(t, "open", {"d2"})));
-  auto g = Fixture::fromText(kDoors, "problem p init: Kx(open(d1) | open(d2)), K(!open(d1)), K(!open(d2)) goal: K(open(d2))");
+  auto g = Fixture::fromText(kDoors,
+                             "problem p init: Kx(open(d1) | open(d2)), K(!open(d1)), K(!open(d2)) goal: K(open(d2))");
   EXPECT_FALSE(g->ground->initialConsistent());
   EXPECT_EQ(plan(*g->ground, SearchKind::kBreadthFirst).status, PlanStatus::kUnsolvable);
 }
@@ -148,7 +150,8 @@ action master() effects: forallK(?x:lamp) K(on(?x)) => add(Kf, !on(?x))
   PlanResult r = testing::planChecked(t, SearchKind::kBreadthFirst);
   ASSERT_EQ(r.status, PlanStatus::kSolved);
   EXPECT_EQ(r.plan.shape().depth, 2);
-  auto g = Fixture::fromText(lights, "problem p init: K(on(a)), K(on(b)), K(!on(c)) goal: K(!on(a)) & K(!on(b)) & K(!on(c))");
+  auto g = Fixture::fromText(lights,
+                             "problem p init: K(on(a)), K(on(b)), K(!on(c)) goal: K(!on(a)) & K(!on(b)) & K(!on(c))");
   PlanResult m = testing::planChecked(*g->ground, SearchKind::kBreadthFirst);
   ASSERT_EQ(m.status, PlanStatus::kSolved);
   EXPECT_EQ(m.plan.shape().depth, 1);  // the quantified effect turns both off at once

@@ -56,8 +56,10 @@ TEST(Parser, AcceptsTableOneAsPrinted) {
 
 TEST(Parser, AcceptsUnicodeNegationAndCaretConjunction) {
   Domain d;
-  parseInto(d, "type t\npredicate p(t)\npredicate q(t)\naction a(?x:t) preconds: K(¬p(?x)) ^ K(q(?x)) effects: add(Kf, p(?x))",
-            "u.kvp");
+  parseInto(
+      d,
+      "type t\npredicate p(t)\npredicate q(t)\naction a(?x:t) preconds: K(¬p(?x)) ^ K(q(?x)) effects: add(Kf, p(?x))",
+      "u.kvp");
   const Formula& pre = d.actions[0].precondition;
   ASSERT_EQ(pre.op, Formula::Op::kAnd);
   EXPECT_TRUE(pre.kids[0].negative);
@@ -100,7 +102,8 @@ TEST_P(ParserErrors, NameFileLineColumnAndWhatWasExpected) {
 INSTANTIATE_TEST_SUITE_P(
     Cases, ParserErrors,
     ::testing::Values(
-        BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(q(?x))", "unknown predicate or function 'q'", 3, 28},
+        BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(q(?x))", "unknown predicate or function 'q'", 3,
+                 28},
         BadInput{"type t\npredicate p(t, t)\naction a(?x:t) preconds: K(p(?x))",
                  "predicate 'p' takes 2 argument(s), found 1", 3, 28},
         BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(p(?y))", "unbound variable ?y", 3, 30},
@@ -114,8 +117,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(extern(isFar(?x)))", "unknown extern 'isFar'", 3,
                  35},
         BadInput{"type t\npredicate p(t)\naction a(?x:t) preconds: K(p(?x)) $", "unexpected character '$'", 3, 35},
-        BadInput{"type t\nfunction f(t): t\naction a(?x:t) preconds: Kv(?x)", "Kv(...) needs a function term", 3,
-                 29}));
+        BadInput{"type t\nfunction f(t): t\naction a(?x:t) preconds: Kv(?x)", "Kv(...) needs a function term", 3, 29}));
 
 TEST(Parser, PksErrorsPointIntoTheXmlFile) {
   const char* xml =
