@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "knowledge/lexer.h"
+#include "knowledge/pddl.h"
 
 namespace kvp::knowledge {
 
@@ -1153,6 +1154,7 @@ class PksReader {
 }  // namespace
 
 Format detectFormat(std::string_view text) {
+  if (looksLikePddl(text)) return Format::kPddl;
   std::size_t i = 0;
   while (true) {
     while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
@@ -1174,7 +1176,9 @@ Format detectFormat(std::string_view text) {
 }
 
 std::optional<Problem> parseInto(Domain& domain, std::string_view text, const std::string& file) {
-  if (detectFormat(text) == Format::kPks) {
+  Format format = detectFormat(text);
+  if (format == Format::kPddl) return parsePddlInto(domain, text, file);
+  if (format == Format::kPks) {
     XmlElement root = XmlReader(text, file).readDocument();
     return PksReader(root, domain).read();
   }

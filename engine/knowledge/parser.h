@@ -19,10 +19,11 @@ struct Task {
   Problem problem;
 };
 
-enum class Format { kKvp, kPks };
+enum class Format { kKvp, kPks, kPddl };
 
-// The format of `text`: PKS XML if its first element is <pks> (after an
-// optional XML declaration and comments), else KVP notation.
+// The format of `text`: PDDL if it starts with "(define" (after ';'
+// comments), PKS XML if its first element is <pks> (after an optional XML
+// declaration and comments), else KVP notation.
 Format detectFormat(std::string_view text);
 
 // Parses domain declarations (and at most one problem) from `text` into
@@ -30,7 +31,7 @@ Format detectFormat(std::string_view text);
 std::optional<Problem> parseInto(Domain& domain, std::string_view text, const std::string& file);
 
 // Reads the domain file and, if given, the problem file (either may be KVP
-// notation or PKS XML). Without a problem file, the domain file must hold a
+// notation, PKS XML or PDDL). Without a problem file, the domain file must hold a
 // problem. Throws NotFoundError / IoError for unreadable files, ParseError /
 // TypeError for bad content.
 Task loadTask(const std::string& domain_path, const std::optional<std::string>& problem_path = std::nullopt);

@@ -16,7 +16,8 @@ namespace kvp::knowledge {
 std::string resultToJson(const GroundTask& task, const PlanResult& result, const TimingRegistry* timing = nullptr,
                          int indent = 2);
 
-// A short human summary: status, plan shape, search effort, extern calls.
+// A short human summary: status, plan shape, search effort, extern calls, and
+// the problem's notes (what a front end approximated).
 std::string resultSummary(const GroundTask& task, const PlanResult& result);
 
 }  // namespace kvp::knowledge
