@@ -1,8 +1,10 @@
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
 
 kvp_module(kvp
-  SOURCES version.cpp
-  DEPS kvp_knowledge kvp_motion)
+  SOURCES version.cpp scene.cpp scene_problem.cpp
+  DEPS kvp_knowledge kvp_motion
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
 
 # The `kvp` command line: one executable, one file per command family
 # (cli/cmd_*.cpp), each registering its subcommands with cli/command.h.

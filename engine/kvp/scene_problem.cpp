@@ -1,0 +1,187 @@
+#include "kvp/scene_problem.h"
+
+#include <sstream>
+#include <vector>
+
+#include "core/error.h"
+
+namespace kvp {
+
+namespace {
+
+using knowledge::Domain;
+
+class ProblemWriter {
+ public:
+  ProblemWriter(const Scene& scene, const Domain& domain, const SceneProblemOptions& options)
+      : scene_(scene), domain_(domain), options_(options) {}
+
+  std::string write() {
+    int robot_type = requireType(options_.robot_type, "robot_type");
+    int location_type = requireType(options_.location_type, "location_type");
+    checkPredicate(options_.hand_empty, "hand_empty", robot_type);
+    checkPredicate(options_.free, "free", location_type);
+    checkPredicate(options_.rack, "rack", location_type);
+    if (!options_.object_location.empty()) {
+      int f = domain_.findFunction(options_.object_location);
+      if (f < 0 || domain_.functions[static_cast<std::size_t>(f)].arg_types.size() != 1 ||
+          !domain_.isSubtype(domain_.functions[static_cast<std::size_t>(f)].value_type, location_type)) {
+        throw ValidationError("domain " + domain_.name + " has no function " + options_.object_location +
+                              "(object): " + options_.location_type + " (SceneProblemOptions::object_location)");
+      }
+    }
+
+    for (const auto& r : scene_.robots()) {
+      for (const auto& m : r.manipulators) constant(m.name, robot_type, m.path);
+    }
+    for (const auto& l : scene_.locations()) constant(l.name, location_type, l.path);
+    for (const auto& o : scene_.objects()) {
+      const ObjectType& t = scene_.objectTypes()[static_cast<std::size_t>(o.type)];
+      int type = domain_.findType(t.domain_type);
+      if (type < 0) {
+        fail(t.path + ".domain_type",
+             "domain " + domain_.name + " has no type '" + t.domain_type + "' for objects of type '" + t.name + "'");
+      }
+      constant(o.name, type, o.path);
+    }
+
+    std::vector<std::string> init;
+    for (const auto& r : scene_.robots()) {
+      for (const auto& m : r.manipulators) {
+        if (!options_.hand_empty.empty()) init.push_back("K(" + options_.hand_empty + "(" + m.name + "))");
+      }
+    }
+    std::vector<bool> occupied(scene_.locations().size(), false);
+    for (const auto& o : scene_.objects()) {
+      if (o.location < 0) {
+        fail(o.path + ".pose", "'" + o.name + "' stands at no named location (none within " +
+                                   std::to_string(Scene::kAtTolerance) + " m); give it 'at' or move it onto one");
+      }
+      occupied[static_cast<std::size_t>(o.location)] = true;
+      if (!options_.object_location.empty()) {
+        init.push_back("K(" + options_.object_location + "(" + o.name +
+                       ") = " + scene_.locations()[static_cast<std::size_t>(o.location)].name + ")");
+      }
+    }
+    for (std::size_t i = 0; i < scene_.locations().size(); ++i) {
+      const auto& l = scene_.locations()[i];
+      if (l.rack) {
+        if (!options_.rack.empty()) init.push_back("K(" + options_.rack + "(" + l.name + "))");
+      } else if (!occupied[i] && !options_.free.empty()) {
+        init.push_back("K(" + options_.free + "(" + l.name + "))");
+      }
+    }
+    if (!options_.rack.empty()) init.push_back("LCW(" + options_.rack + "(?l))");
+    for (const auto& o : scene_.objects()) {
+      const ObjectType& t = scene_.objectTypes()[static_cast<std::size_t>(o.type)];
+      int type = domain_.findType(t.domain_type);
+      for (const auto& [predicate, value] : o.attributes) {
+        int p = domain_.findPredicate(predicate);
+        std::string path = o.path + ".attributes." + predicate;
+        if (p < 0) fail(path, "domain " + domain_.name + " has no predicate '" + predicate + "'");
+        const auto& decl = domain_.predicates[static_cast<std::size_t>(p)];
+        if (decl.arg_types.size() != 1 || !domain_.isSubtype(type, decl.arg_types[0])) {
+          fail(path, "'" + predicate + "' of domain " + domain_.name + " does not take one " + t.domain_type +
+                         " (it takes " + std::to_string(decl.arg_types.size()) + " argument(s))");
+        }
+        init.push_back(std::string("K(") + (value ? "" : "!") + predicate + "(" + o.name + "))");
+      }
+    }
+
+    std::ostringstream out;
+    std::string name = options_.problem_name.empty() ? scene_.name() : options_.problem_name;
+    out << "# generated from scene '" << scene_.name() << "' (" << scene_.file() << ", version " << scene_.version()
+        << ")\n";
+    out << "problem " << name << " for " << domain_.name << "\n";
+    if (!groups_.empty()) {
+      out << "\nobjects:\n";
+      for (std::size_t g = 0; g < groups_.size(); ++g) {
+        out << "  ";
+        for (std::size_t i = 0; i < groups_[g].names.size(); ++i) out << (i ? ", " : "") << groups_[g].names[i];
+        out << ": " << domain_.types[static_cast<std::size_t>(groups_[g].type)].name
+            << (g + 1 < groups_.size() ? ";" : "") << "\n";
+      }
+    }
+    if (!init.empty()) {
+      out << "\ninit:\n";
+      for (std::size_t i = 0; i < init.size(); ++i) out << "  " << init[i] << (i + 1 < init.size() ? "," : "") << "\n";
+    }
+    if (!options_.goal.empty()) out << "\ngoal: " << options_.goal << "\n";
+    return out.str();
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& path, const std::string& message) const {
+    throw ValidationError(message, Location{scene_.file(), 0, 0, path});
+  }
+
+  int requireType(const std::string& name, const char* option) const {
+    int t = domain_.findType(name);
+    if (t < 0) {
+      throw ValidationError("domain " + domain_.name + " has no type '" + name + "' (SceneProblemOptions::" + option +
+                            ")");
+    }
+    return t;
+  }
+  void checkPredicate(const std::string& name, const char* option, int arg_type) const {
+    if (name.empty()) return;
+    int p = domain_.findPredicate(name);
+    if (p < 0 || domain_.predicates[static_cast<std::size_t>(p)].arg_types.size() != 1 ||
+        !domain_.typesRelated(domain_.predicates[static_cast<std::size_t>(p)].arg_types[0], arg_type)) {
+      throw ValidationError("domain " + domain_.name + " has no predicate " + name + "(" +
+                            domain_.types[static_cast<std::size_t>(arg_type)].name +
+                            ") (SceneProblemOptions::" + option + ")");
+    }
+  }
+
+  // A scene name as a constant of `type`: declared by the domain (its type
+  // must fit), else listed under objects:.
+  void constant(const std::string& name, int type, const std::string& path) {
+    int c = domain_.findConstant(name);
+    if (c >= 0) {
+      int declared = domain_.constants[static_cast<std::size_t>(c)].type;
+      if (!domain_.isSubtype(declared, type)) {
+        fail(path + ".name", "'" + name + "' is a constant of type " +
+                                 domain_.types[static_cast<std::size_t>(declared)].name + " in domain " + domain_.name +
+                                 ", not a " + domain_.types[static_cast<std::size_t>(type)].name);
+      }
+      return;
+    }
+    for (auto& g : groups_) {
+      if (g.type == type) {
+        g.names.push_back(name);
+        return;
+      }
+    }
+    groups_.push_back({type, {name}});
+  }
+
+  struct Group {
+    int type;
+    std::vector<std::string> names;
+  };
+  const Scene& scene_;
+  const Domain& domain_;
+  const SceneProblemOptions& options_;
+  std::vector<Group> groups_;
+};
+
+}  // namespace
+
+std::string sceneProblemText(const Scene& scene, const knowledge::Domain& domain, const SceneProblemOptions& options) {
+  return ProblemWriter(scene, domain, options).write();
+}
+
+knowledge::Task sceneTask(const Scene& scene, const knowledge::Domain& domain, const SceneProblemOptions& options) {
+  std::string text = sceneProblemText(scene, domain, options);
+  knowledge::Task task{domain, {}};
+  std::optional<knowledge::Problem> p = knowledge::parseInto(task.domain, text, scene.file() + " (problem)");
+  KVP_ASSERT(p.has_value(), "the problem text of a scene holds a problem");
+  task.problem = std::move(*p);
+  if (!task.problem.goal && !task.domain.goal) {
+    throw ValidationError("domain " + domain.name + " has no goal and none was given (SceneProblemOptions::goal)");
+  }
+  return task;
+}
+
+}  // namespace kvp

@@ -1,0 +1,303 @@
+// kvp::Scene: loading the bartender scene, every kind of scene error with its
+// JSON path and offending value, and paths resolved against the scene file.
+
+#include "kvp/scene.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "test_util.h"
+
+namespace kvp {
+namespace {
+
+using nlohmann::json;
+using test::bartenderDir;
+using test::bartenderScene;
+using test::expectValidation;
+
+json bartenderJson() { return json::parse(test::readFile(bartenderScene())); }
+
+Scene load(const json& j, const SceneOptions& options = {}) {
+  return Scene::fromJson(j.dump(2), "scene.json", bartenderDir(), options);
+}
+
+TEST(Scene, LoadsTheBartenderScene) {
+  Scene s = Scene::fromFile(bartenderScene());
+  json raw = bartenderJson();
+  EXPECT_EQ(s.name(), "bartender");
+  EXPECT_EQ(s.version(), 1u);
+  ASSERT_EQ(s.robots().size(), raw["robots"].size());
+  ASSERT_EQ(s.locations().size(), raw["locations"].size());
+  ASSERT_EQ(s.objects().size(), raw["objects"].size());
+  EXPECT_GE(s.locations().size(), 6u);
+  for (std::size_t i = 0; i < s.robots().size(); ++i) {
+    const RobotDecl& r = s.robots()[i];
+    ASSERT_TRUE(r.model);
+    EXPECT_EQ(r.model->variableCount(), 6);
+    ASSERT_EQ(r.home_q.size(), 6);
+    for (const auto& [joint, value] : raw["robots"][i]["home"].items()) {
+      int var = r.model->joint(r.model->findJoint(joint)).variable;
+      EXPECT_DOUBLE_EQ(r.home_q[var], value.get<double>()) << joint;
+    }
+    auto p = raw["robots"][i]["base_pose"]["position"];
+    EXPECT_DOUBLE_EQ(r.base_pose.translation().x(), p[0].get<double>());
+    EXPECT_EQ(r.urdf, bartenderDir() + "/arm.urdf");
+    ASSERT_EQ(r.manipulators.size(), 1u);
+    EXPECT_EQ(r.manipulators[0].tool_link, raw["robots"][i]["manipulators"][0]["tool_link"].get<std::string>());
+  }
+  // Objects: "at" gives the location and, by default, its placement pose.
+  for (std::size_t i = 0; i < s.objects().size(); ++i) {
+    const SceneObject& o = s.objects()[i];
+    ASSERT_GE(o.location, 0) << o.name;
+    EXPECT_EQ(s.locations()[static_cast<std::size_t>(o.location)].name, raw["objects"][i]["at"].get<std::string>());
+    EXPECT_TRUE(o.pose.isApprox(s.locations()[static_cast<std::size_t>(o.location)].pose));
+    EXPECT_EQ(o.attributes.size(), raw["objects"][i].value("attributes", json::object()).size());
+  }
+  int rack = s.findLocation("dishwasher");
+  ASSERT_GE(rack, 0);
+  EXPECT_TRUE(s.locations()[static_cast<std::size_t>(rack)].rack);
+  ASSERT_EQ(s.objectTypes().size(), 1u);
+  ASSERT_EQ(s.objectTypes()[0].shapes.size(), 1u);
+  EXPECT_EQ(s.objectTypes()[0].shapes[0].kind, Shape::Kind::kMesh);
+  EXPECT_EQ(s.objectTypes()[0].shapes[0].mesh, bartenderDir() + "/meshes/bottle.obj");
+  ASSERT_EQ(s.sensors().size(), 1u);
+  EXPECT_DOUBLE_EQ(s.sensors()[0].fov_x, raw["sensors"][0]["fov"][0].get<double>());
+  EXPECT_DOUBLE_EQ(s.sensors()[0].far, raw["sensors"][0]["range"][1].get<double>());
+  // The camera's quaternion [1, 0, 0, 0] turns its +z (the view direction) to world -z.
+  EXPECT_TRUE((s.sensors()[0].pose.linear() * Vec3::UnitZ()).isApprox(-Vec3::UnitZ()));
+}
+
+TEST(Scene, WithoutRobotsLoadsNoUrdf) {
+  SceneOptions o;
+  o.load_robots = false;
+  Scene s = Scene::fromFile(bartenderScene(), o);
+  ASSERT_FALSE(s.robots().empty());
+  EXPECT_FALSE(s.robots()[0].model);
+  EXPECT_EQ(s.robots()[0].home_q.size(), 0);
+}
+
+TEST(Scene, OrientationIsAUnitQuaternionInXyzwOrder) {
+  json j = bartenderJson();
+  double h = std::sqrt(0.5);
+  j["locations"][0]["pose"]["orientation"] = {0.0, 0.0, h, h};  // 90 degrees about z
+  Scene s = load(j);
+  Vec3 x = s.locations()[0].pose.linear() * Vec3::UnitX();
+  EXPECT_NEAR(x.y(), 1.0, 1e-12);
+  // Within the tolerance the quaternion is normalised.
+  j["locations"][0]["pose"]["orientation"] = {0.0, 0.0, 0.0, 1.0 + 0.5 * Scene::kQuaternionTolerance};
+  Scene t = load(j);
+  EXPECT_NEAR((t.locations()[0].pose.linear() - Eigen::Matrix3d::Identity()).norm(), 0.0, 1e-12);
+}
+
+// One entry per kind of mistake: the change, the JSON path the error must
+// name, and a piece of the message that shows the offending value.
+struct BadCase {
+  const char* label;
+  std::function<void(json&)> change;
+  const char* path;
+  const char* needle;
+};
+
+TEST(Scene, EveryMistakeNamesItsPathAndValue) {
+  double h = std::sqrt(0.5);
+  std::vector<BadCase> cases = {
+      {"position too short",
+       [](json& j) {
+         j["objects"][0]["pose"] = {{"position", {1.0, 2.0}}};
+       },
+       "objects[0].pose.position", "expected 3 numbers, got 2"},
+      {"orientation too long",
+       [](json& j) {
+         j["locations"][1]["pose"]["orientation"] = {0, 0, 0, 1, 0};
+       },
+       "locations[1].pose.orientation", "expected 4 numbers, got 5"},
+      {"not a unit quaternion",
+       [](json& j) {
+         j["locations"][2]["pose"]["orientation"] = {0, 0, 0, 2};
+       },
+       "locations[2].pose.orientation", "norm 2"},
+      {"nearly unit, beyond tolerance",
+       [h](json& j) {
+         j["locations"][2]["pose"]["orientation"] = {0, 0, h, h + 1e-4};
+       },
+       "locations[2].pose.orientation", "expected 1"},
+      {"a string for a number", [](json& j) { j["locations"][0]["pose"]["position"][1] = "x"; },
+       "locations[0].pose.position[1]", "expected a number, got a string \"x\""},
+      {"pose not an object", [](json& j) { j["robots"][1]["base_pose"] = {0, 0, 0, 0, 0, 0, 1}; },
+       "robots[1].base_pose", "expected an object, got [0,0,0,0,0,0,1]"},
+      {"unknown top-level field", [](json& j) { j["colour"] = "red"; }, "colour", "unknown field 'colour'"},
+      {"unknown location field", [](json& j) { j["locations"][3]["size"] = 1; }, "locations[3].size",
+       "unknown field 'size'"},
+      {"unknown pose field", [](json& j) { j["locations"][3]["pose"]["rotation"] = 1; }, "locations[3].pose.rotation",
+       "unknown field 'rotation'"},
+      {"unknown gripper field", [](json& j) { j["robots"][0]["manipulators"][0]["gripper"]["force"] = 20; },
+       "robots[0].manipulators[0].gripper.force", "unknown field 'force'"},
+      {"missing field", [](json& j) { j["robots"][0].erase("name"); }, "robots[0]", "missing required field 'name'"},
+      {"missing document name", [](json& j) { j.erase("name"); }, "(document)", "missing required field 'name'"},
+      {"list not an array", [](json& j) { j["objects"] = json::object(); }, "objects", "expected an array, got {}"},
+      {"unusable name", [](json& j) { j["objects"][0]["name"] = "bottle 0"; }, "objects[0].name", "'bottle 0'"},
+      {"unknown object type", [](json& j) { j["objects"][1]["type"] = "cup"; }, "objects[1].type",
+       "unknown object type 'cup'"},
+      {"unknown location", [](json& j) { j["objects"][2]["at"] = "nowhere"; }, "objects[2].at",
+       "unknown location 'nowhere'"},
+      {"neither at nor pose", [](json& j) { j["objects"][0].erase("at"); }, "objects[0]", "needs 'at'"},
+      {"pose away from at",
+       [](json& j) {
+         j["objects"][0]["pose"] = j["locations"][j["objects"][0]["at"] == "far_left" ? 0 : 1]["pose"];
+         j["objects"][0]["pose"]["position"][0] = j["objects"][0]["pose"]["position"][0].get<double>() + 0.5;
+       },
+       "objects[0].pose", "m from location"},
+      {"duplicate planning name", [](json& j) { j["objects"][1]["name"] = j["locations"][0]["name"]; },
+       "objects[1].name", "duplicate planning name"},
+      {"duplicate robot", [](json& j) { j["robots"][1]["name"] = j["robots"][0]["name"]; }, "robots[1].name",
+       "duplicate name"},
+      {"two objects at one place", [](json& j) { j["objects"][1]["at"] = j["objects"][0]["at"]; }, "objects[1]",
+       "both stand at location"},
+      {"attribute not boolean",
+       [](json& j) {
+         j["objects"][0]["attributes"] = {{"isEmptyBottle", 1}};
+       },
+       "objects[0].attributes.isEmptyBottle", "expected true or false, got 1"},
+      {"mesh missing", [](json& j) { j["object_types"][0]["shapes"][0]["mesh"] = "meshes/missing.obj"; },
+       "object_types[0].shapes[0].mesh", "no such file 'meshes/missing.obj'"},
+      {"two shape kinds", [](json& j) { j["object_types"][0]["shapes"][0]["sphere"] = 0.1; },
+       "object_types[0].shapes[0]", "exactly one of"},
+      {"no shapes", [](json& j) { j["obstacles"][0]["shapes"] = json::array(); }, "obstacles[0].shapes",
+       "non-empty array"},
+      {"negative box edge",
+       [](json& j) {
+         j["obstacles"][0]["shapes"][0] = {{"box", {1.0, -0.5, 1.0}}};
+       },
+       "obstacles[0].shapes[0].box[1]", "-0.5"},
+      {"cylinder without radius",
+       [](json& j) {
+         j["obstacles"][0]["shapes"][0] = {{"cylinder", {{"length", 1.0}}}};
+       },
+       "obstacles[0].shapes[0].cylinder", "missing required field 'radius'"},
+      {"scale on a box",
+       [](json& j) {
+         j["obstacles"][0]["shapes"][0]["scale"] = {1, 1, 1};
+       },
+       "obstacles[0].shapes[0].scale", "meshes only"},
+      {"zero grasp axis",
+       [](json& j) {
+         j["object_types"][0]["grasp"]["axis"] = {0, 0, 0};
+       },
+       "object_types[0].grasp.axis", "non-zero"},
+      {"negative standoff", [](json& j) { j["object_types"][0]["grasp"]["standoff"] = -0.01; },
+       "object_types[0].grasp.standoff", "-0.01"},
+      {"field of view too wide",
+       [](json& j) {
+         j["sensors"][0]["fov"] = {4.0, 1.0};
+       },
+       "sensors[0].fov[0]", "4 rad is outside (0, pi)"},
+      {"far before near",
+       [](json& j) {
+         j["sensors"][0]["range"] = {1.0, 0.5};
+       },
+       "sensors[0].range[1]", "far distance 0.5"},
+      {"urdf missing", [](json& j) { j["robots"][1]["urdf"] = "robots/none.urdf"; }, "robots[1].urdf",
+       "no such file 'robots/none.urdf'"},
+      {"unknown base link", [](json& j) { j["robots"][0]["manipulators"][0]["base_link"] = "torso"; },
+       "robots[0].manipulators[0].base_link", "no link 'torso'"},
+      {"tool link is the base", [](json& j) { j["robots"][0]["manipulators"][0]["tool_link"] = "base_link"; },
+       "robots[0].manipulators[0].tool_link", "no moving joint"},
+      {"unknown home joint", [](json& j) { j["robots"][0]["home"]["elbw"] = 0.0; }, "robots[0].home.elbw",
+       "no joint 'elbw'"},
+      {"home outside limits", [](json& j) { j["robots"][1]["home"]["elbow"] = 7.0; }, "robots[1].home.elbow",
+       "home value 7 is outside"},
+      {"fixed home joint", [](json& j) { j["robots"][1]["home"]["gripper_tcp"] = 0.0; }, "robots[1].home.gripper_tcp",
+       "not actuated"},
+      {"closing axis not orthogonal",
+       [](json& j) {
+         j["robots"][0]["manipulators"][0]["gripper"]["closing_axis"] = {0, 1, 1};
+       },
+       "robots[0].manipulators[0].gripper.closing_axis", "orthogonal"},
+      {"no manipulators", [](json& j) { j["robots"][0]["manipulators"] = json::array(); }, "robots[0].manipulators",
+       "non-empty array of manipulators"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.label);
+    json j = bartenderJson();
+    c.change(j);
+    expectValidation([&] { load(j); }, c.path, c.needle);
+  }
+}
+
+TEST(Scene, ErrorTextIsFileThenPathThenMessage) {
+  json j = bartenderJson();
+  j["objects"][0]["pose"] = {{"position", {1.0, 2.0, 3.0, 4.0, 5.0, 6.0}}};
+  try {
+    load(j);
+    FAIL() << "no error";
+  } catch (const ValidationError& e) {
+    EXPECT_EQ(e.where().file, "scene.json");
+    EXPECT_EQ(std::string(e.what()),
+              "scene.json: objects[0].pose.position: expected 3 numbers, got 6: [1.0,2.0,3.0,4.0,5.0,6.0]");
+  }
+}
+
+TEST(Scene, MalformedJsonIsAParseErrorWithLineAndColumn) {
+  try {
+    Scene::fromJson("{\n  \"name\": \"x\",\n  \"objects\": [ }\n", "bad.json", bartenderDir());
+    FAIL() << "no error";
+  } catch (const ParseError& e) {
+    EXPECT_EQ(e.where().file, "bad.json");
+    EXPECT_EQ(e.where().line, 3);
+    EXPECT_GT(e.where().column, 1);
+  }
+  EXPECT_THROW(Scene::fromFile(bartenderDir() + "/no_such_scene.json"), NotFoundError);
+}
+
+TEST(Scene, PathsResolveAgainstTheSceneFile) {
+  // A scene in one folder referring to a mesh and the arm elsewhere by relative paths.
+  auto root = test::freshDir("paths");
+  std::filesystem::create_directories(root / "scenes" / "here");
+  std::filesystem::create_directories(root / "models" / "meshes");
+  std::filesystem::copy_file(bartenderDir() + "/meshes/bottle.obj", root / "models" / "meshes" / "thing.obj");
+  std::filesystem::copy(bartenderDir(), root / "arm", std::filesystem::copy_options::recursive);
+  json j = bartenderJson();
+  j["object_types"][0]["shapes"][0]["mesh"] = "../../models/meshes/thing.obj";
+  for (auto& r : j["robots"]) r["urdf"] = "../../arm/arm.urdf";
+  auto file = root / "scenes" / "here" / "scene.json";
+  std::ofstream(file) << j.dump(2);
+  Scene s = Scene::fromFile(file.string());
+  EXPECT_EQ(s.objectTypes()[0].shapes[0].mesh, (root / "models" / "meshes" / "thing.obj").string());
+  EXPECT_EQ(s.objectTypes()[0].shapes[0].mesh_as_written, "../../models/meshes/thing.obj");
+  EXPECT_EQ(s.robots()[0].urdf, (root / "arm" / "arm.urdf").string());
+  // The URDF's own mesh paths resolve against the URDF's folder.
+  const auto& link1 = s.robots()[0].model->link(s.robots()[0].model->findLink("link1"));
+  ASSERT_EQ(link1.collision.size(), 1u);
+  EXPECT_EQ(link1.collision[0].mesh_file, (root / "arm" / "meshes" / "link1.obj").string());
+  // The same text read as if it lived in the bartender folder finds nothing.
+  expectValidation([&] { Scene::fromJson(j.dump(), "scene.json", bartenderDir()); }, "robots[0].urdf",
+                   "no such file '../../arm/arm.urdf'");
+  std::filesystem::remove_all(root);
+}
+
+TEST(Scene, SnapshotsAreValuesWithVersions) {
+  Scene s = Scene::fromFile(bartenderScene());
+  int free_location = -1;
+  for (std::size_t l = 0; l < s.locations().size(); ++l) {
+    bool taken = false;
+    for (const auto& o : s.objects()) taken = taken || o.location == static_cast<int>(l);
+    if (!taken && !s.locations()[l].rack) free_location = static_cast<int>(l);
+  }
+  ASSERT_GE(free_location, 0);
+  const std::string& where = s.locations()[static_cast<std::size_t>(free_location)].name;
+  Scene t = s.withObjectAt(s.objects()[0].name, where);
+  EXPECT_EQ(t.version(), s.version() + 1);
+  EXPECT_EQ(t.objects()[0].location, free_location);
+  EXPECT_TRUE(t.objects()[0].pose.isApprox(s.locations()[static_cast<std::size_t>(free_location)].pose));
+  EXPECT_NE(s.objects()[0].location, free_location);  // the original is unchanged
+  EXPECT_EQ(s.version(), 1u);
+  EXPECT_THROW(s.withObjectAt("no_such_object", where), NotFoundError);
+  // Onto a taken spot: refused.
+  EXPECT_THROW(t.withObjectAt(t.objects()[1].name, where), ValidationError);
+}
+
+}  // namespace
+}  // namespace kvp
