@@ -354,6 +354,7 @@ class PddlReader {
       translateEffect(*e, scope, true, a.effects);
       translateEffect(*e, scope, false, a.effects);
     }
+    correlate(a.effects);
     for (const Sexp* o : observes) observe(*o, scope, a.effects);
     d_.addAction(std::move(a));
   }
@@ -549,11 +550,13 @@ class PddlReader {
       return;
     }
     if (h == "forall") {
+      ++forall_depth_;
       auto body = quantified(e, s, Formula::Op::kForall, [&](Scope& inner) {
         std::vector<Effect> b;
         translateEffect(kid(e, 2, "an effect"), inner, negative_phase, b);
         return b;
       });
+      --forall_depth_;
       for (auto& x : body) out.push_back(std::move(x));
       return;
     }
@@ -572,6 +575,15 @@ class PddlReader {
         forget.push_back(kfAtom(l.atom, !l.negative, false, l.where));
       }
       if (adds.empty()) return;
+      if (forall_depth_ == 0 && lits.size() == 1) {
+        const Sexp& c = e.kids[1];
+        const Sexp& inner = c.headed("not") && c.kids.size() == 2 ? c.kids[1] : c;
+        static const std::set<std::string> kConnectives = {"and",    "or",     "not", "imply",
+                                                           "forall", "exists", "=",   "when"};
+        if (inner.list && !inner.head().empty() && !kConnectives.count(inner.head())) {
+          candidates_.push_back({atom(inner, s), &inner != &c, lits[0].atom, lits[0].negative, e.where});
+        }
+      }
       Effect maybe;
       maybe.kind = Effect::Kind::kWhen;
       maybe.where = e.where;
@@ -618,6 +630,95 @@ class PddlReader {
     bool negative;
     Location where;
   };
+
+  // (when c l) with a literal condition, outside any forall: the candidates
+  // for recording the correlation an unknown condition leaves behind.
+  struct Correlation {
+    Atom cond;
+    bool cond_negative;
+    Atom lit;
+    bool lit_negative;
+    Location where;
+  };
+  std::vector<Correlation> candidates_;
+  int forall_depth_ = 0;
+
+  static bool mayUnify(const Atom& a, const Atom& b) {
+    if (a.predicate != b.predicate) return false;
+    for (std::size_t i = 0; i < a.args.size(); ++i) {
+      const Term &x = a.args[i], &y = b.args[i];
+      if (x.kind == Term::Kind::kConstant && y.kind == Term::Kind::kConstant && x.id != y.id) return false;
+      if (x.kind == Term::Kind::kVariable && y.kind == Term::Kind::kVariable && x.id != y.id) {
+        continue;  // two parameters may be bound to the same constant
+      }
+    }
+    return true;
+  }
+  static void kfAtoms(const std::vector<Effect>& effects, std::vector<const Atom*>& out) {
+    for (const auto& e : effects) {
+      if (e.kind == Effect::Kind::kWhen || e.kind == Effect::Kind::kForall) {
+        kfAtoms(e.body, out);
+      } else if (e.kind == Effect::Kind::kAtom && e.db == Database::kKf) {
+        out.push_back(&e.atom);
+      }
+    }
+  }
+
+  // If the condition c of (when c l) is unknown and l is known false before
+  // the action, then afterwards l holds exactly when c does: Kx(l | ¬c)
+  // records it (sensing l later reveals c). Sound only when the action
+  // changes no atom c may denote and no other effect may touch l.
+  void correlate(std::vector<Effect>& effects) {
+    std::vector<Correlation> cands = std::move(candidates_);
+    candidates_.clear();
+    if (cands.empty()) return;
+    std::vector<const Atom*> touched;
+    kfAtoms(effects, touched);
+    std::vector<Effect> extra;
+    for (const auto& c : cands) {
+      bool ok = true;
+      int same = 0;
+      for (const Atom* t : touched) {
+        if (mayUnify(*t, c.cond)) ok = false;
+        if (mayUnify(*t, c.lit)) ++same;
+      }
+      if (!ok || same != 2) continue;  // its own forget and add only
+      Formula pre;
+      pre.op = Formula::Op::kAnd;
+      pre.where = c.where;
+      Formula was;  // the literal's complement is known
+      was.op = Formula::Op::kKnowAtom;
+      was.atom = c.lit;
+      was.negative = !c.lit_negative;
+      was.where = c.where;
+      pre.kids.push_back(was);
+      for (bool neg : {false, true}) {  // the condition is unknown: !K(p) & !K(!p)
+        Formula k;
+        k.op = Formula::Op::kKnowAtom;
+        k.atom = c.cond;
+        k.negative = neg;
+        k.where = c.where;
+        Formula n;
+        n.op = Formula::Op::kNot;
+        n.where = c.where;
+        n.kids.push_back(std::move(k));
+        pre.kids.push_back(std::move(n));
+      }
+      Effect x;
+      x.kind = Effect::Kind::kXor;
+      x.db = Database::kKx;
+      x.where = c.where;
+      x.literals.emplace_back(c.lit, c.lit_negative);
+      x.literals.emplace_back(c.cond, !c.cond_negative);
+      Effect w;
+      w.kind = Effect::Kind::kWhen;
+      w.where = c.where;
+      w.condition = std::move(pre);
+      w.body.push_back(std::move(x));
+      extra.push_back(std::move(w));
+    }
+    for (auto& e : extra) effects.push_back(std::move(e));
+  }
   // The body of a `when`: literals joined by `and`.
   void literals(const Sexp& e, Scope& s, std::vector<Literal>& out) {
     if (e.headed("and")) {

@@ -252,6 +252,41 @@ TEST(Pddl, ConditionalEffectOnAnUnknownConditionForgets) {
   EXPECT_NE(r.status, PlanStatus::kSolved);
 }
 
+TEST(Pddl, ConditionalEffectOnAnUnknownConditionRecordsTheCorrelation) {
+  // stamp(b1) with full(b1) unknown leaves mark(b1) <-> full(b1) (Kx); looking
+  // at the mark then tells whether the box is full.
+  const char* d = R"((define (domain c) (:types box)
+    (:predicates (full ?b - box) (mark ?b - box) (taken ?b - box))
+    (:action stamp :parameters () :effect (when (full b1) (mark b1)))
+    (:action look :parameters (?b - box) :observe (mark ?b))
+    (:action take :parameters (?b - box) :precondition (full ?b) :effect (taken ?b))))";
+  const char* p = R"((define (problem x) (:domain c) (:objects b1 b2 - box)
+    (:init (oneof (full b1) (full b2)))
+    (:goal (or (taken b1) (taken b2)))))";
+  auto f = fromText(d, p);
+  const GroundTask& t = *f->ground;
+  const GroundAction* stamp = nullptr;
+  for (const auto& a : t.actions()) {
+    if (t.actionName(a).rfind("stamp", 0) == 0) stamp = &a;
+  }
+  ASSERT_NE(stamp, nullptr);
+  KState after;
+  ASSERT_TRUE(t.apply(*stamp, t.initial(), after));
+  EXPECT_EQ(knowledgeOf(t, after, "mark", {"b1"}), "unknown");
+  EXPECT_EQ(after.xors.size(), 2u);  // the oneof and mark(b1) | !full(b1)
+  PlanResult r = testing::planChecked(t, SearchKind::kDepthFirst);
+  ASSERT_EQ(r.status, PlanStatus::kSolved);
+  EXPECT_EQ(r.plan.toText().find("look(b2)"), std::string::npos) << r.plan.toText();
+  // An action that also changes the condition's atom records nothing.
+  const char* d2 = R"((define (domain c) (:types box)
+    (:predicates (full ?b - box) (mark ?b - box))
+    (:action stamp :parameters () :effect (and (when (full b1) (mark b1)) (not (full b1))))))";
+  const char* p2 = R"((define (problem x) (:domain c) (:objects b1 b2 - box)
+    (:init (oneof (full b1) (full b2))) (:goal (mark b1))))";
+  auto g = fromText(d2, p2);
+  ASSERT_EQ(g->task.domain.actions[0].effects.size(), 3u);  // (not (full b1)), forget, add: no Kx
+}
+
 TEST(Pddl, KReplannerSensor) {
   const char* d = R"((define (domain k) (:predicates (p) (q) (r))
     (:sensor see :parameters () :condition (r) :sensed (p))
@@ -358,16 +393,16 @@ TEST(Pddl, ContingentBenchmarksParseAndSolvedPlansValidate) {
   };
   const Case sample[] = {
       {"contingent/CLG_benchmarks/doors5", true},     {"contingent/CLG_benchmarks/ebtcs-10", true},
-      {"contingent/CLG_benchmarks/medpks010", false}, {"contingent/CLG_benchmarks/unix1", false},
-      {"contingent/CLG_benchmarks/localize3", false}, {"contingent/CLG_benchmarks/colorballs2-2", false},
+      {"contingent/CLG_benchmarks/medpks010", true},  {"contingent/CLG_benchmarks/unix1", true},
+      {"contingent/CLG_benchmarks/localize3", false}, {"contingent/CLG_benchmarks/colorballs2-2", true},
       {"contingent/CLG_benchmarks/wumpus05", false},  {"contingent/CLG_benchmarks/elog5", false},
-      {"contingent/CLG_benchmarks/clog5", false},     {"contingent/contff-tests/bts-010", false},
-      {"contingent/contff-tests/btcs-010", false},    {"contingent/contff-tests/ebtcs-010", false},
-      {"contingent/contff-tests/btnd-10", false},     {"contingent/contff-tests/blocks-3", false},
-      {"contingent/contff-tests/grid-2", false},      {"contingent/contff-tests/logistics-1", false},
-      {"contingent/contff-tests/medical-002", false}, {"contingent/contff-tests/medpks10", false},
-      {"contingent/contff-tests/omlette-1", false},   {"contingent/contff-tests/rovers-2", false},
-      {"contingent/contff-tests/unix-1", false},
+      {"contingent/CLG_benchmarks/clog5", true},      {"contingent/contff-tests/bts-010", true},
+      {"contingent/contff-tests/btcs-010", true},     {"contingent/contff-tests/ebtcs-010", true},
+      {"contingent/contff-tests/btnd-10", false},     {"contingent/contff-tests/blocks-3", true},
+      {"contingent/contff-tests/grid-2", true},       {"contingent/contff-tests/logistics-1", false},
+      {"contingent/contff-tests/medical-002", false}, {"contingent/contff-tests/medpks10", true},
+      {"contingent/contff-tests/omlette-1", false},   {"contingent/contff-tests/rovers-2", true},
+      {"contingent/contff-tests/unix-1", true},
   };
   for (const auto& c : sample) {
     std::string dir = benchPath(c.dir);
