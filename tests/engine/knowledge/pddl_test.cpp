@@ -287,6 +287,25 @@ TEST(Pddl, ConditionalEffectOnAnUnknownConditionRecordsTheCorrelation) {
   ASSERT_EQ(g->task.domain.actions[0].effects.size(), 3u);  // (not (full b1)), forget, add: no Kx
 }
 
+TEST(Pddl, NondetMakesTheAtomUnknownAndActionCostsAreIgnored) {
+  const char* d = R"((define (domain n) (:requirements :action-costs)
+    (:predicates (stuck) (clog) (done))
+    (:functions (total-cost) - number (dist) - number)
+    (:action dunk :parameters () :precondition (not (stuck))
+      :effect (and (done) (nondet (stuck)) (increase (total-cost) (dist))))))";
+  const char* p = R"((define (problem x) (:domain n) (:init (= (total-cost) 0) (= (dist) 3))
+    (:goal (done)) (:metric minimize (total-cost))))";
+  auto f = fromText(d, p);
+  const GroundTask& t = *f->ground;
+  EXPECT_EQ(knowledgeOf(t, t.initial(), "stuck", {}), "false");  // listed, not by LCW
+  const GroundAction& dunk = t.actions().at(0);
+  KState after;
+  ASSERT_TRUE(t.apply(dunk, t.initial(), after));
+  EXPECT_EQ(knowledgeOf(t, after, "stuck", {}), "unknown");
+  EXPECT_EQ(knowledgeOf(t, after, "done", {}), "true");
+  EXPECT_EQ(f->task.problem.notes.size(), 2u);  // numeric functions, :metric
+}
+
 TEST(Pddl, KReplannerSensor) {
   const char* d = R"((define (domain k) (:predicates (p) (q) (r))
     (:sensor see :parameters () :condition (r) :sensed (p))
