@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "kinematics/chain.h"
+#include "kinematics/forward.h"
 
 namespace kvp {
 
@@ -632,6 +633,46 @@ Scene Scene::withObjectAt(const std::string& object, const std::string& location
   obj.pose = locations_[static_cast<std::size_t>(l)].pose;
   next.version_ = version_ + 1;
   return next;
+}
+
+namespace {
+const kinematics::RobotModel& requireModel(const RobotDecl& r) {
+  if (!r.model) {
+    throw ValidationError("robot '" + r.name + "' has no model: load the scene with SceneOptions::load_robots",
+                          Location{{}, 0, 0, r.path});
+  }
+  return *r.model;
+}
+}  // namespace
+
+Pose manipulatorBasePose(const RobotDecl& r, const ManipulatorDecl& m) {
+  const kinematics::RobotModel& model = requireModel(r);
+  kinematics::RobotData data(model);
+  kinematics::forwardKinematics(model, r.home_q, data);
+  return r.base_pose * data.link_poses[static_cast<std::size_t>(model.findLink(m.base_link))];
+}
+
+kinematics::Manipulator makeManipulator(const RobotDecl& r, const ManipulatorDecl& m) {
+  const kinematics::RobotModel& model = requireModel(r);
+  kinematics::ManipulatorSpec spec{m.name, m.base_link, m.tool_link, m.tool_offset};
+  return kinematics::Manipulator(model, spec, manipulatorBasePose(r, m));
+}
+
+kinematics::GraspOptions graspOptions(const ObjectType& type, const Gripper& gripper) {
+  kinematics::GraspOptions g;
+  g.height = type.grasp.height;
+  g.standoff = type.grasp.standoff;
+  g.approach_distance = type.grasp.approach_distance;
+  g.retreat_distance = type.grasp.retreat_distance;
+  g.approach_axis = gripper.approach_axis;
+  g.closing_axis = gripper.closing_axis;
+  return g;
+}
+
+Pose graspFrame(const Pose& object, const ObjectType& type) {
+  Pose turn = Pose::Identity();
+  turn.linear() = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), type.grasp.axis).toRotationMatrix();
+  return object * turn;
 }
 
 }  // namespace kvp

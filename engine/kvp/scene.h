@@ -29,6 +29,8 @@
 #include <vector>
 
 #include "geometry/convex.h"
+#include "kinematics/chain.h"
+#include "kinematics/grasp.h"
 #include "kinematics/robot_model.h"
 
 namespace kvp {
@@ -206,5 +208,28 @@ class Scene {
   std::vector<NamedLocation> locations_;
   std::vector<Sensor> sensors_;
 };
+
+// --- what the extern library builds from a scene ---------------------------
+
+// The chain base link frame of manipulator `m` of robot `r` in the world: the
+// robot's base pose times the base link's pose in the URDF root frame at the
+// home configuration (constant when only fixed joints lead to the base link,
+// as for every arm the bartender scene uses).
+// @throws kvp::ValidationError (at r.path) if the scene was loaded without load_robots.
+Pose manipulatorBasePose(const RobotDecl& r, const ManipulatorDecl& m);
+
+// The manipulator as kinematics sees it: its chain (base link to tool link
+// plus the tool offset) at manipulatorBasePose. Same @throws.
+kinematics::Manipulator makeManipulator(const RobotDecl& r, const ManipulatorDecl& m);
+
+// Grasp sampling options for an object type held by a gripper: the type's
+// grasp height, standoff and distances, the gripper's axes. The sampler works
+// around the object's z axis: when grasp.axis is not z, turn the object pose
+// by graspFrame first.
+kinematics::GraspOptions graspOptions(const ObjectType& type, const Gripper& gripper);
+
+// The object's frame turned so that its z axis is the type's grasp axis
+// (a rotation about the origin; identity when the axis is z).
+Pose graspFrame(const Pose& object, const ObjectType& type);
 
 }  // namespace kvp

@@ -1,5 +1,6 @@
 #include "kvp/scene_problem.h"
 
+#include <limits>
 #include <sstream>
 #include <vector>
 
@@ -54,8 +55,21 @@ class ProblemWriter {
     std::vector<bool> occupied(scene_.locations().size(), false);
     for (const auto& o : scene_.objects()) {
       if (o.location < 0) {
-        fail(o.path + ".pose", "'" + o.name + "' stands at no named location (none within " +
-                                   std::to_string(Scene::kAtTolerance) + " m); give it 'at' or move it onto one");
+        std::string nearest;
+        double best = std::numeric_limits<double>::infinity();
+        for (const auto& l : scene_.locations()) {
+          double d = (l.pose.translation() - o.pose.translation()).norm();
+          if (d < best) {
+            best = d;
+            nearest = l.name;
+          }
+        }
+        std::ostringstream m;
+        m << "'" << o.name << "' at [" << o.pose.translation().x() << ", " << o.pose.translation().y() << ", "
+          << o.pose.translation().z() << "] stands at no named location";
+        if (!nearest.empty()) m << " (nearest: '" << nearest << "', " << best << " m away)";
+        m << "; give it 'at' or move it onto one";
+        fail(o.path + ".pose", m.str());
       }
       occupied[static_cast<std::size_t>(o.location)] = true;
       if (!options_.object_location.empty()) {

@@ -102,21 +102,12 @@ knowledge::TableExterns geometricReachability(const Scene& s, std::map<std::stri
   const ObjectType& type = s.objectTypes()[0];
   for (const auto& r : s.robots()) {
     for (const auto& m : r.manipulators) {
-      Chain chain(*r.model, m.base_link, m.tool_link, m.tool_offset);
+      kinematics::Manipulator arm = makeManipulator(r, m);
+      const Chain& chain = arm.chain;
       auto ik = kinematics::makeIkSolver(chain);
-      // The chain's base link in the world (base links hang from the root by fixed joints).
-      kinematics::RobotData data(*r.model);
-      kinematics::forwardKinematics(*r.model, r.home_q, data);
-      Pose base = r.base_pose * data.link_poses[static_cast<std::size_t>(r.model->findLink(m.base_link))];
-      kinematics::GraspOptions g;
-      g.height = type.grasp.height;
-      g.standoff = type.grasp.standoff;
-      g.approach_distance = type.grasp.approach_distance;
-      g.retreat_distance = type.grasp.retreat_distance;
-      g.approach_axis = m.gripper.approach_axis;
-      g.closing_axis = m.gripper.closing_axis;
+      kinematics::GraspOptions g = graspOptions(type, m.gripper);
       for (const auto& l : s.locations()) {
-        auto candidates = kinematics::graspCandidates(base.inverse() * l.pose, g);
+        auto candidates = kinematics::graspCandidates(arm.base_pose.inverse() * graspFrame(l.pose, type), g);
         if (!kinematics::solveGrasps(*ik, candidates, chain.fromModel(r.home_q)).empty()) {
           t.addTrue("isReachable", {l.name, m.name});
           reach[l.name].insert(m.name);

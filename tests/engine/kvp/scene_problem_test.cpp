@@ -166,7 +166,7 @@ TEST(SceneProblem, MappingErrorsNameTheSceneEntry) {
     j["objects"][0]["pose"] = {{"position", {5.0, 5.0, 0.9}}};
     Scene s = load(j);
     EXPECT_EQ(s.objects()[0].location, -1);
-    expectValidation([&] { sceneProblemText(s, d); }, "objects[0].pose", "stands at no named location");
+    expectValidation([&] { sceneProblemText(s, d); }, "objects[0].pose", "stands at no named location (nearest: ");
   }
   {
     // An object by pose only, on a location's spot, is at that location.

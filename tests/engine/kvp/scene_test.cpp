@@ -299,5 +299,37 @@ TEST(Scene, SnapshotsAreValuesWithVersions) {
   EXPECT_THROW(t.withObjectAt(t.objects()[1].name, where), ValidationError);
 }
 
+TEST(Scene, ManipulatorsAndGraspsForTheExternLibrary) {
+  Scene s = Scene::fromFile(bartenderScene());
+  const RobotDecl& r = s.robots()[1];
+  const ManipulatorDecl& m = r.manipulators[0];
+  kinematics::Manipulator arm = makeManipulator(r, m);
+  EXPECT_EQ(arm.name, m.name);
+  EXPECT_EQ(arm.chain.dof(), 6);
+  // The base link is the URDF root here: the base pose is the robot's.
+  EXPECT_TRUE(arm.base_pose.isApprox(r.base_pose));
+  // The tool at home, in the world, is the robot's base pose times chain FK.
+  Eigen::VectorXd q = arm.chain.fromModel(r.home_q);
+  EXPECT_TRUE(arm.toolInWorld(q).isApprox(r.base_pose * arm.chain.fk(q)));
+  const ObjectType& bottle = s.objectTypes()[0];
+  kinematics::GraspOptions g = graspOptions(bottle, m.gripper);
+  EXPECT_DOUBLE_EQ(g.height, bottle.grasp.height);
+  EXPECT_TRUE(g.closing_axis.isApprox(m.gripper.closing_axis));
+  // graspFrame turns the object's z onto the grasp axis.
+  ObjectType lying = bottle;
+  lying.grasp.axis = Vec3::UnitX();
+  Pose p = Pose::Identity();
+  p.translation() = Vec3(1, 2, 3);
+  Pose f = graspFrame(p, lying);
+  EXPECT_TRUE((f.linear() * Vec3::UnitZ()).isApprox(Vec3::UnitX()));
+  EXPECT_TRUE(f.translation().isApprox(p.translation()));
+  EXPECT_TRUE(graspFrame(p, bottle).isApprox(p));
+  // Without models there is nothing to build.
+  SceneOptions o;
+  o.load_robots = false;
+  Scene bare = Scene::fromFile(bartenderScene(), o);
+  EXPECT_THROW(makeManipulator(bare.robots()[0], bare.robots()[0].manipulators[0]), ValidationError);
+}
+
 }  // namespace
 }  // namespace kvp
