@@ -187,14 +187,16 @@ def yz_in_x(u, v, w):  # (u, v, w) -> (y, z, x): a rotation
 
 
 
-def bracket(name, d, alpha, t=0.075, arm=0.11, width=0.085):
+def bracket(name, d, alpha, t=0.075, arm=0.11, width=0.085, z0=None):
     """An L-shaped housing: a post along the joint axis (z) up to the next
     joint at height d, and a leg along the next joint's axis, which is
-    Rx(alpha) z = (0, -sin alpha, cos alpha), here +-y."""
+    Rx(alpha) z = (0, -sin alpha, cos alpha), here +-y. The post starts at
+    z0 (default: half its thickness below the joint)."""
     s = -math.sin(alpha)  # next axis along +y (s = 1) or -y (s = -1)
     h = t / 2
+    z0 = -h if z0 is None else z0
     # In the (y, z) plane, CCW when s = 1; mirrored (and re-ordered) when s = -1.
-    poly = [(-h, -h), (h, -h), (h, d - h), (arm, d - h), (arm, d + h), (-h, d + h)]
+    poly = [(-h, z0), (h, z0), (h, d - h), (arm, d - h), (arm, d + h), (-h, d + h)]
     if s < 0:
         poly = [(-u, v) for u, v in reversed(poly)]
     return extrude(name, poly, -width / 2, width / 2, yz_in_x)
@@ -202,7 +204,8 @@ def bracket(name, d, alpha, t=0.075, arm=0.11, width=0.085):
 
 def link_meshes():
     meshes = {}
-    meshes["link1"] = bracket("link1", DH[0][0], DH[0][2])
+    # The shoulder housing stays 1 cm above the mounting surface (z = 0 of the base).
+    meshes["link1"] = bracket("link1", DH[0][0], DH[0][2], z0=0.01)
     # Upper arm and forearm: channel beams along x from the joint to the next (a < 0).
     meshes["link2"] = channel("link2", 0.05, 0.014, DH[1][1] - 0.04, 0.04, yz_in_x, 4)
     meshes["link3"] = channel("link3", 0.04, 0.012, DH[2][1] - 0.035, 0.035, yz_in_x, 4)

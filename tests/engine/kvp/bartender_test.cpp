@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "collision/world.h"
 #include "geometry/decompose.h"
 #include "geometry/mesh.h"
 #include "kinematics/chain.h"
@@ -21,6 +22,8 @@
 #include "knowledge/search/search.h"
 #include "knowledge/validate.h"
 #include "kvp/scene_problem.h"
+#include "motion/arm_body.h"
+#include "motion/arm_checker.h"
 #include "test_util.h"
 
 namespace kvp {
@@ -90,6 +93,61 @@ TEST(BartenderArm, LinkMeshesAreNonConvexAndDecompose) {
     geometry::Decomposition d = geometry::decompose(m.mesh, {}, m.diagnostics);
     EXPECT_GE(d.report.hull_count, 2u);
     EXPECT_LT(d.report.max_uncovered, 1e-9);
+  }
+}
+
+// A scene shape as convex bodies in its owner's frame (primitives exactly as
+// the geometry module builds them; meshes decomposed).
+geometry::ConvexSet shapeVolume(const Shape& shape) {
+  geometry::ConvexSet set;
+  switch (shape.kind) {
+    case Shape::Kind::kBox: set.bodies.push_back(geometry::ConvexBody::box(shape.size)); break;
+    case Shape::Kind::kCylinder:
+      set.bodies.push_back(geometry::ConvexBody::cylinder(shape.radius, shape.length));
+      break;
+    case Shape::Kind::kSphere: set.bodies.push_back(geometry::ConvexBody::sphere(shape.radius)); break;
+    case Shape::Kind::kMesh: set = kinematics::decomposingMeshLoader()(shape.mesh, shape.scale); break;
+  }
+  return set.transformed(shape.origin);
+}
+
+TEST(Bartender, HomeConfigurationsAreFreeOfTheWorldAndTheOtherArm) {
+  Scene s = Scene::fromFile(test::bartenderScene());
+  kinematics::UrdfOptions o;
+  o.volume_builder = kinematics::makeVolumeBuilder({16, 1, kinematics::decomposingMeshLoader()});
+  std::vector<RobotModel> models;
+  for (const auto& r : s.robots()) models.push_back(RobotModel::fromUrdfFile(r.urdf, o));
+  for (std::size_t i = 0; i < s.robots().size(); ++i) {
+    SCOPED_TRACE(s.robots()[i].name);
+    collision::CollisionWorld world;
+    for (const auto& ob : s.obstacles()) {
+      for (const auto& sh : ob.shapes) world.add(collision::CollisionVolume(shapeVolume(sh)), ob.pose, ob.name);
+    }
+    // The other robots' links at their home configurations.
+    for (std::size_t k = 0; k < s.robots().size(); ++k) {
+      if (k == i) continue;
+      kinematics::RobotData data(models[k]);
+      kinematics::forwardKinematics(models[k], s.robots()[k].home_q, data);
+      for (std::size_t l = 0; l < models[k].links().size(); ++l) {
+        const auto& link = models[k].links()[l];
+        if (link.volume.bodies.empty()) continue;
+        world.add(collision::CollisionVolume(link.volume), s.robots()[k].base_pose * data.link_poses[l], link.name);
+      }
+    }
+    const RobotDecl& r = s.robots()[i];
+    const ManipulatorDecl& m = r.manipulators[0];
+    kinematics::Manipulator arm(models[i], {m.name, m.base_link, m.tool_link, m.tool_offset},
+                                manipulatorBasePose(r, m));
+    motion::ArmBody body(models[i], arm, r.home_q);
+    EXPECT_GE(body.parts().size(), 6u);
+    motion::ArmCollisionChecker checker(body, world);
+    Eigen::VectorXd home = arm.chain.fromModel(r.home_q);
+    EXPECT_TRUE(checker.valid(home));
+    // And the check can fail: the same arm folded down into the counter.
+    Eigen::VectorXd down = home;
+    down[1] = 0.6;  // shoulder lift: the upper arm swings below the mounting plane
+    EXPECT_FALSE(checker.valid(down));
+    EXPECT_FALSE(checker.contacts(down).empty());  // against the world, not only itself
   }
 }
 
