@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <functional>
+#include <optional>
 #include <set>
 
 namespace kvp::knowledge {
@@ -270,8 +271,25 @@ class PddlReader {
     in_domain_ = true;
     d_.name = def.kids[1].kids[1].atom;
     d_.where = def.where;
-    for (std::size_t i = 2; i < def.kids.size(); ++i) {
-      const Sexp& sec = def.kids[i];
+    // Sections are read in dependency order (types, then constants, predicates
+    // and functions, then actions): some benchmark files declare constants
+    // before their types.
+    auto rank = [](const std::string& h) {
+      if (h == ":types") return 0;
+      if (h == ":constants" || h == ":predicates" || h == ":functions") return 1;
+      if (h == ":action" || h == ":sensor") return 2;
+      return -1;  // checked in the first pass
+    };
+    for (int pass = 0; pass < 3; ++pass) {
+      for (std::size_t i = 2; i < def.kids.size(); ++i) {
+        int r = rank(def.kids[i].head());
+        if (r == pass || (r < 0 && pass == 0)) readDomainSection(def.kids[i]);
+      }
+    }
+  }
+
+  void readDomainSection(const Sexp& sec) {
+    {
       std::string h = sec.head();
       if (h == ":requirements") {
         for (std::size_t k = 1; k < sec.kids.size(); ++k) {
@@ -347,12 +365,32 @@ class PddlReader {
       }
     }
     if (pre && !(pre->list && pre->kids.empty())) a.precondition = formula(*pre, scope, false);
-    for (const Sexp* e : effects) {
-      if (e->list && e->kids.empty()) continue;
-      // PDDL applies deletes before adds: the negative literals go first, so
-      // that an action that deletes and adds p leaves p true.
-      translateEffect(*e, scope, true, a.effects);
-      translateEffect(*e, scope, false, a.effects);
+    auto translateAll = [&] {
+      a.effects.clear();
+      candidates_.clear();
+      shortcuts_.clear();
+      for (const Sexp* e : effects) {
+        if (e->list && e->kids.empty()) continue;
+        // PDDL applies deletes before adds: the negative literals go first, so
+        // that an action that deletes and adds p leaves p true.
+        translateEffect(*e, scope, true, a.effects);
+        translateEffect(*e, scope, false, a.effects);
+      }
+    };
+    allow_shortcut_ = true;
+    translateAll();
+    // (when c ¬c) as an unconditional ¬c is exact only if no other effect may touch c.
+    std::vector<const Atom*> touched;
+    kfAtoms(a.effects, touched);
+    bool clash = false;
+    for (const Atom& sc : shortcuts_) {
+      int n = 0;
+      for (const Atom* t : touched) n += mayUnify(*t, sc) ? 1 : 0;
+      clash = clash || n > 1;
+    }
+    if (clash) {
+      allow_shortcut_ = false;
+      translateAll();
     }
     correlate(a.effects);
     for (const Sexp* o : observes) observe(*o, scope, a.effects);
@@ -566,8 +604,36 @@ class PddlReader {
       literals(e.kids[2], s, lits);
       Formula known = formula(e.kids[1], s, false);
       Formula known_false = formula(e.kids[1], s, true);
+      // (when c ¬c) makes ¬c hold whatever c was: unconditional.
+      std::optional<Literal> cond_lit;
+      {
+        const Sexp& c = e.kids[1];
+        bool neg = c.headed("not") && c.kids.size() == 2;
+        const Sexp& inner = neg ? c.kids[1] : c;
+        static const std::set<std::string> kConnectives = {"and",    "or",     "not", "imply",
+                                                           "forall", "exists", "=",   "when"};
+        if (inner.list && !inner.head().empty() && !kConnectives.count(inner.head())) {
+          cond_lit = Literal{atom(inner, s), neg, inner.where};
+        }
+      }
+      auto sameAtom = [](const Atom& a, const Atom& b) {
+        if (a.predicate != b.predicate || a.args.size() != b.args.size()) return false;
+        for (std::size_t i = 0; i < a.args.size(); ++i) {
+          if (a.args[i].kind != b.args[i].kind || a.args[i].id != b.args[i].id) return false;
+        }
+        return true;
+      };
       std::vector<Effect> adds, forget;
+      bool all_complements = true;
       for (const auto& l : lits) {
+        if (allow_shortcut_ && cond_lit && l.negative != cond_lit->negative && sameAtom(l.atom, cond_lit->atom)) {
+          if (l.negative == negative_phase) {
+            out.push_back(kfAtom(l.atom, l.negative, true, l.where));
+            shortcuts_.push_back(l.atom);
+          }
+          continue;
+        }
+        all_complements = false;
         if (l.negative != negative_phase) continue;
         adds.push_back(kfAtom(l.atom, l.negative, true, l.where));
         // If the condition may hold but is not known to, the literal's
@@ -575,7 +641,7 @@ class PddlReader {
         forget.push_back(kfAtom(l.atom, !l.negative, false, l.where));
       }
       if (adds.empty()) return;
-      if (forall_depth_ == 0 && lits.size() == 1) {
+      if (forall_depth_ == 0 && lits.size() == 1 && !all_complements) {
         const Sexp& c = e.kids[1];
         const Sexp& inner = c.headed("not") && c.kids.size() == 2 ? c.kids[1] : c;
         static const std::set<std::string> kConnectives = {"and",    "or",     "not", "imply",
@@ -642,6 +708,8 @@ class PddlReader {
   };
   std::vector<Correlation> candidates_;
   int forall_depth_ = 0;
+  bool allow_shortcut_ = true;
+  std::vector<Atom> shortcuts_;  // atoms of (when c ¬c) translated as unconditional ¬c
 
   static bool mayUnify(const Atom& a, const Atom& b) {
     if (a.predicate != b.predicate) return false;

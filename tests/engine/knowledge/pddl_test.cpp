@@ -306,6 +306,31 @@ TEST(Pddl, NondetMakesTheAtomUnknownAndActionCostsAreIgnored) {
   EXPECT_EQ(f->task.problem.notes.size(), 2u);  // numeric functions, :metric
 }
 
+TEST(Pddl, WhenConditionThenItsNegationIsUnconditional) {
+  // (when (stuck) (not (stuck))) leaves stuck false whatever it was; with a
+  // second effect that may make stuck true, it stays conditional.
+  const char* d = R"((define (domain u) (:predicates (stuck) (other))
+    (:action unstick :parameters () :effect (when (stuck) (not (stuck))))
+    (:action mixed :parameters () :effect (and (when (stuck) (not (stuck))) (when (other) (stuck))))))";
+  const char* p =
+      R"((define (problem x) (:domain u) (:init (unknown (stuck)) (unknown (other))) (:goal (not (stuck)))))";
+  auto f = fromText(d, p);
+  const GroundTask& t = *f->ground;
+  KState after;
+  for (const auto& a : t.actions()) {
+    ASSERT_TRUE(t.apply(a, t.initial(), after));
+    EXPECT_EQ(knowledgeOf(t, after, "stuck", {}), t.actionName(a) == "unstick()" ? "false" : "unknown")
+        << t.actionName(a);
+  }
+}
+
+TEST(Pddl, ConstantsBeforeTheirTypes) {
+  const char* d = R"((define (domain o) (:constants a - thing) (:types thing) (:predicates (p ?x - thing))))";
+  const char* p = R"((define (problem x) (:domain o) (:init (p a)) (:goal (p a))))";
+  auto f = fromText(d, p);
+  EXPECT_EQ(f->task.domain.constants[f->task.domain.findConstant("a")].type, f->task.domain.findType("thing"));
+}
+
 TEST(Pddl, KReplannerSensor) {
   const char* d = R"((define (domain k) (:predicates (p) (q) (r))
     (:sensor see :parameters () :condition (r) :sensed (p))
@@ -417,7 +442,7 @@ TEST(Pddl, ContingentBenchmarksParseAndSolvedPlansValidate) {
       {"contingent/CLG_benchmarks/wumpus05", false},  {"contingent/CLG_benchmarks/elog5", false},
       {"contingent/CLG_benchmarks/clog5", true},      {"contingent/contff-tests/bts-010", true},
       {"contingent/contff-tests/btcs-010", true},     {"contingent/contff-tests/ebtcs-010", true},
-      {"contingent/contff-tests/btnd-10", false},     {"contingent/contff-tests/blocks-3", true},
+      {"contingent/contff-tests/btnd-10", true},      {"contingent/contff-tests/blocks-3", true},
       {"contingent/contff-tests/grid-2", true},       {"contingent/contff-tests/logistics-1", false},
       {"contingent/contff-tests/medical-002", false}, {"contingent/contff-tests/medpks10", true},
       {"contingent/contff-tests/omlette-1", false},   {"contingent/contff-tests/rovers-2", true},
