@@ -340,8 +340,8 @@ def scene():
             {"name": "bottle2", "type": "bottle", "at": "far_right"},
             {"name": "bottle3", "type": "bottle", "at": "right", "attributes": {"isEmptyBottle": False}},
         ],
-        "sensors": [{"name": "camera", "pose": {"position": [0.0, 0.1, 2.0], "orientation": [1.0, 0.0, 0.0, 0.0]},
-                     "fov": [1.4, 1.0], "range": [0.3, 2.5]}],
+        "sensors": [{"name": "camera", "pose": {"position": [0.0, 0.1, 2.4], "orientation": [1.0, 0.0, 0.0, 0.0]},
+                     "fov": [1.6, 1.2], "range": [0.3, 2.5]}],
     }
 
 

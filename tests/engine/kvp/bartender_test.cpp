@@ -14,6 +14,7 @@
 #include "collision/world.h"
 #include "geometry/decompose.h"
 #include "geometry/mesh.h"
+#include "geometry/view_cone.h"
 #include "kinematics/chain.h"
 #include "kinematics/forward.h"
 #include "kinematics/grasp.h"
@@ -149,6 +150,19 @@ TEST(Bartender, HomeConfigurationsAreFreeOfTheWorldAndTheOtherArm) {
     EXPECT_FALSE(checker.valid(down));
     EXPECT_FALSE(checker.contacts(down).empty());  // against the world, not only itself
   }
+}
+
+TEST(Bartender, TheCameraSeesEveryLocation) {
+  Scene s = Scene::fromFile(test::bartenderScene());
+  ASSERT_FALSE(s.sensors().empty());
+  const Sensor& c = s.sensors()[0];
+  geometry::ConvexBody cone = geometry::viewCone(c.fov_x, c.fov_y, c.near, c.far, c.pose);
+  for (const auto& l : s.locations()) {
+    // The middle of an object standing there (its grasp height) is in view.
+    Vec3 p = l.pose * Vec3(0, 0, s.objectTypes()[0].grasp.height);
+    EXPECT_TRUE(cone.contains(p)) << l.name;
+  }
+  EXPECT_FALSE(cone.contains(c.pose * Vec3(0, 0, -0.5)));  // behind the camera
 }
 
 // isReachable(l, r), as the stand-in computes it: some grasp candidate at l
