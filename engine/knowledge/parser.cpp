@@ -7,50 +7,18 @@
 
 #include "knowledge/lexer.h"
 #include "knowledge/pddl.h"
+#include "knowledge/scope.h"
 
 namespace kvp::knowledge {
 
 namespace {
 
+using detail::Scope;
+
 // Names that open a top-level section of a KVP file; a list ends before one.
 const std::set<std::string> kSectionWords = {
-    "domain",    "type",      "types",  "predicate", "predicates", "function", "functions", "constant",
-    "constants", "extern",    "externs", "action",   "goal",       "problem",  "objects",   "init",
-    "extern-table"};
-
-// Variables visible at one point: action parameters and quantified variables.
-struct Scope {
-  struct Var {
-    std::string name;
-    int slot;
-    int type;
-  };
-  std::vector<Var> vars;
-  int* slots = nullptr;         // the owner's slot counter (action, goal, init)
-  bool wildcards = false;       // unknown variables become wildcard slots (LCW patterns)
-
-  // Names by slot, for messages ("?o" rather than a slot number).
-  std::vector<std::string> names() const {
-    std::vector<std::string> out;
-    for (const auto& v : vars) {
-      if (v.slot >= static_cast<int>(out.size())) out.resize(v.slot + 1);
-      out[v.slot] = v.name;
-    }
-    return out;
-  }
-
-  const Var* find(const std::string& n) const {
-    for (auto it = vars.rbegin(); it != vars.rend(); ++it) {
-      if (it->name == n) return &*it;
-    }
-    return nullptr;
-  }
-  int bind(const std::string& n, int type) {
-    int slot = (*slots)++;
-    vars.push_back({n, slot, type});
-    return slot;
-  }
-};
+    "domain", "type",    "types",  "predicate", "predicates", "function", "functions", "constant",    "constants",
+    "extern", "externs", "action", "goal",      "problem",    "objects",  "init",      "extern-table"};
 
 class Parser {
  public:
@@ -61,8 +29,9 @@ class Parser {
     std::optional<Problem> problem;
     while (!at(Tok::kEnd)) {
       if (accept(Tok::kSemicolon)) continue;
-      const Token& t = expectKind(Tok::kIdent, "a declaration (type, predicate, function, constant, extern, action, "
-                                                "goal or problem)");
+      const Token& t = expectKind(Tok::kIdent,
+                                  "a declaration (type, predicate, function, constant, extern, action, "
+                                  "goal or problem)");
       const std::string& w = t.text;
       if (w == "domain") {
         if (!d_.name.empty()) {
@@ -73,13 +42,16 @@ class Parser {
       } else if (w == "type" || w == "types") {
         parseTypes();
       } else if (w == "predicate" || w == "predicates") {
-        do parsePredicate(); while (accept(Tok::kComma));
+        do parsePredicate();
+        while (accept(Tok::kComma));
       } else if (w == "function" || w == "functions") {
-        do parseFunction(); while (accept(Tok::kComma));
+        do parseFunction();
+        while (accept(Tok::kComma));
       } else if (w == "constant" || w == "constants") {
         parseConstantGroups(t.where);
       } else if (w == "extern" || w == "externs") {
-        do parseExtern(); while (accept(Tok::kComma));
+        do parseExtern();
+        while (accept(Tok::kComma));
       } else if (w == "action") {
         parseAction(t.where);
       } else if (w == "goal") {
@@ -92,9 +64,11 @@ class Parser {
         if (problem) throw ParseError("a file holds at most one problem (first one: " + problem->name + ")", t.where);
         problem = parseKvpProblem(t.where);
       } else {
-        throw ParseError("expected a declaration (type, predicate, function, constant, extern, action, goal or "
-                         "problem), found '" + w + "'",
-                         t.where);
+        throw ParseError(
+            "expected a declaration (type, predicate, function, constant, extern, action, goal or "
+            "problem), found '" +
+                w + "'",
+            t.where);
       }
     }
     return problem;
@@ -137,7 +111,8 @@ class Parser {
   }
 
   void expectEnd(const char* what) {
-    if (!at(Tok::kEnd)) throw ParseError(std::string("expected end of ") + what + ", found " + describe(peek()), peek().where);
+    if (!at(Tok::kEnd))
+      throw ParseError(std::string("expected end of ") + what + ", found " + describe(peek()), peek().where);
   }
 
   bool atEnd() const { return at(Tok::kEnd); }
@@ -248,7 +223,8 @@ class Parser {
     std::vector<std::pair<Token, int>> out;
     while (true) {
       std::vector<Token> names;
-      do names.push_back(expectKind(Tok::kIdent, "a constant name")); while (accept(Tok::kComma));
+      do names.push_back(expectKind(Tok::kIdent, "a constant name"));
+      while (accept(Tok::kComma));
       int type = 0;
       if (accept(Tok::kColon)) type = typeRef();
       for (auto& n : names) out.emplace_back(std::move(n), type);
@@ -416,8 +392,11 @@ class Parser {
         }
         throw TypeError("unknown function '" + t.text + "'", t.where);
       }
-      if (nested) throw UnsupportedError("nested function terms are not supported ('" + t.text + "(...)' inside a "
-                                         "function's arguments)", t.where);
+      if (nested)
+        throw UnsupportedError("nested function terms are not supported ('" + t.text +
+                                   "(...)' inside a "
+                                   "function's arguments)",
+                               t.where);
       Term term{Term::Kind::kFunction, f, parseArgs(s, true), t.where};
       checkArgs("function", t.text, d_.functions[f].arg_types, term.args, s, t.where);
       return term;
@@ -434,7 +413,8 @@ class Parser {
     std::vector<Term> args;
     expect(Tok::kLParen);
     if (accept(Tok::kRParen)) return args;
-    do args.push_back(parseTerm(s, nested)); while (accept(Tok::kComma));
+    do args.push_back(parseTerm(s, nested));
+    while (accept(Tok::kComma));
     expect(Tok::kRParen);
     return args;
   }
@@ -502,7 +482,8 @@ class Parser {
     expect(Tok::kLParen);
     const Token& n = expectKind(Tok::kIdent, "an extern procedure name");
     int e = d_.findExtern(n.text);
-    if (e < 0) throw TypeError("unknown extern '" + n.text + "' (declare it with 'extern " + n.text + "(...)')", n.where);
+    if (e < 0)
+      throw TypeError("unknown extern '" + n.text + "' (declare it with 'extern " + n.text + "(...)')", n.where);
     Formula f;
     f.op = Formula::Op::kExtern;
     f.where = where;
@@ -582,7 +563,8 @@ class Parser {
       return f;
     }
     if (t.kind != Tok::kIdent) {
-      throw ParseError("expected a knowledge query (K, Kw, Kv, forallK, existsK, extern), found " + describe(t), t.where);
+      throw ParseError("expected a knowledge query (K, Kw, Kv, forallK, existsK, extern), found " + describe(t),
+                       t.where);
     }
     Location where = t.where;
     const std::string w = t.text;
@@ -759,8 +741,9 @@ class Parser {
     e.kind = Effect::Kind::kWhen;
     e.where = where;
     e.condition = parseFormula(s);
-    expectKind(Tok::kImplies, "'=>' after an effect condition (an effect is add(...), del(...), forallK(...) or "
-                              "'condition => effects')");
+    expectKind(Tok::kImplies,
+               "'=>' after an effect condition (an effect is add(...), del(...), forallK(...) or "
+               "'condition => effects')");
     e.body = parseEffectBlock(s);
     return e;
   }
@@ -827,9 +810,9 @@ class Parser {
 struct XmlElement {
   std::string name;
   std::vector<std::pair<std::string, std::string>> attrs;
-  std::string text;          // raw content (children included)
-  Location text_start;       // where `text` begins
-  Location where;            // where the start tag begins
+  std::string text;     // raw content (children included)
+  Location text_start;  // where `text` begins
+  Location where;       // where the start tag begins
   std::vector<XmlElement> children;
 
   const XmlElement* child(const std::string& n) const {
@@ -967,8 +950,8 @@ class XmlReader {
 
 // Entities become spaces-padded characters so that columns stay right.
 std::string decodeEntities(std::string text) {
-  const std::pair<const char*, char> table[] = {{"&amp;", '&'}, {"&lt;", '<'}, {"&gt;", '>'}, {"&quot;", '"'},
-                                                {"&apos;", '\''}};
+  const std::pair<const char*, char> table[] = {
+      {"&amp;", '&'}, {"&lt;", '<'}, {"&gt;", '>'}, {"&quot;", '"'}, {"&apos;", '\''}};
   for (const auto& [ent, ch] : table) {
     std::size_t n = std::string(ent).size();
     for (std::size_t p = text.find(ent); p != std::string::npos; p = text.find(ent, p + 1)) {
@@ -994,7 +977,8 @@ class PksReader {
   PksReader(const XmlElement& root, Domain& d) : root_(root), d_(d) {}
 
   std::optional<Problem> read() {
-    if (root_.name != "pks") throw ParseError("expected the root element <pks>, found <" + root_.name + ">", root_.where);
+    if (root_.name != "pks")
+      throw ParseError("expected the root element <pks>, found <" + root_.name + ">", root_.where);
     std::optional<Problem> problem;
     for (const auto& el : root_.children) {
       if (el.name == "domain") {
@@ -1091,7 +1075,8 @@ class PksReader {
       auto toks = tokensOf(*params);
       std::size_t i = 0;
       while (toks[i].kind != Tok::kEnd) {
-        if (toks[i].kind != Tok::kVariable) throw ParseError("expected a parameter such as ?x, found '" + toks[i].text + "'", toks[i].where);
+        if (toks[i].kind != Tok::kVariable)
+          throw ParseError("expected a parameter such as ?x, found '" + toks[i].text + "'", toks[i].where);
         if (scope.find(toks[i].text)) throw TypeError("duplicate parameter ?" + toks[i].text, toks[i].where);
         scope.bind(toks[i].text, 0);
         a.params.push_back({toks[i].text, 0, toks[i].where});
@@ -1195,8 +1180,8 @@ std::string readTextFile(const std::string& path) {
   return ss.str();
 }
 
-Task parseTask(std::string_view domain_text, const std::string& domain_name, std::optional<std::string_view> problem_text,
-               const std::string& problem_name) {
+Task parseTask(std::string_view domain_text, const std::string& domain_name,
+               std::optional<std::string_view> problem_text, const std::string& problem_name) {
   Task task;
   std::optional<Problem> embedded = parseInto(task.domain, domain_text, domain_name);
   if (problem_text) {
@@ -1206,7 +1191,8 @@ Task parseTask(std::string_view domain_text, const std::string& domain_name, std
                        embedded->where);
     }
     std::optional<Problem> p = parseInto(task.domain, *problem_text, problem_name);
-    if (!p) throw ParseError("no problem found (expected 'problem NAME ...' or <problem>)", Location{problem_name, 1, 1, {}});
+    if (!p)
+      throw ParseError("no problem found (expected 'problem NAME ...' or <problem>)", Location{problem_name, 1, 1, {}});
     task.problem = std::move(*p);
   } else if (embedded) {
     task.problem = std::move(*embedded);

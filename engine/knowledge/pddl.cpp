@@ -6,6 +6,8 @@
 #include <optional>
 #include <set>
 
+#include "knowledge/scope.h"
+
 namespace kvp::knowledge {
 
 namespace {
@@ -101,27 +103,8 @@ bool isVariable(const Sexp& e) { return !e.list && !e.atom.empty() && e.atom[0] 
 
 // --- the reader --------------------------------------------------------------
 
-struct Var {
-  std::string name;  // with '?'
-  int slot;
-  int type;
-};
-
-struct Scope {
-  std::vector<Var> vars;
-  int* slots = nullptr;
-  const Var* find(const std::string& n) const {
-    for (auto it = vars.rbegin(); it != vars.rend(); ++it) {
-      if (it->name == n) return &*it;
-    }
-    return nullptr;
-  }
-  int bind(const std::string& n, int type) {
-    int slot = (*slots)++;
-    vars.push_back({n, slot, type});
-    return slot;
-  }
-};
+using detail::Scope;
+using Var = detail::Scope::Var;
 
 class PddlReader {
  public:
