@@ -107,4 +107,9 @@ std::unique_ptr<IkSolver> makeIkSolver(const Chain& chain);
 // value has no representative within limits.
 bool wrapIntoLimits(const Chain& chain, Eigen::VectorXd& q, const Eigen::VectorXd& reference);
 
+// Appends `q` to `solutions` unless one already lies within 1e-6 of it.
+void addDistinct(std::vector<Eigen::VectorXd>& solutions, const Eigen::VectorXd& q);
+// Orders solutions by distance from `seed` (stable, so deterministic).
+void sortNearest(std::vector<Eigen::VectorXd>& solutions, const Eigen::VectorXd& seed);
+
 }  // namespace kvp::kinematics

@@ -40,6 +40,22 @@ void sampleRange(const Chain& chain, Eigen::Index i, double& lo, double& hi) {
   if (!std::isfinite(hi)) hi = M_PI;
 }
 
+// Attempt 0 starts at the seed; later attempts at random points of the
+// restart ranges (deterministic for a given generator state).
+void startingPoint(const Chain& chain, int attempt, const Eigen::VectorXd& seed, std::mt19937_64& rng,
+                   Eigen::VectorXd& q) {
+  if (attempt == 0) {
+    q = seed;
+    return;
+  }
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (Eigen::Index i = 0; i < chain.dof(); ++i) {
+    double lo, hi;
+    sampleRange(chain, i, lo, hi);
+    q[i] = lo + (hi - lo) * unit(rng);
+  }
+}
+
 }  // namespace
 
 double positionError(const Pose& a, const Pose& b) { return (a.translation() - b.translation()).norm(); }
@@ -106,20 +122,10 @@ IkResult NumericalIk::solve(const Pose& target, const Eigen::VectorXd& seed, con
   if (!target.matrix().allFinite()) throw ValidationError("IK target pose is not finite");
   IkResult result;
   std::mt19937_64 rng(options.seed);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  const Eigen::Index n = chain_.dof();
   double best = std::numeric_limits<double>::infinity();
-  Eigen::VectorXd q(n);
+  Eigen::VectorXd q(chain_.dof());
   for (int attempt = 0; attempt <= options.restarts; ++attempt) {
-    if (attempt == 0) {
-      q = seed;
-    } else {
-      for (Eigen::Index i = 0; i < n; ++i) {
-        double lo, hi;
-        sampleRange(chain_, i, lo, hi);
-        q[i] = lo + (hi - lo) * unit(rng);
-      }
-    }
+    startingPoint(chain_, attempt, seed, rng, q);
     ++result.attempts;
     const bool ok = descend(target, q, options, result.iterations);
     const Pose p = chain_.fk(q);
@@ -144,28 +150,26 @@ std::vector<Eigen::VectorXd> NumericalIk::solveAll(const Pose& target, const Eig
   if (!target.matrix().allFinite()) throw ValidationError("IK target pose is not finite");
   std::vector<Eigen::VectorXd> out;
   std::mt19937_64 rng(options.seed);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  const Eigen::Index n = chain_.dof();
-  Eigen::VectorXd q(n);
+  Eigen::VectorXd q(chain_.dof());
   for (int attempt = 0; attempt <= options.restarts; ++attempt) {
-    if (attempt == 0) {
-      q = seed;
-    } else {
-      for (Eigen::Index i = 0; i < n; ++i) {
-        double lo, hi;
-        sampleRange(chain_, i, lo, hi);
-        q[i] = lo + (hi - lo) * unit(rng);
-      }
-    }
+    startingPoint(chain_, attempt, seed, rng, q);
     int iterations = 0;
     if (!descend(target, q, options, iterations)) continue;
-    const bool duplicate =
-        std::any_of(out.begin(), out.end(), [&](const Eigen::VectorXd& s) { return (s - q).norm() < 1e-6; });
-    if (!duplicate) out.push_back(q);
+    addDistinct(out, q);
   }
-  std::stable_sort(out.begin(), out.end(),
-                   [&](const auto& a, const auto& b) { return (a - seed).squaredNorm() < (b - seed).squaredNorm(); });
+  sortNearest(out, seed);
   return out;
+}
+
+void addDistinct(std::vector<Eigen::VectorXd>& solutions, const Eigen::VectorXd& q) {
+  const bool duplicate =
+      std::any_of(solutions.begin(), solutions.end(), [&](const Eigen::VectorXd& s) { return (s - q).norm() < 1e-6; });
+  if (!duplicate) solutions.push_back(q);
+}
+
+void sortNearest(std::vector<Eigen::VectorXd>& solutions, const Eigen::VectorXd& seed) {
+  std::stable_sort(solutions.begin(), solutions.end(),
+                   [&](const auto& a, const auto& b) { return (a - seed).squaredNorm() < (b - seed).squaredNorm(); });
 }
 
 bool wrapIntoLimits(const Chain& chain, Eigen::VectorXd& q, const Eigen::VectorXd& reference) {

@@ -192,12 +192,9 @@ std::vector<Eigen::VectorXd> UrAnalyticIk::solveAll(const Pose& target, const Ei
   std::vector<Eigen::VectorXd> out;
   for (auto q : solveRaw(target)) {
     if (!wrapIntoLimits(chain_, q, seed)) continue;
-    const bool duplicate =
-        std::any_of(out.begin(), out.end(), [&](const Eigen::VectorXd& s) { return (s - q).norm() < 1e-6; });
-    if (!duplicate) out.push_back(q);
+    addDistinct(out, q);
   }
-  std::stable_sort(out.begin(), out.end(),
-                   [&](const auto& a, const auto& b) { return (a - seed).squaredNorm() < (b - seed).squaredNorm(); });
+  sortNearest(out, seed);
   return out;
 }
 
