@@ -1,0 +1,138 @@
+#pragma once
+// Planning on a scene: kvp::Session owns the prepared geometry of one Scene
+// snapshot (decomposed volumes, arm bodies, the static collision world) and
+// the extern cache, and plans any domain against it.
+//
+// Life cycle (the KVP paper's Table II): Session::create is "domain
+// definition" (volume simplification, robot volumes, the static world);
+// Session::plan is "planning" (search, and the externs it calls: inverse
+// kinematics and paths, swept volumes, collision checks). Both record their
+// times in the result's TimingRegistry under the row names of timing.h.
+//
+// Thread safety: a Session is shared (std::shared_ptr) and every const
+// member may be called from any number of threads at once; each plan gets its
+// own collision scratch, and the extern cache is locked.
+//
+// A changed scene is a new Session: Session::update keeps the cached extern
+// answers the change cannot affect (docs/scenes.md, "What is cached").
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/timing.h"
+#include "geometry/convex.h"
+#include "knowledge/domain.h"
+#include "knowledge/extern.h"
+#include "knowledge/search/search.h"
+#include "kvp/scene.h"
+#include "kvp/scene_problem.h"
+#include "motion/path.h"
+
+namespace kvp {
+
+struct SessionOptions {
+  // Folder of the on-disk volume cache (decompositions by content hash);
+  // empty: decompose in memory every time.
+  std::string cache_folder;
+  double clearance = 0.005;         // m, arms keep this far from static obstacles
+  double swept_tolerance = 0.01;    // m, swept-volume chord error (motion::SweptVolumeOptions)
+  double path_resolution = 0.01;    // m, largest arm displacement between collision checks
+  double path_time_limit = 0.5;     // s, OMPL budget per path when the straight line is blocked
+  std::uint64_t seed = 1;           // path planning: same scene, same paths
+};
+
+// One motion of a plan's physical action, ready for execution.
+struct MotionSegment {
+  enum class Kind { kMove, kGripper };
+  Kind kind = Kind::kMove;
+  motion::JointPath path;  // kMove: chain configurations, start ... goal
+  bool close = false;      // kGripper: close (grasp) or open (release)
+};
+
+struct ActionMotion {
+  int node = -1;                         // index into Plan::nodes (an action node)
+  std::string manipulator;               // the arm that moves
+  std::string robot;                     // the scene robot it belongs to
+  std::vector<std::string> joint_names;  // the chain's joints, in path order
+  std::vector<MotionSegment> segments;
+  std::uint64_t swept_volume = 0;  // id of the swept volume of the moves (0: none)
+};
+
+struct ScenePlanRequest {
+  knowledge::SearchKind search = knowledge::SearchKind::kDepthFirst;
+  knowledge::SearchLimits limits;
+  SceneProblemOptions problem;
+  // Replay the plan at the knowledge level (knowledge::validatePlan) and
+  // re-check every motion densely against the static world and the other
+  // arms; a failure is an internal error (kvp::Error with code kInternal).
+  bool validate = true;
+};
+
+struct ScenePlanResult {
+  knowledge::PlanResult result;  // status, plan tree, search stats
+  std::vector<ActionMotion> motions;  // one per physical action node of result.plan
+  std::string problem_text;           // the problem the scene became (KVP notation)
+  std::shared_ptr<TimingRegistry> timing;  // the Table II rows (timing.h) and the rest
+  // {"status", "plan", "stats": {..., "timing": {...}, "externs": {...}}, "motions": [...]}
+  std::string json;
+};
+
+// Answers of the geometric checks (POST /v1/check, `kvp check`).
+struct ReachAnswer {
+  bool reachable = false;
+  std::string reason;  // why not: "no grasp", "no IK solution", "path blocked", ...
+  motion::JointPath path;  // home ... approach, grasp, retreat
+};
+
+class Session {
+ public:
+  // Prepares the geometry of `scene` (loaded with load_robots). Times go to
+  // `timing` (may be null) under "domain definition/...".
+  // @throws kvp::Error: unreadable meshes, invalid robots.
+  static std::shared_ptr<const Session> create(std::shared_ptr<const Scene> scene, const SessionOptions& options = {},
+                                               TimingRegistry* timing = nullptr);
+
+  // A session for `next`, a changed version of this one's scene, keeping the
+  // cached answers that the change cannot affect.
+  std::shared_ptr<const Session> update(std::shared_ptr<const Scene> next, TimingRegistry* timing = nullptr) const;
+
+  const Scene& scene() const;
+  const std::shared_ptr<const Scene>& scenePtr() const;
+  const SessionOptions& options() const;
+
+  // Plans `domain` on this scene. Outcomes are values (result.status); bad
+  // input (a domain the scene does not fit) throws kvp::ValidationError.
+  ScenePlanResult plan(const knowledge::Domain& domain, const ScenePlanRequest& request = {}) const;
+
+  // The externs this session answers, as an ExternRegistry for a GroundTask
+  // (isReachable, handsClear, inView; docs/scenes.md).
+  std::unique_ptr<knowledge::ExternRegistry> externs() const;
+
+  // Geometric checks. @throws kvp::NotFoundError for unknown names.
+  ReachAnswer reachable(const std::string& location, const std::string& manipulator) const;
+  bool handsClear(const std::string& moving, const std::string& to, const std::string& other,
+                  const std::string& other_at) const;
+  bool inView(const std::string& object_or_location, const std::string& sensor) const;
+  // The swept volume of `manipulator`'s motion from home to `location` and
+  // back (world frame); empty if unreachable.
+  geometry::ConvexSet sweptVolume(const std::string& manipulator, const std::string& location) const;
+
+  struct CacheStats {
+    std::int64_t entries = 0;
+    std::map<std::string, std::pair<std::int64_t, std::int64_t>> calls;  // extern -> (calls, cache hits)
+  };
+  CacheStats cacheStats() const;
+
+  struct Impl;
+  explicit Session(std::shared_ptr<Impl> impl);
+
+ private:
+  std::shared_ptr<Impl> impl_;
+};
+
+}  // namespace kvp
