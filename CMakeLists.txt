@@ -35,6 +35,7 @@ include(KvpTargets)
 enable_testing()
 
 add_subdirectory(engine)
+add_subdirectory(api)
 add_subdirectory(server)
 add_subdirectory(client)
 if(KVP_TESTS)

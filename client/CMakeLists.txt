@@ -1,1 +1,18 @@
 # libkvpclient (HTTP), kvpctl, libkvpdriver (DDS) (see README.md).
+
+# --- DDS (issue 8) -----------------------------------------------------------
+# kvp_dds: the KVP topics over Fast DDS with plain C++ samples (client/dds),
+# shared by the server's DDS bridge and libkvpdriver.
+add_library(kvp_dds STATIC dds/dds.cpp dds/validate.cpp)
+target_include_directories(kvp_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(kvp_dds PUBLIC kvp_core PRIVATE kvp_dds_types)
+set_target_properties(kvp_dds PROPERTIES POSITION_INDEPENDENT_CODE ON)
+kvp_warnings(kvp_dds)
+
+# libkvpdriver: the library a robot controller or vision node links
+# (client/driver/driver.h).
+add_library(kvp_driver STATIC driver/driver.cpp)
+set_target_properties(kvp_driver PROPERTIES OUTPUT_NAME kvpdriver POSITION_INDEPENDENT_CODE ON)
+target_include_directories(kvp_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(kvp_driver PUBLIC kvp_dds)
+kvp_warnings(kvp_driver)

@@ -1,0 +1,119 @@
+#pragma once
+// kvp_dds: the KVP DDS topics over Fast DDS, shared by kvp-server (the bridge
+// to engine/execution) and libkvpdriver. One Participant per DDS domain id;
+// Writer<T> and Reader<T> bind each sample type of types.h to its topic with
+// the QoS of docs/dds.md:
+//
+//   kvp/robot/state        JointState       BEST_EFFORT
+//   kvp/robot/trajectory   JointTrajectory  RELIABLE
+//   kvp/robot/gripper      GripperCommand   RELIABLE
+//   kvp/robot/status       CommandStatus    RELIABLE
+//   kvp/vision/detections  Detections       RELIABLE
+//   kvp/sense/request      SenseRequest     RELIABLE
+//   kvp/sense/result       SenseResult      RELIABLE
+//
+// all VOLATILE, KEEP_LAST history, no deadline and no liveliness lease, so a
+// reader matches any writer that keeps the DDS defaults (staleness is judged
+// from arrival times, not by DDS).
+//
+// Errors: kvp::dds::DdsError (a kvp::Error, code kIo) when Fast DDS refuses
+// to create an entity or to write; kvp::ValidationError for a bad domain id.
+
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "core/error.h"
+#include "dds/types.h"
+
+namespace kvp::dds {
+
+inline constexpr const char* kStateTopic = "kvp/robot/state";
+inline constexpr const char* kTrajectoryTopic = "kvp/robot/trajectory";
+inline constexpr const char* kGripperTopic = "kvp/robot/gripper";
+inline constexpr const char* kStatusTopic = "kvp/robot/status";
+inline constexpr const char* kDetectionsTopic = "kvp/vision/detections";
+inline constexpr const char* kSenseRequestTopic = "kvp/sense/request";
+inline constexpr const char* kSenseResultTopic = "kvp/sense/result";
+
+// Largest DDS domain id the RTPS port mapping allows with default settings.
+inline constexpr int kMaxDomainId = 232;
+
+class DdsError : public Error {
+ public:
+  explicit DdsError(std::string message) : Error(ErrorCode::kIo, std::move(message)) {}
+};
+
+// The topic of a sample type and whether it is RELIABLE (else BEST_EFFORT).
+template <class T>
+const char* topicName();
+template <class T>
+bool topicReliable();
+
+// One DDS domain participant. Not copyable; outlives its writers and readers.
+class Participant {
+ public:
+  // @throws kvp::ValidationError if domain_id is outside [0, kMaxDomainId];
+  //   DdsError if Fast DDS cannot create the participant.
+  explicit Participant(int domain_id, const std::string& name = "kvp");
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  int domainId() const { return domain_id_; }
+
+  struct Impl;
+  Impl& impl() { return *impl_; }
+
+ private:
+  int domain_id_;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Publishes samples of T on topicName<T>(). Thread-safe.
+template <class T>
+class Writer {
+ public:
+  // @throws DdsError
+  explicit Writer(Participant& participant);
+  ~Writer();
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  // @throws DdsError if Fast DDS refuses the sample.
+  void write(const T& sample);
+  // Readers currently matched.
+  int matched() const;
+  // Waits until at least `count` readers are matched; false on timeout.
+  bool waitForMatch(int count, std::chrono::milliseconds timeout) const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// Receives samples of T from topicName<T>(). `on_sample` runs on a Fast DDS
+// thread, one sample at a time per reader; it must not throw (an exception
+// is caught and dropped) and should return quickly.
+template <class T>
+class Reader {
+ public:
+  using Callback = std::function<void(const T&)>;
+  // @throws DdsError
+  Reader(Participant& participant, Callback on_sample);
+  ~Reader();
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+
+  int matched() const;
+  bool waitForMatch(int count, std::chrono::milliseconds timeout) const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace kvp::dds
