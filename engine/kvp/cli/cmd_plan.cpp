@@ -1,5 +1,6 @@
 // `kvp plan` and `kvp validate`: the knowledge-level planner on domain and
-// problem files (KVP notation or PKS XML).
+// problem files (KVP notation, PKS XML or PDDL), and the two plan checks:
+// the knowledge-level replay and, for PDDL, the world-level check (--worlds).
 
 #include <chrono>
 #include <iostream>
@@ -12,7 +13,9 @@
 #include "knowledge/search/search.h"
 #include "knowledge/task.h"
 #include "knowledge/validate.h"
+#include "knowledge/world.h"
 #include "kvp/cli/command.h"
+#include "kvp/cli/scene_plan.h"
 
 namespace kvp::cli {
 namespace {
@@ -27,7 +30,25 @@ struct PlanOptions {
   std::int64_t timeout_ms = 0;
   int max_depth = 256;
   bool no_validate = false;
+  bool worlds = false;  // also check the plan found in every initial world (PDDL)
+  std::int64_t max_worlds = std::int64_t{1} << 16;
 };
+
+struct ValidateOptions {
+  std::vector<std::string> files;
+  bool worlds = false;
+  std::int64_t max_worlds = std::int64_t{1} << 16;
+};
+
+// The world-level model of PDDL files; throws ValidationError for other formats.
+WorldModel loadWorlds(const std::vector<std::string>& files) {
+  for (const auto& f : files) {
+    if (detectFormat(readTextFile(f)) != Format::kPddl) {
+      throw ValidationError("--worlds checks PDDL problems only; " + f + " is not PDDL");
+    }
+  }
+  return files.size() > 1 ? WorldModel::load(files[0], files[1]) : WorldModel::load(files[0]);
+}
 
 // Files: DOMAIN [PROBLEM]. Externs come from the problem's extern-table.
 struct Loaded {
@@ -54,6 +75,7 @@ int runPlan(const PlanOptions& o) {
   if (o.max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(o.max_nodes));
   if (o.timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");
   if (o.max_depth <= 0) throw ValidationError("--max-depth must be positive");
+  if (o.max_worlds <= 0) throw ValidationError("--max-worlds must be positive");
   TimingRegistry timing;
   auto start = std::chrono::steady_clock::now();
   Loaded l = load(o.files);
@@ -75,6 +97,20 @@ int runPlan(const PlanOptions& o) {
       return kExitInternal;
     }
   }
+  if (result.status == PlanStatus::kSolved && o.worlds) {
+    WorldLimits wl;
+    wl.max_worlds = o.max_worlds;
+    WorldCheck check;
+    {
+      ScopedTimer t(timing, "world check");
+      check = loadWorlds(o.files).validate(result.plan, wl);
+    }
+    std::cerr << "world check: " << check.str() << "\n";
+    if (check.status == WorldCheck::Status::kInvalid) {
+      std::cerr << "kvp: internal error: the plan found fails in a world the problem allows\n";
+      return kExitInternal;
+    }
+  }
   if (o.format == "json") {
     std::cout << resultToJson(task, result, &timing) << "\n";
   } else if (o.format == "dot") {
@@ -87,8 +123,19 @@ int runPlan(const PlanOptions& o) {
   return result.status == PlanStatus::kSolved ? kExitOk : kExitNoResult;
 }
 
-int runValidate(const std::vector<std::string>& files) {
+int runValidate(const ValidateOptions& o) {
+  const auto& files = o.files;
   std::vector<std::string> task_files(files.begin(), files.end() - 1);
+  if (o.worlds) {
+    if (o.max_worlds <= 0) throw ValidationError("--max-worlds must be positive");
+    WorldModel model = loadWorlds(task_files);
+    Plan plan = Plan::fromJson(readTextFile(files.back()), files.back());
+    WorldLimits wl;
+    wl.max_worlds = o.max_worlds;
+    WorldCheck check = model.validate(plan, wl);
+    std::cout << check.str() << "\n";
+    return check.valid() ? kExitOk : kExitNoResult;
+  }
   Loaded l = load(task_files);
   GroundTask task(l.task.domain, l.task.problem, &l.externs);
   Plan plan = Plan::fromJson(readTextFile(files.back()), files.back());
@@ -102,24 +149,50 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
   auto opts = std::make_shared<PlanOptions>();
   CLI::App* plan = app.add_subcommand("plan", "Plan on a domain and problem (KVP notation or PKS XML)");
   plan->add_option("files", opts->files, "DOMAIN [PROBLEM]: the problem may also be inside the domain file")
-      ->required()
       ->expected(1, 2)
       ->check(CLI::ExistingFile);
+  auto scene = std::make_shared<ScenePlanOptions>();
+  plan->add_option("--scene", scene->scene, "plan on a scene file (JSON): the problem comes from the scene")
+      ->check(CLI::ExistingFile);
+  plan->add_option("--domain", scene->domain, "with --scene: the domain (default: domain.kvp next to the scene)")
+      ->check(CLI::ExistingFile);
+  plan->add_option("--cache", scene->cache, "with --scene: volume cache folder (default: $KVP_CACHE or ~/.cache/kvp)");
+  plan->add_flag("--no-cache", scene->no_cache, "with --scene: decompose every mesh again");
   plan->add_option("--search", opts->search, "dfs | bfs | best")->check(CLI::IsMember({"dfs", "bfs", "best"}));
   plan->add_option("--format", opts->format, "text | json | dot")->check(CLI::IsMember({"text", "json", "dot"}));
   plan->add_option("--max-nodes", opts->max_nodes, "stop after expanding this many knowledge states");
   plan->add_option("--timeout-ms", opts->timeout_ms, "stop after this many milliseconds (0: no limit)");
   plan->add_option("--max-depth", opts->max_depth, "most actions on one branch");
   plan->add_flag("--no-validate", opts->no_validate, "skip re-checking the plan found");
-  plan->callback([opts, &exit_code] { exit_code = runPlan(*opts); });
+  plan->add_flag("--worlds", opts->worlds, "PDDL: also run the plan found in every initial world the :init allows");
+  plan->add_option("--max-worlds", opts->max_worlds, "most initial worlds --worlds enumerates (default 65536)");
+  plan->callback([opts, scene, &exit_code] {
+    if (scene->scene.empty()) {
+      if (opts->files.empty()) throw ValidationError("kvp plan: give DOMAIN [PROBLEM], or --scene FILE");
+      exit_code = runPlan(*opts);
+      return;
+    }
+    if (!opts->files.empty()) throw ValidationError("kvp plan: with --scene, give the domain by --domain FILE");
+    scene->search = opts->search;
+    scene->format = opts->format;
+    scene->max_nodes = opts->max_nodes;
+    scene->timeout_ms = opts->timeout_ms;
+    scene->max_depth = opts->max_depth;
+    scene->no_validate = opts->no_validate;
+    exit_code = runScenePlan(*scene);
+  });
 
-  auto files = std::make_shared<std::vector<std::string>>();
+  auto vopts = std::make_shared<ValidateOptions>();
   CLI::App* validate = app.add_subcommand("validate", "Replay a plan (JSON) against a domain and problem");
-  validate->add_option("files", *files, "DOMAIN [PROBLEM] PLAN.json")
+  validate->add_option("files", vopts->files, "DOMAIN [PROBLEM] PLAN.json")
       ->required()
       ->expected(2, 3)
       ->check(CLI::ExistingFile);
-  validate->callback([files, &exit_code] { exit_code = runValidate(*files); });
+  validate->add_flag("--worlds", vopts->worlds,
+                     "PDDL: run the plan in every initial world the :init allows, instead of the "
+                     "knowledge-level replay");
+  validate->add_option("--max-worlds", vopts->max_worlds, "most initial worlds enumerated (default 65536)");
+  validate->callback([vopts, &exit_code] { exit_code = runValidate(*vopts); });
 }
 
 Registrar registrar{"plan", &addPlanCommands};

@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "knowledge/pddl.h"
+#include "knowledge/world.h"
 #include "test_util.h"
 
 namespace kvp::knowledge {
@@ -470,6 +471,12 @@ TEST(Pddl, ContingentBenchmarksParseAndSolvedPlansValidate) {
     PlanResult r = testing::planChecked(*f->ground, SearchKind::kDepthFirst, limits);
     if (c.must_solve) {
       EXPECT_EQ(r.status, PlanStatus::kSolved) << toString(r.status) << " " << r.stats.limit;
+    }
+    if (r.status == PlanStatus::kSolved) {
+      // The exact check: the plan works in every initial world the :init allows.
+      WorldCheck w = WorldModel::load(domain, problem).validate(r.plan);
+      EXPECT_NE(w.status, WorldCheck::Status::kInvalid) << w.str() << "\n" << r.plan.toText();
+      std::printf("  %-40s world check: %s\n", c.dir, w.str().c_str());
     }
     std::printf("  %-40s %-10s %6lld expanded %8.1f ms, %lld actions, %lld branches\n", c.dir, toString(r.status),
                 static_cast<long long>(r.stats.expanded), r.stats.time_ms,

@@ -1,0 +1,186 @@
+// The world-level validator: initial worlds from :init (unknown, oneof, or),
+// plans run world by world, and the wrong plans it must reject.
+
+#include <gtest/gtest.h>
+
+#include "knowledge/world.h"
+#include "test_util.h"
+
+namespace kvp::knowledge {
+namespace {
+
+// A robot at `a` must reach the room behind the open door; one of two doors
+// is open (oneof), and it can look at a door from `a`.
+const char* kDoors = R"((define (domain doors)
+  (:types room)
+  (:predicates (at ?r - room) (open ?r - room) (seen ?r - room))
+  (:action look
+    :parameters (?r - room)
+    :precondition (at a)
+    :effect (seen ?r)
+    :observe (open ?r))
+  (:action go
+    :parameters (?r - room)
+    :precondition (and (at a) (open ?r))
+    :effect (and (not (at a)) (at ?r)))))";
+
+const char* kDoorsProblem = R"((define (problem two) (:domain doors)
+  (:objects a left right - room)
+  (:init (at a) (oneof (open left) (open right)))
+  (:goal (or (at left) (at right)))))";
+
+WorldModel doors() { return WorldModel::fromPddl(kDoors, "d.pddl", std::string_view(kDoorsProblem), "p.pddl"); }
+
+// look(left); branch on open(left): true -> go(left), false -> go(right).
+Plan lookThenGo(bool swapped = false, bool sense = true) {
+  Plan p;
+  int done1 = p.addDone(), done2 = p.addDone();
+  int go_left = p.addAction("go", {"left"}, done1);
+  int go_right = p.addAction("go", {"right"}, done2);
+  int branch = p.addBranch("open(left)", false,
+                           {{"true", swapped ? go_right : go_left}, {"false", swapped ? go_left : go_right}});
+  p.root = sense ? p.addAction("look", {"left"}, branch) : branch;
+  return p;
+}
+
+TEST(World, ARightPlanIsValidInEveryWorld) {
+  WorldCheck c = doors().validate(lookThenGo());
+  EXPECT_TRUE(c.valid()) << c.str();
+  EXPECT_EQ(c.worlds, 2);
+  EXPECT_EQ(c.runs, 2);
+  EXPECT_EQ(doors().countWorlds(), 2);
+}
+
+TEST(World, AWrongBranchFailsItsPrecondition) {
+  WorldCheck c = doors().validate(lookThenGo(/*swapped=*/true));
+  ASSERT_EQ(c.status, WorldCheck::Status::kInvalid) << c.str();
+  EXPECT_NE(c.message.find("the precondition of go(right) does not hold: open(right) is false"), std::string::npos)
+      << c.str();
+  EXPECT_NE(c.path.find("open(left)=true"), std::string::npos) << c.path;
+  EXPECT_NE(c.world.find("open(left)"), std::string::npos) << c.world;
+}
+
+TEST(World, ABranchWithoutSensingIsNotJustified) {
+  WorldCheck c = doors().validate(lookThenGo(false, /*sense=*/false));
+  ASSERT_EQ(c.status, WorldCheck::Status::kInvalid) << c.str();
+  EXPECT_NE(c.message.find("not justified"), std::string::npos) << c.str();
+  EXPECT_NE(c.message.find("sensing action is missing"), std::string::npos) << c.str();
+}
+
+TEST(World, SensingAnotherAtomDoesNotJustifyTheBranch) {
+  Plan p = lookThenGo();
+  p.nodes[p.root].args = {"a"};  // look(a) observes open(a), which says nothing about the doors
+  WorldCheck c = doors().validate(p);
+  ASSERT_EQ(c.status, WorldCheck::Status::kInvalid) << c.str();
+  EXPECT_NE(c.message.find("not justified"), std::string::npos) << c.str();
+}
+
+TEST(World, AViolatedPreconditionAndAMissedGoal) {
+  Plan p;
+  p.root = p.addAction("go", {"left"}, p.addDone());  // left is open in one world only
+  WorldCheck c = doors().validate(p);
+  ASSERT_EQ(c.status, WorldCheck::Status::kInvalid);
+  EXPECT_EQ(c.node, p.root);
+  EXPECT_NE(c.message.find("open(left) is false"), std::string::npos) << c.str();
+
+  Plan q;
+  q.root = q.addAction("look", {"left"}, q.addDone());
+  c = doors().validate(q);
+  ASSERT_EQ(c.status, WorldCheck::Status::kInvalid);
+  EXPECT_NE(c.message.find("the goal does not hold"), std::string::npos) << c.str();
+}
+
+TEST(World, AMissingOutcomeAndUnknownNamesAreInvalidNotErrors) {
+  Plan p = lookThenGo();
+  p.nodes[p.nodes[p.root].next].on.pop_back();  // no "false" child
+  WorldCheck c = doors().validate(p);
+  ASSERT_EQ(c.status, WorldCheck::Status::kInvalid);
+  EXPECT_NE(c.message.find("no branch for outcome 'false'"), std::string::npos) << c.str();
+
+  for (auto [action, arg, what] :
+       {std::tuple{"fly", "left", "no action 'fly'"}, std::tuple{"go", "kitchen", "no object 'kitchen'"}}) {
+    Plan q;
+    q.root = q.addAction(action, {arg}, q.addDone());
+    c = doors().validate(q);
+    ASSERT_EQ(c.status, WorldCheck::Status::kInvalid);
+    EXPECT_NE(c.message.find(what), std::string::npos) << c.str();
+  }
+}
+
+TEST(World, InitWorldsFromUnknownOneofAndOr) {
+  auto count = [](const std::string& init, std::int64_t max = 1 << 16) {
+    std::string d = "(define (domain d) (:predicates (p ?x) (q)) (:action noop :effect (q)))";
+    std::string p = "(define (problem x) (:domain d) (:objects a b c) (:init " + init + ") (:goal (q)))";
+    return WorldModel::fromPddl(d, "d.pddl", std::string_view(p), "p.pddl").countWorlds(max);
+  };
+  EXPECT_EQ(count("(p a)"), 1);
+  EXPECT_EQ(count("(unknown (p a)) (unknown (p b))"), 4);
+  EXPECT_EQ(count("(oneof (p a) (p b) (p c))"), 3);
+  EXPECT_EQ(count("(or (p a) (p b))"), 3);
+  EXPECT_EQ(count("(or (p a) (p b)) (or (not (p a)) (not (p b)))"), 2);
+  EXPECT_EQ(count("(oneof (and (p a) (p b)) (p c))"), 4);  // (a&b) xor c: a b !c, or c with !(a&b)
+  EXPECT_EQ(count("(p a) (oneof (p a) (p b))"), 1);        // a stated fact stays known
+  EXPECT_EQ(count("(not (p a)) (or (p a) (p b))"), 1);
+  EXPECT_EQ(count("(p a) (p b) (oneof (p a) (p b))"), 0);  // contradiction
+  EXPECT_EQ(count("(unknown (p a)) (unknown (p b)) (unknown (p c))", 7), -1);
+}
+
+TEST(World, TooManyWorldsIsReportedNotEnumerated) {
+  std::string d = "(define (domain d) (:predicates (p ?x) (q)) (:action finish :effect (q)))";
+  std::string p = "(define (problem x) (:domain d) (:objects";
+  for (int i = 0; i < 40; ++i) p += " o" + std::to_string(i);
+  p += ") (:init";
+  for (int i = 0; i < 40; ++i) p += " (unknown (p o" + std::to_string(i) + "))";
+  p += ") (:goal (q)))";
+  WorldModel m = WorldModel::fromPddl(d, "d.pddl", std::string_view(p), "p.pddl");
+  Plan plan;
+  plan.root = plan.addAction("finish", {}, plan.addDone());
+  WorldCheck c = m.validate(plan);
+  EXPECT_EQ(c.status, WorldCheck::Status::kTooManyWorlds) << c.str();
+  EXPECT_NE(c.str().find("more than 65536"), std::string::npos) << c.str();
+  EXPECT_EQ(m.countWorlds(), -1);
+}
+
+TEST(World, ConditionalEffectsAndNondetForkRuns) {
+  const char* d = R"((define (domain d)
+    (:predicates (lit) (switch) (stuck) (done))
+    (:action toggle :effect (and (when (switch) (lit)) (when (not (switch)) (not (lit))) (nondet (stuck))))
+    (:action check :observe (stuck))
+    (:action finish :precondition (and (lit) (not (stuck))) :effect (done))
+    (:action free :effect (not (stuck)))))";
+  const char* p = "(define (problem x) (:domain d) (:init (switch)) (:goal (done)))";
+  WorldModel m = WorldModel::fromPddl(d, "d.pddl", std::string_view(p), "p.pddl");
+  Plan ok;
+  ok.root = ok.addAction("toggle", {}, ok.addAction("free", {}, ok.addAction("finish", {}, ok.addDone())));
+  WorldCheck c = m.validate(ok);
+  EXPECT_TRUE(c.valid()) << c.str();
+  EXPECT_EQ(c.runs, 2);  // stuck and not stuck
+
+  Plan bad;  // finish right after toggle fails in the run where the toggle stuck
+  bad.root = bad.addAction("toggle", {}, bad.addAction("finish", {}, bad.addDone()));
+  c = m.validate(bad);
+  ASSERT_EQ(c.status, WorldCheck::Status::kInvalid);
+  EXPECT_NE(c.message.find("stuck() is true"), std::string::npos) << c.str();
+
+  Plan sensed;  // check, then branch: free only where stuck
+  int fin = sensed.addAction("finish", {}, sensed.addDone());
+  int br = sensed.addBranch("stuck()", false, {{"true", sensed.addAction("free", {}, fin)}, {"false", fin}});
+  sensed.root = sensed.addAction("toggle", {}, sensed.addAction("check", {}, br));
+  c = m.validate(sensed);
+  EXPECT_TRUE(c.valid()) << c.str();
+}
+
+TEST(World, ParseErrorsCarryLocations) {
+  try {
+    WorldModel::fromPddl("(define (domain d) (:predicates (p))", "d.pddl", std::string_view("(define (problem x))"),
+                         "p.pddl");
+    FAIL() << "no error";
+  } catch (const ParseError& e) {
+    EXPECT_EQ(e.where().file, "d.pddl");
+    EXPECT_EQ(e.where().line, 1);
+    EXPECT_EQ(e.where().column, 1);
+  }
+}
+
+}  // namespace
+}  // namespace kvp::knowledge
