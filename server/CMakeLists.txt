@@ -1,1 +1,30 @@
-# kvp-server: HTTP handlers, DDS bridge, configuration, main (see README.md).
+# kvp-server: the HTTP/JSON service (see README.md). cpp-httplib has no CMake
+# package on Debian: pkg-config only. It stays private to kvp_server_http.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(nlohmann_json REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Threads REQUIRED)
+
+add_library(kvp_server_lib STATIC http.cpp config.cpp metrics.cpp service.cpp)
+target_include_directories(kvp_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(kvp_server_lib
+  PUBLIC kvp_kvp
+  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json yaml-cpp spdlog::spdlog Threads::Threads)
+# Scene plans and geometric checks need kvp::Session (engine/kvp/session.cpp
+# in kvp_kvp); a build without it answers those routes with 503.
+get_target_property(kvp_kvp_sources kvp_kvp SOURCES)
+list(FIND kvp_kvp_sources session.cpp kvp_session_index)
+if(kvp_session_index GREATER -1)
+  target_compile_definitions(kvp_server_lib PRIVATE KVP_HAVE_SESSION=1)
+else()
+  target_compile_definitions(kvp_server_lib PRIVATE KVP_HAVE_SESSION=0)
+endif()
+kvp_warnings(kvp_server_lib)
+
+add_executable(kvp_server main.cpp)
+set_target_properties(kvp_server PROPERTIES OUTPUT_NAME kvp-server)
+target_link_libraries(kvp_server PRIVATE kvp_server_lib CLI11::CLI11 spdlog::spdlog Threads::Threads)
+kvp_warnings(kvp_server)

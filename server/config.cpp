@@ -1,0 +1,175 @@
+#include "server/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/error.h"
+
+namespace kvp::server {
+
+namespace {
+
+std::int64_t integer(const std::string& key, const std::string& text, std::int64_t min) {
+  std::size_t used = 0;
+  long long v = 0;
+  try {
+    v = std::stoll(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size()) throw ValidationError(key + ": expected an integer, got '" + text + "'");
+  if (v < min) throw ValidationError(key + ": expected at least " + std::to_string(min) + ", got " + text);
+  return v;
+}
+
+template <class T>
+ConfigKey number(const char* name, const char* help, T Config::*member, std::int64_t min) {
+  return ConfigKey{
+      name, help,
+      [name, member, min](Config& c, const std::string& v) { c.*member = static_cast<T>(integer(name, v, min)); },
+      false};
+}
+
+ConfigKey text(const char* name, const char* help, std::string Config::*member) {
+  return ConfigKey{name, help, [member](Config& c, const std::string& v) { c.*member = v; }, false};
+}
+
+}  // namespace
+
+std::string Config::host() const {
+  auto colon = listen.rfind(':');
+  return colon == std::string::npos ? listen : listen.substr(0, colon);
+}
+
+int Config::port() const {
+  auto colon = listen.rfind(':');
+  return colon == std::string::npos ? 8080 : static_cast<int>(integer("listen", listen.substr(colon + 1), 0));
+}
+
+const std::vector<ConfigKey>& configKeys() {
+  static const std::vector<ConfigKey> keys = [] {
+    std::vector<ConfigKey> k;
+    k.push_back({"listen", "HOST:PORT to listen on (port 0: any free port)",
+                 [](Config& c, const std::string& v) {
+                   auto colon = v.rfind(':');
+                   if (colon == std::string::npos || colon == 0) {
+                     throw ValidationError("listen: expected HOST:PORT, got '" + v + "'");
+                   }
+                   std::int64_t port = integer("listen", v.substr(colon + 1), 0);
+                   if (port > 65535) throw ValidationError("listen: port " + std::to_string(port) + " is out of range");
+                   c.listen = v;
+                 },
+                 false});
+    k.push_back(number("threads", "HTTP threads", &Config::threads, 1));
+    k.push_back(number("plan_threads", "planning worker threads", &Config::plan_threads, 1));
+    k.push_back(number("max_concurrent_plans", "plans queued or running at once; more get 429",
+                       &Config::max_concurrent_plans, 1));
+    k.push_back(number("max_body_bytes", "largest request body (bytes); more get 413", &Config::max_body_bytes, 1));
+    k.push_back(number("max_nodes", "expanded states per plan: default and ceiling", &Config::max_nodes, 1));
+    k.push_back(
+        number("timeout_ms", "planning time per plan when the request gives none (ms)", &Config::timeout_ms, 1));
+    k.push_back(
+        number("max_timeout_ms", "largest planning time a request may ask for (ms)", &Config::max_timeout_ms, 1));
+    k.push_back(number("max_depth", "most actions on one branch of a plan", &Config::max_depth, 1));
+    k.push_back(number("max_stored_plans", "finished plans kept for GET /v1/plans/{id}", &Config::max_stored_plans, 1));
+    k.push_back({"model_roots", "folders that request paths (domains, scene files, meshes) must lie in",
+                 [](Config& c, const std::string& v) { c.model_roots.push_back(v); }, true});
+    k.push_back(text("cache_folder", "volume cache folder (empty: in memory)", &Config::cache_folder));
+    k.push_back(text("scene", "scene file to load at start", &Config::scene));
+    k.push_back(text("token", "bearer token required on every route but health and ready", &Config::token));
+    k.push_back(text("token_file", "file whose first line is the bearer token", &Config::token_file));
+    k.push_back(text("tls_cert", "PEM certificate: serve HTTPS (with tls_key)", &Config::tls_cert));
+    k.push_back(text("tls_key", "PEM private key for tls_cert", &Config::tls_key));
+    k.push_back({"log_format", "text | json (JSON lines)",
+                 [](Config& c, const std::string& v) {
+                   if (v != "text" && v != "json")
+                     throw ValidationError("log_format: expected text or json, got '" + v + "'");
+                   c.log_format = v;
+                 },
+                 false});
+    k.push_back(text("log_level", "trace | debug | info | warn | error | off", &Config::log_level));
+    k.push_back(number("drain_timeout_ms", "on SIGTERM, wait this long for running plans before cancelling them",
+                       &Config::drain_timeout_ms, 0));
+    k.push_back(text("port_file", "write the bound port to this file once listening", &Config::port_file));
+    return k;
+  }();
+  return keys;
+}
+
+// GCC 12 reports -Wdangling-pointer / -Wmaybe-uninitialized inside
+// yaml-cpp's iterator proxies (inlined into this function); they are false
+// positives of the header, not of this code.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wdangling-pointer"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+void applyConfigFile(Config& config, const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw NotFoundError("no such config file '" + path + "'");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw ParseError("config: " + e.msg, Location{path, e.mark.line + 1, e.mark.column + 1, {}});
+  }
+  if (root.IsNull()) return;
+  if (!root.IsMap()) throw ValidationError("config: expected a mapping of keys to values", Location{path, 0, 0, {}});
+  bool roots_seen = false;
+  for (auto it = root.begin(); it != root.end(); ++it) {
+    std::string key = it->first.as<std::string>();
+    const ConfigKey* found = nullptr;
+    for (const auto& k : configKeys()) found = k.name == key ? &k : found;
+    Location where{path, it->first.Mark().line + 1, it->first.Mark().column + 1, key};
+    if (!found) throw ValidationError("unknown config key '" + key + "'", where);
+    try {
+      if (found->list) {
+        if (!roots_seen) config.model_roots.clear();
+        roots_seen = true;
+        if (it->second.IsSequence()) {
+          for (const auto& v : it->second) found->set(config, v.as<std::string>());
+        } else {
+          found->set(config, it->second.as<std::string>());
+        }
+      } else {
+        if (!it->second.IsScalar()) throw ValidationError(key + ": expected a single value");
+        found->set(config, it->second.as<std::string>());
+      }
+    } catch (const ValidationError& e) {
+      throw ValidationError(e.message(), where);
+    } catch (const YAML::Exception& e) {
+      throw ValidationError(key + ": " + e.msg, where);
+    }
+  }
+}
+
+#pragma GCC diagnostic pop
+
+void finishConfig(Config& config) {
+  if (config.tls_cert.empty() != config.tls_key.empty()) {
+    throw ValidationError("TLS needs both tls_cert and tls_key");
+  }
+  if (config.token.empty() && !config.token_file.empty()) {
+    std::ifstream in(config.token_file);
+    if (!in) throw IoError("cannot read token file '" + config.token_file + "'");
+    std::getline(in, config.token);
+    while (!config.token.empty() && (config.token.back() == '\r' || config.token.back() == ' '))
+      config.token.pop_back();
+    if (config.token.empty()) throw ValidationError("token file '" + config.token_file + "' is empty");
+  }
+  if (config.model_roots.empty()) throw ValidationError("model_roots: at least one folder is needed");
+  for (auto& r : config.model_roots) {
+    std::error_code ec;
+    auto canon = std::filesystem::weakly_canonical(std::filesystem::absolute(r), ec);
+    if (ec || !std::filesystem::is_directory(canon, ec)) {
+      throw ValidationError("model_roots: '" + r + "' is not a folder");
+    }
+    r = canon.string();
+  }
+  if (config.max_timeout_ms < config.timeout_ms) {
+    throw ValidationError("timeout_ms (" + std::to_string(config.timeout_ms) + ") is above max_timeout_ms (" +
+                          std::to_string(config.max_timeout_ms) + ")");
+  }
+}
+
+}  // namespace kvp::server

@@ -1,0 +1,288 @@
+#include "server/http.h"
+
+#include <httplib.h>
+#include <spdlog/spdlog.h>
+
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "core/error.h"
+#include "core/log.h"
+
+namespace kvp::server {
+
+using nlohmann::json;
+
+std::string Request::queryValue(const std::string& key, const std::string& fallback) const {
+  auto it = query.find(key);
+  return it == query.end() ? fallback : it->second;
+}
+
+Response Response::json(int status, std::string body) {
+  Response r;
+  r.status = status;
+  r.body = std::move(body);
+  return r;
+}
+
+Response Response::text(int status, std::string body, std::string content_type) {
+  Response r;
+  r.status = status;
+  r.body = std::move(body);
+  r.content_type = std::move(content_type);
+  return r;
+}
+
+std::string errorJson(const std::string& code, const std::string& message, const std::string& path,
+                      const std::string& file, int line, int column) {
+  json where = nullptr;
+  if (!path.empty() || !file.empty() || line > 0) {
+    where = json::object();
+    if (!path.empty()) where["path"] = path;
+    if (!file.empty()) where["file"] = file;
+    if (line > 0) where["line"] = line;
+    if (column > 0) where["column"] = column;
+  }
+  return json{{"error", {{"code", code}, {"message", message}, {"where", where}}}}.dump(-1, ' ', false,
+                                                                                        json::error_handler_t::replace);
+}
+
+int statusForErrorCode(int code) {
+  switch (static_cast<ErrorCode>(code)) {
+    case ErrorCode::kParse: return 400;
+    case ErrorCode::kValidation: return 400;
+    case ErrorCode::kType: return 422;
+    case ErrorCode::kUnsupported: return 422;
+    case ErrorCode::kNotFound: return 404;
+    case ErrorCode::kConflict: return 409;
+    case ErrorCode::kIo: return 500;
+    case ErrorCode::kInternal: return 500;
+  }
+  return 500;
+}
+
+Response responseForCurrentException() {
+  try {
+    throw;
+  } catch (const HttpError& e) {
+    return Response::json(e.status(), errorJson(e.code(), e.message(), e.path()));
+  } catch (const Error& e) {
+    const Location& w = e.where();
+    int status = statusForErrorCode(static_cast<int>(e.code()));
+    if (status >= 500) log()->error("request failed: {}", e.what());
+    return Response::json(status, errorJson(toString(e.code()), e.message(), w.path, w.file, w.line, w.column));
+  } catch (const std::bad_alloc&) {
+    return Response::json(503, errorJson("unavailable", "out of memory"));
+  } catch (const std::exception& e) {
+    log()->error("request failed: {}", e.what());
+    return Response::json(500, errorJson("internal", std::string("internal error: ") + e.what()));
+  } catch (...) {
+    return Response::json(500, errorJson("internal", "internal error"));
+  }
+}
+
+namespace {
+
+std::vector<std::string> splitPath(const std::string& path) {
+  std::vector<std::string> out;
+  std::size_t i = 0;
+  while (i < path.size()) {
+    if (path[i] == '/') {
+      ++i;
+      continue;
+    }
+    std::size_t j = path.find('/', i);
+    if (j == std::string::npos) j = path.size();
+    out.push_back(path.substr(i, j - i));
+    i = j;
+  }
+  return out;
+}
+
+struct CompiledRoute {
+  Route route;
+  std::vector<std::string> segments;  // "{id}" for a parameter
+};
+
+bool match(const CompiledRoute& r, const std::vector<std::string>& segs, std::map<std::string, std::string>& params) {
+  if (r.segments.size() != segs.size()) return false;
+  std::map<std::string, std::string> out;
+  for (std::size_t i = 0; i < segs.size(); ++i) {
+    const std::string& s = r.segments[i];
+    if (s.size() > 2 && s.front() == '{' && s.back() == '}') {
+      if (segs[i].empty()) return false;
+      out[s.substr(1, s.size() - 2)] = segs[i];
+    } else if (s != segs[i]) {
+      return false;
+    }
+  }
+  params = std::move(out);
+  return true;
+}
+
+// Constant-time comparison, so the token cannot be guessed byte by byte.
+bool sameToken(const std::string& given, const std::string& expected) {
+  if (given.size() != expected.size()) return false;
+  unsigned char diff = 0;
+  for (std::size_t i = 0; i < given.size(); ++i) diff |= static_cast<unsigned char>(given[i] ^ expected[i]);
+  return diff == 0;
+}
+
+}  // namespace
+
+struct HttpServer::Impl {
+  HttpOptions options;
+  std::vector<CompiledRoute> routes;
+  RequestObserver observer;
+  std::unique_ptr<httplib::Server> server;
+
+  Response dispatch(const httplib::Request& hreq, Request& req) {
+    req.method = hreq.method == "HEAD" ? "GET" : hreq.method;
+    req.path = hreq.path;
+    req.body = hreq.body;
+    req.remote = hreq.remote_addr + ":" + std::to_string(hreq.remote_port);
+    for (const auto& [k, v] : hreq.params) req.query.emplace(k, v);
+    req.header = [&hreq](const std::string& name) { return hreq.get_header_value(name); };
+    std::vector<std::string> segs = splitPath(hreq.path);
+    std::set<std::string> allowed;
+    const CompiledRoute* found = nullptr;
+    for (const auto& r : routes) {
+      std::map<std::string, std::string> params;
+      if (!match(r, segs, params)) continue;
+      if (r.route.method == req.method) {
+        found = &r;
+        req.params = std::move(params);
+        break;
+      }
+      allowed.insert(r.route.method);
+    }
+    if (!found) {
+      if (!allowed.empty()) {
+        std::string allow;
+        for (const auto& m : allowed) allow += (allow.empty() ? "" : ", ") + m;
+        req.route = "(wrong method)";
+        Response r = Response::json(405, errorJson("method_not_allowed", req.method + " is not allowed on " + req.path +
+                                                                             " (allowed: " + allow + ")"));
+        r.headers["Allow"] = allow;
+        return r;
+      }
+      req.route = "(unmatched)";
+      return Response::json(404, errorJson("not_found", "no route " + req.method + " " + req.path));
+    }
+    req.route = found->route.pattern;
+    if (!options.token.empty() && !found->route.public_route) {
+      std::string auth = hreq.get_header_value("Authorization");
+      const std::string prefix = "Bearer ";
+      bool ok = auth.size() > prefix.size() && auth.compare(0, prefix.size(), prefix) == 0 &&
+                sameToken(auth.substr(prefix.size()), options.token);
+      if (!ok) {
+        Response r = Response::json(
+            401, errorJson("unauthorized", auth.empty() ? "this route needs 'Authorization: Bearer <token>'"
+                                                        : "the bearer token is not valid"));
+        r.headers["WWW-Authenticate"] = "Bearer realm=\"kvp\"";
+        return r;
+      }
+    }
+    try {
+      return found->route.handler(req);
+    } catch (...) {
+      return responseForCurrentException();
+    }
+  }
+
+  void handle(const httplib::Request& hreq, httplib::Response& hres) {
+    auto start = std::chrono::steady_clock::now();
+    Request req;
+    Response res;
+    try {
+      res = dispatch(hreq, req);
+    } catch (...) {
+      res = responseForCurrentException();
+    }
+    write(res, hres);
+    if (observer) {
+      double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+      try {
+        observer(req, res, ms);
+      } catch (...) {
+      }
+    }
+  }
+
+  static void write(const Response& res, httplib::Response& hres) {
+    hres.status = res.status;
+    for (const auto& [k, v] : res.headers) hres.set_header(k, v);
+    hres.set_content(res.body, res.content_type);
+  }
+};
+
+HttpServer::HttpServer(HttpOptions options, std::vector<Route> routes, RequestObserver observer)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->options = std::move(options);
+  impl_->observer = std::move(observer);
+  for (auto& r : routes) impl_->routes.push_back({r, splitPath(r.pattern)});
+}
+
+HttpServer::~HttpServer() = default;
+
+void HttpServer::bind() {
+  Impl& m = *impl_;
+  if (!m.options.tls_cert.empty() || !m.options.tls_key.empty()) {
+    if (m.options.tls_cert.empty() || m.options.tls_key.empty()) {
+      throw ValidationError("TLS needs both tls_cert and tls_key");
+    }
+    auto ssl = std::make_unique<httplib::SSLServer>(m.options.tls_cert.c_str(), m.options.tls_key.c_str());
+    if (!ssl->is_valid()) {
+      throw IoError("cannot use the TLS certificate '" + m.options.tls_cert + "' and key '" + m.options.tls_key + "'");
+    }
+    m.server = std::move(ssl);
+  } else {
+    m.server = std::make_unique<httplib::Server>();
+  }
+  httplib::Server& s = *m.server;
+  int threads = std::max(1, m.options.threads);
+  s.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
+  s.set_payload_max_length(m.options.max_body_bytes);
+  s.set_read_timeout(m.options.read_timeout);
+  s.set_write_timeout(m.options.read_timeout);
+  s.set_keep_alive_max_count(1000);
+  auto h = [this](const httplib::Request& q, httplib::Response& r) { impl_->handle(q, r); };
+  s.Get(".*", h);
+  s.Post(".*", h);
+  s.Put(".*", h);
+  s.Patch(".*", h);
+  s.Delete(".*", h);
+  s.Options(".*", h);
+  // What httplib answers itself (a body over the limit, a request line it
+  // cannot read) still gets error JSON.
+  s.set_error_handler([](const httplib::Request&, httplib::Response& r) {
+    if (!r.body.empty()) return;
+    std::string code = r.status == 413 ? "too_large" : r.status == 404 ? "not_found" : "bad_request";
+    std::string message = r.status == 413 ? "the request body is larger than the server's limit"
+                                          : "the request could not be read (status " + std::to_string(r.status) + ")";
+    r.set_content(errorJson(code, message), "application/json");
+  });
+  s.set_exception_handler([](const httplib::Request&, httplib::Response& r, std::exception_ptr) {
+    r.status = 500;
+    r.set_content(errorJson("internal", "internal error"), "application/json");
+  });
+  if (m.options.port == 0) {
+    port_ = s.bind_to_any_port(m.options.host);
+  } else {
+    port_ = s.bind_to_port(m.options.host, m.options.port) ? m.options.port : -1;
+  }
+  if (port_ <= 0) {
+    throw IoError("cannot listen on " + m.options.host + ":" + std::to_string(m.options.port));
+  }
+}
+
+void HttpServer::serve() {
+  if (!impl_->server) bind();
+  impl_->server->listen_after_bind();
+}
+
+void HttpServer::stop() {
+  if (impl_->server) impl_->server->stop();
+}
+
+}  // namespace kvp::server
