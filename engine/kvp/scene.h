@@ -196,6 +196,7 @@ class Scene {
 
  private:
   friend class SceneReader;
+  friend class SceneEditor;  // kvp/scene_edit.h
   Scene() = default;
 
   std::string name_;
