@@ -1,1 +1,6 @@
-kvp_module(execution DEPS kvp_kvp)
+find_package(nlohmann_json REQUIRED)
+
+kvp_module(execution
+  SOURCES executor.cpp
+  DEPS kvp_kvp
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)

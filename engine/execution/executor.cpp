@@ -1,0 +1,671 @@
+#include "execution/executor.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "core/error.h"
+
+namespace kvp::execution {
+
+const char* toString(CommandState state) {
+  switch (state) {
+    case CommandState::kAccepted: return "ACCEPTED";
+    case CommandState::kExecuting: return "EXECUTING";
+    case CommandState::kSucceeded: return "SUCCEEDED";
+    case CommandState::kFailed: return "FAILED";
+    case CommandState::kRejected: return "REJECTED";
+  }
+  return "?";
+}
+
+const char* toString(ExecutionState state) {
+  switch (state) {
+    case ExecutionState::kPending: return "pending";
+    case ExecutionState::kRunning: return "running";
+    case ExecutionState::kSucceeded: return "succeeded";
+    case ExecutionState::kFailed: return "failed";
+    case ExecutionState::kCancelled: return "cancelled";
+  }
+  return "?";
+}
+
+namespace {
+
+constexpr auto kPoll = std::chrono::milliseconds(2);
+
+std::string fmt(double v, int precision = 3) {
+  std::ostringstream out;
+  out.precision(precision);
+  out << v;
+  return out.str();
+}
+
+double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+std::uint64_t wallNs() {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+          .count());
+}
+
+std::string normalise(const std::string& value) {
+  std::size_t b = 0, e = value.size();
+  while (b < e && std::isspace(static_cast<unsigned char>(value[b]))) ++b;
+  while (e > b && std::isspace(static_cast<unsigned char>(value[e - 1]))) --e;
+  std::string v = value.substr(b, e - b);
+  std::string lower = v;
+  std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (lower == "true" || lower == "false") return lower;
+  return v;
+}
+
+std::string callText(const knowledge::PlanNode& n) {
+  std::string s = n.action + "(";
+  for (std::size_t i = 0; i < n.args.size(); ++i) s += (i ? ", " : "") + n.args[i];
+  return s + ")";
+}
+
+// Largest |a_i - b_i| and its index.
+std::pair<double, int> maxDeviation(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  double worst = 0.0;
+  int at = 0;
+  for (Eigen::Index i = 0; i < a.size(); ++i) {
+    const double d = std::abs(a[i] - b[i]);
+    if (d > worst) worst = d, at = static_cast<int>(i);
+  }
+  return {worst, at};
+}
+
+}  // namespace
+
+ExecutablePlan ExecutablePlan::fromScenePlan(const ScenePlanResult& result) {
+  ExecutablePlan out;
+  out.plan = result.result.plan;
+  for (const auto& [node, id] : result.node_motion) {
+    if (node < 0 || node >= static_cast<int>(out.plan.nodes.size()) ||
+        out.plan.nodes[static_cast<std::size_t>(node)].kind != knowledge::PlanNode::Kind::kAction)
+      throw ValidationError("scene plan: motion of node " + std::to_string(node) + ", which is not an action node");
+    if (id < 0 || id >= static_cast<int>(result.motions.size()))
+      throw ValidationError("scene plan: node " + std::to_string(node) + " refers to motion " + std::to_string(id) +
+                            ", but there are " + std::to_string(result.motions.size()));
+    out.motions.emplace(node, result.motions[static_cast<std::size_t>(id)]);
+  }
+  return out;
+}
+
+void ExecutionOptions::validate() const {
+  auto positive = [](const char* name, double v) {
+    if (!std::isfinite(v) || v <= 0.0)
+      throw ValidationError(std::string("execution options: ") + name + " = " + fmt(v) +
+                            ", expected a finite value > 0");
+  };
+  positive("speed", speed);
+  if (speed > 1000.0) throw ValidationError("execution options: speed = " + fmt(speed) + ", at most 1000");
+  positive("sample_period", sample_period);
+  positive("path_tolerance", path_tolerance);
+  positive("state_timeout", state_timeout);
+  positive("timeout_factor", timeout_factor);
+  positive("gripper_timeout", gripper_timeout);
+  positive("sense_timeout", sense_timeout);
+  if (!std::isfinite(timeout_margin) || timeout_margin < 0.0)
+    throw ValidationError("execution options: timeout_margin = " + fmt(timeout_margin) + ", expected >= 0");
+  if (max_replans < 0) throw ValidationError("execution options: max_replans must be >= 0");
+}
+
+std::string toJson(const ExecutionResult& r, int current_node, int indent) {
+  nlohmann::ordered_json j;
+  j["state"] = toString(r.state);
+  j["reason"] = r.reason;
+  j["current_node"] = current_node;
+  j["leaf"] = r.leaf;
+  j["replans"] = r.replans;
+  j["duration"] = r.duration;
+  j["sensed"] = nlohmann::ordered_json::object();
+  for (const auto& [f, v] : r.sensed) j["sensed"][f] = v;
+  j["trace"] = nlohmann::ordered_json::array();
+  for (const TraceEntry& e : r.trace) {
+    nlohmann::ordered_json t;
+    t["t"] = e.t;
+    t["stamp_ns"] = e.stamp_ns;
+    t["kind"] = e.kind;
+    if (e.node >= 0) t["node"] = e.node;
+    if (!e.text.empty()) t["text"] = e.text;
+    if (!e.robot.empty()) t["robot"] = e.robot;
+    if (!e.command_id.empty()) t["command_id"] = e.command_id;
+    if (!e.value.empty()) t["value"] = e.value;
+    if (!e.source.empty()) t["source"] = e.source;
+    if (e.duration > 0.0) t["duration"] = e.duration;
+    j["trace"].push_back(std::move(t));
+  }
+  return j.dump(indent);
+}
+
+Executor::Executor(std::shared_ptr<const Scene> scene, RobotPort& robots, VisionPort* vision, ExecutionOptions options)
+    : scene_(std::move(scene)), robots_(robots), vision_(vision), options_(std::move(options)) {
+  if (!scene_) throw ValidationError("executor: no scene");
+  options_.validate();
+}
+
+void Executor::cancel() { cancelled_.store(true); }
+
+void Executor::injectSense(const std::string& fluent, const std::string& value) {
+  const std::string f = normalise(fluent), v = normalise(value);
+  if (f.empty()) throw ValidationError("sense: empty fluent");
+  if (v.empty()) throw ValidationError("sense: empty value for " + f);
+  std::lock_guard lock(mutex_);
+  injected_[f] = v;
+}
+
+Executor::Snapshot Executor::snapshot() const {
+  std::lock_guard lock(mutex_);
+  return {result_, current_node_};
+}
+
+void Executor::record(TraceEntry entry) {
+  entry.t = seconds(Clock::now() - started_);
+  entry.stamp_ns = wallNs();
+  std::lock_guard lock(mutex_);
+  result_.trace.push_back(std::move(entry));
+}
+
+void Executor::setNode(int node) {
+  std::lock_guard lock(mutex_);
+  current_node_ = node;
+}
+
+const kinematics::Chain& Executor::chain(const std::string& manipulator) {
+  auto it = manipulators_.find(manipulator);
+  if (it != manipulators_.end()) return it->second.chain;
+  auto found = scene_->findManipulator(manipulator);
+  if (!found) throw ValidationError("execution: motion for unknown manipulator '" + manipulator + "'");
+  const RobotDecl& r = scene_->robots()[static_cast<std::size_t>(found->first)];
+  const ManipulatorDecl& m = r.manipulators[static_cast<std::size_t>(found->second)];
+  return manipulators_.emplace(manipulator, makeManipulator(r, m)).first->second.chain;
+}
+
+std::optional<std::vector<int>> Executor::jointIndices(const RobotState& state,
+                                                       const std::vector<std::string>& names) const {
+  std::vector<int> out;
+  for (const std::string& n : names) {
+    auto it = std::find(state.names.begin(), state.names.end(), n);
+    if (it == state.names.end() || static_cast<std::size_t>(it - state.names.begin()) >= state.positions.size())
+      return std::nullopt;
+    out.push_back(static_cast<int>(it - state.names.begin()));
+  }
+  return out;
+}
+
+void Executor::stopAll(const std::string& reason) {
+  std::set<std::string> all = plan_robots_;
+  for (const std::string& r : robots_.robots()) all.insert(r);
+  for (const std::string& r : all) {
+    TrajectoryCommand stop{r, execution_id_ + "/stop/" + std::to_string(++command_seq_), {}, {}};
+    robots_.sendTrajectory(stop);
+    TraceEntry e;
+    e.kind = "stop";
+    e.robot = r;
+    e.command_id = stop.command_id;
+    e.text = reason;
+    record(std::move(e));
+  }
+}
+
+std::optional<Executor::Failure> Executor::monitor(const std::string& moving,
+                                                   const std::vector<motion::TrajectorySample>* path,
+                                                   const std::vector<int>* indices) {
+  if (cancelled_.load()) return Failure{"cancelled", false};
+  const Clock::time_point now = Clock::now();
+  for (const std::string& r : plan_robots_) {
+    std::optional<RobotState> s = robots_.state(r);
+    if (!s) return Failure{"robot " + r + ": no joint state", false};
+    const double age = seconds(now - s->received);
+    if (age > options_.state_timeout)
+      return Failure{"robot " + r + ": no joint state for " + fmt(age) + " s (dropped out)", false};
+    if (r != moving || !path || !indices || path->empty()) continue;
+    Eigen::VectorXd q(static_cast<Eigen::Index>(indices->size()));
+    for (std::size_t i = 0; i < indices->size(); ++i)
+      q[static_cast<Eigen::Index>(i)] = s->positions[static_cast<std::size_t>((*indices)[i])];
+    double best = std::numeric_limits<double>::infinity();
+    int worst_joint = 0;
+    for (const motion::TrajectorySample& p : *path) {
+      auto [d, j] = maxDeviation(q, p.position);
+      if (d < best) best = d, worst_joint = j;
+    }
+    if (best > options_.path_tolerance)
+      return Failure{"robot " + r + " strayed " + fmt(best) + " from the commanded path (joint " +
+                         s->names[static_cast<std::size_t>((*indices)[static_cast<std::size_t>(worst_joint)])] +
+                         ", tolerance " + fmt(options_.path_tolerance) + ")",
+                     false};
+  }
+  return std::nullopt;
+}
+
+std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMotion& m, const motion::JointPath& path,
+                                                       int segment) {
+  if (path.empty()) return std::nullopt;
+  const kinematics::Chain& c = chain(m.manipulator);
+  std::optional<RobotState> s = robots_.state(m.robot);
+  if (!s) return Failure{"robot " + m.robot + ": no joint state", false};
+  std::optional<std::vector<int>> indices = jointIndices(*s, m.joint_names);
+  if (!indices) return Failure{"robot " + m.robot + ": its joint state lacks a joint of " + m.manipulator, false};
+  Eigen::VectorXd current(static_cast<Eigen::Index>(indices->size()));
+  for (std::size_t i = 0; i < indices->size(); ++i)
+    current[static_cast<Eigen::Index>(i)] = s->positions[static_cast<std::size_t>((*indices)[i])];
+  if (path.front().size() != current.size())
+    return Failure{"motion of " + m.manipulator + ": path has " + std::to_string(path.front().size()) +
+                       " joints, the chain " + std::to_string(current.size()),
+                   false};
+  auto [off, joint] = maxDeviation(current, path.front());
+  if (off > options_.path_tolerance)
+    return Failure{"robot " + m.robot + " is " + fmt(off) + " from the planned start (joint " +
+                       m.joint_names[static_cast<std::size_t>(joint)] + ")",
+                   false};
+
+  motion::JointPath from_here = path;
+  from_here.front() = current;
+  motion::Trajectory trajectory;
+  try {
+    trajectory = motion::quinticTrajectory(c, from_here, options_.trajectory);
+  } catch (const Error& e) {
+    return Failure{"trajectory for " + m.manipulator + ": " + e.message(), false};
+  }
+  if (trajectory.duration() <= 0.0) return std::nullopt;  // already there
+  const std::vector<motion::TrajectorySample> samples = trajectory.sample(options_.sample_period);
+
+  const double speed = options_.speed;
+  TrajectoryCommand command;
+  command.robot = m.robot;
+  command.command_id = execution_id_ + "/n" + std::to_string(node) + "/s" + std::to_string(segment) + "/" +
+                       std::to_string(++command_seq_);
+  command.names = m.joint_names;
+  command.points.reserve(samples.size());
+  for (const motion::TrajectorySample& p : samples)
+    command.points.push_back({p.time / speed, p.position, p.velocity * speed, p.acceleration * speed * speed});
+  const double duration = trajectory.duration() / speed;
+
+  TraceEntry e;
+  e.kind = "move";
+  e.node = node;
+  e.robot = m.robot;
+  e.command_id = command.command_id;
+  e.text = m.manipulator + " segment " + std::to_string(segment);
+  e.duration = duration;
+  record(e);
+  robots_.sendTrajectory(command);
+
+  const Clock::time_point sent = Clock::now();
+  const auto deadline = sent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                                   duration * options_.timeout_factor + options_.timeout_margin));
+  while (true) {
+    if (auto f = monitor(m.robot, &samples, &*indices)) return f;
+    if (std::optional<CommandStatus> st = robots_.status(m.robot, command.command_id)) {
+      if (st->state == CommandState::kSucceeded) break;
+      if (st->state == CommandState::kFailed || st->state == CommandState::kRejected)
+        return Failure{"robot " + m.robot + ": trajectory " + command.command_id + " " + toString(st->state) +
+                           (st->message.empty() ? "" : ": " + st->message),
+                       st->state == CommandState::kFailed};
+    }
+    if (Clock::now() > deadline)
+      return Failure{"robot " + m.robot + ": no SUCCEEDED for " + command.command_id + " within " +
+                         fmt(seconds(deadline - sent)) + " s",
+                     false};
+    std::this_thread::sleep_for(kPoll);
+  }
+  // SUCCEEDED: the state must arrive at the goal (allowing for state lag).
+  const Eigen::VectorXd& goal = samples.back().position;
+  const auto settle =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.state_timeout));
+  double last = 0.0;
+  while (true) {
+    if (auto f = monitor(m.robot, &samples, &*indices)) return f;
+    std::optional<RobotState> now = robots_.state(m.robot);
+    Eigen::VectorXd q(goal.size());
+    for (std::size_t i = 0; i < indices->size(); ++i)
+      q[static_cast<Eigen::Index>(i)] = now->positions[static_cast<std::size_t>((*indices)[i])];
+    last = maxDeviation(q, goal).first;
+    if (last <= options_.path_tolerance) break;
+    if (Clock::now() > settle)
+      return Failure{"robot " + m.robot + " reported SUCCEEDED for " + command.command_id + " but is " + fmt(last) +
+                         " from the goal",
+                     false};
+    std::this_thread::sleep_for(kPoll);
+  }
+  TraceEntry done;
+  done.kind = "moved";
+  done.node = node;
+  done.robot = m.robot;
+  done.command_id = command.command_id;
+  done.duration = seconds(Clock::now() - sent);
+  record(std::move(done));
+  return std::nullopt;
+}
+
+std::optional<Executor::Failure> Executor::executeGripper(int node, const ActionMotion& m, bool close, int segment) {
+  GripperCommand command{m.robot,
+                         execution_id_ + "/n" + std::to_string(node) + "/s" + std::to_string(segment) + "/" +
+                             std::to_string(++command_seq_),
+                         close};
+  TraceEntry e;
+  e.kind = "gripper";
+  e.node = node;
+  e.robot = m.robot;
+  e.command_id = command.command_id;
+  e.text = close ? "close" : "open";
+  record(std::move(e));
+  robots_.sendGripper(command);
+  const Clock::time_point sent = Clock::now();
+  const auto deadline =
+      sent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.gripper_timeout));
+  while (true) {
+    if (auto f = monitor("", nullptr, nullptr)) return f;
+    if (std::optional<CommandStatus> st = robots_.status(m.robot, command.command_id)) {
+      if (st->state == CommandState::kSucceeded) return std::nullopt;
+      if (st->state == CommandState::kFailed || st->state == CommandState::kRejected)
+        return Failure{"robot " + m.robot + ": gripper " + command.command_id + " " + toString(st->state) +
+                           (st->message.empty() ? "" : ": " + st->message),
+                       st->state == CommandState::kFailed};
+    }
+    if (Clock::now() > deadline)
+      return Failure{"robot " + m.robot + ": no SUCCEEDED for gripper " + command.command_id + " within " +
+                         fmt(options_.gripper_timeout) + " s",
+                     false};
+    std::this_thread::sleep_for(kPoll);
+  }
+}
+
+std::optional<Executor::Failure> Executor::executeMotion(int node, const ActionMotion& m) {
+  int segment = 0;
+  for (const MotionSegment& s : m.segments) {
+    std::optional<Failure> f = s.kind == MotionSegment::Kind::kMove ? executeMove(node, m, s.path, segment)
+                                                                    : executeGripper(node, m, s.close, segment);
+    if (f) return f;
+    ++segment;
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> Executor::sense(int node, const std::string& fluent, std::string& value) {
+  static const std::regex unary(R"(^\s*([A-Za-z_][A-Za-z0-9_\-]*)\s*\(\s*([A-Za-z_][A-Za-z0-9_\-]*)\s*\)\s*$)");
+  std::smatch match;
+  const bool is_unary = std::regex_match(fluent, match, unary);
+  const std::string predicate = is_unary ? match[1].str() : "", object = is_unary ? match[2].str() : "";
+  const Clock::time_point asked = Clock::now();
+  std::string request_id, source;
+
+  auto lookup = [&]() -> bool {
+    {
+      std::lock_guard lock(mutex_);
+      auto it = injected_.find(normalise(fluent));
+      if (it != injected_.end()) {
+        value = it->second, source = "injected";
+        return true;
+      }
+    }
+    if (!vision_) return false;
+    if (is_unary) {
+      if (std::optional<SensedValue> v = vision_->attribute(object, predicate)) {
+        value = normalise(v->value), source = "detection";
+        return true;
+      }
+    }
+    if (!request_id.empty()) {
+      if (std::optional<SensedValue> v = vision_->senseResult(request_id)) {
+        value = normalise(v->value), source = "sense request " + request_id;
+        return true;
+      }
+    }
+    return false;
+  };
+
+  bool found = lookup();
+  if (!found && vision_) {
+    request_id = execution_id_ + "/sense/" + std::to_string(++command_seq_);
+    TraceEntry e;
+    e.kind = "sense request";
+    e.node = node;
+    e.text = fluent;
+    e.command_id = request_id;
+    record(std::move(e));
+    vision_->requestSense(request_id, fluent);
+  }
+  const auto deadline =
+      asked + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.sense_timeout));
+  while (!found) {
+    if (auto f = monitor("", nullptr, nullptr)) return f->reason;
+    if (Clock::now() > deadline)
+      return "no value for " + fluent + " within " + fmt(options_.sense_timeout) + " s" +
+             (vision_ ? "" : " (no vision: only a posted value can answer)");
+    std::this_thread::sleep_for(kPoll);
+    found = lookup();
+  }
+  TraceEntry e;
+  e.kind = "sensed";
+  e.node = node;
+  e.text = fluent;
+  e.value = value;
+  e.source = source;
+  e.duration = seconds(Clock::now() - asked);
+  record(std::move(e));
+  std::lock_guard lock(mutex_);
+  result_.sensed[fluent] = value;
+  return std::nullopt;
+}
+
+std::vector<std::string> Executor::newObjects() {
+  std::vector<std::string> out;
+  if (!vision_) return out;
+  for (const std::string& o : vision_->objects())
+    if (known_objects_.insert(o).second) out.push_back(o);
+  return out;
+}
+
+std::optional<ExecutablePlan> Executor::replan(const std::string& reason, const std::vector<std::string>& new_objects,
+                                               int node) {
+  int replans;
+  {
+    std::lock_guard lock(mutex_);
+    replans = result_.replans;
+  }
+  TraceEntry e;
+  e.kind = "replan";
+  e.node = node;
+  e.text = reason;
+  if (!replanner_) {
+    e.value = "no replanner";
+    record(std::move(e));
+    return std::nullopt;
+  }
+  if (replans >= options_.max_replans) {
+    e.value = "replan limit " + std::to_string(options_.max_replans) + " reached";
+    record(std::move(e));
+    return std::nullopt;
+  }
+  ReplanRequest request;
+  request.reason = reason;
+  request.new_objects = new_objects;
+  request.node = node;
+  {
+    std::lock_guard lock(mutex_);
+    request.sensed = result_.sensed;
+    ++result_.replans;
+  }
+  for (const std::string& r : plan_robots_)
+    if (auto s = robots_.state(r)) request.robots.emplace(r, *s);
+  const Clock::time_point t0 = Clock::now();
+  std::optional<ExecutablePlan> plan;
+  try {
+    plan = replanner_(request);
+  } catch (const std::exception& ex) {
+    e.value = std::string("replanner failed: ") + ex.what();
+    record(std::move(e));
+    return std::nullopt;
+  }
+  e.duration = seconds(Clock::now() - t0);
+  e.value = plan ? "new plan (" + std::to_string(plan->plan.nodes.size()) + " nodes)" : "no plan";
+  record(std::move(e));
+  return plan;
+}
+
+ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& execution_id) {
+  auto prepare = [this](const ExecutablePlan& p) {
+    for (const auto& [node, m] : p.motions) {
+      if (node < 0 || node >= static_cast<int>(p.plan.nodes.size()) ||
+          p.plan.nodes[static_cast<std::size_t>(node)].kind != knowledge::PlanNode::Kind::kAction)
+        throw ValidationError("execution: motion for node " + std::to_string(node) + ", not an action node");
+      const kinematics::Chain& c = chain(m.manipulator);
+      auto found = scene_->findManipulator(m.manipulator);
+      const std::string& owner = scene_->robots()[static_cast<std::size_t>(found->first)].name;
+      if (owner != m.robot)
+        throw ValidationError("execution: manipulator " + m.manipulator + " belongs to robot " + owner + ", not '" +
+                              m.robot + "'");
+      if (m.joint_names != c.jointNames())
+        throw ValidationError("execution: joint names of the motion of node " + std::to_string(node) +
+                              " differ from the chain of " + m.manipulator);
+      plan_robots_.insert(m.robot);
+    }
+  };
+  prepare(first);
+  execution_id_ = execution_id;
+  started_ = Clock::now();
+  cancelled_.store(false);
+  known_objects_.clear();
+  for (const SceneObject& o : scene_->objects()) known_objects_.insert(o.name);
+  {
+    std::lock_guard lock(mutex_);
+    result_ = ExecutionResult{};
+    result_.state = ExecutionState::kRunning;
+  }
+
+  auto finish = [this](ExecutionState state, std::string reason, int leaf) {
+    std::lock_guard lock(mutex_);
+    result_.state = state;
+    result_.reason = std::move(reason);
+    result_.leaf = leaf;
+    result_.duration = seconds(Clock::now() - started_);
+    return result_;
+  };
+  auto fail = [&](const std::string& reason, int node) {
+    TraceEntry e;
+    e.kind = "failure";
+    e.node = node;
+    e.text = reason;
+    record(std::move(e));
+    stopAll(reason);
+    if (cancelled_.load()) return finish(ExecutionState::kCancelled, "cancelled", -1);
+    return finish(ExecutionState::kFailed, reason, -1);
+  };
+
+  // Every robot of the plan must be heard from before anything moves.
+  const auto first_state_deadline =
+      started_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.state_timeout));
+  for (std::optional<Failure> f = monitor("", nullptr, nullptr); f; f = monitor("", nullptr, nullptr)) {
+    if (Clock::now() > first_state_deadline || f->reason == "cancelled")
+      return fail(f->reason == "cancelled" ? f->reason : f->reason + " (is its driver on this DDS domain?)", -1);
+    std::this_thread::sleep_for(kPoll);
+  }
+
+  ExecutablePlan plan = first;
+  int node = plan.plan.root;
+  std::size_t steps = 0;
+  auto switchTo = [&](ExecutablePlan&& next) {
+    prepare(next);
+    plan = std::move(next);
+    node = plan.plan.root;
+    steps = 0;
+  };
+
+  while (true) {
+    if (cancelled_.load()) return fail("cancelled", node);
+    if (node < 0 || node >= static_cast<int>(plan.plan.nodes.size()))
+      return fail("plan refers to node " + std::to_string(node) + ", but has " +
+                      std::to_string(plan.plan.nodes.size()) + " nodes",
+                  node);
+    if (++steps > plan.plan.nodes.size() + 1)
+      return fail("plan has a cycle through node " + std::to_string(node), node);
+    setNode(node);
+
+    if (std::vector<std::string> fresh = newObjects(); !fresh.empty()) {
+      std::string reason = "new object";
+      for (const std::string& o : fresh) reason += " " + o;
+      if (std::optional<ExecutablePlan> next = replan(reason, fresh, node)) {
+        try {
+          switchTo(std::move(*next));
+        } catch (const Error& e) {
+          return fail("replanned plan: " + e.message(), node);
+        }
+        continue;
+      }
+      if (replanner_) return fail("cannot replan for " + reason.substr(4), node);
+    }
+
+    const knowledge::PlanNode& n = plan.plan.nodes[static_cast<std::size_t>(node)];
+    if (n.kind == knowledge::PlanNode::Kind::kDone) {
+      TraceEntry e;
+      e.kind = "done";
+      e.node = node;
+      record(std::move(e));
+      return finish(ExecutionState::kSucceeded, "", node);
+    }
+    if (n.kind == knowledge::PlanNode::Kind::kAction) {
+      TraceEntry e;
+      e.kind = "action";
+      e.node = node;
+      e.text = callText(n);
+      auto motion = plan.motions.find(node);
+      if (motion != plan.motions.end()) e.robot = motion->second.robot;
+      record(std::move(e));
+      if (motion != plan.motions.end()) {
+        if (std::optional<Failure> f = executeMotion(node, motion->second)) {
+          if (f->replannable && options_.replan_on_failure && replanner_) {
+            stopAll(f->reason);
+            if (std::optional<ExecutablePlan> next = replan(callText(n) + " failed: " + f->reason, {}, node)) {
+              try {
+                switchTo(std::move(*next));
+              } catch (const Error& ex) {
+                return fail("replanned plan: " + ex.message(), node);
+              }
+              continue;
+            }
+          }
+          return fail(callText(n) + ": " + f->reason, node);
+        }
+      } else if (n.next >= 0 && n.next < static_cast<int>(plan.plan.nodes.size()) &&
+                 plan.plan.nodes[static_cast<std::size_t>(n.next)].kind == knowledge::PlanNode::Kind::kBranch) {
+        const std::string& fluent = plan.plan.nodes[static_cast<std::size_t>(n.next)].branch;
+        std::string value;
+        if (std::optional<std::string> why = sense(node, fluent, value)) return fail(callText(n) + ": " + *why, node);
+      }
+      node = n.next;
+      continue;
+    }
+    // A branch: the value sensed by the action before it, or sense it now.
+    std::string value;
+    {
+      std::lock_guard lock(mutex_);
+      if (auto it = result_.sensed.find(n.branch); it != result_.sensed.end()) value = it->second;
+    }
+    if (value.empty())
+      if (std::optional<std::string> why = sense(node, n.branch, value)) return fail(*why, node);
+    auto next = std::find_if(n.on.begin(), n.on.end(), [&](const auto& kv) { return kv.first == value; });
+    if (next == n.on.end()) {
+      std::string expected;
+      for (const auto& kv : n.on) expected += (expected.empty() ? "" : ", ") + kv.first;
+      return fail("sensed value '" + value + "' for " + n.branch + " matches no branch (expected " + expected + ")",
+                  node);
+    }
+    TraceEntry e;
+    e.kind = "branch";
+    e.node = node;
+    e.text = n.branch;
+    e.value = value;
+    record(std::move(e));
+    node = next->second;
+  }
+}
+
+}  // namespace kvp::execution

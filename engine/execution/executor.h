@@ -1,0 +1,177 @@
+#pragma once
+// Executor: walks a plan tree on robots, one action at a time (the KVP paper,
+// Section III-D).
+//
+// - A physical action (a node with a motion): each move segment becomes a
+//   quintic trajectory (motion::quinticTrajectory) from the robot's *current*
+//   joint state along the plan-time path, sampled every sample_period and
+//   sent to the RobotPort; the executor waits for SUCCEEDED (timeout from the
+//   trajectory's duration) and then for the state to reach the goal. Gripper
+//   segments are gripper commands.
+// - A sensing action (an action node without motion whose next node is a
+//   branch), or a branch reached without a value: the value comes from an
+//   injected value (injectSense, e.g. POST /v1/sense), else the latest
+//   detection attribute (fluents of the form pred(object)), else a sense
+//   request to the VisionPort; the branch follows it.
+// - Monitoring while a robot moves or grips: every robot of the plan must
+//   keep sending state (state_timeout), the moving robot must stay within
+//   path_tolerance of the commanded path, and FAILED, REJECTED or a timeout
+//   end the command. Then every robot is stopped (a zero-point trajectory)
+//   and the execution fails with the reason — unless the command FAILED,
+//   replanning is on and the replanner returns a plan.
+// - Before each node, objects that vision reports and the plan does not know
+//   trigger a replan. Every replan is in the trace.
+//
+// Thread safety: run() blocks its caller; cancel(), injectSense() and
+// snapshot() may be called from any thread meanwhile.
+
+#include <atomic>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "execution/ports.h"
+#include "knowledge/plan.h"
+#include "kvp/scene.h"
+#include "kvp/session.h"
+
+namespace kvp::execution {
+
+// A plan with the motions of its physical action nodes.
+struct ExecutablePlan {
+  knowledge::Plan plan;
+  std::map<int, ActionMotion> motions;  // action node -> its motion
+
+  // @throws kvp::ValidationError if a motion refers to a node that is not an action.
+  static ExecutablePlan fromScenePlan(const ScenePlanResult& result);
+};
+
+struct ExecutionOptions {
+  // Time scale of the commanded trajectories: 2 plays them twice as fast.
+  // Above 1 only for simulated robots (it exceeds the velocity limits).
+  double speed = 1.0;                    // (0, 1000]
+  motion::TrajectoryOptions trajectory;  // limits of the quintic trajectories
+  double sample_period = 0.02;           // s, spacing of trajectory points (before speed)
+  double path_tolerance = 0.1;           // rad (or m), largest joint deviation from the commanded path
+  double state_timeout = 0.5;            // s, a robot without state for longer has dropped out
+  double timeout_factor = 1.5;           // a move times out after duration / speed * factor + margin
+  double timeout_margin = 2.0;           // s
+  double gripper_timeout = 5.0;          // s
+  double sense_timeout = 10.0;           // s, waiting for a sensed value
+  bool replan_on_failure = true;         // a FAILED command asks the replanner
+  int max_replans = 5;
+  // Checked by validate(); @throws kvp::ValidationError naming the option.
+  void validate() const;
+};
+
+struct TraceEntry {
+  double t = 0.0;              // s since the execution started
+  std::uint64_t stamp_ns = 0;  // system clock, ns since the Unix epoch
+  std::string kind;            // "action", "move", "gripper", "sensed", "replan", "stop", "failure", "done", ...
+  int node = -1;
+  std::string text;  // action call, fluent, reason
+  std::string robot, command_id;
+  std::string value, source;  // sensed: value and where it came from (injected, detection, sense request)
+  double duration = 0.0;      // s: move duration as commanded, or time waited
+};
+
+enum class ExecutionState { kPending, kRunning, kSucceeded, kFailed, kCancelled };
+const char* toString(ExecutionState state);
+
+struct ExecutionResult {
+  ExecutionState state = ExecutionState::kPending;
+  std::string reason;  // why it failed or was cancelled
+  int replans = 0;
+  int leaf = -1;                              // the done node reached
+  std::map<std::string, std::string> sensed;  // fluent -> value
+  std::vector<TraceEntry> trace;
+  double duration = 0.0;  // s
+};
+
+// {"state", "reason", "current_node", "replans", "sensed": {...}, "trace": [...]}
+std::string toJson(const ExecutionResult& result, int current_node = -1, int indent = -1);
+
+// What the replanner is told; it answers with a new plan from the current
+// knowledge and robot states, or nullopt (the execution then fails).
+struct ReplanRequest {
+  std::string reason;
+  std::vector<std::string> new_objects;       // objects vision reported that the plan did not know
+  std::map<std::string, std::string> sensed;  // fluent -> value, so far
+  int node = -1;                              // where the walk stood (in the old plan)
+  std::map<std::string, RobotState> robots;   // latest states
+};
+using Replanner = std::function<std::optional<ExecutablePlan>(const ReplanRequest&)>;
+
+class Executor {
+ public:
+  // `scene` gives the manipulators' chains (velocity limits) and the objects
+  // the first plan knows. `vision` may be null (then values come only from
+  // injectSense). Ports must outlive the executor.
+  // @throws kvp::ValidationError for invalid options.
+  Executor(std::shared_ptr<const Scene> scene, RobotPort& robots, VisionPort* vision, ExecutionOptions options = {});
+
+  void setReplanner(Replanner replanner) { replanner_ = std::move(replanner); }
+
+  // Runs `plan` to a leaf, a failure or a cancel; outcomes are values.
+  // `execution_id` prefixes command and request ids.
+  // @throws kvp::ValidationError if a motion names an unknown manipulator
+  //   or robot (checked before anything moves).
+  ExecutionResult run(const ExecutablePlan& plan, const std::string& execution_id = "exec");
+
+  void cancel();
+  // A value for `fluent` (normalised: trimmed; "true"/"false" lower-cased).
+  // @throws kvp::ValidationError for an empty fluent or value.
+  void injectSense(const std::string& fluent, const std::string& value);
+
+  struct Snapshot {
+    ExecutionResult result;  // so far
+    int current_node = -1;
+  };
+  Snapshot snapshot() const;
+
+ private:
+  struct Failure {
+    std::string reason;
+    bool replannable = false;  // a FAILED command
+  };
+  std::optional<Failure> executeMotion(int node, const ActionMotion& motion);
+  std::optional<Failure> executeMove(int node, const ActionMotion& motion, const motion::JointPath& path, int segment);
+  std::optional<Failure> executeGripper(int node, const ActionMotion& motion, bool close, int segment);
+  std::optional<Failure> monitor(const std::string& moving, const std::vector<motion::TrajectorySample>* path,
+                                 const std::vector<int>* indices);
+  std::optional<std::string> sense(int node, const std::string& fluent, std::string& value);
+  std::vector<std::string> newObjects();
+  std::optional<ExecutablePlan> replan(const std::string& reason, const std::vector<std::string>& new_objects,
+                                       int node);
+  void stopAll(const std::string& reason);
+  void record(TraceEntry entry);
+  void setNode(int node);
+  std::optional<std::vector<int>> jointIndices(const RobotState& state, const std::vector<std::string>& names) const;
+  const kinematics::Chain& chain(const std::string& manipulator);
+
+  std::shared_ptr<const Scene> scene_;
+  RobotPort& robots_;
+  VisionPort* vision_;
+  ExecutionOptions options_;
+  Replanner replanner_;
+
+  std::map<std::string, kinematics::Manipulator> manipulators_;
+  std::set<std::string> plan_robots_;
+  std::set<std::string> known_objects_;
+  std::string execution_id_;
+  int command_seq_ = 0;
+  Clock::time_point started_;
+
+  std::atomic<bool> cancelled_{false};
+  mutable std::mutex mutex_;  // guards result_, current_node_, injected_
+  ExecutionResult result_;
+  int current_node_ = -1;
+  std::map<std::string, std::string> injected_;
+};
+
+}  // namespace kvp::execution

@@ -1,0 +1,351 @@
+// Executor against in-memory ports (fake_ports.h): plans built by hand on the
+// bartender scene's two arms, with the faults the issue names.
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "core/error.h"
+#include "execution/executor.h"
+#include "fake_ports.h"
+
+namespace kvp::execution {
+namespace {
+
+using knowledge::Plan;
+using test::FakeRobots;
+using test::FakeVision;
+
+class ExecutorTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    scene_ = std::make_shared<const Scene>(Scene::fromFile(KVP_SOURCE_DIR "/models/bartender/scene.json"));
+  }
+
+  void SetUp() override {
+    for (const RobotDecl& r : scene_->robots()) {
+      const kinematics::Manipulator m = makeManipulator(r, r.manipulators.front());
+      home_[r.manipulators.front().name] = m.chain.fromModel(r.home_q);
+      names_[r.manipulators.front().name] = m.chain.jointNames();
+      robots_.addRobot(r.name, m.chain.jointNames(), m.chain.fromModel(r.home_q));
+    }
+    options_.speed = 4.0;  // motions of ~0.2 s
+    options_.timeout_margin = 0.3;
+    options_.state_timeout = 0.2;
+    options_.sense_timeout = 0.5;
+  }
+
+  // home -> home + delta on the first joint, gripper, back home.
+  ActionMotion motion(const std::string& manipulator, double delta = 0.2, bool close = true) const {
+    ActionMotion m;
+    m.manipulator = manipulator;
+    m.robot = manipulator == "robotleft" ? "arm_left" : "arm_right";
+    m.joint_names = names_.at(manipulator);
+    Eigen::VectorXd out = home_.at(manipulator);
+    out[0] += delta;
+    m.segments.push_back({MotionSegment::Kind::kMove, {home_.at(manipulator), out}, false});
+    m.segments.push_back({MotionSegment::Kind::kGripper, {}, close});
+    m.segments.push_back({MotionSegment::Kind::kMove, {out, home_.at(manipulator)}, false});
+    return m;
+  }
+
+  // pickUp by the left arm, then putDown by the right one.
+  ExecutablePlan linear() const {
+    ExecutablePlan p;
+    const int done = p.plan.addDone();
+    const int put = p.plan.addAction("putDown", {"robotright", "bottle0", "handoff"}, done);
+    const int pick = p.plan.addAction("pickUp", {"robotleft", "bottle0", "l0"}, put);
+    p.plan.root = pick;
+    p.motions[pick] = motion("robotleft");
+    p.motions[put] = motion("robotright", -0.2, false);
+    return p;
+  }
+
+  // senseIfEmpty(bottle0, l0); branch: true -> pickUp by the left arm, false -> done.
+  ExecutablePlan branching() const {
+    ExecutablePlan p;
+    const int done = p.plan.addDone();
+    const int pick = p.plan.addAction("pickUp", {"robotleft", "bottle0", "l0"}, done);
+    const int branch = p.plan.addBranch("isEmptyBottle(bottle0)", false, {{"false", done}, {"true", pick}});
+    p.plan.root = p.plan.addAction("senseIfEmpty", {"bottle0", "l0"}, branch);
+    p.motions[pick] = motion("robotleft");
+    return p;
+  }
+
+  static std::shared_ptr<const Scene> scene_;
+  std::map<std::string, Eigen::VectorXd> home_;
+  std::map<std::string, std::vector<std::string>> names_;
+  FakeRobots robots_;
+  FakeVision vision_;
+  ExecutionOptions options_;
+};
+std::shared_ptr<const Scene> ExecutorTest::scene_;
+
+int count(const ExecutionResult& r, const std::string& kind) {
+  int n = 0;
+  for (const TraceEntry& e : r.trace) n += e.kind == kind;
+  return n;
+}
+
+TEST_F(ExecutorTest, LinearPlanMovesBothArmsAndReturnsHome) {
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(linear(), "e1");
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  EXPECT_EQ(robots_.motions("arm_left"), 2);
+  EXPECT_EQ(robots_.motions("arm_right"), 2);
+  ASSERT_EQ(robots_.grippers().size(), 2u);
+  EXPECT_TRUE(robots_.grippers()[0].close);
+  EXPECT_FALSE(robots_.grippers()[1].close);
+  EXPECT_EQ(robots_.stops("arm_left") + robots_.stops("arm_right"), 0);
+  EXPECT_LT((robots_.q("arm_left") - home_["robotleft"]).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_EQ(count(r, "move"), 4);
+  EXPECT_EQ(count(r, "moved"), 4);
+  // Quintic trajectories: rest to rest, timed from 0, scaled by speed.
+  const TrajectoryCommand first = robots_.received().front();
+  EXPECT_EQ(first.points.front().time, 0.0);
+  EXPECT_LT(first.points.back().velocity.norm(), 1e-9);
+  EXPECT_LT(first.points.back().time, 0.5);
+
+  const auto j = nlohmann::json::parse(toJson(r));
+  EXPECT_EQ(j["state"], "succeeded");
+  EXPECT_EQ(j["trace"].front()["kind"], "action");
+  EXPECT_EQ(j["trace"].front()["text"], "pickUp(robotleft, bottle0, l0)");
+  double last = -1;
+  for (const auto& e : j["trace"]) {
+    EXPECT_GE(e["t"].get<double>(), last);
+    last = e["t"].get<double>();
+  }
+}
+
+TEST_F(ExecutorTest, BranchFollowsTheDetectedAttribute) {
+  for (const std::string value : {"true", "false"}) {
+    FakeRobots robots;
+    robots.addRobot("arm_left", names_["robotleft"], home_["robotleft"]);
+    FakeVision vision;
+    vision.attributes[{"bottle0", "isEmptyBottle"}] = value == "true" ? "True" : "false";
+    Executor executor(scene_, robots, &vision, options_);
+    const ExecutionResult r = executor.run(branching());
+    ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+    EXPECT_EQ(r.sensed.at("isEmptyBottle(bottle0)"), value);
+    EXPECT_EQ(robots.motions("arm_left"), value == "true" ? 2 : 0) << value;
+    EXPECT_TRUE(vision.requests.empty()) << "a detection answered, no request needed";
+  }
+}
+
+TEST_F(ExecutorTest, BranchFollowsASenseRequestWhenNoDetectionAnswers) {
+  vision_.truth["isEmptyBottle(bottle0)"] = "true";
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(branching());
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  ASSERT_EQ(vision_.requests.size(), 1u);
+  EXPECT_EQ(robots_.motions("arm_left"), 2);
+  EXPECT_EQ(count(r, "sense request"), 1);
+}
+
+TEST_F(ExecutorTest, InjectedValueDrivesTheBranchWithoutVision) {
+  Executor executor(scene_, robots_, nullptr, options_);
+  std::thread poster([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    executor.injectSense("isEmptyBottle(bottle0)", " FALSE ");
+  });
+  const ExecutionResult r = executor.run(branching());
+  poster.join();
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  EXPECT_EQ(r.sensed.at("isEmptyBottle(bottle0)"), "false");
+  EXPECT_EQ(robots_.motions("arm_left"), 0);
+  bool injected = false;
+  for (const TraceEntry& e : r.trace) injected |= e.kind == "sensed" && e.source == "injected";
+  EXPECT_TRUE(injected);
+  EXPECT_THROW(executor.injectSense("isEmptyBottle(bottle0)", "  "), ValidationError);
+}
+
+TEST_F(ExecutorTest, NoSensedValueFailsAfterTheTimeout) {
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(branching());
+  EXPECT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("no value for isEmptyBottle(bottle0)"), std::string::npos) << r.reason;
+}
+
+TEST_F(ExecutorTest, SensedValueOutsideTheBranchesFails) {
+  vision_.attributes[{"bottle0", "isEmptyBottle"}] = "maybe";
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(branching());
+  EXPECT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("'maybe'"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("expected false, true"), std::string::npos) << r.reason;
+}
+
+TEST_F(ExecutorTest, RobotThatStopsMidMotionFailsTheExecutionAndStopsTheOtherArm) {
+  robots_.faults.drop_after = 0.05;
+  robots_.faults.drop_robot = "arm_left";
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(linear());
+  ASSERT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("robot arm_left: no joint state for"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("dropped out"), std::string::npos) << r.reason;
+  EXPECT_EQ(robots_.stops("arm_right"), 1);
+  EXPECT_EQ(robots_.motions("arm_right"), 0);
+  EXPECT_LT(r.duration, 1.0);
+}
+
+TEST_F(ExecutorTest, RejectedTrajectoryFailsCleanlyWithoutReplanning) {
+  robots_.faults.reject_nth = 1;
+  int replans = 0;
+  Executor executor(scene_, robots_, &vision_, options_);
+  executor.setReplanner([&](const ReplanRequest&) -> std::optional<ExecutablePlan> {
+    ++replans;
+    return linear();
+  });
+  const ExecutionResult r = executor.run(linear());
+  ASSERT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("REJECTED: joint limits"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("pickUp(robotleft, bottle0, l0)"), std::string::npos) << r.reason;
+  EXPECT_EQ(replans, 0);
+  EXPECT_EQ(robots_.stops("arm_left"), 1);
+  EXPECT_EQ(robots_.stops("arm_right"), 1);
+  EXPECT_TRUE(robots_.grippers().empty());
+}
+
+TEST_F(ExecutorTest, StrayingFromThePathFails) {
+  robots_.faults.stray = 0.3;
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(linear());
+  ASSERT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("strayed"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("shoulder_pan"), std::string::npos) << r.reason;
+}
+
+TEST_F(ExecutorTest, StalledRobotTimesOut) {
+  robots_.faults.stall_after = 0.02;
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(linear());
+  ASSERT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("no SUCCEEDED"), std::string::npos) << r.reason;
+}
+
+TEST_F(ExecutorTest, FailedActionIsReplannedAndEveryReplanRecorded) {
+  robots_.faults.fail_nth = 1;
+  std::vector<ReplanRequest> requests;
+  Executor executor(scene_, robots_, &vision_, options_);
+  executor.setReplanner([&](const ReplanRequest& q) -> std::optional<ExecutablePlan> {
+    requests.push_back(q);
+    // The arm stopped part way out: the new plan moves it home from there.
+    ExecutablePlan p;
+    const int done = p.plan.addDone();
+    p.plan.root = p.plan.addAction("park", {"robotleft"}, done);
+    ActionMotion m = motion("robotleft");
+    const auto& state = q.robots.at("arm_left");
+    Eigen::VectorXd here = Eigen::Map<const Eigen::VectorXd>(state.positions.data(), 6);
+    m.segments = {{MotionSegment::Kind::kMove, {here, home_.at("robotleft")}, false}};
+    p.motions[p.plan.root] = m;
+    return p;
+  });
+  const ExecutionResult r = executor.run(linear());
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  ASSERT_EQ(requests.size(), 1u);
+  EXPECT_NE(requests[0].reason.find("FAILED: collision detected"), std::string::npos) << requests[0].reason;
+  EXPECT_EQ(r.replans, 1);
+  EXPECT_EQ(count(r, "replan"), 1);
+  EXPECT_LT((robots_.q("arm_left") - home_["robotleft"]).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST_F(ExecutorTest, FailedActionWithReplanningOffFails) {
+  robots_.faults.fail_nth = 1;
+  options_.replan_on_failure = false;
+  Executor executor(scene_, robots_, &vision_, options_);
+  executor.setReplanner([&](const ReplanRequest&) -> std::optional<ExecutablePlan> { return linear(); });
+  const ExecutionResult r = executor.run(linear());
+  EXPECT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_EQ(r.replans, 0);
+}
+
+TEST_F(ExecutorTest, NewObjectTriggersAReplan) {
+  vision_.see("bottle0");  // known to the scene: no replan
+  std::vector<std::string> new_objects;
+  Executor executor(scene_, robots_, &vision_, options_);
+  executor.setReplanner([&](const ReplanRequest& q) -> std::optional<ExecutablePlan> {
+    new_objects = q.new_objects;
+    ExecutablePlan p;
+    p.plan.root = p.plan.addAction("pickUp", {"robotright", "bottle9", "handoff"}, p.plan.addDone());
+    p.motions[p.plan.root] = motion("robotright");
+    return p;
+  });
+  std::thread appear([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    vision_.see("bottle9");
+  });
+  const ExecutionResult r = executor.run(linear());
+  appear.join();
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  EXPECT_EQ(new_objects, std::vector<std::string>{"bottle9"});
+  EXPECT_EQ(r.replans, 1);
+  bool recorded = false;
+  for (const TraceEntry& e : r.trace) recorded |= e.kind == "replan" && e.text == "new object bottle9";
+  EXPECT_TRUE(recorded);
+}
+
+TEST_F(ExecutorTest, CancelStopsEveryRobot) {
+  Executor executor(scene_, robots_, &vision_, options_);
+  std::thread canceller([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    executor.cancel();
+  });
+  const ExecutionResult r = executor.run(linear());
+  canceller.join();
+  EXPECT_EQ(r.state, ExecutionState::kCancelled);
+  EXPECT_EQ(robots_.stops("arm_left"), 1);
+  EXPECT_EQ(robots_.stops("arm_right"), 1);
+  EXPECT_EQ(executor.snapshot().result.state, ExecutionState::kCancelled);
+}
+
+TEST_F(ExecutorTest, RobotWithoutStateFailsBeforeMoving) {
+  FakeRobots only_right;
+  only_right.addRobot("arm_right", names_["robotright"], home_["robotright"]);
+  Executor executor(scene_, only_right, &vision_, options_);
+  const ExecutionResult r = executor.run(linear());
+  EXPECT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("robot arm_left: no joint state"), std::string::npos) << r.reason;
+  EXPECT_EQ(only_right.motions("arm_right"), 0);
+}
+
+TEST_F(ExecutorTest, RobotAwayFromThePlannedStartFails) {
+  Eigen::VectorXd away = home_["robotleft"];
+  away[2] += 0.5;
+  robots_.addRobot("arm_left", names_["robotleft"], away);
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(linear());
+  EXPECT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("from the planned start (joint elbow)"), std::string::npos) << r.reason;
+}
+
+TEST_F(ExecutorTest, BadInputIsAValidationError) {
+  ExecutablePlan p = linear();
+  p.motions.begin()->second.manipulator = "robotmiddle";
+  Executor executor(scene_, robots_, &vision_, options_);
+  EXPECT_THROW(executor.run(p), ValidationError);
+  p = linear();
+  p.motions.begin()->second.robot = "arm_left";  // the motion of robotright
+  EXPECT_THROW(executor.run(p), ValidationError);
+  ExecutionOptions bad = options_;
+  bad.speed = 0;
+  EXPECT_THROW(Executor(scene_, robots_, &vision_, bad), ValidationError);
+  bad = options_;
+  bad.path_tolerance = std::nan("");
+  EXPECT_THROW(Executor(scene_, robots_, &vision_, bad), ValidationError);
+}
+
+TEST_F(ExecutorTest, FromScenePlanMapsNodesToSharedMotions) {
+  ScenePlanResult s;
+  ExecutablePlan l = linear();
+  s.result.plan = l.plan;
+  s.motions = {l.motions.begin()->second};
+  for (const auto& [node, m] : l.motions) s.node_motion[node] = 0;
+  const ExecutablePlan p = ExecutablePlan::fromScenePlan(s);
+  EXPECT_EQ(p.motions.size(), 2u);
+  s.node_motion[0] = 0;  // the done node
+  EXPECT_THROW(ExecutablePlan::fromScenePlan(s), ValidationError);
+}
+
+}  // namespace
+}  // namespace kvp::execution
