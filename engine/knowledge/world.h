@@ -23,6 +23,7 @@
 #include <string_view>
 
 #include "knowledge/plan.h"
+#include "knowledge/search/search.h"
 
 namespace kvp::knowledge {
 
@@ -78,9 +79,34 @@ class WorldModel {
   // (numeric effects, `oneof` effects).
   WorldCheck validate(const Plan& plan, const WorldLimits& limits = {}) const;
 
+  // Plans over explicit belief states (the sets of states the agent cannot
+  // tell apart), depth-first AND-OR search ordered by the additive
+  // delete-relaxation estimate of the worst sampled state; identical
+  // beliefs share one subplan. Sensing splits a belief by what each state
+  // shows; every action must be applicable in every state of its belief.
+  // For problems with few initial worlds (localize, doors, medpks, ...),
+  // where the knowledge level loses what it cannot represent. Honours
+  // max_nodes (beliefs expanded), max_depth, timeout_ms, max_memory_bytes
+  // and cancel. Throws UnsupportedError when the :init allows more than
+  // world_limits.max_worlds worlds or the domain grounds to more than
+  // 200,000 actions.
+  PlanResult plan(const SearchLimits& limits, const WorldLimits& world_limits = {}) const;
+
  private:
   explicit WorldModel(std::unique_ptr<detail::WorldData> impl);
   std::unique_ptr<detail::WorldData> impl_;
+};
+
+// WorldModel::plan behind the Planner interface (the task it is given is
+// not used: the model was read from the same PDDL files).
+class WorldPlanner : public Planner {
+ public:
+  explicit WorldPlanner(std::shared_ptr<const WorldModel> model, WorldLimits limits = {});
+  PlanResult solve(const GroundTask& task, const SearchLimits& limits) override;
+
+ private:
+  std::shared_ptr<const WorldModel> model_;
+  WorldLimits limits_;
 };
 
 }  // namespace kvp::knowledge

@@ -71,7 +71,8 @@ int runPlan(const PlanOptions& o) {
   if (o.format != "text" && o.format != "json" && o.format != "dot") {
     throw ValidationError("unknown format '" + o.format + "' (expected text, json or dot)");
   }
-  SearchKind kind = parseSearchKind(o.search);
+  const bool world_search = o.search == "world";
+  SearchKind kind = world_search ? SearchKind::kDepthFirst : parseSearchKind(o.search);
   if (o.max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(o.max_nodes));
   if (o.timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");
   if (o.max_depth <= 0) throw ValidationError("--max-depth must be positive");
@@ -88,16 +89,24 @@ int runPlan(const PlanOptions& o) {
   PlanResult result;
   {
     ScopedTimer t(timing, "planning");
-    result = makePlanner(kind)->solve(task, limits);
+    if (world_search) {
+      WorldLimits wl;
+      wl.max_worlds = o.max_worlds;
+      result = WorldPlanner(std::make_shared<WorldModel>(loadWorlds(o.files)), wl).solve(task, limits);
+    } else {
+      result = makePlanner(kind)->solve(task, limits);
+    }
   }
-  if (result.status == PlanStatus::kSolved && !o.no_validate) {
+  // A plan over worlds is checked in every world; the knowledge level may
+  // not be able to follow it (that is why it was found over worlds).
+  if (result.status == PlanStatus::kSolved && !o.no_validate && !world_search) {
     PlanCheck check = validatePlan(task, result.plan);
     if (!check.valid) {
       std::cerr << "kvp: internal error: the plan found does not validate: " << check.str() << "\n";
       return kExitInternal;
     }
   }
-  if (result.status == PlanStatus::kSolved && o.worlds) {
+  if (result.status == PlanStatus::kSolved && (o.worlds || (world_search && !o.no_validate))) {
     WorldLimits wl;
     wl.max_worlds = o.max_worlds;
     WorldCheck check;
@@ -158,7 +167,8 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
       ->check(CLI::ExistingFile);
   plan->add_option("--cache", scene->cache, "with --scene: volume cache folder (default: $KVP_CACHE or ~/.cache/kvp)");
   plan->add_flag("--no-cache", scene->no_cache, "with --scene: decompose every mesh again");
-  plan->add_option("--search", opts->search, "dfs | bfs | best")->check(CLI::IsMember({"dfs", "bfs", "best"}));
+  plan->add_option("--search", opts->search, "dfs | bfs | best | world (PDDL: over explicit belief states)")
+      ->check(CLI::IsMember({"dfs", "bfs", "best", "world"}));
   plan->add_option("--format", opts->format, "text | json | dot")->check(CLI::IsMember({"text", "json", "dot"}));
   plan->add_option("--max-nodes", opts->max_nodes, "stop after expanding this many knowledge states");
   plan->add_option("--timeout-ms", opts->timeout_ms, "stop after this many milliseconds (0: no limit)");

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "knowledge/world.h"
 #include "test_util.h"
 
@@ -179,6 +181,58 @@ TEST(World, ParseErrorsCarryLocations) {
     EXPECT_EQ(e.where().file, "d.pddl");
     EXPECT_EQ(e.where().line, 1);
     EXPECT_EQ(e.where().column, 1);
+  }
+}
+
+}  // namespace
+}  // namespace kvp::knowledge
+
+namespace kvp::knowledge {
+namespace {
+
+TEST(WorldPlanner, PlansOverBeliefsAndItsPlansPassTheWorldCheck) {
+  WorldModel m = doors();
+  SearchLimits limits;
+  limits.timeout_ms = 2000;
+  PlanResult r = m.plan(limits);
+  ASSERT_EQ(r.status, PlanStatus::kSolved);
+  EXPECT_EQ(r.plan.shape().branches, 1);
+  WorldCheck c = m.validate(r.plan);
+  EXPECT_TRUE(c.valid()) << c.str() << "\n" << r.plan.toText();
+}
+
+TEST(WorldPlanner, AnUnreachableGoalIsUnsolvable) {
+  const char* d = "(define (domain d) (:predicates (p) (q)) (:action a :precondition (p) :effect (q)))";
+  const char* p = "(define (problem x) (:domain d) (:init (unknown (p))) (:goal (q)))";
+  WorldModel m = WorldModel::fromPddl(d, "d.pddl", std::string_view(p), "p.pddl");
+  PlanResult r = m.plan({});
+  EXPECT_EQ(r.status, PlanStatus::kUnsolvable);  // a is never applicable in both worlds
+}
+
+// Localize is beyond the knowledge level (the position is tracked through
+// conditional effects on an unknown oneof); over beliefs it solves.
+TEST(WorldPlanner, LocalizeAndDoorsBenchmarks) {
+  for (const char* dir : {"localize3", "localize5", "doors5", "medpks010"}) {
+    std::string path = testing::sharedPath(std::string("benchmarks/contingent/CLG_benchmarks/") + dir);
+    if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not found";
+    SCOPED_TRACE(dir);
+    std::string domain, problem;
+    for (const auto& e : std::filesystem::directory_iterator(path)) {
+      std::string name = e.path().filename().string();
+      (name[0] == 'd' ? domain : problem) = e.path().string();
+    }
+    auto model = std::make_shared<WorldModel>(WorldModel::load(domain, problem));
+    Task task = loadTask(domain, problem);
+    GroundTask ground(task.domain, task.problem);
+    SearchLimits limits;
+    limits.timeout_ms = 3000;
+    PlanResult r = WorldPlanner(model).solve(ground, limits);
+    ASSERT_EQ(r.status, PlanStatus::kSolved) << r.stats.limit;
+    WorldCheck c = model->validate(r.plan);
+    EXPECT_TRUE(c.valid()) << c.str();
+    std::printf("  %-12s %lld actions, %lld branches, %.1f ms; %s\n", dir,
+                static_cast<long long>(r.plan.shape().actions), static_cast<long long>(r.plan.shape().branches),
+                r.stats.time_ms, c.str().c_str());
   }
 }
 
