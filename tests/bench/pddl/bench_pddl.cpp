@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -107,8 +108,20 @@ std::string oneLine(std::string s) {
 }
 
 // Runs in the child: plan, check, and print the outcome as one tab-separated line.
-std::string runOne(const Instance& in, SearchKind kind, std::int64_t timeout_ms) {
+void emit(int fd, const Outcome& o) {
+  std::ostringstream s;
+  s << o.status << '\t' << o.ms << '\t' << o.actions << '\t' << o.branches << '\t' << o.depth << '\t' << o.expanded
+    << '\t' << o.kcheck << '\t' << o.wcheck << '\t' << o.note << '\n';
+  std::string line = s.str();
+  ssize_t n = write(fd, line.data(), line.size());
+  (void)n;
+}
+
+// Runs in the child: plan, check, and write the outcome as tab-separated
+// lines to `fd` — one as soon as the search ends, the last after the checks.
+void runOne(const Instance& in, const std::string& search, std::int64_t timeout_ms, int fd) {
   Outcome o;
+  o.status = "error";
   auto start = std::chrono::steady_clock::now();
   try {
     Task task = loadTask(in.domain_file, in.problem_file);
@@ -120,7 +133,12 @@ std::string runOne(const Instance& in, SearchKind kind, std::int64_t timeout_ms)
                          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count()));
     limits.max_nodes = 50'000'000;
     limits.max_memory_bytes = std::size_t{1} << 30;
-    PlanResult r = makePlanner(kind)->solve(ground, limits);
+    PlanResult r;
+    if (search == "world") {
+      r = WorldModel::load(in.domain_file, in.problem_file).plan(limits);
+    } else {
+      r = makePlanner(parseSearchKind(search))->solve(ground, limits);
+    }
     o.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     o.status = toString(r.status);
     o.expanded = r.stats.expanded;
@@ -130,7 +148,12 @@ std::string runOne(const Instance& in, SearchKind kind, std::int64_t timeout_ms)
       o.actions = sh.actions;
       o.branches = sh.branches;
       o.depth = sh.depth;
-      o.kcheck = validatePlan(ground, r.plan).valid ? "valid" : "INVALID";
+      o.kcheck = o.wcheck = "timeout";
+      o.note = "the checks overran";
+      emit(fd, o);
+      o.note.clear();
+      // A plan found over worlds need not replay at the knowledge level.
+      o.kcheck = search == "world" ? "-" : validatePlan(ground, r.plan).valid ? "valid" : "INVALID";
       WorldCheck w = WorldModel::load(in.domain_file, in.problem_file).validate(r.plan);
       o.wcheck = w.status == WorldCheck::Status::kValid     ? "valid"
                  : w.status == WorldCheck::Status::kInvalid ? "INVALID"
@@ -143,11 +166,11 @@ std::string runOne(const Instance& in, SearchKind kind, std::int64_t timeout_ms)
   } catch (const std::bad_alloc&) {
     o.status = "limit";
     o.note = "out of memory";
+  } catch (const std::exception& e) {
+    o.status = "error";
+    o.note = oneLine(e.what());
   }
-  std::ostringstream s;
-  s << o.status << '\t' << o.ms << '\t' << o.actions << '\t' << o.branches << '\t' << o.depth << '\t' << o.expanded
-    << '\t' << o.kcheck << '\t' << o.wcheck << '\t' << o.note << '\n';
-  return s.str();
+  emit(fd, o);
 }
 
 Outcome parse(const std::string& line) {
@@ -172,7 +195,7 @@ Outcome parse(const std::string& line) {
 
 // Forks, runs runOne in the child and kills it if it overruns `timeout_ms` by
 // more than the world check's share (grounding is not interruptible).
-Outcome runIsolated(const Instance& in, SearchKind kind, std::int64_t timeout_ms) {
+Outcome runIsolated(const Instance& in, const std::string& search, std::int64_t timeout_ms) {
   int fd[2];
   if (pipe(fd) != 0) return Outcome{};
   std::fflush(stdout);
@@ -181,13 +204,12 @@ Outcome runIsolated(const Instance& in, SearchKind kind, std::int64_t timeout_ms
     close(fd[0]);
     rlimit mem{std::size_t{3} << 30, std::size_t{3} << 30};
     setrlimit(RLIMIT_AS, &mem);
-    std::string line = runOne(in, kind, timeout_ms);
-    ssize_t n = write(fd[1], line.data(), line.size());
-    _exit(n == static_cast<ssize_t>(line.size()) ? 0 : 1);
+    runOne(in, search, timeout_ms, fd[1]);
+    _exit(0);
   }
   close(fd[1]);
   auto start = std::chrono::steady_clock::now();
-  const auto hard = std::chrono::milliseconds(timeout_ms + timeout_ms / 2 + 2000);
+  const auto hard = std::chrono::milliseconds(timeout_ms + timeout_ms / 4 + 1000);
   int status = 0;
   bool killed = false;
   while (waitpid(pid, &status, WNOHANG) == 0) {
@@ -205,6 +227,10 @@ Outcome runIsolated(const Instance& in, SearchKind kind, std::int64_t timeout_ms
   while ((n = read(fd[0], buf, sizeof buf)) > 0) line.append(buf, static_cast<std::size_t>(n));
   close(fd[0]);
   double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  // The last complete line wins (a solved run whose checks overran has one).
+  while (!line.empty() && line.back() == '\n') line.pop_back();
+  if (auto nl = line.rfind('\n'); nl != std::string::npos) line = line.substr(nl + 1);
+  if (killed && !line.empty()) return parse(line);
   if (killed) {
     Outcome o;
     o.status = "timeout";
@@ -229,7 +255,7 @@ double median(std::vector<double> v) {
 int main(int argc, char** argv) {
   std::string root = std::string(KVP_SHARED_DIR) + "/benchmarks";
   std::int64_t timeout_ms = 10'000;
-  std::vector<SearchKind> kinds = {SearchKind::kDepthFirst, SearchKind::kBreadthFirst, SearchKind::kBestFirst};
+  std::vector<std::string> kinds = {"dfs", "bfs", "best", "world"};
   std::string only;
   bool verbose = false;
   for (int i = 1; i < argc; ++i) {
@@ -247,7 +273,10 @@ int main(int argc, char** argv) {
       kinds.clear();
       std::stringstream ss(value());
       std::string k;
-      while (std::getline(ss, k, ',')) kinds.push_back(parseSearchKind(k));
+      while (std::getline(ss, k, ',')) {
+        if (k != "world") parseSearchKind(k);  // throws on a bad name
+        kinds.push_back(k);
+      }
     } else if (a == "--only") {
       only = value();
     } else if (a == "--root") {
@@ -256,7 +285,7 @@ int main(int argc, char** argv) {
       verbose = true;
     } else {
       std::fprintf(stderr,
-                   "usage: bench_pddl [--timeout-ms T] [--search dfs,bfs,best] [--only SUBSTRING] [--root DIR] "
+                   "usage: bench_pddl [--timeout-ms T] [--search dfs,bfs,best,world] [--only SUBSTRING] [--root DIR] "
                    "[--verbose]\n");
       return 2;
     }
@@ -265,8 +294,10 @@ int main(int argc, char** argv) {
   std::printf("bench_pddl: %zu instances under %s, %lld ms per instance and search (parse + ground + search)\n",
               instances.size(), root.c_str(), static_cast<long long>(timeout_ms));
   int invalid = 0;
-  for (SearchKind kind : kinds) {
-    std::printf("\n## search: %s\n\n", toString(kind));
+  // Per instance: solved by some search, and a plan of it world-validated.
+  std::map<const Instance*, std::pair<bool, bool>> any;
+  for (const std::string& kind : kinds) {
+    std::printf("\n## search: %s\n\n", kind.c_str());
     std::printf(
         "| set | domain | instances | solved | world-valid | too many worlds | median ms | "
         "median actions | median branches | median depth | other outcomes |\n");
@@ -276,10 +307,13 @@ int main(int argc, char** argv) {
       Outcome o = runIsolated(in, kind, timeout_ms);
       if (verbose || o.kcheck == "INVALID" || o.wcheck == "INVALID" || o.status == "crash") {
         std::fprintf(stderr, "  %s/%s %s: %s %.1f ms %lld actions %lld branches k=%s w=%s %s\n", in.set.c_str(),
-                     in.name.c_str(), toString(kind), o.status.c_str(), o.ms, o.actions, o.branches, o.kcheck.c_str(),
+                     in.name.c_str(), kind.c_str(), o.status.c_str(), o.ms, o.actions, o.branches, o.kcheck.c_str(),
                      o.wcheck.c_str(), o.note.c_str());
       }
       by_domain[{in.set, in.domain}].emplace_back(&in, o);
+      auto& a = any[&in];
+      a.first = a.first || o.status == "solved";
+      a.second = a.second || (o.status == "solved" && o.wcheck == "valid");
     }
     for (const auto& [key, runs] : by_domain) {
       int solved = 0, wvalid = 0, toomany = 0;
@@ -306,6 +340,20 @@ int main(int argc, char** argv) {
                   median(dep), others.c_str());
     }
     std::fflush(stdout);
+  }
+  if (kinds.size() > 1) {
+    std::printf("\n## any search\n\n| set | domain | instances | solved by some search | world-valid |\n");
+    std::printf("|---|---|---:|---:|---:|\n");
+    std::map<std::pair<std::string, std::string>, std::array<int, 3>> rows;
+    for (const auto& [in, a] : any) {
+      auto& r = rows[{in->set, in->domain}];
+      ++r[0];
+      r[1] += a.first;
+      r[2] += a.second;
+    }
+    for (const auto& [key, r] : rows) {
+      std::printf("| %s | %s | %d | %d | %d |\n", key.first.c_str(), key.second.c_str(), r[0], r[1], r[2]);
+    }
   }
   if (invalid > 0) std::printf("\n%d plan(s) failed a check (details on stderr)\n", invalid);
   return invalid > 0 ? 1 : 0;
