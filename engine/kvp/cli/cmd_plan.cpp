@@ -5,11 +5,13 @@
 #include <chrono>
 #include <iostream>
 #include <optional>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/timing.h"
 #include "knowledge/parser.h"
 #include "knowledge/report.h"
+#include "knowledge/search/external.h"
 #include "knowledge/search/search.h"
 #include "knowledge/task.h"
 #include "knowledge/validate.h"
@@ -30,7 +32,9 @@ struct PlanOptions {
   std::int64_t timeout_ms = 0;
   int max_depth = 256;
   bool no_validate = false;
-  bool worlds = false;  // also check the plan found in every initial world (PDDL)
+  bool worlds = false;                                   // also check the plan found in every initial world (PDDL)
+  std::string planner = "fast-downward.py";              // --search external: the command
+  std::string planner_args = "--search astar(lmcut())";  // and what follows the two files
   std::int64_t max_worlds = std::int64_t{1} << 16;
 };
 
@@ -72,7 +76,8 @@ int runPlan(const PlanOptions& o) {
     throw ValidationError("unknown format '" + o.format + "' (expected text, json or dot)");
   }
   const bool world_search = o.search == "world";
-  SearchKind kind = world_search ? SearchKind::kDepthFirst : parseSearchKind(o.search);
+  const bool external = o.search == "external";
+  SearchKind kind = world_search || external ? SearchKind::kDepthFirst : parseSearchKind(o.search);
   if (o.max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(o.max_nodes));
   if (o.timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");
   if (o.max_depth <= 0) throw ValidationError("--max-depth must be positive");
@@ -93,6 +98,17 @@ int runPlan(const PlanOptions& o) {
       WorldLimits wl;
       wl.max_worlds = o.max_worlds;
       result = WorldPlanner(std::make_shared<WorldModel>(loadWorlds(o.files)), wl).solve(task, limits);
+    } else if (external) {
+      auto words = [](const std::string& s) {
+        std::vector<std::string> out;
+        std::istringstream in(s);
+        for (std::string w; in >> w;) out.push_back(w);
+        return out;
+      };
+      ExternalPlannerOptions eo;
+      eo.command = words(o.planner);
+      eo.args = words(o.planner_args);
+      result = ExternalPlanner(eo).solve(task, limits);
     } else {
       result = makePlanner(kind)->solve(task, limits);
     }
@@ -167,8 +183,14 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
       ->check(CLI::ExistingFile);
   plan->add_option("--cache", scene->cache, "with --scene: volume cache folder (default: $KVP_CACHE or ~/.cache/kvp)");
   plan->add_flag("--no-cache", scene->no_cache, "with --scene: decompose every mesh again");
-  plan->add_option("--search", opts->search, "dfs | bfs | best | world (PDDL: over explicit belief states)")
-      ->check(CLI::IsMember({"dfs", "bfs", "best", "world"}));
+  plan->add_option("--search", opts->search,
+                   "dfs | bfs | best | world (PDDL: over explicit belief states) | external (a classical planner "
+                   "on the deterministic fragment)")
+      ->check(CLI::IsMember({"dfs", "bfs", "best", "world", "external"}));
+  plan->add_option("--planner", opts->planner,
+                   "--search external: the planner command, found on PATH (default fast-downward.py)");
+  plan->add_option("--planner-args", opts->planner_args,
+                   "--search external: arguments after domain.pddl problem.pddl (default \"--search astar(lmcut())\")");
   plan->add_option("--format", opts->format, "text | json | dot")->check(CLI::IsMember({"text", "json", "dot"}));
   plan->add_option("--max-nodes", opts->max_nodes, "stop after expanding this many knowledge states");
   plan->add_option("--timeout-ms", opts->timeout_ms, "stop after this many milliseconds (0: no limit)");
