@@ -16,3 +16,7 @@ set_target_properties(kvp_driver PROPERTIES OUTPUT_NAME kvpdriver POSITION_INDEP
 target_include_directories(kvp_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(kvp_driver PUBLIC kvp_dds)
 kvp_warnings(kvp_driver)
+
+# --- HTTP (issue 7) ----------------------------------------------------------
+# libkvpclient and kvpctl (client/http).
+add_subdirectory(http)

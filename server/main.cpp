@@ -97,7 +97,7 @@ int run(int argc, char** argv) {
         k.set(config, values[k.name]);
       }
     }
-    finishConfig(config);
+    if (!print_routes) finishConfig(config);
     kvp::configureLogging(config.log_format == "json" ? kvp::LogFormat::kJson : kvp::LogFormat::kText,
                           config.log_level);
   } catch (const kvp::Error& e) {

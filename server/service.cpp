@@ -453,6 +453,17 @@ struct TextTask {
   knowledge::TableExterns externs;
 };
 
+// A parse or type error in the domain or problem text, with `where.path`
+// naming the request field the text came from.
+Error pointedAt(const Error& e, const PlanRequest& pr) {
+  Location w = e.where();
+  if (w.path.empty()) {
+    if (w.file == pr.domain_name) w.path = "domain";
+    if (pr.problem_text && w.file == pr.problem_name) w.path = "problem";
+  }
+  return Error(e.code(), e.message(), w);
+}
+
 }  // namespace
 
 Response Service::postPlan(const Request& req) {
@@ -502,7 +513,11 @@ Response Service::postPlan(const Request& req) {
     auto state = currentScene();
     if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
     auto domain_ptr = std::make_shared<knowledge::Domain>();
-    knowledge::parseInto(*domain_ptr, pr.domain_text, pr.domain_name);
+    try {
+      knowledge::parseInto(*domain_ptr, pr.domain_text, pr.domain_name);
+    } catch (const Error& e) {
+      throw pointedAt(e, pr);
+    }
     ScenePlanRequest spr;
     spr.search = pr.search;
     spr.limits = pr.limits;
@@ -527,8 +542,12 @@ Response Service::postPlan(const Request& req) {
       problem_text = *pr.problem_text;
       if (!pr.goal.empty()) problem_text += "\n\ngoal: " + pr.goal + "\n";
     }
-    text->task = pr.problem_text ? knowledge::parseTask(pr.domain_text, pr.domain_name, problem_text, pr.problem_name)
-                                 : knowledge::parseTask(pr.domain_text, pr.domain_name);
+    try {
+      text->task = pr.problem_text ? knowledge::parseTask(pr.domain_text, pr.domain_name, problem_text, pr.problem_name)
+                                   : knowledge::parseTask(pr.domain_text, pr.domain_name);
+    } catch (const Error& e) {
+      throw pointedAt(e, pr);
+    }
     const auto& task = text->task;
     if (!task.domain.externs.empty() && !task.problem.has_extern_table) {
       throw ValidationError("the domain declares extern '" + task.domain.externs[0].name +

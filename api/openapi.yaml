@@ -1,0 +1,524 @@
+openapi: 3.0.3
+info:
+  title: KVP planning service
+  version: 1.0.0
+  description: |
+    kvp-server plans robot tasks with knowledge (what the robot knows and can
+    sense) and volumes (robots, objects, motions as convex sets). Plain
+    HTTP/JSON; this file is the contract the server and libkvpclient follow
+    (docs/service.md).
+
+    Every error is `{"error": {"code", "message", "where"}}` with a 4xx/5xx
+    status. `where` is null or points into the request: a JSON path of the
+    body (`limits.max_nodes`), or a line and column inside a text field
+    (`{"path": "domain", "line": 3, "column": 14}`).
+
+    Version 1 has the health, scene, plan and check endpoints. Plan execution
+    and sensing (`/v1/execute...`, `/v1/sense...`, tag `execution`) come with
+    the DDS bridge and are not part of this version.
+  license:
+    name: See LICENSE in the KVP repository
+    url: https://example.invalid/kvp/LICENSE
+servers:
+  - url: http://127.0.0.1:8080
+    description: the default listen address
+security:
+  - bearer: []
+tags:
+  - name: service
+    description: health, readiness, version, metrics
+  - name: scene
+    description: the scene the server plans in; every change bumps its version
+  - name: plans
+    description: planning requests and their results
+  - name: checks
+    description: geometric queries for integration and debugging
+  - name: execution
+    description: reserved for plan execution and sensing (DDS bridge; not in version 1)
+paths:
+  /v1/health:
+    get:
+      tags: [service]
+      operationId: getHealth
+      summary: The server is alive (answers while the scene still loads)
+      security: []
+      responses:
+        '200':
+          description: alive
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status]
+                properties:
+                  status: {type: string, enum: [ok]}
+        '405': {$ref: '#/components/responses/Error'}
+  /v1/ready:
+    get:
+      tags: [service]
+      operationId: getReady
+      summary: The scene is loaded and its volumes prepared
+      security: []
+      responses:
+        '200':
+          description: ready to plan
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [ready, scene]
+                properties:
+                  ready: {type: boolean}
+                  scene:
+                    nullable: true
+                    type: object
+                    properties:
+                      name: {type: string}
+                      version: {type: integer}
+        '405': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+  /v1/version:
+    get:
+      tags: [service]
+      operationId: getVersion
+      summary: Server version and optional features
+      responses:
+        '200':
+          description: the version
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [version, api, features]
+                properties:
+                  version: {type: string, example: 0.1.0}
+                  api: {type: string, example: v1}
+                  features:
+                    type: object
+                    properties:
+                      scene_plans: {type: boolean}
+                      checks: {type: boolean}
+                      tls: {type: boolean}
+        '401': {$ref: '#/components/responses/Error'}
+  /metrics:
+    get:
+      tags: [service]
+      operationId: getMetrics
+      summary: Prometheus metrics (text format 0.0.4)
+      description: |
+        Requests by route pattern, method and status; request latency
+        histograms; plans by status and their duration; plans in flight;
+        scene version; extern calls, cache hits and cache entries of the
+        current scene session.
+      responses:
+        '200':
+          description: metrics
+          content:
+            text/plain:
+              schema: {type: string}
+        '401': {$ref: '#/components/responses/Error'}
+  /v1/scene:
+    get:
+      tags: [scene]
+      operationId: getScene
+      summary: The current scene document and its version
+      responses:
+        '200':
+          description: the scene; file paths in it are absolute
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [version, name, scene]
+                properties:
+                  version: {type: integer, minimum: 1}
+                  name: {type: string}
+                  scene: {$ref: '#/components/schemas/SceneDocument'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+    put:
+      tags: [scene]
+      operationId: putScene
+      summary: Replace the scene
+      description: |
+        Every file the document names (URDFs, package paths, meshes) must lie
+        inside the server's model roots, after resolving symbolic links;
+        paths with `..` are refused (403). The new scene's version is one
+        more than the old one's.
+      parameters:
+        - name: base
+          in: query
+          required: false
+          description: folder inside the model roots that relative paths resolve against (default the first root)
+          schema: {type: string}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/SceneDocument'}
+      responses:
+        '200':
+          description: the scene is replaced
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SceneVersion'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+  /v1/scene/objects:
+    post:
+      tags: [scene]
+      operationId: addSceneObject
+      summary: Add an object to the scene
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/SceneObject'}
+      responses:
+        '201':
+          description: added
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/ObjectReply'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /v1/scene/objects/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        description: the object's name
+        schema: {type: string}
+    patch:
+      tags: [scene]
+      operationId: patchSceneObject
+      summary: Move an object or change its known attributes
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/ObjectChange'}
+      responses:
+        '200':
+          description: changed
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/ObjectReply'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+    delete:
+      tags: [scene]
+      operationId: deleteSceneObject
+      summary: Remove an object
+      responses:
+        '200':
+          description: removed
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SceneVersion'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+  /v1/plan:
+    post:
+      tags: [plans]
+      operationId: createPlan
+      summary: Plan a domain on a problem text or on the scene
+      description: |
+        With `wait: true` (default) the reply is the finished plan. With
+        `wait: false` the reply is 202 with the plan id; the plan runs on the
+        server's worker pool and `GET /v1/plans/{id}` reports it. Past the
+        server's cap on concurrent plans the reply is 429.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/PlanRequest'}
+      responses:
+        '200':
+          description: the plan has finished (any status)
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/PlanReply'}
+        '202':
+          description: the plan is queued
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/PlanReply'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '429': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+  /v1/plans/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        schema: {type: string}
+    get:
+      tags: [plans]
+      operationId: getPlan
+      summary: A plan's state and, once done, its result
+      parameters:
+        - name: format
+          in: query
+          required: false
+          schema: {type: string, enum: [json, text, dot], default: json}
+      responses:
+        '200':
+          description: the plan (JSON), or its tree as text or Graphviz dot
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/PlanReply'}
+            text/plain:
+              schema: {type: string}
+            text/vnd.graphviz:
+              schema: {type: string}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+    delete:
+      tags: [plans]
+      operationId: cancelPlan
+      summary: Cancel a queued or running plan
+      responses:
+        '200':
+          description: cancelled (or already finished)
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [plan_id, cancelled]
+                properties:
+                  plan_id: {type: string}
+                  cancelled:
+                    type: boolean
+                    description: false if the plan had already finished
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+  /v1/check:
+    post:
+      tags: [checks]
+      operationId: check
+      summary: A geometric query on the current scene
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/CheckRequest'}
+      responses:
+        '200':
+          description: the answer
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/CheckReply'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: required on every route but health and ready when the server has a token
+  responses:
+    Error:
+      description: an error
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+  schemas:
+    Error:
+      type: object
+      required: [error]
+      properties:
+        error:
+          type: object
+          required: [code, message, where]
+          properties:
+            code:
+              type: string
+              description: |
+                parse, validation (400); unauthorized (401); forbidden (403);
+                not_found (404); method_not_allowed (405); conflict (409);
+                too_large (413); type, unsupported (422); too_many_requests
+                (429); internal, io (500); unavailable (503)
+            message: {type: string}
+            where:
+              nullable: true
+              type: object
+              properties:
+                path: {type: string, description: 'JSON path in the request body, or the text field'}
+                file: {type: string}
+                line: {type: integer}
+                column: {type: integer}
+    Pose:
+      type: object
+      required: [position]
+      additionalProperties: false
+      properties:
+        position:
+          type: array
+          items: {type: number}
+          minItems: 3
+          maxItems: 3
+        orientation:
+          type: array
+          description: unit quaternion [qx, qy, qz, qw]
+          items: {type: number}
+          minItems: 4
+          maxItems: 4
+    SceneDocument:
+      type: object
+      description: a scene as in api/schemas/scene.schema.json
+      required: [name]
+      additionalProperties: true
+      properties:
+        name: {type: string}
+    SceneVersion:
+      type: object
+      required: [version]
+      properties:
+        version: {type: integer, minimum: 1}
+        name: {type: string}
+    SceneObject:
+      type: object
+      required: [name, type]
+      additionalProperties: false
+      properties:
+        name: {type: string}
+        type: {type: string}
+        at: {type: string, description: a named location}
+        pose: {$ref: '#/components/schemas/Pose'}
+        attributes:
+          type: object
+          additionalProperties: {type: boolean}
+    ObjectChange:
+      type: object
+      additionalProperties: false
+      properties:
+        at: {type: string}
+        pose: {$ref: '#/components/schemas/Pose'}
+        attributes:
+          type: object
+          additionalProperties: {type: boolean}
+    ObjectReply:
+      type: object
+      required: [version, object]
+      properties:
+        version: {type: integer}
+        object: {$ref: '#/components/schemas/SceneObject'}
+    PlanRequest:
+      type: object
+      required: [domain]
+      additionalProperties: false
+      properties:
+        domain:
+          type: string
+          description: |
+            domain text (KVP notation, PKS XML or PDDL; anything with a space or
+            newline), a domain name (models/domains/NAME/domain.kvp in a model
+            root), or a path inside the model roots
+        problem:
+          type: string
+          description: problem text or path, or "scene" to plan on the server's scene; absent when the domain text holds the problem
+        goal:
+          type: string
+          description: a goal in KVP notation, for a problem that has none
+        search:
+          type: string
+          enum: [dfs, bfs, best]
+          default: dfs
+        limits:
+          type: object
+          additionalProperties: false
+          properties:
+            max_nodes: {type: integer, minimum: 1}
+            timeout_ms: {type: integer, minimum: 1}
+            max_depth: {type: integer, minimum: 1}
+        wait:
+          type: boolean
+          default: true
+        validate:
+          type: boolean
+          default: true
+          description: replay the plan found before answering
+    PlanReply:
+      type: object
+      required: [plan_id, state]
+      properties:
+        plan_id: {type: string}
+        state:
+          type: string
+          enum: [queued, running, done]
+        status:
+          type: string
+          enum: [solved, unsolvable, limit, cancelled, error]
+        plan:
+          nullable: true
+          type: object
+          description: the plan tree (api/schemas/plan.schema.json)
+        stats:
+          type: object
+          description: search effort, extern calls and the timing breakdown
+        motions:
+          type: array
+          description: scene plans only; the motion of each physical action
+          items: {type: object}
+        error:
+          type: object
+          description: status error (a plan that failed on the worker)
+    CheckRequest:
+      type: object
+      required: [query]
+      properties:
+        query:
+          type: string
+          enum: [reachable, hands_clear, in_view, swept_volume]
+        location: {type: string}
+        manipulator: {type: string}
+        moving: {type: string}
+        to: {type: string}
+        other: {type: string}
+        other_at: {type: string}
+        target: {type: string}
+        sensor: {type: string}
+    CheckReply:
+      type: object
+      required: [query]
+      properties:
+        query: {type: string}
+        scene_version: {type: integer}
+        reachable: {type: boolean}
+        reason: {type: string}
+        path:
+          type: array
+          description: joint configurations, home ... approach, grasp, retreat (rad or m)
+          items:
+            type: array
+            items: {type: number}
+        clear: {type: boolean}
+        in_view: {type: boolean}
+        bodies:
+          type: array
+          description: swept volume as convex bodies (world frame, metres)
+          items:
+            type: object
+            properties:
+              points:
+                type: array
+                items:
+                  type: array
+                  items: {type: number}

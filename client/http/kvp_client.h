@@ -1,0 +1,118 @@
+#pragma once
+// libkvpclient: a typed C++ client of kvp-server's HTTP/JSON API
+// (api/openapi.yaml), one method per endpoint. A reply with an error status
+// throws kvp::client::ApiError carrying the server's error JSON; a server
+// that cannot be reached throws kvp::client::TransportError. Bodies the
+// client does not model are nlohmann::json.
+//
+// A Client is not thread-safe; use one per thread (they are cheap).
+
+#include <cstdint>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace kvp::client {
+
+// The server answered with a status >= 400: {"error": {"code", "message", "where"}}.
+class ApiError : public std::runtime_error {
+ public:
+  ApiError(int status, nlohmann::json body);
+  int status() const { return status_; }
+  const std::string& code() const { return code_; }  // "validation", "not_found", ...
+  const std::string& serverMessage() const { return message_; }
+  const nlohmann::json& where() const { return where_; }  // null or {path, file, line, column}
+  const nlohmann::json& body() const { return body_; }
+
+ private:
+  int status_;
+  std::string code_, message_;
+  nlohmann::json where_, body_;
+};
+
+// No answer: connection refused, timeout, TLS failure.
+class TransportError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ClientOptions {
+  std::string token;       // sent as "Authorization: Bearer <token>" when set
+  double timeout_s = 120;  // read timeout per request
+  double connect_timeout_s = 5;
+  bool verify_tls = true;  // https:// URLs: check the server certificate
+};
+
+// POST /v1/plan.
+struct PlanRequest {
+  std::string domain;                  // a domain name (models/domains/NAME), a path in the model roots, or text
+  std::optional<std::string> problem;  // problem text or path; "scene" plans on the server's scene
+  std::optional<std::string> goal;
+  std::string search = "dfs";  // dfs | bfs | best
+  std::optional<std::int64_t> max_nodes, timeout_ms;
+  std::optional<int> max_depth;
+  bool wait = true;
+  bool validate = true;
+
+  nlohmann::json toJson() const;
+};
+
+// A plan as the server reports it.
+struct PlanReply {
+  std::string plan_id;
+  std::string state;    // queued | running | done
+  std::string status;   // solved | unsolvable | limit | cancelled | error ("" while not done)
+  nlohmann::json body;  // the whole reply: plan, stats, motions, ...
+
+  bool done() const { return state == "done"; }
+  bool solved() const { return status == "solved"; }
+  static PlanReply fromJson(nlohmann::json body);
+};
+
+class Client {
+ public:
+  // `url`: "http://host:port" or "https://host:port".
+  // @throws std::invalid_argument for a URL without scheme or host.
+  explicit Client(const std::string& url, ClientOptions options = {});
+  ~Client();
+  Client(Client&&) noexcept;
+  Client& operator=(Client&&) noexcept;
+
+  nlohmann::json health();   // GET /v1/health
+  nlohmann::json ready();    // GET /v1/ready (ApiError 503 while the scene loads)
+  nlohmann::json version();  // GET /v1/version
+  std::string metrics();     // GET /metrics (Prometheus text)
+
+  nlohmann::json scene();  // GET /v1/scene: {version, name, scene}
+  // PUT /v1/scene; relative paths in the document resolve against `base`, a
+  // folder inside the server's model roots (empty: the first root).
+  nlohmann::json putScene(const std::string& document_json, const std::string& base = "");
+  nlohmann::json addObject(const nlohmann::json& object);                           // POST /v1/scene/objects
+  nlohmann::json patchObject(const std::string& id, const nlohmann::json& change);  // PATCH /v1/scene/objects/{id}
+  nlohmann::json deleteObject(const std::string& id);                               // DELETE /v1/scene/objects/{id}
+
+  PlanReply plan(const PlanRequest& request);  // POST /v1/plan
+  PlanReply getPlan(const std::string& id);    // GET /v1/plans/{id}
+  // GET /v1/plans/{id}?format=text|dot
+  std::string getPlanText(const std::string& id, const std::string& format = "text");
+  // Polls getPlan until the plan is done or `timeout_s` passes (then returns the last reply).
+  PlanReply waitPlan(const std::string& id, double timeout_s = 60, double poll_s = 0.02);
+  bool cancelPlan(const std::string& id);  // DELETE /v1/plans/{id}: true if it was still running
+
+  nlohmann::json check(const nlohmann::json& query);  // POST /v1/check
+  nlohmann::json reachable(const std::string& location, const std::string& manipulator);
+
+  // Any request, for what the typed methods do not cover: returns (status,
+  // body) without throwing ApiError. @throws TransportError.
+  std::pair<int, std::string> raw(const std::string& method, const std::string& path, const std::string& body = "",
+                                  const std::string& content_type = "application/json");
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  nlohmann::json call(const std::string& method, const std::string& path, const std::string& body = "");
+};
+
+}  // namespace kvp::client

@@ -1,0 +1,235 @@
+// kvpctl: the command line of kvp-server, over libkvpclient (docs/cli.md).
+//
+// Exit codes:
+//   0  done (the plan is solved, the check is true, the server is ready)
+//   1  answered, but negative (no plan: unsolvable/limit/cancelled; check false; not ready)
+//   2  usage error (bad flags, unreadable local file)
+//   3  the server rejected the request (4xx)
+//   4  the server failed (5xx)
+//   5  the server cannot be reached
+
+#include <CLI/CLI.hpp>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "kvp_client.h"
+
+namespace {
+
+using kvp::client::ApiError;
+using kvp::client::Client;
+using nlohmann::json;
+
+constexpr int kOk = 0, kNegative = 1, kUsage = 2, kRejected = 3, kServerError = 4, kUnreachable = 5;
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UsageError("cannot read '" + path + "'");
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+bool isFile(const std::string& path) {
+  std::ifstream in(path);
+  return static_cast<bool>(in);
+}
+
+// A local file's text, or the argument itself (a name or path the server resolves).
+std::string fileOrValue(const std::string& arg) { return isFile(arg) ? readFile(arg) : arg; }
+
+json jsonArg(const std::string& arg) {
+  std::string text = isFile(arg) ? readFile(arg) : arg;
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw UsageError("'" + arg + "' is neither a JSON file nor JSON text: " + e.what());
+  }
+}
+
+int planExit(const kvp::client::PlanReply& r) { return r.solved() ? kOk : kNegative; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "kvpctl: talk to a kvp-server (docs/cli.md). Exit codes: 0 ok, 1 negative answer, 2 usage,\n"
+      "3 request rejected (4xx), 4 server error (5xx), 5 server unreachable."};
+  app.require_subcommand(1);
+  std::string server = std::getenv("KVP_SERVER") ? std::getenv("KVP_SERVER") : "http://127.0.0.1:8080";
+  std::string token = std::getenv("KVP_TOKEN") ? std::getenv("KVP_TOKEN") : "";
+  std::string token_file;
+  double timeout = 120;
+  app.add_option("--server", server, "server URL  [KVP_SERVER]");
+  app.add_option("--token", token, "bearer token  [KVP_TOKEN]");
+  app.add_option("--token-file", token_file, "file whose first line is the bearer token");
+  app.add_option("--timeout", timeout, "seconds to wait for a reply");
+
+  auto* health = app.add_subcommand("health", "GET /v1/health");
+  auto* ready = app.add_subcommand("ready", "GET /v1/ready (exit 1 while not ready)");
+  auto* version = app.add_subcommand("version", "GET /v1/version");
+  auto* metrics = app.add_subcommand("metrics", "GET /metrics");
+
+  auto* scene = app.add_subcommand("scene", "the server's scene");
+  scene->require_subcommand(1);
+  auto* scene_get = scene->add_subcommand("get", "print the current scene document and version");
+  std::string scene_file, scene_base;
+  auto* scene_put = scene->add_subcommand("put", "replace the scene with a scene document");
+  scene_put->add_option("file", scene_file, "scene JSON file")->required();
+  scene_put->add_option("--base", scene_base,
+                        "folder (inside the server's model roots) relative paths resolve against");
+  std::string object_arg, object_id;
+  auto* scene_add = scene->add_subcommand("add-object", "add an object: JSON text or file");
+  scene_add->add_option("object", object_arg, "{\"name\", \"type\", \"at\"|\"pose\", \"attributes\"?}")->required();
+  auto* scene_patch = scene->add_subcommand("patch-object", "change an object's at, pose or attributes");
+  scene_patch->add_option("id", object_id)->required();
+  scene_patch->add_option("change", object_arg, "JSON text or file")->required();
+  auto* scene_delete = scene->add_subcommand("delete-object", "remove an object");
+  scene_delete->add_option("id", object_id)->required();
+
+  auto* plan = app.add_subcommand("plan", "plan (or, with get/cancel, look after a plan)");
+  std::string domain, problem, goal, search = "dfs", format = "text", plan_id;
+  bool on_scene = false, no_wait = false;
+  std::int64_t max_nodes = 0, timeout_ms = 0;
+  plan->add_option("--domain", domain, "domain file, or a domain name / path on the server");
+  plan->add_option("--problem", problem, "problem file, or a path on the server");
+  plan->add_flag("--scene", on_scene, "plan on the server's scene");
+  plan->add_option("--goal", goal, "goal in KVP notation");
+  plan->add_option("--search", search, "dfs | bfs | best")->check(CLI::IsMember({"dfs", "bfs", "best"}));
+  plan->add_option("--max-nodes", max_nodes, "expanded states at most");
+  plan->add_option("--timeout-ms", timeout_ms, "planning time at most");
+  plan->add_flag("--no-wait", no_wait, "return the plan id at once (the plan runs on the server)");
+  plan->add_option("--format", format, "text | json | dot")->check(CLI::IsMember({"text", "json", "dot"}));
+  auto* plan_get = plan->add_subcommand("get", "a plan by id");
+  plan_get->add_option("id", plan_id)->required();
+  plan_get->add_option("--format", format, "text | json | dot")->check(CLI::IsMember({"text", "json", "dot"}));
+  auto* plan_cancel = plan->add_subcommand("cancel", "cancel a running plan");
+  plan_cancel->add_option("id", plan_id)->required();
+
+  auto* check = app.add_subcommand("check", "geometric checks on the server's scene");
+  check->require_subcommand(1);
+  std::vector<std::string> args;
+  auto* reach = check->add_subcommand("reachable", "can MANIPULATOR reach LOCATION");
+  reach->add_option("args", args, "LOCATION MANIPULATOR")->expected(2)->required();
+  auto* in_view = check->add_subcommand("in-view", "does SENSOR see TARGET");
+  in_view->add_option("args", args, "TARGET SENSOR")->expected(2)->required();
+  auto* clear = check->add_subcommand("hands-clear", "do two arms' motions keep clear");
+  clear->add_option("args", args, "MOVING TO OTHER OTHER_AT")->expected(4)->required();
+  auto* swept = check->add_subcommand("swept-volume", "the swept volume of a motion");
+  swept->add_option("args", args, "MANIPULATOR LOCATION")->expected(2)->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kOk : kUsage;
+  }
+
+  try {
+    if (!token_file.empty()) {
+      std::istringstream in(readFile(token_file));
+      std::getline(in, token);
+    }
+    kvp::client::ClientOptions co;
+    co.token = token;
+    co.timeout_s = timeout;
+    Client c(server, co);
+    auto print = [](const json& j) { std::cout << j.dump(2) << "\n"; };
+
+    if (health->parsed()) {
+      print(c.health());
+    } else if (ready->parsed()) {
+      try {
+        print(c.ready());
+      } catch (const ApiError& e) {
+        if (e.status() != 503) throw;
+        std::cout << "not ready: " << e.serverMessage() << "\n";
+        return kNegative;
+      }
+    } else if (version->parsed()) {
+      print(c.version());
+    } else if (metrics->parsed()) {
+      std::cout << c.metrics();
+    } else if (scene_get->parsed()) {
+      print(c.scene());
+    } else if (scene_put->parsed()) {
+      print(c.putScene(readFile(scene_file), scene_base));
+    } else if (scene_add->parsed()) {
+      print(c.addObject(jsonArg(object_arg)));
+    } else if (scene_patch->parsed()) {
+      print(c.patchObject(object_id, jsonArg(object_arg)));
+    } else if (scene_delete->parsed()) {
+      print(c.deleteObject(object_id));
+    } else if (plan_get->parsed()) {
+      if (format == "json") {
+        auto r = c.getPlan(plan_id);
+        print(r.body);
+        return r.done() ? planExit(r) : kOk;
+      }
+      std::cout << c.getPlanText(plan_id, format);
+    } else if (plan_cancel->parsed()) {
+      bool was = c.cancelPlan(plan_id);
+      std::cout << (was ? "cancelled " : "already finished: ") << plan_id << "\n";
+    } else if (plan->parsed()) {
+      if (domain.empty()) throw UsageError("plan: --domain is required");
+      if (on_scene && !problem.empty()) throw UsageError("plan: give --problem or --scene, not both");
+      kvp::client::PlanRequest pr;
+      pr.domain = fileOrValue(domain);
+      if (on_scene) pr.problem = "scene";
+      if (!problem.empty()) pr.problem = fileOrValue(problem);
+      if (!goal.empty()) pr.goal = goal;
+      pr.search = search;
+      if (max_nodes > 0) pr.max_nodes = max_nodes;
+      if (timeout_ms > 0) pr.timeout_ms = timeout_ms;
+      pr.wait = !no_wait;
+      auto r = c.plan(pr);
+      if (no_wait) {
+        std::cout << r.plan_id << "\n";
+        return kOk;
+      }
+      if (format == "json") {
+        print(r.body);
+      } else {
+        std::cout << "plan " << r.plan_id << ": " << r.status << "\n";
+        if (r.solved()) std::cout << c.getPlanText(r.plan_id, format);
+      }
+      return planExit(r);
+    } else if (reach->parsed()) {
+      json a = c.reachable(args[0], args[1]);
+      print(a);
+      return a.value("reachable", false) ? kOk : kNegative;
+    } else if (in_view->parsed()) {
+      json a = c.check({{"query", "in_view"}, {"target", args[0]}, {"sensor", args[1]}});
+      print(a);
+      return a.value("in_view", false) ? kOk : kNegative;
+    } else if (clear->parsed()) {
+      json a = c.check(
+          {{"query", "hands_clear"}, {"moving", args[0]}, {"to", args[1]}, {"other", args[2]}, {"other_at", args[3]}});
+      print(a);
+      return a.value("clear", false) ? kOk : kNegative;
+    } else if (swept->parsed()) {
+      print(c.check({{"query", "swept_volume"}, {"manipulator", args[0]}, {"location", args[1]}}));
+    }
+    return kOk;
+  } catch (const UsageError& e) {
+    std::cerr << "kvpctl: " << e.what() << "\n";
+    return kUsage;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "kvpctl: " << e.what() << "\n";
+    return kUsage;
+  } catch (const ApiError& e) {
+    std::cerr << "kvpctl: " << e.what() << "\n";
+    return e.status() >= 500 ? kServerError : kRejected;
+  } catch (const kvp::client::TransportError& e) {
+    std::cerr << "kvpctl: " << server << ": " << e.what() << "\n";
+    return kUnreachable;
+  } catch (const std::exception& e) {
+    std::cerr << "kvpctl: " << e.what() << "\n";
+    return kServerError;
+  }
+}

@@ -1,0 +1,22 @@
+# Service tests (label `service`): the real kvp-server binary on a free port,
+# driven through libkvpclient, raw HTTP and kvpctl; and the OpenAPI spec
+# checked by a real validator (Redocly CLI, installed by deploy/setup.sh into
+# build/tools/npm).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(yaml-cpp REQUIRED)
+
+kvp_test(service_test
+  SOURCES service_test.cpp
+  LIBS kvp_client PkgConfig::HTTPLIB yaml-cpp
+  LABEL service)
+target_compile_definitions(service_test PRIVATE
+  KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>"
+  KVPCTL_BIN="$<TARGET_FILE:kvpctl>")
+add_dependencies(service_test kvp_server kvpctl)
+
+# The validator is looked up when the test runs, so a build configured before
+# setup.sh installed it still finds it.
+add_test(NAME service.openapi_lint
+  COMMAND sh -c "r=\"$1/build/tools/npm/node_modules/.bin/redocly\"; if [ ! -x \"$r\" ]; then echo \"redocly not found at $r: run deploy/setup.sh\"; exit 1; fi; exec \"$r\" lint --format=stylish \"$1/api/openapi.yaml\"" sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(service.openapi_lint PROPERTIES LABELS service TIMEOUT 120)

@@ -1,0 +1,705 @@
+// Service tests: the real kvp-server binary, driven through libkvpclient and
+// through raw HTTP. Each test starts its own server (ctest runs every test
+// in its own process); only the scene tests load the bartender scene.
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <yaml-cpp/yaml.h>
+
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <set>
+#include <thread>
+
+#include "kvp_client.h"
+#include "server_process.h"
+
+namespace kvp::test {
+namespace {
+
+namespace fs = std::filesystem;
+using client::ApiError;
+using client::Client;
+using client::PlanRequest;
+using nlohmann::json;
+
+const std::string kToken = "service-test-token";
+
+std::string bartender(const std::string& file) { return readFile(sourcePath("models/domains/bartender/" + file)); }
+
+// A domain whose search runs as long as it is allowed to: a and b exclude
+// each other, but the relaxation (and so the heuristic) does not know it,
+// and every ordering of the switches is a new state.
+const char* kSlowDomain = R"(domain slow
+type switch
+predicate on(switch)
+predicate a()
+predicate b()
+
+action flip(?s:switch)
+preconds:
+  K(!on(?s))
+effects:
+  add(Kf, on(?s))
+
+action setA()
+preconds:
+  K(!b()) & forallK(?s:switch) K(on(?s))
+effects:
+  add(Kf, a())
+
+action setB()
+preconds:
+  K(!a()) & forallK(?s:switch) K(on(?s))
+effects:
+  add(Kf, b())
+
+goal: K(a()) & K(b())
+)";
+
+std::string slowProblem() {
+  std::string names, init;
+  for (int i = 0; i < 22; ++i) {
+    names += (i ? ", s" : "s") + std::to_string(i);
+    init += "  K(!on(s" + std::to_string(i) + ")),\n";
+  }
+  return "problem p for slow\n\nobjects:\n  " + names + ": switch\n\ninit:\n" + init + "  K(!a()),\n  K(!b())\n";
+}
+
+PlanRequest slowPlan(std::int64_t timeout_ms, bool wait) {
+  PlanRequest r;
+  r.domain = kSlowDomain;
+  r.problem = slowProblem();
+  r.timeout_ms = timeout_ms;
+  r.wait = wait;
+  return r;
+}
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = freshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    // A second model root with a symbolic link that leads out of it.
+    root2_ = dir_ / "root2";
+    fs::create_directories(root2_ / "domains" / "lights2");
+    fs::copy_file(sourcePath("models/domains/lights/domain.kvp"), root2_ / "domains" / "lights2" / "domain.kvp");
+    fs::create_directory_symlink("/etc", root2_ / "escape");
+    std::ofstream(dir_ / "token") << kToken << "\n";
+    std::vector<std::string> args{"--model-root", sourcePath("models"),      "--model-root", root2_.string(),
+                                  "--token-file", (dir_ / "token").string(), "--log-level",  "warn"};
+    for (const auto& a : extraArgs()) args.push_back(a);
+    server_ = std::make_unique<ServerProcess>(args, dir_);
+  }
+  void TearDown() override {
+    server_.reset();
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  virtual std::vector<std::string> extraArgs() const { return {}; }
+
+  Client client(const std::string& token = kToken) {
+    client::ClientOptions o;
+    o.token = token;
+    o.timeout_s = 60;
+    return Client(server_->url(), o);
+  }
+  httplib::Client raw() {
+    httplib::Client c("127.0.0.1", server_->port());
+    c.set_bearer_token_auth(kToken.c_str());
+    c.set_read_timeout(30, 0);
+    return c;
+  }
+  void expectHealthy() {
+    auto c = client();
+    EXPECT_EQ(c.health().value("status", ""), "ok") << "the server stopped serving";
+  }
+  // A raw reply's error JSON: code and where.path.
+  static std::pair<std::string, std::string> errorOf(const std::string& body) {
+    json j = json::parse(body, nullptr, false);
+    if (!j.is_object() || !j.contains("error")) return {"(no error JSON: " + body.substr(0, 80) + ")", ""};
+    const json& e = j["error"];
+    EXPECT_TRUE(e.contains("message") && e["message"].is_string() && !e["message"].get<std::string>().empty());
+    EXPECT_TRUE(e.contains("where"));
+    std::string path = e["where"].is_object() ? e["where"].value("path", "") : "";
+    return {e.value("code", ""), path};
+  }
+
+  fs::path dir_, root2_;
+  std::unique_ptr<ServerProcess> server_;
+};
+
+// --- health, version, metrics -------------------------------------------------
+
+TEST_F(ServiceTest, HealthReadyVersionMetrics) {
+  auto c = client();
+  EXPECT_EQ(c.health()["status"], "ok");
+  json ready = c.ready();
+  EXPECT_TRUE(ready["ready"].get<bool>());
+  EXPECT_TRUE(ready["scene"].is_null());
+  json v = c.version();
+  EXPECT_EQ(v["api"], "v1");
+  EXPECT_FALSE(v["version"].get<std::string>().empty());
+  std::string m = c.metrics();
+  EXPECT_NE(m.find("# TYPE kvp_http_requests_total counter"), std::string::npos) << m;
+  EXPECT_NE(m.find("kvp_http_requests_total{route=\"/v1/health\",method=\"GET\",status=\"200\"} 1"), std::string::npos)
+      << m;
+  EXPECT_NE(m.find("kvp_http_request_duration_seconds_bucket{route=\"/v1/version\",method=\"GET\",le=\"+Inf\"} 1"),
+            std::string::npos)
+      << m;
+  EXPECT_NE(m.find("kvp_plans_in_flight 0"), std::string::npos);
+}
+
+TEST_F(ServiceTest, HealthAndReadyNeedNoTokenTheRestDoes) {
+  auto anonymous = client("");
+  EXPECT_EQ(anonymous.health()["status"], "ok");
+  EXPECT_TRUE(anonymous.ready()["ready"].get<bool>());
+  for (const std::string& token : {std::string(), std::string("wrong-token"), kToken + "x"}) {
+    auto c = client(token);
+    try {
+      c.version();
+      ADD_FAILURE() << "no 401 for token '" << token << "'";
+    } catch (const ApiError& e) {
+      EXPECT_EQ(e.status(), 401);
+      EXPECT_EQ(e.code(), "unauthorized");
+    }
+  }
+  auto r = raw();
+  httplib::Headers basic{{"Authorization", "Basic dXNlcjpwYXNz"}};
+  httplib::Client plain("127.0.0.1", server_->port());
+  auto res = plain.Get("/metrics", basic);
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 401);
+  EXPECT_EQ(res->get_header_value("WWW-Authenticate").rfind("Bearer", 0), 0u);
+  expectHealthy();
+}
+
+// --- plans --------------------------------------------------------------------
+
+TEST_F(ServiceTest, PlanWithDomainAndProblemText) {
+  auto c = client();
+  PlanRequest r;
+  r.domain = bartender("domain.kvp");
+  r.problem = bartender("p02.kvp");
+  r.search = "bfs";
+  auto reply = c.plan(r);
+  EXPECT_EQ(reply.state, "done");
+  ASSERT_EQ(reply.status, "solved") << reply.body.dump();
+  EXPECT_FALSE(reply.plan_id.empty());
+  EXPECT_TRUE(reply.body["plan"]["nodes"].is_array());
+  EXPECT_EQ(reply.body["stats"]["depth"], 8);  // models/domains/expected.json: bfs_depth
+  EXPECT_TRUE(reply.body["stats"]["timing"].contains("planning"));
+  // The same plan, again, in each format.
+  auto again = c.getPlan(reply.plan_id);
+  EXPECT_EQ(again.body["plan"], reply.body["plan"]);
+  std::string text = c.getPlanText(reply.plan_id, "text");
+  EXPECT_NE(text.find("senseIfEmpty("), std::string::npos) << text;
+  EXPECT_NE(text.find("branch isEmptyBottle"), std::string::npos) << text;
+  std::string dot = c.getPlanText(reply.plan_id, "dot");
+  EXPECT_EQ(dot.rfind("digraph", 0), 0u) << dot;
+}
+
+TEST_F(ServiceTest, PlanWithDomainByNameAndPathAndGoal) {
+  auto c = client();
+  PlanRequest r;
+  r.domain = "bartender";
+  r.problem = "domains/bartender/p01.kvp";
+  EXPECT_EQ(c.plan(r).status, "solved");
+  // A domain name found in the second model root; the goal is the request's.
+  PlanRequest lights;
+  lights.domain = "lights2";
+  lights.problem = "problem q for lights\n\nobjects:\n  hall: lamp\n";
+  lights.goal = "K(on(hall))";
+  auto reply = c.plan(lights);
+  ASSERT_EQ(reply.status, "solved") << reply.body.dump();
+  EXPECT_NE(c.getPlanText(reply.plan_id).find("toggle(hall)"), std::string::npos);
+  // Unsolvable is an outcome, not an error.
+  PlanRequest safe;
+  safe.domain = readFile(sourcePath("models/domains/safe/domain.kvp"));
+  safe.problem = readFile(sourcePath("models/domains/safe/p03.kvp"));
+  EXPECT_EQ(c.plan(safe).status, "unsolvable");
+}
+
+TEST_F(ServiceTest, PlanWithoutWaitRunsOnTheWorkers) {
+  auto c = client();
+  PlanRequest r;
+  r.domain = bartender("domain.kvp");
+  r.problem = bartender("p03.kvp");
+  r.wait = false;
+  auto queued = c.plan(r);
+  EXPECT_TRUE(queued.state == "queued" || queued.state == "running" || queued.state == "done") << queued.state;
+  auto done = c.waitPlan(queued.plan_id, 30);
+  EXPECT_EQ(done.state, "done");
+  EXPECT_EQ(done.status, "solved") << done.body.dump();
+  auto [status, body] = c.raw("POST", "/v1/plan", r.toJson().dump());
+  EXPECT_EQ(status, 202) << body;
+}
+
+TEST_F(ServiceTest, ThirtyTwoConcurrentPlans) {
+  // p05 is left out: its breadth-first search takes seconds.
+  const std::map<int, int> depth{{1, 5}, {2, 8}, {3, 13}, {4, 16}};  // models/domains/expected.json
+  std::vector<std::thread> threads;
+  std::vector<std::string> failures(32), ids(32);
+  for (int i = 0; i < 32; ++i) {
+    threads.emplace_back([&, i] {
+      try {
+        auto c = client();
+        int p = 1 + i % 4;
+        PlanRequest r;
+        r.domain = bartender("domain.kvp");
+        r.problem = bartender("p0" + std::to_string(p) + ".kvp");
+        r.search = "bfs";
+        auto reply = c.plan(r);
+        ids[i] = reply.plan_id;
+        if (reply.status != "solved") {
+          failures[i] = "status " + reply.status;
+        } else if (reply.body["stats"]["depth"] != depth.at(p)) {
+          failures[i] = "depth " + reply.body["stats"]["depth"].dump();
+        }
+      } catch (const std::exception& e) {
+        failures[i] = e.what();
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (int i = 0; i < 32; ++i) EXPECT_EQ(failures[i], "") << "plan " << i;
+  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()).size(), 32u) << "plan ids are not unique";
+  EXPECT_NE(client().metrics().find("kvp_plans_total{status=\"solved\"} 32"), std::string::npos);
+}
+
+TEST_F(ServiceTest, CancelALongPlan) {
+  auto c = client();
+  auto queued = c.plan(slowPlan(60'000, false));
+  // Wait until it runs, then cancel.
+  auto start = std::chrono::steady_clock::now();
+  while (c.getPlan(queued.plan_id).state == "queued") std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(c.getPlan(queued.plan_id).state, "running");
+  EXPECT_TRUE(c.cancelPlan(queued.plan_id));
+  auto done = c.waitPlan(queued.plan_id, 10);
+  EXPECT_EQ(done.state, "done");
+  EXPECT_EQ(done.status, "cancelled") << done.body.dump();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10));
+  EXPECT_FALSE(c.cancelPlan(queued.plan_id)) << "a finished plan cannot be cancelled again";
+  expectHealthy();
+}
+
+TEST_F(ServiceTest, SceneRoutesWithoutAScene) {
+  auto c = client();
+  try {
+    c.scene();
+    ADD_FAILURE() << "GET /v1/scene without a scene";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 404);
+  }
+  PlanRequest r;
+  r.domain = "bartender";
+  r.problem = "scene";
+  try {
+    c.plan(r);
+    ADD_FAILURE() << "a scene plan without a scene";
+  } catch (const ApiError& e) {
+    EXPECT_TRUE(e.status() == 404 || e.status() == 503) << e.what();
+  }
+  expectHealthy();
+}
+
+// --- bad input ------------------------------------------------------------------
+
+struct BadCase {
+  std::string name, method, path, body;
+  int status;
+  std::string code, where;  // where: the expected where.path ("" = not checked)
+};
+
+TEST_F(ServiceTest, BadRequestsGetTheRightErrorAndTheServerKeepsServing) {
+  std::string domain = json(bartender("domain.kvp")).dump();
+  std::string problem = json(bartender("p01.kvp")).dump();
+  std::vector<BadCase> cases{
+      {"malformed JSON", "POST", "/v1/plan", "{\"domain\": ", 400, "parse", ""},
+      {"not an object", "POST", "/v1/plan", "[1, 2]", 400, "validation", ""},
+      {"missing field", "POST", "/v1/plan", "{}", 400, "validation", ""},
+      {"wrong type", "POST", "/v1/plan", "{\"domain\": 5}", 400, "validation", "domain"},
+      {"unknown field", "POST", "/v1/plan", "{\"domain\": " + domain + ", \"colour\": 1}", 400, "validation", "colour"},
+      {"bad search", "POST", "/v1/plan",
+       "{\"domain\": " + domain + ", \"problem\": " + problem + ", \"search\": \"dfx\"}", 400, "validation", "search"},
+      {"limit over the cap", "POST", "/v1/plan",
+       "{\"domain\": " + domain + ", \"problem\": " + problem + ", \"limits\": {\"max_nodes\": 999999999999}}", 400,
+       "validation", "limits.max_nodes"},
+      {"limit of wrong type", "POST", "/v1/plan",
+       "{\"domain\": " + domain + ", \"problem\": " + problem + ", \"limits\": {\"timeout_ms\": \"soon\"}}", 400,
+       "validation", "limits.timeout_ms"},
+      {"unknown limit", "POST", "/v1/plan", "{\"domain\": " + domain + ", \"limits\": {\"depth\": 3}}", 400,
+       "validation", "limits.depth"},
+      {"wait not a boolean", "POST", "/v1/plan", "{\"domain\": " + domain + ", \"wait\": \"yes\"}", 400, "validation",
+       "wait"},
+      {"domain syntax error", "POST", "/v1/plan",
+       R"({"domain": "domain d\ntype t\naction a(\n", "problem": "problem p for d\n"})", 400, "parse", "domain"},
+      {"extern without table", "POST", "/v1/plan",
+       "{\"domain\": " + domain + ", \"problem\": \"problem p for bartender\\n\\nobjects:\\n  b: bottle\\n\"}", 400,
+       "validation", "problem"},
+      {"unknown domain name", "POST", "/v1/plan", R"({"domain": "nosuchdomain", "problem": "x y"})", 404, "not_found",
+       "domain"},
+      {"traversal in domain", "POST", "/v1/plan", R"({"domain": "domains/../../../../etc/passwd"})", 403, "forbidden",
+       "domain"},
+      {"absolute domain path", "POST", "/v1/plan", R"({"domain": "/etc/passwd"})", 403, "forbidden", "domain"},
+      {"symlink escape", "POST", "/v1/plan", R"({"domain": "escape/passwd"})", 403, "forbidden", "domain"},
+      {"traversal in problem", "POST", "/v1/plan", "{\"domain\": " + domain + ", \"problem\": \"../../etc/hosts\"}",
+       403, "forbidden", "problem"},
+      {"unknown plan", "GET", "/v1/plans/p999999", "", 404, "not_found", "id"},
+      {"bad plan format", "GET", "/v1/plans/p1?format=pdf", "", 404, "not_found", ""},
+      {"unknown route", "GET", "/v1/nothing", "", 404, "not_found", ""},
+      {"unknown nested route", "GET", "/v1/plans/p1/extra", "", 404, "not_found", ""},
+      {"wrong method", "DELETE", "/v1/health", "", 405, "method_not_allowed", ""},
+      {"wrong method on plan", "GET", "/v1/plan", "", 405, "method_not_allowed", ""},
+      {"unknown check", "POST", "/v1/check", R"({"query": "teleport"})", 400, "validation", "query"},
+      {"check missing field", "POST", "/v1/check", R"({"query": "reachable", "location": "l0"})", 400, "validation",
+       ""},
+      {"scene document traversal", "PUT", "/v1/scene",
+       R"({"name": "s", "robots": [{"name": "r", "urdf": "../../../etc/passwd"}]})", 403, "forbidden",
+       "robots[0].urdf"},
+      {"scene base outside roots", "PUT", "/v1/scene?base=/etc", R"({"name": "s"})", 403, "forbidden", "base"},
+      {"scene mesh via symlink", "PUT", "/v1/scene",
+       R"({"name": "s", "obstacles": [{"name": "o", "shapes": [{"mesh": ")" + root2_.string() +
+           R"(/escape/hostname"}]}]})",
+       403, "forbidden", "obstacles[0].shapes[0].mesh"},
+      {"scene with unknown field", "PUT", "/v1/scene", R"({"name": "s", "colour": "red"})", 400, "validation",
+       "colour"},
+      {"object without a scene", "POST", "/v1/scene/objects", R"({"name": "b9", "type": "bottle", "at": "left"})", 404,
+       "not_found", ""},
+  };
+  auto r = raw();
+  for (const auto& c : cases) {
+    httplib::Result res = c.method == "GET"      ? r.Get(c.path.c_str())
+                          : c.method == "POST"   ? r.Post(c.path.c_str(), c.body, "application/json")
+                          : c.method == "PUT"    ? r.Put(c.path.c_str(), c.body, "application/json")
+                          : c.method == "DELETE" ? r.Delete(c.path.c_str())
+                                                 : r.Patch(c.path.c_str(), c.body, "application/json");
+    ASSERT_TRUE(res) << c.name << ": no answer";
+    EXPECT_EQ(res->status, c.status) << c.name << ": " << res->body;
+    auto [code, where] = errorOf(res->body);
+    EXPECT_EQ(code, c.code) << c.name << ": " << res->body;
+    if (!c.where.empty()) {
+      EXPECT_EQ(where, c.where) << c.name << ": " << res->body;
+    }
+    EXPECT_EQ(res->get_header_value("Content-Type"), "application/json") << c.name;
+    if (c.status == 405) {
+      EXPECT_FALSE(res->get_header_value("Allow").empty()) << c.name;
+    }
+    expectHealthy();
+  }
+}
+
+TEST_F(ServiceTest, ParseErrorsPointIntoTheDomainText) {
+  auto r = raw();
+  auto res = r.Post("/v1/plan", R"({"domain": "domain d\n\ntype t\naction a(?x:t\n", "problem": "problem p for d\n"})",
+                    "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 400) << res->body;
+  json where = json::parse(res->body)["error"]["where"];
+  EXPECT_EQ(where["path"], "domain") << res->body;
+  EXPECT_GE(where.value("line", 0), 4) << res->body;
+  EXPECT_GT(where.value("column", 0), 0) << res->body;
+  // A malformed body: line and column in the body.
+  res = r.Post("/v1/plan", "{\n  \"domain\": \"x\",\n  oops\n}", "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 400);
+  where = json::parse(res->body)["error"]["where"];
+  EXPECT_EQ(where.value("line", 0), 3) << res->body;
+}
+
+TEST_F(ServiceTest, HugeBodyIs413) {
+  std::string huge(9u << 20, ' ');
+  huge[0] = '{';
+  huge[huge.size() - 1] = '}';
+  auto r = raw();
+  auto res = r.Post("/v1/plan", huge, "application/json");
+  ASSERT_TRUE(res) << "no answer: " << httplib::to_string(res.error());
+  EXPECT_EQ(res->status, 413);
+  EXPECT_EQ(errorOf(res->body).first, "too_large") << res->body;
+  expectHealthy();
+}
+
+TEST_F(ServiceTest, GarbageOnTheSocketIs400) {
+  int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<std::uint16_t>(server_->port()));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  const char garbage[] = "THIS IS NOT HTTP\r\n\r\n";
+  ASSERT_GT(::send(fd, garbage, sizeof garbage - 1, 0), 0);
+  char buf[512] = {};
+  ssize_t n = ::recv(fd, buf, sizeof buf - 1, 0);
+  ::close(fd);
+  ASSERT_GT(n, 0);
+  EXPECT_EQ(std::string(buf, 12), "HTTP/1.1 400") << buf;
+  expectHealthy();
+}
+
+// --- the contract -----------------------------------------------------------------
+
+TEST(ServiceContract, RouteTableMatchesTheSpec) {
+  std::set<std::string> spec;
+  YAML::Node doc = YAML::LoadFile(sourcePath("api/openapi.yaml"));
+  for (auto it = doc["paths"].begin(); it != doc["paths"].end(); ++it) {
+    std::string path = it->first.as<std::string>();
+    for (auto op = it->second.begin(); op != it->second.end(); ++op) {
+      std::string m = op->first.as<std::string>();
+      if (m == "parameters" || m == "summary" || m == "description") continue;
+      for (char& ch : m) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+      spec.insert(m + " " + path);
+    }
+  }
+  std::set<std::string> routes;
+  std::string cmd = std::string(KVP_SERVER_BIN) + " --print-routes";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char line[512];
+  while (std::fgets(line, sizeof line, p)) {
+    std::string s(line);
+    while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+    if (!s.empty()) routes.insert(s);
+  }
+  EXPECT_EQ(::pclose(p), 0);
+  ASSERT_GE(routes.size(), 10u);
+  for (const auto& r : routes) EXPECT_TRUE(spec.count(r)) << "the server answers '" << r << "' but the spec lacks it";
+  for (const auto& s : spec) EXPECT_TRUE(routes.count(s)) << "the spec has '" << s << "' but the server lacks it";
+}
+
+// --- limits and shutdown --------------------------------------------------------------
+
+class OnePlanServiceTest : public ServiceTest {
+  std::vector<std::string> extraArgs() const override {
+    return {"--max-concurrent-plans", "1", "--plan-threads", "1", "--drain-timeout-ms", "20000"};
+  }
+};
+
+TEST_F(OnePlanServiceTest, TooManyPlansIs429AndSigtermDrains) {
+  json first;
+  std::thread planner([&] {
+    try {
+      first = client().plan(slowPlan(1500, true)).body;
+    } catch (const std::exception& e) {
+      first = {{"exception", e.what()}};
+    }
+  });
+  auto c = client();
+  while (c.metrics().find("kvp_plans_in_flight 1") == std::string::npos) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  try {
+    c.plan(slowPlan(100, true));
+    ADD_FAILURE() << "a second plan past the cap was accepted";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 429);
+    EXPECT_EQ(e.code(), "too_many_requests");
+  }
+  expectHealthy();
+  // SIGTERM while the plan runs: the plan finishes (its own time limit), its
+  // answer arrives, the server exits 0.
+  server_->signal(SIGTERM);
+  planner.join();
+  EXPECT_EQ(first.value("status", ""), "limit") << first.dump();
+  EXPECT_EQ(server_->wait(15), 0) << server_->log();
+}
+
+class ShortDrainServiceTest : public ServiceTest {
+  std::vector<std::string> extraArgs() const override { return {"--drain-timeout-ms", "200"}; }
+};
+
+TEST_F(ShortDrainServiceTest, SigtermCancelsPlansPastTheDrainTimeout) {
+  json first;
+  std::thread planner([&] {
+    try {
+      first = client().plan(slowPlan(60'000, true)).body;
+    } catch (const std::exception& e) {
+      first = {{"exception", e.what()}};
+    }
+  });
+  auto c = client();
+  while (c.metrics().find("kvp_plans_in_flight 1") == std::string::npos) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  auto start = std::chrono::steady_clock::now();
+  server_->signal(SIGTERM);
+  planner.join();
+  EXPECT_EQ(first.value("status", ""), "cancelled") << first.dump();
+  EXPECT_EQ(server_->wait(10), 0) << server_->log();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+}
+
+// --- configuration ----------------------------------------------------------------
+
+TEST(ServiceConfig, FileThenEnvironmentThenFlags) {
+  auto dir = freshDir("config");
+  std::ofstream(dir / "kvp.yaml") << "threads: 3\nmax_nodes: 1000\nmodel_roots: [" << sourcePath("models")
+                                  << "]\nlog_level: warn\ntoken: from-file\n";
+  ::setenv("KVP_MAX_NODES", "500", 1);
+  // The flag beats the variable, which beats the file.
+  ServerProcess s({"--config", (dir / "kvp.yaml").string(), "--max-nodes", "50"}, dir);
+  ::unsetenv("KVP_MAX_NODES");
+  client::ClientOptions o;
+  o.token = "from-file";
+  Client c(s.url(), o);
+  auto [status, body] =
+      c.raw("POST", "/v1/plan", json{{"domain", "bartender"}, {"limits", {{"max_nodes", 51}}}}.dump());
+  EXPECT_EQ(status, 400) << body;
+  EXPECT_NE(body.find("50"), std::string::npos) << body;
+  std::tie(status, body) =
+      c.raw("POST", "/v1/plan",
+            json{{"domain", "bartender"}, {"problem", bartender("p01.kvp")}, {"limits", {{"max_nodes", 50}}}}.dump());
+  EXPECT_EQ(status, 200) << body;
+  // A bad config file: the server refuses to start with exit code 2.
+  std::ofstream(dir / "bad.yaml") << "colour: blue\n";
+  std::string cmd = std::string(KVP_SERVER_BIN) + " --config " + (dir / "bad.yaml").string() + " 2>/dev/null";
+  EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 2);
+  fs::remove_all(dir);
+}
+
+// --- the scene ---------------------------------------------------------------------
+
+class SceneServiceTest : public ServiceTest {
+  std::vector<std::string> extraArgs() const override {
+    return {"--scene", sourcePath("models/bartender/scene.json"), "--cache-folder",
+            std::string(KVP_BINARY_DIR) + "/service_test_cache"};
+  }
+
+ protected:
+  void waitReady() {
+    auto c = client();
+    for (int i = 0; i < 600; ++i) {
+      try {
+        c.ready();
+        return;
+      } catch (const ApiError& e) {
+        ASSERT_EQ(e.status(), 503) << e.what();
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    FAIL() << "the scene did not load";
+  }
+};
+
+TEST_F(SceneServiceTest, EditsBumpTheVersion) {
+  waitReady();
+  auto c = client();
+  json s = c.scene();
+  EXPECT_EQ(s["name"], "bartender");
+  std::uint64_t v = s["version"].get<std::uint64_t>();
+  EXPECT_EQ(s["scene"]["objects"].size(), 4u);
+
+  json added = c.addObject({{"name", "bottle9"}, {"type", "bottle"}, {"at", "handoff"}});
+  EXPECT_EQ(added["version"], v + 1);
+  EXPECT_EQ(added["object"]["at"], "handoff");
+  try {
+    c.addObject({{"name", "bottle9"}, {"type", "bottle"}, {"at", "left"}});
+    ADD_FAILURE() << "a duplicate name was accepted";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 409);
+    EXPECT_EQ(e.where().value("path", ""), "name");
+  }
+  try {
+    c.addObject({{"name", "bottle8"}, {"type", "bottle"}, {"at", "handoff"}});
+    ADD_FAILURE() << "two objects at one location";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 409);
+  }
+  try {
+    c.addObject({{"name", "bottle8"}, {"type", "glass"}, {"at", "left"}});
+    ADD_FAILURE() << "an unknown type was accepted";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 400);
+    EXPECT_EQ(e.where().value("path", ""), "type");
+  }
+  json moved = c.patchObject("bottle9", {{"at", "left"}, {"attributes", {{"isEmptyBottle", true}}}});
+  EXPECT_EQ(moved["version"], v + 2);
+  EXPECT_EQ(moved["object"]["at"], "left");
+  EXPECT_EQ(moved["object"]["attributes"]["isEmptyBottle"], true);
+  try {
+    c.patchObject("nobottle", {{"at", "left"}});
+    ADD_FAILURE();
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 404);
+  }
+  EXPECT_EQ(c.deleteObject("bottle9")["version"], v + 3);
+  json after = c.scene();
+  EXPECT_EQ(after["version"], v + 3);
+  EXPECT_EQ(after["scene"]["objects"].size(), 4u);
+  // The document GET returns is a scene the server reads back.
+  json put = c.putScene(after["scene"].dump());
+  EXPECT_EQ(put["version"], v + 4);
+  json again = c.putScene(readFile(sourcePath("models/bartender/scene.json")), "bartender");
+  EXPECT_EQ(again["version"], v + 5);
+  expectHealthy();
+}
+
+TEST_F(SceneServiceTest, PlanOnTheSceneAndCheck) {
+  waitReady();
+  auto c = client();
+  // Three bottles go; the one left is known not to be empty: a small problem.
+  for (const char* b : {"bottle0", "bottle1"}) c.deleteObject(b);
+  PlanRequest r;
+  r.domain = "bartender";
+  r.problem = "scene";
+  r.timeout_ms = 20'000;
+  auto reply = c.plan(r);
+  EXPECT_EQ(reply.state, "done");
+  EXPECT_EQ(reply.status, "solved") << reply.body.dump().substr(0, 2000);
+  EXPECT_TRUE(reply.body.contains("stats"));
+  EXPECT_TRUE(reply.body["stats"].contains("timing"));
+  EXPECT_TRUE(reply.body.contains("motions"));
+
+  json reach = c.reachable("far_left", "robotleft");
+  EXPECT_EQ(reach["query"], "reachable");
+  EXPECT_TRUE(reach["reachable"].is_boolean());
+  try {
+    c.reachable("far_left", "nosucharm");
+    ADD_FAILURE() << "an unknown manipulator";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 404) << e.what();
+  }
+  json view = c.check({{"query", "in_view"}, {"target", "far_left"}, {"sensor", "camera"}});
+  EXPECT_TRUE(view["in_view"].is_boolean());
+  std::string m = c.metrics();
+  EXPECT_NE(m.find("kvp_scene_version "), std::string::npos);
+  expectHealthy();
+}
+
+// --- kvpctl ---------------------------------------------------------------------
+
+TEST_F(ServiceTest, KvpctlExitCodes) {
+  auto run = [&](const std::string& args, const std::string& token = kToken) {
+    std::string cmd = std::string(KVPCTL_BIN) + " --server " + server_->url() + " --token " + token + " " + args +
+                      " > " + (dir_ / "out").string() + " 2>&1";
+    int rc = std::system(cmd.c_str());
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  };
+  std::string dom = sourcePath("models/domains/bartender/domain.kvp");
+  EXPECT_EQ(run("health"), 0);
+  EXPECT_EQ(run("plan --domain " + dom + " --problem " + sourcePath("models/domains/bartender/p01.kvp")), 0);
+  EXPECT_NE(readFile((dir_ / "out").string()).find("pickUp("), std::string::npos) << readFile((dir_ / "out").string());
+  EXPECT_EQ(run("plan --domain " + sourcePath("models/domains/safe/domain.kvp") + " --problem " +
+                sourcePath("models/domains/safe/p03.kvp")),
+            1);
+  EXPECT_EQ(run("plan --domain bartender --problem domains/bartender/p01.kvp --no-wait"), 0);
+  std::string id = readFile((dir_ / "out").string());
+  id.erase(id.find_last_not_of("\n") + 1);
+  client().waitPlan(id, 30);
+  EXPECT_EQ(run("plan get " + id + " --format text"), 0);
+  EXPECT_NE(readFile((dir_ / "out").string()).find("done"), std::string::npos);
+  EXPECT_EQ(run("plan get nosuchplan"), 3);
+  EXPECT_EQ(run("plan --search sideways --domain x"), 2);
+  EXPECT_EQ(run("version", "wrong"), 3);
+  std::string unreachable = std::string(KVPCTL_BIN) + " --server http://127.0.0.1:1 health > /dev/null 2>&1";
+  EXPECT_EQ(WEXITSTATUS(std::system(unreachable.c_str())), 5);
+}
+
+}  // namespace
+}  // namespace kvp::test
