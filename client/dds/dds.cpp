@@ -221,6 +221,12 @@ fdds::DataWriterQos writerQos(const fdds::Publisher& publisher) {
   qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = Traits<T>::reliable ? kReliableDepth : kStateDepth;
+  // A reader may match a little after the writer matched it (discovery is
+  // not symmetric in time): a short heartbeat period gets it the samples it
+  // missed within ~100 ms instead of Fast DDS's default 3 s. Writer side
+  // only, so it changes nothing in matching.
+  if (Traits<T>::reliable)
+    qos.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100000000);
   return qos;
 }
 

@@ -112,6 +112,7 @@ void ExecutionOptions::validate() const {
   positive("timeout_factor", timeout_factor);
   positive("gripper_timeout", gripper_timeout);
   positive("sense_timeout", sense_timeout);
+  positive("sense_retry", sense_retry);
   if (!std::isfinite(timeout_margin) || timeout_margin < 0.0)
     throw ValidationError("execution options: timeout_margin = " + fmt(timeout_margin) + ", expected >= 0");
   if (max_replans < 0) throw ValidationError("execution options: max_replans must be >= 0");
@@ -435,8 +436,15 @@ std::optional<std::string> Executor::sense(int node, const std::string& fluent, 
   }
   const auto deadline =
       asked + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.sense_timeout));
+  Clock::time_point last_request = Clock::now();
   while (!found) {
     if (auto f = monitor("", nullptr, nullptr)) return f->reason;
+    // A request can be lost while vision is still being discovered (volatile
+    // topics keep nothing for late readers): ask again, same id.
+    if (!request_id.empty() && seconds(Clock::now() - last_request) >= options_.sense_retry) {
+      vision_->requestSense(request_id, fluent);
+      last_request = Clock::now();
+    }
     if (Clock::now() > deadline)
       return "no value for " + fluent + " within " + fmt(options_.sense_timeout) + " s" +
              (vision_ ? "" : " (no vision: only a posted value can answer)");

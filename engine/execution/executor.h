@@ -63,6 +63,7 @@ struct ExecutionOptions {
   double timeout_margin = 2.0;           // s
   double gripper_timeout = 5.0;          // s
   double sense_timeout = 10.0;           // s, waiting for a sensed value
+  double sense_retry = 1.0;              // s, an unanswered sense request is sent again (same id)
   bool replan_on_failure = true;         // a FAILED command asks the replanner
   int max_replans = 5;
   // Checked by validate(); @throws kvp::ValidationError naming the option.
