@@ -8,3 +8,34 @@ kvp_test(dds_e2e_test
   LIBS kvp_dds kvp_execution
   LABEL e2e)
 add_dependencies(dds_e2e_test kvp_fake_robot kvp_fake_vision)
+
+# Interoperability with another DDS implementation: a driver in C on Cyclone
+# DDS (types from api/kvp.idl by Cyclone's idlc) against kvp_dds. Cyclone is
+# a test-only dependency (deploy/setup.sh installs it); without it the test
+# is left out with a message.
+find_program(KVP_IDLC idlc)
+find_library(KVP_DDSC ddsc)
+find_path(KVP_DDSC_INCLUDE dds/dds.h)
+if(KVP_IDLC AND KVP_DDSC AND KVP_DDSC_INCLUDE)
+  enable_language(C)
+  set(cyclone_out ${CMAKE_CURRENT_BINARY_DIR}/cyclone_types)
+  add_custom_command(
+    OUTPUT ${cyclone_out}/kvp.c ${cyclone_out}/kvp.h
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${cyclone_out}
+    COMMAND ${KVP_IDLC} -o ${cyclone_out} ${PROJECT_SOURCE_DIR}/api/kvp.idl
+    DEPENDS ${PROJECT_SOURCE_DIR}/api/kvp.idl
+    COMMENT "idlc: api/kvp.idl -> C types for Cyclone DDS"
+    VERBATIM)
+  add_executable(kvp_cyclone_driver cyclone_driver.c ${cyclone_out}/kvp.c)
+  set_target_properties(kvp_cyclone_driver PROPERTIES OUTPUT_NAME kvp-cyclone-driver C_STANDARD 11)
+  target_include_directories(kvp_cyclone_driver PRIVATE ${cyclone_out} ${KVP_DDSC_INCLUDE})
+  target_link_libraries(kvp_cyclone_driver PRIVATE ${KVP_DDSC})
+
+  kvp_test(cyclone_interop_test
+    SOURCES cyclone_interop_test.cpp
+    LIBS kvp_dds
+    LABEL e2e)
+  add_dependencies(cyclone_interop_test kvp_cyclone_driver)
+else()
+  message(STATUS "Cyclone DDS (idlc, libddsc) not found: the DDS interoperability test is left out")
+endif()
