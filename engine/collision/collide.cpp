@@ -18,13 +18,16 @@ namespace {
 
 std::atomic<VolumeId> next_auto_id{kFirstAutoId};
 
-std::shared_ptr<const CollisionVolume::Impl> prepare(const geometry::ConvexSet& set, VolumeId id) {
+std::shared_ptr<const CollisionVolume::Impl> prepare(const geometry::ConvexSet& set, VolumeId id,
+                                                     CollisionVolume::Faces faces = CollisionVolume::Faces::kPrepare) {
   auto impl = std::make_shared<CollisionVolume::Impl>();
   impl->id = id == kAutoId ? next_auto_id.fetch_add(1, std::memory_order_relaxed) : id;
   impl->set = set;
   // Faces now (support-only bodies compute them lazily), so that queries on
   // several threads only ever read them.
-  for (const auto& body : impl->set.bodies) (void)body.faces();
+  if (faces == CollisionVolume::Faces::kPrepare) {
+    for (const auto& body : impl->set.bodies) (void)body.faces();
+  }
   impl->shapes.reserve(set.bodies.size());
   for (std::size_t i = 0; i < set.bodies.size(); ++i) {
     const auto& pts = set.bodies[i].points();
@@ -56,7 +59,8 @@ void checkRequest(const CollisionRequest& request) {
 }  // namespace
 
 CollisionVolume::CollisionVolume() : impl_(prepare({}, kAutoId)) {}
-CollisionVolume::CollisionVolume(const geometry::ConvexSet& set, VolumeId id) : impl_(prepare(set, id)) {}
+CollisionVolume::CollisionVolume(const geometry::ConvexSet& set, VolumeId id, Faces faces)
+    : impl_(prepare(set, id, faces)) {}
 CollisionVolume::CollisionVolume(const geometry::ConvexBody& body, VolumeId id)
     : impl_(prepare(geometry::ConvexSet{{body}}, id)) {}
 

@@ -42,9 +42,16 @@ class CollisionVolume {
  public:
   struct Impl;
 
+  // Support-only bodies (geometry::ConvexBody::supportOnly, e.g. swept
+  // volumes) get their faces computed at construction by default, so that
+  // every later use of set() is read-only and thread-safe. Queries need only
+  // points: with kLazy the faces are left for whoever asks (then not from
+  // several threads at once), which makes preparing a swept volume cheap.
+  enum class Faces { kPrepare, kLazy };
+
   CollisionVolume();  // an empty volume: collides with nothing
   // Throws kvp::ValidationError if a body has no points.
-  explicit CollisionVolume(const geometry::ConvexSet& set, VolumeId id = kAutoId);
+  explicit CollisionVolume(const geometry::ConvexSet& set, VolumeId id = kAutoId, Faces faces = Faces::kPrepare);
   explicit CollisionVolume(const geometry::ConvexBody& body, VolumeId id = kAutoId);
 
   VolumeId id() const;

@@ -1018,6 +1018,51 @@ bool GroundTask::callExtern(int call_index, const KState& s) const {
   return callExternOn(call.extern_id, args);
 }
 
+const std::vector<GroundTask::ExternAssignment>* GroundTask::externAssignments(int call_index) const {
+  if (assignments_done_.size() != calls_.size()) {
+    assignments_done_.assign(calls_.size(), 0);
+    assignments_.clear();
+    assignments_.resize(calls_.size());
+  }
+  auto slot = static_cast<std::size_t>(call_index);
+  if (assignments_done_[slot]) return assignments_[slot].get();
+  assignments_done_[slot] = 1;
+  const ExternCall& call = calls_[slot];
+  if (!domain_.externs[call.extern_id].cached || externIsStatic(call_index)) return nullptr;
+  std::size_t combos = 1;
+  std::vector<std::size_t> fn_args;
+  for (std::size_t i = 0; i < call.args.size(); ++i) {
+    if (!call.args[i].is_fn) continue;
+    fn_args.push_back(i);
+    combos *= std::max<std::size_t>(1, fn_values_[call.args[i].id].size());
+    if (combos > kMaxExternAssignments) return nullptr;
+  }
+  auto out = std::make_unique<std::vector<ExternAssignment>>();
+  std::vector<int> args(call.args.size());
+  for (std::size_t i = 0; i < call.args.size(); ++i) args[i] = call.args[i].is_fn ? -1 : call.args[i].id;
+  std::vector<std::size_t> pick(fn_args.size(), 0);
+  for (std::size_t n = 0; n < combos; ++n) {
+    ExternAssignment a;
+    bool complete = true;
+    for (std::size_t k = 0; k < fn_args.size(); ++k) {
+      const auto& values = fn_values_[call.args[fn_args[k]].id];
+      if (values.empty()) {
+        complete = false;
+        break;
+      }
+      args[fn_args[k]] = values[pick[k]];
+      a.emplace_back(call.args[fn_args[k]].id, values[pick[k]]);
+    }
+    if (complete && callExternOn(call.extern_id, args)) out->push_back(std::move(a));
+    for (std::size_t k = 0; k < pick.size(); ++k) {  // next combination
+      if (++pick[k] < fn_values_[call.args[fn_args[k]].id].size()) break;
+      pick[k] = 0;
+    }
+  }
+  assignments_[slot] = std::move(out);
+  return assignments_[slot].get();
+}
+
 bool GroundTask::callExternOn(int extern_id, const std::vector<int>& args) const {
   std::vector<int> k{extern_id};
   k.insert(k.end(), args.begin(), args.end());

@@ -198,6 +198,16 @@ class GroundTask {
     }
     return true;
   }
+  // For a cached extern call on function values: every assignment of values
+  // to its function arguments, as (function, value) pairs in argument order,
+  // under which the call answers true (the heuristic's relaxed cost of the
+  // call). Computed on first use through the extern cache. nullptr for a
+  // static or uncached call, or one with more than kMaxExternAssignments
+  // combinations (treat it optimistically).
+  using ExternAssignment = std::vector<std::pair<int, int>>;
+  const std::vector<ExternAssignment>* externAssignments(int call) const;
+  int numExternCalls() const { return static_cast<int>(calls_.size()); }
+  static constexpr std::size_t kMaxExternAssignments = 4096;
   // LCW patterns covering an atom.
   const std::vector<int>& lcwCovering(int atom) const { return atom_lcw_[atom]; }
   int numLcwPatterns() const { return static_cast<int>(lcw_patterns_.size()); }
@@ -291,6 +301,8 @@ class GroundTask {
     std::vector<GroundTerm> args;
   };
   std::vector<ExternCall> calls_;
+  mutable std::vector<std::unique_ptr<std::vector<ExternAssignment>>> assignments_;  // per call, lazily
+  mutable std::vector<char> assignments_done_;
   mutable std::unordered_map<std::string, bool> extern_cache_;  // key: extern id + constant args
   mutable std::int64_t extern_calls_ = 0, extern_hits_ = 0;
   mutable std::vector<std::pair<std::int64_t, std::int64_t>> extern_counts_;  // per extern: calls, hits

@@ -2,7 +2,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
 kvp_module(kvp
-  SOURCES version.cpp scene.cpp scene_problem.cpp
+  SOURCES version.cpp scene.cpp scene_problem.cpp session.cpp timing_table.cpp scene_generate.cpp scene_edit.cpp
   DEPS kvp_knowledge kvp_motion
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 
@@ -13,3 +13,5 @@ add_executable(kvp_cli ${kvp_cli_sources})
 set_target_properties(kvp_cli PROPERTIES OUTPUT_NAME kvp)
 target_link_libraries(kvp_cli PRIVATE kvp_kvp CLI11::CLI11)
 kvp_warnings(kvp_cli)
+# Where `kvp scene generate` finds the bartender models by default.
+target_compile_definitions(kvp_kvp PRIVATE KVP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -36,6 +36,34 @@ class ProblemWriter {
       for (const auto& m : r.manipulators) constant(m.name, robot_type, m.path);
     }
     for (const auto& l : scene_.locations()) constant(l.name, location_type, l.path);
+    int sensor_type = options_.sensor_type.empty() ? -1 : domain_.findType(options_.sensor_type);
+    if (sensor_type >= 0) {
+      for (const auto& s : scene_.sensors()) constant(s.name, sensor_type, s.path);
+    }
+    // Arm locations: armAt(robot): location and the constant home, both or neither.
+    bool arm_locations = false;
+    if (!options_.arm_location.empty()) {
+      int f = domain_.findFunction(options_.arm_location);
+      int home = domain_.findConstant(options_.home_location);
+      if (f >= 0) {
+        const auto& decl = domain_.functions[static_cast<std::size_t>(f)];
+        if (decl.arg_types.size() != 1 || !domain_.typesRelated(decl.arg_types[0], robot_type) ||
+            !domain_.isSubtype(decl.value_type, location_type) || home < 0 ||
+            !domain_.isSubtype(domain_.constants[static_cast<std::size_t>(home)].type, location_type)) {
+          throw ValidationError("domain " + domain_.name + ": " + options_.arm_location + " must be a function(" +
+                                options_.robot_type + "): " + options_.location_type + " with a constant " +
+                                options_.home_location + ": " + options_.location_type +
+                                " (SceneProblemOptions::arm_location, home_location)");
+        }
+        arm_locations = true;
+        for (const auto& l : scene_.locations()) {
+          if (l.name == options_.home_location) {
+            fail(l.path + ".name", "'" + l.name + "' names where arms rest in domain " + domain_.name +
+                                       "; a scene location cannot take that name");
+          }
+        }
+      }
+    }
     for (const auto& o : scene_.objects()) {
       const ObjectType& t = scene_.objectTypes()[static_cast<std::size_t>(o.type)];
       int type = domain_.findType(t.domain_type);
@@ -50,6 +78,8 @@ class ProblemWriter {
     for (const auto& r : scene_.robots()) {
       for (const auto& m : r.manipulators) {
         if (!options_.hand_empty.empty()) init.push_back("K(" + options_.hand_empty + "(" + m.name + "))");
+        if (arm_locations)
+          init.push_back("K(" + options_.arm_location + "(" + m.name + ") = " + options_.home_location + ")");
       }
     }
     std::vector<bool> occupied(scene_.locations().size(), false);

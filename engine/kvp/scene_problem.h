@@ -16,6 +16,10 @@
 //   K(free(l))                   every non-rack location with no object
 //   K(rack(l)), LCW(rack(?l))    the rack locations, and that they are all
 //   K(p(o)) / K(!p(o))           each known attribute p of object o
+//   K(armAt(m) = home)           every manipulator m, when the domain has
+//                                the function armAt(robot): location and the
+//                                constant home (arms start at home)
+// Sensors become constants of the sensor type when the domain declares it.
 // A scene name equal to a constant the domain declares (the bartender's
 // `dishwasher`) is that constant; its type must fit.
 // The problem has no goal (the domain's goal applies unless options.goal is
@@ -39,6 +43,10 @@ struct SceneProblemOptions {
   std::string object_location = "getObjectLocation";  // function(object): location
   std::string free = "free";                          // predicate(location)
   std::string rack = "rack";                          // predicate(location), with LCW
+  // Optional: used only when the domain declares them.
+  std::string sensor_type = "sensor";  // sensors
+  std::string arm_location = "armAt";  // function(robot): location, where a hand is parked
+  std::string home_location = "home";  // the constant location of an arm at its home configuration
   // A goal in KVP notation ("goal: ..." is added), or empty for the domain's goal.
   std::string goal;
 };

@@ -39,11 +39,11 @@ struct SessionOptions {
   // Folder of the on-disk volume cache (decompositions by content hash);
   // empty: decompose in memory every time.
   std::string cache_folder;
-  double clearance = 0.005;         // m, arms keep this far from static obstacles
-  double swept_tolerance = 0.01;    // m, swept-volume chord error (motion::SweptVolumeOptions)
-  double path_resolution = 0.01;    // m, largest arm displacement between collision checks
-  double path_time_limit = 0.5;     // s, OMPL budget per path when the straight line is blocked
-  std::uint64_t seed = 1;           // path planning: same scene, same paths
+  double clearance = 0.005;        // m, arms keep this far from static obstacles
+  double swept_tolerance = 0.004;  // m, swept-volume chord error (motion::SweptVolumeOptions)
+  double path_resolution = 0.01;   // m, largest arm displacement between collision checks
+  double path_time_limit = 0.5;    // s, OMPL budget per path when the straight line is blocked
+  std::uint64_t seed = 1;          // path planning: same scene, same paths
 };
 
 // One motion of a plan's physical action, ready for execution.
@@ -54,8 +54,13 @@ struct MotionSegment {
   bool close = false;      // kGripper: close (grasp) or open (release)
 };
 
+// What a physical action does: from where the arm is parked (`from`: a
+// location, or the home location) out to `to`, with the gripper closing or
+// opening there. Plans share motions: the same move appears once.
 struct ActionMotion {
-  int node = -1;                         // index into Plan::nodes (an action node)
+  int id = 0;                            // index into ScenePlanResult::motions
+  std::string action;                    // the action's name (pickUp, putDown, park, ...)
+  std::string from, to;                  // locations (the home constant for home)
   std::string manipulator;               // the arm that moves
   std::string robot;                     // the scene robot it belongs to
   std::vector<std::string> joint_names;  // the chain's joints, in path order
@@ -74,9 +79,10 @@ struct ScenePlanRequest {
 };
 
 struct ScenePlanResult {
-  knowledge::PlanResult result;  // status, plan tree, search stats
-  std::vector<ActionMotion> motions;  // one per physical action node of result.plan
-  std::string problem_text;           // the problem the scene became (KVP notation)
+  knowledge::PlanResult result;            // status, plan tree, search stats
+  std::vector<ActionMotion> motions;       // every distinct motion of the plan
+  std::map<int, int> node_motion;          // action node (index into result.plan.nodes) -> motion id
+  std::string problem_text;                // the problem the scene became (KVP notation)
   std::shared_ptr<TimingRegistry> timing;  // the Table II rows (timing.h) and the rest
   // {"status", "plan", "stats": {..., "timing": {...}, "externs": {...}}, "motions": [...]}
   std::string json;
@@ -85,7 +91,7 @@ struct ScenePlanResult {
 // Answers of the geometric checks (POST /v1/check, `kvp check`).
 struct ReachAnswer {
   bool reachable = false;
-  std::string reason;  // why not: "no grasp", "no IK solution", "path blocked", ...
+  std::string reason;      // why not: "no grasp", "no IK solution", "path blocked", ...
   motion::JointPath path;  // home ... approach, grasp, retreat
 };
 

@@ -45,7 +45,7 @@
     <child link="link3"/>
     <origin xyz="-0.425 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530717959" upper="6.28318530717959" velocity="3.15" effort="150"/>
+    <limit lower="-3.14159265358979" upper="3.14159265358979" velocity="3.15" effort="150"/>
   </joint>
   <link name="link4">
     <collision>

@@ -177,6 +177,9 @@ DH = [  # (d, a, alpha) per joint, UR5 standard DH
 JOINTS = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"]
 EFFORT = [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
 VELOCITY = [3.15, 3.15, 3.15, 3.2, 3.2, 3.2]
+# Joint ranges (rad): 2π each way, except the elbow, which folds the forearm
+# onto the upper arm at ±π (so its range stops there, as on the real arm).
+LIMIT = [2 * math.pi, 2 * math.pi, math.pi, 2 * math.pi, 2 * math.pi, 2 * math.pi]
 GRIPPER_LENGTH = 0.13  # flange to the tool centre point, between the fingertips
 GRIPPER_OPENING = 0.09
 FINGER_LENGTH = 0.10
@@ -252,7 +255,7 @@ def urdf():
                   "    " + xyz_rpy((a, 0.0, d), (alpha, 0.0, 0.0)),
                   '    <axis xyz="0 0 1"/>',
                   '    <limit lower="%s" upper="%s" velocity="%s" effort="%s"/>' % (
-                      ang(-2 * math.pi), ang(2 * math.pi), num(VELOCITY[i]), num(EFFORT[i])),
+                      ang(-LIMIT[i]), ang(LIMIT[i]), num(VELOCITY[i]), num(EFFORT[i])),
                   "  </joint>"]
     d6 = DH[5][0]
     lines += ['  <link name="gripper">',
@@ -317,7 +320,7 @@ def scene():
     rack = [{"box": [0.3, 0.3, 0.02], "origin": pose(0.0, 0.0, 0.01)}]
     for dx, dy, sx, sy in ((0.145, 0.0, wall, 0.3), (-0.145, 0.0, wall, 0.3), (0.0, 0.145, 0.3, wall),
                            (0.0, -0.145, 0.3, wall)):
-        rack.append({"box": [sx, sy, 0.08], "origin": pose(dx, dy, 0.06)})
+        rack.append({"box": [sx, sy, 0.04], "origin": pose(dx, dy, 0.04)})
     return {
         "$schema": "../../api/schemas/scene.schema.json",
         "name": "bartender",

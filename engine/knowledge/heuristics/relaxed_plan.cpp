@@ -67,6 +67,7 @@ RelaxedPlanHeuristic::RelaxedPlanHeuristic(const GroundTask& task) : task_(task)
       }
       r2.adds.push_back(truth(l, true));
       ops_.push_back(std::move(r2));
+      if (!clause.exclusive) continue;
       Op r1;  // l true -> others false
       r1.pre_facts.push_back(truth(l, true));
       for (Lit o : clause.lits) {
@@ -104,6 +105,12 @@ void RelaxedPlanHeuristic::condFacts(const GroundCondition& c, std::vector<int>&
       case Op::kValue:
         out.push_back(factValue(n.a));
         for (int v : task_.valuesOf(n.a)) out.push_back(factEq(n.a, v));
+        break;
+      case Op::kExtern:
+        if (!task_.externIsStatic(n.a)) {
+          const ExternFacts* e = externFacts(n.a);
+          if (!e->optimistic) out.insert(out.end(), e->facts.begin(), e->facts.end());
+        }
         break;
       case Op::kEq:
       case Op::kNeq:
@@ -236,10 +243,12 @@ int RelaxedPlanHeuristic::condCost(const GroundCondition& c, int node, const KSt
     case Op::kPosDyn:
     case Op::kNegDyn:
     case Op::kWhetherDyn: return 0;
-    case Op::kExtern:
-      // Static calls have one answer forever; calls on function values are optimistic.
-      if (!task_.externIsStatic(n.a)) return 0;
-      return task_.holdsNode(c, node, s) ? 0 : kInf;
+    case Op::kExtern: {
+      // Static calls have one answer forever. A call on function values costs
+      // the cheapest values that make it true (optimistic when too many).
+      if (task_.externIsStatic(n.a)) return task_.holdsNode(c, node, s) ? 0 : kInf;
+      return cheapestAssignment(*externFacts(n.a), nullptr);
+    }
     case Op::kAnd: {
       int sum = 0;
       for (int i = 0; i < n.count && sum != kInf; ++i) sum = addCost(sum, condCost(c, n.first + i, s));
@@ -255,6 +264,50 @@ int RelaxedPlanHeuristic::condCost(const GroundCondition& c, int node, const KSt
       return leafFacts(n, s, facts);
     }
   }
+}
+
+const RelaxedPlanHeuristic::ExternFacts* RelaxedPlanHeuristic::externFacts(int call) const {
+  if (extern_facts_.empty()) extern_facts_.resize(task_.numExternCalls());
+  auto& slot = extern_facts_[static_cast<std::size_t>(call)];
+  if (!slot) {
+    slot = std::make_unique<ExternFacts>();
+    const auto* assignments = task_.externAssignments(call);
+    if (!assignments) {
+      slot->optimistic = true;
+    } else {
+      std::size_t combos = 1;
+      for (const auto& [fn, value] : assignments->empty() ? GroundTask::ExternAssignment{} : assignments->front()) {
+        (void)value;
+        combos *= task_.valuesOf(fn).size();
+      }
+      // True whatever the values: free.
+      slot->optimistic = !assignments->empty() && assignments->size() == combos;
+      if (!assignments->empty()) slot->stride = static_cast<int>(assignments->front().size());
+      for (const auto& a : *assignments) {
+        for (const auto& [fn, value] : a) slot->facts.push_back(factEq(fn, value));
+      }
+    }
+  }
+  return slot.get();
+}
+
+int RelaxedPlanHeuristic::cheapestAssignment(const ExternFacts& e, std::vector<int>* facts) const {
+  if (e.optimistic) return 0;
+  int best = kInf;
+  std::size_t pick = 0;
+  const std::size_t stride = static_cast<std::size_t>(e.stride);
+  for (std::size_t i = 0; i + stride <= e.facts.size() && best > 0; i += stride) {
+    int sum = 0;
+    for (std::size_t k = 0; k < stride && sum < best; ++k) {
+      int f = e.facts[i + k];
+      sum = addCost(sum, f < 0 ? kInf : cost_[f]);
+    }
+    if (sum < best) best = sum, pick = i;
+  }
+  if (facts && best != kInf) {
+    for (std::size_t k = 0; k < stride; ++k) facts->push_back(e.facts[pick + k]);
+  }
+  return best;
 }
 
 void RelaxedPlanHeuristic::markNeeded(const GroundCondition& c, int node, const KState& s,
@@ -274,13 +327,17 @@ void RelaxedPlanHeuristic::markNeeded(const GroundCondition& c, int node, const 
       if (pick >= 0) markNeeded(c, pick, s, stack);
       return;
     }
+    case Op::kExtern: {
+      if (task_.externIsStatic(n.a)) return;
+      cheapestAssignment(*externFacts(n.a), &stack);
+      return;
+    }
     case Op::kTrue:
     case Op::kFalse:
     case Op::kNot:
     case Op::kPosDyn:
     case Op::kNegDyn:
-    case Op::kWhetherDyn:
-    case Op::kExtern: return;
+    case Op::kWhetherDyn: return;
     default: {
       std::vector<int> facts;
       leafFacts(n, s, facts);

@@ -11,6 +11,7 @@
 // number of actions in a relaxed plan — guides best-first search.
 
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "knowledge/task.h"
@@ -51,6 +52,19 @@ class RelaxedPlanHeuristic {
   int condCost(const GroundCondition& c, int node, const KState& s) const;
   void markNeeded(const GroundCondition& c, int node, const KState& s, std::vector<int>& stack) const;
   int leafFacts(const CondNode& n, const KState& s, std::vector<int>& facts) const;
+  // An extern call on function values, relaxed: the K(f = v) facts of each
+  // assignment that makes it true (`stride` facts each), or optimistic
+  // (free) when it is true whatever the values or too large to list.
+  struct ExternFacts {
+    bool optimistic = false;
+    int stride = 0;
+    std::vector<int> facts;
+  };
+  const ExternFacts* externFacts(int call) const;
+  // The cost of the cheapest assignment (sum of its facts' costs); its facts
+  // go to `facts` when given.
+  int cheapestAssignment(const ExternFacts& e, std::vector<int>* facts) const;
+  mutable std::vector<std::unique_ptr<ExternFacts>> extern_facts_;  // per extern call, lazily
 
   const GroundTask& task_;
   int atoms_ = 0, fns_ = 0, facts_ = 0, lcw_base_ = 0;

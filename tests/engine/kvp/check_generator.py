@@ -10,7 +10,7 @@ import tempfile
 
 root = sys.argv[1]
 models = os.path.join(root, "models", "bartender")
-SOURCES = {"generate.py", "README.md"}  # committed files the generator does not write
+SOURCES = {"generate.py", "README.md", "domain.kvp"}  # committed files the generator does not write
 
 failures = []
 with tempfile.TemporaryDirectory() as out:

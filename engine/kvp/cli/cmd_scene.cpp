@@ -1,0 +1,148 @@
+// `kvp plan --scene` (planning with geometry) and `kvp scene generate`
+// (larger bartender scenes for benchmarks and tests).
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "core/error.h"
+#include "core/timing.h"
+#include "knowledge/parser.h"
+#include "knowledge/search/search.h"
+#include "kvp/cli/command.h"
+#include "kvp/cli/scene_plan.h"
+#include "kvp/scene.h"
+#include "kvp/scene_generate.h"
+#include "kvp/session.h"
+#include "kvp/timing_table.h"
+
+namespace kvp::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string defaultCacheFolder() {
+  if (const char* c = std::getenv("KVP_CACHE"); c && *c) return c;
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return std::string(x) + "/kvp";
+  if (const char* h = std::getenv("HOME"); h && *h) return std::string(h) + "/.cache/kvp";
+  return "";
+}
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("cannot read '" + path + "'");
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+}  // namespace
+
+int runScenePlan(const ScenePlanOptions& o) {
+  if (o.max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(o.max_nodes));
+  if (o.timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");
+  if (o.max_depth <= 0) throw ValidationError("--max-depth must be positive");
+  std::string domain_file = o.domain;
+  if (domain_file.empty()) {
+    domain_file = (fs::path(o.scene).parent_path() / "domain.kvp").string();
+    if (!fs::exists(domain_file)) {
+      throw NotFoundError("no --domain given and no domain.kvp next to the scene ('" + domain_file + "')");
+    }
+  }
+  knowledge::Domain domain;
+  knowledge::parseInto(domain, readFile(domain_file), domain_file);
+
+  TimingRegistry definition;
+  auto scene = std::make_shared<const Scene>(Scene::fromFile(o.scene));
+  SessionOptions so;
+  if (!o.no_cache) so.cache_folder = o.cache.empty() ? defaultCacheFolder() : o.cache;
+  if (!so.cache_folder.empty()) fs::create_directories(so.cache_folder);
+  std::shared_ptr<const Session> session = Session::create(scene, so, &definition);
+
+  ScenePlanRequest request;
+  request.search = knowledge::parseSearchKind(o.search);
+  request.limits.max_nodes = o.max_nodes;
+  request.limits.timeout_ms = o.timeout_ms;
+  request.limits.max_depth = o.max_depth;
+  request.validate = !o.no_validate;
+  ScenePlanResult r = session->plan(domain, request);
+
+  const auto& result = r.result;
+  if (o.format == "json") {
+    std::cout << r.json << "\n";
+  } else if (o.format == "dot") {
+    std::cout << result.plan.toDot();
+  } else {
+    auto shape = result.plan.shape();
+    std::cout << "status: " << knowledge::toString(result.status);
+    if (!result.stats.limit.empty()) std::cout << " (" << result.stats.limit << " limit)";
+    std::cout << "\nscene: " << scene->name() << " (" << scene->robots().size() << " robots, "
+              << scene->objects().size() << " objects, " << scene->locations().size() << " locations)\n";
+    if (result.status == knowledge::PlanStatus::kSolved) {
+      std::cout << "plan: " << shape.actions << " actions, " << shape.branches << " branches, " << shape.leaves
+                << " leaves, depth " << shape.depth << "; " << r.motions.size() << " distinct motions\n";
+    }
+    std::cout << "search: " << knowledge::toString(request.search) << ", " << result.stats.expanded << " expanded, "
+              << result.stats.generated << " generated\n";
+    if (result.status == knowledge::PlanStatus::kSolved) std::cout << "\n" << result.plan.toText();
+    std::cout << "\n" << timing::tableII(*r.timing);
+  }
+  return result.status == knowledge::PlanStatus::kSolved ? kExitOk : kExitNoResult;
+}
+
+namespace {
+
+void addSceneCommands(CLI::App& app, int& exit_code) {
+  CLI::App* scene = app.add_subcommand("scene", "Scenes: generate larger bartender scenes");
+  scene->require_subcommand(1);
+  auto reach_scene = std::make_shared<std::string>();
+  CLI::App* reach = scene->add_subcommand("reach", "Which manipulator reaches which location, and why not");
+  reach->add_option("scene", *reach_scene, "scene file")->required()->check(CLI::ExistingFile);
+  reach->callback([reach_scene, &exit_code] {
+    auto s = std::make_shared<const Scene>(Scene::fromFile(*reach_scene));
+    SessionOptions so;
+    so.cache_folder = defaultCacheFolder();
+    if (!so.cache_folder.empty()) fs::create_directories(so.cache_folder);
+    auto session = Session::create(s, so);
+    for (const auto& l : s->locations()) {
+      for (const auto& r : s->robots()) {
+        for (const auto& m : r.manipulators) {
+          ReachAnswer a = session->reachable(l.name, m.name);
+          std::cout << l.name << " " << m.name << ": "
+                    << (a.reachable ? "reachable, " + std::to_string(a.path.size()) + " waypoints" : a.reason) << "\n";
+        }
+      }
+    }
+    exit_code = kExitOk;
+  });
+
+  auto g = std::make_shared<BartenderSceneOptions>();
+  auto out = std::make_shared<std::string>();
+  CLI::App* gen = scene->add_subcommand("generate", "Write a bartender scene: N bottles, M arms along a bar");
+  gen->add_option("--bottles", g->bottles, "bottles on the bar")->required();
+  gen->add_option("--arms", g->arms, "arms along the bar (2 or more)")->required();
+  gen->add_option("--seed", g->seed, "which places the bottles take");
+  gen->add_option("--known-full", g->known_full, "this many bottles are known to be full (the rest are unknown)");
+  gen->add_option("-o,--output", *out, "scene file to write (default: standard output)");
+  gen->add_option("--models", g->models_dir,
+                  "folder with arm.urdf and meshes/ (default: the bartender models of this installation)");
+  gen->callback([g, out, &exit_code] {
+    BartenderSceneOptions o = *g;
+    if (o.models_dir.empty()) o.models_dir = defaultBartenderModels();
+    std::string base = out->empty() ? fs::current_path().string() : fs::absolute(*out).parent_path().string();
+    std::string text = generateBartenderScene(o, base);
+    if (out->empty()) {
+      std::cout << text;
+    } else {
+      std::ofstream f(*out);
+      if (!f) throw IoError("cannot write '" + *out + "'");
+      f << text;
+    }
+    exit_code = kExitOk;
+  });
+}
+
+Registrar registrar{"scene", &addSceneCommands};
+
+}  // namespace
+}  // namespace kvp::cli
