@@ -83,20 +83,41 @@ std::pair<double, int> maxDeviation(const Eigen::VectorXd& a, const Eigen::Vecto
 
 }  // namespace
 
-ExecutablePlan ExecutablePlan::fromScenePlan(const ScenePlanResult& result) {
+namespace {
+
+void checkActionNode(const knowledge::Plan& plan, int node) {
+  if (node < 0 || node >= static_cast<int>(plan.nodes.size()) ||
+      plan.nodes[static_cast<std::size_t>(node)].kind != knowledge::PlanNode::Kind::kAction)
+    throw ValidationError("scene plan: motion of node " + std::to_string(node) + ", which is not an action node");
+}
+
+// Scene plans either share motions between nodes (node_motion: node -> index
+// into motions) or give each motion its node (ActionMotion::node); a template
+// so that this file builds against either shape of kvp/session.h.
+template <class Result>
+ExecutablePlan fromScenePlanImpl(const Result& result) {
   ExecutablePlan out;
   out.plan = result.result.plan;
-  for (const auto& [node, id] : result.node_motion) {
-    if (node < 0 || node >= static_cast<int>(out.plan.nodes.size()) ||
-        out.plan.nodes[static_cast<std::size_t>(node)].kind != knowledge::PlanNode::Kind::kAction)
-      throw ValidationError("scene plan: motion of node " + std::to_string(node) + ", which is not an action node");
-    if (id < 0 || id >= static_cast<int>(result.motions.size()))
-      throw ValidationError("scene plan: node " + std::to_string(node) + " refers to motion " + std::to_string(id) +
-                            ", but there are " + std::to_string(result.motions.size()));
-    out.motions.emplace(node, result.motions[static_cast<std::size_t>(id)]);
+  if constexpr (requires { result.node_motion; }) {
+    for (const auto& [node, id] : result.node_motion) {
+      checkActionNode(out.plan, node);
+      if (id < 0 || id >= static_cast<int>(result.motions.size()))
+        throw ValidationError("scene plan: node " + std::to_string(node) + " refers to motion " + std::to_string(id) +
+                              ", but there are " + std::to_string(result.motions.size()));
+      out.motions.emplace(node, result.motions[static_cast<std::size_t>(id)]);
+    }
+  } else {
+    for (const auto& m : result.motions) {
+      checkActionNode(out.plan, m.node);
+      out.motions.emplace(m.node, m);
+    }
   }
   return out;
 }
+
+}  // namespace
+
+ExecutablePlan ExecutablePlan::fromScenePlan(const ScenePlanResult& result) { return fromScenePlanImpl(result); }
 
 void ExecutionOptions::validate() const {
   auto positive = [](const char* name, double v) {

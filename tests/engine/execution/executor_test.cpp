@@ -335,15 +335,28 @@ TEST_F(ExecutorTest, BadInputIsAValidationError) {
   EXPECT_THROW(Executor(scene_, robots_, &vision_, bad), ValidationError);
 }
 
-TEST_F(ExecutorTest, FromScenePlanMapsNodesToSharedMotions) {
+// Gives `node` the motion `m` in a scene plan result, whichever shape
+// kvp/session.h has (shared motions with node_motion, or ActionMotion::node).
+template <class Result, class Motion>
+void addMotion(Result& s, int node, Motion m) {
+  if constexpr (requires { s.node_motion; }) {
+    s.motions.push_back(m);
+    s.node_motion[node] = static_cast<int>(s.motions.size()) - 1;
+  } else {
+    m.node = node;
+    s.motions.push_back(m);
+  }
+}
+
+TEST_F(ExecutorTest, FromScenePlanGivesEachActionNodeItsMotion) {
   ScenePlanResult s;
   ExecutablePlan l = linear();
   s.result.plan = l.plan;
-  s.motions = {l.motions.begin()->second};
-  for (const auto& [node, m] : l.motions) s.node_motion[node] = 0;
+  for (const auto& [node, m] : l.motions) addMotion(s, node, m);
   const ExecutablePlan p = ExecutablePlan::fromScenePlan(s);
-  EXPECT_EQ(p.motions.size(), 2u);
-  s.node_motion[0] = 0;  // the done node
+  ASSERT_EQ(p.motions.size(), 2u);
+  for (const auto& [node, m] : l.motions) EXPECT_EQ(p.motions.at(node).manipulator, m.manipulator);
+  addMotion(s, 0, l.motions.begin()->second);  // the done node
   EXPECT_THROW(ExecutablePlan::fromScenePlan(s), ValidationError);
 }
 
