@@ -39,3 +39,9 @@ if(KVP_IDLC AND KVP_DDSC AND KVP_DDSC_INCLUDE)
 else()
   message(STATUS "Cyclone DDS (idlc, libddsc) not found: the DDS interoperability test is left out")
 endif()
+
+# Sample validation (no DDS traffic).
+kvp_test(dds_validate_test
+  SOURCES dds_validate_test.cpp
+  LIBS kvp_dds
+  LABEL unit)
