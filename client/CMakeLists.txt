@@ -20,3 +20,12 @@ kvp_warnings(kvp_driver)
 # --- HTTP (issue 7) ----------------------------------------------------------
 # libkvpclient and kvpctl (client/http).
 add_subdirectory(http)
+
+# kvp-server's DDS bridge (server/dds_bridge.*: RobotPort and VisionPort over
+# kvp_dds, the DDS world model). Defined here beside kvp_dds so that it builds
+# and is tested (tests/e2e) before kvp_server_lib links it.
+add_library(kvp_dds_bridge STATIC ${PROJECT_SOURCE_DIR}/server/dds_bridge.cpp)
+target_include_directories(kvp_dds_bridge PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(kvp_dds_bridge PUBLIC kvp_dds kvp_execution)
+set_target_properties(kvp_dds_bridge PROPERTIES POSITION_INDEPENDENT_CODE ON)
+kvp_warnings(kvp_dds_bridge)

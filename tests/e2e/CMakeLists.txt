@@ -4,8 +4,8 @@ add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../fakes ${CMAKE_CURRENT_BINARY_DIR
 
 # The DDS loopback tests need the fakes built first.
 kvp_test(dds_e2e_test
-  SOURCES dds_e2e_test.cpp dds_ports.cpp
-  LIBS kvp_dds kvp_execution
+  SOURCES dds_e2e_test.cpp
+  LIBS kvp_dds_bridge
   LABEL e2e)
 add_dependencies(dds_e2e_test kvp_fake_robot kvp_fake_vision)
 

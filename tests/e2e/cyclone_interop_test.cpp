@@ -39,8 +39,14 @@ TEST(CycloneInterop, CycloneJointStateIsSeenAndTrajectoriesReachCyclone) {
   ASSERT_TRUE(trajectory.waitForMatch(1, 10s)) << driver.log();
   dds::JointTrajectory t{"cyclone_arm", "interop-1", {"joint_a", "joint_b", "joint_c"}, {}};
   for (int i = 0; i < 4; ++i) t.points.push_back({{0.1 * i, 0, 0}, {}, {}, 0.1 * i});
-  trajectory.write(t);
-  EXPECT_TRUE(driver.waitForLog("trajectory cyclone_arm interop-1 4 points 3 names", 5s)) << driver.log();
+  // Cyclone's default reader is BEST_EFFORT: a sample written before it has
+  // matched our writer is not repaired, so write until it arrives.
+  bool received = false;
+  for (int i = 0; i < 25 && !received; ++i) {
+    trajectory.write(t);
+    received = driver.waitForLog("trajectory cyclone_arm interop-1 4 points 3 names", 200ms);
+  }
+  EXPECT_TRUE(received) << driver.log();
 }
 
 TEST(CycloneInterop, BadArgumentsExitWithTwo) {

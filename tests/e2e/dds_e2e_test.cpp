@@ -1,6 +1,6 @@
 // DDS end to end: the fake robot and fake vision as processes on a private
 // DDS domain (one per test), driven through kvp_dds and by the Executor over
-// DdsPorts. Figures (latencies) are printed, never asserted.
+// the server's DdsBridge. Figures (latencies) are printed, never asserted.
 
 #include <gtest/gtest.h>
 
@@ -13,8 +13,8 @@
 
 #include "child_process.h"
 #include "dds/dds.h"
-#include "dds_ports.h"
 #include "execution/executor.h"
+#include "server/dds_bridge.h"
 
 namespace kvp::e2e {
 namespace {
@@ -333,7 +333,7 @@ TEST_F(ExecutorOverDds, SensedValueFromVisionPicksTheBranch) {
     const int domain = empty ? 205 : 206;
     ChildProcess robot = fakeRobot(domain);
     ChildProcess eyes = vision(domain, empty);
-    DdsPorts ports(domain);
+    server::DdsBridge ports(domain);
     ASSERT_TRUE(ports.waitForDrivers(1, 10s)) << robot.log();
     ASSERT_TRUE(ports.waitForVision(1, 10s)) << eyes.log();
     ASSERT_TRUE(ports.waitForVision(1, 10s)) << eyes.log();
@@ -353,7 +353,7 @@ TEST_F(ExecutorOverDds, RobotDroppingOutMidMotionFailsAndTheOtherArmIsStopped) {
   const int domain = 207;
   ChildProcess robot = fakeRobot(domain, {"--drop-after", "0.05", "--fault-robot", "arm_left"});
   ChildProcess eyes = vision(domain, true);
-  DdsPorts ports(domain);
+  server::DdsBridge ports(domain, 0.3);  // live as long as the executor waits
   ASSERT_TRUE(ports.waitForDrivers(1, 10s)) << robot.log();
   ASSERT_TRUE(ports.waitForVision(1, 10s)) << eyes.log();
   execution::ExecutionOptions o = fastOptions();
@@ -373,13 +373,18 @@ TEST_F(ExecutorOverDds, RobotDroppingOutMidMotionFailsAndTheOtherArmIsStopped) {
   ASSERT_EQ(r.state, execution::ExecutionState::kFailed) << robot.log();
   EXPECT_NE(r.reason.find("robot arm_left: no joint state for"), std::string::npos) << r.reason;
   ASSERT_TRUE(robot.waitForLog("stop arm_right drop/stop/", 2s)) << robot.log();
+  // The world model says the same.
+  std::map<std::string, bool> live;
+  for (const server::RobotInfo& i : ports.robotInfo()) live[i.robot] = i.live;
+  EXPECT_FALSE(live.at("arm_left"));
+  EXPECT_TRUE(live.at("arm_right"));
 }
 
 TEST_F(ExecutorOverDds, RejectedTrajectoryFailsCleanly) {
   const int domain = 208;
   ChildProcess robot = fakeRobot(domain, {"--reject", "1"});
   ChildProcess eyes = vision(domain, true, {"--with-attributes"});
-  DdsPorts ports(domain);
+  server::DdsBridge ports(domain);
   ASSERT_TRUE(ports.waitForDrivers(1, 10s)) << robot.log();
   ASSERT_TRUE(ports.waitForVision(1, 10s)) << eyes.log();
   for (int i = 0; i < 1000 && !ports.attribute("bottle0", "isEmptyBottle"); ++i) std::this_thread::sleep_for(10ms);
@@ -398,9 +403,15 @@ TEST_F(ExecutorOverDds, AddedObjectIsReportedToTheReplanner) {
   const int domain = 209;
   ChildProcess robot = fakeRobot(domain);
   ChildProcess eyes = vision(domain, true, {"--add-object", "bottle9:bottle:handoff@0.5"});
-  DdsPorts ports(domain);
+  server::DdsBridge ports(domain);
   ASSERT_TRUE(ports.waitForDrivers(1, 10s)) << robot.log();
   ASSERT_TRUE(ports.waitForVision(1, 10s)) << eyes.log();
+  std::mutex first_mutex;
+  std::vector<std::string> first_seen;
+  ports.onDetection([&](const server::ObjectInfo& o, bool first) {
+    std::lock_guard lock(first_mutex);
+    if (first) first_seen.push_back(o.object);
+  });
   execution::Executor executor(scene_, ports, &ports, fastOptions());
   std::vector<std::string> seen;
   executor.setReplanner([&](const execution::ReplanRequest& q) -> std::optional<execution::ExecutablePlan> {
@@ -414,6 +425,15 @@ TEST_F(ExecutorOverDds, AddedObjectIsReportedToTheReplanner) {
   ASSERT_EQ(r.state, execution::ExecutionState::kSucceeded) << r.reason;
   EXPECT_EQ(seen, std::vector<std::string>{"bottle9"});
   EXPECT_EQ(r.replans, 1);
+  {
+    std::lock_guard lock(first_mutex);
+    EXPECT_NE(std::find(first_seen.begin(), first_seen.end(), "bottle9"), first_seen.end());
+  }
+  for (const server::ObjectInfo& o : ports.objectInfo())
+    if (o.object == "bottle9") {
+      EXPECT_EQ(o.type, "bottle");
+      EXPECT_EQ(o.sensor, "camera");
+    }
 }
 
 }  // namespace

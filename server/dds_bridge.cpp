@@ -1,0 +1,219 @@
+#include "server/dds_bridge.h"
+
+#include "core/error.h"
+#include "dds/validate.h"
+
+namespace kvp::server {
+
+namespace {
+
+constexpr std::size_t kLatencyWindow = 10000;
+
+execution::CommandState toExecution(dds::CommandState s) {
+  switch (s) {
+    case dds::CommandState::kAccepted: return execution::CommandState::kAccepted;
+    case dds::CommandState::kExecuting: return execution::CommandState::kExecuting;
+    case dds::CommandState::kSucceeded: return execution::CommandState::kSucceeded;
+    case dds::CommandState::kFailed: return execution::CommandState::kFailed;
+    case dds::CommandState::kRejected: return execution::CommandState::kRejected;
+  }
+  return execution::CommandState::kFailed;
+}
+
+bool terminal(execution::CommandState s) {
+  return s == execution::CommandState::kSucceeded || s == execution::CommandState::kFailed ||
+         s == execution::CommandState::kRejected;
+}
+
+double seconds(execution::Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+template <class T>
+bool valid(const T& sample, std::atomic<std::int64_t>& invalid) {
+  try {
+    dds::validate(sample);
+    return true;
+  } catch (const ValidationError&) {
+    ++invalid;
+    return false;
+  }
+}
+
+}  // namespace
+
+DdsBridge::DdsBridge(int domain_id, double live_timeout)
+    : live_timeout_(live_timeout),
+      participant_(domain_id, "kvp-server"),
+      trajectory_(participant_),
+      gripper_(participant_),
+      sense_request_(participant_) {
+  if (!(live_timeout > 0.0)) throw ValidationError("DDS bridge: live timeout must be > 0 s");
+  state_reader_ = std::make_unique<dds::Reader<dds::JointState>>(participant_, [this](const dds::JointState& s) {
+    if (!valid(s, invalid_)) return;
+    std::lock_guard lock(mutex_);
+    Robot& r = robots_[s.robot];
+    r.info.robot = s.robot;
+    r.info.names = s.names;
+    r.info.positions = s.positions;
+    r.info.velocities = s.velocities;
+    r.info.stamp_ns = s.stamp_ns;
+    ++r.info.samples;
+    r.arrived = execution::Clock::now();
+    const auto latency = static_cast<std::int64_t>(dds::nowNs() - s.stamp_ns);
+    if (latencies_.size() < kLatencyWindow)
+      latencies_.push_back(latency);
+    else
+      latencies_[latency_next_++ % kLatencyWindow] = latency;
+  });
+  status_reader_ = std::make_unique<dds::Reader<dds::CommandStatus>>(participant_, [this](const dds::CommandStatus& s) {
+    if (!valid(s, invalid_)) return;
+    std::lock_guard lock(mutex_);
+    auto [it, fresh] = statuses_.try_emplace({s.robot, s.command_id});
+    // A terminal state is final: a late EXECUTING or a second answer to the
+    // same command id does not undo it.
+    if (!fresh && terminal(it->second.state)) return;
+    it->second = {toExecution(s.state), s.progress, s.message};
+  });
+  detections_reader_ = std::make_unique<dds::Reader<dds::Detections>>(participant_, [this](const dds::Detections& d) {
+    if (!valid(d, invalid_)) return;
+    std::vector<std::pair<ObjectInfo, bool>> seen;
+    std::function<void(const ObjectInfo&, bool)> handler;
+    {
+      std::lock_guard lock(mutex_);
+      for (const dds::Detection& o : d.objects) {
+        auto [it, first] = objects_.try_emplace(o.object);
+        ObjectInfo& info = it->second.info;
+        info.object = o.object;
+        info.type = o.type;
+        info.sensor = d.sensor;
+        info.pose = o.pose;
+        info.confidence = o.confidence;
+        for (const dds::Attribute& a : o.attributes) info.attributes[a.name] = a.value;
+        it->second.seen = execution::Clock::now();
+        seen.emplace_back(info, first);
+      }
+      handler = detection_handler_;
+    }
+    if (handler)
+      for (const auto& [info, first] : seen) handler(info, first);
+  });
+  result_reader_ = std::make_unique<dds::Reader<dds::SenseResult>>(participant_, [this](const dds::SenseResult& r) {
+    if (!valid(r, invalid_)) return;
+    std::lock_guard lock(mutex_);
+    results_.try_emplace(r.request_id, execution::SensedValue{r.value, r.confidence});
+  });
+}
+
+DdsBridge::~DdsBridge() {
+  // Readers first: their callbacks use the maps above.
+  result_reader_.reset();
+  detections_reader_.reset();
+  status_reader_.reset();
+  state_reader_.reset();
+}
+
+void DdsBridge::onDetection(std::function<void(const ObjectInfo&, bool)> handler) {
+  std::lock_guard lock(mutex_);
+  detection_handler_ = std::move(handler);
+}
+
+std::vector<std::string> DdsBridge::robots() const {
+  std::lock_guard lock(mutex_);
+  std::vector<std::string> out;
+  for (const auto& [name, r] : robots_) out.push_back(name);
+  return out;
+}
+
+std::optional<execution::RobotState> DdsBridge::state(const std::string& robot) const {
+  std::lock_guard lock(mutex_);
+  auto it = robots_.find(robot);
+  if (it == robots_.end()) return std::nullopt;
+  return execution::RobotState{it->second.info.names, it->second.info.positions, it->second.arrived};
+}
+
+void DdsBridge::sendTrajectory(const execution::TrajectoryCommand& c) {
+  dds::JointTrajectory t{c.robot, c.command_id, c.names, {}};
+  t.points.reserve(c.points.size());
+  for (const motion::TrajectorySample& p : c.points) {
+    dds::TrajectoryPoint out;
+    out.positions.assign(p.position.data(), p.position.data() + p.position.size());
+    out.velocities.assign(p.velocity.data(), p.velocity.data() + p.velocity.size());
+    out.accelerations.assign(p.acceleration.data(), p.acceleration.data() + p.acceleration.size());
+    out.time_from_start = p.time;
+    t.points.push_back(std::move(out));
+  }
+  trajectory_.write(t);
+}
+
+void DdsBridge::sendGripper(const execution::GripperCommand& c) { gripper_.write({c.robot, c.command_id, c.close}); }
+
+std::optional<execution::CommandStatus> DdsBridge::status(const std::string& robot, const std::string& id) const {
+  std::lock_guard lock(mutex_);
+  auto it = statuses_.find({robot, id});
+  if (it == statuses_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::optional<execution::SensedValue> DdsBridge::attribute(const std::string& object, const std::string& name) const {
+  std::lock_guard lock(mutex_);
+  auto o = objects_.find(object);
+  if (o == objects_.end()) return std::nullopt;
+  auto a = o->second.info.attributes.find(name);
+  if (a == o->second.info.attributes.end()) return std::nullopt;
+  return execution::SensedValue{a->second, o->second.info.confidence};
+}
+
+std::vector<std::string> DdsBridge::objects() const {
+  std::lock_guard lock(mutex_);
+  std::vector<std::string> out;
+  for (const auto& [name, o] : objects_) out.push_back(name);
+  return out;
+}
+
+void DdsBridge::requestSense(const std::string& id, const std::string& fluent) { sense_request_.write({id, fluent}); }
+
+std::optional<execution::SensedValue> DdsBridge::senseResult(const std::string& id) const {
+  std::lock_guard lock(mutex_);
+  auto it = results_.find(id);
+  if (it == results_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::vector<RobotInfo> DdsBridge::robotInfo() const {
+  std::lock_guard lock(mutex_);
+  const auto now = execution::Clock::now();
+  std::vector<RobotInfo> out;
+  for (const auto& [name, r] : robots_) {
+    RobotInfo info = r.info;
+    info.age = seconds(now - r.arrived);
+    info.live = info.age <= live_timeout_;
+    out.push_back(std::move(info));
+  }
+  return out;
+}
+
+std::vector<ObjectInfo> DdsBridge::objectInfo() const {
+  std::lock_guard lock(mutex_);
+  const auto now = execution::Clock::now();
+  std::vector<ObjectInfo> out;
+  for (const auto& [name, o] : objects_) {
+    ObjectInfo info = o.info;
+    info.age = seconds(now - o.seen);
+    out.push_back(std::move(info));
+  }
+  return out;
+}
+
+bool DdsBridge::waitForDrivers(int count, std::chrono::milliseconds timeout) const {
+  return trajectory_.waitForMatch(count, timeout) && gripper_.waitForMatch(count, timeout);
+}
+
+bool DdsBridge::waitForVision(int count, std::chrono::milliseconds timeout) const {
+  return sense_request_.waitForMatch(count, timeout);
+}
+
+std::vector<std::int64_t> DdsBridge::stateLatencies() const {
+  std::lock_guard lock(mutex_);
+  return latencies_;
+}
+
+}  // namespace kvp::server

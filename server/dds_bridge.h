@@ -1,0 +1,114 @@
+#pragma once
+// DdsBridge: kvp-server's side of the DDS contract (docs/dds.md). It
+// implements execution::RobotPort and execution::VisionPort over kvp_dds and
+// keeps the world model DDS reports: each robot's latest joint state (and
+// whether it is live), each object vision has seen (pose, attributes).
+//
+// Received samples are validated (dds/validate.h); malformed ones are
+// dropped and counted (invalidSamples()). Staleness is judged from arrival
+// times (steady clock), never from DDS QoS. Thread-safe: DDS threads write,
+// any thread reads.
+
+#include <atomic>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "dds/dds.h"
+#include "execution/ports.h"
+
+namespace kvp::server {
+
+struct RobotInfo {
+  std::string robot;
+  std::vector<std::string> names;
+  std::vector<double> positions, velocities;
+  std::uint64_t stamp_ns = 0;  // the driver's stamp
+  double age = 0.0;            // s since the latest sample arrived
+  bool live = false;           // age <= live_timeout
+  std::int64_t samples = 0;
+};
+
+struct ObjectInfo {
+  std::string object, type, sensor;
+  dds::Pose pose;
+  double confidence = 0.0;
+  std::map<std::string, std::string> attributes;
+  double age = 0.0;  // s since last detected
+};
+
+class DdsBridge : public execution::RobotPort, public execution::VisionPort {
+ public:
+  // `live_timeout`: s without state after which a robot is not live (robots()).
+  // @throws kvp::ValidationError (domain id), kvp::dds::DdsError.
+  explicit DdsBridge(int domain_id, double live_timeout = 0.5);
+  ~DdsBridge() override;
+
+  // Called (on a DDS thread, outside the bridge's lock) for every valid
+  // detection; `first` when the object had not been seen before.
+  void onDetection(std::function<void(const ObjectInfo& object, bool first)> handler);
+
+  // --- execution::RobotPort
+  std::vector<std::string> robots() const override;  // every robot heard from
+  std::optional<execution::RobotState> state(const std::string& robot) const override;
+  void sendTrajectory(const execution::TrajectoryCommand& command) override;
+  void sendGripper(const execution::GripperCommand& command) override;
+  std::optional<execution::CommandStatus> status(const std::string& robot,
+                                                 const std::string& command_id) const override;
+  // --- execution::VisionPort
+  std::optional<execution::SensedValue> attribute(const std::string& object, const std::string& name) const override;
+  std::vector<std::string> objects() const override;
+  void requestSense(const std::string& request_id, const std::string& fluent) override;
+  std::optional<execution::SensedValue> senseResult(const std::string& request_id) const override;
+
+  // --- world model (GET /v1/robots, GET /v1/knowledge)
+  std::vector<RobotInfo> robotInfo() const;
+  std::vector<ObjectInfo> objectInfo() const;
+
+  // True once the trajectory and gripper writers have `count` matched readers.
+  bool waitForDrivers(int count, std::chrono::milliseconds timeout) const;
+  // True once the sense request writer has `count` matched readers.
+  bool waitForVision(int count, std::chrono::milliseconds timeout) const;
+
+  std::int64_t invalidSamples() const { return invalid_.load(); }
+  // Driver stamp -> world model updated, per state sample (ns, system clock;
+  // the most recent 10000).
+  std::vector<std::int64_t> stateLatencies() const;
+
+ private:
+  struct Robot {
+    RobotInfo info;
+    execution::Clock::time_point arrived;
+  };
+  struct Object {
+    ObjectInfo info;
+    execution::Clock::time_point seen;
+  };
+
+  double live_timeout_;
+  mutable std::mutex mutex_;
+  std::map<std::string, Robot> robots_;
+  std::map<std::pair<std::string, std::string>, execution::CommandStatus> statuses_;
+  std::map<std::string, Object> objects_;
+  std::map<std::string, execution::SensedValue> results_;
+  std::vector<std::int64_t> latencies_;
+  std::size_t latency_next_ = 0;
+  std::atomic<std::int64_t> invalid_{0};
+  std::function<void(const ObjectInfo&, bool)> detection_handler_;
+
+  dds::Participant participant_;
+  dds::Writer<dds::JointTrajectory> trajectory_;
+  dds::Writer<dds::GripperCommand> gripper_;
+  dds::Writer<dds::SenseRequest> sense_request_;
+  std::unique_ptr<dds::Reader<dds::JointState>> state_reader_;
+  std::unique_ptr<dds::Reader<dds::CommandStatus>> status_reader_;
+  std::unique_ptr<dds::Reader<dds::Detections>> detections_reader_;
+  std::unique_ptr<dds::Reader<dds::SenseResult>> result_reader_;
+};
+
+}  // namespace kvp::server
