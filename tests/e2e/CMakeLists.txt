@@ -45,3 +45,11 @@ kvp_test(dds_validate_test
   SOURCES dds_validate_test.cpp
   LIBS kvp_dds
   LABEL unit)
+
+# The whole bartender (geometric plan, execution over DDS, fake robot and
+# fake vision) for three truth variants.
+kvp_test(bartender_e2e_test
+  SOURCES bartender_e2e_test.cpp
+  LIBS kvp_dds_bridge
+  LABEL e2e)
+add_dependencies(bartender_e2e_test kvp_fake_robot kvp_fake_vision)

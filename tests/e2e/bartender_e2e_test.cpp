@@ -1,0 +1,141 @@
+// The whole bartender over DDS, without HTTP: a geometric plan of the
+// bartender scene (kvp::Session), executed by the Executor over the server's
+// DdsBridge against kvp-fake-robot (--speed 50) and kvp-fake-vision with a
+// truth file, one DDS domain per variant. Each truth variant takes its own
+// branches and must end with exactly the empty bottles in the dishwasher and
+// the full ones where they stood. Wall and CPU time are printed.
+
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <sstream>
+
+#include "child_process.h"
+#include "execution/executor.h"
+#include "knowledge/parser.h"
+#include "kvp/session.h"
+#include "server/dds_bridge.h"
+
+namespace kvp::e2e {
+namespace {
+
+using namespace std::chrono_literals;
+
+const std::string kScene = KVP_SOURCE_DIR "/models/bartender/scene.json";
+const std::string kDomain = KVP_SOURCE_DIR "/models/bartender/domain.kvp";
+const std::string kBin = KVP_BINARY_DIR "/bin/";
+const std::string kOut = KVP_BINARY_DIR "/tests/e2e/";
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
+}
+
+class BartenderOverDds : public ::testing::TestWithParam<std::map<std::string, bool>> {
+ protected:
+  static void SetUpTestSuite() {
+    scene_ = std::make_shared<const Scene>(Scene::fromFile(kScene));
+    SessionOptions options;
+    options.cache_folder = kOut + "volume_cache";
+    std::filesystem::create_directories(options.cache_folder);
+    session_ = Session::create(scene_, options);
+    knowledge::Domain domain;
+    knowledge::parseInto(domain, readFile(kDomain), kDomain);
+    plan_ = std::make_shared<ScenePlanResult>(session_->plan(domain));
+  }
+  static std::shared_ptr<const Scene> scene_;
+  static std::shared_ptr<const Session> session_;
+  static std::shared_ptr<ScenePlanResult> plan_;
+};
+std::shared_ptr<const Scene> BartenderOverDds::scene_;
+std::shared_ptr<const Session> BartenderOverDds::session_;
+std::shared_ptr<ScenePlanResult> BartenderOverDds::plan_;
+
+TEST_P(BartenderOverDds, EmptyBottlesEndInTheDishwasherFullOnesStay) {
+  ASSERT_EQ(plan_->result.status, knowledge::PlanStatus::kSolved);
+  const std::map<std::string, bool>& truth = GetParam();
+  int domain = 211;
+  std::string variant;
+  for (const auto& [b, empty] : truth) variant += empty ? "E" : "F";
+  domain += variant == "EEE" ? 0 : variant == "FFF" ? 1 : 2;
+
+  std::ostringstream truth_json;
+  truth_json << R"({"isEmptyBottle": {)";
+  bool first = true;
+  for (const auto& [b, empty] : truth)
+    truth_json << (first ? "" : ", ") << '"' << b << "\": " << (empty ? "true" : "false"), first = false;
+  truth_json << "}}";
+  const std::string truth_file = kOut + "bartender_truth_" + variant + ".json";
+  std::ofstream(truth_file) << truth_json.str();
+
+  ChildProcess robot(
+      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
+      kOut + "bartender_robot_" + variant + ".log");
+  ChildProcess vision(
+      {kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truth_file, "--dds-domain", std::to_string(domain)},
+      kOut + "bartender_vision_" + variant + ".log");
+  server::DdsBridge bridge(domain);
+  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
+  ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
+
+  execution::ExecutionOptions options;
+  options.state_timeout = 5.0;  // includes the first state's discovery
+  execution::Executor executor(scene_, bridge, &bridge, options);
+  const double cpu0 = cpuSeconds();
+  const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "bt");
+  const double cpu = cpuSeconds() - cpu0;
+  ASSERT_EQ(r.state, execution::ExecutionState::kSucceeded) << r.reason << "\n" << robot.log();
+
+  // Where each bottle ends: the last putDown of it in the trace, else where it stood.
+  std::map<std::string, std::string> at;
+  for (const SceneObject& o : scene_->objects())
+    at[o.name] = scene_->locations()[static_cast<std::size_t>(o.location)].name;
+  static const std::regex put(R"(^putDown\((\w+), (\w+), (\w+)\)$)");
+  int actions = 0, handoffs = 0;
+  for (const execution::TraceEntry& e : r.trace) {
+    if (e.kind != "action") continue;
+    ++actions;
+    std::smatch m;
+    if (std::regex_match(e.text, m, put)) {
+      at[m[2]] = m[3];
+      handoffs += m[3] == "handoff";
+    }
+  }
+  for (const SceneObject& o : scene_->objects()) {
+    bool empty;
+    if (auto t = truth.find(o.name); t != truth.end())
+      empty = t->second;
+    else
+      empty = o.attributes.at("isEmptyBottle");
+    const std::string original = scene_->locations()[static_cast<std::size_t>(o.location)].name;
+    EXPECT_EQ(at[o.name], empty ? "dishwasher" : original) << o.name << " (" << variant << ")";
+    if (auto s = r.sensed.find("isEmptyBottle(" + o.name + ")"); s != r.sensed.end()) {
+      EXPECT_EQ(s->second, empty ? "true" : "false");
+    }
+  }
+  std::cout << "[figure] bartender " << variant << " (bottle0..2), fake robot --speed 50: " << actions << " actions, "
+            << handoffs << " hand-offs, " << r.sensed.size() << " sensed, wall " << r.duration
+            << " s, executor process CPU " << cpu << " s\n";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    TruthVariants, BartenderOverDds,
+    ::testing::Values(std::map<std::string, bool>{{"bottle0", true}, {"bottle1", true}, {"bottle2", true}},
+                      std::map<std::string, bool>{{"bottle0", false}, {"bottle1", false}, {"bottle2", false}},
+                      std::map<std::string, bool>{{"bottle0", true}, {"bottle1", false}, {"bottle2", true}}));
+
+}  // namespace
+}  // namespace kvp::e2e
