@@ -558,6 +558,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
       plan_robots_.insert(m.robot);
     }
   };
+  plan_robots_.clear();
   prepare(first);
   execution_id_ = execution_id;
   started_ = Clock::now();

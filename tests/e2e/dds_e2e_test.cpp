@@ -399,6 +399,23 @@ TEST_F(ExecutorOverDds, RejectedTrajectoryFailsCleanly) {
   EXPECT_TRUE(robot.waitForLog("stop arm_right rej/stop/", 2s)) << robot.log();
 }
 
+TEST_F(ExecutorOverDds, StalledRobotTimesOutAndEveryRobotIsStopped) {
+  const int domain = 214;
+  ChildProcess robot = fakeRobot(domain, {"--stall-after", "0.05"});
+  ChildProcess eyes = vision(domain, true);
+  server::DdsBridge ports(domain);
+  ASSERT_TRUE(ports.waitForDrivers(1, 10s)) << robot.log();
+  ASSERT_TRUE(ports.waitForVision(1, 10s)) << eyes.log();
+  execution::ExecutionOptions o = fastOptions();
+  o.timeout_margin = 0.2;
+  execution::Executor executor(scene_, ports, &ports, o);
+  const execution::ExecutionResult r = executor.run(plan(), "stall");
+  ASSERT_EQ(r.state, execution::ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("no SUCCEEDED for stall/"), std::string::npos) << r.reason;
+  EXPECT_TRUE(robot.waitForLog("stop arm_left stall/stop/", 2s)) << robot.log();
+  EXPECT_TRUE(robot.waitForLog("stop arm_right stall/stop/", 2s)) << robot.log();
+}
+
 TEST_F(ExecutorOverDds, AddedObjectIsReportedToTheReplanner) {
   const int domain = 209;
   ChildProcess robot = fakeRobot(domain);
