@@ -112,6 +112,7 @@ struct Effect {
   Atom atom;                                    // kAtom
   Term lhs, rhs;                                // kAssign: lhs = f(args), rhs = value term; kValue: lhs
   std::vector<std::pair<Atom, bool>> literals;  // kXor: (atom, negative)
+  bool exclusive = true;                        // kXor: false for an at-least-one clause (PDDL `or` in :init)
   Formula condition;                            // kWhen
   std::vector<Effect> body;                     // kWhen, kForall
   int var = -1, var_type = -1;                  // kForall

@@ -775,7 +775,7 @@ class PddlReader {
   void readInit(const Sexp& sec, Problem& p) {
     std::set<Key> known, uncertain;
     std::vector<Effect> out;
-    int dropped_or = 0, dropped_oneof = 0;
+    int dropped_or = 0, dropped_oneof = 0, used_or = 0;
     std::function<void(const Sexp&)> item = [&](const Sexp& e) {
       const std::string h = e.head();
       if (h == "and") {
@@ -819,6 +819,19 @@ class PddlReader {
           uncertain.erase(keyOf(lits[0].first));
           known.insert(keyOf(lits[0].first));
           out.push_back(kfAtom(lits[0].first, lits[0].second, true, e.where));
+        } else if (h == "or" && literal_only && lits.size() >= 2) {
+          Effect x;  // at least one literal holds: R2/R3 apply, R1 does not
+          x.kind = Effect::Kind::kXor;
+          x.db = Database::kKx;
+          x.exclusive = false;
+          x.where = e.where;
+          x.literals = std::move(lits);
+          out.push_back(std::move(x));
+          ++used_or;
+        } else if (h == "or" && literal_only && lits.size() == 1) {
+          uncertain.erase(keyOf(lits[0].first));
+          known.insert(keyOf(lits[0].first));
+          out.push_back(kfAtom(lits[0].first, lits[0].second, true, e.where));
         } else if (h == "or") {
           ++dropped_or;
         } else {
@@ -831,10 +844,16 @@ class PddlReader {
       }
     };
     for (std::size_t i = 1; i < sec.kids.size(); ++i) item(sec.kids[i]);
+    if (used_or > 0) {
+      p.notes.push_back(std::to_string(used_or) +
+                        " (or ...) clause(s) in :init are kept as at-least-one constraints: a literal "
+                        "becomes known when all the others are known false, and an outcome that "
+                        "falsifies them all is pruned (an action touching one of their atoms drops them)");
+    }
     if (dropped_or > 0) {
       p.notes.push_back(std::to_string(dropped_or) +
-                        " (or ...) clause(s) in :init are not used: their atoms are unknown "
-                        "initially (sound; knowledge is lost)");
+                        " (or ...) clause(s) over non-literals in :init are not used: their atoms are "
+                        "unknown initially (sound; knowledge is lost)");
     }
     if (dropped_oneof > 0) {
       p.notes.push_back(std::to_string(dropped_oneof) +

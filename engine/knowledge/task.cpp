@@ -98,6 +98,7 @@ class Grounder {
   std::vector<std::vector<int>> init_lcw_;                                // patterns
   std::vector<int> init_lcw_index_;
   std::vector<int> init_xor_index_;
+  std::vector<bool> init_xor_exclusive_;  // parallel to init_xor_
 
   // --- fluents ---------------------------------------------------------------
   void markEffects(const std::vector<Effect>& effects) {
@@ -384,13 +385,13 @@ class Grounder {
     return static_cast<int>(t_.lcw_patterns_.size()) - 1;
   }
 
-  int internClause(std::vector<Lit> lits) {
+  int internClause(std::vector<Lit> lits, bool exclusive = true) {
     std::sort(lits.begin(), lits.end());
     lits.erase(std::unique(lits.begin(), lits.end()), lits.end());
     for (std::size_t i = 0; i < t_.clauses_.size(); ++i) {
-      if (t_.clauses_[i].lits == lits) return static_cast<int>(i);
+      if (t_.clauses_[i].lits == lits && t_.clauses_[i].exclusive == exclusive) return static_cast<int>(i);
     }
-    t_.clauses_.push_back({std::move(lits)});
+    t_.clauses_.push_back({std::move(lits), exclusive});
     return static_cast<int>(t_.clauses_.size()) - 1;
   }
 
@@ -470,7 +471,7 @@ class Grounder {
             lits.push_back(makeLit(r.id, neg));
           }
           g.kind = K::kAddXor;
-          g.a = internClause(std::move(lits));
+          g.a = internClause(std::move(lits), e.exclusive);
           out.push_back(std::move(g));
           break;
         }
@@ -567,6 +568,7 @@ class Grounder {
             }
           }
           init_xor_.push_back(std::move(lits));
+          init_xor_exclusive_.push_back(e.exclusive);
           break;
         }
         default:
@@ -696,13 +698,13 @@ class Grounder {
     std::vector<int> binding(std::max(1, slots), -1);
     t_.goal_ = finish(compile(*g, binding));
     // Initial Kx clauses and LCW patterns (after actions, so atoms are interned).
-    for (const auto& lits : init_xor_) {
+    for (std::size_t k = 0; k < init_xor_.size(); ++k) {
       std::vector<Lit> ls;
-      for (const auto& [ak, neg] : lits) {
+      for (const auto& [ak, neg] : init_xor_[k]) {
         if (!fluent_pred_[ak[0]]) continue;
         ls.push_back(makeLit(internAtom(ak), neg));
       }
-      if (ls.size() >= 1) init_xor_index_.push_back(internClause(std::move(ls)));
+      if (ls.size() >= 1) init_xor_index_.push_back(internClause(std::move(ls), init_xor_exclusive_[k]));
     }
     for (const auto& pat : init_lcw_) {
       if (fluent_pred_[pat[0]]) init_lcw_index_.push_back(internPattern(pat));
@@ -1251,7 +1253,11 @@ bool GroundTask::infer(KState& s) const {
         }
       }
       int n = static_cast<int>(c.lits.size());
-      if (trues > 1 || falses == n) return false;  // R3
+      if ((c.exclusive && trues > 1) || falses == n) return false;  // R3
+      if (!c.exclusive && trues >= 1) {  // an at-least-one clause is satisfied: nothing more follows
+        s.xors.erase(s.xors.begin() + static_cast<std::ptrdiff_t>(i));
+        continue;
+      }
       auto setLit = [&](Lit l, bool value) {
         bool positive = litNegative(l) ? !value : value;
         setBit(s, kPos, litAtom(l), positive);
@@ -1358,7 +1364,7 @@ std::string GroundTask::describe(const KState& s) const {
     std::string lits;
     for (Lit l : clauses_[c].lits)
       lits += (lits.empty() ? "" : " | ") + std::string(litNegative(l) ? "!" : "") + atomName(litAtom(l));
-    line("Kx", lits);
+    line(clauses_[c].exclusive ? "Kx" : "K(or)", lits);
   }
   for (std::size_t p = 0; p < lcw_patterns_.size(); ++p) {
     if (!bit(s, kLcwBits, static_cast<int>(p))) continue;

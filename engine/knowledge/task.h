@@ -250,8 +250,12 @@ class GroundTask {
 
   // --- layout ---------------------------------------------------------------
   enum Region { kPos = 0, kNegBits = 1, kWhetherBits = 2, kValueBits = 3, kLcwBits = 4 };
+  // An exclusive-or clause (Kx: exactly one literal holds), or, with
+  // `exclusive` false, an at-least-one clause (from PDDL's `or` in :init),
+  // for which R1 does not apply: R2 and R3 do.
   struct Clause {
     std::vector<Lit> lits;
+    bool exclusive = true;
   };
   const std::vector<Clause>& clauses() const { return clauses_; }
   void finishState(KState& s) const { rehash(s); }

@@ -191,9 +191,9 @@ TEST(Pddl, ContingentInitOneofUnknownOrAndObserve) {
     (:goal (exists (?b - box) (taken ?b)))))";
   auto f = fromText(kSensing, p);
   const Problem& pr = f->task.problem;
-  int kx = 0;
+  int kx = 0, at_least_one = 0;
   for (const auto& e : pr.init) {
-    if (e.kind == Effect::Kind::kXor) ++kx;
+    if (e.kind == Effect::Kind::kXor) ++(e.exclusive ? kx : at_least_one);
     // full (uncertain) and mark (target of a conditional effect) get no LCW.
     if (e.db == Database::kLcw) {
       EXPECT_NE(f->task.domain.predicates[e.atom.predicate].name, "full");
@@ -202,8 +202,9 @@ TEST(Pddl, ContingentInitOneofUnknownOrAndObserve) {
     }
   }
   EXPECT_EQ(kx, 1);
+  EXPECT_EQ(at_least_one, 1);  // (or (full b3) (not (seen)))
   ASSERT_EQ(pr.notes.size(), 1u);
-  EXPECT_NE(pr.notes[0].find("(or ...)"), std::string::npos);
+  EXPECT_NE(pr.notes[0].find("(or ...) clause(s) in :init are kept as at-least-one constraints"), std::string::npos);
   const GroundTask& t = *f->ground;
   const KState& s = t.initial();
   for (const char* b : {"b1", "b2", "b3", "b4"}) EXPECT_EQ(knowledgeOf(t, s, "full", {b}), "unknown") << b;
@@ -226,6 +227,44 @@ TEST(Pddl, SensingPlanBranchesOnTheOneof) {
   PlanResult r = testing::planChecked(*f->ground, SearchKind::kDepthFirst);
   ASSERT_EQ(r.status, PlanStatus::kSolved);
   EXPECT_EQ(r.plan.shape().branches, 1);
+}
+
+// (or (full b1) (full b2) (full b3)): at least one is full. Looking at b1
+// and b2 and finding both empty leaves b3 known full (R2); finding b1 full
+// says nothing about the others (no R1), and an outcome with all three
+// empty is pruned (R3).
+TEST(Pddl, OrClauseInfersTheLastLiteralButNotTheOthers) {
+  const char* p = R"((define (problem x) (:domain s) (:objects b1 b2 b3 - box)
+    (:init (or (full b1) (full b2) (full b3)))
+    (:goal (or (taken b1) (taken b2) (taken b3)))))";
+  auto f = fromText(kSensing, p);
+  const GroundTask& t = *f->ground;
+  auto look = [&](const KState& s, const char* b, bool full) {
+    int a = t.findGroundAction("look", {t.domain().findConstant(b)});
+    KState after, out;
+    EXPECT_TRUE(t.apply(t.actions()[a], s, after));
+    std::vector<std::pair<std::string, KState>> outcomes;
+    t.branchOutcomes(after, BranchPoint{false, atomIndex(t, "full", {b})}, outcomes);
+    for (auto& [label, child] : outcomes) {
+      if (label == (full ? "true" : "false")) return child;
+    }
+    ADD_FAILURE() << "no outcome " << full << " for " << b;
+    return after;
+  };
+  KState full1 = look(t.initial(), "b1", true);
+  EXPECT_EQ(knowledgeOf(t, full1, "full", {"b2"}), "unknown");  // not exclusive
+  KState empty12 = look(look(t.initial(), "b1", false), "b2", false);
+  EXPECT_EQ(knowledgeOf(t, empty12, "full", {"b3"}), "true");
+  // Looking at b3 after that has one outcome only.
+  int a3 = t.findGroundAction("look", {t.domain().findConstant("b3")});
+  KState after;
+  ASSERT_TRUE(t.apply(t.actions()[a3], look(look(t.initial(), "b1", false), "b2", false), after));
+  std::vector<BranchPoint> points;
+  t.branchPoints(after, points);
+  EXPECT_TRUE(points.empty());
+  PlanResult r = testing::planChecked(t, SearchKind::kBreadthFirst);
+  ASSERT_EQ(r.status, PlanStatus::kSolved);
+  EXPECT_EQ(r.plan.shape().branches, 2);  // b1? b2? else b3
 }
 
 TEST(Pddl, ConditionalEffectOnAnUnknownConditionForgets) {
@@ -440,7 +479,7 @@ TEST(Pddl, ContingentBenchmarksParseAndSolvedPlansValidate) {
       {"contingent/CLG_benchmarks/doors5", true},     {"contingent/CLG_benchmarks/ebtcs-10", true},
       {"contingent/CLG_benchmarks/medpks010", true},  {"contingent/CLG_benchmarks/unix1", true},
       {"contingent/CLG_benchmarks/localize3", false}, {"contingent/CLG_benchmarks/colorballs2-2", true},
-      {"contingent/CLG_benchmarks/wumpus05", false},  {"contingent/CLG_benchmarks/elog5", false},
+      {"contingent/CLG_benchmarks/wumpus05", true},   {"contingent/CLG_benchmarks/elog5", false},
       {"contingent/CLG_benchmarks/clog5", true},      {"contingent/contff-tests/bts-010", true},
       {"contingent/contff-tests/btcs-010", true},     {"contingent/contff-tests/ebtcs-010", true},
       {"contingent/contff-tests/btnd-10", true},      {"contingent/contff-tests/blocks-3", true},
