@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -129,6 +130,13 @@ TEST_P(BartenderOverDds, EmptyBottlesEndInTheDishwasherFullOnesStay) {
   std::cout << "[figure] bartender " << variant << " (bottle0..2), fake robot --speed 50: " << actions << " actions, "
             << handoffs << " hand-offs, " << r.sensed.size() << " sensed, wall " << r.duration
             << " s, executor process CPU " << cpu << " s\n";
+  std::vector<std::int64_t> latencies = bridge.stateLatencies();
+  ASSERT_FALSE(latencies.empty());
+  std::sort(latencies.begin(), latencies.end());
+  std::cout << "[figure] state sample stamped by the driver -> DdsBridge world model updated: median "
+            << static_cast<double>(latencies[latencies.size() / 2]) / 1e6 << " ms, p99 "
+            << static_cast<double>(latencies[latencies.size() * 99 / 100]) / 1e6 << " ms over " << latencies.size()
+            << " samples\n";
 }
 
 INSTANTIATE_TEST_SUITE_P(
