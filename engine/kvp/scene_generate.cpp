@@ -33,7 +33,7 @@ std::string defaultBartenderModels() { return std::string(KVP_SOURCE_DIR) + "/mo
 
 std::string generateBartenderScene(const BartenderSceneOptions& o, const std::string& output_dir) {
   if (o.arms < 2) throw ValidationError("--arms must be 2 or more, got " + std::to_string(o.arms));
-  const int places = 3 * o.arms + 2;
+  const int places = 3 * o.arms + 3;
   if (o.bottles < 0 || o.bottles > places) {
     throw ValidationError("--bottles must be between 0 and " + std::to_string(places) + " for " +
                           std::to_string(o.arms) + " arms, got " + std::to_string(o.bottles));
@@ -51,7 +51,7 @@ std::string generateBartenderScene(const BartenderSceneOptions& o, const std::st
   };
 
   json s;
-  s["name"] = "bartender-" + std::to_string(o.bottles) + "x" + std::to_string(o.arms);
+  s["name"] = "bartender_" + std::to_string(o.bottles) + "x" + std::to_string(o.arms);
   const double x0 = -kSpacing * (o.arms - 1) / 2.0;
   auto baseX = [&](int i) { return x0 + kSpacing * i; };
 

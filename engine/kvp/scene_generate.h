@@ -27,7 +27,7 @@ struct BartenderSceneOptions {
 // The scene as JSON text (api/schemas/scene.schema.json). Paths to the
 // models are written relative to `output_dir`, the folder the scene will be
 // read from. @throws kvp::ValidationError: fewer than 2 arms, more bottles
-// than places (3·arms + 2), known_full outside [0, bottles], or no arm.urdf
+// than places (3·arms + 3), known_full outside [0, bottles], or no arm.urdf
 // in models_dir.
 std::string generateBartenderScene(const BartenderSceneOptions& options, const std::string& output_dir);
 

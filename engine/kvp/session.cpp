@@ -19,6 +19,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -763,9 +764,6 @@ class MotionBuilder {
                 ScenePlanResult& out)
       : domain_(domain), g_(g), geo_(geo), o_(o), out_(out) {}
 
-  // Per motion: the places of every arm when it starts (for the re-check).
-  std::map<int, std::set<std::vector<int>>> contexts;
-
   // Walks the plan from the root with every arm at home.
   void build(const knowledge::Plan& plan) {
     std::vector<int> at(g_.arms.size(), kHome);
@@ -815,7 +813,6 @@ class MotionBuilder {
     auto it = ids_.find(key);
     if (it == ids_.end()) it = ids_.emplace(key, make(n.action, r, from, to, k.gripper)).first;
     out_.node_motion[node] = it->second;
-    contexts[it->second].insert(at);
     at[static_cast<std::size_t>(r)] = to;
   }
 
@@ -862,42 +859,77 @@ class MotionBuilder {
   std::map<std::tuple<int, int, int, int, std::string>, int> ids_;
 };
 
-// Dense re-check of every motion: each configuration along it, at the path
-// resolution, against the static world and the other arms where the plan
-// has parked them (touching counts). Returns the first failure, or "".
-std::string recheckMotions(const ScenePlanResult& r, const std::map<int, std::set<std::vector<int>>>& contexts,
-                           const Geometry& g, Geometer& geo) {
-  for (const auto& m : r.motions) {
-    int ai = g.arm_index.at(m.manipulator);
-    Arm& arm = *g.arms[static_cast<std::size_t>(ai)];
-    auto ctx = contexts.find(m.id);
-    if (ctx == contexts.end()) continue;
-    for (const auto& at : ctx->second) {
-      collision::CollisionWorld world;
-      for (std::size_t i = 0; i < g.world.size(); ++i) world.add(g.world.volume(i), g.world.pose(i), g.world.name(i));
-      std::vector<std::shared_ptr<const Visit>> keep(at.size());
-      for (std::size_t s = 0; s < at.size(); ++s) {
-        if (static_cast<int>(s) == ai) continue;
-        const CollisionVolume* parked = geo.parkedVolume(static_cast<int>(s), at[s], keep[s]);
-        if (parked) world.add(*parked, Pose::Identity(), g.arms[s]->name);
-      }
-      motion::ArmCollisionChecker checker(*arm.body, world, 0.0, false, false);
-      for (const auto& seg : m.segments) {
-        if (seg.kind != MotionSegment::Kind::kMove) continue;
-        for (std::size_t i = 0; i + 1 < seg.path.size(); ++i) {
-          if (!motion::segmentValid(*arm.body, checker.validity(), seg.path[i], seg.path[i + 1],
-                                    g.options.path_resolution)) {
-            return "motion " + std::to_string(m.id) + " (" + m.action + " of " + m.manipulator + " from " + m.from +
-                   " to " + m.to + ") touches the static world or a parked arm";
-          }
-        }
+// Dense re-check of one motion: each configuration along it, at the path
+// resolution, against the static world and the other arms where they are
+// parked (`at`), touching counts. Returns "" or what failed.
+std::string recheckMotion(const ActionMotion& m, const std::vector<int>& at, const Geometry& g, Geometer& geo) {
+  int ai = g.arm_index.at(m.manipulator);
+  const Arm& arm = *g.arms[static_cast<std::size_t>(ai)];
+  collision::CollisionWorld world;
+  for (std::size_t i = 0; i < g.world.size(); ++i) world.add(g.world.volume(i), g.world.pose(i), g.world.name(i));
+  std::vector<std::shared_ptr<const Visit>> keep(at.size());
+  for (std::size_t s = 0; s < at.size(); ++s) {
+    if (static_cast<int>(s) == ai) continue;
+    const CollisionVolume* parked = geo.parkedVolume(static_cast<int>(s), at[s], keep[s]);
+    if (parked) world.add(*parked, Pose::Identity(), g.arms[s]->name);
+  }
+  motion::ArmCollisionChecker checker(*arm.body, world, 0.0, false, false);
+  for (const auto& seg : m.segments) {
+    if (seg.kind != MotionSegment::Kind::kMove) continue;
+    for (std::size_t i = 0; i + 1 < seg.path.size(); ++i) {
+      if (!motion::segmentValid(*arm.body, checker.validity(), seg.path[i], seg.path[i + 1],
+                                g.options.path_resolution)) {
+        return "motion " + std::to_string(m.id) + " (" + m.action + " of " + m.manipulator + " from " + m.from +
+               " to " + m.to + ") touches the static world or a parked arm";
       }
     }
   }
   return "";
 }
 
+int placeOf(const Geometry& g, const std::string& name) {
+  auto it = g.location_index.find(name);
+  return it == g.location_index.end() ? kHome : it->second;
+}
+
 }  // namespace
+
+std::string Session::recheck(const knowledge::Plan& plan, const ScenePlanResult& result) const {
+  const Geometry& g = *impl_->geometry;
+  Geometer geo(*impl_->scene, g, nullptr);
+  std::set<std::pair<int, std::vector<int>>> done;  // (motion, arm places) already checked
+  std::string failure;
+  // Walks every root-to-leaf path, keeping where each arm is.
+  std::function<void(int, std::vector<int>)> walk = [&](int node, std::vector<int> at) {
+    while (node >= 0 && failure.empty()) {
+      const auto& n = plan.nodes.at(static_cast<std::size_t>(node));
+      if (n.kind == knowledge::PlanNode::Kind::kDone) return;
+      if (n.kind == knowledge::PlanNode::Kind::kBranch) {
+        for (const auto& [label, child] : n.on) walk(child, at);
+        return;
+      }
+      auto it = result.node_motion.find(node);
+      if (it != result.node_motion.end()) {
+        const ActionMotion& m = result.motions.at(static_cast<std::size_t>(it->second));
+        auto arm = g.arm_index.find(m.manipulator);
+        if (arm == g.arm_index.end()) {
+          failure = "motion " + std::to_string(m.id) + " moves an unknown manipulator '" + m.manipulator + "'";
+          return;
+        }
+        if (at[static_cast<std::size_t>(arm->second)] != placeOf(g, m.from)) {
+          failure = "motion " + std::to_string(m.id) + " of " + m.manipulator + " starts at " + m.from +
+                    ", but the plan has the arm elsewhere";
+          return;
+        }
+        if (done.emplace(m.id, at).second) failure = recheckMotion(m, at, g, geo);
+        at[static_cast<std::size_t>(arm->second)] = placeOf(g, m.to);
+      }
+      node = n.next;
+    }
+  };
+  walk(plan.root, std::vector<int>(g.arms.size(), kHome));
+  return failure;
+}
 
 ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRequest& request) const {
   ScenePlanResult out;
@@ -913,7 +945,6 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   }
   SceneExterns externs(*impl_->scene, impl_->geometry, &timing, request.problem.home_location);
   std::unique_ptr<knowledge::GroundTask> ground;
-  std::map<int, std::set<std::vector<int>>> contexts;
   {
     ScopedTimer t(timing, timing::kPlanning);
     ground = std::make_unique<knowledge::GroundTask>(task.domain, task.problem, &externs, &timing);
@@ -923,15 +954,13 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
     }
     if (out.result.status == knowledge::PlanStatus::kSolved) {
       ScopedTimer m(timing, timing::kMotions);
-      MotionBuilder builder(task.domain, g, externs.geometer(), request.problem, out);
-      builder.build(out.result.plan);
-      contexts = std::move(builder.contexts);
+      MotionBuilder(task.domain, g, externs.geometer(), request.problem, out).build(out.result.plan);
     }
   }
   if (request.validate && out.result.status == knowledge::PlanStatus::kSolved) {
     knowledge::PlanCheck check = knowledge::validatePlan(*ground, out.result.plan);
     if (!check.valid) throw Error(ErrorCode::kInternal, "the plan found does not validate: " + check.str());
-    std::string motion = recheckMotions(out, contexts, g, externs.geometer());
+    std::string motion = recheck(out.result.plan, out);
     if (!motion.empty()) throw Error(ErrorCode::kInternal, "a planned motion fails its re-check: " + motion);
   }
 

@@ -115,6 +115,12 @@ class Session {
   // input (a domain the scene does not fit) throws kvp::ValidationError.
   ScenePlanResult plan(const knowledge::Domain& domain, const ScenePlanRequest& request = {}) const;
 
+  // Re-checks every motion of `plan` densely (at options().path_resolution)
+  // against the static world and the other arms where the plan has them
+  // parked; touching counts. Returns "" or the first failure. Plans with
+  // ScenePlanRequest::validate are re-checked this way.
+  std::string recheck(const knowledge::Plan& plan, const ScenePlanResult& result) const;
+
   // The externs this session answers, as an ExternRegistry for a GroundTask
   // (isReachable, handsClear, inView; docs/scenes.md).
   std::unique_ptr<knowledge::ExternRegistry> externs() const;

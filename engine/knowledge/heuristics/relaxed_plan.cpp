@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <functional>
+#include <map>
 
 namespace kvp::knowledge {
 
@@ -109,7 +110,10 @@ void RelaxedPlanHeuristic::condFacts(const GroundCondition& c, std::vector<int>&
       case Op::kExtern:
         if (!task_.externIsStatic(n.a)) {
           const ExternFacts* e = externFacts(n.a);
-          if (!e->optimistic) out.insert(out.end(), e->facts.begin(), e->facts.end());
+          if (!e->optimistic) {
+            out.insert(out.end(), e->facts.begin(), e->facts.end());
+            for (const auto& g : e->groups) out.insert(out.end(), g.begin(), g.end());
+          }
         }
         break;
       case Op::kEq:
@@ -269,24 +273,31 @@ int RelaxedPlanHeuristic::condCost(const GroundCondition& c, int node, const KSt
 const RelaxedPlanHeuristic::ExternFacts* RelaxedPlanHeuristic::externFacts(int call) const {
   if (extern_facts_.empty()) extern_facts_.resize(task_.numExternCalls());
   auto& slot = extern_facts_[static_cast<std::size_t>(call)];
-  if (!slot) {
-    slot = std::make_unique<ExternFacts>();
-    const auto* assignments = task_.externAssignments(call);
-    if (!assignments) {
-      slot->optimistic = true;
-    } else {
-      std::size_t combos = 1;
-      for (const auto& [fn, value] : assignments->empty() ? GroundTask::ExternAssignment{} : assignments->front()) {
-        (void)value;
-        combos *= task_.valuesOf(fn).size();
-      }
-      // True whatever the values: free.
-      slot->optimistic = !assignments->empty() && assignments->size() == combos;
-      if (!assignments->empty()) slot->stride = static_cast<int>(assignments->front().size());
-      for (const auto& a : *assignments) {
-        for (const auto& [fn, value] : a) slot->facts.push_back(factEq(fn, value));
-      }
-    }
+  if (slot) return slot.get();
+  slot = std::make_unique<ExternFacts>();
+  const auto* assignments = task_.externAssignments(call);
+  if (!assignments) {
+    slot->optimistic = true;
+    return slot.get();
+  }
+  if (assignments->empty()) return slot.get();  // false whatever the values
+  std::size_t combos = 1;
+  for (const auto& [fn, value] : assignments->front()) {
+    (void)value;
+    combos *= task_.valuesOf(fn).size();
+  }
+  slot->optimistic = assignments->size() == combos;  // true whatever the values
+  slot->stride = static_cast<int>(assignments->front().size());
+  // Grouped by the first argument's fact, so that a group whose first fact
+  // is not yet reached is skipped whole.
+  std::map<int, std::vector<int>> groups;
+  for (const auto& a : *assignments) {
+    auto& rest = groups[factEq(a[0].first, a[0].second)];
+    for (std::size_t k = 1; k < a.size(); ++k) rest.push_back(factEq(a[k].first, a[k].second));
+  }
+  for (auto& [first, rest] : groups) {
+    slot->facts.push_back(first);
+    slot->groups.push_back(std::move(rest));
   }
   return slot.get();
 }
@@ -294,18 +305,29 @@ const RelaxedPlanHeuristic::ExternFacts* RelaxedPlanHeuristic::externFacts(int c
 int RelaxedPlanHeuristic::cheapestAssignment(const ExternFacts& e, std::vector<int>* facts) const {
   if (e.optimistic) return 0;
   int best = kInf;
-  std::size_t pick = 0;
-  const std::size_t stride = static_cast<std::size_t>(e.stride);
-  for (std::size_t i = 0; i + stride <= e.facts.size() && best > 0; i += stride) {
-    int sum = 0;
-    for (std::size_t k = 0; k < stride && sum < best; ++k) {
-      int f = e.facts[i + k];
-      sum = addCost(sum, f < 0 ? kInf : cost_[f]);
+  std::size_t pick_group = 0, pick = 0;
+  const std::size_t rest = e.stride > 0 ? static_cast<std::size_t>(e.stride - 1) : 0;
+  for (std::size_t g = 0; g < e.facts.size() && best > 0; ++g) {
+    const int first = e.facts[g];
+    const int c0 = first < 0 ? kInf : cost_[first];
+    if (c0 >= best) continue;
+    if (rest == 0) {
+      best = c0, pick_group = g;
+      continue;
     }
-    if (sum < best) best = sum, pick = i;
+    const auto& r = e.groups[g];
+    for (std::size_t i = 0; i + rest <= r.size(); i += rest) {
+      int sum = c0;
+      for (std::size_t k = 0; k < rest && sum < best; ++k) {
+        int f = r[i + k];
+        sum = addCost(sum, f < 0 ? kInf : cost_[f]);
+      }
+      if (sum < best) best = sum, pick_group = g, pick = i;
+    }
   }
   if (facts && best != kInf) {
-    for (std::size_t k = 0; k < stride; ++k) facts->push_back(e.facts[pick + k]);
+    facts->push_back(e.facts[pick_group]);
+    for (std::size_t k = 0; k < rest; ++k) facts->push_back(e.groups[pick_group][pick + k]);
   }
   return best;
 }

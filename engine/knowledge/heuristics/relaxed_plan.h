@@ -53,12 +53,14 @@ class RelaxedPlanHeuristic {
   void markNeeded(const GroundCondition& c, int node, const KState& s, std::vector<int>& stack) const;
   int leafFacts(const CondNode& n, const KState& s, std::vector<int>& facts) const;
   // An extern call on function values, relaxed: the K(f = v) facts of each
-  // assignment that makes it true (`stride` facts each), or optimistic
-  // (free) when it is true whatever the values or too large to list.
+  // assignment that makes it true (`stride` facts each), grouped by the
+  // first one (facts[g] followed by each stride-1 run of groups[g]); or
+  // optimistic (free) when it is true whatever the values or too large to list.
   struct ExternFacts {
     bool optimistic = false;
     int stride = 0;
     std::vector<int> facts;
+    std::vector<std::vector<int>> groups;
   };
   const ExternFacts* externFacts(int call) const;
   // The cost of the cheapest assignment (sum of its facts' costs); its facts

@@ -1,0 +1,374 @@
+// Planning with geometry: the extern library over the bartender scene. The
+// tests derive which arm reaches what from the session's own answers and
+// check the plans against that; nothing here names a location or a bottle.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "knowledge/parser.h"
+#include "knowledge/validate.h"
+#include "kvp/scene_generate.h"
+#include "kvp/session.h"
+#include "kvp/timing_table.h"
+#include "test_util.h"
+
+namespace kvp {
+namespace {
+
+knowledge::Domain bartenderDomain() {
+  std::string file = test::bartenderDir() + "/domain.kvp";
+  knowledge::Domain d;
+  knowledge::parseInto(d, test::readFile(file), file);
+  return d;
+}
+
+SessionOptions cached() {
+  SessionOptions o;
+  o.cache_folder = (std::filesystem::temp_directory_path() / "kvp_kvp_test_volumes").string();
+  std::filesystem::create_directories(o.cache_folder);
+  return o;
+}
+
+std::shared_ptr<const Session> sessionFor(const Scene& scene) {
+  return Session::create(std::make_shared<const Scene>(scene), cached());
+}
+
+// Who reaches what, from the session.
+struct Reach {
+  std::map<std::string, std::set<std::string>> who;  // location -> manipulators
+  std::set<std::string> shared, left_only;
+  std::string rack, left, right;
+};
+
+Reach reachOf(const Session& s) {
+  Reach r;
+  const Scene& scene = s.scene();
+  r.left = scene.robots().front().manipulators[0].name;
+  r.right = scene.robots().back().manipulators[0].name;
+  for (const auto& l : scene.locations()) {
+    for (const auto& robot : scene.robots()) {
+      for (const auto& m : robot.manipulators) {
+        if (s.reachable(l.name, m.name).reachable) r.who[l.name].insert(m.name);
+      }
+    }
+    if (l.rack) r.rack = l.name;
+    if (r.who[l.name].size() > 1) r.shared.insert(l.name);
+    if (r.who[l.name] == std::set<std::string>{r.left}) r.left_only.insert(l.name);
+  }
+  return r;
+}
+
+struct Path {
+  std::map<std::string, std::string> outcomes;
+  std::vector<const knowledge::PlanNode*> actions;
+};
+void paths(const knowledge::Plan& plan, int node, Path current, std::vector<Path>& out) {
+  while (plan.nodes[static_cast<std::size_t>(node)].kind == knowledge::PlanNode::Kind::kAction) {
+    current.actions.push_back(&plan.nodes[static_cast<std::size_t>(node)]);
+    node = plan.nodes[static_cast<std::size_t>(node)].next;
+  }
+  const auto& n = plan.nodes[static_cast<std::size_t>(node)];
+  if (n.kind == knowledge::PlanNode::Kind::kDone) {
+    out.push_back(current);
+    return;
+  }
+  for (const auto& [label, child] : n.on) {
+    Path p = current;
+    p.outcomes[n.branch] = label;
+    paths(plan, child, p, out);
+  }
+}
+
+TEST(Session, TheSceneIsLaidOutForAHandOff) {
+  auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
+  Reach r = reachOf(*s);
+  ASSERT_FALSE(r.rack.empty());
+  EXPECT_EQ(r.who[r.rack], std::set<std::string>{r.right});
+  EXPECT_GE(r.left_only.size(), 2u);
+  EXPECT_GE(r.shared.size(), 1u);
+  // An unreachable answer says why.
+  std::string far = *r.left_only.begin();
+  ReachAnswer no = s->reachable(far, r.right);
+  EXPECT_FALSE(no.reachable);
+  EXPECT_FALSE(no.reason.empty());
+  // A reachable one has its path: home first, ending at the retreat pose.
+  ReachAnswer yes = s->reachable(far, r.left);
+  ASSERT_TRUE(yes.reachable) << yes.reason;
+  ASSERT_GE(yes.path.size(), 4u);
+  EXPECT_THROW(s->reachable("nowhere", r.left), NotFoundError);
+  EXPECT_THROW(s->reachable(far, "nobody"), NotFoundError);
+  EXPECT_FALSE(s->sweptVolume(r.left, far).bodies.empty());
+  EXPECT_TRUE(s->sweptVolume(r.right, far).bodies.empty());
+}
+
+TEST(Session, AnArmParkedAtTheHandOffBlocksTheOther) {
+  auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
+  Reach r = reachOf(*s);
+  std::string shared = *r.shared.begin();
+  // Both arms going to the same place collide; an arm at home is out of the way.
+  EXPECT_FALSE(s->handsClear(r.right, shared, r.left, shared));
+  EXPECT_TRUE(s->handsClear(r.right, shared, r.left, "home"));
+  EXPECT_TRUE(s->handsClear(r.left, shared, r.left, shared));  // an arm never blocks itself
+  // The left arm far to the left leaves the right arm free to reach the rack.
+  EXPECT_TRUE(s->handsClear(r.right, r.rack, r.left, *r.left_only.begin()));
+}
+
+TEST(Session, TheCameraSeesEveryLocation) {
+  auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
+  const Scene& scene = s->scene();
+  for (const auto& l : scene.locations()) EXPECT_TRUE(s->inView(l.name, scene.sensors()[0].name)) << l.name;
+  EXPECT_THROW(s->inView("nowhere", scene.sensors()[0].name), NotFoundError);
+  EXPECT_THROW(s->inView(scene.locations()[0].name, "nosensor"), NotFoundError);
+  // A scene whose camera looks up sees nothing.
+  nlohmann::json j = nlohmann::json::parse(test::readFile(test::bartenderScene()));
+  j["sensors"][0]["pose"]["orientation"] = {0, 0, 0, 1};
+  auto up = sessionFor(Scene::fromJson(j.dump(), "up.json", test::bartenderDir()));
+  EXPECT_FALSE(up->inView(scene.locations()[0].name, scene.sensors()[0].name));
+}
+
+TEST(Session, PlansTheHandOffWithGeometry) {
+  auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
+  Reach r = reachOf(*s);
+  ScenePlanResult result = s->plan(bartenderDomain());  // validates, and re-checks every motion
+  ASSERT_EQ(result.result.status, knowledge::PlanStatus::kSolved);
+  EXPECT_EQ(s->recheck(result.result.plan, result), "");
+
+  std::vector<std::string> far_bottles;
+  for (const auto& o : s->scene().objects()) {
+    const std::string& at = s->scene().locations()[static_cast<std::size_t>(o.location)].name;
+    if (r.left_only.count(at) && !o.attributes.count("isEmptyBottle")) far_bottles.push_back(o.name);
+  }
+  ASSERT_FALSE(far_bottles.empty());
+  std::vector<Path> all;
+  paths(result.result.plan, result.result.plan.root, {}, all);
+  for (const std::string& bottle : far_bottles) {
+    SCOPED_TRACE(bottle);
+    int empty_paths = 0;
+    for (const Path& p : all) {
+      auto it = p.outcomes.find("isEmptyBottle(" + bottle + ")");
+      ASSERT_NE(it, p.outcomes.end()) << "every path senses " << bottle;
+      std::vector<const knowledge::PlanNode*> moves;
+      for (const auto* a : p.actions) {
+        if ((a->action == "pickUp" || a->action == "putDown") && a->args[1] == bottle) moves.push_back(a);
+      }
+      if (it->second == "false") {
+        for (const auto* m : moves) EXPECT_NE(m->args[2], r.rack) << "a full bottle went into the rack";
+        continue;
+      }
+      ++empty_paths;
+      // It ends in the rack, put there by the right arm, which picked it up
+      // where the left arm had put it: a place both reach.
+      ASSERT_GE(moves.size(), 4u);
+      const auto* last = moves.back();
+      const auto* take = moves[moves.size() - 2];
+      const auto* give = moves[moves.size() - 3];
+      EXPECT_EQ(last->action, "putDown");
+      EXPECT_EQ(last->args[0], r.right);
+      EXPECT_EQ(last->args[2], r.rack);
+      EXPECT_EQ(take->action, "pickUp");
+      EXPECT_EQ(take->args[0], r.right);
+      EXPECT_EQ(give->action, "putDown");
+      EXPECT_EQ(give->args[0], r.left);
+      EXPECT_EQ(give->args[2], take->args[2]);
+      EXPECT_TRUE(r.shared.count(take->args[2])) << take->args[2];
+    }
+    EXPECT_GT(empty_paths, 0);
+  }
+
+  // Every physical action has its motion: a move out, the gripper, a move back.
+  int physical = 0;
+  for (std::size_t i = 0; i < result.result.plan.nodes.size(); ++i) {
+    const auto& n = result.result.plan.nodes[i];
+    if (n.kind != knowledge::PlanNode::Kind::kAction || n.action == "senseIfEmpty") continue;
+    ++physical;
+    auto it = result.node_motion.find(static_cast<int>(i));
+    ASSERT_NE(it, result.node_motion.end()) << n.action;
+    const ActionMotion& m = result.motions[static_cast<std::size_t>(it->second)];
+    EXPECT_EQ(m.manipulator, n.args[0]);
+    EXPECT_EQ(m.joint_names.size(), 6u);
+    if (n.action == "park") {
+      EXPECT_EQ(m.to, "home");
+      continue;
+    }
+    EXPECT_EQ(m.to, n.args[2]);
+    ASSERT_EQ(m.segments.size(), 3u);
+    EXPECT_EQ(m.segments[1].kind, MotionSegment::Kind::kGripper);
+    EXPECT_EQ(m.segments[1].close, n.action == "pickUp");
+    EXPECT_NE(m.swept_volume, 0u);
+  }
+  EXPECT_GT(physical, 0);
+
+  // The Table II rows are there.
+  std::string table = timing::tableII(*result.timing);
+  for (const char* row :
+       {"total domain definition", "volume simplification", "total planning", "motion planning and inverse kinematics",
+        "swept volume simplification", "collision checking", "calls to path generation", "collision checks"}) {
+    EXPECT_NE(table.find(row), std::string::npos) << row;
+  }
+  nlohmann::json j = nlohmann::json::parse(result.json);
+  EXPECT_EQ(j["status"], "solved");
+  EXPECT_TRUE(j["stats"]["timing"].contains("planning/collision checking"));
+  EXPECT_EQ(j["motions"].size(), result.motions.size());
+}
+
+TEST(Session, TheReCheckCatchesAMotionThroughTheCounter) {
+  auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
+  ScenePlanResult result = s->plan(bartenderDomain());
+  ASSERT_EQ(result.result.status, knowledge::PlanStatus::kSolved);
+  ASSERT_FALSE(result.node_motion.empty());
+  // Fold the first motion's arm down through the counter half way.
+  ActionMotion& m = result.motions[static_cast<std::size_t>(result.node_motion.begin()->second)];
+  auto& path = m.segments[0].path;
+  Eigen::VectorXd down = path.front();
+  down[1] = 0.6;  // shoulder lift: the upper arm below the mounting plane
+  path.insert(path.begin() + 1, down);
+  EXPECT_NE(s->recheck(result.result.plan, result).find("touches"), std::string::npos);
+}
+
+// The scene with an obstacle standing on every place both arms reach, and
+// only the bottles `keep` (all when empty), with the content given in `known`.
+Scene withSharedPlacesBlocked(const Reach& r, const std::map<std::string, bool>& known,
+                              const std::vector<std::string>& keep = {}) {
+  nlohmann::json j = nlohmann::json::parse(test::readFile(test::bartenderScene()));
+  for (const auto& l : j["locations"]) {
+    if (!r.shared.count(l["name"].get<std::string>())) continue;
+    nlohmann::json box = {{"name", "block_" + l["name"].get<std::string>()},
+                          {"pose", l["pose"]},
+                          {"shapes", {{{"box", {0.25, 0.25, 0.5}}, {"origin", {{"position", {0, 0, 0.26}}}}}}}};
+    j["obstacles"].push_back(box);
+  }
+  nlohmann::json objects = nlohmann::json::array();
+  for (auto o : j["objects"]) {
+    std::string name = o["name"].get<std::string>();
+    if (!keep.empty() && std::find(keep.begin(), keep.end(), name) == keep.end()) continue;
+    auto it = known.find(name);
+    if (it != known.end()) o["attributes"] = {{"isEmptyBottle", it->second}};
+    objects.push_back(o);
+  }
+  j["objects"] = objects;
+  return Scene::fromJson(j.dump(), "blocked.json", test::bartenderDir());
+}
+
+TEST(Session, BlockingTheHandOffLeavesTheFarBottlesUnreachable) {
+  auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
+  Reach r = reachOf(*s);
+  std::vector<std::string> far;
+  for (const auto& o : s->scene().objects()) {
+    const std::string& at = s->scene().locations()[static_cast<std::size_t>(o.location)].name;
+    if (r.left_only.count(at) && !o.attributes.count("isEmptyBottle")) far.push_back(o.name);
+  }
+  ASSERT_FALSE(far.empty());
+  // The far bottles only: proving that no plan exists searches the whole space.
+  auto blocked = sessionFor(withSharedPlacesBlocked(r, {}, far));
+  for (const auto& place : r.shared) {
+    for (const auto& m : r.who[place]) {
+      ReachAnswer a = blocked->reachable(place, m);
+      EXPECT_FALSE(a.reachable) << place << " " << m;
+      EXPECT_FALSE(a.reason.empty());
+    }
+  }
+  knowledge::Domain domain = bartenderDomain();
+  // Best-first search proves there is no plan (it marks states solved or
+  // failed for good; depth-first search re-explores around cycles).
+  ScenePlanRequest small;
+  small.search = knowledge::SearchKind::kBestFirst;
+  small.limits.max_nodes = 200'000;
+  // Content unknown: an empty far bottle could never reach the rack.
+  EXPECT_EQ(blocked->plan(domain, small).result.status, knowledge::PlanStatus::kUnsolvable);
+  // Known full, the goal holds for them as they stand: solvable. With the
+  // whole scene, the bottles the right arm can clear are still cleared.
+  std::map<std::string, bool> full, empty;
+  for (const auto& b : far) full[b] = false, empty[b] = true;
+  auto known_full = sessionFor(withSharedPlacesBlocked(r, full, far));
+  EXPECT_EQ(known_full->plan(domain, small).result.status, knowledge::PlanStatus::kSolved);
+  auto whole = sessionFor(withSharedPlacesBlocked(r, full));
+  ScenePlanResult ok = whole->plan(domain, small);
+  EXPECT_EQ(ok.result.status, knowledge::PlanStatus::kSolved);
+  // Known empty: no plan.
+  auto known_empty = sessionFor(withSharedPlacesBlocked(r, empty, far));
+  EXPECT_EQ(known_empty->plan(domain, small).result.status, knowledge::PlanStatus::kUnsolvable);
+}
+
+TEST(Session, UpdateKeepsTheGeometryWhenOnlyObjectsChange) {
+  auto scene = std::make_shared<const Scene>(Scene::fromFile(test::bartenderScene()));
+  auto s = Session::create(scene, cached());
+  Reach r = reachOf(*s);
+  auto entries = s->cacheStats().entries;
+  EXPECT_GT(entries, 0);
+  const SceneObject& o = scene->objects()[0];
+  std::string free_place;
+  for (const auto& l : scene->locations()) {
+    bool taken = false;
+    for (const auto& x : scene->objects())
+      taken |= scene->locations()[static_cast<std::size_t>(x.location)].name == l.name;
+    if (!taken && !l.rack) free_place = l.name;
+  }
+  ASSERT_FALSE(free_place.empty());
+  auto moved = s->update(std::make_shared<const Scene>(scene->withObjectAt(o.name, free_place)));
+  EXPECT_EQ(moved->scene().version(), scene->version() + 1);
+  EXPECT_EQ(moved->cacheStats().entries, entries);  // the answers stayed
+  // A changed obstacle starts over.
+  nlohmann::json j = nlohmann::json::parse(test::readFile(test::bartenderScene()));
+  j["obstacles"][0]["pose"]["position"][2] = 0.4;
+  auto other = s->update(std::make_shared<const Scene>(Scene::fromJson(j.dump(), "x.json", test::bartenderDir())));
+  EXPECT_EQ(other->cacheStats().entries, 0);
+}
+
+class GeneratedScene : public ::testing::TestWithParam<std::tuple<int, int, int>> {};
+
+TEST_P(GeneratedScene, PlansAndValidates) {
+  auto [bottles, arms, unknown] = GetParam();
+  BartenderSceneOptions o;
+  o.bottles = bottles;
+  o.arms = arms;
+  o.known_full = bottles - unknown;
+  o.models_dir = test::bartenderDir();
+  auto dir = test::freshDir("generated_" + std::to_string(bottles) + "x" + std::to_string(arms));
+  Scene scene = Scene::fromJson(generateBartenderScene(o, dir.string()), "generated.json", dir.string());
+  EXPECT_EQ(static_cast<int>(scene.robots().size()), arms);
+  EXPECT_EQ(static_cast<int>(scene.objects().size()), bottles);
+  auto s = sessionFor(scene);
+  ScenePlanResult r = s->plan(bartenderDomain());  // knowledge-level validation and the motion re-check
+  ASSERT_EQ(r.result.status, knowledge::PlanStatus::kSolved);
+  EXPECT_EQ(r.result.plan.shape().leaves, 1 << unknown);
+  // Every arm reaches its neighbours' hand-offs and only the last the rack.
+  Reach reach = reachOf(*s);
+  EXPECT_EQ(reach.who[reach.rack], std::set<std::string>{scene.robots().back().manipulators[0].name});
+  EXPECT_EQ(static_cast<int>(reach.shared.size()), arms - 1);
+}
+
+INSTANTIATE_TEST_SUITE_P(Bartender, GeneratedScene,
+                         ::testing::Values(std::make_tuple(4, 2, 4), std::make_tuple(8, 3, 3),
+                                           std::make_tuple(12, 4, 2)));
+
+TEST(GenerateScene, RejectsWhatCannotBeBuilt) {
+  BartenderSceneOptions o;
+  o.models_dir = test::bartenderDir();
+  o.arms = 1;
+  EXPECT_THROW(generateBartenderScene(o, "."), ValidationError);
+  o.arms = 2;
+  o.bottles = 9;  // 3·2 + 3 places
+  EXPECT_NO_THROW(generateBartenderScene(o, "."));
+  o.bottles = 10;
+  EXPECT_THROW(generateBartenderScene(o, "."), ValidationError);
+  o.bottles = 4;
+  o.known_full = 5;
+  EXPECT_THROW(generateBartenderScene(o, "."), ValidationError);
+  o.known_full = 0;
+  o.models_dir = "/nonexistent";
+  EXPECT_THROW(generateBartenderScene(o, "."), ValidationError);
+  // Same seed, same scene; another seed, other places.
+  o.models_dir = test::bartenderDir();
+  o.bottles = 5;
+  EXPECT_EQ(generateBartenderScene(o, "."), generateBartenderScene(o, "."));
+  BartenderSceneOptions p = o;
+  p.seed = 2;
+  EXPECT_NE(generateBartenderScene(o, "."), generateBartenderScene(p, "."));
+}
+
+}  // namespace
+}  // namespace kvp
