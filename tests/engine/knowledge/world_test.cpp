@@ -209,30 +209,62 @@ TEST(WorldPlanner, AnUnreachableGoalIsUnsolvable) {
   EXPECT_EQ(r.status, PlanStatus::kUnsolvable);  // a is never applicable in both worlds
 }
 
-// Localize is beyond the knowledge level (the position is tracked through
-// conditional effects on an unknown oneof); over beliefs it solves.
-TEST(WorldPlanner, LocalizeAndDoorsBenchmarks) {
-  for (const char* dir : {"localize3", "localize5", "doors5", "medpks010"}) {
-    std::string path = testing::sharedPath(std::string("benchmarks/contingent/CLG_benchmarks/") + dir);
+// The domain and problem files of a benchmark folder holding one of each.
+std::pair<std::string, std::string> domainAndProblem(const std::string& dir) {
+  std::string domain, problem;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() != ".pddl") continue;
+    std::string text = readTextFile(e.path().string());
+    for (char& ch : text) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    (text.find("(problem") != std::string::npos ? problem : domain) = e.path().string();
+  }
+  return {domain, problem};
+}
+
+// One instance of each contingent domain, planned over beliefs and checked
+// in every world. Localize is beyond the knowledge level (the position is
+// tracked through conditional effects on an unknown oneof), and so are
+// medical's correlations; over beliefs they solve. Omelette has no plan
+// that works in every world (an egg may be bad whatever is done).
+TEST(WorldPlanner, OneInstanceOfEachContingentDomain) {
+  struct Case {
+    const char* dir;
+    PlanStatus expect;
+  };
+  const PlanStatus kSolved = PlanStatus::kSolved;
+  const Case cases[] = {
+      {"CLG_benchmarks/localize3", kSolved},  {"CLG_benchmarks/localize5", kSolved},
+      {"CLG_benchmarks/doors5", kSolved},     {"CLG_benchmarks/medpks010", kSolved},
+      {"CLG_benchmarks/unix1", kSolved},      {"CLG_benchmarks/ebtcs-10", kSolved},
+      {"CLG_benchmarks/wumpus05", kSolved},   {"CLG_benchmarks/colorballs2-2", kSolved},
+      {"CLG_benchmarks/elog5", kSolved},      {"CLG_benchmarks/clog5", kSolved},
+      {"contff-tests/medical-002", kSolved},  {"contff-tests/logistics-1", kSolved},
+      {"contff-tests/elogistics-1", kSolved}, {"contff-tests/bts-010", kSolved},
+      {"contff-tests/ebts-010", kSolved},     {"contff-tests/btnd-10", kSolved},
+      {"contff-tests/ebtnd-10", kSolved},     {"contff-tests/btcs-010", kSolved},
+      {"contff-tests/grid-2", kSolved},       {"contff-tests/egrid-2", kSolved},
+      {"contff-tests/rovers-2", kSolved},     {"contff-tests/erovers-2", kSolved},
+      {"contff-tests/blocks-3", kSolved},     {"contff-tests/medpks10", kSolved},
+      {"contff-tests/unix-1", kSolved},       {"contff-tests/omlette-1", PlanStatus::kUnsolvable},
+  };
+  for (const auto& c : cases) {
+    std::string path = testing::sharedPath(std::string("benchmarks/contingent/") + c.dir);
     if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not found";
-    SCOPED_TRACE(dir);
-    std::string domain, problem;
-    for (const auto& e : std::filesystem::directory_iterator(path)) {
-      std::string name = e.path().filename().string();
-      (name[0] == 'd' ? domain : problem) = e.path().string();
-    }
+    SCOPED_TRACE(c.dir);
+    auto [domain, problem] = domainAndProblem(path);
     auto model = std::make_shared<WorldModel>(WorldModel::load(domain, problem));
     Task task = loadTask(domain, problem);
     GroundTask ground(task.domain, task.problem);
     SearchLimits limits;
     limits.timeout_ms = 3000;
     PlanResult r = WorldPlanner(model).solve(ground, limits);
-    ASSERT_EQ(r.status, PlanStatus::kSolved) << r.stats.limit;
-    WorldCheck c = model->validate(r.plan);
-    EXPECT_TRUE(c.valid()) << c.str();
-    std::printf("  %-12s %lld actions, %lld branches, %.1f ms; %s\n", dir,
+    ASSERT_EQ(r.status, c.expect) << r.stats.limit;
+    if (r.status != PlanStatus::kSolved) continue;
+    WorldCheck check = model->validate(r.plan);
+    EXPECT_TRUE(check.valid()) << check.str();
+    std::printf("  %-28s %6lld actions %5lld branches %8.1f ms; %s\n", c.dir,
                 static_cast<long long>(r.plan.shape().actions), static_cast<long long>(r.plan.shape().branches),
-                r.stats.time_ms, c.str().c_str());
+                r.stats.time_ms, check.str().c_str());
   }
 }
 
