@@ -15,7 +15,7 @@ namespace kvp::server {
 
 struct Config {
   std::string listen = "127.0.0.1:8080";  // HOST:PORT; port 0 picks a free port
-  int threads = 8;                        // HTTP threads
+  int threads = 32;                       // HTTP threads; a keep-alive connection holds one while it is open
   int plan_threads = 2;                   // planning worker threads
   int max_concurrent_plans = 64;          // queued + running; past it: 429
   std::size_t max_body_bytes = std::size_t{8} << 20;

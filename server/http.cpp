@@ -3,6 +3,8 @@
 #include <httplib.h>
 #include <spdlog/spdlog.h>
 
+#include <sys/socket.h>
+
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -246,6 +248,19 @@ void HttpServer::bind() {
   s.set_read_timeout(m.options.read_timeout);
   s.set_write_timeout(m.options.read_timeout);
   s.set_keep_alive_max_count(1000);
+  s.set_tcp_nodelay(true);  // no Nagle delay between the header and body writes
+  // An idle keep-alive connection holds an HTTP thread, and shutdown waits
+  // for it: keep the idle time short.
+  s.set_keep_alive_timeout(2);
+  // httplib listens with a backlog of 5 (compiled into the library): a burst
+  // of connections overflows it, and a client whose handshake the kernel
+  // dropped may send its request later than the server waits for it. Keep
+  // the listening socket and listen again with a longer queue after binding.
+  auto listen_fd = std::make_shared<int>(-1);
+  s.set_socket_options([listen_fd](socket_t sock) {
+    httplib::default_socket_options(sock);
+    *listen_fd = static_cast<int>(sock);
+  });
   auto h = [this](const httplib::Request& q, httplib::Response& r) { impl_->handle(q, r); };
   s.Get(".*", h);
   s.Post(".*", h);
@@ -274,6 +289,7 @@ void HttpServer::bind() {
   if (port_ <= 0) {
     throw IoError("cannot listen on " + m.options.host + ":" + std::to_string(m.options.port));
   }
+  if (*listen_fd >= 0) ::listen(*listen_fd, 1024);
 }
 
 void HttpServer::serve() {

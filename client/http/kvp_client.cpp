@@ -96,6 +96,7 @@ Client::Client(const std::string& url, ClientOptions options) : impl_(std::make_
   impl_->http->set_read_timeout(secs(options.timeout_s));
   impl_->http->set_write_timeout(secs(options.timeout_s));
   impl_->http->set_keep_alive(true);
+  impl_->http->set_tcp_nodelay(true);
   impl_->http->enable_server_certificate_verification(options.verify_tls);
   if (!options.token.empty()) impl_->http->set_bearer_token_auth(options.token.c_str());
 }

@@ -99,7 +99,7 @@ class ServiceTest : public ::testing::Test {
   void TearDown() override {
     server_.reset();
     std::error_code ec;
-    fs::remove_all(dir_, ec);
+    if (!::getenv("KVP_KEEP")) fs::remove_all(dir_, ec);
   }
   virtual std::vector<std::string> extraArgs() const { return {}; }
 

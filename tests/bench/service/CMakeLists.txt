@@ -1,0 +1,7 @@
+# The service benchmark: a wrk script against a real kvp-server, run by hand
+# (`cmake --build <dir> --target bench_service`); never run by ctest.
+add_custom_target(bench_service
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run.sh $<TARGET_FILE:kvp_server> 10 ${PROJECT_SOURCE_DIR}
+  DEPENDS kvp_server
+  USES_TERMINAL
+  COMMENT "wrk against kvp-server (tests/bench/service/run.sh)")
