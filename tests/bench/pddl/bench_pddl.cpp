@@ -143,6 +143,11 @@ void runOne(const Instance& in, const std::string& search, std::int64_t timeout_
     o.status = toString(r.status);
     o.expanded = r.stats.expanded;
     if (r.status == PlanStatus::kLimit) o.note = r.stats.limit;
+    if (r.status != PlanStatus::kSolved) {
+      // Freeing a large task can take seconds; the outcome is known now.
+      emit(fd, o);
+      _exit(0);
+    }
     if (r.status == PlanStatus::kSolved) {
       PlanShape sh = r.plan.shape();
       o.actions = sh.actions;
