@@ -1,0 +1,181 @@
+// The bartender scenario's timing table (KVP paper, Table II) for each search
+// and scene size, with a cold and a warm volume cache. Prints tables; see
+// README.md. Figures are medians over --repeat runs of a fresh session.
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "knowledge/parser.h"
+#include "kvp/scene_generate.h"
+#include "kvp/session.h"
+#include "kvp/timing_table.h"
+
+namespace fs = std::filesystem;
+using namespace kvp;
+
+namespace {
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+struct Row {
+  std::string status;
+  std::map<std::string, std::vector<double>> ms;
+  std::map<std::string, std::vector<double>> counts;
+  std::string shape;
+};
+
+const char* kRows[] = {timing::kDomainDefinition, timing::kVolumeSimplification, timing::kPlanning,
+                       timing::kMotionPlanning,   timing::kRobotVolumes,         timing::kSweptVolumes,
+                       timing::kCollisionChecking};
+
+void record(Row& row, const TimingRegistry& t) {
+  std::map<std::string, TimingRegistry::Entry> by;
+  for (const auto& e : t.entries()) by[e.name] = e;
+  for (const char* r : kRows) row.ms[r].push_back(by.count(r) ? by[r].millis() : 0.0);
+  for (const char* r : {timing::kPathCalls, timing::kCollisionCalls}) {
+    row.counts[r].push_back(by.count(r) ? static_cast<double>(by[r].count) : 0.0);
+  }
+}
+
+// One fresh session and plan; `cache` empty for no disk cache.
+void runOnce(const std::string& scene_text, const std::string& base, const knowledge::Domain& domain,
+             knowledge::SearchKind search, const std::string& cache, Row& row) {
+  SessionOptions so;
+  so.cache_folder = cache;
+  auto scene = std::make_shared<const Scene>(Scene::fromJson(scene_text, "bench.json", base));
+  auto session = Session::create(scene, so);
+  ScenePlanRequest request;
+  request.search = search;
+  request.limits.max_nodes = 2'000'000;
+  request.limits.timeout_ms = 60'000;
+  request.validate = false;  // timed separately below, once
+  ScenePlanResult r = session->plan(domain, request);
+  row.status = knowledge::toString(r.result.status);
+  if (!r.result.stats.limit.empty()) row.status += " (" + r.result.stats.limit + ")";
+  auto s = r.result.plan.shape();
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%lld actions, %lld leaves, depth %d, %lld expanded",
+                static_cast<long long>(s.actions), static_cast<long long>(s.leaves), s.depth,
+                static_cast<long long>(r.result.stats.expanded));
+  row.shape = buf;
+  record(row, *r.timing);
+}
+
+void printTable(const std::string& title, const std::vector<std::pair<std::string, Row>>& rows) {
+  std::printf("\n%s\n", title.c_str());
+  std::printf("%-46s", "");
+  for (const auto& [name, row] : rows) std::printf(" %14s", name.c_str());
+  std::printf("\n");
+  const char* labels[] = {"total domain definition (ms)",
+                          "  of which volume simplification",
+                          "total planning (ms)",
+                          "  of which motion planning and IK",
+                          "  of which robot volume computations",
+                          "  of which swept volume simplification",
+                          "  of which collision checking"};
+  for (std::size_t i = 0; i < std::size(kRows); ++i) {
+    std::printf("%-46s", labels[i]);
+    for (const auto& [name, row] : rows) std::printf(" %14.3f", median(row.ms.at(kRows[i])));
+    std::printf("\n");
+  }
+  std::printf("%-46s", "calls to path generation");
+  for (const auto& [name, row] : rows) std::printf(" %14.0f", median(row.counts.at(timing::kPathCalls)));
+  std::printf("\n%-46s", "collision checks");
+  for (const auto& [name, row] : rows) std::printf(" %14.0f", median(row.counts.at(timing::kCollisionCalls)));
+  std::printf("\n");
+  for (const auto& [name, row] : rows)
+    std::printf("  %-12s %s; %s\n", name.c_str(), row.status.c_str(), row.shape.c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int repeat = 5;
+  bool quick = false;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
+    if (!std::strcmp(argv[i], "--quick")) quick = true;
+  }
+  const std::string models = std::string(KVP_SOURCE_DIR) + "/models/bartender";
+  knowledge::Domain domain;
+  knowledge::parseInto(domain, readFile(models + "/domain.kvp"), models + "/domain.kvp");
+  const fs::path work = fs::temp_directory_path() / "kvp_bench_bartender";
+  fs::remove_all(work);
+  fs::create_directories(work);
+  const std::string warm_cache = (work / "warm").string();
+
+  struct Case {
+    std::string name, text, base;
+  };
+  std::vector<Case> cases{{"bartender", readFile(models + "/scene.json"), models}};
+  struct Gen {
+    int bottles, arms, unknown;
+  };
+  std::vector<Gen> gens{{4, 2, 4}, {8, 3, 4}, {12, 4, 4}};
+  if (!quick) gens.push_back({8, 3, 8});
+  for (const auto& g : gens) {
+    BartenderSceneOptions o;
+    o.bottles = g.bottles;
+    o.arms = g.arms;
+    o.known_full = g.bottles - g.unknown;
+    o.models_dir = models;
+    char name[64];
+    std::snprintf(name, sizeof name, "%dx%d/%du", g.bottles, g.arms, g.unknown);
+    cases.push_back({name, generateBartenderScene(o, work.string()), work.string()});
+  }
+
+  std::printf("bench_bartender: median of %d runs; generated scenes named bottles x arms / unknown bottles\n", repeat);
+  // Domain definition, cold (fresh cache folder each run) and warm.
+  {
+    std::vector<std::pair<std::string, Row>> rows;
+    for (const char* mode : {"cold", "warm"}) {
+      Row row;
+      for (int k = 0; k < repeat; ++k) {
+        std::string cache = !std::strcmp(mode, "cold") ? (work / ("cold" + std::to_string(k))).string() : warm_cache;
+        if (!std::strcmp(mode, "cold")) fs::remove_all(cache);
+        fs::create_directories(cache);
+        if (!std::strcmp(mode, "warm") && k == 0) {  // fill it, unrecorded
+          Row fill;
+          runOnce(cases[0].text, cases[0].base, domain, knowledge::SearchKind::kDepthFirst, cache, fill);
+        }
+        TimingRegistry t;
+        SessionOptions so;
+        so.cache_folder = cache;
+        Session::create(std::make_shared<const Scene>(Scene::fromJson(cases[0].text, "bench.json", cases[0].base)), so,
+                        &t);
+        record(row, t);
+      }
+      row.status = "domain definition only";
+      rows.emplace_back(std::string("cache ") + mode, row);
+    }
+    printTable("Domain definition of models/bartender/scene.json (volume cache cold vs warm)", rows);
+  }
+  for (auto search :
+       {knowledge::SearchKind::kDepthFirst, knowledge::SearchKind::kBreadthFirst, knowledge::SearchKind::kBestFirst}) {
+    std::vector<std::pair<std::string, Row>> rows;
+    for (const auto& c : cases) {
+      if (search != knowledge::SearchKind::kDepthFirst && c.name != "bartender" && c.name != "4x2/4u") continue;
+      Row row;
+      for (int k = 0; k < repeat; ++k) runOnce(c.text, c.base, domain, search, warm_cache, row);
+      rows.emplace_back(c.name, row);
+    }
+    printTable(std::string("Table II, ") + knowledge::toString(search) + ", warm volume cache", rows);
+  }
+  return 0;
+}
