@@ -66,10 +66,12 @@ int main(int argc, char** argv) {
   std::string token = std::getenv("KVP_TOKEN") ? std::getenv("KVP_TOKEN") : "";
   std::string token_file;
   double timeout = 120;
+  bool insecure = false;
   app.add_option("--server", server, "server URL  [KVP_SERVER]");
   app.add_option("--token", token, "bearer token  [KVP_TOKEN]");
   app.add_option("--token-file", token_file, "file whose first line is the bearer token");
   app.add_option("--timeout", timeout, "seconds to wait for a reply");
+  app.add_flag("--insecure", insecure, "https: do not verify the server certificate");
 
   auto* health = app.add_subcommand("health", "GET /v1/health");
   auto* ready = app.add_subcommand("ready", "GET /v1/ready (exit 1 while not ready)");
@@ -138,6 +140,7 @@ int main(int argc, char** argv) {
     kvp::client::ClientOptions co;
     co.token = token;
     co.timeout_s = timeout;
+    co.verify_tls = !insecure;
     Client c(server, co);
     auto print = [](const json& j) { std::cout << j.dump(2) << "\n"; };
 

@@ -99,7 +99,7 @@ class ServiceTest : public ::testing::Test {
   void TearDown() override {
     server_.reset();
     std::error_code ec;
-    if (!::getenv("KVP_KEEP")) fs::remove_all(dir_, ec);
+    if (!::getenv("KVP_KEEP")) fs::remove_all(dir_, ec);  // KVP_KEEP=1: keep the folder and its server.log
   }
   virtual std::vector<std::string> extraArgs() const { return {}; }
 
@@ -560,6 +560,28 @@ TEST(ServiceConfig, FileThenEnvironmentThenFlags) {
   std::ofstream(dir / "bad.yaml") << "colour: blue\n";
   std::string cmd = std::string(KVP_SERVER_BIN) + " --config " + (dir / "bad.yaml").string() + " 2>/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 2);
+  fs::remove_all(dir);
+}
+
+TEST(ServiceTls, HttpsWithACertificate) {
+  auto dir = freshDir("tls");
+  std::string gen = "openssl req -x509 -newkey rsa:2048 -nodes -subj /CN=localhost -days 1 -keyout " +
+                    (dir / "key.pem").string() + " -out " + (dir / "cert.pem").string() + " > /dev/null 2>&1";
+  if (std::system(gen.c_str()) != 0) GTEST_SKIP() << "no openssl command to make a test certificate";
+  ServerProcess s({"--model-root", sourcePath("models"), "--tls-cert", (dir / "cert.pem").string(), "--tls-key",
+                   (dir / "key.pem").string(), "--log-level", "warn"},
+                  dir);
+  client::ClientOptions o;
+  o.verify_tls = false;  // self-signed
+  Client c("https://127.0.0.1:" + std::to_string(s.port()), o);
+  EXPECT_EQ(c.health()["status"], "ok");
+  EXPECT_TRUE(c.version()["features"]["tls"].get<bool>());
+  // Plain HTTP to the HTTPS port gets no answer.
+  Client plain(s.url());
+  EXPECT_THROW(plain.health(), client::TransportError);
+  // A verifying client refuses the self-signed certificate.
+  Client verifying("https://127.0.0.1:" + std::to_string(s.port()));
+  EXPECT_THROW(verifying.health(), client::TransportError);
   fs::remove_all(dir);
 }
 
