@@ -852,6 +852,22 @@ Response Service::metrics(const Request&) {
     }
   }
 #endif
+  if (!config_.cache_folder.empty()) {
+    // The on-disk volume cache: a directory walk, cheap for the few hundred
+    // files a scene's decompositions make.
+    std::int64_t files = 0, bytes = 0;
+    std::error_code ec;
+    for (fs::recursive_directory_iterator it(config_.cache_folder, ec), end; !ec && it != end; it.increment(ec)) {
+      if (it->is_regular_file(ec)) {
+        ++files;
+        bytes += static_cast<std::int64_t>(it->file_size(ec));
+      }
+    }
+    o << "# HELP kvp_volume_cache_files Files in the volume cache folder.\n# TYPE kvp_volume_cache_files gauge\n"
+      << "kvp_volume_cache_files " << files << "\n"
+      << "# HELP kvp_volume_cache_bytes Size of the volume cache folder.\n# TYPE kvp_volume_cache_bytes gauge\n"
+      << "kvp_volume_cache_bytes " << bytes << "\n";
+  }
   return Response::text(200, metrics_.text(o.str()), "text/plain; version=0.0.4; charset=utf-8");
 }
 

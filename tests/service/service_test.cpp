@@ -587,6 +587,13 @@ TEST(ServiceTls, HttpsWithACertificate) {
 
 // --- the scene ---------------------------------------------------------------------
 
+// The value of an unlabelled metric in Prometheus text, or -1.
+double metric(const std::string& text, const std::string& name) {
+  std::size_t at = text.find("\n" + name + " ");
+  if (at == std::string::npos) return -1;
+  return std::stod(text.substr(at + name.size() + 2));
+}
+
 class SceneServiceTest : public ServiceTest {
   std::vector<std::string> extraArgs() const override {
     return {"--scene", sourcePath("models/bartender/scene.json"), "--cache-folder",
@@ -596,6 +603,7 @@ class SceneServiceTest : public ServiceTest {
  protected:
   void waitReady() {
     auto c = client();
+    EXPECT_EQ(c.health()["status"], "ok");  // at once, while the scene may still load
     for (int i = 0; i < 600; ++i) {
       try {
         c.ready();
@@ -689,8 +697,14 @@ TEST_F(SceneServiceTest, PlanOnTheSceneAndCheck) {
   }
   json view = c.check({{"query", "in_view"}, {"target", "far_left"}, {"sensor", "camera"}});
   EXPECT_TRUE(view["in_view"].is_boolean());
+  // A change that cannot affect geometry keeps the cached extern answers.
+  double entries = metric(c.metrics(), "kvp_extern_cache_entries");
+  EXPECT_GT(entries, 0);
+  json changed = c.patchObject("bottle2", {{"attributes", {{"isEmptyBottle", true}}}});
   std::string m = c.metrics();
-  EXPECT_NE(m.find("kvp_scene_version "), std::string::npos);
+  EXPECT_EQ(metric(m, "kvp_scene_version"), changed["version"].get<double>());
+  EXPECT_EQ(metric(m, "kvp_extern_cache_entries"), entries);
+  EXPECT_GT(metric(m, "kvp_volume_cache_files"), 0);
   expectHealthy();
 }
 
