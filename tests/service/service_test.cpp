@@ -708,6 +708,51 @@ TEST_F(SceneServiceTest, PlanOnTheSceneAndCheck) {
   expectHealthy();
 }
 
+TEST_F(SceneServiceTest, ScenePlansWhileTheSceneChanges) {
+  waitReady();
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> planners;
+  std::vector<std::string> failures(8);
+  std::vector<int> solved(8, 0);
+  for (int i = 0; i < 8; ++i) {
+    planners.emplace_back([&, i] {
+      try {
+        auto c = client();
+        PlanRequest r;
+        r.domain = "bartender";
+        r.problem = "scene";
+        r.timeout_ms = 20'000;
+        while (!stop) {
+          auto reply = c.plan(r);
+          if (reply.status != "solved") {
+            failures[i] = "status " + reply.status;
+            return;
+          }
+          ++solved[i];
+        }
+      } catch (const std::exception& e) {
+        failures[i] = e.what();
+      }
+    });
+  }
+  // Move a bottle back and forth and flip what is known about another while
+  // the plans run: each plan keeps the snapshot it started with.
+  auto c = client();
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the plans are running
+  for (int k = 0; k < 10; ++k) {
+    c.patchObject("bottle3", {{"at", k % 2 ? "right" : "handoff"}});
+    c.patchObject("bottle2", {{"attributes", {{"isEmptyBottle", k % 2 == 0}}}});
+  }
+  stop = true;
+  for (auto& t : planners) t.join();
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_EQ(failures[i], "") << "planner " << i;
+    EXPECT_GT(solved[i], 0) << "planner " << i;
+  }
+  EXPECT_EQ(c.scene()["version"], 21);
+  expectHealthy();
+}
+
 // --- kvpctl ---------------------------------------------------------------------
 
 TEST_F(ServiceTest, KvpctlExitCodes) {
