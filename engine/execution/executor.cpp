@@ -562,7 +562,6 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
   prepare(first);
   execution_id_ = execution_id;
   started_ = Clock::now();
-  cancelled_.store(false);
   known_objects_.clear();
   for (const SceneObject& o : scene_->objects()) known_objects_.insert(o.name);
   {

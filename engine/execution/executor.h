@@ -124,6 +124,7 @@ class Executor {
   //   or robot (checked before anything moves).
   ExecutionResult run(const ExecutablePlan& plan, const std::string& execution_id = "exec");
 
+  // Sticky: a cancel before or during run() ends it (every robot stopped).
   void cancel();
   // A value for `fluent` (normalised: trimmed; "true"/"false" lower-cased).
   // @throws kvp::ValidationError for an empty fluent or value.

@@ -1,5 +1,6 @@
 # End-to-end tests over DDS (label e2e). Each test uses its own DDS domain id
 # so that the suite can run in parallel.
+find_package(nlohmann_json REQUIRED)
 add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../fakes ${CMAKE_CURRENT_BINARY_DIR}/../fakes)
 
 # The DDS loopback tests need the fakes built first.
@@ -53,3 +54,10 @@ kvp_test(bartender_e2e_test
   LIBS kvp_dds_bridge
   LABEL e2e)
 add_dependencies(bartender_e2e_test kvp_fake_robot kvp_fake_vision)
+
+# server::Executions over the DdsBridge and the fake robot.
+kvp_test(executions_test
+  SOURCES executions_test.cpp
+  LIBS kvp_dds_bridge nlohmann_json::nlohmann_json
+  LABEL e2e)
+add_dependencies(executions_test kvp_fake_robot)

@@ -1,9 +1,11 @@
 #pragma once
 // A child process for e2e tests: started with argv, stdout and stderr to a
-// log file, ended with SIGTERM (then SIGKILL) when the object goes.
+// log file, ended with SIGTERM (then SIGKILL) when the object goes, or
+// when the test process dies.
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,6 +25,8 @@ class ChildProcess {
     pid_ = fork();
     if (pid_ < 0) throw std::runtime_error("fork failed");
     if (pid_ == 0) {
+      // A test that crashes must not leave its fakes running on the domain.
+      prctl(PR_SET_PDEATHSIG, SIGTERM);
       const int fd = open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       if (fd >= 0) {
         dup2(fd, 1);

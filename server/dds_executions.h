@@ -1,0 +1,84 @@
+#pragma once
+// Executions: the plan executions of kvp-server over its DdsBridge, for the
+// /v1/execute, /v1/executions/{id}, /v1/executions/{id}/cancel, /v1/sense,
+// /v1/robots and /v1/knowledge routes (the handlers only translate HTTP).
+//
+// Each execution runs an execution::Executor on its own thread. The robots
+// are shared, so only one execution runs at a time: start() while another
+// runs is a conflict. Finished executions stay readable until the object goes
+// (or until more than max_kept have finished; the oldest go first).
+//
+// Thread-safe. Errors: kvp::ValidationError (bad speed, empty fluent or
+// value), kvp::NotFoundError (unknown execution id), kvp::Error with
+// ErrorCode::kConflict (an execution already running; sensing or cancelling
+// one that has ended).
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "execution/executor.h"
+#include "server/dds_bridge.h"
+
+namespace kvp::server {
+
+struct ExecutionRequest {
+  std::shared_ptr<const Scene> scene;           // the snapshot the plan was made in
+  std::shared_ptr<const ScenePlanResult> plan;  // a solved scene plan
+  std::string plan_id;
+  double speed = 1.0;  // ExecutionOptions::speed, (0, 1000]
+};
+
+class Executions {
+ public:
+  // `defaults`: options of every execution (speed comes from each request).
+  explicit Executions(DdsBridge& bridge, execution::ExecutionOptions defaults = {}, int max_kept = 100);
+  ~Executions();  // cancels what runs and waits for it
+  Executions(const Executions&) = delete;
+  Executions& operator=(const Executions&) = delete;
+
+  // Used by every execution started afterwards.
+  void setReplanner(execution::Replanner replanner);
+
+  // Starts executing; returns the execution id ("x1", "x2", ...).
+  // @throws kvp::ValidationError (speed, no plan, no scene, an unsolved
+  //   plan, a motion the scene does not fit), kvp::Error kConflict.
+  std::string start(const ExecutionRequest& request);
+  // {"execution_id", "plan_id", "speed", "state", "reason", "current_node",
+  //  "leaf", "replans", "duration", "sensed", "trace"} (execution/README.md).
+  // @throws kvp::NotFoundError.
+  std::string json(const std::string& id) const;
+  execution::ExecutionState state(const std::string& id) const;
+  // @throws kvp::NotFoundError, kvp::Error kConflict (already ended).
+  void cancel(const std::string& id);
+  // A sensed value posted by a person. Same @throws, plus ValidationError.
+  void sense(const std::string& id, const std::string& fluent, const std::string& value);
+  // Waits until execution `id` has ended; false on timeout.
+  bool wait(const std::string& id, std::chrono::milliseconds timeout) const;
+  // The id of the running execution, or "".
+  std::string running() const;
+
+  // {"robots": [{"robot", "live", "age", "stamp_ns", "samples", "joints": [{"name", "position", "velocity"}]}]}
+  std::string robotsJson() const;
+  // {"objects": [{"object", "type", "sensor", "age", "confidence", "pose": {"position": [...],
+  //   "orientation": [...]}, "attributes": {...}}], "invalid_samples": N}
+  std::string knowledgeJson() const;
+
+ private:
+  struct Job;
+  std::shared_ptr<Job> find(const std::string& id) const;
+  std::string runningLocked() const;  // with mutex_ held
+
+  DdsBridge& bridge_;
+  execution::ExecutionOptions defaults_;
+  int max_kept_;
+  execution::Replanner replanner_;
+  mutable std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<Job>> jobs_;
+  std::vector<std::string> order_;  // ids, oldest first
+  std::uint64_t next_ = 1;
+};
+
+}  // namespace kvp::server

@@ -1,0 +1,144 @@
+// server::Executions (what the /v1/execute ... routes call) over a DdsBridge
+// and the fake robot process: start, read the trace as JSON, a posted sense
+// value driving the branch (no vision), one execution at a time, cancel,
+// unknown ids, the robots and knowledge JSON.
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "child_process.h"
+#include "core/error.h"
+#include "server/dds_executions.h"
+
+namespace kvp::e2e {
+namespace {
+
+using namespace std::chrono_literals;
+
+const std::string kScene = KVP_SOURCE_DIR "/models/bartender/scene.json";
+
+class ExecutionsTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { scene_ = std::make_shared<const Scene>(Scene::fromFile(kScene)); }
+
+  ActionMotion motion(const std::string& manipulator, double delta) const {
+    auto found = scene_->findManipulator(manipulator);
+    const RobotDecl& r = scene_->robots()[static_cast<std::size_t>(found->first)];
+    const kinematics::Manipulator m = makeManipulator(r, r.manipulators[static_cast<std::size_t>(found->second)]);
+    ActionMotion a;
+    a.manipulator = manipulator;
+    a.robot = r.name;
+    a.joint_names = m.chain.jointNames();
+    const Eigen::VectorXd home = m.chain.fromModel(r.home_q);
+    Eigen::VectorXd out = home;
+    out[0] += delta;
+    a.segments = {{MotionSegment::Kind::kMove, {home, out}, false},
+                  {MotionSegment::Kind::kGripper, {}, true},
+                  {MotionSegment::Kind::kMove, {out, home}, false}};
+    return a;
+  }
+
+  // senseIfEmpty(bottle0); true: pickUp by the left arm; false: done.
+  std::shared_ptr<const ScenePlanResult> plan() const {
+    auto s = std::make_shared<ScenePlanResult>();
+    s->result.status = knowledge::PlanStatus::kSolved;
+    knowledge::Plan& p = s->result.plan;
+    const int done = p.addDone();
+    const int pick = p.addAction("pickUp", {"robotleft", "bottle0", "far_left"}, done);
+    const int branch = p.addBranch("isEmptyBottle(bottle0)", false, {{"false", done}, {"true", pick}});
+    p.root = p.addAction("senseIfEmpty", {"bottle0", "far_left", "camera"}, branch);
+    ScenePlanResult& r = *s;
+    if constexpr (requires { r.node_motion; }) {
+      r.motions.push_back(motion("robotleft", 1.0));
+      r.node_motion[pick] = 0;
+    }
+    return s;
+  }
+
+  static std::shared_ptr<const Scene> scene_;
+};
+std::shared_ptr<const Scene> ExecutionsTest::scene_;
+
+TEST_F(ExecutionsTest, PostedSenseValueDrivesTheBranchAndTheTraceIsJson) {
+  const int domain = 215;
+  ChildProcess robot({KVP_BINARY_DIR "/bin/kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain)},
+                     KVP_BINARY_DIR "/tests/e2e/executions_robot_215.log");
+  server::DdsBridge bridge(domain);
+  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
+  execution::ExecutionOptions defaults;
+  defaults.state_timeout = 5.0;
+  defaults.sense_timeout = 5.0;
+  server::Executions executions(bridge, defaults);
+
+  EXPECT_THROW(executions.start({scene_, plan(), "p1", 0.0}), ValidationError);
+  const std::string id = executions.start({scene_, plan(), "p1", 4.0});
+  EXPECT_EQ(executions.running(), id);
+  // The robots are shared: a second execution waits its turn.
+  try {
+    executions.start({scene_, plan(), "p2", 4.0});
+    ADD_FAILURE() << "a second execution started";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kConflict);
+  }
+  std::this_thread::sleep_for(50ms);
+  EXPECT_THROW(executions.sense(id, "", "true"), ValidationError);
+  executions.sense(id, "isEmptyBottle(bottle0)", "true");
+  ASSERT_TRUE(executions.wait(id, 10s));
+  const auto j = nlohmann::json::parse(executions.json(id));
+  EXPECT_EQ(j["execution_id"], id);
+  EXPECT_EQ(j["plan_id"], "p1");
+  ASSERT_EQ(j["state"], "succeeded") << j.dump(1) << robot.log();
+  EXPECT_EQ(j["sensed"]["isEmptyBottle(bottle0)"], "true");
+  bool injected = false, moved = false;
+  for (const auto& e : j["trace"]) {
+    injected |= e["kind"] == "sensed" && e["source"] == "injected";
+    moved |= e["kind"] == "moved";
+  }
+  EXPECT_TRUE(injected);
+  EXPECT_TRUE(moved);
+  EXPECT_NE(robot.log().find("trajectory arm_left " + id + "/"), std::string::npos) << robot.log();
+  try {
+    executions.sense(id, "isEmptyBottle(bottle0)", "true");
+    ADD_FAILURE() << "sensing an ended execution";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kConflict);
+  }
+  EXPECT_THROW(executions.json("x99"), NotFoundError);
+  EXPECT_THROW(executions.cancel("x99"), NotFoundError);
+
+  const auto robots = nlohmann::json::parse(executions.robotsJson());
+  ASSERT_EQ(robots["robots"].size(), 2u);
+  EXPECT_EQ(robots["robots"][0]["robot"], "arm_left");
+  EXPECT_TRUE(robots["robots"][0]["live"].get<bool>());
+  EXPECT_EQ(robots["robots"][0]["joints"].size(), 6u);
+  EXPECT_EQ(nlohmann::json::parse(executions.knowledgeJson())["objects"].size(), 0u) << "no vision on this domain";
+}
+
+TEST_F(ExecutionsTest, CancelStopsTheRobotsAndFreesThem) {
+  const int domain = 216;
+  ChildProcess robot({KVP_BINARY_DIR "/bin/kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain)},
+                     KVP_BINARY_DIR "/tests/e2e/executions_robot_216.log");
+  server::DdsBridge bridge(domain);
+  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
+  execution::ExecutionOptions defaults;
+  defaults.state_timeout = 5.0;
+  server::Executions executions(bridge, defaults);
+  const std::string id = executions.start({scene_, plan(), "p1", 0.5});
+  executions.sense(id, "isEmptyBottle(bottle0)", "true");
+  ASSERT_TRUE(robot.waitForLog("trajectory arm_left", 5s)) << robot.log();
+  executions.cancel(id);
+  ASSERT_TRUE(executions.wait(id, 5s));
+  EXPECT_EQ(executions.state(id), execution::ExecutionState::kCancelled);
+  EXPECT_TRUE(robot.waitForLog("stop arm_left " + id + "/stop/", 2s)) << robot.log();
+  EXPECT_TRUE(robot.waitForLog("stop arm_right " + id + "/stop/", 2s)) << robot.log();
+  EXPECT_EQ(executions.running(), "");
+  const std::string next = executions.start({scene_, plan(), "p2", 4.0});
+  EXPECT_NE(next, id);
+  executions.cancel(next);
+  EXPECT_TRUE(executions.wait(next, 5s));
+}
+
+}  // namespace
+}  // namespace kvp::e2e
