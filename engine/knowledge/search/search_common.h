@@ -26,7 +26,7 @@ class LimitGuard {
     stats_.peak_memory_bytes = std::max(stats_.peak_memory_bytes, memory_bytes);
     if (stats_.expanded >= limits_.max_nodes) throw LimitReached{PlanStatus::kLimit, "nodes"};
     if (memory_bytes > limits_.max_memory_bytes) throw LimitReached{PlanStatus::kLimit, "memory"};
-    if ((++ticks_ & 255) == 0) {
+    if ((++ticks_ & 3) == 0) {  // often: one expansion can take tens of milliseconds (wumpus25)
       if (limits_.cancel && limits_.cancel->load(std::memory_order_relaxed)) {
         throw LimitReached{PlanStatus::kCancelled, "cancelled"};
       }
