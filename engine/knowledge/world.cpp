@@ -926,6 +926,14 @@ class Runner {
 
 // --- planning over explicit belief states -----------------------------------------
 
+// splitmix64's finaliser: every input bit affects every output bit.
+inline std::uint64_t mix(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
 // A belief: the states the agent cannot tell apart, sorted and distinct.
 struct Belief {
   std::vector<Bits> states;
@@ -934,11 +942,11 @@ struct Belief {
   void finish() {
     std::sort(states.begin(), states.end());
     states.erase(std::unique(states.begin(), states.end()), states.end());
-    std::size_t h = states.size();
+    std::uint64_t h = mix(states.size());
     for (const auto& b : states) {
-      for (std::uint64_t w : b) h = (h ^ w) * 0x100000001b3ull + 0x9e3779b97f4a7c15ull;
+      for (std::uint64_t w : b) h = mix(h ^ mix(w));
     }
-    hash = h;
+    hash = static_cast<std::size_t>(h);
   }
   std::size_t bytes() const { return states.size() * (states.empty() ? 0 : states[0].size() * 8 + 24) + 48; }
 };
@@ -947,9 +955,9 @@ struct BeliefHash {
 };
 struct BitsHash {
   std::size_t operator()(const Bits& b) const {
-    std::size_t h = 0;
-    for (std::uint64_t w : b) h = (h ^ w) * 0x100000001b3ull + 0x9e3779b97f4a7c15ull;
-    return h;
+    std::uint64_t h = 0;
+    for (std::uint64_t w : b) h = mix(h ^ mix(w));
+    return static_cast<std::size_t>(h);
   }
 };
 
@@ -1097,8 +1105,8 @@ class BeliefSearch {
   std::vector<GAction> actions_;
   int words_ = 1;
   Plan plan_;
-  std::unordered_map<Belief, int, BeliefHash> memo_;  // solved: node; failed for good: -1
-  std::unordered_set<std::size_t> on_path_;           // belief hashes on the current path
+  std::unordered_map<Belief, int, BeliefHash> memo_;             // solved: node; failed for good: -1
+  std::unordered_multimap<std::size_t, const Belief*> on_path_;  // the beliefs on the current path, by hash
   std::unordered_map<Bits, int, BitsHash> h_cache_;
   std::size_t memo_bytes_ = 0;
   bool hit_depth_ = false;
@@ -1210,9 +1218,11 @@ class BeliefSearch {
     if (goalIn(b)) return doneNode();
     auto it = memo_.find(b);
     if (it != memo_.end()) return it->second;
-    if (on_path_.count(b.hash)) {
-      path_dependent = true;
-      return -1;
+    for (auto [at, end] = on_path_.equal_range(b.hash); at != end; ++at) {
+      if (*at->second == b) {
+        path_dependent = true;
+        return -1;
+      }
     }
     if (depth >= limits_.max_depth) {
       hit_depth_ = true;
@@ -1242,7 +1252,8 @@ class BeliefSearch {
     }
     std::stable_sort(options.begin(), options.end(),
                      [](const Option& x, const Option& y) { return x.score < y.score; });
-    on_path_.insert(b.hash);
+
+    auto on_path = on_path_.emplace(b.hash, &b);
     bool below_path = false;
     int result = -1;
     for (const Option& o : options) {
@@ -1255,7 +1266,7 @@ class BeliefSearch {
         break;
       }
     }
-    on_path_.erase(b.hash);
+    on_path_.erase(on_path);
     if (result >= 0 || !below_path) {
       memo_.emplace(b, result);
       memo_bytes_ += b.bytes() + 32;
@@ -1407,8 +1418,10 @@ namespace kvp::knowledge {
 
 PlanResult WorldModel::plan(const SearchLimits& limits, const WorldLimits& world_limits) const {
   auto start = std::chrono::steady_clock::now();
-  PlanResult r;
-  r = BeliefSearch(*impl_, limits, world_limits, r.stats).run();
+  SearchStats stats;
+  PlanResult r = BeliefSearch(*impl_, limits, world_limits, stats).run();
+  stats.limit = r.stats.limit;
+  r.stats = stats;
   r.stats.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return r;
 }
