@@ -46,20 +46,7 @@
 #include "motion/swept_volume.h"
 
 namespace kvp {
-namespace {
 
-using collision::CollisionVolume;
-using Clock = std::chrono::steady_clock;
-
-// How far a held object's envelope is lifted above the object's own base.
-constexpr double kSupportGap = 0.02;
-// Collision-free IK solutions whose paths are tried per location (nearest
-// to home first) before giving up.
-constexpr int kMaxPathTries = 4;
-constexpr int kHome = -1;                     // a location index meaning "at home"
-std::atomic<std::uint64_t> next_swept_id{1};  // ids of swept volumes, unique in the process
-
-// The volume of one mesh or primitive shape, in its owner's frame.
 geometry::ConvexSet shapeVolume(const Shape& shape, const kinematics::MeshVolumeLoader& loader) {
   geometry::ConvexSet set;
   switch (shape.kind) {
@@ -72,6 +59,19 @@ geometry::ConvexSet shapeVolume(const Shape& shape, const kinematics::MeshVolume
   }
   return set.transformed(shape.origin);
 }
+
+namespace {
+
+using collision::CollisionVolume;
+using Clock = std::chrono::steady_clock;
+
+// How far a held object's envelope is lifted above the object's own base.
+constexpr double kSupportGap = 0.02;
+// Collision-free IK solutions whose paths are tried per location (nearest
+// to home first) before giving up.
+constexpr int kMaxPathTries = 4;
+constexpr int kHome = -1;                     // a location index meaning "at home"
+std::atomic<std::uint64_t> next_swept_id{1};  // ids of swept volumes, unique in the process
 
 geometry::ConvexSet shapesVolume(const std::vector<Shape>& shapes, const kinematics::MeshVolumeLoader& loader) {
   geometry::ConvexSet out;

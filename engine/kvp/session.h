@@ -26,6 +26,7 @@
 
 #include "core/timing.h"
 #include "geometry/convex.h"
+#include "kinematics/link_volume.h"
 #include "knowledge/domain.h"
 #include "knowledge/extern.h"
 #include "knowledge/search/search.h"
@@ -34,6 +35,10 @@
 #include "motion/path.h"
 
 namespace kvp {
+
+// A scene shape as convex bodies in its owner's frame: primitives exactly,
+// meshes through `loader` (e.g. kinematics::decomposingMeshLoader).
+geometry::ConvexSet shapeVolume(const Shape& shape, const kinematics::MeshVolumeLoader& loader);
 
 struct SessionOptions {
   // Folder of the on-disk volume cache (decompositions by content hash);

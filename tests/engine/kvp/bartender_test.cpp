@@ -23,6 +23,7 @@
 #include "knowledge/search/search.h"
 #include "knowledge/validate.h"
 #include "kvp/scene_problem.h"
+#include "kvp/session.h"
 #include "motion/arm_body.h"
 #include "motion/arm_checker.h"
 #include "test_util.h"
@@ -97,21 +98,6 @@ TEST(BartenderArm, LinkMeshesAreNonConvexAndDecompose) {
   }
 }
 
-// A scene shape as convex bodies in its owner's frame (primitives exactly as
-// the geometry module builds them; meshes decomposed).
-geometry::ConvexSet shapeVolume(const Shape& shape) {
-  geometry::ConvexSet set;
-  switch (shape.kind) {
-    case Shape::Kind::kBox: set.bodies.push_back(geometry::ConvexBody::box(shape.size)); break;
-    case Shape::Kind::kCylinder:
-      set.bodies.push_back(geometry::ConvexBody::cylinder(shape.radius, shape.length));
-      break;
-    case Shape::Kind::kSphere: set.bodies.push_back(geometry::ConvexBody::sphere(shape.radius)); break;
-    case Shape::Kind::kMesh: set = kinematics::decomposingMeshLoader()(shape.mesh, shape.scale); break;
-  }
-  return set.transformed(shape.origin);
-}
-
 TEST(Bartender, HomeConfigurationsAreFreeOfTheWorldAndTheOtherArm) {
   Scene s = Scene::fromFile(test::bartenderScene());
   kinematics::UrdfOptions o;
@@ -122,7 +108,8 @@ TEST(Bartender, HomeConfigurationsAreFreeOfTheWorldAndTheOtherArm) {
     SCOPED_TRACE(s.robots()[i].name);
     collision::CollisionWorld world;
     for (const auto& ob : s.obstacles()) {
-      for (const auto& sh : ob.shapes) world.add(collision::CollisionVolume(shapeVolume(sh)), ob.pose, ob.name);
+      for (const auto& sh : ob.shapes)
+        world.add(collision::CollisionVolume(shapeVolume(sh, kinematics::decomposingMeshLoader())), ob.pose, ob.name);
     }
     // The other robots' links at their home configurations.
     for (std::size_t k = 0; k < s.robots().size(); ++k) {
@@ -190,28 +177,6 @@ knowledge::TableExterns geometricReachability(const Scene& s, std::map<std::stri
   return t;
 }
 
-// Every root-to-leaf path: the branch outcomes taken and the actions.
-struct Path {
-  std::map<std::string, std::string> outcomes;
-  std::vector<const knowledge::PlanNode*> actions;
-};
-void paths(const knowledge::Plan& plan, int node, Path current, std::vector<Path>& out) {
-  while (node >= 0 && plan.nodes[static_cast<std::size_t>(node)].kind == knowledge::PlanNode::Kind::kAction) {
-    current.actions.push_back(&plan.nodes[static_cast<std::size_t>(node)]);
-    node = plan.nodes[static_cast<std::size_t>(node)].next;
-  }
-  const auto& n = plan.nodes[static_cast<std::size_t>(node)];
-  if (n.kind == knowledge::PlanNode::Kind::kDone) {
-    out.push_back(current);
-    return;
-  }
-  for (const auto& [label, child] : n.on) {
-    Path p = current;
-    p.outcomes[n.branch] = label;
-    paths(plan, child, p, out);
-  }
-}
-
 TEST(Bartender, PlansTheHandOffFromGeometricReachability) {
   Scene s = Scene::fromFile(test::bartenderScene());
   std::string domain_file = test::sourcePath("models/domains/bartender/domain.kvp");
@@ -258,14 +223,14 @@ TEST(Bartender, PlansTheHandOffFromGeometricReachability) {
   knowledge::PlanCheck check = knowledge::validatePlan(ground, result.plan);
   EXPECT_TRUE(check.valid) << check.str();
 
-  std::vector<Path> all;
-  paths(result.plan, result.plan.root, {}, all);
+  std::vector<test::Path> all;
+  test::paths(result.plan, result.plan.root, {}, all);
   ASSERT_FALSE(all.empty());
   for (const std::string& bottle : far_bottles) {
     SCOPED_TRACE(bottle);
     std::string branch = "isEmptyBottle(" + bottle + ")";
     int empty_paths = 0;
-    for (const Path& p : all) {
+    for (const test::Path& p : all) {
       auto it = p.outcomes.find(branch);
       ASSERT_NE(it, p.outcomes.end()) << "every path senses " << bottle;
       // The moves of this bottle along the path, in order.

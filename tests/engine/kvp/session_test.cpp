@@ -62,27 +62,6 @@ Reach reachOf(const Session& s) {
   return r;
 }
 
-struct Path {
-  std::map<std::string, std::string> outcomes;
-  std::vector<const knowledge::PlanNode*> actions;
-};
-void paths(const knowledge::Plan& plan, int node, Path current, std::vector<Path>& out) {
-  while (plan.nodes[static_cast<std::size_t>(node)].kind == knowledge::PlanNode::Kind::kAction) {
-    current.actions.push_back(&plan.nodes[static_cast<std::size_t>(node)]);
-    node = plan.nodes[static_cast<std::size_t>(node)].next;
-  }
-  const auto& n = plan.nodes[static_cast<std::size_t>(node)];
-  if (n.kind == knowledge::PlanNode::Kind::kDone) {
-    out.push_back(current);
-    return;
-  }
-  for (const auto& [label, child] : n.on) {
-    Path p = current;
-    p.outcomes[n.branch] = label;
-    paths(plan, child, p, out);
-  }
-}
-
 TEST(Session, TheSceneIsLaidOutForAHandOff) {
   auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
   Reach r = reachOf(*s);
@@ -143,12 +122,12 @@ TEST(Session, PlansTheHandOffWithGeometry) {
     if (r.left_only.count(at) && !o.attributes.count("isEmptyBottle")) far_bottles.push_back(o.name);
   }
   ASSERT_FALSE(far_bottles.empty());
-  std::vector<Path> all;
-  paths(result.result.plan, result.result.plan.root, {}, all);
+  std::vector<test::Path> all;
+  test::paths(result.result.plan, result.result.plan.root, {}, all);
   for (const std::string& bottle : far_bottles) {
     SCOPED_TRACE(bottle);
     int empty_paths = 0;
-    for (const Path& p : all) {
+    for (const test::Path& p : all) {
       auto it = p.outcomes.find("isEmptyBottle(" + bottle + ")");
       ASSERT_NE(it, p.outcomes.end()) << "every path senses " << bottle;
       std::vector<const knowledge::PlanNode*> moves;

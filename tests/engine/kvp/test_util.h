@@ -7,9 +7,12 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <string>
+#include <vector>
 
 #include "core/error.h"
+#include "knowledge/plan.h"
 
 namespace kvp::test {
 
@@ -46,6 +49,28 @@ inline std::string expectValidation(const std::function<void()>& f, const std::s
   }
   ADD_FAILURE() << "expected a ValidationError at " << path << ", nothing thrown";
   return "";
+}
+
+// Every root-to-leaf path of a plan: the branch outcomes taken and the actions.
+struct Path {
+  std::map<std::string, std::string> outcomes;
+  std::vector<const knowledge::PlanNode*> actions;
+};
+inline void paths(const knowledge::Plan& plan, int node, Path current, std::vector<Path>& out) {
+  while (plan.nodes[static_cast<std::size_t>(node)].kind == knowledge::PlanNode::Kind::kAction) {
+    current.actions.push_back(&plan.nodes[static_cast<std::size_t>(node)]);
+    node = plan.nodes[static_cast<std::size_t>(node)].next;
+  }
+  const auto& n = plan.nodes[static_cast<std::size_t>(node)];
+  if (n.kind == knowledge::PlanNode::Kind::kDone) {
+    out.push_back(current);
+    return;
+  }
+  for (const auto& [label, child] : n.on) {
+    Path p = current;
+    p.outcomes[n.branch] = label;
+    paths(plan, child, p, out);
+  }
 }
 
 }  // namespace kvp::test
