@@ -8,10 +8,10 @@ find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 
-add_library(kvp_server_lib STATIC http.cpp config.cpp metrics.cpp service.cpp)
+add_library(kvp_server_lib STATIC http.cpp config.cpp metrics.cpp service.cpp routes_execution.cpp)
 target_include_directories(kvp_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(kvp_server_lib
-  PUBLIC kvp_kvp
+  PUBLIC kvp_kvp kvp_dds_bridge  # kvp_dds_bridge: client/CMakeLists.txt (the execution routes over DDS)
   PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json yaml-cpp spdlog::spdlog Threads::Threads)
 # Scene plans and geometric checks need kvp::Session (engine/kvp/session.cpp
 # in kvp_kvp); a build without it answers those routes with 503.

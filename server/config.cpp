@@ -93,6 +93,17 @@ const std::vector<ConfigKey>& configKeys() {
     k.push_back(number("drain_timeout_ms", "on SIGTERM, wait this long for running plans before cancelling them",
                        &Config::drain_timeout_ms, 0));
     k.push_back(text("port_file", "write the bound port to this file once listening", &Config::port_file));
+    k.push_back({"dds_domain", "DDS domain id (0..232) of the robots and vision; off: no DDS (the execution routes answer 409)",
+                 [](Config& c, const std::string& v) {
+                   if (v == "off" || v == "-1") {
+                     c.dds_domain = -1;
+                     return;
+                   }
+                   std::int64_t d = integer("dds_domain", v, 0);
+                   if (d > 232) throw ValidationError("dds_domain: expected 0..232 or off, got " + v);
+                   c.dds_domain = static_cast<int>(d);
+                 },
+                 false});
     return k;
   }();
   return keys;

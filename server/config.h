@@ -15,7 +15,7 @@ namespace kvp::server {
 
 struct Config {
   std::string listen = "127.0.0.1:8080";  // HOST:PORT; port 0 picks a free port
-  int threads = 32;                       // HTTP threads; a keep-alive connection holds one while it is open
+  int threads = 48;                       // HTTP threads; an open keep-alive connection or a waiting plan holds one
   int plan_threads = 2;                   // planning worker threads
   int max_concurrent_plans = 64;          // queued + running; past it: 429
   std::size_t max_body_bytes = std::size_t{8} << 20;
@@ -34,6 +34,7 @@ struct Config {
   std::string log_level = "info";
   std::int64_t drain_timeout_ms = 10'000;  // SIGTERM: wait this long for running plans, then cancel them
   std::string port_file;                   // write the bound port here once listening (tests)
+  int dds_domain = -1;                     // DDS domain id 0..232 for robots and vision; -1 ("off"): no DDS
 
   std::string host() const;  // of listen
   int port() const;          // of listen

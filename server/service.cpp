@@ -22,6 +22,7 @@
 #include "kvp/scene.h"
 #include "kvp/scene_edit.h"
 #include "kvp/version.h"
+#include "server/routes_execution.h"
 #if KVP_HAVE_SESSION
 #include "kvp/session.h"
 #endif
@@ -209,6 +210,8 @@ struct PlanJob {
   std::string body;  // the response JSON without plan_id and state
   std::string status;
   std::optional<knowledge::Plan> plan;
+  std::shared_ptr<const Scene> scene;                 // a solved scene plan: its snapshot (POST /v1/execute)
+  std::shared_ptr<const ScenePlanResult> scene_plan;  // and its motions
   Clock::time_point created = Clock::now();
 };
 
@@ -238,9 +241,11 @@ std::string withId(const PlanJob& job, PlanJob::State state, const std::string& 
 
 Service::Service(Config config) : config_(std::move(config)) {
   for (int i = 0; i < config_.plan_threads; ++i) workers_.emplace_back([this] { workerLoop(); });
+  execution_ = makeExecutionRoutes();
 }
 
 Service::~Service() {
+  execution_.reset();  // stops a running execution and the DDS bridge first
   {
     std::lock_guard<std::mutex> lock(plans_mutex_);
     stopping_ = true;
@@ -527,7 +532,11 @@ Response Service::postPlan(const Request& req) {
       spr.limits.cancel = &j.cancel;
       ScenePlanResult r = state->session->plan(*domain_ptr, spr);
       j.status = knowledge::toString(r.result.status);
-      if (r.result.status == knowledge::PlanStatus::kSolved) j.plan = r.result.plan;
+      if (r.result.status == knowledge::PlanStatus::kSolved) {
+        j.plan = r.result.plan;
+        j.scene = state->scene;
+        j.scene_plan = std::make_shared<const ScenePlanResult>(r);
+      }
       j.body = std::move(r.json);
     };
 #else
@@ -573,6 +582,26 @@ Response Service::postPlan(const Request& req) {
       j.body = knowledge::resultToJson(ground, result, &timing, -1);
       if (result.status == knowledge::PlanStatus::kSolved) j.plan = std::move(result.plan);
     };
+  }
+  // A waiting request holds an HTTP thread; keep a few threads free so that
+  // health, metrics and cancels are still answered.
+  struct Waiting {
+    explicit Waiting(std::atomic<int>& count) : n(count) {}
+    Waiting(const Waiting&) = delete;
+    Waiting& operator=(const Waiting&) = delete;
+    ~Waiting() { --n; }
+    std::atomic<int>& n;
+  };
+  std::optional<Waiting> waiting;
+  if (pr.wait) {
+    int reserve = std::max(1, std::min(4, config_.threads / 4));
+    if (++waiting_ > std::max(1, config_.threads - reserve)) {
+      --waiting_;
+      throw HttpError(429, "too_many_requests",
+                      "too many requests are waiting for their plans (" + std::to_string(config_.threads - reserve) +
+                          " HTTP threads); retry later or send \"wait\": false");
+    }
+    waiting.emplace(waiting_);  // in place: a moved-from temporary would count down twice
   }
   submit(job);
   if (!pr.wait) return Response::json(202, withId(*job, PlanJob::State::kQueued, "{}"));
@@ -881,7 +910,7 @@ std::vector<Route> Service::routes() {
   auto h = [this](Response (Service::*f)(const Request&)) {
     return [this, f](const Request& r) { return (this->*f)(r); };
   };
-  return {
+  std::vector<Route> table = {
       {"GET", "/v1/health", h(&Service::health), true},
       {"GET", "/v1/ready", h(&Service::ready), true},
       {"GET", "/v1/version", h(&Service::version), false},
@@ -896,6 +925,38 @@ std::vector<Route> Service::routes() {
       {"DELETE", "/v1/plans/{id}", h(&Service::deletePlan), false},
       {"POST", "/v1/check", h(&Service::check), false},
   };
+  for (Route& r : execution_->routes()) table.push_back(std::move(r));  // server/routes_execution.cpp
+  return table;
+}
+
+// --- executions (server/routes_execution.cpp) ---------------------------------
+
+std::unique_ptr<ExecutionRoutes> Service::makeExecutionRoutes() {
+  ExecutionHost host;
+  host.scenePlan = [this](const std::string& id) {
+    std::shared_ptr<PlanJob> job = findPlan(id);
+    std::lock_guard<std::mutex> lock(plans_mutex_);
+    if (job->state != PlanJob::State::kDone) {
+      throw HttpError(409, "conflict", "plan '" + id + "' is still " + stateName(job->state));
+    }
+    if (!job->scene_plan) {
+      throw HttpError(
+          409, "conflict",
+          "plan '" + id + "' is " + job->status + ", not a solved plan on the scene (\"problem\": \"scene\")");
+    }
+    ExecutionRequest request;
+    request.scene = job->scene;
+    request.plan = job->scene_plan;
+    request.plan_id = id;
+    return request;
+  };
+  host.editScene = [this](const std::function<std::optional<Scene>(const Scene&)>& edit) {
+    std::lock_guard<std::mutex> lock(edit_mutex_);
+    auto from = currentScene();
+    std::optional<Scene> next = edit(*from->scene);
+    if (next) advance(from, std::move(*next));
+  };
+  return std::make_unique<ExecutionRoutes>(config_.dds_domain, std::move(host));
 }
 
 }  // namespace kvp::server

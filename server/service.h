@@ -27,6 +27,7 @@ class Scene;
 namespace kvp::server {
 
 struct PlanJob;
+class ExecutionRoutes;
 
 class Service {
  public:
@@ -104,7 +105,12 @@ class Service {
   std::vector<std::thread> workers_;
   bool stopping_ = false;
   std::atomic<int> in_flight_{0};
+  std::atomic<int> waiting_{0};  // HTTP threads blocked in a wait: true plan
   std::atomic<std::uint64_t> next_plan_{1};
+
+  // The execution routes (server/routes_execution.h), over DDS when config_.dds_domain >= 0.
+  std::unique_ptr<ExecutionRoutes> makeExecutionRoutes();
+  std::unique_ptr<ExecutionRoutes> execution_;
 };
 
 }  // namespace kvp::server

@@ -510,6 +510,50 @@ TEST_F(OnePlanServiceTest, TooManyPlansIs429AndSigtermDrains) {
   EXPECT_EQ(server_->wait(15), 0) << server_->log();
 }
 
+class FewThreadsServiceTest : public ServiceTest {
+  std::vector<std::string> extraArgs() const override { return {"--threads", "4"}; }
+};
+
+TEST_F(FewThreadsServiceTest, WaitingPlansLeaveThreadsForHealth) {
+  // 4 HTTP threads: one is kept free of waiting plan requests. (The checks
+  // below use connections without keep-alive, which would hold a thread.)
+  std::vector<std::thread> planners;
+  std::atomic<int> answered{0};
+  for (int i = 0; i < 3; ++i) {
+    planners.emplace_back([&] {
+      try {
+        client().plan(slowPlan(1500, true));
+        ++answered;
+      } catch (const std::exception&) {
+      }
+    });
+  }
+  auto get = [&](const char* path) {
+    httplib::Client once("127.0.0.1", server_->port());
+    once.set_bearer_token_auth(kToken.c_str());
+    auto res = once.Get(path);
+    return res ? res->body : std::string();
+  };
+  while (get("/metrics").find("kvp_plans_in_flight 3") == std::string::npos) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  // A fourth wait: true plan would take the last thread: refused.
+  httplib::Client once("127.0.0.1", server_->port());
+  once.set_bearer_token_auth(kToken.c_str());
+  auto res = once.Post("/v1/plan", slowPlan(100, true).toJson().dump(), "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 429) << res->body;
+  EXPECT_NE(get("/v1/health").find("ok"), std::string::npos);
+  // wait: false needs no thread while the plan runs.
+  res = once.Post("/v1/plan", slowPlan(100, false).toJson().dump(), "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 202) << res->body;
+  std::string id = json::parse(res->body)["plan_id"];
+  for (auto& t : planners) t.join();
+  EXPECT_EQ(answered.load(), 3);
+  EXPECT_EQ(client().waitPlan(id, 10).status, "limit");
+}
+
 class ShortDrainServiceTest : public ServiceTest {
   std::vector<std::string> extraArgs() const override { return {"--drain-timeout-ms", "200"}; }
 };
