@@ -13,9 +13,11 @@ info:
     body (`limits.max_nodes`), or a line and column inside a text field
     (`{"path": "domain", "line": 3, "column": 14}`).
 
-    Version 1 has the health, scene, plan and check endpoints. Plan execution
-    and sensing (`/v1/execute...`, `/v1/sense...`, tag `execution`) come with
-    the DDS bridge and are not part of this version.
+    Version 1 has the health, scene, plan and check endpoints, and plan
+    execution on robots over DDS (tag `execution`: `/v1/execute`,
+    `/v1/executions/{id}`, `/v1/sense`, `/v1/robots`, `/v1/knowledge`;
+    docs/dds.md). The execution routes answer 409 when the server runs
+    without a DDS domain (`--dds-domain`).
   license:
     name: See LICENSE in the KVP repository
     url: https://example.invalid/kvp/LICENSE
@@ -34,7 +36,7 @@ tags:
   - name: checks
     description: geometric queries for integration and debugging
   - name: execution
-    description: reserved for plan execution and sensing (DDS bridge; not in version 1)
+    description: plan execution on robots and sensing over DDS (kvp-server --dds-domain N)
 paths:
   /v1/health:
     get:
@@ -327,6 +329,203 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
+  /v1/execute:
+    post:
+      tags: [execution]
+      operationId: execute
+      summary: Execute a solved scene plan on the robots
+      description: |
+        The plan must be a solved plan on the scene (`"problem": "scene"`).
+        One execution runs at a time (the robots are shared): another one
+        while it runs is a 409, as is a server without DDS.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [plan_id]
+              additionalProperties: false
+              properties:
+                plan_id: {type: string}
+                speed:
+                  type: number
+                  description: time scale of the trajectories, (0, 1000]; above 1 only for simulated robots
+                  default: 1
+      responses:
+        '202':
+          description: the execution has started
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [execution_id, plan_id, state]
+                properties:
+                  execution_id: {type: string}
+                  plan_id: {type: string}
+                  state: {type: string}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /v1/executions/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        schema: {type: string}
+    get:
+      tags: [execution]
+      operationId: getExecution
+      summary: An execution's state, current node and timestamped trace
+      responses:
+        '200':
+          description: the execution
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Execution'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /v1/executions/{id}/cancel:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        schema: {type: string}
+    post:
+      tags: [execution]
+      operationId: cancelExecution
+      summary: Cancel a running execution (every robot is stopped)
+      responses:
+        '200':
+          description: cancelled
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [execution_id, cancelled]
+                properties:
+                  execution_id: {type: string}
+                  cancelled: {type: boolean}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /v1/sense:
+    post:
+      tags: [execution]
+      operationId: sense
+      summary: A sensed value posted by a person for a running execution
+      description: |
+        The value answers the fluent when the execution reaches (or waits at)
+        the branch on it, before detections and sense requests.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [execution_id, fluent, value]
+              additionalProperties: false
+              properties:
+                execution_id: {type: string}
+                fluent: {type: string, description: 'e.g. isEmptyBottle(bottle0)'}
+                value:
+                  description: '"true", "false" (or a boolean), or a function value'
+                  oneOf:
+                    - {type: string}
+                    - {type: boolean}
+      responses:
+        '202':
+          description: the value is recorded
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [execution_id, fluent, value]
+                properties:
+                  execution_id: {type: string}
+                  fluent: {type: string}
+                  value: {type: string}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /v1/robots:
+    get:
+      tags: [execution]
+      operationId: getRobots
+      summary: Every robot heard from over DDS, its latest joint state and whether it is live
+      responses:
+        '200':
+          description: the robots
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [robots]
+                properties:
+                  robots:
+                    type: array
+                    items:
+                      type: object
+                      required: [robot, live]
+                      properties:
+                        robot: {type: string}
+                        live: {type: boolean}
+                        age: {type: number, description: s since the latest state sample arrived}
+                        stamp_ns: {type: integer}
+                        samples: {type: integer}
+                        joints:
+                          type: array
+                          items:
+                            type: object
+                            properties:
+                              name: {type: string}
+                              position: {type: number}
+                              velocity: {type: number}
+        '401': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /v1/knowledge:
+    get:
+      tags: [execution]
+      operationId: getKnowledge
+      summary: The objects vision has reported (pose, attributes)
+      responses:
+        '200':
+          description: the objects seen
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [objects]
+                properties:
+                  invalid_samples: {type: integer, description: DDS samples dropped as malformed}
+                  objects:
+                    type: array
+                    items:
+                      type: object
+                      required: [object]
+                      properties:
+                        object: {type: string}
+                        type: {type: string}
+                        sensor: {type: string}
+                        age: {type: number, description: s since last detected}
+                        confidence: {type: number}
+                        pose:
+                          type: object
+                          properties:
+                            position:
+                              type: array
+                              items: {type: number}
+                            orientation:
+                              type: array
+                              items: {type: number}
+                        attributes:
+                          type: object
+                          additionalProperties: {type: string}
+        '401': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
 components:
   securitySchemes:
     bearer:
@@ -522,3 +721,35 @@ components:
                 items:
                   type: array
                   items: {type: number}
+    Execution:
+      type: object
+      required: [execution_id, plan_id, state]
+      description: engine/execution/README.md describes the trace
+      properties:
+        execution_id: {type: string}
+        plan_id: {type: string}
+        speed: {type: number}
+        state: {type: string, enum: [pending, running, succeeded, failed, cancelled]}
+        reason: {type: string}
+        current_node: {type: integer}
+        leaf: {type: integer}
+        replans: {type: integer}
+        duration: {type: number, description: s}
+        sensed:
+          type: object
+          additionalProperties: {type: string}
+        trace:
+          type: array
+          items:
+            type: object
+            properties:
+              t: {type: number, description: s since the execution started}
+              stamp_ns: {type: integer}
+              kind: {type: string}
+              node: {type: integer}
+              text: {type: string}
+              robot: {type: string}
+              command_id: {type: string}
+              value: {type: string}
+              source: {type: string}
+              duration: {type: number}

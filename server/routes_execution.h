@@ -1,0 +1,85 @@
+#pragma once
+// The execution routes of kvp-server (api/openapi.yaml, docs/dds.md):
+//   POST /v1/execute {plan_id, speed?}       -> 202 {execution_id, plan_id, state}
+//   GET  /v1/executions/{id}                 -> the execution's state and trace
+//   POST /v1/executions/{id}/cancel          -> {execution_id, cancelled}
+//   POST /v1/sense {execution_id, fluent, value} -> 202 {execution_id, fluent, value}
+//   GET  /v1/robots, GET /v1/knowledge       -> the DDS world model
+// With a DDS domain they run over a DdsBridge and server::Executions; without
+// one (kvp-server --dds-domain off, the default) every route answers 409.
+//
+// Vision detections also change the scene (through the host's editScene, so
+// the session keeps its cached answers): an attribute "true"/"false" of a
+// known object becomes knowledge when its name is isEmptyBottle or an
+// attribute some object of the scene already has; an object the scene does
+// not know is added (its type must be a scene object type). Detections are
+// applied on one worker thread, never on a DDS thread; a detection the scene
+// rejects is logged once per object and ignored.
+
+#include <condition_variable>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "server/dds_executions.h"
+#include "server/http.h"
+
+namespace kvp::server {
+
+// What the execution routes need from the Service.
+struct ExecutionHost {
+  // Plan `plan_id`: the scene snapshot it was made on and its solved scene
+  // plan (speed left at 1). @throws HttpError 404 (unknown plan), 409 (still
+  // running, not solved, not a plan on the scene).
+  std::function<ExecutionRequest(const std::string& plan_id)> scenePlan;
+  // Calls `edit` with the current scene under the scene edit lock and makes
+  // what it returns the current scene (nullopt: no change).
+  // @throws what currentScene and `edit` throw.
+  std::function<void(const std::function<std::optional<Scene>(const Scene&)>& edit)> editScene;
+};
+
+class ExecutionRoutes {
+ public:
+  // `dds_domain` < 0: no DDS. @throws kvp::ValidationError (domain id),
+  // kvp::dds::DdsError (the DDS participant cannot be created).
+  ExecutionRoutes(int dds_domain, ExecutionHost host);
+  ~ExecutionRoutes();  // cancels a running execution and waits for it
+  ExecutionRoutes(const ExecutionRoutes&) = delete;
+  ExecutionRoutes& operator=(const ExecutionRoutes&) = delete;
+
+  std::vector<Route> routes();
+  bool enabled() const { return executions_ != nullptr; }
+
+ private:
+  Response execute(const Request& request);
+  Response getExecution(const Request& request);
+  Response cancel(const Request& request);
+  Response sense(const Request& request);
+  Response robots(const Request& request);
+  Response knowledge(const Request& request);
+  Executions& executions() const;  // @throws HttpError 409 without DDS
+
+  void queueDetection(const ObjectInfo& object);
+  void detectionLoop();
+  void applyDetection(const ObjectInfo& object);
+
+  int dds_domain_;
+  ExecutionHost host_;
+  std::unique_ptr<DdsBridge> bridge_;
+  std::unique_ptr<Executions> executions_;
+
+  std::mutex detections_mutex_;
+  std::condition_variable detections_cv_;
+  std::map<std::string, ObjectInfo> pending_;  // object -> latest detection not yet applied
+  std::set<std::string> rejected_;             // objects the scene refused (logged once)
+  bool stopping_ = false;
+  std::thread detection_thread_;
+};
+
+}  // namespace kvp::server
