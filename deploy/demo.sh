@@ -1,0 +1,195 @@
+#!/usr/bin/env bash
+# The whole bartender demo (README, first command): kvp-server, kvp-fake-robot
+# and kvp-fake-vision as three processes on a private DDS domain; a plan on
+# the server's scene requested over HTTP, executed on the fake robot over DDS
+# (the fake vision answers the sense requests from a truth file); prints the
+# plan, the branch taken, the execution trace and the plan's timing (KVP
+# paper, Table II). Exit 0 when the execution succeeded and exactly the empty
+# bottles ended in the dishwasher; 1 otherwise.
+#
+# Needs only a release build (build/release/bin) and python3. Settings, all
+# optional:
+#   KVP_BIN=DIR           binaries (default: build/release/bin of this clone)
+#   KVP_DEMO_DOMAIN=N     DDS domain id (default: random in 120..199)
+#   KVP_DEMO_TRUTH=JSON   which bottles are empty, e.g. '{"bottle0": true, "bottle1": false, "bottle2": true}'
+#   KVP_DEMO_SPEED=S      the fake robot plays trajectories S times faster (default 50)
+#   KVP_DEMO_KEEP=1       keep the work folder (logs, plan, trace) after the run
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+bin="${KVP_BIN:-$root/build/release/bin}"
+domain="${KVP_DEMO_DOMAIN:-$((120 + RANDOM % 80))}"
+truth="${KVP_DEMO_TRUTH:-{\"bottle0\": true, \"bottle1\": false, \"bottle2\": true\}}"
+speed="${KVP_DEMO_SPEED:-50}"
+scene="$root/models/bartender/scene.json"
+
+for b in kvp-server kvp-fake-robot kvp-fake-vision; do
+  if [[ ! -x "$bin/$b" ]]; then
+    echo "demo: $bin/$b is missing: build first (cmake --preset release && cmake --build --preset release)" >&2
+    exit 1
+  fi
+done
+command -v python3 >/dev/null || { echo "demo: python3 is needed (deploy/setup.sh installs it)" >&2; exit 1; }
+
+work="$(mktemp -d "${TMPDIR:-/tmp}/kvp-demo.XXXXXX")"
+pids=()
+cleanup() {
+  local status=$?
+  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do
+    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$pid" 2>/dev/null || true
+    wait "$pid" 2>/dev/null || true
+  done
+  if [[ "${KVP_DEMO_KEEP:-0}" == 1 || $status -ne 0 ]]; then
+    echo "demo: logs, plan and trace in $work"
+  else
+    rm -rf "$work"
+  fi
+  exit $status
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+python3 -c 'import json, sys; t = json.loads(sys.argv[1]); print(json.dumps({"isEmptyBottle": t}))' "$truth" \
+  >"$work/truth.json" || { echo "demo: KVP_DEMO_TRUTH is not a JSON object: $truth" >&2; exit 1; }
+
+echo "== kvp demo: the bartender on DDS domain $domain (work folder $work)"
+start=$(date +%s.%N)
+"$bin/kvp-server" --listen 127.0.0.1:0 --port-file "$work/port" --scene "$scene" --model-root "$root/models" \
+  --cache-folder "$work/volume_cache" --dds-domain "$domain" >"$work/server.log" 2>&1 &
+pids+=($!)
+"$bin/kvp-fake-robot" --scene "$scene" --dds-domain "$domain" --speed "$speed" >"$work/robot.log" 2>&1 &
+pids+=($!)
+"$bin/kvp-fake-vision" --scene "$scene" --truth "$work/truth.json" --dds-domain "$domain" >"$work/vision.log" 2>&1 &
+pids+=($!)
+
+for _ in $(seq 300); do
+  [[ -s "$work/port" ]] && break
+  kill -0 "${pids[0]}" 2>/dev/null || { echo "demo: kvp-server exited:" >&2; cat "$work/server.log" >&2; exit 1; }
+  sleep 0.1
+done
+[[ -s "$work/port" ]] || { echo "demo: kvp-server did not listen within 30 s" >&2; exit 1; }
+port="$(cat "$work/port")"
+echo "   kvp-server on http://127.0.0.1:$port (pid ${pids[0]}), kvp-fake-robot --speed $speed (pid ${pids[1]}), kvp-fake-vision (pid ${pids[2]})"
+
+# The client: HTTP and JSON in python3 (standard library only).
+KVP_URL="http://127.0.0.1:$port" KVP_WORK="$work" KVP_START="$start" python3 - "$work/truth.json" <<'EOF'
+import json, os, sys, time, urllib.error, urllib.request
+
+url, work = os.environ["KVP_URL"], os.environ["KVP_WORK"]
+truth = json.load(open(sys.argv[1]))["isEmptyBottle"]
+
+def call(method, path, body=None, timeout=60):
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(url + path, data=data, method=method, headers={"Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(req, timeout=timeout) as r:
+            text = r.read().decode()
+            return r.status, (json.loads(text) if r.headers.get_content_type() == "application/json" else text)
+    except urllib.error.HTTPError as e:
+        text = e.read().decode()
+        try:
+            return e.code, json.loads(text)
+        except ValueError:
+            return e.code, text
+
+def fail(message):
+    print("demo: " + message, file=sys.stderr)
+    sys.exit(1)
+
+def wait_for(what, seconds, check):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            value = check()
+            if value:
+                return value
+        except (urllib.error.URLError, ConnectionError, OSError):
+            pass
+        time.sleep(0.1)
+    fail(f"{what}: not within {seconds} s")
+
+wait_for("the scene loaded (GET /v1/ready)", 120, lambda: call("GET", "/v1/ready")[0] == 200)
+robots = wait_for("the fake robot's joint states (GET /v1/robots)", 30,
+                  lambda: [r["robot"] for r in call("GET", "/v1/robots")[1]["robots"] if r["live"]])
+print(f"   robots live over DDS: {', '.join(robots)}")
+
+# The plan: the bartender domain on the server's scene (its geometry answers the externs).
+t0 = time.monotonic()
+status, plan = call("POST", "/v1/plan", {"domain": "bartender/domain.kvp", "problem": "scene"}, timeout=120)
+plan_ms = (time.monotonic() - t0) * 1000
+json.dump(plan, open(os.path.join(work, "plan.json"), "w"), indent=1)
+if status != 200 or plan.get("status") != "solved":
+    fail(f"POST /v1/plan: HTTP {status}: {json.dumps(plan)[:400]}")
+plan_id = plan["plan_id"]
+_, text = call("GET", f"/v1/plans/{plan_id}?format=text")
+print(f"\n== plan {plan_id} (POST /v1/plan, problem \"scene\"; {plan_ms:.1f} ms over HTTP)")
+print("   " + text.rstrip().replace("\n", "\n   "))
+
+status, started = call("POST", "/v1/execute", {"plan_id": plan_id})
+if status != 202:
+    fail(f"POST /v1/execute: HTTP {status}: {started}")
+xid = started["execution_id"]
+print(f"\n== execution {xid} (POST /v1/execute, over DDS)")
+t0 = time.monotonic()
+execution = wait_for("the execution's end (GET /v1/executions/%s)" % xid, 300,
+                     lambda: (lambda e: e if e["state"] not in ("pending", "running") else None)(
+                         call("GET", f"/v1/executions/{xid}")[1]))
+wall = time.monotonic() - t0
+json.dump(execution, open(os.path.join(work, "execution.json"), "w"), indent=1)
+
+for e in execution["trace"]:
+    kind = e["kind"]
+    if kind == "action":
+        print(f"   {e['t']:7.3f} s  {e['text']}")
+    elif kind == "sensed":
+        print(f"   {e['t']:7.3f} s    sensed {e['text']} = {e['value']}  ({e.get('source', '')})")
+    elif kind == "branch":
+        print(f"   {e['t']:7.3f} s    branch: {e.get('text', '')} -> {e.get('value', '')}")
+    elif kind in ("replan", "failure", "stop"):
+        print(f"   {e['t']:7.3f} s    {kind}: {e.get('text', '')} {e.get('value', '')} {e.get('robot', '')}")
+
+# Where each bottle ended: its last putDown in the trace, else where it stood.
+scene = call("GET", "/v1/scene")[1]["scene"]
+at = {o["name"]: o.get("at", "?") for o in scene["objects"]}
+stood = dict(at)
+for e in execution["trace"]:
+    if e["kind"] == "action" and e["text"].startswith("putDown("):
+        _, obj, place = [s.strip() for s in e["text"][len("putDown("):-1].split(",")]
+        at[obj] = place
+moves = sum(1 for e in execution["trace"] if e["kind"] == "moved")
+print(f"\n== result: {execution['state']}{(' (' + execution['reason'] + ')') if execution.get('reason') else ''};"
+      f" {moves} motions, {execution['replans']} replans, execution {execution['duration']:.2f} s"
+      f" (fake robot speed {os.environ.get('KVP_DEMO_SPEED', '50')}), polled {wall:.2f} s")
+print("   branch taken (sensed): " + ", ".join(f"{k} = {v}" for k, v in sorted(execution["sensed"].items())))
+ok = execution["state"] == "succeeded"
+for name in sorted(at):
+    empty = truth.get(name)
+    if empty is None:
+        attrs = next(o for o in scene["objects"] if o["name"] == name).get("attributes", {})
+        empty = attrs.get("isEmptyBottle")
+    want = "dishwasher" if empty else stood[name]
+    good = at[name] == want
+    ok = ok and good
+    print(f"   {name:8s} {'empty' if empty else 'full ':5s} {stood[name]:>10s} -> {at[name]:<10s} {'ok' if good else 'WRONG (expected ' + want + ')'}")
+
+# The plan's timing, as the KVP paper's Table II (kvp::timing::tableII).
+timing = plan.get("stats", {}).get("timing", {})
+ms = lambda k: timing.get(k, {}).get("ms", 0.0)
+count = lambda k: timing.get(k, {}).get("count", 0)
+rows = [("total domain definition", ms("domain definition")),
+        ("  of which volume simplification", ms("domain definition/volume simplification")),
+        ("total planning", ms("planning")),
+        ("  of which motion planning and inverse kinematics", ms("planning/motion planning and inverse kinematics")),
+        ("  of which robot volume computations", ms("planning/robot volume computations")),
+        ("  of which swept volume simplification", ms("planning/swept volume simplification")),
+        ("  of which collision checking", ms("planning/collision checking"))]
+print("\n== timing of plan %s (KVP paper, Table II)" % plan_id)
+for label, value in rows:
+    print(f"  {label:<46s} {value:12.3f} ms")
+print(f"  {'calls to path generation':<46s} {count('planning/path generation calls'):12d}")
+print(f"  {'collision checks':<46s} {count('planning/collision check calls'):12d}")
+print(f"\n== demo {'passed' if ok else 'FAILED'}: wall {time.time() - float(os.environ['KVP_START']):.1f} s from start")
+sys.exit(0 if ok else 1)
+EOF
