@@ -1,6 +1,7 @@
 #include "kvp/scene_problem.h"
 
 #include <limits>
+#include <map>
 #include <sstream>
 #include <vector>
 
@@ -74,16 +75,43 @@ class ProblemWriter {
       constant(o.name, type, o.path);
     }
 
+    // Execution state: checked names, and which objects are in a hand.
+    std::map<std::string, std::string> held_by;  // object -> manipulator
+    for (const auto& [m, o] : options_.holding) {
+      if (!scene_.findManipulator(m)) throw ValidationError("holding: no manipulator '" + m + "' in the scene");
+      if (scene_.findObject(o) < 0) throw ValidationError("holding: no object '" + o + "' in the scene");
+      if (!held_by.emplace(o, m).second) throw ValidationError("holding: '" + o + "' is in two hands");
+      if (options_.in_hand.empty() || domain_.findPredicate(options_.in_hand) < 0) {
+        throw ValidationError("domain " + domain_.name + " has no predicate " + options_.in_hand +
+                              "(object, robot) (SceneProblemOptions::in_hand)");
+      }
+    }
+    for (const auto& [m, l] : options_.arm_at) {
+      if (!scene_.findManipulator(m)) throw ValidationError("arm_at: no manipulator '" + m + "' in the scene");
+      if (l != options_.home_location && scene_.findLocation(l) < 0) {
+        throw ValidationError("arm_at: no location '" + l + "' in the scene");
+      }
+      if (!arm_locations) throw ValidationError("arm_at: domain " + domain_.name + " has no " + options_.arm_location);
+    }
     std::vector<std::string> init;
     for (const auto& r : scene_.robots()) {
       for (const auto& m : r.manipulators) {
-        if (!options_.hand_empty.empty()) init.push_back("K(" + options_.hand_empty + "(" + m.name + "))");
-        if (arm_locations)
-          init.push_back("K(" + options_.arm_location + "(" + m.name + ") = " + options_.home_location + ")");
+        auto held = options_.holding.find(m.name);
+        if (held != options_.holding.end()) {
+          init.push_back("K(" + options_.in_hand + "(" + held->second + ", " + m.name + "))");
+        } else if (!options_.hand_empty.empty()) {
+          init.push_back("K(" + options_.hand_empty + "(" + m.name + "))");
+        }
+        if (arm_locations) {
+          auto at = options_.arm_at.find(m.name);
+          init.push_back("K(" + options_.arm_location + "(" + m.name +
+                         ") = " + (at == options_.arm_at.end() ? options_.home_location : at->second) + ")");
+        }
       }
     }
     std::vector<bool> occupied(scene_.locations().size(), false);
     for (const auto& o : scene_.objects()) {
+      if (held_by.count(o.name)) continue;  // in a hand, not on the bar
       if (o.location < 0) {
         std::string nearest;
         double best = std::numeric_limits<double>::infinity();

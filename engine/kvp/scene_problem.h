@@ -20,11 +20,13 @@
 //                                the function armAt(robot): location and the
 //                                constant home (arms start at home)
 // Sensors become constants of the sensor type when the domain declares it.
+// Arms and objects named in arm_at / holding must exist (ValidationError).
 // A scene name equal to a constant the domain declares (the bartender's
 // `dishwasher`) is that constant; its type must fit.
 // The problem has no goal (the domain's goal applies unless options.goal is
 // set) and no extern-table: an ExternRegistry over the scene answers externs.
 
+#include <map>
 #include <string>
 
 #include "knowledge/domain.h"
@@ -47,6 +49,13 @@ struct SceneProblemOptions {
   std::string sensor_type = "sensor";  // sensors
   std::string arm_location = "armAt";  // function(robot): location, where a hand is parked
   std::string home_location = "home";  // the constant location of an arm at its home configuration
+  std::string in_hand = "inHand";      // predicate(object, robot)
+  // Where execution stands, for replanning from the middle of a plan: the
+  // place of each arm (a location, or home_location; default home) and the
+  // object each arm holds (K(inHand(o, m)), not K(handEmpty(m)); the
+  // object's own place in the scene is then ignored).
+  std::map<std::string, std::string> arm_at;   // manipulator -> location
+  std::map<std::string, std::string> holding;  // manipulator -> object
   // A goal in KVP notation ("goal: ..." is added), or empty for the domain's goal.
   std::string goal;
 };

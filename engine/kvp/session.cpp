@@ -758,15 +758,30 @@ nlohmann::json pathJson(const motion::JointPath& path) {
   return out;
 }
 
+int placeOf(const Geometry& g, const std::string& name) {
+  auto it = g.location_index.find(name);
+  return it == g.location_index.end() ? kHome : it->second;
+}
+
+// Per arm: its place at the start of a plan (home unless `start` says).
+std::vector<int> startPlaces(const Geometry& g, const std::map<std::string, std::string>& start) {
+  std::vector<int> at(g.arms.size(), kHome);
+  for (const auto& [arm, place] : start) {
+    auto it = g.arm_index.find(arm);
+    if (it != g.arm_index.end()) at[static_cast<std::size_t>(it->second)] = placeOf(g, place);
+  }
+  return at;
+}
+
 class MotionBuilder {
  public:
   MotionBuilder(const knowledge::Domain& domain, const Geometry& g, Geometer& geo, const SceneProblemOptions& o,
                 ScenePlanResult& out)
       : domain_(domain), g_(g), geo_(geo), o_(o), out_(out) {}
 
-  // Walks the plan from the root with every arm at home.
+  // Walks the plan from the root with every arm where it starts.
   void build(const knowledge::Plan& plan) {
-    std::vector<int> at(g_.arms.size(), kHome);
+    std::vector<int> at = startPlaces(g_, out_.start_at);
     std::vector<std::vector<int>> seen(plan.nodes.size());
     walk(plan, plan.root, at, seen);
   }
@@ -887,11 +902,6 @@ std::string recheckMotion(const ActionMotion& m, const std::vector<int>& at, con
   return "";
 }
 
-int placeOf(const Geometry& g, const std::string& name) {
-  auto it = g.location_index.find(name);
-  return it == g.location_index.end() ? kHome : it->second;
-}
-
 }  // namespace
 
 std::string Session::recheck(const knowledge::Plan& plan, const ScenePlanResult& result) const {
@@ -927,7 +937,7 @@ std::string Session::recheck(const knowledge::Plan& plan, const ScenePlanResult&
       node = n.next;
     }
   };
-  walk(plan.root, std::vector<int>(g.arms.size(), kHome));
+  walk(plan.root, startPlaces(g, result.start_at));
   return failure;
 }
 
@@ -938,6 +948,7 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   for (const auto& e : impl_->definition) timing.add(e.name, std::chrono::nanoseconds(e.nanos), e.count);
   const Geometry& g = *impl_->geometry;
   knowledge::Task task;
+  out.start_at = request.problem.arm_at;
   {
     ScopedTimer t(timing, timing::kSceneProblem);
     out.problem_text = sceneProblemText(*impl_->scene, domain, request.problem);

@@ -84,11 +84,12 @@ struct ScenePlanRequest {
 };
 
 struct ScenePlanResult {
-  knowledge::PlanResult result;            // status, plan tree, search stats
-  std::vector<ActionMotion> motions;       // every distinct motion of the plan
-  std::map<int, int> node_motion;          // action node (index into result.plan.nodes) -> motion id
-  std::string problem_text;                // the problem the scene became (KVP notation)
-  std::shared_ptr<TimingRegistry> timing;  // the Table II rows (timing.h) and the rest
+  knowledge::PlanResult result;                 // status, plan tree, search stats
+  std::vector<ActionMotion> motions;            // every distinct motion of the plan
+  std::map<int, int> node_motion;               // action node (index into result.plan.nodes) -> motion id
+  std::string problem_text;                     // the problem the scene became (KVP notation)
+  std::map<std::string, std::string> start_at;  // where the arms started (SceneProblemOptions::arm_at)
+  std::shared_ptr<TimingRegistry> timing;       // the Table II rows (timing.h) and the rest
   // {"status", "plan", "stats": {..., "timing": {...}, "externs": {...}}, "motions": [...]}
   std::string json;
 };

@@ -351,3 +351,57 @@ TEST(GenerateScene, RejectsWhatCannotBeBuilt) {
 
 }  // namespace
 }  // namespace kvp
+
+namespace kvp {
+namespace {
+
+TEST(Session, ReplansFromWhereExecutionStands) {
+  auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
+  Reach r = reachOf(*s);
+  const Scene& scene = s->scene();
+  // The left arm stands at a far place holding the bottle that stood there
+  // (known empty); the right arm is at home.
+  std::string far = *r.left_only.begin(), bottle;
+  for (const auto& o : scene.objects()) {
+    if (scene.locations()[static_cast<std::size_t>(o.location)].name == far) bottle = o.name;
+  }
+  ASSERT_FALSE(bottle.empty());
+  nlohmann::json j = nlohmann::json::parse(test::readFile(test::bartenderScene()));
+  for (auto& o : j["objects"]) {
+    if (o["name"] == bottle) o["attributes"] = {{"isEmptyBottle", true}};
+  }
+  auto mid = sessionFor(Scene::fromJson(j.dump(), "mid.json", test::bartenderDir()));
+  ScenePlanRequest request;
+  request.problem.arm_at = {{r.left, far}};
+  request.problem.holding = {{r.left, bottle}};
+  ScenePlanResult result = mid->plan(bartenderDomain(), request);  // validated and re-checked from there
+  ASSERT_EQ(result.result.status, knowledge::PlanStatus::kSolved);
+  EXPECT_NE(result.problem_text.find("inHand(" + bottle + ", " + r.left + ")"), std::string::npos);
+  // The first motion of the left arm starts where it stands.
+  const knowledge::Plan& plan = result.result.plan;
+  bool seen = false;
+  for (int node = plan.root; node >= 0 && !seen;) {
+    const auto& n = plan.nodes[static_cast<std::size_t>(node)];
+    if (n.kind == knowledge::PlanNode::Kind::kBranch) {
+      node = n.on.front().second;
+      continue;
+    }
+    if (n.kind == knowledge::PlanNode::Kind::kDone) break;
+    auto m = result.node_motion.find(node);
+    if (m != result.node_motion.end() && result.motions[static_cast<std::size_t>(m->second)].manipulator == r.left) {
+      EXPECT_EQ(result.motions[static_cast<std::size_t>(m->second)].from, far);
+      seen = true;
+    }
+    node = n.next;
+  }
+  EXPECT_TRUE(seen);
+  // Names that are not in the scene are errors.
+  request.problem.holding = {{"nobody", bottle}};
+  EXPECT_THROW(mid->plan(bartenderDomain(), request), ValidationError);
+  request.problem.holding.clear();
+  request.problem.arm_at = {{r.left, "nowhere"}};
+  EXPECT_THROW(mid->plan(bartenderDomain(), request), ValidationError);
+}
+
+}  // namespace
+}  // namespace kvp
