@@ -170,7 +170,9 @@ int main(int argc, char** argv) {
        {knowledge::SearchKind::kDepthFirst, knowledge::SearchKind::kBreadthFirst, knowledge::SearchKind::kBestFirst}) {
     std::vector<std::pair<std::string, Row>> rows;
     for (const auto& c : cases) {
-      if (search != knowledge::SearchKind::kDepthFirst && c.name != "bartender" && c.name != "4x2/4u") continue;
+      // The uninformed and best-first searches on the paper's scene only:
+      // on the generated ones they run into the limits.
+      if (search != knowledge::SearchKind::kDepthFirst && c.name != "bartender") continue;
       Row row;
       for (int k = 0; k < repeat; ++k) runOnce(c.text, c.base, domain, search, warm_cache, row);
       rows.emplace_back(c.name, row);
