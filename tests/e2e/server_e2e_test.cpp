@@ -1,0 +1,284 @@
+// The demo path through the real kvp-server binary (deploy/demo.sh does the
+// same by hand): kvp-server --dds-domain N with kvp-fake-robot and
+// kvp-fake-vision as child processes; POST /v1/plan on the scene, POST
+// /v1/execute, GET /v1/executions/{id} until it ends. Also: a value posted
+// with POST /v1/sense drives the branch, vision detections change the
+// scene, and a server without DDS answers the execution routes with 409.
+// Each test has its own DDS domain id (217..219).
+
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <string>
+#include <thread>
+
+#include "child_process.h"
+
+namespace kvp::e2e {
+namespace {
+
+using nlohmann::json;
+using namespace std::chrono_literals;
+
+const std::string kScene = KVP_SOURCE_DIR "/models/bartender/scene.json";
+const std::string kModels = KVP_SOURCE_DIR "/models";
+const std::string kBin = KVP_BINARY_DIR "/bin/";
+const std::string kOut = KVP_BINARY_DIR "/tests/e2e/";
+
+struct Reply {
+  int status = 0;
+  json body;
+};
+
+// kvp-server on a free port with the bartender scene; `dds_domain` < 0: no DDS.
+class Server {
+ public:
+  Server(const std::string& name, int dds_domain) {
+    const std::string port_file = kOut + "server_" + name + ".port";
+    std::filesystem::remove(port_file);
+    std::vector<std::string> args{kBin + "kvp-server",
+                                  "--listen",
+                                  "127.0.0.1:0",
+                                  "--port-file",
+                                  port_file,
+                                  "--scene",
+                                  kScene,
+                                  "--model-root",
+                                  kModels,
+                                  "--cache-folder",
+                                  kOut + "server_volume_cache_" + name};
+    if (dds_domain >= 0) args.insert(args.end(), {"--dds-domain", std::to_string(dds_domain)});
+    process_ = std::make_unique<ChildProcess>(args, kOut + "server_" + name + ".log");
+    const auto until = std::chrono::steady_clock::now() + 20s;
+    while (std::chrono::steady_clock::now() < until && port_ == 0) {
+      std::ifstream in(port_file);
+      if (!(in >> port_)) port_ = 0;
+      std::this_thread::sleep_for(10ms);
+    }
+    if (port_ == 0) throw std::runtime_error("kvp-server did not listen: " + process_->log());
+    client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
+    client_->set_read_timeout(60, 0);
+  }
+
+  Reply call(const std::string& method, const std::string& path, const json& body = nullptr) {
+    httplib::Result r = method == "GET" ? client_->Get(path) : client_->Post(path, body.dump(), "application/json");
+    if (!r) return {0, nullptr};
+    Reply out{r->status, nullptr};
+    out.body = json::parse(r->body, nullptr, false);
+    return out;
+  }
+
+  // Waits until GET `path` satisfies `ok`; the last reply.
+  template <class F>
+  Reply waitFor(const std::string& path, F ok, std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    Reply r;
+    while (std::chrono::steady_clock::now() < until) {
+      r = call("GET", path);
+      if (ok(r)) return r;
+      std::this_thread::sleep_for(20ms);
+    }
+    return r;
+  }
+
+  std::string log() const { return process_->log(); }
+
+ private:
+  std::unique_ptr<ChildProcess> process_;
+  int port_ = 0;
+  std::unique_ptr<httplib::Client> client_;
+};
+
+bool ready(const Reply& r) { return r.status == 200; }
+
+bool ended(const Reply& r) {
+  return r.status == 200 && r.body.is_object() && r.body.value("state", "") != "running" &&
+         r.body.value("state", "") != "pending";
+}
+
+// Where each bottle ends per the trace: the last putDown(robot, object, place).
+std::map<std::string, std::string> placesAfter(const json& execution) {
+  std::map<std::string, std::string> at{
+      {"bottle0", "far_left"}, {"bottle1", "left_back"}, {"bottle2", "far_right"}, {"bottle3", "right"}};
+  static const std::regex put(R"(^putDown\((\w+), (\w+), (\w+)\)$)");
+  for (const json& e : execution["trace"]) {
+    std::smatch m;
+    const std::string text = e.value("text", "");
+    if (e.value("kind", "") == "action" && std::regex_match(text, m, put)) at[m[2]] = m[3];
+  }
+  return at;
+}
+
+std::string truthFile(const std::string& name, const std::string& text) {
+  const std::string path = kOut + "server_truth_" + name + ".json";
+  std::ofstream(path) << text;
+  return path;
+}
+
+// Waits for the robots to be live in GET /v1/robots.
+bool robotsLive(Server& server) {
+  Reply r = server.waitFor(
+      "/v1/robots",
+      [](const Reply& x) {
+        if (x.status != 200 || !x.body.contains("robots") || x.body["robots"].empty()) return false;
+        for (const json& robot : x.body["robots"])
+          if (!robot.value("live", false)) return false;
+        return true;
+      },
+      15s);
+  return r.status == 200 && !r.body["robots"].empty();
+}
+
+TEST(ServerOverDds, ScenePlanRequestedOverHttpIsExecutedOnTheFakeRobot) {
+  const int domain = 217;
+  ChildProcess robot(
+      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
+      kOut + "server_robot_plan.log");
+  ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth",
+                       truthFile("plan", R"({"isEmptyBottle": {"bottle0": true, "bottle1": false, "bottle2": true}})"),
+                       "--dds-domain", std::to_string(domain)},
+                      kOut + "server_vision_plan.log");
+  Server server("plan", domain);
+  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
+  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
+
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.status, 200) << plan.body.dump();
+  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
+  EXPECT_TRUE(plan.body["stats"]["timing"].contains("planning")) << plan.body["stats"].dump();
+
+  // Errors first: an unknown plan, a missing field, a bad speed.
+  EXPECT_EQ(server.call("POST", "/v1/execute", {{"plan_id", "p999"}}).status, 404);
+  EXPECT_EQ(server.call("POST", "/v1/execute", json::object()).status, 400);
+  Reply bad_speed = server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}, {"speed", -1}});
+  EXPECT_EQ(bad_speed.status, 400);
+  EXPECT_EQ(bad_speed.body["error"]["where"]["path"], "speed") << bad_speed.body.dump();
+
+  Reply started = server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}});
+  ASSERT_EQ(started.status, 202) << started.body.dump();
+  const std::string id = started.body["execution_id"];
+  // One execution at a time: the robots are shared.
+  Reply second = server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}});
+  EXPECT_EQ(second.status, 409) << second.body.dump();
+
+  Reply done = server.waitFor("/v1/executions/" + id, ended, 30s);
+  ASSERT_EQ(done.status, 200);
+  ASSERT_EQ(done.body["state"], "succeeded") << done.body.dump(1) << server.log();
+  EXPECT_EQ(done.body["plan_id"], plan.body["plan_id"]);
+  EXPECT_EQ(done.body["sensed"]["isEmptyBottle(bottle0)"], "true");
+  EXPECT_EQ(done.body["sensed"]["isEmptyBottle(bottle1)"], "false");
+  EXPECT_EQ(done.body["sensed"]["isEmptyBottle(bottle2)"], "true");
+  std::map<std::string, std::string> at = placesAfter(done.body);
+  EXPECT_EQ(at["bottle0"], "dishwasher");
+  EXPECT_EQ(at["bottle1"], "left_back");
+  EXPECT_EQ(at["bottle2"], "dishwasher");
+  EXPECT_EQ(at["bottle3"], "right");
+
+  // Ended: cancelling is a conflict; unknown ids are 404.
+  EXPECT_EQ(server.call("POST", "/v1/executions/" + id + "/cancel").status, 409);
+  EXPECT_EQ(server.call("GET", "/v1/executions/x999").status, 404);
+  EXPECT_EQ(server.call("POST", "/v1/executions/x999/cancel").status, 404);
+
+  // The world model: the robots and the objects vision reports.
+  Reply knowledge = server.call("GET", "/v1/knowledge");
+  ASSERT_EQ(knowledge.status, 200);
+  std::set<std::string> seen;
+  for (const json& o : knowledge.body["objects"]) seen.insert(o.value("object", ""));
+  EXPECT_TRUE(seen.count("bottle0")) << knowledge.body.dump();
+}
+
+TEST(ServerOverDds, ValuesPostedToSenseDriveTheBranch) {
+  // No vision: the values come only from POST /v1/sense, opposite to the
+  // run above (bottle0 full, bottle1 and bottle2 empty).
+  const int domain = 218;
+  ChildProcess robot(
+      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
+      kOut + "server_robot_sense.log");
+  Server server("sense", domain);
+  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
+  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.status, 200) << plan.body.dump();
+
+  EXPECT_EQ(server.call("POST", "/v1/sense", {{"execution_id", "x999"}, {"fluent", "f"}, {"value", "true"}}).status,
+            404);
+  Reply started = server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}});
+  ASSERT_EQ(started.status, 202) << started.body.dump();
+  const std::string id = started.body["execution_id"];
+  EXPECT_EQ(server.call("POST", "/v1/sense", {{"execution_id", id}, {"fluent", ""}, {"value", "true"}}).status, 400);
+  const std::map<std::string, bool> posted{{"bottle0", false}, {"bottle1", true}, {"bottle2", true}};
+  for (const auto& [bottle, empty] : posted) {
+    Reply r = server.call("POST", "/v1/sense",
+                          {{"execution_id", id}, {"fluent", "isEmptyBottle(" + bottle + ")"}, {"value", empty}});
+    ASSERT_EQ(r.status, 202) << r.body.dump();
+  }
+  Reply done = server.waitFor("/v1/executions/" + id, ended, 30s);
+  ASSERT_EQ(done.body["state"], "succeeded") << done.body.dump(1) << server.log();
+  std::map<std::string, std::string> at = placesAfter(done.body);
+  EXPECT_EQ(at["bottle0"], "far_left");
+  EXPECT_EQ(at["bottle1"], "dishwasher");
+  EXPECT_EQ(at["bottle2"], "dishwasher");
+  int injected = 0;
+  for (const json& e : done.body["trace"])
+    injected += e.value("kind", "") == "sensed" && e.value("source", "") == "injected";
+  EXPECT_EQ(injected, 3) << done.body.dump(1);
+}
+
+TEST(ServerOverDds, DetectionsBecomeSceneKnowledgeAndNewObjects) {
+  const int domain = 219;
+  ChildProcess vision(
+      {kBin + "kvp-fake-vision", "--scene", kScene, "--truth",
+       truthFile("detect", R"({"isEmptyBottle": {"bottle0": true, "bottle1": false}})"), "--with-attributes",
+       "--add-object", "bottle9:bottle:left@0.2", "--dds-domain", std::to_string(domain)},
+      kOut + "server_vision_detect.log");
+  Server server("detect", domain);
+  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
+  auto object = [](const Reply& r, const std::string& name) -> json {
+    if (r.status != 200) return nullptr;
+    for (const json& o : r.body["scene"]["objects"])
+      if (o.value("name", "") == name) return o;
+    return nullptr;
+  };
+  Reply scene = server.waitFor(
+      "/v1/scene",
+      [&](const Reply& r) {
+        json b0 = object(r, "bottle0"), b1 = object(r, "bottle1");
+        return !object(r, "bottle9").is_null() && b0.is_object() && b1.is_object() &&
+               b0.value("attributes", json::object()).value("isEmptyBottle", false) &&
+               !b1.value("attributes", json::object()).value("isEmptyBottle", true);
+      },
+      15s);
+  EXPECT_TRUE(object(scene, "bottle9").is_object()) << scene.body.dump() << server.log();
+  EXPECT_EQ(object(scene, "bottle0")["attributes"]["isEmptyBottle"], true) << scene.body.dump();
+  EXPECT_EQ(object(scene, "bottle1")["attributes"]["isEmptyBottle"], false) << scene.body.dump();
+  // bottle2 is not in the truth file: still unknown.
+  EXPECT_FALSE(object(scene, "bottle2").value("attributes", json::object()).contains("isEmptyBottle"));
+  // The plan on the changed scene knows bottle0 and bottle1 and senses only bottle2 (and bottle9).
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.status, 200) << plan.body.dump();
+  EXPECT_EQ(plan.body["status"], "solved") << plan.body.dump();
+}
+
+TEST(ServerWithoutDds, ExecutionRoutesAnswer409) {
+  Server server("nodds", -1);
+  for (const auto& [method, path] :
+       std::vector<std::pair<std::string, std::string>>{{"POST", "/v1/execute"},
+                                                        {"GET", "/v1/executions/x1"},
+                                                        {"POST", "/v1/executions/x1/cancel"},
+                                                        {"POST", "/v1/sense"},
+                                                        {"GET", "/v1/robots"},
+                                                        {"GET", "/v1/knowledge"}}) {
+    Reply r = server.call(method, path, {{"plan_id", "p1"}});
+    EXPECT_EQ(r.status, 409) << method << " " << path;
+    EXPECT_EQ(r.body["error"]["code"], "conflict") << r.body.dump();
+  }
+}
+
+}  // namespace
+}  // namespace kvp::e2e
