@@ -52,7 +52,7 @@ trap cleanup EXIT
 trap 'exit 130' INT TERM
 
 python3 -c 'import json, sys; t = json.loads(sys.argv[1]); print(json.dumps({"isEmptyBottle": t}))' "$truth" \
-  >"$work/truth.json" || { echo "demo: KVP_DEMO_TRUTH is not a JSON object: $truth" >&2; exit 1; }
+  >"$work/truth.json" 2>/dev/null || { echo "demo: KVP_DEMO_TRUTH is not a JSON object: $truth" >&2; exit 1; }
 
 echo "== kvp demo: the bartender on DDS domain $domain (work folder $work)"
 start=$(date +%s.%N)
@@ -74,7 +74,7 @@ port="$(cat "$work/port")"
 echo "   kvp-server on http://127.0.0.1:$port (pid ${pids[0]}), kvp-fake-robot --speed $speed (pid ${pids[1]}), kvp-fake-vision (pid ${pids[2]})"
 
 # The client: HTTP and JSON in python3 (standard library only).
-KVP_URL="http://127.0.0.1:$port" KVP_WORK="$work" KVP_START="$start" python3 - "$work/truth.json" <<'EOF'
+KVP_URL="http://127.0.0.1:$port" KVP_WORK="$work" KVP_START="$start" KVP_SERVER_PID="${pids[0]}" KVP_DEMO_SPEED="$speed" python3 - "$work/truth.json" <<'EOF'
 import json, os, sys, time, urllib.error, urllib.request
 
 url, work = os.environ["KVP_URL"], os.environ["KVP_WORK"]
@@ -93,6 +93,14 @@ def call(method, path, body=None, timeout=60):
             return e.code, json.loads(text)
         except ValueError:
             return e.code, text
+
+def server_cpu():
+    """kvp-server's CPU time so far (s), from /proc; 0 where there is none."""
+    try:
+        fields = open(f"/proc/{os.environ['KVP_SERVER_PID']}/stat").read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
 
 def fail(message):
     print("demo: " + message, file=sys.stderr)
@@ -132,11 +140,11 @@ if status != 202:
     fail(f"POST /v1/execute: HTTP {status}: {started}")
 xid = started["execution_id"]
 print(f"\n== execution {xid} (POST /v1/execute, over DDS)")
-t0 = time.monotonic()
+t0, cpu0 = time.monotonic(), server_cpu()
 execution = wait_for("the execution's end (GET /v1/executions/%s)" % xid, 300,
                      lambda: (lambda e: e if e["state"] not in ("pending", "running") else None)(
                          call("GET", f"/v1/executions/{xid}")[1]))
-wall = time.monotonic() - t0
+wall, cpu = time.monotonic() - t0, server_cpu() - cpu0
 json.dump(execution, open(os.path.join(work, "execution.json"), "w"), indent=1)
 
 for e in execution["trace"]:
@@ -161,7 +169,7 @@ for e in execution["trace"]:
 moves = sum(1 for e in execution["trace"] if e["kind"] == "moved")
 print(f"\n== result: {execution['state']}{(' (' + execution['reason'] + ')') if execution.get('reason') else ''};"
       f" {moves} motions, {execution['replans']} replans, execution {execution['duration']:.2f} s"
-      f" (fake robot speed {os.environ.get('KVP_DEMO_SPEED', '50')}), polled {wall:.2f} s")
+      f" (fake robot speed {os.environ.get('KVP_DEMO_SPEED', '50')}); wall {wall:.2f} s, kvp-server CPU {cpu:.2f} s")
 print("   branch taken (sensed): " + ", ".join(f"{k} = {v}" for k, v in sorted(execution["sensed"].items())))
 ok = execution["state"] == "succeeded"
 for name in sorted(at):
