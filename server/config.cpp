@@ -93,7 +93,8 @@ const std::vector<ConfigKey>& configKeys() {
     k.push_back(number("drain_timeout_ms", "on SIGTERM, wait this long for running plans before cancelling them",
                        &Config::drain_timeout_ms, 0));
     k.push_back(text("port_file", "write the bound port to this file once listening", &Config::port_file));
-    k.push_back({"dds_domain", "DDS domain id (0..232) of the robots and vision; off: no DDS (the execution routes answer 409)",
+    k.push_back({"dds_domain",
+                 "DDS domain id (0..232) of the robots and vision; off: no DDS (the execution routes answer 409)",
                  [](Config& c, const std::string& v) {
                    if (v == "off" || v == "-1") {
                      c.dds_domain = -1;
