@@ -1,11 +1,14 @@
 #include "server/dds_executions.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "core/error.h"
+#include "kvp/scene_edit.h"
 
 namespace kvp::server {
 
@@ -40,6 +43,82 @@ Executions::~Executions() {
   }
 }
 
+Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::map<std::string, std::string>& holding,
+                    int node, const std::map<std::string, std::string>& sensed) {
+  Standing st;
+  st.arm_at = plan.start_at;
+  st.holding = holding;
+  std::map<std::string, std::string> at_place;  // location -> object standing there
+  std::set<std::string> held;
+  for (const auto& [arm, object] : holding) held.insert(object);
+  for (const auto& o : scene.objects()) {
+    if (o.location >= 0 && !held.count(o.name)) {
+      at_place[scene.locations()[static_cast<std::size_t>(o.location)].name] = o.name;
+    }
+  }
+  const knowledge::Plan& p = plan.result.plan;
+  int n = p.root;
+  for (std::size_t steps = 0; n >= 0 && n != node && steps <= p.nodes.size(); ++steps) {
+    const knowledge::PlanNode& pn = p.nodes.at(static_cast<std::size_t>(n));
+    if (pn.kind == knowledge::PlanNode::Kind::kDone) break;
+    if (pn.kind == knowledge::PlanNode::Kind::kBranch) {
+      auto v = sensed.find(pn.branch);
+      if (v == sensed.end()) break;  // not sensed yet: the walk stands here
+      int next = -1;
+      for (const auto& [label, child] : pn.on) {
+        if (label == v->second) next = child;
+      }
+      n = next;
+      continue;
+    }
+    if (auto m = plan.node_motion.find(n); m != plan.node_motion.end()) {
+      const ActionMotion& motion = plan.motions.at(static_cast<std::size_t>(m->second));
+      for (const auto& seg : motion.segments) {
+        if (seg.kind != MotionSegment::Kind::kGripper) continue;
+        if (seg.close) {
+          auto there = at_place.find(motion.to);
+          if (there != at_place.end()) {
+            st.holding[motion.manipulator] = there->second;
+            st.placed.erase(there->second);
+            at_place.erase(there);
+          }
+        } else if (auto h = st.holding.find(motion.manipulator); h != st.holding.end()) {
+          at_place[motion.to] = h->second;
+          st.placed[h->second] = motion.to;
+          st.holding.erase(h);
+        }
+      }
+      st.arm_at[motion.manipulator] = motion.to;
+    }
+    n = pn.next;
+  }
+  return st;
+}
+
+Scene sceneStanding(const Scene& scene, const Standing& standing, const std::map<std::string, std::string>& sensed) {
+  std::vector<SceneObject> objects = scene.objects();
+  std::set<std::string> held;
+  for (const auto& [arm, object] : standing.holding) held.insert(object);
+  for (auto& o : objects) {
+    if (auto p = standing.placed.find(o.name); p != standing.placed.end()) {
+      int l = scene.findLocation(p->second);
+      if (l >= 0) {
+        o.location = l;
+        o.pose = scene.locations()[static_cast<std::size_t>(l)].pose;
+      }
+    }
+    if (held.count(o.name)) o.location = -1;
+    for (const auto& [fluent, value] : sensed) {
+      // "p(o)": a unary attribute of this object.
+      auto open = fluent.find('(');
+      if (open == std::string::npos || fluent.back() != ')') continue;
+      if (fluent.substr(open + 1, fluent.size() - open - 2) != o.name) continue;
+      if (value == "true" || value == "false") o.attributes[fluent.substr(0, open)] = value == "true";
+    }
+  }
+  return SceneEditor::withObjects(scene, std::move(objects));
+}
+
 void Executions::setReplanner(execution::Replanner replanner) {
   std::lock_guard lock(mutex_);
   replanner_ = std::move(replanner);
@@ -65,6 +144,45 @@ std::string Executions::start(const ExecutionRequest& request) {
   if (const std::string r = runningLocked(); !r.empty())
     throw Error(ErrorCode::kConflict, "execute: execution " + r + " is still running (the robots are shared)");
   if (replanner_) job->executor->setReplanner(replanner_);
+  if (request.domain && request.session) {
+    // Replan on the scene as it is now, from where the execution stands.
+    struct Current {
+      std::shared_ptr<const ScenePlanResult> plan;
+      std::shared_ptr<const Scene> scene;          // the snapshot it was made in
+      std::map<std::string, std::string> holding;  // what the arms held when it started
+    };
+    auto current = std::make_shared<Current>(Current{request.plan, request.scene, {}});
+    auto domain = request.domain;
+    auto session = request.session;
+    ScenePlanRequest base = request.scene_request;
+    base.limits.cancel = nullptr;
+    job->executor->setReplanner([current, domain, session,
+                                 base](const execution::ReplanRequest& r) -> std::optional<execution::ExecutablePlan> {
+      Standing st = standingAt(*current->plan, *current->scene, current->holding, r.node, r.sensed);
+      // The objects vision reported reach the scene through the
+      // detection thread: give it a moment.
+      std::shared_ptr<const Session> now = session();
+      for (int wait = 0; now && wait < 40; ++wait) {
+        bool all = true;
+        for (const auto& o : r.new_objects) all = all && now->scene().findObject(o) >= 0;
+        if (all) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        now = session();
+      }
+      if (!now) return std::nullopt;
+      auto scene = std::make_shared<const Scene>(sceneStanding(now->scene(), st, r.sensed));
+      auto next = now->update(scene);
+      ScenePlanRequest spr = base;
+      spr.problem.arm_at = st.arm_at;
+      spr.problem.holding = st.holding;
+      auto result = std::make_shared<const ScenePlanResult>(next->plan(*domain, spr));
+      if (result->result.status != knowledge::PlanStatus::kSolved) return std::nullopt;
+      current->plan = result;
+      current->scene = scene;
+      current->holding = st.holding;
+      return execution::ExecutablePlan::fromScenePlan(*result);
+    });
+  }
   job->id = "x" + std::to_string(next_++);
   jobs_.emplace(job->id, job);
   order_.push_back(job->id);

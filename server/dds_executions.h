@@ -13,6 +13,7 @@
 // ErrorCode::kConflict (an execution already running; sensing or cancelling
 // one that has ended).
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -20,6 +21,7 @@
 #include <thread>
 
 #include "execution/executor.h"
+#include "kvp/session.h"
 #include "server/dds_bridge.h"
 
 namespace kvp::server {
@@ -29,7 +31,29 @@ struct ExecutionRequest {
   std::shared_ptr<const ScenePlanResult> plan;  // a solved scene plan
   std::string plan_id;
   double speed = 1.0;  // ExecutionOptions::speed, (0, 1000]
+  // Replanning on the scene (all three, or no replanning from the scene):
+  // the plan's domain and request, and the session of the scene as it is now
+  // (with the objects vision has added).
+  std::shared_ptr<const knowledge::Domain> domain;
+  ScenePlanRequest scene_request;
+  std::function<std::shared_ptr<const Session>()> session;
 };
+
+// Where an execution stands after walking `plan` from its root to `node`
+// along the sensed branch outcomes, read from the motions (a gripper that
+// closes at a place takes what stands there; one that opens puts it down):
+// each arm's place and what it holds, and where moved objects now stand.
+struct Standing {
+  std::map<std::string, std::string> arm_at;   // manipulator -> place
+  std::map<std::string, std::string> holding;  // manipulator -> object
+  std::map<std::string, std::string> placed;   // object -> location
+};
+Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::map<std::string, std::string>& holding,
+                    int node, const std::map<std::string, std::string>& sensed);
+
+// The scene with the objects moved as `standing` says and the sensed
+// attributes ("p(o)" = "true"/"false") known.
+Scene sceneStanding(const Scene& scene, const Standing& standing, const std::map<std::string, std::string>& sensed);
 
 class Executions {
  public:

@@ -212,6 +212,8 @@ struct PlanJob {
   std::optional<knowledge::Plan> plan;
   std::shared_ptr<const Scene> scene;                 // a solved scene plan: its snapshot (POST /v1/execute)
   std::shared_ptr<const ScenePlanResult> scene_plan;  // and its motions
+  std::shared_ptr<const knowledge::Domain> domain;    // and for replanning: its domain
+  ScenePlanRequest scene_request;                     // and request
   Clock::time_point created = Clock::now();
 };
 
@@ -536,6 +538,9 @@ Response Service::postPlan(const Request& req) {
         j.plan = r.result.plan;
         j.scene = state->scene;
         j.scene_plan = std::make_shared<const ScenePlanResult>(r);
+        j.domain = domain_ptr;
+        j.scene_request = spr;
+        j.scene_request.limits.cancel = nullptr;
       }
       j.body = std::move(r.json);
     };
@@ -948,6 +953,9 @@ std::unique_ptr<ExecutionRoutes> Service::makeExecutionRoutes() {
     request.scene = job->scene;
     request.plan = job->scene_plan;
     request.plan_id = id;
+    request.domain = job->domain;
+    request.scene_request = job->scene_request;
+    request.session = [this]() { return currentScene()->session; };
     return request;
   };
   host.editScene = [this](const std::function<std::optional<Scene>(const Scene&)>& edit) {

@@ -15,6 +15,16 @@
 namespace kvp::e2e {
 namespace {
 
+server::ExecutionRequest request(std::shared_ptr<const Scene> scene, std::shared_ptr<const ScenePlanResult> plan,
+                                 std::string id, double speed) {
+  server::ExecutionRequest r;
+  r.scene = std::move(scene);
+  r.plan = std::move(plan);
+  r.plan_id = std::move(id);
+  r.speed = speed;
+  return r;
+}
+
 using namespace std::chrono_literals;
 
 const std::string kScene = KVP_SOURCE_DIR "/models/bartender/scene.json";
@@ -72,12 +82,12 @@ TEST_F(ExecutionsTest, PostedSenseValueDrivesTheBranchAndTheTraceIsJson) {
   defaults.sense_timeout = 5.0;
   server::Executions executions(bridge, defaults);
 
-  EXPECT_THROW(executions.start({scene_, plan(), "p1", 0.0}), ValidationError);
-  const std::string id = executions.start({scene_, plan(), "p1", 4.0});
+  EXPECT_THROW(executions.start(request(scene_, plan(), "p1", 0.0)), ValidationError);
+  const std::string id = executions.start(request(scene_, plan(), "p1", 4.0));
   EXPECT_EQ(executions.running(), id);
   // The robots are shared: a second execution waits its turn.
   try {
-    executions.start({scene_, plan(), "p2", 4.0});
+    executions.start(request(scene_, plan(), "p2", 4.0));
     ADD_FAILURE() << "a second execution started";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kConflict);
@@ -125,7 +135,7 @@ TEST_F(ExecutionsTest, CancelStopsTheRobotsAndFreesThem) {
   execution::ExecutionOptions defaults;
   defaults.state_timeout = 5.0;
   server::Executions executions(bridge, defaults);
-  const std::string id = executions.start({scene_, plan(), "p1", 0.5});
+  const std::string id = executions.start(request(scene_, plan(), "p1", 0.5));
   executions.sense(id, "isEmptyBottle(bottle0)", "true");
   ASSERT_TRUE(robot.waitForLog("trajectory arm_left", 5s)) << robot.log();
   executions.cancel(id);
@@ -134,7 +144,7 @@ TEST_F(ExecutionsTest, CancelStopsTheRobotsAndFreesThem) {
   EXPECT_TRUE(robot.waitForLog("stop arm_left " + id + "/stop/", 2s)) << robot.log();
   EXPECT_TRUE(robot.waitForLog("stop arm_right " + id + "/stop/", 2s)) << robot.log();
   EXPECT_EQ(executions.running(), "");
-  const std::string next = executions.start({scene_, plan(), "p2", 4.0});
+  const std::string next = executions.start(request(scene_, plan(), "p2", 4.0));
   EXPECT_NE(next, id);
   executions.cancel(next);
   EXPECT_TRUE(executions.wait(next, 5s));

@@ -265,6 +265,36 @@ TEST(ServerOverDds, DetectionsBecomeSceneKnowledgeAndNewObjects) {
   EXPECT_EQ(plan.body["status"], "solved") << plan.body.dump();
 }
 
+TEST(ServerOverDds, ABottleAddedDuringExecutionIsReplannedForAndCleared) {
+  // bottle0 is empty and goes the long way (a hand-off); vision starts once
+  // the execution runs and then reports a new, empty bottle9 on the bar.
+  const int domain = 220;
+  ChildProcess robot(
+      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "200"},
+      kOut + "server_robot_replan.log");
+  Server server("replan", domain);
+  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
+  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
+  Reply started = server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}});
+  ASSERT_EQ(started.status, 202) << started.body.dump();
+  ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth",
+                       truthFile("replan", R"({"isEmptyBottle": {"bottle0": true, "bottle1": false, "bottle2": false,
+                                              "bottle9": true}})"),
+                       "--add-object", "bottle9:bottle:left@0.3", "--dds-domain", std::to_string(domain)},
+                      kOut + "server_vision_replan.log");
+  Reply done = server.waitFor("/v1/executions/" + started.body["execution_id"].get<std::string>(), ended, 60s);
+  ASSERT_EQ(done.status, 200);
+  ASSERT_EQ(done.body["state"], "succeeded") << done.body.dump(1) << server.log();
+  EXPECT_GE(done.body["replans"].get<int>(), 1) << done.body.dump(1);
+  std::map<std::string, std::string> at = placesAfter(done.body);
+  EXPECT_EQ(at["bottle0"], "dishwasher") << done.body.dump(1);
+  EXPECT_EQ(at["bottle9"], "dishwasher") << done.body.dump(1);
+  EXPECT_EQ(at["bottle1"], "left_back");
+  EXPECT_EQ(at["bottle2"], "far_right");
+}
+
 TEST(ServerWithoutDds, ExecutionRoutesAnswer409) {
   Server server("nodds", -1);
   for (const auto& [method, path] :
