@@ -1,5 +1,7 @@
 #include "server/dds_bridge.h"
 
+#include <algorithm>
+
 #include "core/error.h"
 #include "dds/validate.h"
 
@@ -67,11 +69,15 @@ DdsBridge::DdsBridge(int domain_id, double live_timeout)
   status_reader_ = std::make_unique<dds::Reader<dds::CommandStatus>>(participant_, [this](const dds::CommandStatus& s) {
     if (!valid(s, invalid_)) return;
     std::lock_guard lock(mutex_);
-    auto [it, fresh] = statuses_.try_emplace({s.robot, s.command_id});
+    auto robot = commands_.find(s.robot);
+    if (robot == commands_.end()) return;  // not a command of ours
+    auto it = std::find_if(robot->second.begin(), robot->second.end(),
+                           [&](const Sent& c) { return c.command_id == s.command_id; });
+    if (it == robot->second.end()) return;
     // A terminal state is final: a late EXECUTING or a second answer to the
     // same command id does not undo it.
-    if (!fresh && terminal(it->second.state)) return;
-    it->second = {toExecution(s.state), s.progress, s.message};
+    if (it->status && terminal(it->status->state)) return;
+    it->status = execution::CommandStatus{toExecution(s.state), s.progress, s.message};
   });
   detections_reader_ = std::make_unique<dds::Reader<dds::Detections>>(participant_, [this](const dds::Detections& d) {
     if (!valid(d, invalid_)) return;
@@ -99,7 +105,9 @@ DdsBridge::DdsBridge(int domain_id, double live_timeout)
   result_reader_ = std::make_unique<dds::Reader<dds::SenseResult>>(participant_, [this](const dds::SenseResult& r) {
     if (!valid(r, invalid_)) return;
     std::lock_guard lock(mutex_);
-    results_.try_emplace(r.request_id, execution::SensedValue{r.value, r.confidence});
+    auto it = std::find_if(sense_requests_.begin(), sense_requests_.end(),
+                           [&](const SenseSent& q) { return q.request_id == r.request_id; });
+    if (it != sense_requests_.end() && !it->result) it->result = execution::SensedValue{r.value, r.confidence};
   });
 }
 
@@ -141,16 +149,35 @@ void DdsBridge::sendTrajectory(const execution::TrajectoryCommand& c) {
     out.time_from_start = p.time;
     t.points.push_back(std::move(out));
   }
+  rememberCommand(c.robot, c.command_id);
   trajectory_.write(t);
 }
 
-void DdsBridge::sendGripper(const execution::GripperCommand& c) { gripper_.write({c.robot, c.command_id, c.close}); }
+void DdsBridge::sendGripper(const execution::GripperCommand& c) {
+  rememberCommand(c.robot, c.command_id);
+  gripper_.write({c.robot, c.command_id, c.close});
+}
+
+// Before the write, so that an answer cannot arrive before the command is known.
+void DdsBridge::rememberCommand(const std::string& robot, const std::string& command_id) {
+  std::lock_guard lock(mutex_);
+  std::deque<Sent>& sent = commands_[robot];
+  for (const Sent& c : sent)
+    if (c.command_id == command_id) return;  // sent again: keeps its place and status
+  sent.push_back({command_id, std::nullopt});
+  if (sent.size() <= kKeptCommands) return;
+  auto old =
+      std::find_if(sent.begin(), sent.end(), [](const Sent& c) { return c.status && terminal(c.status->state); });
+  sent.erase(old == sent.end() ? sent.begin() : old);
+}
 
 std::optional<execution::CommandStatus> DdsBridge::status(const std::string& robot, const std::string& id) const {
   std::lock_guard lock(mutex_);
-  auto it = statuses_.find({robot, id});
-  if (it == statuses_.end()) return std::nullopt;
-  return it->second;
+  auto r = commands_.find(robot);
+  if (r == commands_.end()) return std::nullopt;
+  for (const Sent& c : r->second)
+    if (c.command_id == id) return c.status;
+  return std::nullopt;
 }
 
 std::optional<execution::SensedValue> DdsBridge::attribute(const std::string& object, const std::string& name) const {
@@ -169,13 +196,37 @@ std::vector<std::string> DdsBridge::objects() const {
   return out;
 }
 
-void DdsBridge::requestSense(const std::string& id, const std::string& fluent) { sense_request_.write({id, fluent}); }
+void DdsBridge::requestSense(const std::string& id, const std::string& fluent) {
+  {
+    std::lock_guard lock(mutex_);
+    // A repeated request (same id) keeps its place.
+    bool known = false;
+    for (const SenseSent& q : sense_requests_) known = known || q.request_id == id;
+    if (!known) {
+      sense_requests_.push_back({id, std::nullopt});
+      if (sense_requests_.size() > kKeptSenseRequests) sense_requests_.pop_front();
+    }
+  }
+  sense_request_.write({id, fluent});
+}
 
 std::optional<execution::SensedValue> DdsBridge::senseResult(const std::string& id) const {
   std::lock_guard lock(mutex_);
-  auto it = results_.find(id);
-  if (it == results_.end()) return std::nullopt;
-  return it->second;
+  for (const SenseSent& q : sense_requests_)
+    if (q.request_id == id) return q.result;
+  return std::nullopt;
+}
+
+std::size_t DdsBridge::keptCommands() const {
+  std::lock_guard lock(mutex_);
+  std::size_t n = 0;
+  for (const auto& [robot, sent] : commands_) n += sent.size();
+  return n;
+}
+
+std::size_t DdsBridge::keptSenseRequests() const {
+  std::lock_guard lock(mutex_);
+  return sense_requests_.size();
 }
 
 std::vector<RobotInfo> DdsBridge::robotInfo() const {

@@ -8,8 +8,17 @@
 // dropped and counted (invalidSamples()). Staleness is judged from arrival
 // times (steady clock), never from DDS QoS. Thread-safe: DDS threads write,
 // any thread reads.
+//
+// Memory is bounded: the bridge keeps a status only for a command it sent
+// itself, and only for the latest kKeptCommands commands per robot — when a
+// new command would exceed that, the oldest one with a terminal status
+// (SUCCEEDED, FAILED, REJECTED) goes, or, if every kept command is still
+// pending, the oldest pending one. Sense results likewise: only for the
+// latest kKeptSenseRequests requests it sent. A status or result for anything
+// else (another server's command, one forgotten) is ignored.
 
 #include <atomic>
+#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
@@ -44,6 +53,9 @@ struct ObjectInfo {
 
 class DdsBridge : public execution::RobotPort, public execution::VisionPort {
  public:
+  static constexpr std::size_t kKeptCommands = 64;       // per robot
+  static constexpr std::size_t kKeptSenseRequests = 64;  // in all
+
   // `live_timeout`: s without state after which a robot is not live (robots()).
   // @throws kvp::ValidationError (domain id), kvp::dds::DdsError.
   explicit DdsBridge(int domain_id, double live_timeout = 0.5);
@@ -76,6 +88,10 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   bool waitForVision(int count, std::chrono::milliseconds timeout) const;
 
   std::int64_t invalidSamples() const { return invalid_.load(); }
+  // Commands whose status is kept (all robots), and sense requests whose
+  // result is kept: each at most the bound above.
+  std::size_t keptCommands() const;
+  std::size_t keptSenseRequests() const;
   // Driver stamp -> world model updated, per state sample (ns, system clock;
   // the most recent 10000).
   std::vector<std::int64_t> stateLatencies() const;
@@ -89,13 +105,22 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
     ObjectInfo info;
     execution::Clock::time_point seen;
   };
+  struct Sent {
+    std::string command_id;
+    std::optional<execution::CommandStatus> status;  // the latest reported, if any
+  };
+  struct SenseSent {
+    std::string request_id;
+    std::optional<execution::SensedValue> result;  // the first answer
+  };
+  void rememberCommand(const std::string& robot, const std::string& command_id);
 
   double live_timeout_;
   mutable std::mutex mutex_;
   std::map<std::string, Robot> robots_;
-  std::map<std::pair<std::string, std::string>, execution::CommandStatus> statuses_;
+  std::map<std::string, std::deque<Sent>> commands_;  // robot -> commands sent, oldest first
   std::map<std::string, Object> objects_;
-  std::map<std::string, execution::SensedValue> results_;
+  std::deque<SenseSent> sense_requests_;  // oldest first
   std::vector<std::int64_t> latencies_;
   std::size_t latency_next_ = 0;
   std::atomic<std::int64_t> invalid_{0};

@@ -55,6 +55,13 @@ kvp_test(bartender_e2e_test
   LABEL e2e)
 add_dependencies(bartender_e2e_test kvp_fake_robot kvp_fake_vision)
 
+# The DdsBridge's bounded memory (command statuses, sense results) against
+# a driver in the same process, over DDS loopback (domains 221, 222).
+kvp_test(dds_bridge_test
+  SOURCES dds_bridge_test.cpp
+  LIBS kvp_dds_bridge kvp_driver
+  LABEL e2e)
+
 # server::Executions over the DdsBridge and the fake robot.
 kvp_test(executions_test
   SOURCES executions_test.cpp
