@@ -26,7 +26,8 @@ add_subdirectory(http)
 # and is tested (tests/e2e) before kvp_server_lib links it.
 find_package(nlohmann_json REQUIRED)
 add_library(kvp_dds_bridge STATIC ${PROJECT_SOURCE_DIR}/server/dds_bridge.cpp
-                                  ${PROJECT_SOURCE_DIR}/server/dds_executions.cpp)
+                                  ${PROJECT_SOURCE_DIR}/server/dds_executions.cpp
+                                  ${PROJECT_SOURCE_DIR}/server/scene_detections.cpp)
 target_include_directories(kvp_dds_bridge PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(kvp_dds_bridge PUBLIC kvp_dds kvp_execution PRIVATE nlohmann_json::nlohmann_json)
 set_target_properties(kvp_dds_bridge PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -12,12 +12,27 @@
 
 namespace kvp::server {
 
+namespace {
+
+// The scene plan an execution walks (replaced by each replan), the snapshot
+// it was made in, and what the arms held when it started. Written by the
+// replanner on the execution's thread, read by handledObjects().
+struct Walk {
+  mutable std::mutex mutex;
+  std::shared_ptr<const ScenePlanResult> plan;
+  std::shared_ptr<const Scene> scene;
+  std::map<std::string, std::string> holding;
+};
+
+}  // namespace
+
 struct Executions::Job {
   std::string id, plan_id;
   double speed = 1.0;
   std::shared_ptr<const Scene> scene;
   execution::ExecutablePlan plan;
   std::unique_ptr<execution::Executor> executor;
+  std::shared_ptr<Walk> walk;
   std::thread thread;
   mutable std::mutex mutex;
   std::condition_variable ended_cv;
@@ -144,21 +159,28 @@ std::string Executions::start(const ExecutionRequest& request) {
   if (const std::string r = runningLocked(); !r.empty())
     throw Error(ErrorCode::kConflict, "execute: execution " + r + " is still running (the robots are shared)");
   if (replanner_) job->executor->setReplanner(replanner_);
+  job->walk = std::make_shared<Walk>();
+  job->walk->plan = request.plan;
+  job->walk->scene = request.scene;
   if (request.domain && request.session) {
     // Replan on the scene as it is now, from where the execution stands.
-    struct Current {
-      std::shared_ptr<const ScenePlanResult> plan;
-      std::shared_ptr<const Scene> scene;          // the snapshot it was made in
-      std::map<std::string, std::string> holding;  // what the arms held when it started
-    };
-    auto current = std::make_shared<Current>(Current{request.plan, request.scene, {}});
+    std::shared_ptr<Walk> current = job->walk;
     auto domain = request.domain;
     auto session = request.session;
     ScenePlanRequest base = request.scene_request;
     base.limits.cancel = nullptr;
     job->executor->setReplanner([current, domain, session,
                                  base](const execution::ReplanRequest& r) -> std::optional<execution::ExecutablePlan> {
-      Standing st = standingAt(*current->plan, *current->scene, current->holding, r.node, r.sensed);
+      std::shared_ptr<const ScenePlanResult> walked;
+      std::shared_ptr<const Scene> walked_scene;
+      std::map<std::string, std::string> walked_holding;
+      {
+        std::lock_guard lock(current->mutex);
+        walked = current->plan;
+        walked_scene = current->scene;
+        walked_holding = current->holding;
+      }
+      Standing st = standingAt(*walked, *walked_scene, walked_holding, r.node, r.sensed);
       // The objects vision reported reach the scene through the
       // detection thread: give it a moment.
       std::shared_ptr<const Session> now = session();
@@ -177,9 +199,12 @@ std::string Executions::start(const ExecutionRequest& request) {
       spr.problem.holding = st.holding;
       auto result = std::make_shared<const ScenePlanResult>(next->plan(*domain, spr));
       if (result->result.status != knowledge::PlanStatus::kSolved) return std::nullopt;
-      current->plan = result;
-      current->scene = scene;
-      current->holding = st.holding;
+      {
+        std::lock_guard lock(current->mutex);
+        current->plan = result;
+        current->scene = scene;
+        current->holding = st.holding;
+      }
       return execution::ExecutablePlan::fromScenePlan(*result);
     });
   }
@@ -220,6 +245,52 @@ std::shared_ptr<Executions::Job> Executions::find(const std::string& id) const {
   auto it = jobs_.find(id);
   if (it == jobs_.end()) throw NotFoundError("no execution '" + id + "'");
   return it->second;
+}
+
+std::shared_ptr<Executions::Job> Executions::runningJob() const {
+  std::lock_guard lock(mutex_);
+  const std::string id = runningLocked();
+  return id.empty() ? nullptr : jobs_.at(id);
+}
+
+std::set<std::string> Executions::handledObjects() const {
+  std::shared_ptr<Job> job = runningJob();
+  if (!job || !job->walk) return {};
+  const execution::Executor::Snapshot now = job->executor->snapshot();
+  std::shared_ptr<const ScenePlanResult> plan;
+  std::shared_ptr<const Scene> scene;
+  std::map<std::string, std::string> holding;
+  {
+    std::lock_guard lock(job->walk->mutex);
+    plan = job->walk->plan;
+    scene = job->walk->scene;
+    holding = job->walk->holding;
+  }
+  std::set<std::string> out;
+  for (const auto& [arm, object] : holding) out.insert(object);
+  const int node = now.current_node;
+  const auto& nodes = plan->result.plan.nodes;
+  if (node < 0 || node >= static_cast<int>(nodes.size())) return out;
+  // Held before the current action, and after it: together what it holds,
+  // picks up or puts down.
+  for (const auto& [arm, object] : standingAt(*plan, *scene, holding, node, now.result.sensed).holding)
+    out.insert(object);
+  const knowledge::PlanNode& current = nodes[static_cast<std::size_t>(node)];
+  if (current.kind == knowledge::PlanNode::Kind::kAction && current.next >= 0) {
+    for (const auto& [arm, object] : standingAt(*plan, *scene, holding, current.next, now.result.sensed).holding)
+      out.insert(object);
+  }
+  return out;
+}
+
+void Executions::noteObjectMoved(const std::string& object, const std::string& how) {
+  std::shared_ptr<Job> job = runningJob();
+  if (!job) return;
+  execution::TraceEntry e;
+  e.kind = "object moved";
+  e.text = object;
+  e.value = how;
+  job->executor->note(std::move(e));
 }
 
 std::string Executions::running() const {

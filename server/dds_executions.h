@@ -17,6 +17,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 
@@ -84,6 +85,15 @@ class Executions {
   // The id of the running execution, or "".
   std::string running() const;
 
+  // The objects the running execution holds, or picks up or puts down in
+  // its current action (as standingAt reads them from the plan's motions);
+  // empty when none runs. Vision does not move these in the scene.
+  std::set<std::string> handledObjects() const;
+  // Records in the running execution's trace (kind "object moved", text the
+  // object, value `how`) that vision saw a known object move; nothing when
+  // none runs.
+  void noteObjectMoved(const std::string& object, const std::string& how);
+
   // {"robots": [{"robot", "live", "age", "stamp_ns", "samples", "joints": [{"name", "position", "velocity"}]}]}
   std::string robotsJson() const;
   // {"objects": [{"object", "type", "sensor", "age", "confidence", "pose": {"position": [...],
@@ -93,7 +103,8 @@ class Executions {
  private:
   struct Job;
   std::shared_ptr<Job> find(const std::string& id) const;
-  std::string runningLocked() const;  // with mutex_ held
+  std::shared_ptr<Job> runningJob() const;  // or null
+  std::string runningLocked() const;        // with mutex_ held
 
   DdsBridge& bridge_;
   execution::ExecutionOptions defaults_;

@@ -2,13 +2,12 @@
 
 #include <spdlog/spdlog.h>
 
-#include <Eigen/Geometry>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/log.h"
-#include "kvp/scene_edit.h"
+#include "server/scene_detections.h"
 
 namespace kvp::server {
 
@@ -50,32 +49,6 @@ std::string requiredString(const json& j, const char* key) {
   return it->get<std::string>();
 }
 
-// A planning name as scene files allow it: letters, digits, '_' and '-'.
-bool isName(const std::string& s) {
-  if (s.empty() || s.size() > 128 || !std::isalpha(static_cast<unsigned char>(s[0]))) return false;
-  for (char c : s) {
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
-  }
-  return true;
-}
-
-// A detection's pose as a scene pose; nullopt if it is not finite or its
-// quaternion is not (nearly) a unit one.
-std::optional<Pose> scenePose(const dds::Pose& p) {
-  const double v[7] = {p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw};
-  for (double x : v) {
-    if (!std::isfinite(x)) return std::nullopt;
-  }
-  const double norm = std::sqrt(p.qx * p.qx + p.qy * p.qy + p.qz * p.qz + p.qw * p.qw);
-  if (std::abs(norm - 1.0) > 1e-3) return std::nullopt;
-  Pose out = Pose::Identity();
-  out.translation() = Vec3(p.x, p.y, p.z);
-  out.linear() = Eigen::Quaterniond(p.qw, p.qx, p.qy, p.qz).normalized().toRotationMatrix();
-  return out;
-}
-
-constexpr const char* kEmptyBottle = "isEmptyBottle";
-
 }  // namespace
 
 ExecutionRoutes::ExecutionRoutes(int dds_domain, ExecutionHost host) : dds_domain_(dds_domain), host_(std::move(host)) {
@@ -89,14 +62,14 @@ ExecutionRoutes::ExecutionRoutes(int dds_domain, ExecutionHost host) : dds_domai
 }
 
 ExecutionRoutes::~ExecutionRoutes() {
-  executions_.reset();  // cancels and joins a running execution
   {
     std::lock_guard lock(detections_mutex_);
     stopping_ = true;
   }
   detections_cv_.notify_all();
-  if (detection_thread_.joinable()) detection_thread_.join();
-  bridge_.reset();  // no more detection callbacks after this
+  if (detection_thread_.joinable()) detection_thread_.join();  // it asks executions_
+  executions_.reset();                                         // cancels and joins a running execution
+  bridge_.reset();                                             // no more detection callbacks after this
 }
 
 std::vector<Route> ExecutionRoutes::routes() {
@@ -213,66 +186,37 @@ void ExecutionRoutes::detectionLoop() {
 }
 
 void ExecutionRoutes::applyDetection(const ObjectInfo& object) {
-  std::string change;  // what was done, for the log
-  auto reject = [&](const std::string& why) {
-    {
-      std::lock_guard lock(detections_mutex_);
-      if (!rejected_.insert(object.object).second) return;
-    }
-    log()->warn("detection of '{}' (sensor {}) ignored: {}", object.object, object.sensor, why);
-  };
+  // What the running execution holds or handles: its pose is the plan's.
+  const std::set<std::string> held = executions_->handledObjects();
+  DetectionEdit edit;
   try {
     host_.editScene([&](const Scene& scene) -> std::optional<Scene> {
-      const int index = scene.findObject(object.object);
-      // Attributes that may become knowledge: true/false values of names the
-      // scene already uses (or isEmptyBottle).
-      std::set<std::string> known_names{kEmptyBottle};
-      for (const auto& o : scene.objects()) {
-        for (const auto& [a, v] : o.attributes) known_names.insert(a);
-      }
-      std::map<std::string, bool> seen;
-      for (const auto& [a, v] : object.attributes) {
-        if (!known_names.count(a) || (v != "true" && v != "false")) continue;
-        seen[a] = v == "true";
-      }
-      if (index < 0) {
-        if (!isName(object.object)) {
-          reject("'" + object.object + "' is not a planning name");
-          return std::nullopt;
-        }
-        if (scene.findObjectType(object.type) < 0) {
-          reject("unknown object type '" + object.type + "'");
-          return std::nullopt;
-        }
-        std::optional<Pose> pose = scenePose(object.pose);
-        if (!pose) {
-          reject("its pose is not finite or its quaternion is not a unit one");
-          return std::nullopt;
-        }
-        ObjectSpec spec;
-        spec.name = object.object;
-        spec.type = object.type;
-        spec.pose = *pose;
-        spec.attributes = seen;
-        change = "added (type " + object.type + ")";
-        return withObject(scene, spec);
-      }
-      const SceneObject& current = scene.objects()[static_cast<std::size_t>(index)];
-      std::map<std::string, bool> merged = current.attributes;
-      for (const auto& [a, v] : seen) merged[a] = v;
-      if (merged == current.attributes) return std::nullopt;
-      for (const auto& [a, v] : seen) change += (change.empty() ? "" : ", ") + a + " = " + (v ? "true" : "false");
-      ObjectChange c;
-      c.attributes = merged;
-      return withObjectChange(scene, object.object, c);
+      edit = editForDetection(scene, object, held);
+      return edit.scene;
     });
   } catch (const HttpError&) {
     return;  // no scene (yet): nothing to change
   } catch (const std::exception& e) {
-    reject(e.what());
-    return;
+    edit = DetectionEdit{};
+    edit.refused = e.what();
   }
-  if (!change.empty()) log()->info("vision ({}): object '{}' {}", object.sensor, object.object, change);
+  if (!edit.refused.empty()) {
+    bool first;
+    {
+      std::lock_guard lock(detections_mutex_);
+      first = edit.refuse_object ? rejected_.insert(object.object).second : warned_.insert(object.object).second;
+    }
+    if (first) {
+      log()->warn("detection of '{}' (sensor {}) {}: {}", object.object, object.sensor,
+                  edit.refuse_object ? "ignored" : "partly ignored", edit.refused);
+    }
+  } else if (edit.moved) {
+    std::lock_guard lock(detections_mutex_);
+    warned_.erase(object.object);  // a later refusal is logged again
+  }
+  if (edit.change.empty()) return;
+  log()->info("vision ({}): object '{}' {}", object.sensor, object.object, edit.change);
+  if (edit.moved) executions_->noteObjectMoved(object.object, edit.change);
 }
 
 }  // namespace kvp::server

@@ -9,12 +9,14 @@
 // one (kvp-server --dds-domain off, the default) every route answers 409.
 //
 // Vision detections also change the scene (through the host's editScene, so
-// the session keeps its cached answers): an attribute "true"/"false" of a
-// known object becomes knowledge when its name is isEmptyBottle or an
-// attribute some object of the scene already has; an object the scene does
-// not know is added (its type must be a scene object type). Detections are
-// applied on one worker thread, never on a DDS thread; a detection the scene
-// rejects is logged once per object and ignored.
+// the session keeps its cached answers), by the rules of
+// server/scene_detections.h: attributes become knowledge, an unknown object
+// is added, a known object seen elsewhere (beyond 5 mm or about 1 degree) is
+// moved — unless the running execution holds it; a move during an execution
+// is in its trace ("object moved"). Detections are applied on one worker
+// thread, never on a DDS thread; an unknown object the scene refuses is
+// logged once and ignored from then on, a refused pose of a known object is
+// logged once (again after a pose has been applied).
 
 #include <condition_variable>
 #include <functional>
@@ -77,7 +79,8 @@ class ExecutionRoutes {
   std::mutex detections_mutex_;
   std::condition_variable detections_cv_;
   std::map<std::string, ObjectInfo> pending_;  // object -> latest detection not yet applied
-  std::set<std::string> rejected_;             // objects the scene refused (logged once)
+  std::set<std::string> rejected_;             // unknown objects the scene refused (logged once, then ignored)
+  std::set<std::string> warned_;               // known objects whose pose was refused (logged once)
   bool stopping_ = false;
   std::thread detection_thread_;
 };

@@ -195,6 +195,15 @@ void Executor::record(TraceEntry entry) {
   result_.trace.push_back(std::move(entry));
 }
 
+void Executor::note(TraceEntry entry) {
+  std::lock_guard lock(mutex_);
+  if (result_.state != ExecutionState::kRunning) return;
+  entry.t = seconds(Clock::now() - started_);  // started_ is set before the state becomes running
+  entry.stamp_ns = wallNs();
+  if (entry.node < 0) entry.node = current_node_;
+  result_.trace.push_back(std::move(entry));
+}
+
 void Executor::setNode(int node) {
   std::lock_guard lock(mutex_);
   current_node_ = node;

@@ -130,6 +130,11 @@ class Executor {
   // @throws kvp::ValidationError for an empty fluent or value.
   void injectSense(const std::string& fluent, const std::string& value);
 
+  // Adds an event the walk did not cause (e.g. vision saw a known object
+  // move: kind "object moved") to the trace, at the current node; `t` and
+  // `stamp_ns` are set here, `node` when it is -1. Ignored unless running.
+  void note(TraceEntry entry);
+
   struct Snapshot {
     ExecutionResult result;  // so far
     int current_node = -1;

@@ -47,6 +47,12 @@ kvp_test(dds_validate_test
   LIBS kvp_dds
   LABEL unit)
 
+# Vision detections as scene edits (server/scene_detections.h): no DDS.
+kvp_test(scene_detections_test
+  SOURCES scene_detections_test.cpp
+  LIBS kvp_dds_bridge
+  LABEL unit)
+
 # The whole bartender (geometric plan, execution over DDS, fake robot and
 # fake vision) for three truth variants.
 kvp_test(bartender_e2e_test

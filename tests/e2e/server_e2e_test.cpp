@@ -3,8 +3,9 @@
 // kvp-fake-vision as child processes; POST /v1/plan on the scene, POST
 // /v1/execute, GET /v1/executions/{id} until it ends. Also: a value posted
 // with POST /v1/sense drives the branch, vision detections change the
-// scene, and a server without DDS answers the execution routes with 409.
-// Each test has its own DDS domain id (217..219).
+// scene (attributes, new objects, moved objects), and a server without DDS
+// answers the execution routes with 409. Each test has its own DDS domain id
+// (217..220, 223).
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -85,6 +86,12 @@ class Server {
       std::this_thread::sleep_for(20ms);
     }
     return r;
+  }
+
+  // GET `path` as text ("" if no answer).
+  std::string text(const std::string& path) {
+    httplib::Result r = client_->Get(path);
+    return r ? r->body : "";
   }
 
   std::string log() const { return process_->log(); }
@@ -263,6 +270,63 @@ TEST(ServerOverDds, DetectionsBecomeSceneKnowledgeAndNewObjects) {
   Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
   ASSERT_EQ(plan.status, 200) << plan.body.dump();
   EXPECT_EQ(plan.body["status"], "solved") << plan.body.dump();
+}
+
+TEST(ServerOverDds, ABottleVisionSeesElsewhereMovesInTheScene) {
+  // Vision reports bottle1 moved from left_back to left, and bottle0 2 mm
+  // off its place (within the 5 mm tolerance: the scene keeps it).
+  const int domain = 223;
+  ChildProcess vision(
+      {kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile("move", "{}"), "--move", "bottle1:left@0.3",
+       "--move", "bottle0:-1.198,0.35,0.9@0.3", "--dds-domain", std::to_string(domain)},
+      kOut + "server_vision_move.log");
+  Server server("move", domain);
+  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
+  auto object = [](const Reply& r, const std::string& name) -> json {
+    if (r.status != 200) return nullptr;
+    for (const json& o : r.body["scene"]["objects"])
+      if (o.value("name", "") == name) return o;
+    return nullptr;
+  };
+  const json before = server.call("GET", "/v1/scene").body;
+  Reply scene = server.waitFor(
+      "/v1/scene",
+      [&](const Reply& r) {
+        json b1 = object(r, "bottle1");
+        return b1.is_object() && b1.value("at", "") == "left";
+      },
+      15s);
+  const json b1 = object(scene, "bottle1");
+  ASSERT_TRUE(b1.is_object()) << scene.body.dump() << server.log();
+  ASSERT_EQ(b1.value("at", ""), "left") << b1.dump() << server.log() << vision.log();
+  EXPECT_NEAR(b1["pose"]["position"][0].get<double>(), -0.75, 1e-9) << b1.dump();
+  EXPECT_NEAR(b1["pose"]["position"][1].get<double>(), 0.45, 1e-9) << b1.dump();
+  // The detections go on at 10 Hz: bottle0's 2 mm never moves it, and
+  // bottle1's move is one new scene version, not one per detection.
+  std::this_thread::sleep_for(1s);
+  scene = server.call("GET", "/v1/scene");
+  EXPECT_EQ(scene.body["version"].get<int>(), before["version"].get<int>() + 1) << scene.body.dump();
+  const json b0 = object(scene, "bottle0");
+  EXPECT_EQ(b0.value("at", ""), "far_left");
+  EXPECT_NEAR(b0["pose"]["position"][0].get<double>(), -1.2, 1e-9) << b0.dump();
+
+  // GET /v1/knowledge has what vision reports: both where they were seen.
+  Reply knowledge = server.call("GET", "/v1/knowledge");
+  ASSERT_EQ(knowledge.status, 200);
+  std::map<std::string, json> seen;
+  for (const json& o : knowledge.body["objects"]) seen[o.value("object", "")] = o;
+  ASSERT_TRUE(seen.count("bottle1") && seen.count("bottle0")) << knowledge.body.dump();
+  EXPECT_NEAR(seen["bottle1"]["pose"]["position"][0].get<double>(), -0.75, 1e-9);
+  EXPECT_NEAR(seen["bottle0"]["pose"]["position"][0].get<double>(), -1.198, 1e-9);
+
+  // A plan on the scene looks for bottle1 where it now stands.
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.status, 200) << plan.body.dump();
+  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
+  const std::string text = server.text("/v1/plans/" + plan.body["plan_id"].get<std::string>() + "?format=text");
+  EXPECT_NE(text.find("senseIfEmpty(bottle1, left, camera)"), std::string::npos) << text;
+  EXPECT_EQ(text.find("senseIfEmpty(bottle1, left_back"), std::string::npos) << text;
+  EXPECT_NE(server.log().find("object 'bottle1' moved"), std::string::npos) << server.log();
 }
 
 TEST(ServerOverDds, ABottleAddedDuringExecutionIsReplannedForAndCleared) {

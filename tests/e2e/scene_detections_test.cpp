@@ -1,0 +1,177 @@
+// How a vision detection changes kvp-server's scene (server/scene_detections.h),
+// on the bartender scene, without DDS: a known object seen elsewhere moves
+// (beyond 5 mm or about 1 degree, not within), a held one does not, a pose
+// onto a taken location is refused while attributes still apply, unknown
+// objects are added or refused.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "server/scene_detections.h"
+
+namespace kvp::e2e {
+namespace {
+
+const std::string kScene = KVP_SOURCE_DIR "/models/bartender/scene.json";
+
+class SceneDetections : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { scene_ = std::make_unique<Scene>(Scene::fromFile(kScene, SceneOptions{false})); }
+  static void TearDownTestSuite() { scene_.reset(); }
+
+  const Scene& scene() const { return *scene_; }
+  const SceneObject& object(const Scene& s, const std::string& name) const {
+    return s.objects().at(static_cast<std::size_t>(s.findObject(name)));
+  }
+  std::string locationOf(const Scene& s, const std::string& name) const {
+    const int l = object(s, name).location;
+    return l < 0 ? "" : s.locations()[static_cast<std::size_t>(l)].name;
+  }
+
+  // A detection of `name` at its scene pose, shifted by `offset` (m) and
+  // turned by `angle` (rad) about z.
+  server::ObjectInfo seen(const std::string& name, const Vec3& offset = Vec3::Zero(), double angle = 0.0) const {
+    const SceneObject& o = object(scene(), name);
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(angle, Vec3::UnitZ()) * Eigen::Quaterniond(o.pose.linear()));
+    const Vec3 p = o.pose.translation() + offset;
+    server::ObjectInfo info;
+    info.object = name;
+    info.type = "bottle";
+    info.sensor = "camera";
+    info.pose = {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()};
+    info.confidence = 1.0;
+    return info;
+  }
+  server::ObjectInfo seenAt(const std::string& name, const std::string& location) const {
+    server::ObjectInfo info = seen(name);
+    const Vec3 p = scene().locations()[static_cast<std::size_t>(scene().findLocation(location))].pose.translation();
+    info.pose.x = p.x();
+    info.pose.y = p.y();
+    info.pose.z = p.z();
+    return info;
+  }
+
+  static std::unique_ptr<Scene> scene_;
+};
+std::unique_ptr<Scene> SceneDetections::scene_;
+
+TEST_F(SceneDetections, AKnownObjectSeenAtAnotherLocationMovesThere) {
+  ASSERT_EQ(locationOf(scene(), "bottle1"), "left_back");
+  const server::DetectionEdit edit = server::editForDetection(scene(), seenAt("bottle1", "left"), {});
+  ASSERT_TRUE(edit.scene.has_value()) << edit.refused;
+  EXPECT_TRUE(edit.moved);
+  EXPECT_FALSE(edit.added);
+  EXPECT_TRUE(edit.refused.empty()) << edit.refused;
+  EXPECT_EQ(edit.scene->version(), scene().version() + 1);
+  EXPECT_EQ(locationOf(*edit.scene, "bottle1"), "left");
+  const Vec3 left = scene().locations()[static_cast<std::size_t>(scene().findLocation("left"))].pose.translation();
+  EXPECT_LT((object(*edit.scene, "bottle1").pose.translation() - left).norm(), 1e-9);
+  EXPECT_NE(edit.change.find("at left"), std::string::npos) << edit.change;
+  // The other objects stay.
+  EXPECT_EQ(locationOf(*edit.scene, "bottle0"), "far_left");
+}
+
+TEST_F(SceneDetections, AMoveWithinALocationChangesThePoseAndKeepsTheLocation) {
+  const server::DetectionEdit edit = server::editForDetection(scene(), seen("bottle0", Vec3(0.012, 0.0, 0.0)), {});
+  ASSERT_TRUE(edit.scene.has_value()) << edit.refused;
+  EXPECT_TRUE(edit.moved);
+  EXPECT_EQ(locationOf(*edit.scene, "bottle0"), "far_left");
+  EXPECT_NEAR(object(*edit.scene, "bottle0").pose.translation().x(),
+              object(scene(), "bottle0").pose.translation().x() + 0.012, 1e-9);
+}
+
+TEST_F(SceneDetections, ATurnBeyondOneDegreeChangesThePose) {
+  const server::DetectionEdit edit = server::editForDetection(scene(), seen("bottle0", Vec3::Zero(), 0.05), {});
+  ASSERT_TRUE(edit.scene.has_value());
+  EXPECT_TRUE(edit.moved);
+  const Eigen::AngleAxisd turned(object(scene(), "bottle0").pose.linear().transpose() *
+                                 object(*edit.scene, "bottle0").pose.linear());
+  EXPECT_NEAR(turned.angle(), 0.05, 1e-9);
+}
+
+TEST_F(SceneDetections, WithinTheTolerancesNothingChanges) {
+  for (const server::ObjectInfo& d : {seen("bottle0"), seen("bottle0", Vec3(0.004, 0.0, 0.0)),
+                                      seen("bottle0", Vec3(0.0, 0.003, 0.003)), seen("bottle0", Vec3::Zero(), 0.015)}) {
+    const server::DetectionEdit edit = server::editForDetection(scene(), d, {});
+    EXPECT_FALSE(edit.scene.has_value()) << edit.change;
+    EXPECT_FALSE(edit.moved);
+    EXPECT_TRUE(edit.change.empty()) << edit.change;
+    EXPECT_TRUE(edit.refused.empty()) << edit.refused;
+  }
+  // Just past the position tolerance, it moves.
+  EXPECT_TRUE(server::editForDetection(scene(), seen("bottle0", Vec3(0.006, 0.0, 0.0)), {}).moved);
+}
+
+TEST_F(SceneDetections, AHeldObjectIsNotMovedButItsAttributesApply) {
+  server::ObjectInfo d = seenAt("bottle1", "left");
+  d.attributes["isEmptyBottle"] = "true";
+  const server::DetectionEdit edit = server::editForDetection(scene(), d, {"bottle1"});
+  ASSERT_TRUE(edit.scene.has_value());
+  EXPECT_FALSE(edit.moved);
+  EXPECT_EQ(locationOf(*edit.scene, "bottle1"), "left_back");
+  EXPECT_EQ(object(*edit.scene, "bottle1").attributes.at("isEmptyBottle"), true);
+  EXPECT_EQ(edit.change, "isEmptyBottle = true");
+  // Held and nothing new to know: no change at all.
+  EXPECT_FALSE(server::editForDetection(scene(), seenAt("bottle1", "left"), {"bottle1"}).scene.has_value());
+}
+
+TEST_F(SceneDetections, APoseOntoATakenLocationIsRefusedAndTheAttributesStillApply) {
+  // bottle3 stands at "right" (not a rack).
+  server::ObjectInfo d = seenAt("bottle0", "right");
+  server::DetectionEdit edit = server::editForDetection(scene(), d, {});
+  EXPECT_FALSE(edit.scene.has_value());
+  EXPECT_FALSE(edit.moved);
+  EXPECT_FALSE(edit.refuse_object);
+  EXPECT_NE(edit.refused.find("'right' is taken by 'bottle3'"), std::string::npos) << edit.refused;
+  d.attributes["isEmptyBottle"] = "false";
+  edit = server::editForDetection(scene(), d, {});
+  ASSERT_TRUE(edit.scene.has_value());
+  EXPECT_FALSE(edit.moved);
+  EXPECT_EQ(locationOf(*edit.scene, "bottle0"), "far_left");
+  EXPECT_EQ(object(*edit.scene, "bottle0").attributes.at("isEmptyBottle"), false);
+}
+
+TEST_F(SceneDetections, ABadPoseOfAKnownObjectIsRefusedNotTheObject) {
+  server::ObjectInfo d = seen("bottle0");
+  d.pose.qw = 0.5;  // not a unit quaternion
+  d.attributes["isEmptyBottle"] = "true";
+  const server::DetectionEdit edit = server::editForDetection(scene(), d, {});
+  ASSERT_TRUE(edit.scene.has_value());
+  EXPECT_FALSE(edit.moved);
+  EXPECT_FALSE(edit.refuse_object);
+  EXPECT_NE(edit.refused.find("unit"), std::string::npos) << edit.refused;
+  EXPECT_EQ(object(*edit.scene, "bottle0").attributes.at("isEmptyBottle"), true);
+}
+
+TEST_F(SceneDetections, UnknownObjectsAreAddedOrRefused) {
+  server::ObjectInfo d = seenAt("bottle0", "handoff");
+  d.object = "bottle9";
+  server::DetectionEdit edit = server::editForDetection(scene(), d, {});
+  ASSERT_TRUE(edit.scene.has_value()) << edit.refused;
+  EXPECT_TRUE(edit.added);
+  EXPECT_EQ(locationOf(*edit.scene, "bottle9"), "handoff");
+
+  d.type = "teapot";
+  edit = server::editForDetection(scene(), d, {});
+  EXPECT_FALSE(edit.scene.has_value());
+  EXPECT_TRUE(edit.refuse_object);
+  EXPECT_NE(edit.refused.find("unknown object type 'teapot'"), std::string::npos) << edit.refused;
+
+  d = seenAt("bottle0", "handoff");
+  d.object = "9lives";
+  edit = server::editForDetection(scene(), d, {});
+  EXPECT_TRUE(edit.refuse_object);
+  EXPECT_NE(edit.refused.find("not a planning name"), std::string::npos) << edit.refused;
+
+  // An unknown object onto a taken location is refused.
+  d = seenAt("bottle0", "right");
+  d.object = "bottle8";
+  edit = server::editForDetection(scene(), d, {});
+  EXPECT_FALSE(edit.scene.has_value());
+  EXPECT_TRUE(edit.refuse_object);
+}
+
+}  // namespace
+}  // namespace kvp::e2e
