@@ -3,6 +3,7 @@
 #include <httplib.h>
 
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 namespace kvp::client {
@@ -27,6 +28,18 @@ std::string describe(int status, const json& body) {
     if (e.contains("message") && e["message"].is_string()) out += ": " + e["message"].get<std::string>();
   }
   return out;
+}
+
+// Calls `get` every `poll_s` until `done` holds of its reply or `timeout_s`
+// has passed; the last reply.
+template <class Get, class Done>
+auto pollUntil(Get get, Done done, double timeout_s, double poll_s) {
+  auto end = std::chrono::steady_clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(timeout_s * 1e6));
+  for (;;) {
+    auto r = get();
+    if (done(r) || std::chrono::steady_clock::now() >= end) return r;
+    std::this_thread::sleep_for(std::chrono::microseconds(static_cast<std::int64_t>(poll_s * 1e6)));
+  }
 }
 
 std::string percentEncode(const std::string& s) {
@@ -73,6 +86,16 @@ PlanReply PlanReply::fromJson(json body) {
   r.plan_id = body.value("plan_id", "");
   r.state = body.value("state", "");
   if (body.contains("status") && body["status"].is_string()) r.status = body["status"].get<std::string>();
+  r.body = std::move(body);
+  return r;
+}
+
+ExecutionReply ExecutionReply::fromJson(json body) {
+  ExecutionReply r;
+  r.execution_id = body.value("execution_id", "");
+  r.plan_id = body.value("plan_id", "");
+  r.state = body.value("state", "");
+  if (body.contains("reason") && body["reason"].is_string()) r.reason = body["reason"].get<std::string>();
   r.body = std::move(body);
   return r;
 }
@@ -173,12 +196,7 @@ std::string Client::getPlanText(const std::string& id, const std::string& format
 }
 
 PlanReply Client::waitPlan(const std::string& id, double timeout_s, double poll_s) {
-  auto end = std::chrono::steady_clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(timeout_s * 1e6));
-  for (;;) {
-    PlanReply r = getPlan(id);
-    if (r.done() || std::chrono::steady_clock::now() >= end) return r;
-    std::this_thread::sleep_for(std::chrono::microseconds(static_cast<std::int64_t>(poll_s * 1e6)));
-  }
+  return pollUntil([&] { return getPlan(id); }, [](const PlanReply& r) { return r.done(); }, timeout_s, poll_s);
 }
 
 bool Client::cancelPlan(const std::string& id) {
@@ -190,5 +208,36 @@ json Client::check(const json& query) { return call("POST", "/v1/check", query.d
 json Client::reachable(const std::string& location, const std::string& manipulator) {
   return check(json{{"query", "reachable"}, {"location", location}, {"manipulator", manipulator}});
 }
+
+ExecutionReply Client::execute(const std::string& plan_id, std::optional<double> speed) {
+  json body{{"plan_id", plan_id}};
+  if (speed) {
+    if (!std::isfinite(*speed) || *speed <= 0.0 || *speed > 1000.0)
+      throw std::invalid_argument("speed " + std::to_string(*speed) + ": must be in (0, 1000]");
+    body["speed"] = *speed;
+  }
+  return ExecutionReply::fromJson(call("POST", "/v1/execute", body.dump()));
+}
+
+ExecutionReply Client::execution(const std::string& id) {
+  return ExecutionReply::fromJson(call("GET", "/v1/executions/" + percentEncode(id)));
+}
+
+ExecutionReply Client::waitExecution(const std::string& id, double timeout_s, double poll_s) {
+  return pollUntil([&] { return execution(id); }, [](const ExecutionReply& r) { return r.ended(); }, timeout_s, poll_s);
+}
+
+json Client::cancelExecution(const std::string& id) {
+  return call("POST", "/v1/executions/" + percentEncode(id) + "/cancel");
+}
+
+json Client::sense(const std::string& execution_id, const std::string& fluent, const std::string& value) {
+  if (fluent.empty()) throw std::invalid_argument("sense: the fluent is empty");
+  if (value.empty()) throw std::invalid_argument("sense: the value is empty");
+  return call("POST", "/v1/sense", json{{"execution_id", execution_id}, {"fluent", fluent}, {"value", value}}.dump());
+}
+
+json Client::robots() { return call("GET", "/v1/robots"); }
+json Client::knowledge() { return call("GET", "/v1/knowledge"); }
 
 }  // namespace kvp::client

@@ -71,6 +71,20 @@ struct PlanReply {
   static PlanReply fromJson(nlohmann::json body);
 };
 
+// An execution as GET /v1/executions/{id} reports it (POST /v1/execute
+// answers with execution_id, plan_id and state only).
+struct ExecutionReply {
+  std::string execution_id;
+  std::string plan_id;
+  std::string state;    // pending | running | succeeded | failed | cancelled
+  std::string reason;   // why it failed or was cancelled
+  nlohmann::json body;  // the whole reply: trace, sensed, replans, ...
+
+  bool ended() const { return state != "pending" && state != "running" && !state.empty(); }
+  bool succeeded() const { return state == "succeeded"; }
+  static ExecutionReply fromJson(nlohmann::json body);
+};
+
 class Client {
  public:
   // `url`: "http://host:port" or "https://host:port".
@@ -103,6 +117,22 @@ class Client {
 
   nlohmann::json check(const nlohmann::json& query);  // POST /v1/check
   nlohmann::json reachable(const std::string& location, const std::string& manipulator);
+
+  // Executions on the robots over DDS (docs/dds.md). A server without a DDS
+  // domain answers each with ApiError 409.
+  // POST /v1/execute: starts a solved scene plan; `speed` in (0, 1000] (the
+  // server's default 1 when unset). @throws std::invalid_argument for a
+  // speed out of range (not sent).
+  ExecutionReply execute(const std::string& plan_id, std::optional<double> speed = std::nullopt);
+  ExecutionReply execution(const std::string& id);  // GET /v1/executions/{id}
+  // Polls execution() until it has ended or `timeout_s` passes (then returns the last reply).
+  ExecutionReply waitExecution(const std::string& id, double timeout_s = 600, double poll_s = 0.1);
+  nlohmann::json cancelExecution(const std::string& id);  // POST /v1/executions/{id}/cancel
+  // POST /v1/sense: a value for `fluent` ("isEmptyBottle(bottle0)"), e.g.
+  // "true"/"false". @throws std::invalid_argument for an empty fluent or value.
+  nlohmann::json sense(const std::string& execution_id, const std::string& fluent, const std::string& value);
+  nlohmann::json robots();     // GET /v1/robots
+  nlohmann::json knowledge();  // GET /v1/knowledge
 
   // Any request, for what the typed methods do not cover: returns (status,
   // body) without throwing ApiError. @throws TransportError.

@@ -1,8 +1,10 @@
 // kvpctl: the command line of kvp-server, over libkvpclient (docs/cli.md).
 //
 // Exit codes:
-//   0  done (the plan is solved, the check is true, the server is ready)
-//   1  answered, but negative (no plan: unsolvable/limit/cancelled; check false; not ready)
+//   0  done (the plan is solved, the check is true, the server is ready, the
+//      execution succeeded or is running)
+//   1  answered, but negative (no plan: unsolvable/limit/cancelled; check false; not ready;
+//      the execution failed or was cancelled, or still runs when --wait gives up)
 //   2  usage error (bad flags, unreadable local file)
 //   3  the server rejected the request (4xx)
 //   4  the server failed (5xx)
@@ -12,6 +14,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "kvp_client.h"
@@ -54,6 +57,48 @@ json jsonArg(const std::string& arg) {
 }
 
 int planExit(const kvp::client::PlanReply& r) { return r.solved() ? kOk : kNegative; }
+
+int executionExit(const kvp::client::ExecutionReply& r) { return r.succeeded() || !r.ended() ? kOk : kNegative; }
+
+std::string fixed(double v, int digits) {
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(digits);
+  o << v;
+  return o.str();
+}
+
+// An execution as text: a heading, then one line per trace entry
+// ("    0.006  sensed        n6   isEmptyBottle(bottle0) = true  (sense request x1/sense/1)").
+std::string executionText(const kvp::client::ExecutionReply& r) {
+  const json& b = r.body;
+  std::ostringstream out;
+  out << "execution " << r.execution_id << " of plan " << r.plan_id << ": " << r.state;
+  if (!r.reason.empty()) out << " (" << r.reason << ")";
+  if (b.contains("duration") && b["duration"].is_number()) out << ", " << fixed(b["duration"].get<double>(), 2) << " s";
+  if (b.contains("replans") && b["replans"].is_number()) out << ", " << b["replans"].get<int>() << " replans";
+  out << "\n";
+  if (!b.contains("trace") || !b["trace"].is_array()) return out.str();
+  for (const json& e : b["trace"]) {
+    std::string t = fixed(e.value("t", 0.0), 3), kind = e.value("kind", "");
+    std::string node = e.contains("node") ? "n" + std::to_string(e["node"].get<int>()) : "";
+    out << std::string(t.size() < 9 ? 9 - t.size() : 0, ' ') << t << "  " << kind
+        << std::string(kind.size() < 14 ? 14 - kind.size() : 1, ' ') << node
+        << std::string(node.size() < 5 ? 5 - node.size() : 1, ' ');
+    std::string line;
+    auto add = [&line](const std::string& part) {
+      if (!part.empty()) line += (line.empty() ? "" : "  ") + part;
+    };
+    add(e.value("text", ""));
+    if (e.contains("value")) line += (kind == "sensed" ? " = " : line.empty() ? "" : ": ") + e.value("value", "");
+    add(e.value("robot", ""));
+    add(e.value("command_id", ""));
+    if (e.contains("source")) add("(" + e.value("source", "") + ")");
+    if (e.contains("duration")) add(fixed(e.value("duration", 0.0), 3) + " s");
+    out << line << "\n";
+  }
+  return out.str();
+}
 
 }  // namespace
 
@@ -125,6 +170,31 @@ int main(int argc, char** argv) {
   clear->add_option("args", args, "MOVING TO OTHER OTHER_AT")->expected(4)->required();
   auto* swept = check->add_subcommand("swept-volume", "the swept volume of a motion");
   swept->add_option("args", args, "MANIPULATOR LOCATION")->expected(2)->required();
+
+  auto* execute = app.add_subcommand("execute", "run a solved scene plan on the robots (POST /v1/execute)");
+  std::string execution_id, fluent, sensed_value;
+  double speed = 1.0;
+  bool wait = false;
+  double wait_timeout = 600;
+  std::string execution_format = "text";
+  execute->add_option("plan_id", plan_id, "a solved plan on the server's scene")->required();
+  auto* speed_option = execute->add_option(
+      "--speed", speed, "time scale of the trajectories, (0, 1000]; above 1 only for simulated robots");
+  execute->add_flag("--wait", wait, "wait until it ends, print the trace; exit 1 if it failed or was cancelled");
+  execute->add_option("--wait-timeout", wait_timeout, "seconds --wait waits at most")->check(CLI::Range(0.1, 86400.0));
+  execute->add_option("--format", execution_format, "text | json (with --wait)")
+      ->check(CLI::IsMember({"text", "json"}));
+  auto* execution = app.add_subcommand("execution", "an execution's state and trace (exit 1 if it failed)");
+  execution->add_option("id", execution_id)->required();
+  execution->add_option("--format", execution_format, "text | json")->check(CLI::IsMember({"text", "json"}));
+  auto* cancel = app.add_subcommand("cancel", "cancel a running execution (every robot is stopped)");
+  cancel->add_option("id", execution_id)->required();
+  auto* sense = app.add_subcommand("sense", "tell a running execution a sensed value");
+  sense->add_option("execution_id", execution_id)->required();
+  sense->add_option("fluent", fluent, "as the plan's branch names it, e.g. 'isEmptyBottle(bottle0)'")->required();
+  sense->add_option("value", sensed_value, "true | false, or a constant")->required();
+  auto* robots = app.add_subcommand("robots", "the robots heard from over DDS (GET /v1/robots)");
+  auto* knowledge = app.add_subcommand("knowledge", "the objects vision reports (GET /v1/knowledge)");
 
   try {
     app.parse(argc, argv);
@@ -202,6 +272,48 @@ int main(int argc, char** argv) {
         if (r.solved()) std::cout << c.getPlanText(r.plan_id, format);
       }
       return planExit(r);
+    } else if (execute->parsed()) {
+      std::optional<double> given;
+      if (speed_option->count() > 0) {
+        if (!(speed > 0.0 && speed <= 1000.0))
+          throw UsageError("execute: --speed " + fixed(speed, 3) + " must be in (0, 1000]");
+        given = speed;
+      }
+      if (execution_format != "text" && !wait) throw UsageError("execute: --format needs --wait");
+      auto started = c.execute(plan_id, given);
+      if (!wait) {
+        std::cout << started.execution_id << "\n";
+        return kOk;
+      }
+      auto r = c.waitExecution(started.execution_id, wait_timeout);
+      if (execution_format == "json")
+        print(r.body);
+      else
+        std::cout << executionText(r);
+      if (!r.ended()) {
+        std::cerr << "kvpctl: execution " << r.execution_id << " still " << r.state << " after " << wait_timeout
+                  << " s\n";
+        return kNegative;
+      }
+      return executionExit(r);
+    } else if (execution->parsed()) {
+      auto r = c.execution(execution_id);
+      if (execution_format == "json")
+        print(r.body);
+      else
+        std::cout << executionText(r);
+      return executionExit(r);
+    } else if (cancel->parsed()) {
+      c.cancelExecution(execution_id);
+      std::cout << "cancelled " << execution_id << "\n";
+    } else if (sense->parsed()) {
+      if (fluent.find_first_not_of(" \t") == std::string::npos) throw UsageError("sense: the fluent is empty");
+      if (sensed_value.find_first_not_of(" \t") == std::string::npos) throw UsageError("sense: the value is empty");
+      print(c.sense(execution_id, fluent, sensed_value));
+    } else if (robots->parsed()) {
+      print(c.robots());
+    } else if (knowledge->parsed()) {
+      print(c.knowledge());
     } else if (reach->parsed()) {
       json a = c.reachable(args[0], args[1]);
       print(a);

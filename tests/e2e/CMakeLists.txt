@@ -77,11 +77,12 @@ add_dependencies(executions_test kvp_fake_robot)
 
 # The demo path through the real kvp-server binary over HTTP (deploy/demo.sh):
 # plan on the scene, execute over DDS on the fake robot, POST /v1/sense,
-# detections into the scene, 409 without DDS.
+# detections into the scene, kvpctl's execution commands, 409 without DDS.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 kvp_test(server_e2e_test
   SOURCES server_e2e_test.cpp
   LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
   LABEL e2e)
-add_dependencies(server_e2e_test kvp_server kvp_fake_robot kvp_fake_vision)
+target_compile_definitions(server_e2e_test PRIVATE KVPCTL_BIN="$<TARGET_FILE:kvpctl>")
+add_dependencies(server_e2e_test kvp_server kvp_fake_robot kvp_fake_vision kvpctl)

@@ -4,8 +4,9 @@
 // /v1/execute, GET /v1/executions/{id} until it ends. Also: a value posted
 // with POST /v1/sense drives the branch, vision detections change the
 // scene (attributes, new objects, moved objects), and a server without DDS
-// answers the execution routes with 409. Each test has its own DDS domain id
-// (217..220, 223).
+// answers the execution routes with 409; kvpctl execute, execution, cancel,
+// sense and robots against it. Each test has its own DDS domain id (217..220,
+// 223..225).
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -16,6 +17,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -95,6 +97,7 @@ class Server {
   }
 
   std::string log() const { return process_->log(); }
+  std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
 
  private:
   std::unique_ptr<ChildProcess> process_;
@@ -357,6 +360,97 @@ TEST(ServerOverDds, ABottleAddedDuringExecutionIsReplannedForAndCleared) {
   EXPECT_EQ(at["bottle9"], "dishwasher") << done.body.dump(1);
   EXPECT_EQ(at["bottle1"], "left_back");
   EXPECT_EQ(at["bottle2"], "far_right");
+}
+
+// kvpctl against `server`: its exit code and output.
+std::pair<int, std::string> kvpctl(const Server& server, const std::string& args, const std::string& name) {
+  const std::string out = kOut + "kvpctl_" + name + ".out";
+  const std::string cmd = std::string(KVPCTL_BIN) + " --server " + server.url() + " " + args + " > " + out + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(out);
+  std::stringstream text;
+  text << in.rdbuf();
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, text.str()};
+}
+
+TEST(ServerOverDds, KvpctlExecuteWaitsAndPrintsTheTrace) {
+  const int domain = 224;
+  ChildProcess robot(
+      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
+      kOut + "server_robot_kvpctl.log");
+  ChildProcess vision(
+      {kBin + "kvp-fake-vision", "--scene", kScene, "--truth",
+       truthFile("kvpctl", R"({"isEmptyBottle": {"bottle0": true, "bottle1": false, "bottle2": false}})"),
+       "--dds-domain", std::to_string(domain)},
+      kOut + "server_vision_kvpctl.log");
+  Server server("kvpctl", domain);
+  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
+  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
+  auto [robots_rc, robots] = kvpctl(server, "robots", "robots");
+  EXPECT_EQ(robots_rc, 0) << robots;
+  EXPECT_NE(robots.find("\"live\": true"), std::string::npos) << robots;
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
+  const std::string plan_id = plan.body["plan_id"];
+
+  auto [rc, out] = kvpctl(server, "execute " + plan_id + " --speed 2 --wait", "execute");
+  EXPECT_EQ(rc, 0) << out << server.log();
+  EXPECT_NE(out.find("of plan " + plan_id + ": succeeded"), std::string::npos) << out;
+  EXPECT_NE(out.find("putDown(robotright, bottle0, dishwasher)"), std::string::npos) << out;
+  EXPECT_NE(out.find("isEmptyBottle(bottle1) = false"), std::string::npos) << out;
+  static const std::regex heading(R"(^execution (x\d+) of plan)");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out, m, heading)) << out;
+  const std::string id = m[1];
+
+  auto [json_rc, json_out] = kvpctl(server, "execution " + id + " --format json", "execution");
+  EXPECT_EQ(json_rc, 0) << json_out;
+  const json j = json::parse(json_out, nullptr, false);
+  EXPECT_EQ(j.value("state", ""), "succeeded") << json_out;
+  EXPECT_EQ(j.value("speed", 0.0), 2.0) << json_out;
+  // It has ended: cancelling is a conflict, and so is a sensed value.
+  EXPECT_EQ(kvpctl(server, "cancel " + id, "cancel").first, 3);
+  EXPECT_EQ(kvpctl(server, "sense " + id + " 'isEmptyBottle(bottle0)' true", "sense").first, 3);
+
+  // Without --wait: the id at once; then cancel it while it runs.
+  auto [start_rc, started] = kvpctl(server, "execute " + plan_id + " --speed 0.2", "start");
+  ASSERT_EQ(start_rc, 0) << started;
+  const std::string second = started.substr(0, started.find('\n'));
+  EXPECT_TRUE(std::regex_match(second, std::regex(R"(x\d+)"))) << started;
+  auto [cancel_rc, cancelled] = kvpctl(server, "cancel " + second, "cancel2");
+  EXPECT_EQ(cancel_rc, 0) << cancelled;
+  server.waitFor("/v1/executions/" + second, ended, 10s);
+  auto [after_rc, after] = kvpctl(server, "execution " + second, "after");
+  EXPECT_EQ(after_rc, 1) << after;
+  EXPECT_NE(after.find(": cancelled"), std::string::npos) << after;
+}
+
+TEST(ServerOverDds, KvpctlExecuteOfAFailingExecutionExitsOne) {
+  // No vision: kvpctl sense gives the bottles' values; the robot rejects
+  // the first trajectory.
+  const int domain = 225;
+  ChildProcess robot({kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed",
+                      "50", "--reject", "1"},
+                     kOut + "server_robot_kvpctl_fail.log");
+  Server server("kvpctl_fail", domain);
+  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
+  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
+  auto [start_rc, started] = kvpctl(server, "execute " + plan.body["plan_id"].get<std::string>(), "fail_start");
+  ASSERT_EQ(start_rc, 0) << started;
+  const std::string id = started.substr(0, started.find('\n'));
+  for (const char* bottle : {"bottle0", "bottle1", "bottle2"}) {
+    auto [sense_rc, sensed] =
+        kvpctl(server, "sense " + id + " 'isEmptyBottle(" + bottle + ")' true", std::string("fail_sense_") + bottle);
+    EXPECT_EQ(sense_rc, 0) << sensed;
+  }
+  server.waitFor("/v1/executions/" + id, ended, 20s);
+  auto [rc, out] = kvpctl(server, "execution " + id, "fail_execution");
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find(": failed"), std::string::npos) << out;
+  EXPECT_NE(out.find("REJECTED"), std::string::npos) << out;
+  EXPECT_NE(out.find("isEmptyBottle(bottle0) = true  (injected)"), std::string::npos) << out;
 }
 
 TEST(ServerWithoutDds, ExecutionRoutesAnswer409) {

@@ -115,6 +115,14 @@ class ServiceTest : public ::testing::Test {
     c.set_read_timeout(30, 0);
     return c;
   }
+  // Runs kvpctl against the server; its exit code, its output in dir_/out.
+  int kvpctl(const std::string& args, const std::string& token = kToken) {
+    std::string cmd = std::string(KVPCTL_BIN) + " --server " + server_->url() + " --token " + token + " " + args +
+                      " > " + (dir_ / "out").string() + " 2>&1";
+    int rc = std::system(cmd.c_str());
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  }
+  std::string kvpctlOutput() const { return readFile((dir_ / "out").string()); }
   void expectHealthy() {
     auto c = client();
     EXPECT_EQ(c.health().value("status", ""), "ok") << "the server stopped serving";
@@ -800,12 +808,7 @@ TEST_F(SceneServiceTest, ScenePlansWhileTheSceneChanges) {
 // --- kvpctl ---------------------------------------------------------------------
 
 TEST_F(ServiceTest, KvpctlExitCodes) {
-  auto run = [&](const std::string& args, const std::string& token = kToken) {
-    std::string cmd = std::string(KVPCTL_BIN) + " --server " + server_->url() + " --token " + token + " " + args +
-                      " > " + (dir_ / "out").string() + " 2>&1";
-    int rc = std::system(cmd.c_str());
-    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  };
+  auto run = [&](const std::string& args, const std::string& token = kToken) { return kvpctl(args, token); };
   std::string dom = sourcePath("models/domains/bartender/domain.kvp");
   EXPECT_EQ(run("health"), 0);
   EXPECT_EQ(run("plan --domain " + dom + " --problem " + sourcePath("models/domains/bartender/p01.kvp")), 0);
@@ -824,6 +827,89 @@ TEST_F(ServiceTest, KvpctlExitCodes) {
   EXPECT_EQ(run("version", "wrong"), 3);
   std::string unreachable = std::string(KVPCTL_BIN) + " --server http://127.0.0.1:1 health > /dev/null 2>&1";
   EXPECT_EQ(WEXITSTATUS(std::system(unreachable.c_str())), 5);
+}
+
+TEST_F(ServiceTest, KvpctlExecutionCommandsWithoutDdsAre409) {
+  for (const char* args :
+       {"robots", "knowledge", "execute p1", "execution x1", "cancel x1", "sense x1 'isEmptyBottle(bottle0)' true"}) {
+    EXPECT_EQ(kvpctl(args), 3) << args << ": " << kvpctlOutput();
+    EXPECT_NE(kvpctlOutput().find("dds-domain"), std::string::npos) << args << ": " << kvpctlOutput();
+  }
+}
+
+// A server on a DDS domain of its own (226) with no robots or vision on it:
+// the execution routes answer, but there is nothing to execute on.
+class DdsServiceTest : public ServiceTest {
+ protected:
+  std::vector<std::string> extraArgs() const override { return {"--dds-domain", "226"}; }
+};
+
+TEST_F(DdsServiceTest, ExecutionMethodsOfTheClient) {
+  auto c = client();
+  json robots = c.robots();
+  ASSERT_TRUE(robots["robots"].is_array()) << robots.dump();
+  EXPECT_TRUE(robots["robots"].empty()) << robots.dump();
+  json knowledge = c.knowledge();
+  EXPECT_TRUE(knowledge["objects"].is_array()) << knowledge.dump();
+  try {
+    c.execute("p999", 2.0);
+    ADD_FAILURE() << "executed an unknown plan";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 404);
+    EXPECT_EQ(e.code(), "not_found");
+    EXPECT_EQ(e.where().value("path", ""), "plan_id") << e.body().dump();
+  }
+  // A plan of a problem text, not of the scene, cannot run on the robots.
+  PlanRequest pr;
+  pr.domain = bartender("domain.kvp");
+  pr.problem = bartender("p01.kvp");
+  auto plan = c.plan(pr);
+  ASSERT_TRUE(plan.solved()) << plan.body.dump();
+  try {
+    c.execute(plan.plan_id);
+    ADD_FAILURE() << "executed a plan that is not on the scene";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 409) << e.what();
+  }
+  EXPECT_THROW(c.execute(plan.plan_id, 0.0), std::invalid_argument);
+  EXPECT_THROW(c.execute(plan.plan_id, 1001.0), std::invalid_argument);
+  EXPECT_THROW(c.execute(plan.plan_id, std::nan("")), std::invalid_argument);
+  for (auto call : {+[](Client& k) { k.execution("x9"); }, +[](Client& k) { k.cancelExecution("x9"); },
+                    +[](Client& k) { k.sense("x9", "isEmptyBottle(bottle0)", "true"); }}) {
+    try {
+      call(c);
+      ADD_FAILURE() << "an unknown execution answered";
+    } catch (const ApiError& e) {
+      EXPECT_EQ(e.status(), 404) << e.what();
+    }
+  }
+  EXPECT_THROW(c.sense("x9", "", "true"), std::invalid_argument);
+  EXPECT_THROW(c.sense("x9", "isEmptyBottle(bottle0)", ""), std::invalid_argument);
+  expectHealthy();
+}
+
+TEST_F(DdsServiceTest, KvpctlExecutionCommandExitCodes) {
+  EXPECT_EQ(kvpctl("robots"), 0) << kvpctlOutput();
+  EXPECT_NE(kvpctlOutput().find("\"robots\""), std::string::npos) << kvpctlOutput();
+  EXPECT_EQ(kvpctl("knowledge"), 0) << kvpctlOutput();
+  EXPECT_NE(kvpctlOutput().find("\"objects\""), std::string::npos) << kvpctlOutput();
+  EXPECT_EQ(kvpctl("execute p999"), 3) << kvpctlOutput();
+  EXPECT_NE(kvpctlOutput().find("not_found"), std::string::npos) << kvpctlOutput();
+  EXPECT_EQ(kvpctl("execute p999 --wait"), 3) << kvpctlOutput();
+  EXPECT_EQ(kvpctl("execution x9"), 3) << kvpctlOutput();
+  EXPECT_EQ(kvpctl("cancel x9"), 3) << kvpctlOutput();
+  EXPECT_EQ(kvpctl("sense x9 'isEmptyBottle(bottle0)' true"), 3) << kvpctlOutput();
+  // Usage errors never reach the server.
+  for (const char* args :
+       {"execute", "execute p1 --speed 0", "execute p1 --speed -2", "execute p1 --speed 1001",
+        "execute p1 --speed fast", "execute p1 --format json", "execute p1 --format xml",
+        "execute p1 --wait --wait-timeout 0", "execution", "cancel", "sense x1", "sense x1 'isEmptyBottle(bottle0)'",
+        "sense x1 ' ' true", "sense x1 'isEmptyBottle(bottle0)' ''"}) {
+    EXPECT_EQ(kvpctl(args), 2) << args << ": " << kvpctlOutput();
+  }
+  EXPECT_NE(kvpctlOutput().find("the value is empty"), std::string::npos) << kvpctlOutput();
+  kvpctl("execute p1 --speed 0");
+  EXPECT_NE(kvpctlOutput().find("(0, 1000]"), std::string::npos) << kvpctlOutput();
 }
 
 }  // namespace
