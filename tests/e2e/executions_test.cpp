@@ -1,7 +1,8 @@
 // server::Executions (what the /v1/execute ... routes call) over a DdsBridge
 // and the fake robot process: start, read the trace as JSON, a posted sense
 // value driving the branch (no vision), one execution at a time, cancel,
-// unknown ids, the robots and knowledge JSON.
+// unknown ids, the robots and knowledge JSON, the objects an execution
+// handles and the moves noted in its trace.
 
 #include <gtest/gtest.h>
 
@@ -62,6 +63,7 @@ class ExecutionsTest : public ::testing::Test {
     ScenePlanResult& r = *s;
     if constexpr (requires { r.node_motion; }) {
       r.motions.push_back(motion("robotleft", 1.0));
+      r.motions.back().to = "far_left";  // where bottle0 stands: the gripper closes on it
       r.node_motion[pick] = 0;
     }
     return s;
@@ -148,6 +150,47 @@ TEST_F(ExecutionsTest, CancelStopsTheRobotsAndFreesThem) {
   EXPECT_NE(next, id);
   executions.cancel(next);
   EXPECT_TRUE(executions.wait(next, 5s));
+}
+
+TEST_F(ExecutionsTest, TheObjectBeingPickedUpIsHandledAndMovesSeenMeanwhileAreTraced) {
+  const int domain = 227;
+  ChildProcess robot({KVP_BINARY_DIR "/bin/kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain)},
+                     KVP_BINARY_DIR "/tests/e2e/executions_robot_227.log");
+  server::DdsBridge bridge(domain);
+  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
+  execution::ExecutionOptions defaults;
+  defaults.state_timeout = 5.0;
+  defaults.sense_timeout = 5.0;
+  server::Executions executions(bridge, defaults);
+  EXPECT_TRUE(executions.handledObjects().empty());
+  executions.noteObjectMoved("bottle3", "no execution runs");  // nothing to record it in
+
+  const std::string id = executions.start(request(scene_, plan(), "p1", 1.0));
+  // Waiting at the sensing action: nothing in hand yet.
+  std::this_thread::sleep_for(50ms);
+  EXPECT_TRUE(executions.handledObjects().empty());
+  executions.noteObjectMoved("bottle3", "moved 0.012 m, turned 0.0 deg, to [0.762, 0.450, 0.900] at right");
+  executions.sense(id, "isEmptyBottle(bottle0)", "true");
+  // The pickUp at far_left: bottle0 is the plan's from now on.
+  bool handled = false;
+  for (int i = 0; i < 200 && !handled; ++i) {
+    handled = executions.handledObjects().count("bottle0") > 0;
+    std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_TRUE(handled);
+  EXPECT_FALSE(executions.handledObjects().count("bottle3"));
+  ASSERT_TRUE(executions.wait(id, 20s));
+  EXPECT_TRUE(executions.handledObjects().empty());
+  const auto j = nlohmann::json::parse(executions.json(id));
+  ASSERT_EQ(j["state"], "succeeded") << j.dump(1) << robot.log();
+  int moved = 0;
+  for (const auto& e : j["trace"]) {
+    if (e["kind"] != "object moved") continue;
+    ++moved;
+    EXPECT_EQ(e["text"], "bottle3");
+    EXPECT_NE(e["value"].get<std::string>().find("at right"), std::string::npos) << e.dump();
+  }
+  EXPECT_EQ(moved, 1) << j.dump(1);
 }
 
 }  // namespace

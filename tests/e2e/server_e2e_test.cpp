@@ -6,7 +6,7 @@
 // scene (attributes, new objects, moved objects), and a server without DDS
 // answers the execution routes with 409; kvpctl execute, execution, cancel,
 // sense and robots against it. Each test has its own DDS domain id (217..220,
-// 223..225).
+// 223..225, 228).
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -360,6 +360,47 @@ TEST(ServerOverDds, ABottleAddedDuringExecutionIsReplannedForAndCleared) {
   EXPECT_EQ(at["bottle9"], "dishwasher") << done.body.dump(1);
   EXPECT_EQ(at["bottle1"], "left_back");
   EXPECT_EQ(at["bottle2"], "far_right");
+}
+
+TEST(ServerOverDds, AKnownObjectMovedDuringAnExecutionIsInItsTrace) {
+  // A slow execution; vision starts once it runs and sees bottle3 (which the
+  // plan never touches) 12 mm further along the bar.
+  const int domain = 228;
+  ChildProcess robot(
+      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
+      kOut + "server_robot_moved.log");
+  Server server("moved", domain);
+  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
+  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
+  Reply started = server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}, {"speed", 0.05}});
+  ASSERT_EQ(started.status, 202) << started.body.dump();
+  const std::string id = started.body["execution_id"];
+  ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth",
+                       truthFile("moved", R"({"isEmptyBottle": {"bottle0": true, "bottle1": true, "bottle2": true}})"),
+                       "--move", "bottle3:0.762,0.45,0.9@0", "--dds-domain", std::to_string(domain)},
+                      kOut + "server_vision_moved.log");
+  auto traced = [](const Reply& r) {
+    if (r.status != 200 || !r.body.contains("trace")) return false;
+    for (const json& e : r.body["trace"])
+      if (e.value("kind", "") == "object moved" && e.value("text", "") == "bottle3") return true;
+    return false;
+  };
+  Reply running = server.waitFor("/v1/executions/" + id, traced, 20s);
+  EXPECT_TRUE(traced(running)) << running.body.dump(1) << server.log();
+  EXPECT_EQ(running.body.value("state", ""), "running") << running.body.dump(1);
+  for (const json& e : running.body["trace"]) {
+    if (e.value("kind", "") != "object moved") continue;
+    EXPECT_NE(e.value("value", "").find("to [0.762, 0.450, 0.900] at right"), std::string::npos) << e.dump();
+  }
+  Reply scene = server.call("GET", "/v1/scene");
+  for (const json& o : scene.body["scene"]["objects"]) {
+    if (o.value("name", "") != "bottle3") continue;
+    EXPECT_NEAR(o["pose"]["position"][0].get<double>(), 0.762, 1e-9) << o.dump();
+  }
+  EXPECT_EQ(server.call("POST", "/v1/executions/" + id + "/cancel").status, 200);
+  EXPECT_TRUE(ended(server.waitFor("/v1/executions/" + id, ended, 10s)));
 }
 
 // kvpctl against `server`: its exit code and output.

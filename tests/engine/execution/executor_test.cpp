@@ -160,6 +160,42 @@ TEST_F(ExecutorTest, InjectedValueDrivesTheBranchWithoutVision) {
   EXPECT_THROW(executor.injectSense("isEmptyBottle(bottle0)", "  "), ValidationError);
 }
 
+TEST_F(ExecutorTest, NotedEventsJoinTheTraceOnlyWhileRunning) {
+  Executor executor(scene_, robots_, nullptr, options_);
+  TraceEntry early;
+  early.kind = "object moved";
+  early.text = "before";
+  executor.note(early);  // not running yet: dropped
+  const ExecutablePlan plan = branching();
+  std::thread outside([&] {
+    // At the sensing action, where the walk waits for the injected value.
+    while (executor.snapshot().current_node != plan.plan.root)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    TraceEntry e;
+    e.kind = "object moved";
+    e.text = "bottle3";
+    e.value = "moved 0.012 m";
+    executor.note(e);
+    executor.injectSense("isEmptyBottle(bottle0)", "false");
+  });
+  const ExecutionResult r = executor.run(plan);
+  outside.join();
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  ASSERT_EQ(count(r, "object moved"), 1);
+  for (const TraceEntry& e : r.trace) {
+    if (e.kind != "object moved") continue;
+    EXPECT_EQ(e.text, "bottle3");
+    EXPECT_EQ(e.value, "moved 0.012 m");
+    EXPECT_EQ(e.node, plan.plan.root);  // the walk stood at the sensing action
+    EXPECT_GT(e.stamp_ns, 0u);
+    EXPECT_GE(e.t, 0.0);
+  }
+  TraceEntry late;
+  late.kind = "object moved";
+  executor.note(late);  // ended: dropped
+  EXPECT_EQ(executor.snapshot().result.trace.size(), r.trace.size());
+}
+
 TEST_F(ExecutorTest, NoSensedValueFailsAfterTheTimeout) {
   Executor executor(scene_, robots_, &vision_, options_);
   const ExecutionResult r = executor.run(branching());
