@@ -99,15 +99,43 @@ std::string Plan::toJson(int indent) const {
 }
 
 std::string Plan::toText() const {
-  std::string out;
   if (root < 0) return "(no plan)\n";
+  // A subplan reached from more than one place is printed once, headed
+  // "subplan N:", and each later use reads "continue as subplan N": read as
+  // a tree, a plan can be exponentially larger than its node table.
+  std::vector<int> uses(nodes.size(), 0);
+  std::vector<char> reached(nodes.size(), 0);
+  std::vector<int> todo{root};
+  reached[static_cast<std::size_t>(root)] = 1;
+  auto use = [&](int i) {
+    if (++uses[static_cast<std::size_t>(i)] == 1 && !reached[static_cast<std::size_t>(i)]) {
+      reached[static_cast<std::size_t>(i)] = 1;
+      todo.push_back(i);
+    }
+  };
+  while (!todo.empty()) {
+    const PlanNode& n = nodes[static_cast<std::size_t>(todo.back())];
+    todo.pop_back();
+    if (n.kind == PlanNode::Kind::kAction) use(n.next);
+    for (const auto& [label, child] : n.on) use(child);
+  }
+  std::vector<char> printed(nodes.size(), 0);
+  std::string out;
   std::function<void(int, int)> walk = [&](int i, int depth) {
     std::string pad(static_cast<std::size_t>(2 * depth), ' ');
     while (true) {
-      const PlanNode& n = nodes[i];
+      const PlanNode& n = nodes[static_cast<std::size_t>(i)];
       if (n.kind == PlanNode::Kind::kDone) {
         out += pad + "done\n";
         return;
+      }
+      if (uses[static_cast<std::size_t>(i)] > 1) {
+        if (printed[static_cast<std::size_t>(i)]) {
+          out += pad + "continue as subplan " + std::to_string(i) + "\n";
+          return;
+        }
+        printed[static_cast<std::size_t>(i)] = 1;
+        out += pad + "subplan " + std::to_string(i) + ":\n";
       }
       if (n.kind == PlanNode::Kind::kAction) {
         std::string args;

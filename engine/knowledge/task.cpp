@@ -729,6 +729,16 @@ class Grounder {
         if (matches(t_.lcw_patterns_[p], t_.atoms_[a])) t_.atom_lcw_[a].push_back(p);
       }
     }
+    t_.lcw_atoms_.assign(t_.lcw_patterns_.size(), {});
+    for (int a = 0; a < t_.numAtoms(); ++a) {
+      for (int p : t_.atom_lcw_[a]) t_.lcw_atoms_[p].push_back(a);
+    }
+    t_.lcw_cover_.assign(t_.lcw_patterns_.size(), std::vector<std::uint64_t>(wa, 0));
+    for (std::size_t p = 0; p < t_.lcw_atoms_.size(); ++p) {
+      for (int a : t_.lcw_atoms_[p]) t_.lcw_cover_[p][static_cast<std::size_t>(a) >> 6] |= std::uint64_t{1} << (a & 63);
+    }
+    t_.predicate_atoms_.assign(t_.domain_.predicates.size(), {});
+    for (int a = 0; a < t_.numAtoms(); ++a) t_.predicate_atoms_[t_.atoms_[a][0]].push_back(a);
     t_.atom_clauses_.assign(t_.atoms_.size(), {});
     for (int c = 0; c < static_cast<int>(t_.clauses_.size()); ++c) {
       for (Lit l : t_.clauses_[c].lits) t_.atom_clauses_[litAtom(l)].push_back(c);

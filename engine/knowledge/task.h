@@ -135,6 +135,27 @@ struct BranchPoint {
   int id = 0;             // atom or ground function
 };
 
+// The part of a knowledge state a piece of plan can read or write: atoms,
+// ground functions and LCW patterns. It is closed, so that nothing outside
+// it can change anything inside: with one atom of a clause it holds them
+// all, with an atom every LCW pattern covering it, with a pattern every atom
+// it covers, and with an atom read through function values every instance
+// of its predicate. Two states that agree on a subplan's footprint run it
+// alike, so it is valid from both or from neither; this is what lets a
+// plan share a subplan between states that differ only in what the rest of
+// the plan never looks at (docs/language.md, "Shared subplans").
+//
+// Knowledge is compared as queries see it: an atom known false explicitly
+// and one known false through an LCW pattern agree, except for the atoms in
+// `exact` (covered by a pattern the plan deletes, after which only the
+// explicit knowledge remains).
+struct Footprint {
+  std::vector<std::uint64_t> atoms, fns, lcw, exact;
+  bool operator==(const Footprint&) const = default;
+  void unite(const Footprint& other);
+  std::size_t hash() const;
+};
+
 struct GroundingOptions {
   // Answer extern calls whose arguments are all constants while grounding,
   // so that actions they rule out are never generated. Each ground call is
@@ -232,6 +253,18 @@ class GroundTask {
   void branchOutcomes(const KState& s, const BranchPoint& b, std::vector<std::pair<std::string, KState>>& out) const;
   std::string branchLabel(const BranchPoint& b) const { return b.on_value ? functionName(b.id) : atomName(b.id); }
 
+  // --- footprints (see Footprint) ------------------------------------------
+  Footprint emptyFootprint() const;
+  // Adds what `a` reads (precondition, effect conditions, values it uses)
+  // and writes.
+  void touch(const GroundAction& a, Footprint& f) const;
+  // Adds what the goal reads.
+  void touchGoal(Footprint& f) const;
+  // Adds what branching on `b` reads and writes.
+  void touch(const BranchPoint& b, Footprint& f) const;
+  // Whether `a` and `b` hold the same knowledge of everything in `f`.
+  bool agreeOn(const KState& a, const KState& b, const Footprint& f) const;
+
   // A readable dump of a state's knowledge (tests, debugging).
   std::string describe(const KState& s) const;
 
@@ -313,9 +346,18 @@ class GroundTask {
   std::vector<TimingRegistry::Slot*> extern_slots_;
 
   std::vector<Clause> clauses_;
-  std::vector<std::vector<int>> lcw_patterns_;  // predicate, then constant or -1 per arg
-  std::vector<std::vector<int>> atom_lcw_;      // per atom: patterns that cover it
-  std::vector<std::vector<int>> atom_clauses_;  // per atom: clauses that mention it
+  std::vector<std::vector<int>> lcw_patterns_;         // predicate, then constant or -1 per arg
+  std::vector<std::vector<int>> atom_lcw_;             // per atom: patterns that cover it
+  std::vector<std::vector<int>> atom_clauses_;         // per atom: clauses that mention it
+  std::vector<std::vector<int>> lcw_atoms_;            // per LCW pattern: the atoms it covers
+  std::vector<std::vector<std::uint64_t>> lcw_cover_;  // the same as an atom bitset
+  std::vector<std::vector<int>> predicate_atoms_;      // per predicate: its atoms
+  void markAtom(Footprint& f, int atom) const;
+  void markPattern(Footprint& f, int pattern) const;
+  void markDyn(Footprint& f, int dyn) const;
+  void markTerm(Footprint& f, const GroundTerm& t) const;
+  void touchCondition(const GroundCondition& c, Footprint& f) const;
+  void touchEffects(const std::vector<GroundEffect>& effects, Footprint& f) const;
 
   std::vector<GroundAction> actions_;
   std::unordered_map<std::string, int> action_index_;

@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <functional>
+#include <memory>
 
 namespace kvp::knowledge {
 
@@ -52,6 +53,24 @@ class Replayer {
   const GroundTask& task_;
   const Plan& plan_;
   PlanCheck result_;
+  // A node's action or branch point once read, or why it cannot be.
+  struct Resolved {
+    bool ok = false;
+    std::string call;  // "move(p1, p2)"
+    std::string error;
+    GroundAction action;
+    BranchPoint branch;
+  };
+  std::vector<std::unique_ptr<Resolved>> resolved_;
+  // Subplans already replayed from a state, per node: a later state that
+  // agrees with one of them on the subplan's footprint replays it alike.
+  struct Replayed {
+    KState state;
+    std::int64_t leaves;
+  };
+  std::vector<std::vector<Replayed>> replayed_;
+  std::vector<std::unique_ptr<Footprint>> footprints_;
+  std::vector<char> no_footprint_;  // a node below cannot be read
 
   PlanCheck fail(int node, const std::string& path, const std::string& message) {
     if (result_.valid) {
@@ -76,6 +95,114 @@ class Replayer {
     return true;
   }
 
+  // Reads node i's action (name, arity, constants, types) or branch point.
+  const Resolved& resolve(int i) {
+    if (resolved_.empty()) resolved_.resize(plan_.nodes.size());
+    if (resolved_[i]) return *resolved_[i];
+    auto r = std::make_unique<Resolved>();
+    const PlanNode& n = plan_.nodes[i];
+    std::vector<int> args;
+    if (n.kind == PlanNode::Kind::kAction) {
+      r->call = n.action + "(";
+      for (std::size_t k = 0; k < n.args.size(); ++k) r->call += (k ? ", " : "") + n.args[k];
+      r->call += ")";
+      const int schema = task_.domain().findAction(n.action);
+      if (schema < 0) {
+        r->error = "unknown action '" + n.action + "'";
+      } else if (const ActionDecl& decl = task_.domain().actions[schema]; decl.params.size() != n.args.size()) {
+        r->error = "action " + n.action + " takes " + std::to_string(decl.params.size()) +
+                   " argument(s), the plan gives " + std::to_string(n.args.size());
+      } else if (constants(n.args, args, r->error)) {
+        for (std::size_t k = 0; k < args.size() && r->error.empty(); ++k) {
+          if (!task_.domain().isSubtype(task_.domain().constants[args[k]].type, decl.params[k].type)) {
+            r->error = "argument " + n.args[k] + " is not of type " + task_.domain().types[decl.params[k].type].name;
+          }
+        }
+        if (r->error.empty()) {
+          r->action = task_.instantiate(schema, args);
+          r->ok = true;
+        }
+      }
+    } else if (n.kind == PlanNode::Kind::kBranch) {
+      std::string name;
+      std::vector<std::string> names;
+      if (!splitGroundName(n.branch, name, names) || !constants(names, args, r->error)) {
+        if (r->error.empty()) r->error = "cannot read the branch formula '" + n.branch + "'";
+      } else {
+        r->branch.on_value = n.on_value;
+        r->branch.id = n.on_value ? task_.findFunction(name, args) : task_.findAtom(name, args);
+        if (r->branch.id < 0) {
+          r->error = std::string("'") + n.branch + "' is not a " + (n.on_value ? "function" : "predicate") +
+                     " instance of this task";
+        } else {
+          r->ok = true;
+        }
+      }
+    } else {
+      r->ok = true;
+    }
+    resolved_[i] = std::move(r);
+    return *resolved_[i];
+  }
+
+  // What the subplan at node i can read or write; nullptr if a node below
+  // cannot be read (the replay then reports it).
+  const Footprint* footprint(int i) {
+    if (footprints_.empty()) {
+      footprints_.resize(plan_.nodes.size());
+      no_footprint_.assign(plan_.nodes.size(), 0);
+    }
+    if (footprints_[i]) return footprints_[i].get();
+    if (no_footprint_[i]) return nullptr;
+    no_footprint_[i] = 1;  // also guards against a cycle through i
+    const Resolved& r = resolve(i);
+    if (!r.ok) return nullptr;
+    const PlanNode& n = plan_.nodes[i];
+    Footprint f = task_.emptyFootprint();
+    auto below = [&](int j) {
+      if (j < 0 || j >= static_cast<int>(plan_.nodes.size())) return false;
+      const Footprint* g = footprint(j);
+      if (g) f.unite(*g);
+      return g != nullptr;
+    };
+    switch (n.kind) {
+      case PlanNode::Kind::kDone: task_.touchGoal(f); break;
+      case PlanNode::Kind::kAction:
+        task_.touch(r.action, f);
+        if (!below(n.next)) return nullptr;
+        break;
+      case PlanNode::Kind::kBranch:
+        task_.touch(r.branch, f);
+        for (const auto& [label, child] : n.on) {
+          if (!below(child)) return nullptr;
+        }
+        break;
+    }
+    no_footprint_[i] = 0;
+    footprints_[i] = std::make_unique<Footprint>(std::move(f));
+    return footprints_[i].get();
+  }
+
+  // Whether the subplan at `node` was replayed, valid, from a state that
+  // agrees with `state` on its footprint; counts its leaves again if so.
+  bool replayedAlike(int node, const KState& state) {
+    if (replayed_.empty() || replayed_[node].empty()) return false;
+    const Footprint* f = footprint(node);
+    if (!f) return false;
+    for (const Replayed& r : replayed_[node]) {
+      if (task_.agreeOn(state, r.state, *f)) {
+        result_.leaves += r.leaves;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  void remember(int node, KState state, std::int64_t leaves) {
+    if (replayed_.empty()) replayed_.resize(plan_.nodes.size());
+    if (footprint(node)) replayed_[node].push_back({std::move(state), leaves});
+  }
+
   void walk(int i, KState state, std::string path) {
     while (result_.valid) {
       ++result_.steps;
@@ -87,37 +214,14 @@ class Replayer {
         return;
       }
       if (n.kind == PlanNode::Kind::kAction) {
-        here += " " + n.action;
-        int schema = task_.domain().findAction(n.action);
-        if (schema < 0) {
-          fail(i, here, "unknown action '" + n.action + "'");
+        const Resolved& r = resolve(i);
+        if (!r.ok) {
+          fail(i, here + " " + n.action, r.error);
           return;
         }
-        const ActionDecl& decl = task_.domain().actions[schema];
-        if (decl.params.size() != n.args.size()) {
-          fail(i, here,
-               "action " + n.action + " takes " + std::to_string(decl.params.size()) + " argument(s), the plan gives " +
-                   std::to_string(n.args.size()));
-          return;
-        }
-        std::vector<int> args;
-        std::string error;
-        if (!constants(n.args, args, error)) {
-          fail(i, here, error);
-          return;
-        }
-        std::string call = n.action + "(";
-        for (std::size_t k = 0; k < n.args.size(); ++k) call += (k ? ", " : "") + n.args[k];
-        call += ")";
+        const std::string& call = r.call;
         here = (path.empty() ? "" : path + " > ") + "nodes[" + std::to_string(i) + "] " + call;
-        for (std::size_t k = 0; k < args.size(); ++k) {
-          if (!task_.domain().isSubtype(task_.domain().constants[args[k]].type, decl.params[k].type)) {
-            fail(i, here,
-                 "argument " + n.args[k] + " is not of type " + task_.domain().types[decl.params[k].type].name);
-            return;
-          }
-        }
-        GroundAction a = task_.instantiate(schema, args);
+        const GroundAction& a = r.action;
         if (!task_.holds(a.pre, state)) {
           fail(i, here, "the precondition of " + call + " is not known to hold");
           return;
@@ -134,23 +238,12 @@ class Replayer {
       }
       // Branch.
       here += " branch " + n.branch;
-      std::string name;
-      std::vector<std::string> names;
-      std::vector<int> args;
-      std::string error;
-      if (!splitGroundName(n.branch, name, names) || !constants(names, args, error)) {
-        fail(i, here, error.empty() ? "cannot read the branch formula '" + n.branch + "'" : error);
+      const Resolved& r = resolve(i);
+      if (!r.ok) {
+        fail(i, here, r.error);
         return;
       }
-      BranchPoint b;
-      b.on_value = n.on_value;
-      b.id = n.on_value ? task_.findFunction(name, args) : task_.findAtom(name, args);
-      if (b.id < 0) {
-        fail(i, here,
-             std::string("'") + n.branch + "' is not a " + (n.on_value ? "function" : "predicate") +
-                 " instance of this task");
-        return;
-      }
+      const BranchPoint& b = r.branch;
       std::vector<std::pair<std::string, KState>> outcomes;
       bool known =
           n.on_value ? task_.value(state, b.id) >= 0 : (task_.knownTrue(state, b.id) || task_.knownFalse(state, b.id));
@@ -178,8 +271,15 @@ class Replayer {
           fail(i, here, "no branch for the outcome '" + label + "'");
           return;
         }
+        if (target >= static_cast<int>(plan_.nodes.size())) {
+          fail(i, here, "the outcome '" + label + "' refers to a node the plan does not have");
+          return;
+        }
+        if (replayedAlike(target, child)) continue;
+        const std::int64_t leaves_before = result_.leaves;
         walk(target, child, here + "=" + label);
         if (!result_.valid) return;
+        remember(target, std::move(child), result_.leaves - leaves_before);
       }
       return;
     }

@@ -7,6 +7,11 @@
 // Soundness of the memo: a state proven unsolvable with r actions to spare
 // is unsolvable with fewer; a failure that came from cutting a cycle on the
 // current path depends on that path and is not recorded.
+//
+// Shared subplans: the plan of a solved branch outcome is also kept with its
+// footprint (task.h), and a later outcome that agrees with it there takes
+// the same plan. Knowledge the rest of the plan never looks at (which door
+// of a wall already passed was open) then no longer multiplies the plan.
 
 #include <algorithm>
 #include <limits>
@@ -71,10 +76,23 @@ class DepthFirst {
   std::unordered_set<KState, KStateHash> on_path_;
   std::unique_ptr<RelaxedPlanHeuristic> h_;
   std::size_t memo_bytes_ = 0;
+  // Shared subplans, grouped by footprint.
+  struct SharedPlan {
+    KState state;
+    int node;
+  };
+  struct SharedGroup {
+    Footprint where;
+    std::vector<SharedPlan> plans;
+  };
+  std::vector<SharedGroup> shared_;
+  std::unordered_map<std::size_t, std::vector<int>> shared_index_;  // footprint hash -> groups
+  std::vector<std::unique_ptr<Footprint>> footprints_;              // per solution node, on demand
   int bound_ = 0;
   bool hit_bound_ = false;
 
-  int solve(const KState& s, int depth, Why& why) {
+  // `outcome`: `s` is an outcome of a branch (where subplans are shared).
+  int solve(const KState& s, int depth, Why& why, bool outcome = false) {
     why = Why{};
     if (task_.isGoal(s)) return graph_.done();
     const int spare = bound_ - depth;
@@ -85,6 +103,14 @@ class DepthFirst {
       if (m.failed_with >= spare) {
         why.depth_cut = m.failed_with != kForever;
         return -1;
+      }
+    }
+    if (outcome) {
+      const int found = findShared(s, spare);
+      if (found >= 0) {
+        ++stats_.shared;
+        record(s, it, found, -1);
+        return found;
       }
     }
     if (on_path_.count(s)) {
@@ -121,7 +147,7 @@ class DepthFirst {
       bool ok = true;
       for (auto& [label, child] : c.children) {
         Why w;
-        int sub = solve(child, depth, w);
+        int sub = solve(child, depth, w, true);
         below.path_dependent |= w.path_dependent;
         below.depth_cut |= w.depth_cut;
         if (sub < 0) {
@@ -138,6 +164,7 @@ class DepthFirst {
     on_path_.erase(s);
     if (result >= 0) {
       record(s, memo_.find(s), result, -1);
+      if (outcome) share(s, result);
       return result;
     }
     why = below;
@@ -171,6 +198,52 @@ class DepthFirst {
     }
     for (std::size_t i = helpful; i < options.size(); ++i) sorted.push_back(std::move(options[i]));
     options = std::move(sorted);
+  }
+
+  const Footprint& footprintOf(int node) {
+    if (footprints_.size() <= static_cast<std::size_t>(node)) footprints_.resize(static_cast<std::size_t>(node) + 1);
+    if (footprints_[node]) return *footprints_[node];
+    Footprint f = task_.emptyFootprint();
+    const detail::SolutionNode& n = graph_[node];
+    switch (n.kind) {
+      case detail::SolutionNode::Kind::kDone: task_.touchGoal(f); break;
+      case detail::SolutionNode::Kind::kAction:
+        task_.touch(task_.actions()[n.action], f);
+        f.unite(footprintOf(n.next));
+        break;
+      case detail::SolutionNode::Kind::kBranch:
+        task_.touch(n.branch, f);
+        for (const auto& [label, child] : n.on) f.unite(footprintOf(child));
+        break;
+    }
+    footprints_[node] = std::make_unique<Footprint>(std::move(f));
+    memo_bytes_ += sizeof(Footprint) + 8 * (footprints_[node]->atoms.size() + footprints_[node]->fns.size());
+    return *footprints_[node];
+  }
+
+  int findShared(const KState& s, int spare) const {
+    for (const SharedGroup& g : shared_) {
+      for (const SharedPlan& p : g.plans) {
+        if (graph_[p.node].depth <= spare && task_.agreeOn(s, p.state, g.where)) return p.node;
+      }
+    }
+    return -1;
+  }
+
+  void share(const KState& s, int node) {
+    const Footprint& f = footprintOf(node);
+    std::vector<int>& candidates = shared_index_[f.hash()];
+    int group = -1;
+    for (int g : candidates) {
+      if (shared_[g].where == f) group = g;
+    }
+    if (group < 0) {
+      group = static_cast<int>(shared_.size());
+      shared_.push_back({f, {}});
+      candidates.push_back(group);
+    }
+    shared_[group].plans.push_back({s, node});
+    memo_bytes_ += s.bytes() + sizeof(SharedPlan);
   }
 
   void record(const KState& s, std::unordered_map<KState, Memo, KStateHash>::iterator it, int solved, int failed_with) {

@@ -25,7 +25,7 @@ const char* toString(SearchKind kind);
 
 struct SearchLimits {
   std::int64_t max_nodes = 2'000'000;                   // expanded knowledge states
-  int max_depth = 256;                                  // actions on one branch
+  int max_depth = 1024;                                 // actions on one branch (doors15 needs 272)
   std::int64_t timeout_ms = 0;                          // 0: none
   std::size_t max_memory_bytes = std::size_t{4} << 30;  // states kept by the search
   const std::atomic<bool>* cancel = nullptr;            // set to true to stop the search
@@ -42,6 +42,7 @@ const char* toString(PlanStatus status);
 struct SearchStats {
   std::int64_t expanded = 0;   // states whose successors were generated
   std::int64_t generated = 0;  // successor states produced (actions and branch outcomes)
+  std::int64_t shared = 0;     // branch outcomes given a subplan found for another state (Footprint)
   double time_ms = 0;
   std::size_t peak_memory_bytes = 0;  // states held by the search at its peak
   std::string limit;                  // which limit stopped the search ("nodes", "time", "memory", "depth")

@@ -30,7 +30,7 @@ struct PlanOptions {
   std::string format = "text";
   std::int64_t max_nodes = 2'000'000;
   std::int64_t timeout_ms = 0;
-  int max_depth = 256;
+  int max_depth = 1024;
   bool no_validate = false;
   bool worlds = false;                                   // also check the plan found in every initial world (PDDL)
   std::string planner = "fast-downward.py";              // --search external: the command

@@ -13,7 +13,7 @@ struct ScenePlanOptions {
   std::string format = "text";
   std::int64_t max_nodes = 2'000'000;
   std::int64_t timeout_ms = 0;
-  int max_depth = 256;
+  int max_depth = 1024;
   bool no_validate = false;
   std::string cache;  // volume cache folder; default: $KVP_CACHE, else ~/.cache/kvp
   bool no_cache = false;
