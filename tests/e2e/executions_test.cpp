@@ -73,16 +73,30 @@ class ExecutionsTest : public ::testing::Test {
 };
 std::shared_ptr<const Scene> ExecutionsTest::scene_;
 
+// The fake robot on `domain`, a DdsBridge that hears it, and server::Executions
+// over the bridge (state and sense timeouts of 5 s, for a loaded host).
+struct Rig {
+  explicit Rig(int domain)
+      : robot({KVP_BINARY_DIR "/bin/kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain)},
+              KVP_BINARY_DIR "/tests/e2e/executions_robot_" + std::to_string(domain) + ".log"),
+        bridge(domain),
+        executions(bridge, options()) {}
+  static execution::ExecutionOptions options() {
+    execution::ExecutionOptions o;
+    o.state_timeout = 5.0;
+    o.sense_timeout = 5.0;
+    return o;
+  }
+  ChildProcess robot;
+  server::DdsBridge bridge;
+  server::Executions executions;
+};
+
 TEST_F(ExecutionsTest, PostedSenseValueDrivesTheBranchAndTheTraceIsJson) {
-  const int domain = 215;
-  ChildProcess robot({KVP_BINARY_DIR "/bin/kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain)},
-                     KVP_BINARY_DIR "/tests/e2e/executions_robot_215.log");
-  server::DdsBridge bridge(domain);
-  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
-  execution::ExecutionOptions defaults;
-  defaults.state_timeout = 5.0;
-  defaults.sense_timeout = 5.0;
-  server::Executions executions(bridge, defaults);
+  Rig rig(215);
+  ChildProcess& robot = rig.robot;
+  server::Executions& executions = rig.executions;
+  ASSERT_TRUE(rig.bridge.waitForDrivers(1, 10s)) << robot.log();
 
   EXPECT_THROW(executions.start(request(scene_, plan(), "p1", 0.0)), ValidationError);
   const std::string id = executions.start(request(scene_, plan(), "p1", 4.0));
@@ -129,14 +143,10 @@ TEST_F(ExecutionsTest, PostedSenseValueDrivesTheBranchAndTheTraceIsJson) {
 }
 
 TEST_F(ExecutionsTest, CancelStopsTheRobotsAndFreesThem) {
-  const int domain = 216;
-  ChildProcess robot({KVP_BINARY_DIR "/bin/kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain)},
-                     KVP_BINARY_DIR "/tests/e2e/executions_robot_216.log");
-  server::DdsBridge bridge(domain);
-  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
-  execution::ExecutionOptions defaults;
-  defaults.state_timeout = 5.0;
-  server::Executions executions(bridge, defaults);
+  Rig rig(216);
+  ChildProcess& robot = rig.robot;
+  server::Executions& executions = rig.executions;
+  ASSERT_TRUE(rig.bridge.waitForDrivers(1, 10s)) << robot.log();
   const std::string id = executions.start(request(scene_, plan(), "p1", 0.5));
   executions.sense(id, "isEmptyBottle(bottle0)", "true");
   ASSERT_TRUE(robot.waitForLog("trajectory arm_left", 5s)) << robot.log();
@@ -153,15 +163,10 @@ TEST_F(ExecutionsTest, CancelStopsTheRobotsAndFreesThem) {
 }
 
 TEST_F(ExecutionsTest, TheObjectBeingPickedUpIsHandledAndMovesSeenMeanwhileAreTraced) {
-  const int domain = 227;
-  ChildProcess robot({KVP_BINARY_DIR "/bin/kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain)},
-                     KVP_BINARY_DIR "/tests/e2e/executions_robot_227.log");
-  server::DdsBridge bridge(domain);
-  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
-  execution::ExecutionOptions defaults;
-  defaults.state_timeout = 5.0;
-  defaults.sense_timeout = 5.0;
-  server::Executions executions(bridge, defaults);
+  Rig rig(227);
+  ChildProcess& robot = rig.robot;
+  server::Executions& executions = rig.executions;
+  ASSERT_TRUE(rig.bridge.waitForDrivers(1, 10s)) << robot.log();
   EXPECT_TRUE(executions.handledObjects().empty());
   executions.noteObjectMoved("bottle3", "no execution runs");  // nothing to record it in
 

@@ -131,6 +131,14 @@ std::string truthFile(const std::string& name, const std::string& text) {
   return path;
 }
 
+// Object `name` of a GET /v1/scene reply, or null.
+json sceneObject(const Reply& r, const std::string& name) {
+  if (r.status != 200) return nullptr;
+  for (const json& o : r.body["scene"]["objects"])
+    if (o.value("name", "") == name) return o;
+  return nullptr;
+}
+
 // Waits for the robots to be live in GET /v1/robots.
 bool robotsLive(Server& server) {
   Reply r = server.waitFor(
@@ -144,6 +152,36 @@ bool robotsLive(Server& server) {
       15s);
   return r.status == 200 && !r.body["robots"].empty();
 }
+
+// kvp-fake-robot (--speed `robot_speed`, then `robot_flags`) and kvp-server
+// on `domain`, logs named after `name`; prepare() waits for the server to be
+// ready and the robots live, and plans on the scene.
+struct Stage {
+  Stage(const std::string& name, int domain, const std::string& robot_speed = "50",
+        const std::vector<std::string>& robot_flags = {})
+      : robot(robotArgs(domain, robot_speed, robot_flags), kOut + "server_robot_" + name + ".log"),
+        server(name, domain) {}
+  static std::vector<std::string> robotArgs(int domain, const std::string& speed,
+                                            const std::vector<std::string>& flags) {
+    std::vector<std::string> args{kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain",
+                                  std::to_string(domain),  "--speed", speed};
+    args.insert(args.end(), flags.begin(), flags.end());
+    return args;
+  }
+  // "" once all is set (plan_id: a solved plan on the scene), else what is not.
+  std::string prepare() {
+    if (server.waitFor("/v1/ready", ready, 30s).status != 200) return "kvp-server not ready: " + server.log();
+    if (!robotsLive(server)) return "robots not live: " + server.log() + robot.log();
+    Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+    if (plan.status != 200 || plan.body.value("status", "") != "solved") return "no plan: " + plan.body.dump();
+    plan_id = plan.body["plan_id"];
+    return "";
+  }
+
+  ChildProcess robot;
+  Server server;
+  std::string plan_id;
+};
 
 TEST(ServerOverDds, ScenePlanRequestedOverHttpIsExecutedOnTheFakeRobot) {
   const int domain = 217;
@@ -206,19 +244,13 @@ TEST(ServerOverDds, ScenePlanRequestedOverHttpIsExecutedOnTheFakeRobot) {
 TEST(ServerOverDds, ValuesPostedToSenseDriveTheBranch) {
   // No vision: the values come only from POST /v1/sense, opposite to the
   // run above (bottle0 full, bottle1 and bottle2 empty).
-  const int domain = 218;
-  ChildProcess robot(
-      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
-      kOut + "server_robot_sense.log");
-  Server server("sense", domain);
-  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
-  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
-  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
-  ASSERT_EQ(plan.status, 200) << plan.body.dump();
+  Stage stage("sense", 218);
+  ASSERT_EQ(stage.prepare(), "");
+  Server& server = stage.server;
 
   EXPECT_EQ(server.call("POST", "/v1/sense", {{"execution_id", "x999"}, {"fluent", "f"}, {"value", "true"}}).status,
             404);
-  Reply started = server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}});
+  Reply started = server.call("POST", "/v1/execute", {{"plan_id", stage.plan_id}});
   ASSERT_EQ(started.status, 202) << started.body.dump();
   const std::string id = started.body["execution_id"];
   EXPECT_EQ(server.call("POST", "/v1/sense", {{"execution_id", id}, {"fluent", ""}, {"value", "true"}}).status, 400);
@@ -249,26 +281,20 @@ TEST(ServerOverDds, DetectionsBecomeSceneKnowledgeAndNewObjects) {
       kOut + "server_vision_detect.log");
   Server server("detect", domain);
   ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
-  auto object = [](const Reply& r, const std::string& name) -> json {
-    if (r.status != 200) return nullptr;
-    for (const json& o : r.body["scene"]["objects"])
-      if (o.value("name", "") == name) return o;
-    return nullptr;
-  };
   Reply scene = server.waitFor(
       "/v1/scene",
       [&](const Reply& r) {
-        json b0 = object(r, "bottle0"), b1 = object(r, "bottle1");
-        return !object(r, "bottle9").is_null() && b0.is_object() && b1.is_object() &&
+        json b0 = sceneObject(r, "bottle0"), b1 = sceneObject(r, "bottle1");
+        return !sceneObject(r, "bottle9").is_null() && b0.is_object() && b1.is_object() &&
                b0.value("attributes", json::object()).value("isEmptyBottle", false) &&
                !b1.value("attributes", json::object()).value("isEmptyBottle", true);
       },
       15s);
-  EXPECT_TRUE(object(scene, "bottle9").is_object()) << scene.body.dump() << server.log();
-  EXPECT_EQ(object(scene, "bottle0")["attributes"]["isEmptyBottle"], true) << scene.body.dump();
-  EXPECT_EQ(object(scene, "bottle1")["attributes"]["isEmptyBottle"], false) << scene.body.dump();
+  EXPECT_TRUE(sceneObject(scene, "bottle9").is_object()) << scene.body.dump() << server.log();
+  EXPECT_EQ(sceneObject(scene, "bottle0")["attributes"]["isEmptyBottle"], true) << scene.body.dump();
+  EXPECT_EQ(sceneObject(scene, "bottle1")["attributes"]["isEmptyBottle"], false) << scene.body.dump();
   // bottle2 is not in the truth file: still unknown.
-  EXPECT_FALSE(object(scene, "bottle2").value("attributes", json::object()).contains("isEmptyBottle"));
+  EXPECT_FALSE(sceneObject(scene, "bottle2").value("attributes", json::object()).contains("isEmptyBottle"));
   // The plan on the changed scene knows bottle0 and bottle1 and senses only bottle2 (and bottle9).
   Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
   ASSERT_EQ(plan.status, 200) << plan.body.dump();
@@ -285,21 +311,15 @@ TEST(ServerOverDds, ABottleVisionSeesElsewhereMovesInTheScene) {
       kOut + "server_vision_move.log");
   Server server("move", domain);
   ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
-  auto object = [](const Reply& r, const std::string& name) -> json {
-    if (r.status != 200) return nullptr;
-    for (const json& o : r.body["scene"]["objects"])
-      if (o.value("name", "") == name) return o;
-    return nullptr;
-  };
   const json before = server.call("GET", "/v1/scene").body;
   Reply scene = server.waitFor(
       "/v1/scene",
       [&](const Reply& r) {
-        json b1 = object(r, "bottle1");
+        json b1 = sceneObject(r, "bottle1");
         return b1.is_object() && b1.value("at", "") == "left";
       },
       15s);
-  const json b1 = object(scene, "bottle1");
+  const json b1 = sceneObject(scene, "bottle1");
   ASSERT_TRUE(b1.is_object()) << scene.body.dump() << server.log();
   ASSERT_EQ(b1.value("at", ""), "left") << b1.dump() << server.log() << vision.log();
   EXPECT_NEAR(b1["pose"]["position"][0].get<double>(), -0.75, 1e-9) << b1.dump();
@@ -309,7 +329,7 @@ TEST(ServerOverDds, ABottleVisionSeesElsewhereMovesInTheScene) {
   std::this_thread::sleep_for(1s);
   scene = server.call("GET", "/v1/scene");
   EXPECT_EQ(scene.body["version"].get<int>(), before["version"].get<int>() + 1) << scene.body.dump();
-  const json b0 = object(scene, "bottle0");
+  const json b0 = sceneObject(scene, "bottle0");
   EXPECT_EQ(b0.value("at", ""), "far_left");
   EXPECT_NEAR(b0["pose"]["position"][0].get<double>(), -1.2, 1e-9) << b0.dump();
 
@@ -336,15 +356,10 @@ TEST(ServerOverDds, ABottleAddedDuringExecutionIsReplannedForAndCleared) {
   // bottle0 is empty and goes the long way (a hand-off); vision starts once
   // the execution runs and then reports a new, empty bottle9 on the bar.
   const int domain = 220;
-  ChildProcess robot(
-      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "200"},
-      kOut + "server_robot_replan.log");
-  Server server("replan", domain);
-  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
-  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
-  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
-  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
-  Reply started = server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}});
+  Stage stage("replan", domain, "200");
+  ASSERT_EQ(stage.prepare(), "");
+  Server& server = stage.server;
+  Reply started = server.call("POST", "/v1/execute", {{"plan_id", stage.plan_id}});
   ASSERT_EQ(started.status, 202) << started.body.dump();
   ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth",
                        truthFile("replan", R"({"isEmptyBottle": {"bottle0": true, "bottle1": false, "bottle2": false,
@@ -366,15 +381,10 @@ TEST(ServerOverDds, AKnownObjectMovedDuringAnExecutionIsInItsTrace) {
   // A slow execution; vision starts once it runs and sees bottle3 (which the
   // plan never touches) 12 mm further along the bar.
   const int domain = 228;
-  ChildProcess robot(
-      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
-      kOut + "server_robot_moved.log");
-  Server server("moved", domain);
-  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
-  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
-  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
-  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
-  Reply started = server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}, {"speed", 0.05}});
+  Stage stage("moved", domain);
+  ASSERT_EQ(stage.prepare(), "");
+  Server& server = stage.server;
+  Reply started = server.call("POST", "/v1/execute", {{"plan_id", stage.plan_id}, {"speed", 0.05}});
   ASSERT_EQ(started.status, 202) << started.body.dump();
   const std::string id = started.body["execution_id"];
   ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth",
@@ -394,11 +404,9 @@ TEST(ServerOverDds, AKnownObjectMovedDuringAnExecutionIsInItsTrace) {
     if (e.value("kind", "") != "object moved") continue;
     EXPECT_NE(e.value("value", "").find("to [0.762, 0.450, 0.900] at right"), std::string::npos) << e.dump();
   }
-  Reply scene = server.call("GET", "/v1/scene");
-  for (const json& o : scene.body["scene"]["objects"]) {
-    if (o.value("name", "") != "bottle3") continue;
-    EXPECT_NEAR(o["pose"]["position"][0].get<double>(), 0.762, 1e-9) << o.dump();
-  }
+  const json b3 = sceneObject(server.call("GET", "/v1/scene"), "bottle3");
+  ASSERT_TRUE(b3.is_object());
+  EXPECT_NEAR(b3["pose"]["position"][0].get<double>(), 0.762, 1e-9) << b3.dump();
   EXPECT_EQ(server.call("POST", "/v1/executions/" + id + "/cancel").status, 200);
   EXPECT_TRUE(ended(server.waitFor("/v1/executions/" + id, ended, 10s)));
 }
@@ -416,23 +424,18 @@ std::pair<int, std::string> kvpctl(const Server& server, const std::string& args
 
 TEST(ServerOverDds, KvpctlExecuteWaitsAndPrintsTheTrace) {
   const int domain = 224;
-  ChildProcess robot(
-      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
-      kOut + "server_robot_kvpctl.log");
   ChildProcess vision(
       {kBin + "kvp-fake-vision", "--scene", kScene, "--truth",
        truthFile("kvpctl", R"({"isEmptyBottle": {"bottle0": true, "bottle1": false, "bottle2": false}})"),
        "--dds-domain", std::to_string(domain)},
       kOut + "server_vision_kvpctl.log");
-  Server server("kvpctl", domain);
-  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
-  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
+  Stage stage("kvpctl", domain);
+  ASSERT_EQ(stage.prepare(), "");
+  Server& server = stage.server;
+  const std::string plan_id = stage.plan_id;
   auto [robots_rc, robots] = kvpctl(server, "robots", "robots");
   EXPECT_EQ(robots_rc, 0) << robots;
   EXPECT_NE(robots.find("\"live\": true"), std::string::npos) << robots;
-  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
-  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
-  const std::string plan_id = plan.body["plan_id"];
 
   auto [rc, out] = kvpctl(server, "execute " + plan_id + " --speed 2 --wait", "execute");
   EXPECT_EQ(rc, 0) << out << server.log();
@@ -469,16 +472,10 @@ TEST(ServerOverDds, KvpctlExecuteWaitsAndPrintsTheTrace) {
 TEST(ServerOverDds, KvpctlExecuteOfAFailingExecutionExitsOne) {
   // No vision: kvpctl sense gives the bottles' values; the robot rejects
   // the first trajectory.
-  const int domain = 225;
-  ChildProcess robot({kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed",
-                      "50", "--reject", "1"},
-                     kOut + "server_robot_kvpctl_fail.log");
-  Server server("kvpctl_fail", domain);
-  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
-  ASSERT_TRUE(robotsLive(server)) << server.log() << robot.log();
-  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
-  ASSERT_EQ(plan.body["status"], "solved") << plan.body.dump();
-  auto [start_rc, started] = kvpctl(server, "execute " + plan.body["plan_id"].get<std::string>(), "fail_start");
+  Stage stage("kvpctl_fail", 225, "50", {"--reject", "1"});
+  ASSERT_EQ(stage.prepare(), "");
+  Server& server = stage.server;
+  auto [start_rc, started] = kvpctl(server, "execute " + stage.plan_id, "fail_start");
   ASSERT_EQ(start_rc, 0) << started;
   const std::string id = started.substr(0, started.find('\n'));
   for (const char* bottle : {"bottle0", "bottle1", "bottle2"}) {
