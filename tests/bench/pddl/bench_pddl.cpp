@@ -117,6 +117,10 @@ void emit(int fd, const Outcome& o) {
   (void)n;
 }
 
+// The world-level check enumerates up to this many initial worlds (doors11
+// has 161,051; doors13 4.8 million, beyond it).
+constexpr std::int64_t kMaxWorlds = std::int64_t{1} << 20;
+
 // Runs in the child: plan, check, and write the outcome as tab-separated
 // lines to `fd` — one as soon as the search ends, the last after the checks.
 void runOne(const Instance& in, const std::string& search, std::int64_t timeout_ms, int fd) {
@@ -159,7 +163,9 @@ void runOne(const Instance& in, const std::string& search, std::int64_t timeout_
       o.note.clear();
       // A plan found over worlds need not replay at the knowledge level.
       o.kcheck = search == "world" ? "-" : validatePlan(ground, r.plan).valid ? "valid" : "INVALID";
-      WorldCheck w = WorldModel::load(in.domain_file, in.problem_file).validate(r.plan);
+      WorldLimits world_limits;
+      world_limits.max_worlds = kMaxWorlds;
+      WorldCheck w = WorldModel::load(in.domain_file, in.problem_file).validate(r.plan, world_limits);
       o.wcheck = w.status == WorldCheck::Status::kValid     ? "valid"
                  : w.status == WorldCheck::Status::kInvalid ? "INVALID"
                                                             : "too-many";
