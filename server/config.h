@@ -22,7 +22,7 @@ struct Config {
   std::int64_t max_nodes = 2'000'000;     // per plan: default and ceiling
   std::int64_t timeout_ms = 10'000;       // per plan: default
   std::int64_t max_timeout_ms = 120'000;  // per plan: ceiling
-  int max_depth = 256;
+  int max_depth = 1024;
   std::size_t max_stored_plans = 1000;             // finished plans kept for GET /v1/plans/{id}
   std::vector<std::string> model_roots{"models"};  // request paths resolve only inside these
   std::string cache_folder;                        // the volume cache (empty: in memory)

@@ -798,6 +798,9 @@ class MotionBuilder {
       auto& s = seen[static_cast<std::size_t>(node)];
       if (s == at) return;  // this subplan from this arm state is done
       if (!s.empty()) {
+        // Cannot happen: a subplan is shared only between states that agree
+        // on everything it writes (docs/language.md section 4.7), and a
+        // motion's arm and its places are read from the armAt it assigns.
         throw Error(ErrorCode::kInternal, "plan node " + std::to_string(node) +
                                               " is reached with the arms in different places; motions need a tree");
       }
