@@ -456,11 +456,14 @@ TEST(ServerOverDds, KvpctlExecuteWaitsAndPrintsTheTrace) {
   EXPECT_EQ(kvpctl(server, "cancel " + id, "cancel").first, 3);
   EXPECT_EQ(kvpctl(server, "sense " + id + " 'isEmptyBottle(bottle0)' true", "sense").first, 3);
 
-  // Without --wait: the id at once; then cancel it while it runs.
-  auto [start_rc, started] = kvpctl(server, "execute " + plan_id + " --speed 0.2", "start");
-  ASSERT_EQ(start_rc, 0) << started;
-  const std::string second = started.substr(0, started.find('\n'));
-  EXPECT_TRUE(std::regex_match(second, std::regex(R"(x\d+)"))) << started;
+  // A slow one: --wait gives up while it runs (exit 1); then cancel it.
+  auto [slow_rc, slow] = kvpctl(server, "execute " + plan_id + " --speed 0.05 --wait --wait-timeout 0.5", "slow");
+  EXPECT_EQ(slow_rc, 1) << slow;
+  EXPECT_NE(slow.find(": running"), std::string::npos) << slow;
+  EXPECT_NE(slow.find("still running after 0.5 s"), std::string::npos) << slow;
+  ASSERT_TRUE(std::regex_search(slow, m, heading)) << slow;
+  const std::string second = m[1];
+  EXPECT_NE(second, id);
   auto [cancel_rc, cancelled] = kvpctl(server, "cancel " + second, "cancel2");
   EXPECT_EQ(cancel_rc, 0) << cancelled;
   server.waitFor("/v1/executions/" + second, ended, 10s);
