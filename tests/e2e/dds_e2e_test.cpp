@@ -269,6 +269,26 @@ TEST(DdsE2e, BadFlagsAndScenesExitWithTwo) {
     EXPECT_EQ(p.wait(10s), 2);
     EXPECT_NE(p.log().find("no location 'nowhere'"), std::string::npos) << p.log();
   }
+  // --move: each malformed value exits 2 with the reason.
+  const std::string truth = tempFile("ok_truth.json");
+  int n = 5;
+  for (const auto& [value, reason] : std::vector<std::pair<std::string, std::string>>{
+           {"bottle1", "expected NAME:LOCATION@SECONDS or NAME:X,Y,Z@SECONDS"},
+           {"bottle1:left@soon", "time 'soon' is not a number"},
+           {"bottle1:left@1.5s", "time '1.5s' is not a number"},
+           {"bottle1:left@-1", "time -1 s is negative"},
+           {"bottle7:left@1", "no object 'bottle7' in the scene or --add-object"},
+           {"bottle1:nowhere@1", "no location 'nowhere'"},
+           {"bottle1:0.1,0.2@1", "'0.1,0.2' is neither a location name nor X,Y,Z (3 numbers)"},
+           {"bottle1:0.1,0.2,0.9,@1", "'0.1,0.2,0.9,' is neither a location name"},
+           {"bottle1:0.1,up,0.9@1", "coordinate 'up' is not a number"},
+           {"bottle1:0.1,0.2,inf@1", "coordinate 'inf' is not a number"}}) {
+    ChildProcess p(
+        {kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truth, "--dds-domain", "1", "--move", value},
+        tempFile("bad" + std::to_string(n++) + ".log"));
+    EXPECT_EQ(p.wait(10s), 2) << value;
+    EXPECT_NE(p.log().find("--move '" + value + "': " + reason), std::string::npos) << value << ": " << p.log();
+  }
 }
 
 // --- the Executor over DDS -------------------------------------------------------
