@@ -2,7 +2,10 @@
 // Replays a plan at the knowledge level: from the initial knowledge state
 // down every branch, checking each action's precondition, that each branch
 // is on something known-whether (or known-value) and covers every outcome
-// consistent with the knowledge, and the goal at every leaf.
+// consistent with the knowledge, and the goal at every leaf. A subplan
+// that several branches share is replayed again only from a state that
+// differs from the earlier ones on the subplan's footprint (task.h), which
+// the replay computes from the plan itself.
 
 #include <string>
 
@@ -16,8 +19,8 @@ struct PlanCheck {
   int node = -1;           // the first failing node
   std::string path;        // how the replay got there: "nodes[0] senseIfEmpty(..) > nodes[1] isEmpty(b0)=true > ..."
   std::string message;     // what failed
-  std::int64_t steps = 0;  // nodes visited over all paths
-  std::int64_t leaves = 0;
+  std::int64_t steps = 0;   // nodes replayed (a shared subplan once per state that differs on its footprint)
+  std::int64_t leaves = 0;  // leaves reached over all paths, as a tree
 
   std::string str() const { return valid ? "valid" : "invalid at " + path + ": " + message; }
 };

@@ -861,6 +861,7 @@ class Runner {
           r.cls = it->second;
         }
       }
+      std::vector<Run>().swap(runs);  // only the runs below stay alive down a long plan
       visit(node.next, std::move(next), depth + 1);
       path_.pop_back();
       return;
@@ -896,6 +897,7 @@ class Runner {
       bool v = test(r.bits, p);
       parts[v ? 0 : 1].push_back(std::move(r));
     }
+    std::vector<Run>().swap(runs);
     for (bool v : {true, false}) {
       std::vector<Run>& part = parts[v ? 0 : 1];
       if (part.empty()) continue;
