@@ -131,6 +131,21 @@ Scene sceneStanding(const Scene& scene, const Standing& standing, const std::map
       if (value == "true" || value == "false") o.attributes[fluent.substr(0, open)] = value == "true";
     }
   }
+  // The scene may have another object where the plan has put one (vision
+  // moved or added it there before the detection rules knew the plan's
+  // places): refuse such a scene rather than plan on two objects in one
+  // place.
+  std::map<int, const SceneObject*> taken;
+  for (const SceneObject& o : objects) {
+    if (o.location < 0 || scene.locations()[static_cast<std::size_t>(o.location)].rack) continue;
+    auto [it, first] = taken.emplace(o.location, &o);
+    if (first) continue;
+    std::string a = it->second->name, b = o.name;
+    if (standing.placed.count(a)) std::swap(a, b);  // b: the one the plan put there, if any
+    throw Error(ErrorCode::kConflict, "location '" + scene.locations()[static_cast<std::size_t>(o.location)].name +
+                                          "' would hold both '" + a + "' and '" + b + "'" +
+                                          (standing.placed.count(b) ? " (put there by the running plan)" : ""));
+  }
   return SceneEditor::withObjects(scene, std::move(objects));
 }
 
@@ -181,6 +196,9 @@ std::string Executions::start(const ExecutionRequest& request) {
         walked_holding = current->holding;
       }
       Standing st = standingAt(*walked, *walked_scene, walked_holding, r.node, r.sensed);
+      // Vision saw these since the plan last put them down: the scene has
+      // them where they now are.
+      for (const std::string& o : r.moved_objects) st.placed.erase(o);
       // The objects vision reported reach the scene through the
       // detection thread: give it a moment.
       std::shared_ptr<const Session> now = session();
@@ -253,44 +271,78 @@ std::shared_ptr<Executions::Job> Executions::runningJob() const {
   return id.empty() ? nullptr : jobs_.at(id);
 }
 
-std::set<std::string> Executions::handledObjects() const {
+std::optional<Executions::Now> Executions::now() const {
   std::shared_ptr<Job> job = runningJob();
-  if (!job || !job->walk) return {};
-  const execution::Executor::Snapshot now = job->executor->snapshot();
+  if (!job || !job->walk) return std::nullopt;
+  const execution::Executor::Snapshot snap = job->executor->snapshot();
   std::shared_ptr<const ScenePlanResult> plan;
-  std::shared_ptr<const Scene> scene;
+  Now out;
+  out.job = job;
   std::map<std::string, std::string> holding;
   {
     std::lock_guard lock(job->walk->mutex);
     plan = job->walk->plan;
-    scene = job->walk->scene;
+    out.scene = job->walk->scene;
     holding = job->walk->holding;
   }
-  std::set<std::string> out;
-  for (const auto& [arm, object] : holding) out.insert(object);
-  const int node = now.current_node;
+  for (const auto& [arm, object] : holding) out.held_at_start.insert(object);
+  const int node = snap.current_node;
   const auto& nodes = plan->result.plan.nodes;
-  if (node < 0 || node >= static_cast<int>(nodes.size())) return out;
-  // Held before the current action, and after it: together what it holds,
-  // picks up or puts down.
-  for (const auto& [arm, object] : standingAt(*plan, *scene, holding, node, now.result.sensed).holding)
-    out.insert(object);
-  const knowledge::PlanNode& current = nodes[static_cast<std::size_t>(node)];
-  if (current.kind == knowledge::PlanNode::Kind::kAction && current.next >= 0) {
-    for (const auto& [arm, object] : standingAt(*plan, *scene, holding, current.next, now.result.sensed).holding)
-      out.insert(object);
+  if (node < 0 || node >= static_cast<int>(nodes.size())) {
+    out.before.holding = out.after.holding = holding;
+    return out;
   }
+  out.before = standingAt(*plan, *out.scene, holding, node, snap.result.sensed);
+  const knowledge::PlanNode& current = nodes[static_cast<std::size_t>(node)];
+  out.after = current.kind == knowledge::PlanNode::Kind::kAction && current.next >= 0
+                  ? standingAt(*plan, *out.scene, holding, current.next, snap.result.sensed)
+                  : out.before;
   return out;
 }
 
-void Executions::noteObjectMoved(const std::string& object, const std::string& how) {
-  std::shared_ptr<Job> job = runningJob();
-  if (!job) return;
+std::set<std::string> Executions::handledObjects() const {
+  const std::optional<Now> n = now();
+  if (!n) return {};
+  // Held before the current action, and after it: together what it holds,
+  // picks up or puts down.
+  std::set<std::string> out = n->held_at_start;
+  for (const auto& [arm, object] : n->before.holding) out.insert(object);
+  for (const auto& [arm, object] : n->after.holding) out.insert(object);
+  return out;
+}
+
+std::map<std::string, std::string> Executions::planPlaces() const {
+  const std::optional<Now> n = now();
+  if (!n) return {};
+  std::map<std::string, std::string> out;
+  for (const auto& [object, location] : n->before.placed) out[location] = object;
+  for (const auto& [object, location] : n->after.placed) out[location] = object;
+  return out;
+}
+
+bool Executions::noteObjectMoved(const std::string& object, const std::string& how, const std::string& location) {
+  const std::optional<Now> n = now();
+  std::shared_ptr<Job> job = n ? n->job : runningJob();
+  if (!job) return false;
   execution::TraceEntry e;
   e.kind = "object moved";
   e.text = object;
   e.value = how;
   job->executor->note(std::move(e));
+  if (!n) return false;
+  for (const auto& [arm, held] : n->after.holding)
+    if (held == object) return false;  // the plan's hand has it
+  // Where the plan has it after its current action: where it put it, else
+  // where it stood in the scene the plan was made in.
+  std::string expected;
+  if (auto p = n->after.placed.find(object); p != n->after.placed.end()) {
+    expected = p->second;
+  } else if (int i = n->scene->findObject(object); i >= 0) {
+    const int l = n->scene->objects()[static_cast<std::size_t>(i)].location;
+    if (l >= 0) expected = n->scene->locations()[static_cast<std::size_t>(l)].name;
+  }
+  if (!location.empty() && location == expected) return false;  // where the plan has it: nothing to replan
+  return job->executor->replanFor(object);
 }
 
 std::string Executions::running() const {

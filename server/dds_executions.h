@@ -17,6 +17,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
@@ -54,6 +55,8 @@ Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::
 
 // The scene with the objects moved as `standing` says and the sensed
 // attributes ("p(o)" = "true"/"false") known.
+// @throws kvp::Error kConflict if that puts two objects on one location
+//   that is not a rack (another object stands where the plan put one).
 Scene sceneStanding(const Scene& scene, const Standing& standing, const std::map<std::string, std::string>& sensed);
 
 class Executions {
@@ -89,10 +92,20 @@ class Executions {
   // its current action (as standingAt reads them from the plan's motions);
   // empty when none runs. Vision does not move these in the scene.
   std::set<std::string> handledObjects() const;
+  // Location -> object for each place the running execution has put an
+  // object on, or puts one on in its current action (standingAt's
+  // `placed`); empty when none runs. The scene does not know these yet, so
+  // vision may not move or add another object there (it would stand where
+  // the plan has put one).
+  std::map<std::string, std::string> planPlaces() const;
   // Records in the running execution's trace (kind "object moved", text the
-  // object, value `how`) that vision saw a known object move; nothing when
-  // none runs.
-  void noteObjectMoved(const std::string& object, const std::string& how);
+  // object, value `how`) that vision saw a known object move to `location`
+  // (a scene location, "" for none), and, when that is not where the plan
+  // has it (after its current action) and the object is not one it handles,
+  // asks for a replan (Executor::replanFor: with replanning on, the
+  // execution replans before its next node from where it stands, the object
+  // at its new place). True when a replan was asked; nothing when none runs.
+  bool noteObjectMoved(const std::string& object, const std::string& how, const std::string& location = {});
 
   // {"robots": [{"robot", "live", "age", "stamp_ns", "samples", "joints": [{"name", "position", "velocity"}]}]}
   std::string robotsJson() const;
@@ -102,6 +115,15 @@ class Executions {
 
  private:
   struct Job;
+  // The running job's walk before and after its current action; nullopt
+  // when none runs (or it walks no scene plan).
+  struct Now {
+    std::shared_ptr<Job> job;
+    std::shared_ptr<const Scene> scene;  // the snapshot its plan was made in
+    std::set<std::string> held_at_start;
+    Standing before, after;
+  };
+  std::optional<Now> now() const;
   std::shared_ptr<Job> find(const std::string& id) const;
   std::shared_ptr<Job> runningJob() const;  // or null
   std::string runningLocked() const;        // with mutex_ held

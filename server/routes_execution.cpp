@@ -187,11 +187,13 @@ void ExecutionRoutes::detectionLoop() {
 
 void ExecutionRoutes::applyDetection(const ObjectInfo& object) {
   // What the running execution holds or handles: its pose is the plan's.
+  // Where it has put objects the scene does not show there yet: taken.
   const std::set<std::string> held = executions_->handledObjects();
+  const std::map<std::string, std::string> plan_places = executions_->planPlaces();
   DetectionEdit edit;
   try {
     host_.editScene([&](const Scene& scene) -> std::optional<Scene> {
-      edit = editForDetection(scene, object, held);
+      edit = editForDetection(scene, object, held, plan_places);
       return edit.scene;
     });
   } catch (const HttpError&) {
@@ -216,7 +218,9 @@ void ExecutionRoutes::applyDetection(const ObjectInfo& object) {
   }
   if (edit.change.empty()) return;
   log()->info("vision ({}): object '{}' {}", object.sensor, object.object, edit.change);
-  if (edit.moved) executions_->noteObjectMoved(object.object, edit.change);
+  if (edit.moved && executions_->noteObjectMoved(object.object, edit.change, edit.location))
+    log()->info("execution {}: replans for '{}' (now at {})", executions_->running(), object.object,
+                edit.location.empty() ? "no named location" : edit.location);
 }
 
 }  // namespace kvp::server

@@ -12,8 +12,10 @@
 // the session keeps its cached answers), by the rules of
 // server/scene_detections.h: attributes become knowledge, an unknown object
 // is added, a known object seen elsewhere (beyond 5 mm or about 1 degree) is
-// moved — unless the running execution holds it; a move during an execution
-// is in its trace ("object moved"). Detections are applied on one worker
+// moved — unless the running execution holds it, and not onto a place the
+// running plan has put an object on; a move during an execution is in its
+// trace ("object moved") and, if the object is now elsewhere than the plan
+// has it, the execution replans. Detections are applied on one worker
 // thread, never on a DDS thread; an unknown object the scene refuses is
 // logged once and ignored from then on, a refused pose of a known object is
 // logged once (again after a pose has been applied).

@@ -37,6 +37,22 @@ std::string describeMove(const Scene& scene, const Scene& moved, int index, doub
   return out;
 }
 
+// The location object `index` of `scene` stands at ("" for none).
+std::string locationName(const Scene& scene, int index) {
+  const int l = scene.objects()[static_cast<std::size_t>(index)].location;
+  return l < 0 ? "" : scene.locations()[static_cast<std::size_t>(l)].name;
+}
+
+// Why object `index` of `scene` may not stand where it does: another object
+// the running execution has put there; "" if nothing is in the way.
+std::string planTakes(const Scene& scene, int index, const std::map<std::string, std::string>& plan_places) {
+  const std::string l = locationName(scene, index);
+  if (l.empty()) return "";
+  auto it = plan_places.find(l);
+  if (it == plan_places.end() || it->second == scene.objects()[static_cast<std::size_t>(index)].name) return "";
+  return "location '" + l + "' is taken by '" + it->second + "' (put there by the running execution)";
+}
+
 }  // namespace
 
 std::optional<Pose> scenePose(const dds::Pose& p) {
@@ -52,7 +68,8 @@ std::optional<Pose> scenePose(const dds::Pose& p) {
   return out;
 }
 
-DetectionEdit editForDetection(const Scene& scene, const ObjectInfo& object, const std::set<std::string>& held) {
+DetectionEdit editForDetection(const Scene& scene, const ObjectInfo& object, const std::set<std::string>& held,
+                               const std::map<std::string, std::string>& plan_places) {
   DetectionEdit edit;
   const int index = scene.findObject(object.object);
   // Attributes that may become knowledge: true/false values of names the
@@ -87,6 +104,11 @@ DetectionEdit editForDetection(const Scene& scene, const ObjectInfo& object, con
     } catch (const Error& e) {
       return refuse(e.message());
     }
+    if (std::string why = planTakes(*edit.scene, edit.scene->findObject(object.object), plan_places); !why.empty()) {
+      edit.scene.reset();
+      edit.refused = why;  // not for good: the plan may take that object away
+      return edit;
+    }
     edit.added = true;
     edit.change = "added (type " + object.type + ")";
     return edit;
@@ -115,13 +137,17 @@ DetectionEdit editForDetection(const Scene& scene, const ObjectInfo& object, con
   if (!change.pose && !change.attributes) return edit;
   try {
     edit.scene = withObjectChange(scene, object.object, change);
+    if (change.pose)
+      if (std::string why = planTakes(*edit.scene, index, plan_places); !why.empty())
+        throw Error(ErrorCode::kConflict, why);
   } catch (const Error& e) {
+    edit.scene.reset();
     if (!change.pose) {
       edit.refused = e.message();
       return edit;
     }
-    // The new pose does not fit (a location another object takes): keep the
-    // attributes.
+    // The new pose does not fit (a location another object takes, in the
+    // scene or by the running plan): keep the attributes.
     edit.refused = "its new pose: " + e.message();
     change.pose.reset();
     if (!change.attributes) return edit;
@@ -133,6 +159,7 @@ DetectionEdit editForDetection(const Scene& scene, const ObjectInfo& object, con
     }
   }
   edit.moved = change.pose.has_value();
+  if (edit.moved) edit.location = locationName(*edit.scene, index);
   edit.change = attributes_changed;
   if (edit.moved) {
     edit.change += (edit.change.empty() ? "" : "; ") + describeMove(scene, *edit.scene, index, distance, angle);

@@ -15,10 +15,15 @@
 //   location becomes the one within Scene::kAtTolerance, or none). Not an
 //   object in `held` (one the running execution holds or is picking up or
 //   putting down: its pose is the plan's business), and not onto a location
-//   another object takes (the pose is refused; attributes still apply).
+//   another object takes (the pose is refused; attributes still apply) —
+//   in the scene, or in `plan_places`, where the running execution has put
+//   an object the scene does not show there yet. A new object onto such a
+//   place is refused too, but not for good (the plan may take that one
+//   away).
 //   Within the tolerances nothing changes, so detection noise does not make
 //   a new scene snapshot (and drop cached extern answers) ten times a second.
 
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
@@ -36,13 +41,16 @@ struct DetectionEdit {
   std::string change;          // what changed, for the log and the trace ("" if nothing)
   bool added = false;          // a new object
   bool moved = false;          // a known object's pose changed
+  std::string location;        // where a moved object now stands ("" for no named location)
   std::string refused;         // why (part of) the detection was not applied ("" if nothing was refused)
   bool refuse_object = false;  // an unknown object that cannot be added: ignore it from now on
 };
 
 // @pre `detection.object` is not empty. Never throws for a bad detection:
 // the reason is in `refused`.
-DetectionEdit editForDetection(const Scene& scene, const ObjectInfo& detection, const std::set<std::string>& held);
+// `plan_places`: location -> object (Executions::planPlaces()).
+DetectionEdit editForDetection(const Scene& scene, const ObjectInfo& detection, const std::set<std::string>& held,
+                               const std::map<std::string, std::string>& plan_places = {});
 
 // A detection's pose as a scene pose (metres, world frame); nullopt if it is
 // not finite or its quaternion is not (within 1e-3) a unit one.

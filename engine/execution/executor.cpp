@@ -204,6 +204,20 @@ void Executor::note(TraceEntry entry) {
   result_.trace.push_back(std::move(entry));
 }
 
+bool Executor::replanFor(const std::string& object) {
+  std::lock_guard lock(mutex_);
+  if (result_.state != ExecutionState::kRunning || !replanner_) return false;
+  moved_.insert(object);
+  return true;
+}
+
+std::vector<std::string> Executor::takeMoved() {
+  std::lock_guard lock(mutex_);
+  std::vector<std::string> out(moved_.begin(), moved_.end());
+  moved_.clear();
+  return out;
+}
+
 void Executor::setNode(int node) {
   std::lock_guard lock(mutex_);
   current_node_ = node;
@@ -503,7 +517,7 @@ std::vector<std::string> Executor::newObjects() {
 }
 
 std::optional<ExecutablePlan> Executor::replan(const std::string& reason, const std::vector<std::string>& new_objects,
-                                               int node) {
+                                               int node, const std::vector<std::string>& moved_objects) {
   int replans;
   {
     std::lock_guard lock(mutex_);
@@ -513,19 +527,18 @@ std::optional<ExecutablePlan> Executor::replan(const std::string& reason, const 
   e.kind = "replan";
   e.node = node;
   e.text = reason;
-  if (!replanner_) {
-    e.value = "no replanner";
+  auto give = [&](std::string value) -> std::optional<ExecutablePlan> {
+    e.value = std::move(value);
+    last_replan_ = e.value;
     record(std::move(e));
     return std::nullopt;
-  }
-  if (replans >= options_.max_replans) {
-    e.value = "replan limit " + std::to_string(options_.max_replans) + " reached";
-    record(std::move(e));
-    return std::nullopt;
-  }
+  };
+  if (!replanner_) return give("no replanner");
+  if (replans >= options_.max_replans) return give("replan limit " + std::to_string(options_.max_replans) + " reached");
   ReplanRequest request;
   request.reason = reason;
   request.new_objects = new_objects;
+  request.moved_objects = moved_objects;
   request.node = node;
   {
     std::lock_guard lock(mutex_);
@@ -539,12 +552,12 @@ std::optional<ExecutablePlan> Executor::replan(const std::string& reason, const 
   try {
     plan = replanner_(request);
   } catch (const std::exception& ex) {
-    e.value = std::string("replanner failed: ") + ex.what();
-    record(std::move(e));
-    return std::nullopt;
+    e.duration = seconds(Clock::now() - t0);
+    return give(std::string("replanner failed: ") + ex.what());
   }
   e.duration = seconds(Clock::now() - t0);
   e.value = plan ? "new plan (" + std::to_string(plan->plan.nodes.size()) + " nodes)" : "no plan";
+  last_replan_ = e.value;
   record(std::move(e));
   return plan;
 }
@@ -575,6 +588,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
   for (const SceneObject& o : scene_->objects()) known_objects_.insert(o.name);
   {
     std::lock_guard lock(mutex_);
+    moved_.clear();
     result_ = ExecutionResult{};
     result_.state = ExecutionState::kRunning;
   }
@@ -630,7 +644,8 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
     if (std::vector<std::string> fresh = newObjects(); !fresh.empty()) {
       std::string reason = "new object";
       for (const std::string& o : fresh) reason += " " + o;
-      if (std::optional<ExecutablePlan> next = replan(reason, fresh, node)) {
+      // Moves seen meanwhile are in the scene this replan reads.
+      if (std::optional<ExecutablePlan> next = replan(reason, fresh, node, takeMoved())) {
         try {
           switchTo(std::move(*next));
         } catch (const Error& e) {
@@ -638,7 +653,20 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
         }
         continue;
       }
-      if (replanner_) return fail("cannot replan for " + reason.substr(4), node);
+      if (replanner_) return fail("cannot replan for " + reason.substr(4) + " (" + last_replan_ + ")", node);
+    }
+    if (std::vector<std::string> moved = takeMoved(); !moved.empty() && replanner_) {
+      std::string reason = "object moved";
+      for (const std::string& o : moved) reason += " " + o;
+      if (std::optional<ExecutablePlan> next = replan(reason, {}, node, moved)) {
+        try {
+          switchTo(std::move(*next));
+        } catch (const Error& e) {
+          return fail("replanned plan: " + e.message(), node);
+        }
+        continue;
+      }
+      return fail("cannot replan for moved object" + reason.substr(12) + " (" + last_replan_ + ")", node);
     }
 
     const knowledge::PlanNode& n = plan.plan.nodes[static_cast<std::size_t>(node)];

@@ -19,8 +19,9 @@
 //   end the command. Then every robot is stopped (a zero-point trajectory)
 //   and the execution fails with the reason — unless the command FAILED,
 //   replanning is on and the replanner returns a plan.
-// - Before each node, objects that vision reports and the plan does not know
-//   trigger a replan. Every replan is in the trace.
+// - Before each node, objects that vision reports and the plan does not know,
+//   and known objects reported moved (replanFor), trigger a replan. Every
+//   replan is in the trace.
 //
 // Thread safety: run() blocks its caller; cancel(), injectSense() and
 // snapshot() may be called from any thread meanwhile.
@@ -102,6 +103,7 @@ std::string toJson(const ExecutionResult& result, int current_node = -1, int ind
 struct ReplanRequest {
   std::string reason;
   std::vector<std::string> new_objects;       // objects vision reported that the plan did not know
+  std::vector<std::string> moved_objects;     // known objects seen away from where the plan has them (replanFor)
   std::map<std::string, std::string> sensed;  // fluent -> value, so far
   int node = -1;                              // where the walk stood (in the old plan)
   std::map<std::string, RobotState> robots;   // latest states
@@ -135,6 +137,15 @@ class Executor {
   // `stamp_ns` are set here, `node` when it is -1. Ignored unless running.
   void note(TraceEntry entry);
 
+  // Asks for a replan before the next node because known object `object`
+  // was seen somewhere the plan does not have it (ReplanRequest::
+  // moved_objects; the caller has put it at its new place in the world the
+  // replanner reads). Without a replanner nothing happens (a note() is the
+  // only record); ignored unless running. If the replanner finds no plan,
+  // the execution fails ("cannot replan for moved object X (why)"). True
+  // when a replan is now due.
+  bool replanFor(const std::string& object);
+
   struct Snapshot {
     ExecutionResult result;  // so far
     int current_node = -1;
@@ -153,8 +164,9 @@ class Executor {
                                  const std::vector<int>* indices);
   std::optional<std::string> sense(int node, const std::string& fluent, std::string& value);
   std::vector<std::string> newObjects();
-  std::optional<ExecutablePlan> replan(const std::string& reason, const std::vector<std::string>& new_objects,
-                                       int node);
+  std::optional<ExecutablePlan> replan(const std::string& reason, const std::vector<std::string>& new_objects, int node,
+                                       const std::vector<std::string>& moved_objects = {});
+  std::vector<std::string> takeMoved();
   void stopAll(const std::string& reason);
   void record(TraceEntry entry);
   void setNode(int node);
@@ -175,10 +187,12 @@ class Executor {
   Clock::time_point started_;
 
   std::atomic<bool> cancelled_{false};
-  mutable std::mutex mutex_;  // guards result_, current_node_, injected_
+  mutable std::mutex mutex_;  // guards result_, current_node_, injected_, moved_
   ExecutionResult result_;
   int current_node_ = -1;
   std::map<std::string, std::string> injected_;
+  std::set<std::string> moved_;  // replanFor since the last replan
+  std::string last_replan_;      // the outcome of the latest replan ("no plan", "replanner failed: ...")
 };
 
 }  // namespace kvp::execution

@@ -2,13 +2,18 @@
 // on the bartender scene, without DDS: a known object seen elsewhere moves
 // (beyond 5 mm or about 1 degree, not within), a held one does not, a pose
 // onto a taken location is refused while attributes still apply, unknown
-// objects are added or refused.
+// objects are added or refused; a place the running plan has put an object
+// on is taken, for moves and new objects, and a scene a replan would start
+// from with two objects on one place is refused (sceneStanding).
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "core/error.h"
+#include "kvp/scene_edit.h"
+#include "server/dds_executions.h"
 #include "server/scene_detections.h"
 
 namespace kvp::e2e {
@@ -171,6 +176,82 @@ TEST_F(SceneDetections, UnknownObjectsAreAddedOrRefused) {
   edit = server::editForDetection(scene(), d, {});
   EXPECT_FALSE(edit.scene.has_value());
   EXPECT_TRUE(edit.refuse_object);
+}
+
+TEST_F(SceneDetections, AMovedObjectSaysWhereItNowStands) {
+  server::DetectionEdit edit = server::editForDetection(scene(), seenAt("bottle1", "left"), {});
+  ASSERT_TRUE(edit.moved) << edit.refused;
+  EXPECT_EQ(edit.location, "left");
+  edit = server::editForDetection(scene(), seen("bottle1", Vec3(0.0, 0.2, 0.0)), {});
+  ASSERT_TRUE(edit.moved) << edit.refused;
+  EXPECT_EQ(edit.location, "");  // 20 cm off left_back: no named location
+  EXPECT_NE(edit.change.find("at no named location"), std::string::npos) << edit.change;
+}
+
+TEST_F(SceneDetections, APlaceTheRunningPlanHasPutAnObjectOnIsTaken) {
+  // The running execution has put bottle0 at the handoff; the scene still
+  // has it at far_left (the plan's moves are not scene edits).
+  const std::map<std::string, std::string> plan_places{{"handoff", "bottle0"}};
+  server::ObjectInfo d = seenAt("bottle1", "handoff");
+  server::DetectionEdit edit = server::editForDetection(scene(), d, {}, plan_places);
+  EXPECT_FALSE(edit.scene.has_value());
+  EXPECT_FALSE(edit.moved);
+  EXPECT_FALSE(edit.refuse_object);
+  EXPECT_NE(edit.refused.find("location 'handoff' is taken by 'bottle0' (put there by the running execution)"),
+            std::string::npos)
+      << edit.refused;
+  // Its attributes still apply, at its old place.
+  d.attributes["isEmptyBottle"] = "true";
+  edit = server::editForDetection(scene(), d, {}, plan_places);
+  ASSERT_TRUE(edit.scene.has_value()) << edit.refused;
+  EXPECT_FALSE(edit.moved);
+  EXPECT_EQ(locationOf(*edit.scene, "bottle1"), "left_back");
+  EXPECT_EQ(object(*edit.scene, "bottle1").attributes.at("isEmptyBottle"), true);
+  // bottle0 itself seen there agrees with the plan: it moves.
+  edit = server::editForDetection(scene(), seenAt("bottle0", "handoff"), {}, plan_places);
+  ASSERT_TRUE(edit.moved) << edit.refused;
+  EXPECT_EQ(edit.location, "handoff");
+  // Elsewhere is free.
+  edit = server::editForDetection(scene(), seenAt("bottle1", "left"), {}, plan_places);
+  EXPECT_TRUE(edit.moved) << edit.refused;
+  // A new object there is refused, but not for good.
+  d = seenAt("bottle0", "handoff");
+  d.object = "bottle9";
+  edit = server::editForDetection(scene(), d, {}, plan_places);
+  EXPECT_FALSE(edit.scene.has_value());
+  EXPECT_FALSE(edit.added);
+  EXPECT_FALSE(edit.refuse_object);
+  EXPECT_NE(edit.refused.find("taken by 'bottle0'"), std::string::npos) << edit.refused;
+}
+
+TEST_F(SceneDetections, AReplanDoesNotStartFromTwoObjectsOnOnePlace) {
+  // Vision moved bottle1 onto the handoff before the detection rules knew
+  // that the plan had put bottle0 there: the scene a replan would start
+  // from is refused with the reason (Executions' replanner then fails the
+  // execution with it), never planned on.
+  const Scene moved = withObjectPose(
+      scene(), "bottle1", scene().locations()[static_cast<std::size_t>(scene().findLocation("handoff"))].pose);
+  server::Standing standing;
+  standing.placed["bottle0"] = "handoff";
+  try {
+    server::sceneStanding(moved, standing, {});
+    ADD_FAILURE() << "two objects on the handoff";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kConflict);
+    EXPECT_NE(std::string(e.what()).find("location 'handoff' would hold both 'bottle1' and 'bottle0' (put there by "
+                                         "the running plan)"),
+              std::string::npos)
+        << e.what();
+  }
+  // Elsewhere it is fine, and the dishwasher (a rack) holds several.
+  standing.placed["bottle0"] = "left";
+  EXPECT_EQ(locationOf(server::sceneStanding(moved, standing, {}), "bottle0"), "left");
+  const Scene in_rack = withObjectPose(
+      scene(), "bottle1", scene().locations()[static_cast<std::size_t>(scene().findLocation("dishwasher"))].pose);
+  standing.placed["bottle0"] = "dishwasher";
+  const Scene both = server::sceneStanding(in_rack, standing, {});
+  EXPECT_EQ(locationOf(both, "bottle0"), "dishwasher");
+  EXPECT_EQ(locationOf(both, "bottle1"), "dishwasher");
 }
 
 }  // namespace

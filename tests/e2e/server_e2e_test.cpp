@@ -5,8 +5,9 @@
 // with POST /v1/sense drives the branch, vision detections change the
 // scene (attributes, new objects, moved objects), and a server without DDS
 // answers the execution routes with 409; kvpctl execute, execution, cancel,
-// sense and robots against it. Each test has its own DDS domain id (217..220,
-// 223..225, 228).
+// sense and robots against it; a bottle vision sees moved during an
+// execution is replanned for. Each test has its own DDS domain id (217..220,
+// 223..225, 228..230).
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -168,11 +169,14 @@ struct Stage {
     args.insert(args.end(), flags.begin(), flags.end());
     return args;
   }
-  // "" once all is set (plan_id: a solved plan on the scene), else what is not.
-  std::string prepare() {
+  // "" once all is set (plan_id: a solved plan on the scene, by `search` if
+  // given), else what is not.
+  std::string prepare(const std::string& search = "") {
     if (server.waitFor("/v1/ready", ready, 30s).status != 200) return "kvp-server not ready: " + server.log();
     if (!robotsLive(server)) return "robots not live: " + server.log() + robot.log();
-    Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+    json request{{"domain", "bartender/domain.kvp"}, {"problem", "scene"}};
+    if (!search.empty()) request["search"] = search;
+    Reply plan = server.call("POST", "/v1/plan", request);
     if (plan.status != 200 || plan.body.value("status", "") != "solved") return "no plan: " + plan.body.dump();
     plan_id = plan.body["plan_id"];
     return "";
@@ -409,6 +413,136 @@ TEST(ServerOverDds, AKnownObjectMovedDuringAnExecutionIsInItsTrace) {
   EXPECT_NEAR(b3["pose"]["position"][0].get<double>(), 0.762, 1e-9) << b3.dump();
   EXPECT_EQ(server.call("POST", "/v1/executions/" + id + "/cancel").status, 200);
   EXPECT_TRUE(ended(server.waitFor("/v1/executions/" + id, ended, 10s)));
+}
+
+// Where `object` ends per the trace of `execution`, from `from`: the place
+// of its last putDown, "hand" if picked up and not put down since.
+std::string endsAt(const json& execution, const std::string& object, std::string from) {
+  static const std::regex act(R"(^(pickUp|putDown)\((\w+), (\w+), (\w+)\)$)");
+  for (const json& e : execution["trace"]) {
+    std::smatch m;
+    const std::string text = e.value("text", "");
+    if (e.value("kind", "") == "action" && std::regex_match(text, m, act) && m[3] == object)
+      from = m[1] == "pickUp" ? "hand" : std::string(m[4]);
+  }
+  return from;
+}
+
+// Whether the trace of `execution` has an entry of `kind` whose text matches `text`.
+bool traced(const json& execution, const std::string& kind, const std::regex& text) {
+  if (!execution.is_object() || !execution.contains("trace")) return false;
+  for (const json& e : execution["trace"])
+    if (e.value("kind", "") == kind && std::regex_search(e.value("text", ""), text)) return true;
+  return false;
+}
+
+// A run of the plan (by `search`) with bottle0 and
+// bottle2 empty and bottle1 full (posted values, no vision at first): the
+// left arm takes bottle0 first, then the right arm clears bottle2. Once
+// bottle0's pickUp has begun, vision starts and reports `moved` at
+// `location`; the execution must replan from there. The ended execution,
+// the scene after it and the logs.
+struct MovedRun {
+  json done, scene;
+  std::string logs;
+};
+MovedRun runWithAMove(const std::string& name, int domain, const std::string& search, const std::string& moved,
+                      const std::string& location) {
+  MovedRun out;
+  Stage stage(name, domain, "2");
+  if (std::string why = stage.prepare(search); !why.empty()) {
+    out.logs = why;
+    return out;
+  }
+  Server& server = stage.server;
+  Reply started = server.call("POST", "/v1/execute", {{"plan_id", stage.plan_id}});
+  if (started.status != 202) {
+    out.logs = started.body.dump();
+    return out;
+  }
+  const std::string id = started.body["execution_id"];
+  for (const auto& [bottle, empty] :
+       std::map<std::string, bool>{{"bottle0", true}, {"bottle1", false}, {"bottle2", true}})
+    server.call("POST", "/v1/sense",
+                {{"execution_id", id}, {"fluent", "isEmptyBottle(" + bottle + ")"}, {"value", empty}});
+  const std::regex first_pick(R"(^pickUp\(robotleft, bottle0, far_left\)$)");
+  Reply picking = server.waitFor(
+      "/v1/executions/" + id, [&](const Reply& r) { return ended(r) || traced(r.body, "action", first_pick); }, 30s);
+  std::unique_ptr<ChildProcess> vision;
+  if (!ended(picking)) {
+    vision = std::make_unique<ChildProcess>(
+        std::vector<std::string>{
+            kBin + "kvp-fake-vision", "--scene", kScene, "--truth",
+            truthFile(name, R"({"isEmptyBottle": {"bottle0": true, "bottle1": false, "bottle2": true}})"), "--move",
+            moved + ":" + location + "@0", "--dds-domain", std::to_string(domain)},
+        kOut + "server_vision_" + name + ".log");
+  }
+  out.done = server.waitFor("/v1/executions/" + id, ended, 120s).body;
+  out.scene = server.call("GET", "/v1/scene").body;
+  out.logs = server.log() + (vision ? vision->log() : "") + stage.robot.log();
+  return out;
+}
+
+TEST(ServerOverDds, AnEmptyBottleMovedDuringAnExecutionIsReplannedForAndCleared) {
+  // bottle2 (empty, not yet touched) is seen at "left" while the left arm
+  // picks up bottle0: the replan starts with bottle0 in the left hand and
+  // bottle2 at left, and both end in the dishwasher.
+  // Best-first: depth-first's replan here takes a long detour (67 nodes).
+  const MovedRun run = runWithAMove("move_empty", 229, "best", "bottle2", "left");
+  const json& done = run.done;
+  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump(1) << run.logs;
+  EXPECT_GE(done["replans"].get<int>(), 1) << done.dump(1);
+  EXPECT_TRUE(traced(done, "object moved", std::regex("^bottle2$"))) << done.dump(1);
+  EXPECT_TRUE(traced(done, "replan", std::regex("^object moved bottle2$"))) << done.dump(1);
+  // The old plan picked bottle2 up at far_right; the new one where it is now.
+  EXPECT_FALSE(traced(done, "action", std::regex(R"(^pickUp\(\w+, bottle2, far_right\)$)"))) << done.dump(1);
+  EXPECT_TRUE(traced(done, "action", std::regex(R"(^pickUp\(\w+, bottle2, left\)$)"))) << done.dump(1);
+  // The replan knew bottle0 was in the left hand: it puts it down before
+  // any pickUp of it.
+  bool replanned = false, put = false;
+  for (const json& e : done["trace"]) {
+    const std::string kind = e.value("kind", ""), text = e.value("text", "");
+    replanned |= kind == "replan";
+    if (!replanned || kind != "action") continue;
+    if (text.rfind("putDown(robotleft, bottle0,", 0) == 0) put = true;
+    if (text.find("pickUp(") == 0 && text.find(", bottle0,") != std::string::npos) {
+      EXPECT_TRUE(put) << "picks up bottle0 from its hand: " << done.dump(1);
+    }
+  }
+  std::map<std::string, std::string> at = placesAfter(done);
+  EXPECT_EQ(at["bottle0"], "dishwasher") << done.dump(1);
+  EXPECT_EQ(at["bottle2"], "dishwasher") << done.dump(1);
+  EXPECT_EQ(at["bottle1"], "left_back");
+  EXPECT_EQ(at["bottle3"], "right");
+  EXPECT_EQ(endsAt(done, "bottle2", "left"), "dishwasher") << done.dump(1);
+  // No sensing after the replan: it knows the values sensed so far.
+  replanned = false;
+  for (const json& e : done["trace"]) {
+    replanned |= e.value("kind", "") == "replan";
+    if (replanned) {
+      EXPECT_NE(e.value("text", "").rfind("senseIfEmpty", 0), 0u) << e.dump();
+    }
+  }
+}
+
+TEST(ServerOverDds, AFullBottleMovedDuringAnExecutionStaysWhereItWasMoved) {
+  // bottle1 (full) is seen at "left" while the left arm picks up bottle0:
+  // the execution replans, leaves bottle1 there and clears the empty ones.
+  // Depth-first: its replan leaves bottle1 alone (best-first's picks it up,
+  // at left, and keeps it: the goal says nothing of full bottles).
+  const MovedRun run = runWithAMove("move_full", 230, "", "bottle1", "left");
+  const json& done = run.done;
+  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump(1) << run.logs;
+  EXPECT_GE(done["replans"].get<int>(), 1) << done.dump(1);
+  EXPECT_TRUE(traced(done, "replan", std::regex("^object moved bottle1$"))) << done.dump(1);
+  EXPECT_FALSE(traced(done, "action", std::regex(R"(bottle1, left_back\))"))) << done.dump(1);
+  EXPECT_EQ(endsAt(done, "bottle1", "left"), "left") << done.dump(1);
+  std::map<std::string, std::string> at = placesAfter(done);
+  EXPECT_EQ(at["bottle0"], "dishwasher") << done.dump(1);
+  EXPECT_EQ(at["bottle2"], "dishwasher") << done.dump(1);
+  const json b1 = sceneObject(Reply{200, run.scene}, "bottle1");
+  ASSERT_TRUE(b1.is_object()) << run.scene.dump();
+  EXPECT_EQ(b1.value("at", ""), "left") << b1.dump();
 }
 
 // kvpctl against `server`: its exit code and output.

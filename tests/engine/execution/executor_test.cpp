@@ -321,6 +321,87 @@ TEST_F(ExecutorTest, NewObjectTriggersAReplan) {
   EXPECT_TRUE(recorded);
 }
 
+TEST_F(ExecutorTest, AKnownObjectMovedTriggersAReplanBeforeTheNextNode) {
+  Executor executor(scene_, robots_, nullptr, options_);
+  EXPECT_FALSE(executor.replanFor("bottle3"));  // not running
+  ReplanRequest asked;
+  executor.setReplanner([&](const ReplanRequest& q) -> std::optional<ExecutablePlan> {
+    asked = q;
+    ExecutablePlan p;
+    p.plan.root = p.plan.addAction("pickUp", {"robotright", "bottle3", "left"}, p.plan.addDone());
+    p.motions[p.plan.root] = motion("robotright");
+    return p;
+  });
+  const ExecutablePlan plan = branching();
+  bool due = false;
+  std::thread outside([&] {
+    // At the sensing action, where the walk waits for the injected value.
+    while (executor.snapshot().current_node != plan.plan.root)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    due = executor.replanFor("bottle3");
+    executor.injectSense("isEmptyBottle(bottle0)", "true");
+  });
+  const ExecutionResult r = executor.run(plan);
+  outside.join();
+  EXPECT_TRUE(due);
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  EXPECT_EQ(r.replans, 1);
+  EXPECT_EQ(asked.moved_objects, std::vector<std::string>{"bottle3"});
+  EXPECT_TRUE(asked.new_objects.empty());
+  EXPECT_EQ(asked.sensed.at("isEmptyBottle(bottle0)"), "true");
+  EXPECT_EQ(asked.node, plan.plan.nodes[static_cast<std::size_t>(plan.plan.root)].next);  // the branch after it
+  bool recorded = false;
+  for (const TraceEntry& e : r.trace) recorded |= e.kind == "replan" && e.text == "object moved bottle3";
+  EXPECT_TRUE(recorded);
+  // The new plan ran, not the old branch's pickUp by the left arm.
+  EXPECT_EQ(robots_.motions("arm_left"), 0);
+  EXPECT_EQ(robots_.motions("arm_right"), 2);
+}
+
+TEST_F(ExecutorTest, AMoveWithoutAReplannerIsOnlyNoted) {
+  Executor executor(scene_, robots_, nullptr, options_);
+  const ExecutablePlan plan = branching();
+  bool due = true;
+  std::thread outside([&] {
+    while (executor.snapshot().current_node != plan.plan.root)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    due = executor.replanFor("bottle3");
+    executor.injectSense("isEmptyBottle(bottle0)", "false");
+  });
+  const ExecutionResult r = executor.run(plan);
+  outside.join();
+  EXPECT_FALSE(due);
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  EXPECT_EQ(r.replans, 0);
+  EXPECT_EQ(count(r, "replan"), 0);
+}
+
+TEST_F(ExecutorTest, AMoveTheReplannerCannotPlanForFailsWithTheReason) {
+  // The server's replanner throws when the scene it would plan on puts two
+  // objects on one place: the execution fails with that reason, run()
+  // returns (nothing escapes the execution's thread).
+  Executor executor(scene_, robots_, nullptr, options_);
+  executor.setReplanner([](const ReplanRequest&) -> std::optional<ExecutablePlan> {
+    throw Error(ErrorCode::kConflict, "location 'handoff' would hold both 'bottle1' and 'bottle0'");
+  });
+  const ExecutablePlan plan = branching();
+  std::thread outside([&] {
+    while (executor.snapshot().current_node != plan.plan.root)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    executor.replanFor("bottle1");
+    executor.injectSense("isEmptyBottle(bottle0)", "true");
+  });
+  ExecutionResult r;
+  EXPECT_NO_THROW(r = executor.run(plan));
+  outside.join();
+  EXPECT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("cannot replan for moved object bottle1 (replanner failed: location 'handoff' would hold "
+                          "both 'bottle1' and 'bottle0')"),
+            std::string::npos)
+      << r.reason;
+  EXPECT_EQ(robots_.motions("arm_left"), 0);  // the old plan's pickUp did not run
+}
+
 TEST_F(ExecutorTest, CancelStopsEveryRobot) {
   Executor executor(scene_, robots_, &vision_, options_);
   std::thread canceller([&] {
