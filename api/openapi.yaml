@@ -501,6 +501,7 @@ paths:
                 required: [objects]
                 properties:
                   invalid_samples: {type: integer, description: DDS samples dropped as malformed}
+                  dropped_samples: {type: integer, description: "DDS state samples, detected objects and attributes dropped because the world model is full (at most 64 robots, 1024 objects, 64 attributes per object)"}
                   objects:
                     type: array
                     items:

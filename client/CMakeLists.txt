@@ -29,6 +29,7 @@ add_library(kvp_dds_bridge STATIC ${PROJECT_SOURCE_DIR}/server/dds_bridge.cpp
                                   ${PROJECT_SOURCE_DIR}/server/dds_executions.cpp
                                   ${PROJECT_SOURCE_DIR}/server/scene_detections.cpp)
 target_include_directories(kvp_dds_bridge PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(kvp_dds_bridge PUBLIC kvp_dds kvp_execution PRIVATE nlohmann_json::nlohmann_json)
+find_package(spdlog REQUIRED)
+target_link_libraries(kvp_dds_bridge PUBLIC kvp_dds kvp_execution PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
 set_target_properties(kvp_dds_bridge PROPERTIES POSITION_INDEPENDENT_CODE ON)
 kvp_warnings(kvp_dds_bridge)

@@ -1,8 +1,11 @@
 #include "server/dds_bridge.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 
 #include "core/error.h"
+#include "core/log.h"
 #include "dds/validate.h"
 
 namespace kvp::server {
@@ -51,20 +54,31 @@ DdsBridge::DdsBridge(int domain_id, double live_timeout)
   if (!(live_timeout > 0.0)) throw ValidationError("DDS bridge: live timeout must be > 0 s");
   state_reader_ = std::make_unique<dds::Reader<dds::JointState>>(participant_, [this](const dds::JointState& s) {
     if (!valid(s, invalid_)) return;
-    std::lock_guard lock(mutex_);
-    Robot& r = robots_[s.robot];
-    r.info.robot = s.robot;
-    r.info.names = s.names;
-    r.info.positions = s.positions;
-    r.info.velocities = s.velocities;
-    r.info.stamp_ns = s.stamp_ns;
-    ++r.info.samples;
-    r.arrived = execution::Clock::now();
-    const auto latency = static_cast<std::int64_t>(dds::nowNs() - s.stamp_ns);
-    if (latencies_.size() < kLatencyWindow)
-      latencies_.push_back(latency);
-    else
-      latencies_[latency_next_++ % kLatencyWindow] = latency;
+    std::optional<std::string> warning;
+    {
+      std::lock_guard lock(mutex_);
+      auto found = robots_.find(s.robot);
+      if (found == robots_.end() && robots_.size() >= kMaxRobots) {
+        warning = dropped("state of robot '" + s.robot.substr(0, 64) + "': already " + std::to_string(kMaxRobots) +
+                          " robots (DdsBridge::kMaxRobots)");
+      } else {
+        if (found == robots_.end()) found = robots_.emplace(s.robot, Robot{}).first;
+        Robot& r = found->second;
+        r.info.robot = s.robot;
+        r.info.names = s.names;
+        r.info.positions = s.positions;
+        r.info.velocities = s.velocities;
+        r.info.stamp_ns = s.stamp_ns;
+        ++r.info.samples;
+        r.arrived = execution::Clock::now();
+        const auto latency = static_cast<std::int64_t>(dds::nowNs() - s.stamp_ns);
+        if (latencies_.size() < kLatencyWindow)
+          latencies_.push_back(latency);
+        else
+          latencies_[latency_next_++ % kLatencyWindow] = latency;
+      }
+    }
+    if (warning) log()->warn("DDS: {}", *warning);
   });
   status_reader_ = std::make_unique<dds::Reader<dds::CommandStatus>>(participant_, [this](const dds::CommandStatus& s) {
     if (!valid(s, invalid_)) return;
@@ -83,22 +97,43 @@ DdsBridge::DdsBridge(int domain_id, double live_timeout)
     if (!valid(d, invalid_)) return;
     std::vector<std::pair<ObjectInfo, bool>> seen;
     std::function<void(const ObjectInfo&, bool)> handler;
+    std::vector<std::string> warnings;
     {
       std::lock_guard lock(mutex_);
+      auto drop = [&](const std::string& what) {
+        if (std::optional<std::string> w = dropped(what)) warnings.push_back(std::move(*w));
+      };
       for (const dds::Detection& o : d.objects) {
-        auto [it, first] = objects_.try_emplace(o.object);
+        auto it = objects_.find(o.object);
+        const bool first = it == objects_.end();
+        if (first) {
+          if (objects_.size() >= kMaxObjects) {
+            drop("detection of object '" + o.object.substr(0, 64) + "' (sensor " + d.sensor.substr(0, 64) +
+                 "): already " + std::to_string(kMaxObjects) + " objects (DdsBridge::kMaxObjects)");
+            continue;
+          }
+          it = objects_.emplace(o.object, Object{}).first;
+        }
         ObjectInfo& info = it->second.info;
         info.object = o.object;
         info.type = o.type;
         info.sensor = d.sensor;
         info.pose = o.pose;
         info.confidence = o.confidence;
-        for (const dds::Attribute& a : o.attributes) info.attributes[a.name] = a.value;
+        for (const dds::Attribute& a : o.attributes) {
+          if (info.attributes.size() >= kMaxObjectAttributes && !info.attributes.count(a.name)) {
+            drop("attribute '" + a.name.substr(0, 64) + "' of object '" + o.object.substr(0, 64) + "': already " +
+                 std::to_string(kMaxObjectAttributes) + " attributes (DdsBridge::kMaxObjectAttributes)");
+            continue;
+          }
+          info.attributes[a.name] = a.value;
+        }
         it->second.seen = execution::Clock::now();
         seen.emplace_back(info, first);
       }
       handler = detection_handler_;
     }
+    for (const std::string& w : warnings) log()->warn("DDS: {}", w);
     if (handler)
       for (const auto& [info, first] : seen) handler(info, first);
   });
@@ -156,6 +191,19 @@ void DdsBridge::sendTrajectory(const execution::TrajectoryCommand& c) {
 void DdsBridge::sendGripper(const execution::GripperCommand& c) {
   rememberCommand(c.robot, c.command_id);
   gripper_.write({c.robot, c.command_id, c.close});
+}
+
+std::optional<std::string> DdsBridge::dropped(const std::string& what) {
+  ++dropped_;
+  ++dropped_unlogged_;
+  const auto now = execution::Clock::now();
+  if (drop_logged_ && seconds(now - *drop_logged_) < kDropLogInterval) return std::nullopt;
+  std::string out = "dropped " + what;
+  if (dropped_unlogged_ > 1) out += " (and " + std::to_string(dropped_unlogged_ - 1) + " more since the last warning)";
+  out += "; " + std::to_string(dropped_.load()) + " dropped in all";
+  drop_logged_ = now;
+  dropped_unlogged_ = 0;
+  return out;
 }
 
 // Before the write, so that an answer cannot arrive before the command is known.

@@ -15,7 +15,15 @@
 // (SUCCEEDED, FAILED, REJECTED) goes, or, if every kept command is still
 // pending, the oldest pending one. Sense results likewise: only for the
 // latest kKeptSenseRequests requests it sent. A status or result for anything
-// else (another server's command, one forgotten) is ignored.
+// else (another server's command, one forgotten) is ignored. The world model
+// is keyed by names other processes choose, so it is bounded too: at most
+// kMaxRobots robots and kMaxObjects objects (kMaxObjectAttributes attribute
+// names each). A state sample of a robot beyond the first kMaxRobots, a
+// detection of an object beyond the first kMaxObjects, and a new attribute
+// name beyond the limit are dropped and counted (droppedSamples()), with one
+// warning per kDropLogInterval at most; the robots and objects already
+// known keep updating. Nothing is forgotten while the bridge lives (a
+// kvp-server restart clears the tables).
 
 #include <atomic>
 #include <deque>
@@ -55,6 +63,10 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
  public:
   static constexpr std::size_t kKeptCommands = 64;       // per robot
   static constexpr std::size_t kKeptSenseRequests = 64;  // in all
+  static constexpr std::size_t kMaxRobots = 64;
+  static constexpr std::size_t kMaxObjects = 1024;
+  static constexpr std::size_t kMaxObjectAttributes = 64;  // names per object
+  static constexpr double kDropLogInterval = 10.0;         // s
 
   // `live_timeout`: s without state after which a robot is not live (robots()).
   // @throws kvp::ValidationError (domain id), kvp::dds::DdsError.
@@ -88,6 +100,9 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   bool waitForVision(int count, std::chrono::milliseconds timeout) const;
 
   std::int64_t invalidSamples() const { return invalid_.load(); }
+  // Samples (state samples, detected objects, attributes) dropped by the
+  // bounds above.
+  std::int64_t droppedSamples() const { return dropped_.load(); }
   // Commands whose status is kept (all robots), and sense requests whose
   // result is kept: each at most the bound above.
   std::size_t keptCommands() const;
@@ -114,6 +129,9 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
     std::optional<execution::SensedValue> result;  // the first answer
   };
   void rememberCommand(const std::string& robot, const std::string& command_id);
+  // Counts a dropped sample (with mutex_ held); the warning to log, if one
+  // is due.
+  std::optional<std::string> dropped(const std::string& what);
 
   double live_timeout_;
   mutable std::mutex mutex_;
@@ -124,6 +142,9 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   std::vector<std::int64_t> latencies_;
   std::size_t latency_next_ = 0;
   std::atomic<std::int64_t> invalid_{0};
+  std::atomic<std::int64_t> dropped_{0};
+  std::int64_t dropped_unlogged_ = 0;
+  std::optional<execution::Clock::time_point> drop_logged_;
   std::function<void(const ObjectInfo&, bool)> detection_handler_;
 
   dds::Participant participant_;

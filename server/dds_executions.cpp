@@ -440,7 +440,10 @@ std::string Executions::knowledgeJson() const {
                          {"orientation", {o.pose.qx, o.pose.qy, o.pose.qz, o.pose.qw}}}},
                        {"attributes", o.attributes}});
   }
-  return nlohmann::ordered_json{{"objects", std::move(objects)}, {"invalid_samples", bridge_.invalidSamples()}}.dump();
+  return nlohmann::ordered_json{{"objects", std::move(objects)},
+                                {"invalid_samples", bridge_.invalidSamples()},
+                                {"dropped_samples", bridge_.droppedSamples()}}
+      .dump();
 }
 
 }  // namespace kvp::server

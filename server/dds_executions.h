@@ -110,7 +110,7 @@ class Executions {
   // {"robots": [{"robot", "live", "age", "stamp_ns", "samples", "joints": [{"name", "position", "velocity"}]}]}
   std::string robotsJson() const;
   // {"objects": [{"object", "type", "sensor", "age", "confidence", "pose": {"position": [...],
-  //   "orientation": [...]}, "attributes": {...}}], "invalid_samples": N}
+  //   "orientation": [...]}, "attributes": {...}}], "invalid_samples": N, "dropped_samples": N}
   std::string knowledgeJson() const;
 
  private:

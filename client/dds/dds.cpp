@@ -213,6 +213,14 @@ KVP_DDS_TRAITS(SenseResult, kSenseResultTopic, true)
 constexpr int kStateDepth = 4;
 constexpr int kReliableDepth = 64;
 
+// Resource limits (not part of matching): kMaxInstances instances of
+// `depth` samples each.
+void setLimits(fdds::ResourceLimitsQosPolicy& limits, int depth) {
+  limits.max_instances = kMaxInstances;
+  limits.max_samples_per_instance = depth;
+  limits.max_samples = kMaxInstances * depth;
+}
+
 template <class T>
 fdds::DataWriterQos writerQos(const fdds::Publisher& publisher) {
   fdds::DataWriterQos qos;
@@ -221,6 +229,7 @@ fdds::DataWriterQos writerQos(const fdds::Publisher& publisher) {
   qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = Traits<T>::reliable ? kReliableDepth : kStateDepth;
+  setLimits(qos.resource_limits(), qos.history().depth);
   // A reader may match a little after the writer matched it (discovery is
   // not symmetric in time): a short heartbeat period gets it the samples it
   // missed within ~100 ms instead of Fast DDS's default 3 s. Writer side
@@ -238,6 +247,7 @@ fdds::DataReaderQos readerQos(const fdds::Subscriber& subscriber) {
   qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = Traits<T>::reliable ? kReliableDepth : kStateDepth;
+  setLimits(qos.resource_limits(), qos.history().depth);
   // Deadline and liveliness stay at their defaults (infinite, automatic with
   // an infinite lease): a reader asking for more would not match a default
   // writer.

@@ -39,6 +39,11 @@ inline constexpr const char* kSenseResultTopic = "kvp/sense/result";
 
 // Largest DDS domain id the RTPS port mapping allows with default settings.
 inline constexpr int kMaxDomainId = 232;
+// Instances (robots, sensors: the topics' keys) each reader and writer
+// keeps, stated rather than left at Fast DDS's default of 10, which would
+// cap a server at 10 robots. The server's world model has its own, smaller
+// bounds (server/dds_bridge.h).
+inline constexpr int kMaxInstances = 256;
 
 class DdsError : public Error {
  public:

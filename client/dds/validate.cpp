@@ -14,12 +14,28 @@ namespace {
   throw ValidationError(what + ": " + message);
 }
 
+// A name as an error message shows it: at most 64 characters.
+std::string shown(const std::string& name) { return name.size() <= 64 ? name : name.substr(0, 64) + "..."; }
+
+void checkLength(const std::string& what, const std::string& field, const std::string& text, std::size_t max) {
+  if (text.size() > max)
+    fail(what, field + ": " + std::to_string(text.size()) + " characters (at most " + std::to_string(max) + ")");
+}
+
+// Non-empty and at most kMaxNameLength characters.
+void checkName(const std::string& what, const std::string& field, const std::string& name) {
+  if (name.empty()) fail(what, field + ": empty");
+  checkLength(what, field, name, kMaxNameLength);
+}
+
 void checkNames(const std::string& what, const std::vector<std::string>& names) {
   if (names.empty()) fail(what, "names: empty");
+  if (names.size() > kMaxJoints)
+    fail(what, "names: " + std::to_string(names.size()) + " (at most " + std::to_string(kMaxJoints) + ")");
   std::set<std::string> seen;
   for (std::size_t i = 0; i < names.size(); ++i) {
-    if (names[i].empty()) fail(what, "names[" + std::to_string(i) + "]: empty");
-    if (!seen.insert(names[i]).second) fail(what, "names[" + std::to_string(i) + "]: '" + names[i] + "' twice");
+    checkName(what, "names[" + std::to_string(i) + "]", names[i]);
+    if (!seen.insert(names[i]).second) fail(what, "names[" + std::to_string(i) + "]: '" + shown(names[i]) + "' twice");
   }
 }
 
@@ -41,17 +57,17 @@ std::string number(double v) {
 }  // namespace
 
 void validate(const JointState& s) {
-  const std::string what = "JointState " + (s.robot.empty() ? std::string("(no robot)") : s.robot);
-  if (s.robot.empty()) fail(what, "robot: empty");
+  const std::string what = "JointState " + (s.robot.empty() ? std::string("(no robot)") : shown(s.robot));
+  checkName(what, "robot", s.robot);
   checkNames(what, s.names);
   checkValues(what, "positions", s.positions, s.names.size(), false);
   checkValues(what, "velocities", s.velocities, s.names.size(), true);
 }
 
 void validate(const JointTrajectory& t) {
-  const std::string what = "JointTrajectory " + t.robot + "/" + t.command_id;
-  if (t.robot.empty()) fail(what, "robot: empty");
-  if (t.command_id.empty()) fail(what, "command_id: empty");
+  const std::string what = "JointTrajectory " + shown(t.robot) + "/" + shown(t.command_id);
+  checkName(what, "robot", t.robot);
+  checkName(what, "command_id", t.command_id);
   if (t.points.empty()) return;  // stop
   checkNames(what, t.names);
   double previous = -1.0;
@@ -70,25 +86,31 @@ void validate(const JointTrajectory& t) {
 }
 
 void validate(const GripperCommand& c) {
-  const std::string what = "GripperCommand " + c.robot + "/" + c.command_id;
-  if (c.robot.empty()) fail(what, "robot: empty");
-  if (c.command_id.empty()) fail(what, "command_id: empty");
+  const std::string what = "GripperCommand " + shown(c.robot) + "/" + shown(c.command_id);
+  checkName(what, "robot", c.robot);
+  checkName(what, "command_id", c.command_id);
 }
 
 void validate(const CommandStatus& s) {
-  const std::string what = "CommandStatus " + s.robot + "/" + s.command_id;
-  if (s.robot.empty()) fail(what, "robot: empty");
-  if (s.command_id.empty()) fail(what, "command_id: empty");
+  const std::string what = "CommandStatus " + shown(s.robot) + "/" + shown(s.command_id);
+  checkName(what, "robot", s.robot);
+  checkName(what, "command_id", s.command_id);
   if (!std::isfinite(s.progress)) fail(what, "progress: not finite");
+  checkLength(what, "message", s.message, kMaxTextLength);
 }
 
 void validate(const Detections& d) {
-  const std::string what = "Detections " + (d.sensor.empty() ? std::string("(no sensor)") : d.sensor);
-  if (d.sensor.empty()) fail(what, "sensor: empty");
+  const std::string what = "Detections " + (d.sensor.empty() ? std::string("(no sensor)") : shown(d.sensor));
+  checkName(what, "sensor", d.sensor);
+  if (d.objects.size() > kMaxDetected)
+    fail(what, "objects: " + std::to_string(d.objects.size()) + " (at most " + std::to_string(kMaxDetected) + ")");
+  std::set<std::string> seen;
   for (std::size_t i = 0; i < d.objects.size(); ++i) {
     const Detection& o = d.objects[i];
     const std::string at = "objects[" + std::to_string(i) + "]";
-    if (o.object.empty()) fail(what, at + ".object: empty");
+    checkName(what, at + ".object", o.object);
+    if (!seen.insert(o.object).second) fail(what, at + ".object: '" + shown(o.object) + "' twice");
+    checkLength(what, at + ".type", o.type, kMaxNameLength);
     const Pose& p = o.pose;
     for (double v : {p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw})
       if (!std::isfinite(v)) fail(what, at + ".pose: not finite");
@@ -96,21 +118,30 @@ void validate(const Detections& d) {
     if (std::abs(norm - 1.0) > 1e-3) fail(what, at + ".pose: quaternion norm " + number(norm) + ", expected 1");
     if (!(o.confidence >= 0.0 && o.confidence <= 1.0))
       fail(what, at + ".confidence: " + number(o.confidence) + " outside [0, 1]");
-    for (std::size_t j = 0; j < o.attributes.size(); ++j)
-      if (o.attributes[j].name.empty()) fail(what, at + ".attributes[" + std::to_string(j) + "].name: empty");
+    if (o.attributes.size() > kMaxAttributes)
+      fail(what, at + ".attributes: " + std::to_string(o.attributes.size()) + " (at most " +
+                     std::to_string(kMaxAttributes) + ")");
+    for (std::size_t j = 0; j < o.attributes.size(); ++j) {
+      const std::string a = at + ".attributes[" + std::to_string(j) + "]";
+      checkName(what, a + ".name", o.attributes[j].name);
+      checkLength(what, a + ".value", o.attributes[j].value, kMaxTextLength);
+    }
   }
 }
 
 void validate(const SenseRequest& r) {
-  const std::string what = "SenseRequest " + r.request_id;
-  if (r.request_id.empty()) fail(what, "request_id: empty");
+  const std::string what = "SenseRequest " + shown(r.request_id);
+  checkName(what, "request_id", r.request_id);
   if (r.fluent.empty()) fail(what, "fluent: empty");
+  checkLength(what, "fluent", r.fluent, kMaxTextLength);
 }
 
 void validate(const SenseResult& r) {
-  const std::string what = "SenseResult " + r.request_id;
-  if (r.request_id.empty()) fail(what, "request_id: empty");
+  const std::string what = "SenseResult " + shown(r.request_id);
+  checkName(what, "request_id", r.request_id);
   if (r.fluent.empty()) fail(what, "fluent: empty");
+  checkLength(what, "fluent", r.fluent, kMaxTextLength);
+  checkLength(what, "value", r.value, kMaxTextLength);
   if (!(r.confidence >= 0.0 && r.confidence <= 1.0))
     fail(what, "confidence: " + number(r.confidence) + " outside [0, 1]");
 }

@@ -4,10 +4,23 @@
 // names the sample ("JointTrajectory arm_left/cmd-3: points[2].positions:
 // 5 values for 6 joints") and leaves well-formed samples alone.
 
+#include <cstddef>
+
 #include "dds/types.h"
 
 namespace kvp::dds {
 
+// Bounds on what one sample may carry, so that a sender cannot make a
+// receiver keep (or log) megabytes per name.
+constexpr std::size_t kMaxNameLength = 256;   // robot, sensor, object, type, joint and attribute names; ids
+constexpr std::size_t kMaxTextLength = 4096;  // status messages, fluents, sensed and attribute values
+constexpr std::size_t kMaxJoints = 256;       // names per JointState / JointTrajectory
+constexpr std::size_t kMaxDetected = 1024;    // objects per Detections sample
+constexpr std::size_t kMaxAttributes = 64;    // attributes per detection
+
+// Every check below also bounds string lengths and counts (the constants
+// above).
+//
 // Names non-empty and unique, one finite position per name, velocities
 // empty or one finite value per name.
 void validate(const JointState& state);

@@ -2,7 +2,10 @@
 // server::DdsBridge::kKeptCommands commands per robot and the result of at most
 // kKeptSenseRequests sense requests, whatever the number sent, and a command
 // still pending when many newer ones finish keeps its status. A driver in the
-// same process answers over DDS loopback (domain 221).
+// same process answers over DDS loopback (domains 221, 222). A flood of robot
+// and object names fills the world model only up to kMaxRobots and
+// kMaxObjects, and the ones known first keep updating; absurdly long names
+// are dropped as invalid (domains 231, 232).
 
 #include <gtest/gtest.h>
 
@@ -13,6 +16,8 @@
 #include <string>
 #include <thread>
 
+#include "dds/dds.h"
+#include "dds/validate.h"
 #include "driver/driver.h"
 #include "server/dds_bridge.h"
 
@@ -118,6 +123,157 @@ TEST(DdsBridgeMemory, SenseResultsAreKeptOnlyForTheLatestRequests) {
   }
   EXPECT_EQ(bridge.senseResult("x/sense/" + std::to_string(many - 1))->value, "true");
   EXPECT_FALSE(bridge.senseResult("x/sense/0").has_value());
+}
+
+TEST(DdsBridgeMemory, AFloodOfNamesFillsTheWorldModelOnlyUpToItsBounds) {
+  constexpr int kFloodDomain = 231;
+  driver::Driver driver({kFloodDomain, "bridge-test-flood", {}}, {});
+  server::DdsBridge bridge(kFloodDomain);
+  std::mutex handled_mutex;
+  std::set<std::string> handled;
+  bridge.onDetection([&](const server::ObjectInfo& o, bool) {
+    std::lock_guard lock(handled_mutex);
+    handled.insert(o.object);
+  });
+  // A writer refuses a sample now and then when flooded: a flood goes on.
+  auto publish = [&](const dds::JointState& s) {
+    try {
+      driver.publishState(s);
+    } catch (const dds::DdsError&) {
+      std::this_thread::sleep_for(1ms);
+    }
+  };
+  auto detect = [&](const dds::Detections& d) {
+    try {
+      driver.publishDetections(d);
+    } catch (const dds::DdsError&) {
+      std::this_thread::sleep_for(1ms);
+    }
+  };
+  auto state = [](const std::string& robot, double q) { return dds::JointState{robot, {"j1"}, {q}, {}, 0}; };
+  auto samplesOf = [&](const std::string& robot) -> std::int64_t {
+    for (const server::RobotInfo& r : bridge.robotInfo())
+      if (r.robot == robot) return r.samples;
+    return 0;
+  };
+  // The real robot first.
+  ASSERT_TRUE(eventually(
+      [&] {
+        publish(state("arm", 0.0));
+        return samplesOf("arm") > 0;
+      },
+      10s));
+
+  // Robots: twice the bound, until the bridge has dropped some.
+  const std::size_t robots = server::DdsBridge::kMaxRobots * 2;
+  ASSERT_TRUE(eventually(
+      [&] {
+        for (std::size_t i = 0; i < robots; ++i) publish(state("flood_robot_" + std::to_string(i), 0.0));
+        return bridge.robotInfo().size() == server::DdsBridge::kMaxRobots && bridge.droppedSamples() > 0;
+      },
+      10s))
+      << bridge.robotInfo().size() << " robots, " << bridge.droppedSamples() << " dropped";
+  EXPECT_EQ(bridge.robots().size(), server::DdsBridge::kMaxRobots);
+  const std::int64_t before = samplesOf("arm");
+  ASSERT_TRUE(eventually(
+      [&] {
+        publish(state("arm", 0.5));
+        return samplesOf("arm") > before;
+      },
+      5s));
+  EXPECT_EQ(bridge.state("arm")->positions, std::vector<double>{0.5});
+
+  // Objects: bottle0 first, then more names than the bound, in full samples.
+  const dds::Pose at{0, 0, 1, 0, 0, 0, 1};
+  ASSERT_TRUE(eventually(
+      [&] {
+        detect({"camera", {{"bottle0", "bottle", at, {}, 1.0}}, 0});
+        return bridge.objects().size() == 1;
+      },
+      10s));
+  const std::size_t objects = server::DdsBridge::kMaxObjects + 200;
+  const std::int64_t dropped_robots = bridge.droppedSamples();
+  ASSERT_TRUE(eventually(
+      [&] {
+        for (std::size_t first = 0; first < objects; first += dds::kMaxDetected) {
+          dds::Detections d{"camera", {}, 0};
+          for (std::size_t i = first; i < std::min(objects, first + dds::kMaxDetected); ++i)
+            d.objects.push_back({"flood_object_" + std::to_string(i), "bottle", at, {}, 1.0});
+          detect(d);
+        }
+        return bridge.objects().size() == server::DdsBridge::kMaxObjects && bridge.droppedSamples() > dropped_robots;
+      },
+      10s))
+      << bridge.objects().size() << " objects";
+  EXPECT_EQ(bridge.objectInfo().size(), server::DdsBridge::kMaxObjects);
+  {
+    std::lock_guard lock(handled_mutex);
+    EXPECT_LE(handled.size(), server::DdsBridge::kMaxObjects) << "the handler heard of dropped objects";
+    EXPECT_TRUE(handled.count("bottle0"));
+  }
+  // bottle0 still updates: a new pose and an attribute.
+  ASSERT_TRUE(eventually(
+      [&] {
+        detect({"camera", {{"bottle0", "bottle", {0.5, 0, 1, 0, 0, 0, 1}, {{"isEmptyBottle", "true"}}, 1.0}}, 0});
+        auto a = bridge.attribute("bottle0", "isEmptyBottle");
+        return a && a->value == "true";
+      },
+      5s));
+  for (const server::ObjectInfo& o : bridge.objectInfo())
+    if (o.object == "bottle0") {
+      EXPECT_EQ(o.pose.x, 0.5);
+    }
+  // Attribute names of one object are bounded too.
+  const std::int64_t dropped_objects = bridge.droppedSamples();
+  ASSERT_TRUE(eventually(
+      [&] {
+        for (int round = 0; round < 3; ++round) {
+          dds::Detection d{"bottle0", "bottle", at, {}, 1.0};
+          for (std::size_t i = 0; i < dds::kMaxAttributes; ++i)
+            d.attributes.push_back({"a" + std::to_string(round) + "_" + std::to_string(i), "1"});
+          detect({"camera", {d}, 0});
+        }
+        return bridge.droppedSamples() > dropped_objects;
+      },
+      5s));
+  for (const server::ObjectInfo& o : bridge.objectInfo())
+    if (o.object == "bottle0") {
+      EXPECT_EQ(o.attributes.size(), server::DdsBridge::kMaxObjectAttributes);
+    }
+}
+
+TEST(DdsBridgeMemory, SamplesWithAbsurdNamesAreDroppedAsInvalid) {
+  // A raw writer (libkvpdriver would refuse to publish these).
+  constexpr int kDomainId = 232;
+  server::DdsBridge bridge(kDomainId);
+  dds::Participant participant(kDomainId, "bridge-test-raw");
+  dds::Writer<dds::JointState> states(participant);
+  dds::Writer<dds::Detections> detections(participant);
+  ASSERT_TRUE(states.waitForMatch(1, 10s));
+  ASSERT_TRUE(detections.waitForMatch(1, 10s));
+  // Longer than kMaxNameLength. (Fast DDS itself cannot write a key — robot,
+  // sensor — longer than 255 characters; other fields it can.)
+  const std::string absurd(10000, 'x');
+  ASSERT_TRUE(eventually(
+      [&] {
+        states.write({"arm", {absurd}, {0.0}, {}, 1});
+        states.write({"", {"j1"}, {0.0}, {}, 1});
+        detections.write({"camera", {{absurd, "bottle", {0, 0, 1, 0, 0, 0, 1}, {}, 1.0}}, 1});
+        detections.write({"camera", {{"bottle0", absurd, {0, 0, 1, 0, 0, 0, 1}, {}, 1.0}}, 1});
+        return bridge.invalidSamples() >= 4;
+      },
+      10s))
+      << bridge.invalidSamples();
+  EXPECT_TRUE(bridge.robotInfo().empty());
+  EXPECT_TRUE(bridge.objectInfo().empty());
+  EXPECT_EQ(bridge.droppedSamples(), 0);
+  // A well-formed one still gets in.
+  ASSERT_TRUE(eventually(
+      [&] {
+        states.write({"arm", {"j1"}, {0.0}, {}, 1});
+        return bridge.robotInfo().size() == 1;
+      },
+      5s));
 }
 
 }  // namespace
