@@ -45,6 +45,7 @@ class Replayer {
       return fail(plan_.root, "root", "the plan has no root node");
     }
     if (!task_.initialConsistent()) return fail(plan_.root, "root", "the initial knowledge is inconsistent");
+    if (!wellFormed()) return result_;
     walk(plan_.root, task_.initial(), "");
     return result_;
   }
@@ -69,8 +70,8 @@ class Replayer {
     std::int64_t leaves;
   };
   std::vector<std::vector<Replayed>> replayed_;
-  std::vector<std::unique_ptr<Footprint>> footprints_;
-  std::vector<char> no_footprint_;  // a node below cannot be read
+  std::vector<std::unique_ptr<Footprint>> footprints_;  // null where a node below cannot be read
+  std::vector<int> order_;                              // reachable nodes, children before parents
 
   PlanCheck fail(int node, const std::string& path, const std::string& message) {
     if (result_.valid) {
@@ -91,6 +92,48 @@ class Replayer {
         return false;
       }
       out.push_back(c);
+    }
+    return true;
+  }
+
+  // Every edge leads to a node of the plan and no path comes back to a node
+  // it passed (a plan built in code need not have been read by fromJson,
+  // which checks the same). Iterative: plans can be deep.
+  bool wellFormed() {
+    const int n = static_cast<int>(plan_.nodes.size());
+    auto edges = [&](int i) {
+      std::vector<int> out;
+      const PlanNode& node = plan_.nodes[static_cast<std::size_t>(i)];
+      if (node.kind == PlanNode::Kind::kAction) out.push_back(node.next);
+      for (const auto& [label, child] : node.on) out.push_back(child);
+      return out;
+    };
+    std::vector<char> state(plan_.nodes.size(), 0);  // 0 new, 1 on the path, 2 done
+    std::vector<std::pair<int, std::size_t>> stack{{plan_.root, 0}};
+    state[static_cast<std::size_t>(plan_.root)] = 1;
+    while (!stack.empty()) {
+      auto& [i, k] = stack.back();
+      const std::vector<int> out = edges(i);
+      if (k == out.size()) {
+        state[static_cast<std::size_t>(i)] = 2;
+        order_.push_back(i);
+        stack.pop_back();
+        continue;
+      }
+      const int j = out[k++];
+      const std::string here = "nodes[" + std::to_string(i) + "]";
+      if (j < 0 || j >= n) {
+        fail(i, here, "refers to node " + std::to_string(j) + ", but the plan has " + std::to_string(n) + " nodes");
+        return false;
+      }
+      if (state[static_cast<std::size_t>(j)] == 1) {
+        fail(i, here, "the plan has a cycle through node " + std::to_string(j));
+        return false;
+      }
+      if (state[static_cast<std::size_t>(j)] == 0) {
+        state[static_cast<std::size_t>(j)] = 1;
+        stack.emplace_back(j, 0);
+      }
     }
     return true;
   }
@@ -146,41 +189,37 @@ class Replayer {
   }
 
   // What the subplan at node i can read or write; nullptr if a node below
-  // cannot be read (the replay then reports it).
+  // cannot be read (the replay then reports it). All nodes at once, children
+  // before parents (order_), so a long plan needs no deep recursion.
   const Footprint* footprint(int i) {
     if (footprints_.empty()) {
       footprints_.resize(plan_.nodes.size());
-      no_footprint_.assign(plan_.nodes.size(), 0);
-    }
-    if (footprints_[i]) return footprints_[i].get();
-    if (no_footprint_[i]) return nullptr;
-    no_footprint_[i] = 1;  // also guards against a cycle through i
-    const Resolved& r = resolve(i);
-    if (!r.ok) return nullptr;
-    const PlanNode& n = plan_.nodes[i];
-    Footprint f = task_.emptyFootprint();
-    auto below = [&](int j) {
-      if (j < 0 || j >= static_cast<int>(plan_.nodes.size())) return false;
-      const Footprint* g = footprint(j);
-      if (g) f.unite(*g);
-      return g != nullptr;
-    };
-    switch (n.kind) {
-      case PlanNode::Kind::kDone: task_.touchGoal(f); break;
-      case PlanNode::Kind::kAction:
-        task_.touch(r.action, f);
-        if (!below(n.next)) return nullptr;
-        break;
-      case PlanNode::Kind::kBranch:
-        task_.touch(r.branch, f);
-        for (const auto& [label, child] : n.on) {
-          if (!below(child)) return nullptr;
+      for (int j : order_) {
+        const Resolved& r = resolve(j);
+        if (!r.ok) continue;
+        const PlanNode& n = plan_.nodes[static_cast<std::size_t>(j)];
+        Footprint f = task_.emptyFootprint();
+        bool ok = true;
+        auto below = [&](int c) {
+          const Footprint* g = footprints_[static_cast<std::size_t>(c)].get();
+          if (g) f.unite(*g);
+          ok = ok && g != nullptr;
+        };
+        switch (n.kind) {
+          case PlanNode::Kind::kDone: task_.touchGoal(f); break;
+          case PlanNode::Kind::kAction:
+            task_.touch(r.action, f);
+            below(n.next);
+            break;
+          case PlanNode::Kind::kBranch:
+            task_.touch(r.branch, f);
+            for (const auto& [label, child] : n.on) below(child);
+            break;
         }
-        break;
+        if (ok) footprints_[static_cast<std::size_t>(j)] = std::make_unique<Footprint>(std::move(f));
+      }
     }
-    no_footprint_[i] = 0;
-    footprints_[i] = std::make_unique<Footprint>(std::move(f));
-    return footprints_[i].get();
+    return footprints_[static_cast<std::size_t>(i)].get();
   }
 
   // Whether the subplan at `node` was replayed, valid, from a state that
@@ -261,6 +300,12 @@ class Replayer {
         outcomes.emplace_back(label, state);
       } else {
         task_.branchOutcomes(state, b, outcomes);
+        if (outcomes.empty()) {
+          fail(i, here,
+               "branching on " + n.branch + " has no possible outcome" +
+                   (n.on_value ? " (its function has no value the knowledge allows)" : ""));
+          return;
+        }
       }
       for (auto& [label, child] : outcomes) {
         int target = -1;

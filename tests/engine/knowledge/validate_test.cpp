@@ -102,6 +102,55 @@ TEST(Validator, RejectsUnknownNamesWithoutCrashing) {
   EXPECT_NE(validatePlan(*f->ground, p).message.find("takes 2 argument(s)"), std::string::npos);
 }
 
+TEST(Validator, RejectsCyclesAndDanglingEdgesOfAPlanBuiltInCode) {
+  auto f = bartender1();
+  Plan p = solved(*f->ground);
+  Plan cyclic = p;
+  int last = -1;
+  for (int i = 0; i < static_cast<int>(cyclic.nodes.size()); ++i) {
+    if (cyclic.nodes[i].kind == PlanNode::Kind::kAction &&
+        cyclic.nodes[cyclic.nodes[i].next].kind == PlanNode::Kind::kDone) {
+      last = i;
+    }
+  }
+  ASSERT_GE(last, 0);
+  cyclic.nodes[last].next = cyclic.root;  // back to the start instead of done
+  PlanCheck c = validatePlan(*f->ground, cyclic);
+  EXPECT_FALSE(c.valid);
+  EXPECT_NE(c.message.find("cycle"), std::string::npos) << c.str();
+  Plan dangling = p;
+  dangling.nodes[last].next = 999;
+  c = validatePlan(*f->ground, dangling);
+  EXPECT_FALSE(c.valid);
+  EXPECT_NE(c.message.find("refers to node 999"), std::string::npos) << c.str();
+}
+
+TEST(Validator, RejectsABranchWithNoPossibleOutcome) {
+  // n's value type has no constants: sensing it cannot tell anything, and a
+  // branch on it reaches no leaf, so it cannot reach the goal either.
+  auto f = Fixture::fromText(R"(
+domain vacuous
+type num
+predicate done()
+function n(): num
+action senseN()
+preconds: !Kv(n())
+effects: add(Kv, n())
+action finish()
+preconds: K(!done())
+effects: add(Kf, done())
+problem p for vacuous
+init: K(!done())
+goal: K(done())
+)");
+  Plan p;
+  int on = p.addBranch("n", true, {});
+  p.root = p.addAction("senseN", {}, on);
+  PlanCheck c = validatePlan(*f->ground, p);
+  EXPECT_FALSE(c.valid);
+  EXPECT_NE(c.message.find("no possible outcome"), std::string::npos) << c.str();
+}
+
 TEST(PlanJson, ErrorsNameTheJsonPath) {
   auto err = [](const std::string& text) {
     try {
