@@ -19,6 +19,7 @@
 #include "knowledge/search/search.h"
 #include "knowledge/task.h"
 #include "knowledge/validate.h"
+#include "kvp/json_kind.h"
 #include "kvp/scene.h"
 #include "kvp/scene_edit.h"
 #include "kvp/version.h"
@@ -43,20 +44,6 @@ namespace {
 
 std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
 
-const char* kindName(const json& j) {
-  switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::object: return "an object";
-    case json::value_t::array: return "an array";
-    case json::value_t::string: return "a string";
-    case json::value_t::boolean: return "a boolean";
-    case json::value_t::number_integer:
-    case json::value_t::number_unsigned:
-    case json::value_t::number_float: return "a number";
-    default: return "a value";
-  }
-}
-
 // The body as a JSON object; malformed JSON is a ParseError with the line
 // and column in the body.
 json parseBody(const Request& req) {
@@ -79,7 +66,7 @@ json parseBody(const Request& req) {
     throw ParseError("malformed JSON: " + (pos == std::string::npos ? what : what.substr(pos)),
                      Location{"(body)", line, column, {}});
   }
-  if (!j.is_object()) invalid("", std::string("expected a JSON object, got ") + kindName(j));
+  if (!j.is_object()) invalid("", std::string("expected a JSON object, got ") + jsonKind(j));
   return j;
 }
 
@@ -100,7 +87,7 @@ const json* field(const json& j, const char* key) {
 }
 
 std::string string(const json& j, const std::string& path) {
-  if (!j.is_string()) invalid(path, std::string("expected a string, got ") + kindName(j));
+  if (!j.is_string()) invalid(path, std::string("expected a string, got ") + jsonKind(j));
   std::string s = j.get<std::string>();
   if (s.empty()) invalid(path, "expected a non-empty string");
   return s;
@@ -119,7 +106,7 @@ std::optional<std::string> optionalString(const json& j, const char* key, const 
 }
 
 std::int64_t integer(const json& j, const std::string& path, std::int64_t min, std::int64_t max) {
-  if (!j.is_number_integer()) invalid(path, std::string("expected an integer, got ") + kindName(j));
+  if (!j.is_number_integer()) invalid(path, std::string("expected an integer, got ") + jsonKind(j));
   std::int64_t v = j.get<std::int64_t>();
   if (v < min || v > max) {
     invalid(path, "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " +
@@ -129,12 +116,12 @@ std::int64_t integer(const json& j, const std::string& path, std::int64_t min, s
 }
 
 bool boolean(const json& j, const std::string& path) {
-  if (!j.is_boolean()) invalid(path, std::string("expected true or false, got ") + kindName(j));
+  if (!j.is_boolean()) invalid(path, std::string("expected true or false, got ") + jsonKind(j));
   return j.get<bool>();
 }
 
 double number(const json& j, const std::string& path) {
-  if (!j.is_number()) invalid(path, std::string("expected a number, got ") + kindName(j));
+  if (!j.is_number()) invalid(path, std::string("expected a number, got ") + jsonKind(j));
   double v = j.get<double>();
   if (!std::isfinite(v)) invalid(path, "expected a finite number");
   return v;
@@ -142,7 +129,7 @@ double number(const json& j, const std::string& path) {
 
 // {"position": [x, y, z], "orientation": [qx, qy, qz, qw]?} as in scene files.
 Pose pose(const json& j, const std::string& path) {
-  if (!j.is_object()) invalid(path, std::string("expected an object, got ") + kindName(j));
+  if (!j.is_object()) invalid(path, std::string("expected an object, got ") + jsonKind(j));
   checkFields(j, path, {"position", "orientation"});
   Pose p = Pose::Identity();
   const json* pos = field(j, "position");
@@ -165,7 +152,7 @@ Pose pose(const json& j, const std::string& path) {
 }
 
 std::map<std::string, bool> attributes(const json& j, const std::string& path) {
-  if (!j.is_object()) invalid(path, std::string("expected an object, got ") + kindName(j));
+  if (!j.is_object()) invalid(path, std::string("expected an object, got ") + jsonKind(j));
   std::map<std::string, bool> out;
   for (auto it = j.begin(); it != j.end(); ++it) out[it.key()] = boolean(it.value(), join(path, it.key()));
   return out;
@@ -499,7 +486,7 @@ Response Service::postPlan(const Request& req) {
   pr.limits.timeout_ms = config_.timeout_ms;
   pr.limits.max_depth = config_.max_depth;
   if (const json* limits = field(body, "limits")) {
-    if (!limits->is_object()) invalid("limits", std::string("expected an object, got ") + kindName(*limits));
+    if (!limits->is_object()) invalid("limits", std::string("expected an object, got ") + jsonKind(*limits));
     checkFields(*limits, "limits", {"max_nodes", "timeout_ms", "max_depth"});
     if (const json* v = field(*limits, "max_nodes"))
       pr.limits.max_nodes = integer(*v, "limits.max_nodes", 1, config_.max_nodes);

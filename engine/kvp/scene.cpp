@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "kinematics/chain.h"
 #include "kinematics/forward.h"
+#include "kvp/json_kind.h"
 
 namespace kvp {
 
@@ -26,20 +27,6 @@ std::string show(const json& j) {
   std::string s = j.dump();
   if (s.size() > 60) s = s.substr(0, 57) + "...";
   return s;
-}
-
-const char* kindName(const json& j) {
-  switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::object: return "an object";
-    case json::value_t::array: return "an array";
-    case json::value_t::string: return "a string";
-    case json::value_t::boolean: return "a boolean";
-    case json::value_t::number_integer:
-    case json::value_t::number_unsigned:
-    case json::value_t::number_float: return "a number";
-    default: return "a value";
-  }
 }
 
 std::string fmt(double v) {
@@ -132,7 +119,7 @@ class SceneReader {
   }
 
   std::string string(const json& j, const std::string& path) const {
-    if (!j.is_string()) fail(path, std::string("expected a string, got ") + kindName(j) + " " + show(j));
+    if (!j.is_string()) fail(path, std::string("expected a string, got ") + jsonKind(j) + " " + show(j));
     std::string s = j.get<std::string>();
     if (s.empty()) fail(path, "expected a non-empty string, got \"\"");
     return s;
@@ -145,7 +132,7 @@ class SceneReader {
     return s;
   }
   double number(const json& j, const std::string& path) const {
-    if (!j.is_number()) fail(path, std::string("expected a number, got ") + kindName(j) + " " + show(j));
+    if (!j.is_number()) fail(path, std::string("expected a number, got ") + jsonKind(j) + " " + show(j));
     double v = j.get<double>();
     if (!std::isfinite(v)) fail(path, "expected a finite number, got " + show(j));
     return v;
@@ -165,7 +152,7 @@ class SceneReader {
     return j.get<bool>();
   }
   std::vector<double> numbers(const json& j, std::size_t n, const std::string& path) const {
-    if (!j.is_array()) fail(path, "expected " + std::to_string(n) + " numbers, got " + kindName(j) + " " + show(j));
+    if (!j.is_array()) fail(path, "expected " + std::to_string(n) + " numbers, got " + jsonKind(j) + " " + show(j));
     if (j.size() != n) {
       fail(path, "expected " + std::to_string(n) + " numbers, got " + std::to_string(j.size()) + ": " + show(j));
     }

@@ -483,17 +483,26 @@ MovedRun runWithAMove(const std::string& name, int domain, const std::string& se
   return out;
 }
 
+// The run succeeded, `object`'s move is in its trace and it replanned for it.
+::testing::AssertionResult replannedFor(const MovedRun& run, const std::string& object) {
+  const json& done = run.done;
+  if (done.value("state", "") != "succeeded")
+    return ::testing::AssertionFailure() << "not succeeded: " << done.dump(1) << run.logs;
+  if (!traced(done, "object moved", std::regex("^" + object + "$")))
+    return ::testing::AssertionFailure() << "no 'object moved' " << object << ": " << done.dump(1);
+  if (done.value("replans", 0) < 1 || !traced(done, "replan", std::regex("^object moved " + object + "$")))
+    return ::testing::AssertionFailure() << "no replan for " << object << ": " << done.dump(1);
+  return ::testing::AssertionSuccess();
+}
+
 TEST(ServerOverDds, AnEmptyBottleMovedDuringAnExecutionIsReplannedForAndCleared) {
   // bottle2 (empty, not yet touched) is seen at "left" while the left arm
   // picks up bottle0: the replan starts with bottle0 in the left hand and
   // bottle2 at left, and both end in the dishwasher.
   // Best-first: depth-first's replan here takes a long detour (67 nodes).
   const MovedRun run = runWithAMove("move_empty", 229, "best", "bottle2", "left");
+  ASSERT_TRUE(replannedFor(run, "bottle2"));
   const json& done = run.done;
-  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump(1) << run.logs;
-  EXPECT_GE(done["replans"].get<int>(), 1) << done.dump(1);
-  EXPECT_TRUE(traced(done, "object moved", std::regex("^bottle2$"))) << done.dump(1);
-  EXPECT_TRUE(traced(done, "replan", std::regex("^object moved bottle2$"))) << done.dump(1);
   // The old plan picked bottle2 up at far_right; the new one where it is now.
   EXPECT_FALSE(traced(done, "action", std::regex(R"(^pickUp\(\w+, bottle2, far_right\)$)"))) << done.dump(1);
   EXPECT_TRUE(traced(done, "action", std::regex(R"(^pickUp\(\w+, bottle2, left\)$)"))) << done.dump(1);
@@ -531,10 +540,8 @@ TEST(ServerOverDds, AFullBottleMovedDuringAnExecutionStaysWhereItWasMoved) {
   // Depth-first: its replan leaves bottle1 alone (best-first's picks it up,
   // at left, and keeps it: the goal says nothing of full bottles).
   const MovedRun run = runWithAMove("move_full", 230, "", "bottle1", "left");
+  ASSERT_TRUE(replannedFor(run, "bottle1"));
   const json& done = run.done;
-  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump(1) << run.logs;
-  EXPECT_GE(done["replans"].get<int>(), 1) << done.dump(1);
-  EXPECT_TRUE(traced(done, "replan", std::regex("^object moved bottle1$"))) << done.dump(1);
   EXPECT_FALSE(traced(done, "action", std::regex(R"(bottle1, left_back\))"))) << done.dump(1);
   EXPECT_EQ(endsAt(done, "bottle1", "left"), "left") << done.dump(1);
   std::map<std::string, std::string> at = placesAfter(done);

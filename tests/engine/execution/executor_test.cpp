@@ -321,6 +321,28 @@ TEST_F(ExecutorTest, NewObjectTriggersAReplan) {
   EXPECT_TRUE(recorded);
 }
 
+// Runs `plan` (branching()); once the walk waits at its sensing action, on
+// another thread: replanFor(`moved`) (its answer in `due`), then the value
+// `empty` for bottle0.
+ExecutionResult runWithAMoveAtTheRoot(Executor& executor, const ExecutablePlan& plan, const std::string& moved,
+                                      const std::string& empty, bool& due) {
+  std::thread outside([&] {
+    while (executor.snapshot().current_node != plan.plan.root)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    due = executor.replanFor(moved);
+    executor.injectSense("isEmptyBottle(bottle0)", empty);
+  });
+  ExecutionResult r;
+  try {
+    r = executor.run(plan);
+  } catch (...) {
+    outside.join();
+    throw;
+  }
+  outside.join();
+  return r;
+}
+
 TEST_F(ExecutorTest, AKnownObjectMovedTriggersAReplanBeforeTheNextNode) {
   Executor executor(scene_, robots_, nullptr, options_);
   EXPECT_FALSE(executor.replanFor("bottle3"));  // not running
@@ -334,15 +356,7 @@ TEST_F(ExecutorTest, AKnownObjectMovedTriggersAReplanBeforeTheNextNode) {
   });
   const ExecutablePlan plan = branching();
   bool due = false;
-  std::thread outside([&] {
-    // At the sensing action, where the walk waits for the injected value.
-    while (executor.snapshot().current_node != plan.plan.root)
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    due = executor.replanFor("bottle3");
-    executor.injectSense("isEmptyBottle(bottle0)", "true");
-  });
-  const ExecutionResult r = executor.run(plan);
-  outside.join();
+  const ExecutionResult r = runWithAMoveAtTheRoot(executor, plan, "bottle3", "true", due);
   EXPECT_TRUE(due);
   ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
   EXPECT_EQ(r.replans, 1);
@@ -362,14 +376,7 @@ TEST_F(ExecutorTest, AMoveWithoutAReplannerIsOnlyNoted) {
   Executor executor(scene_, robots_, nullptr, options_);
   const ExecutablePlan plan = branching();
   bool due = true;
-  std::thread outside([&] {
-    while (executor.snapshot().current_node != plan.plan.root)
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    due = executor.replanFor("bottle3");
-    executor.injectSense("isEmptyBottle(bottle0)", "false");
-  });
-  const ExecutionResult r = executor.run(plan);
-  outside.join();
+  const ExecutionResult r = runWithAMoveAtTheRoot(executor, plan, "bottle3", "false", due);
   EXPECT_FALSE(due);
   ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
   EXPECT_EQ(r.replans, 0);
@@ -385,15 +392,10 @@ TEST_F(ExecutorTest, AMoveTheReplannerCannotPlanForFailsWithTheReason) {
     throw Error(ErrorCode::kConflict, "location 'handoff' would hold both 'bottle1' and 'bottle0'");
   });
   const ExecutablePlan plan = branching();
-  std::thread outside([&] {
-    while (executor.snapshot().current_node != plan.plan.root)
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    executor.replanFor("bottle1");
-    executor.injectSense("isEmptyBottle(bottle0)", "true");
-  });
+  bool due = false;
   ExecutionResult r;
-  EXPECT_NO_THROW(r = executor.run(plan));
-  outside.join();
+  EXPECT_NO_THROW(r = runWithAMoveAtTheRoot(executor, plan, "bottle1", "true", due));
+  EXPECT_TRUE(due);
   EXPECT_EQ(r.state, ExecutionState::kFailed);
   EXPECT_NE(r.reason.find("cannot replan for moved object bottle1 (replanner failed: location 'handoff' would hold "
                           "both 'bottle1' and 'bottle0')"),
