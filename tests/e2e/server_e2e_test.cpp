@@ -6,8 +6,8 @@
 // scene (attributes, new objects, moved objects), and a server without DDS
 // answers the execution routes with 409; kvpctl execute, execution, cancel,
 // sense and robots against it; a bottle vision sees moved during an
-// execution is replanned for. Each test has its own DDS domain id (217..220,
-// 223..225, 228..230).
+// execution is replanned for. Each test has its own DDS domain id (200,
+// 217..220, 223..225, 228..230).
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -550,6 +550,20 @@ TEST(ServerOverDds, AFullBottleMovedDuringAnExecutionStaysWhereItWasMoved) {
   const json b1 = sceneObject(Reply{200, run.scene}, "bottle1");
   ASSERT_TRUE(b1.is_object()) << run.scene.dump();
   EXPECT_EQ(b1.value("at", ""), "left") << b1.dump();
+}
+
+TEST(ServerOverDds, AnObjectMovedToNoNamedLocationFailsTheExecutionWithTheReason) {
+  // bottle1 is seen on the bar between places: the replan's scene has an
+  // object on no location, which the scene problem refuses, so the
+  // execution stops with that reason rather than plan without bottle1.
+  const MovedRun run = runWithAMove("move_nowhere", 200, "", "bottle1", "-0.5,0.0,0.9");
+  const json& done = run.done;
+  ASSERT_EQ(done.value("state", ""), "failed") << done.dump(1) << run.logs;
+  const std::string reason = done.value("reason", "");
+  EXPECT_NE(reason.find("cannot replan for moved object bottle1"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("stands at no named location"), std::string::npos) << reason;
+  EXPECT_TRUE(traced(done, "replan", std::regex("^object moved bottle1$"))) << done.dump(1);
+  EXPECT_TRUE(traced(done, "stop", std::regex("^"))) << done.dump(1);
 }
 
 // kvpctl against `server`: its exit code and output.
