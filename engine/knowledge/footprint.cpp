@@ -31,6 +31,9 @@ void uniteWords(std::vector<std::uint64_t>& into, const std::vector<std::uint64_
 void Footprint::unite(const Footprint& other) {
   uniteWords(atoms, other.atoms);
   uniteWords(exact, other.exact);
+  reaches_goal = reaches_goal || other.reaches_goal;
+  closed = false;
+  goal_checks.clear();
   uniteWords(fns, other.fns);
   uniteWords(lcw, other.lcw);
 }
@@ -40,6 +43,8 @@ std::size_t Footprint::hash() const {
   for (const auto* set : {&atoms, &fns, &lcw, &exact}) {
     for (std::uint64_t w : *set) h = (h ^ w) * 0x100000001b3ULL + (h >> 29);
   }
+  for (int g : goal_checks) h = (h ^ static_cast<std::uint64_t>(g)) * 0x100000001b3ULL + (h >> 29);
+  h ^= (reaches_goal ? 1u : 0u) | (closed ? 2u : 0u);
   return static_cast<std::size_t>(h);
 }
 
@@ -92,8 +97,13 @@ void GroundTask::markDyn(Footprint& f, int dyn) const {
 }
 
 void GroundTask::touchCondition(const GroundCondition& c, Footprint& f) const {
+  for (int i = 0; i < static_cast<int>(c.nodes.size()); ++i) touchConditionNode(c, i, f);
+}
+
+void GroundTask::touchConditionNode(const GroundCondition& c, int node, Footprint& f) const {
   using Op = CondNode::Op;
-  for (const CondNode& n : c.nodes) {
+  {
+    const CondNode& n = c.nodes[static_cast<std::size_t>(node)];
     switch (n.op) {
       case Op::kPos:
       case Op::kNeg:
@@ -111,12 +121,75 @@ void GroundTask::touchCondition(const GroundCondition& c, Footprint& f) const {
         for (const GroundTerm& t : calls_[n.a].args) markTerm(f, t);
         break;
       case Op::kTrue:
-      case Op::kFalse:
+      case Op::kFalse: break;
       case Op::kNot:
       case Op::kAnd:
-      case Op::kOr: break;
+      case Op::kOr: break;  // their children are nodes of their own
     }
   }
+}
+
+void GroundTask::splitGoal() {
+  // The conjuncts: the leaves of the `and` tree at the goal's root, each
+  // with what its subtree reads.
+  std::vector<int> todo{goal_.root};
+  while (!todo.empty()) {
+    const int i = todo.back();
+    todo.pop_back();
+    const CondNode& n = goal_.nodes[static_cast<std::size_t>(i)];
+    if (n.op == CondNode::Op::kAnd) {
+      for (int k = n.count - 1; k >= 0; --k) todo.push_back(n.first + k);
+      continue;
+    }
+    Footprint f = emptyFootprint();
+    std::vector<int> sub{i};
+    while (!sub.empty()) {
+      const int j = sub.back();
+      sub.pop_back();
+      touchConditionNode(goal_, j, f);
+      const CondNode& m = goal_.nodes[static_cast<std::size_t>(j)];
+      if (m.op == CondNode::Op::kNot || m.op == CondNode::Op::kAnd || m.op == CondNode::Op::kOr) {
+        for (int k = 0; k < m.count; ++k) sub.push_back(m.first + k);
+      }
+    }
+    goal_parts_.emplace_back(i, std::move(f));
+  }
+}
+
+void GroundTask::touchGoal(Footprint& f) const {
+  f.reaches_goal = true;
+  f.closed = false;
+}
+
+Footprint GroundTask::close(const Footprint& f) const {
+  Footprint g = f;
+  g.closed = true;
+  g.goal_checks.clear();
+  if (!g.reaches_goal) return g;
+  auto meets = [](const std::vector<std::uint64_t>& x, const std::vector<std::uint64_t>& y) {
+    for (std::size_t w = 0; w < x.size(); ++w) {
+      if (x[w] & y[w]) return true;
+    }
+    return false;
+  };
+  std::vector<char> joined(goal_parts_.size(), 0);
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (std::size_t k = 0; k < goal_parts_.size(); ++k) {
+      const Footprint& part = goal_parts_[k].second;
+      if (joined[k] || !(meets(g.atoms, part.atoms) || meets(g.fns, part.fns) || meets(g.lcw, part.lcw))) continue;
+      uniteWords(g.atoms, part.atoms);
+      uniteWords(g.fns, part.fns);
+      uniteWords(g.lcw, part.lcw);
+      uniteWords(g.exact, part.exact);
+      joined[k] = 1;
+      changed = true;
+    }
+  }
+  for (std::size_t k = 0; k < goal_parts_.size(); ++k) {
+    if (!joined[k]) g.goal_checks.push_back(goal_parts_[k].first);
+  }
+  return g;
 }
 
 void GroundTask::touchEffects(const std::vector<GroundEffect>& effects, Footprint& f) const {
@@ -165,8 +238,6 @@ void GroundTask::touch(const GroundAction& a, Footprint& f) const {
   touchEffects(a.effects, f);
 }
 
-void GroundTask::touchGoal(Footprint& f) const { touchCondition(goal_, f); }
-
 void GroundTask::touch(const BranchPoint& b, Footprint& f) const {
   if (b.on_value) {
     mark(f.fns, b.id);
@@ -175,7 +246,12 @@ void GroundTask::touch(const BranchPoint& b, Footprint& f) const {
   }
 }
 
-bool GroundTask::agreeOn(const KState& a, const KState& b, const Footprint& f) const {
+bool GroundTask::agreeOn(const KState& a, const KState& b, const Footprint& fp) const {
+  if (fp.reaches_goal && !fp.closed) return agreeOn(a, b, close(fp));
+  const Footprint& f = fp;
+  for (int g : f.goal_checks) {
+    if (!eval(goal_, g, a) || !eval(goal_, g, b)) return false;
+  }
   auto region = [&](Region r, const std::vector<std::uint64_t>& mask) {
     const std::size_t base = region_offset_[r];
     for (std::size_t w = 0; w < mask.size(); ++w) {

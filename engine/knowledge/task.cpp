@@ -933,6 +933,7 @@ GroundTask::GroundTask(const Domain& domain, const Problem& problem, ExternRegis
   }
   auto start = std::chrono::steady_clock::now();
   Grounder(*this).run();
+  splitGoal();
   if (timing_) timing_->add("planning/grounding", std::chrono::steady_clock::now() - start);
 }
 

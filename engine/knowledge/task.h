@@ -149,8 +149,17 @@ struct BranchPoint {
 // and one known false through an LCW pattern agree, except for the atoms in
 // `exact` (covered by a pattern the plan deletes, after which only the
 // explicit knowledge remains).
+//
+// The goal is taken apart: a subplan that reaches the goal needs every
+// conjunct of it to hold at its leaves, but a conjunct whose facts the rest
+// of the footprint never touches (a bottle already in the dishwasher) keeps
+// the value it has at the start, so it need only hold there; the others
+// join the footprint (GroundTask::close).
 struct Footprint {
   std::vector<std::uint64_t> atoms, fns, lcw, exact;
+  bool reaches_goal = false;     // some leaf of the subplan checks the goal
+  bool closed = false;           // close() has sorted the goal's conjuncts
+  std::vector<int> goal_checks;  // after close(): goal condition nodes that need only hold at the start
   bool operator==(const Footprint&) const = default;
   void unite(const Footprint& other);
   std::size_t hash() const;
@@ -258,11 +267,16 @@ class GroundTask {
   // Adds what `a` reads (precondition, effect conditions, values it uses)
   // and writes.
   void touch(const GroundAction& a, Footprint& f) const;
-  // Adds what the goal reads.
+  // Notes that the subplan reaches the goal (close() adds what it reads).
   void touchGoal(Footprint& f) const;
   // Adds what branching on `b` reads and writes.
   void touch(const BranchPoint& b, Footprint& f) const;
-  // Whether `a` and `b` hold the same knowledge of everything in `f`.
+  // The footprint of a whole subplan: each goal conjunct whose facts are
+  // linked to the footprint joins it (to a fixed point); the others become
+  // goal_checks.
+  Footprint close(const Footprint& f) const;
+  // Whether `a` and `b` hold the same knowledge of everything in `f` and
+  // both satisfy its goal_checks (`f` is closed first if it is not).
   bool agreeOn(const KState& a, const KState& b, const Footprint& f) const;
 
   // A readable dump of a state's knowledge (tests, debugging).
@@ -357,6 +371,10 @@ class GroundTask {
   void markDyn(Footprint& f, int dyn) const;
   void markTerm(Footprint& f, const GroundTerm& t) const;
   void touchCondition(const GroundCondition& c, Footprint& f) const;
+  void touchConditionNode(const GroundCondition& c, int node, Footprint& f) const;
+  // The goal's conjuncts (nodes of goal_) and what each reads, closed.
+  std::vector<std::pair<int, Footprint>> goal_parts_;
+  void splitGoal();
   void touchEffects(const std::vector<GroundEffect>& effects, Footprint& f) const;
 
   std::vector<GroundAction> actions_;

@@ -71,6 +71,7 @@ class Replayer {
   };
   std::vector<std::vector<Replayed>> replayed_;
   std::vector<std::unique_ptr<Footprint>> footprints_;  // null where a node below cannot be read
+  std::vector<std::unique_ptr<Footprint>> closed_;      // the same, closed, where asked for
   std::vector<int> order_;                              // reachable nodes, children before parents
 
   PlanCheck fail(int node, const std::string& path, const std::string& message) {
@@ -222,11 +223,21 @@ class Replayer {
     return footprints_[static_cast<std::size_t>(i)].get();
   }
 
+  // The footprint of the subplan at node i as a whole (GroundTask::close).
+  const Footprint* closedFootprint(int i) {
+    const Footprint* f = footprint(i);
+    if (!f) return nullptr;
+    if (closed_.empty()) closed_.resize(plan_.nodes.size());
+    auto& c = closed_[static_cast<std::size_t>(i)];
+    if (!c) c = std::make_unique<Footprint>(task_.close(*f));
+    return c.get();
+  }
+
   // Whether the subplan at `node` was replayed, valid, from a state that
   // agrees with `state` on its footprint; counts its leaves again if so.
   bool replayedAlike(int node, const KState& state) {
     if (replayed_.empty() || replayed_[node].empty()) return false;
-    const Footprint* f = footprint(node);
+    const Footprint* f = closedFootprint(node);
     if (!f) return false;
     for (const Replayed& r : replayed_[node]) {
       if (task_.agreeOn(state, r.state, *f)) {

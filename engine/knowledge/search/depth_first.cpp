@@ -231,7 +231,7 @@ class DepthFirst {
   }
 
   void share(const KState& s, int node) {
-    const Footprint& f = footprintOf(node);
+    const Footprint f = task_.close(footprintOf(node));
     std::vector<int>& candidates = shared_index_[f.hash()];
     int group = -1;
     for (int g : candidates) {

@@ -130,8 +130,8 @@ goal: K(at(d))
   EXPECT_TRUE(in("open", "c"));
   EXPECT_FALSE(in("open", "d"));
   EXPECT_FALSE(in("at", "b"));
-  t.touchGoal(fp);
-  EXPECT_TRUE(in("at", "b"));  // through the LCW pattern at(?)
+  t.touch(t.actions()[t.findGroundAction("go", {t.domain().findConstant("a"), t.domain().findConstant("b")})], fp);
+  EXPECT_TRUE(in("at", "c"));  // through the LCW pattern at(?)
   EXPECT_TRUE(in("at", "d"));
 }
 
@@ -155,6 +155,77 @@ TEST(SharedSubplans, BranchesThatForgetWhatTheySensedShareTheirTail) {
     EXPECT_NE(text.find("continue as subplan "), std::string::npos) << text;
     EXPECT_EQ(text.find("finA()"), text.rfind("finA()")) << text;
   }
+}
+
+// Each item is sensed, then shipped if big or kept if not; the goal wants
+// every item handled one way or the other.
+constexpr const char* kTwoJobs = R"(
+domain twojobs
+type item
+predicate big(item)
+predicate shipped(item)
+predicate kept(item)
+
+action look(?i:item)
+preconds: !Kw(big(?i))
+effects: add(Kw, big(?i))
+
+action ship(?i:item)
+preconds: K(big(?i)) & K(!shipped(?i))
+effects: add(Kf, shipped(?i))
+
+action keep(?i:item)
+preconds: K(!big(?i)) & K(!kept(?i))
+effects: add(Kf, kept(?i))
+
+goal: forallK(?i:item) (K(shipped(?i)) | K(kept(?i)))
+
+problem p1 for twojobs
+objects: a, b: item
+init: K(!shipped(a)), K(!shipped(b)), K(!kept(a)), K(!kept(b))
+)";
+
+TEST(SharedSubplans, AGoalConjunctTheSubplanNeverTouchesNeedOnlyHold) {
+  auto f = Fixture::fromText(kTwoJobs);
+  const GroundTask& t = *f->ground;
+  PlanResult r = testing::planChecked(t, SearchKind::kDepthFirst);
+  ASSERT_EQ(r.status, PlanStatus::kSolved);
+  EXPECT_EQ(r.plan.shape().leaves, 4);
+  // Whichever way the first item went, its conjunct holds and the second
+  // item's subplans are shared: each action on it appears once.
+  const std::string text = r.plan.toText();
+  const std::string second = text.find("look(a)") < text.find("look(b)") ? "b" : "a";
+  EXPECT_EQ(count(r.plan, "look"), 3) << text;  // the first item once, the second on both of its branches
+  int ship_second = 0, keep_second = 0;
+  for (const auto& n : r.plan.nodes) {
+    ship_second += n.action == "ship" && n.args == std::vector<std::string>{second};
+    keep_second += n.action == "keep" && n.args == std::vector<std::string>{second};
+  }
+  EXPECT_EQ(ship_second, 1) << text;
+  EXPECT_EQ(keep_second, 1) << text;
+  // The goal's conjunct for a: what ship(b) touches never meets it.
+  const int a = t.domain().findConstant("a"), b = t.domain().findConstant("b");
+  Footprint fp = t.emptyFootprint();
+  t.touch(t.actions()[t.findGroundAction("ship", {b})], fp);
+  t.touchGoal(fp);
+  const Footprint closed = t.close(fp);
+  EXPECT_EQ(closed.goal_checks.size(), 1u);
+  auto in = [&](const char* pred, int c) {
+    int atom = t.findAtom(pred, {c});
+    return atom >= 0 && ((closed.atoms[static_cast<std::size_t>(atom) >> 6] >> (atom & 63)) & 1u) != 0;
+  };
+  EXPECT_TRUE(in("kept", b));  // b's conjunct joined: it meets shipped(b)
+  EXPECT_FALSE(in("kept", a));
+  EXPECT_FALSE(in("shipped", a));
+  // A state where a's conjunct does not hold does not agree with one where it does.
+  KState looked, done_a;
+  ASSERT_TRUE(t.apply(t.actions()[t.findGroundAction("look", {a})], t.initial(), looked));
+  std::vector<std::pair<std::string, KState>> outcomes;
+  t.branchOutcomes(looked, BranchPoint{false, t.findAtom("big", {a})}, outcomes);
+  ASSERT_EQ(outcomes.size(), 2u);
+  ASSERT_TRUE(t.apply(t.actions()[t.findGroundAction("ship", {a})], outcomes[0].second, done_a));
+  EXPECT_TRUE(t.agreeOn(done_a, done_a, closed));
+  EXPECT_FALSE(t.agreeOn(done_a, outcomes[0].second, closed));  // a sensed big, not yet shipped
 }
 
 TEST(SharedSubplans, TheValidatorReplaysASharedSubplanWhereItsFootprintDiffers) {
@@ -631,7 +702,7 @@ Footprint treeFootprint(const GroundTask& t, const std::vector<FuzzNode>& tree) 
     if (n.kind == 1) t.touch(t.actions()[n.action], f);
     if (n.kind == 2) t.touch(n.b, f);
   }
-  return f;
+  return t.close(f);
 }
 
 void fuzzTask(const GroundTask& t, unsigned seed, int pool_walks, int trees) {
