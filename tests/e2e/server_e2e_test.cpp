@@ -309,13 +309,15 @@ TEST(ServerOverDds, ABottleVisionSeesElsewhereMovesInTheScene) {
   // Vision reports bottle1 moved from left_back to left, and bottle0 2 mm
   // off its place (within the 5 mm tolerance: the scene keeps it).
   const int domain = 223;
+  Server server("move", domain);
+  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
+  // The scene as it is before vision starts (its moves are timed from its
+  // own start, so starting it first would race this read).
+  const json before = server.call("GET", "/v1/scene").body;
   ChildProcess vision(
       {kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile("move", "{}"), "--move", "bottle1:left@0.3",
        "--move", "bottle0:-1.198,0.35,0.9@0.3", "--dds-domain", std::to_string(domain)},
       kOut + "server_vision_move.log");
-  Server server("move", domain);
-  ASSERT_EQ(server.waitFor("/v1/ready", ready, 30s).status, 200) << server.log();
-  const json before = server.call("GET", "/v1/scene").body;
   Reply scene = server.waitFor(
       "/v1/scene",
       [&](const Reply& r) {
