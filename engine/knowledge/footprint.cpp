@@ -275,8 +275,11 @@ bool GroundTask::agreeOn(const KState& a, const KState& b, const Footprint& fp) 
     const std::uint64_t false_b = b.bits[neg + w] | (cover & ~b.bits[pos + w] & ~f.exact[w]);
     if ((false_a ^ false_b) & f.atoms[w]) return false;
   }
-  for (int fn = 0; fn < numFunctions(); ++fn) {
-    if (test(f.fns, fn) && a.values[fn] != b.values[fn]) return false;
+  for (std::size_t w = 0; w < f.fns.size(); ++w) {
+    for (std::uint64_t bits = f.fns[w]; bits; bits &= bits - 1) {
+      const std::size_t fn = w * 64 + static_cast<std::size_t>(__builtin_ctzll(bits));
+      if (a.values[fn] != b.values[fn]) return false;
+    }
   }
   // Open clauses: by the closure a clause is inside or outside as a whole.
   auto inside = [&](int c) { return clauses_[c].lits.empty() || test(f.atoms, litAtom(clauses_[c].lits.front())); };

@@ -16,9 +16,9 @@ namespace kvp::knowledge {
 
 struct PlanCheck {
   bool valid = true;
-  int node = -1;           // the first failing node
-  std::string path;        // how the replay got there: "nodes[0] senseIfEmpty(..) > nodes[1] isEmpty(b0)=true > ..."
-  std::string message;     // what failed
+  int node = -1;            // the first failing node
+  std::string path;         // how the replay got there: "nodes[0] senseIfEmpty(..) > nodes[1] isEmpty(b0)=true > ..."
+  std::string message;      // what failed
   std::int64_t steps = 0;   // nodes replayed (a shared subplan once per state that differs on its footprint)
   std::int64_t leaves = 0;  // leaves reached over all paths, as a tree
 

@@ -12,6 +12,7 @@
 #include "child_process.h"
 #include "core/error.h"
 #include "server/dds_executions.h"
+#include "swing_motion.h"
 
 namespace kvp::e2e {
 namespace {
@@ -35,20 +36,7 @@ class ExecutionsTest : public ::testing::Test {
   static void SetUpTestSuite() { scene_ = std::make_shared<const Scene>(Scene::fromFile(kScene)); }
 
   ActionMotion motion(const std::string& manipulator, double delta) const {
-    auto found = scene_->findManipulator(manipulator);
-    const RobotDecl& r = scene_->robots()[static_cast<std::size_t>(found->first)];
-    const kinematics::Manipulator m = makeManipulator(r, r.manipulators[static_cast<std::size_t>(found->second)]);
-    ActionMotion a;
-    a.manipulator = manipulator;
-    a.robot = r.name;
-    a.joint_names = m.chain.jointNames();
-    const Eigen::VectorXd home = m.chain.fromModel(r.home_q);
-    Eigen::VectorXd out = home;
-    out[0] += delta;
-    a.segments = {{MotionSegment::Kind::kMove, {home, out}, false},
-                  {MotionSegment::Kind::kGripper, {}, true},
-                  {MotionSegment::Kind::kMove, {out, home}, false}};
-    return a;
+    return swingMotion(*scene_, manipulator, delta);
   }
 
   // senseIfEmpty(bottle0); true: pickUp by the left arm; false: done.
