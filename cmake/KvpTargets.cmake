@@ -1,5 +1,14 @@
 # Helpers shared by every KVP target: warnings, sanitizers, test registration.
 
+# The real robot descriptions, meshes and planning benchmarks the tests and
+# benchmarks use; they are not part of the project.
+set(KVP_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH
+    "directory with the shared models/ and benchmarks/ the tests use")
+if(NOT IS_DIRECTORY "${KVP_SHARED_DIR}/models" OR NOT IS_DIRECTORY "${KVP_SHARED_DIR}/benchmarks")
+  message(WARNING "KVP_SHARED_DIR=${KVP_SHARED_DIR} has no models/ and benchmarks/: the tests that use "
+                  "the shared robots and benchmarks will fail (set -DKVP_SHARED_DIR=...)")
+endif()
+
 # kvp_warnings(target): the project's warning set; errors when KVP_WERROR is on.
 function(kvp_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
@@ -49,7 +58,7 @@ function(kvp_test name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     KVP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    KVP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    KVP_SHARED_DIR="${KVP_SHARED_DIR}"
     KVP_BINARY_DIR="${PROJECT_BINARY_DIR}")
   kvp_warnings(${name})
   gtest_discover_tests(${name}
@@ -67,6 +76,6 @@ function(kvp_bench name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS})
   target_compile_definitions(${name} PRIVATE
     KVP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    KVP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+    KVP_SHARED_DIR="${KVP_SHARED_DIR}")
   kvp_warnings(${name})
 endfunction()
