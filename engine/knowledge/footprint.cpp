@@ -50,10 +50,10 @@ std::size_t Footprint::hash() const {
 
 Footprint GroundTask::emptyFootprint() const {
   Footprint f;
-  f.atoms.assign(words_per_region_atoms_, 0);
-  f.exact.assign(words_per_region_atoms_, 0);
-  f.fns.assign(words_fn_, 0);
-  f.lcw.assign(words_lcw_, 0);
+  f.atoms.assign(m_->words_per_region_atoms, 0);
+  f.exact.assign(m_->words_per_region_atoms, 0);
+  f.fns.assign(m_->words_fn, 0);
+  f.lcw.assign(m_->words_lcw, 0);
   return f;
 }
 
@@ -69,19 +69,19 @@ void GroundTask::markAtom(Footprint& f, int atom) const {
   while (!todo.empty()) {
     const int a = todo.back();
     todo.pop_back();
-    for (int c : atom_clauses_[a]) {
-      for (Lit l : clauses_[c].lits) add(litAtom(l));
+    for (int c : m_->atom_clauses[a]) {
+      for (Lit l : m_->clauses[c].lits) add(litAtom(l));
     }
-    for (int p : atom_lcw_[a]) {
+    for (int p : m_->atom_lcw[a]) {
       if (!mark(f.lcw, p)) continue;
-      for (int covered : lcw_atoms_[p]) add(covered);
+      for (int covered : m_->lcw_atoms[p]) add(covered);
     }
   }
 }
 
 void GroundTask::markPattern(Footprint& f, int pattern) const {
   if (test(f.lcw, pattern)) return;
-  for (int a : lcw_atoms_[pattern]) markAtom(f, a);
+  for (int a : m_->lcw_atoms[pattern]) markAtom(f, a);
   mark(f.lcw, pattern);  // also when it covers no atom
 }
 
@@ -91,9 +91,9 @@ void GroundTask::markTerm(Footprint& f, const GroundTerm& t) const {
 
 void GroundTask::markDyn(Footprint& f, int dyn) const {
   // Which instance is meant depends on values, so any of them may be.
-  const DynAtom& d = dyn_atoms_[dyn];
+  const GroundModel::DynAtom& d = m_->dyn_atoms[dyn];
   for (const GroundTerm& t : d.args) markTerm(f, t);
-  for (int a : predicate_atoms_[d.predicate]) markAtom(f, a);
+  for (int a : m_->predicate_atoms[d.predicate]) markAtom(f, a);
 }
 
 void GroundTask::touchCondition(const GroundCondition& c, Footprint& f) const {
@@ -118,7 +118,7 @@ void GroundTask::touchConditionNode(const GroundCondition& c, int node, Footprin
         markTerm(f, n.t2);
         break;
       case Op::kExtern:
-        for (const GroundTerm& t : calls_[n.a].args) markTerm(f, t);
+        for (const GroundTerm& t : m_->calls[n.a].args) markTerm(f, t);
         break;
       case Op::kTrue:
       case Op::kFalse: break;
@@ -129,14 +129,14 @@ void GroundTask::touchConditionNode(const GroundCondition& c, int node, Footprin
   }
 }
 
-void GroundTask::splitGoal() {
+void GroundTask::splitGoal(GroundModel& model) const {
   // The conjuncts: the leaves of the `and` tree at the goal's root, each
   // with what its subtree reads.
-  std::vector<int> todo{goal_.root};
+  std::vector<int> todo{m_->goal.root};
   while (!todo.empty()) {
     const int i = todo.back();
     todo.pop_back();
-    const CondNode& n = goal_.nodes[static_cast<std::size_t>(i)];
+    const CondNode& n = m_->goal.nodes[static_cast<std::size_t>(i)];
     if (n.op == CondNode::Op::kAnd) {
       for (int k = n.count - 1; k >= 0; --k) todo.push_back(n.first + k);
       continue;
@@ -146,13 +146,13 @@ void GroundTask::splitGoal() {
     while (!sub.empty()) {
       const int j = sub.back();
       sub.pop_back();
-      touchConditionNode(goal_, j, f);
-      const CondNode& m = goal_.nodes[static_cast<std::size_t>(j)];
+      touchConditionNode(m_->goal, j, f);
+      const CondNode& m = m_->goal.nodes[static_cast<std::size_t>(j)];
       if (m.op == CondNode::Op::kNot || m.op == CondNode::Op::kAnd || m.op == CondNode::Op::kOr) {
         for (int k = 0; k < m.count; ++k) sub.push_back(m.first + k);
       }
     }
-    goal_parts_.emplace_back(i, std::move(f));
+    model.goal_parts.emplace_back(i, std::move(f));
   }
 }
 
@@ -172,11 +172,11 @@ Footprint GroundTask::close(const Footprint& f) const {
     }
     return false;
   };
-  std::vector<char> joined(goal_parts_.size(), 0);
+  std::vector<char> joined(m_->goal_parts.size(), 0);
   for (bool changed = true; changed;) {
     changed = false;
-    for (std::size_t k = 0; k < goal_parts_.size(); ++k) {
-      const Footprint& part = goal_parts_[k].second;
+    for (std::size_t k = 0; k < m_->goal_parts.size(); ++k) {
+      const Footprint& part = m_->goal_parts[k].second;
       if (joined[k] || !(meets(g.atoms, part.atoms) || meets(g.fns, part.fns) || meets(g.lcw, part.lcw))) continue;
       uniteWords(g.atoms, part.atoms);
       uniteWords(g.fns, part.fns);
@@ -186,8 +186,8 @@ Footprint GroundTask::close(const Footprint& f) const {
       changed = true;
     }
   }
-  for (std::size_t k = 0; k < goal_parts_.size(); ++k) {
-    if (!joined[k]) g.goal_checks.push_back(goal_parts_[k].first);
+  for (std::size_t k = 0; k < m_->goal_parts.size(); ++k) {
+    if (!joined[k]) g.goal_checks.push_back(m_->goal_parts[k].first);
   }
   return g;
 }
@@ -216,12 +216,12 @@ void GroundTask::touchEffects(const std::vector<GroundEffect>& effects, Footprin
       case K::kAddValue:
       case K::kDelValue: mark(f.fns, e.a); break;
       case K::kAddXor:
-        for (Lit l : clauses_[e.a].lits) markAtom(f, litAtom(l));
+        for (Lit l : m_->clauses[e.a].lits) markAtom(f, litAtom(l));
         break;
       case K::kAddLcw: markPattern(f, e.a); break;
       case K::kDelLcw:
         markPattern(f, e.a);
-        for (int a : lcw_atoms_[e.a]) mark(f.exact, a);
+        for (int a : m_->lcw_atoms[e.a]) mark(f.exact, a);
         break;
       case K::kWhen:
         touchCondition(e.condition, f);
@@ -250,10 +250,10 @@ bool GroundTask::agreeOn(const KState& a, const KState& b, const Footprint& fp) 
   if (fp.reaches_goal && !fp.closed) return agreeOn(a, b, close(fp));
   const Footprint& f = fp;
   for (int g : f.goal_checks) {
-    if (!eval(goal_, g, a) || !eval(goal_, g, b)) return false;
+    if (!eval(m_->goal, g, a) || !eval(m_->goal, g, b)) return false;
   }
   auto region = [&](Region r, const std::vector<std::uint64_t>& mask) {
-    const std::size_t base = region_offset_[r];
+    const std::size_t base = m_->region_offset[r];
     for (std::size_t w = 0; w < mask.size(); ++w) {
       if ((a.bits[base + w] ^ b.bits[base + w]) & mask[w]) return false;
     }
@@ -265,11 +265,11 @@ bool GroundTask::agreeOn(const KState& a, const KState& b, const Footprint& fp) 
   }
   // Known false as queries see it (R6). The patterns covering the
   // footprint's atoms are in it, and agree, so `a`'s cover serves both.
-  const std::size_t pos = region_offset_[kPos], neg = region_offset_[kNegBits], lcw = region_offset_[kLcwBits];
+  const std::size_t pos = m_->region_offset[kPos], neg = m_->region_offset[kNegBits], lcw = m_->region_offset[kLcwBits];
   for (std::size_t w = 0; w < f.atoms.size(); ++w) {
     std::uint64_t cover = 0;
-    for (std::size_t p = 0; p < lcw_cover_.size(); ++p) {
-      if ((a.bits[lcw + (p >> 6)] >> (p & 63)) & 1u) cover |= lcw_cover_[p][w];
+    for (std::size_t p = 0; p < m_->lcw_cover.size(); ++p) {
+      if ((a.bits[lcw + (p >> 6)] >> (p & 63)) & 1u) cover |= m_->lcw_cover[p][w];
     }
     const std::uint64_t false_a = a.bits[neg + w] | (cover & ~a.bits[pos + w] & ~f.exact[w]);
     const std::uint64_t false_b = b.bits[neg + w] | (cover & ~b.bits[pos + w] & ~f.exact[w]);
@@ -282,7 +282,9 @@ bool GroundTask::agreeOn(const KState& a, const KState& b, const Footprint& fp) 
     }
   }
   // Open clauses: by the closure a clause is inside or outside as a whole.
-  auto inside = [&](int c) { return clauses_[c].lits.empty() || test(f.atoms, litAtom(clauses_[c].lits.front())); };
+  auto inside = [&](int c) {
+    return m_->clauses[c].lits.empty() || test(f.atoms, litAtom(m_->clauses[c].lits.front()));
+  };
   auto ia = a.xors.begin(), ib = b.xors.begin();
   while (true) {
     while (ia != a.xors.end() && !inside(*ia)) ++ia;

@@ -2,6 +2,8 @@
 
 #include <cctype>
 
+#include "knowledge/text_cursor.h"
+
 namespace kvp::knowledge::detail {
 
 std::string describe(const Sexp& e) {
@@ -14,65 +16,54 @@ namespace {
 
 class SexpReader {
  public:
-  SexpReader(std::string_view text, std::string file) : s_(text), file_(std::move(file)) {}
+  SexpReader(std::string_view text, std::string file) : c_(text, std::move(file)) {}
 
   std::vector<Sexp> readAll() {
     std::vector<Sexp> out;
     while (true) {
       skip();
-      if (i_ >= s_.size()) return out;
-      if (s_[i_] == ')') throw ParseError("unexpected ')'", here());
+      if (c_.done()) return out;
+      if (c_.peek() == ')') throw ParseError("unexpected ')'", c_.here());
       out.push_back(read());
     }
   }
 
  private:
-  std::string_view s_;
-  std::string file_;
-  std::size_t i_ = 0;
-  int line_ = 1, col_ = 1;
+  TextCursor c_;
 
-  Location here() const { return Location{file_, line_, col_, {}}; }
-  void advance() {
-    if (s_[i_] == '\n') {
-      ++line_;
-      col_ = 1;
-    } else if ((static_cast<unsigned char>(s_[i_]) & 0xC0) != 0x80) {
-      ++col_;  // count code points
-    }
-    ++i_;
-  }
   void skip() {
-    while (i_ < s_.size()) {
-      if (std::isspace(static_cast<unsigned char>(s_[i_]))) {
-        advance();
-      } else if (s_[i_] == ';') {
-        while (i_ < s_.size() && s_[i_] != '\n') advance();
+    while (!c_.done()) {
+      if (std::isspace(static_cast<unsigned char>(c_.peek()))) {
+        c_.advance();
+      } else if (c_.peek() == ';') {
+        while (!c_.done() && c_.peek() != '\n') c_.advance();
       } else {
         return;
       }
     }
   }
+  static bool endsAtom(char c) {
+    return std::isspace(static_cast<unsigned char>(c)) || c == '(' || c == ')' || c == ';';
+  }
   Sexp read() {
     Sexp e;
-    e.where = here();
-    if (s_[i_] == '(') {
+    e.where = c_.here();
+    if (c_.peek() == '(') {
       e.list = true;
-      advance();
+      c_.advance();
       while (true) {
         skip();
-        if (i_ >= s_.size()) throw ParseError("'(' is not closed", e.where);
-        if (s_[i_] == ')') {
-          advance();
+        if (c_.done()) throw ParseError("'(' is not closed", e.where);
+        if (c_.peek() == ')') {
+          c_.advance();
           return e;
         }
         e.kids.push_back(read());
       }
     }
-    while (i_ < s_.size() && !std::isspace(static_cast<unsigned char>(s_[i_])) && s_[i_] != '(' && s_[i_] != ')' &&
-           s_[i_] != ';') {
-      e.atom.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(s_[i_]))));
-      advance();
+    while (!c_.done() && !endsAtom(c_.peek())) {
+      e.atom.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c_.peek()))));
+      c_.advance();
     }
     if (e.atom == "?") throw ParseError("expected a variable name after '?'", e.where);
     return e;

@@ -172,6 +172,70 @@ struct GroundingOptions {
   bool eager_externs = true;
 };
 
+namespace detail {
+class Grounder;  // grounding.cpp
+}
+
+// The grounded task, immutable once built: atoms and function instances
+// with their indices, the ground actions, goal and initial state, the
+// clauses and LCW patterns, the state layout and the static relevance. One
+// model serves any number of queries (GroundTask) at once, on any threads
+// (the Model/Data split of kinematics::RobotModel); it refers to the Domain
+// and Problem it was grounded from, which must outlive it.
+struct GroundModel {
+  GroundModel(const Domain& d, const Problem& p, GroundingOptions o) : domain(d), problem(p), options(o) {}
+
+  const Domain& domain;
+  const Problem& problem;
+  GroundingOptions options;
+
+  // Atoms and ground functions: key = symbol index followed by constant args.
+  std::vector<std::vector<int>> atoms, fns;
+  std::unordered_map<std::string, int> atom_index, fn_index;  // by detail::groundKey
+  std::vector<std::vector<int>> fn_values;                    // per function: the constants it may take
+  // An atom whose arguments include function terms, resolved per state.
+  struct DynAtom {
+    int predicate;
+    std::vector<GroundTerm> args;
+  };
+  std::vector<DynAtom> dyn_atoms;
+  // An extern call of a precondition; its arguments may be function terms.
+  struct ExternCall {
+    int extern_id;
+    std::vector<GroundTerm> args;
+  };
+  std::vector<ExternCall> calls;
+
+  // An exclusive-or clause (Kx: exactly one literal holds), or, with
+  // `exclusive` false, an at-least-one clause (from PDDL's `or` in :init),
+  // for which R1 does not apply: R2 and R3 do.
+  struct Clause {
+    std::vector<Lit> lits;
+    bool exclusive = true;
+  };
+  std::vector<Clause> clauses;
+  std::vector<std::vector<int>> lcw_patterns;         // predicate, then constant or -1 per arg
+  std::vector<std::vector<int>> atom_lcw;             // per atom: patterns that cover it
+  std::vector<std::vector<int>> atom_clauses;         // per atom: clauses that mention it
+  std::vector<std::vector<int>> lcw_atoms;            // per LCW pattern: the atoms it covers
+  std::vector<std::vector<std::uint64_t>> lcw_cover;  // the same as an atom bitset
+  std::vector<std::vector<int>> predicate_atoms;      // per predicate: its atoms
+  // The goal's conjuncts (nodes of goal) and what each reads, closed.
+  std::vector<std::pair<int, Footprint>> goal_parts;
+
+  std::vector<GroundAction> actions;
+  std::unordered_map<std::string, int> action_index;  // schema name + groundKey(args)
+  GroundCondition goal;
+  KState initial;
+  bool initial_consistent = true;
+  // State layout: the word offset of each Region in KState::bits.
+  std::size_t region_offset[5] = {0, 0, 0, 0, 0};
+  std::size_t words_per_region_atoms = 0, words_fn = 0, words_lcw = 0;
+  std::vector<bool> finite_fn;
+
+  std::vector<int> relevance, atom_relevance, fn_relevance;
+};
+
 class GroundTask {
  public:
   // Grounds `domain`/`problem`. `externs` answers extern calls (may be null
@@ -181,27 +245,33 @@ class GroundTask {
   // outside what grounding handles.
   GroundTask(const Domain& domain, const Problem& problem, ExternRegistry* externs = nullptr,
              TimingRegistry* timing = nullptr, GroundingOptions options = {});
+  // A new query on a model grounded before (by another task, possibly on
+  // another thread): its own extern cache and counters, answers from
+  // `externs`, which must answer as the registry the model was grounded
+  // with did (eager externs are folded into the model).
+  GroundTask(std::shared_ptr<const GroundModel> model, ExternRegistry* externs, TimingRegistry* timing = nullptr);
   ~GroundTask();
   GroundTask(const GroundTask&) = delete;
   GroundTask& operator=(const GroundTask&) = delete;
 
-  const Domain& domain() const { return domain_; }
-  const Problem& problem() const { return problem_; }
+  const Domain& domain() const { return m_->domain; }
+  const Problem& problem() const { return m_->problem; }
+  const std::shared_ptr<const GroundModel>& model() const { return model_; }
 
-  int numAtoms() const { return static_cast<int>(atoms_.size()); }
-  int numFunctions() const { return static_cast<int>(fns_.size()); }
-  const std::vector<GroundAction>& actions() const { return actions_; }
-  const GroundCondition& goal() const { return goal_; }
-  const KState& initial() const { return initial_; }
+  int numAtoms() const { return static_cast<int>(m_->atoms.size()); }
+  int numFunctions() const { return static_cast<int>(m_->fns.size()); }
+  const std::vector<GroundAction>& actions() const { return m_->actions; }
+  const GroundCondition& goal() const { return m_->goal; }
+  const KState& initial() const { return m_->initial; }
   // False when the initial knowledge already contradicts its Kx clauses.
-  bool initialConsistent() const { return initial_consistent_; }
+  bool initialConsistent() const { return m_->initial_consistent; }
 
   std::string atomName(int atom) const;
   std::string functionName(int fn) const;
   std::string actionName(const GroundAction& a) const;  // "pickUp(robotleft, bottle0, l0)"
-  std::string constantName(int c) const { return domain_.constants[c].name; }
+  std::string constantName(int c) const { return m_->domain.constants[c].name; }
   // The constants a function's value may take (its value type's constants).
-  const std::vector<int>& valuesOf(int fn) const { return fn_values_[fn]; }
+  const std::vector<int>& valuesOf(int fn) const { return m_->fn_values[fn]; }
 
   // Index lookups for plans read back from JSON; -1 if unknown.
   int findAtom(const std::string& predicate, const std::vector<int>& args) const;
@@ -223,7 +293,7 @@ class GroundTask {
   bool holdsNode(const GroundCondition& c, int node, const KState& s) const { return eval(c, node, s); }
   // True if the extern call's arguments are all constants (its answer is static).
   bool externIsStatic(int call) const {
-    for (const auto& g : calls_[call].args) {
+    for (const auto& g : m_->calls[call].args) {
       if (g.is_fn) return false;
     }
     return true;
@@ -236,14 +306,14 @@ class GroundTask {
   // combinations (treat it optimistically).
   using ExternAssignment = std::vector<std::pair<int, int>>;
   const std::vector<ExternAssignment>* externAssignments(int call) const;
-  int numExternCalls() const { return static_cast<int>(calls_.size()); }
+  int numExternCalls() const { return static_cast<int>(m_->calls.size()); }
   static constexpr std::size_t kMaxExternAssignments = 4096;
   // LCW patterns covering an atom.
-  const std::vector<int>& lcwCovering(int atom) const { return atom_lcw_[atom]; }
-  int numLcwPatterns() const { return static_cast<int>(lcw_patterns_.size()); }
+  const std::vector<int>& lcwCovering(int atom) const { return m_->atom_lcw[atom]; }
+  int numLcwPatterns() const { return static_cast<int>(m_->lcw_patterns.size()); }
   bool lcwActive(const KState& s, int pattern) const { return bit(s, kLcwBits, pattern); }
   bool valueKnownWhether(const KState& s, int fn) const { return bit(s, kValueBits, fn); }
-  bool isGoal(const KState& s) const { return holds(goal_, s); }
+  bool isGoal(const KState& s) const { return holds(m_->goal, s); }
   bool knownTrue(const KState& s, int atom) const { return bit(s, kPos, atom); }
   bool knownFalse(const KState& s, int atom) const;
   bool knownWhether(const KState& s, int atom) const {
@@ -289,34 +359,27 @@ class GroundTask {
 
   // Static relevance: for each ground action, its regression distance to the
   // goal (0 = achieves a goal fact); a large value if it can never matter.
-  const std::vector<int>& relevance() const { return relevance_; }
+  const std::vector<int>& relevance() const { return m_->relevance; }
   // Relevance of branching on an atom / function (distance of its facts).
-  int atomRelevance(int atom) const { return atom_relevance_[atom]; }
-  int functionRelevance(int fn) const { return fn_relevance_[fn]; }
+  int atomRelevance(int atom) const { return m_->atom_relevance[atom]; }
+  int functionRelevance(int fn) const { return m_->fn_relevance[fn]; }
   static constexpr int kIrrelevant = 1 << 20;
 
   // --- layout ---------------------------------------------------------------
   enum Region { kPos = 0, kNegBits = 1, kWhetherBits = 2, kValueBits = 3, kLcwBits = 4 };
-  // An exclusive-or clause (Kx: exactly one literal holds), or, with
-  // `exclusive` false, an at-least-one clause (from PDDL's `or` in :init),
-  // for which R1 does not apply: R2 and R3 do.
-  struct Clause {
-    std::vector<Lit> lits;
-    bool exclusive = true;
-  };
-  const std::vector<Clause>& clauses() const { return clauses_; }
+  using Clause = GroundModel::Clause;
+  const std::vector<Clause>& clauses() const { return m_->clauses; }
   void finishState(KState& s) const { rehash(s); }
 
  private:
-  friend class Grounder;
-  struct Impl;
+  friend class detail::Grounder;
 
   bool bit(const KState& s, Region r, int i) const {
-    std::size_t w = region_offset_[r] + static_cast<std::size_t>(i >> 6);
+    std::size_t w = m_->region_offset[r] + static_cast<std::size_t>(i >> 6);
     return (s.bits[w] >> (i & 63)) & 1u;
   }
   void setBit(KState& s, Region r, int i, bool on) const {
-    std::size_t w = region_offset_[r] + static_cast<std::size_t>(i >> 6);
+    std::size_t w = m_->region_offset[r] + static_cast<std::size_t>(i >> 6);
     std::uint64_t m = std::uint64_t{1} << (i & 63);
     s.bits[w] = on ? (s.bits[w] | m) : (s.bits[w] & ~m);
   }
@@ -324,69 +387,38 @@ class GroundTask {
   bool resolve(const GroundTerm& t, const KState& s, int& constant) const;
   int resolveDyn(int dyn, const KState& s) const;
   bool callExtern(int call, const KState& s) const;
+  // Answers a call on constants through the cache (counts calls and hits).
+  bool callExternOn(int extern_id, const std::vector<int>& args) const;
   // Closes `s` under R1-R3 and R7; false if inconsistent.
   bool infer(KState& s) const;
   void rehash(KState& s) const;
   void collectEffects(const std::vector<GroundEffect>& effects, const KState& pre,
                       std::vector<const GroundEffect*>& out) const;
-
-  const Domain& domain_;
-  const Problem& problem_;
-  ExternRegistry* externs_;
-  TimingRegistry* timing_;
-  GroundingOptions options_;
-  // Answers a call on constants through the cache (counts calls and hits).
-  bool callExternOn(int extern_id, const std::vector<int>& args) const;
-
-  // Atoms and ground functions: key = symbol index followed by constant args.
-  std::vector<std::vector<int>> atoms_, fns_;
-  std::unordered_map<std::string, int> atom_index_, fn_index_;
-  std::vector<std::vector<int>> fn_values_;
-  struct DynAtom {
-    int predicate;
-    std::vector<GroundTerm> args;
-  };
-  std::vector<DynAtom> dyn_atoms_;
-  struct ExternCall {
-    int extern_id;
-    std::vector<GroundTerm> args;
-  };
-  std::vector<ExternCall> calls_;
-  mutable std::vector<std::unique_ptr<std::vector<ExternAssignment>>> assignments_;  // per call, lazily
-  mutable std::vector<char> assignments_done_;
-  mutable std::unordered_map<std::string, bool> extern_cache_;  // key: extern id + constant args
-  mutable std::int64_t extern_calls_ = 0, extern_hits_ = 0;
-  mutable std::vector<std::pair<std::int64_t, std::int64_t>> extern_counts_;  // per extern: calls, hits
-  std::vector<TimingRegistry::Slot*> extern_slots_;
-
-  std::vector<Clause> clauses_;
-  std::vector<std::vector<int>> lcw_patterns_;         // predicate, then constant or -1 per arg
-  std::vector<std::vector<int>> atom_lcw_;             // per atom: patterns that cover it
-  std::vector<std::vector<int>> atom_clauses_;         // per atom: clauses that mention it
-  std::vector<std::vector<int>> lcw_atoms_;            // per LCW pattern: the atoms it covers
-  std::vector<std::vector<std::uint64_t>> lcw_cover_;  // the same as an atom bitset
-  std::vector<std::vector<int>> predicate_atoms_;      // per predicate: its atoms
   void markAtom(Footprint& f, int atom) const;
   void markPattern(Footprint& f, int pattern) const;
   void markDyn(Footprint& f, int dyn) const;
   void markTerm(Footprint& f, const GroundTerm& t) const;
   void touchCondition(const GroundCondition& c, Footprint& f) const;
   void touchConditionNode(const GroundCondition& c, int node, Footprint& f) const;
-  // The goal's conjuncts (nodes of goal_) and what each reads, closed.
-  std::vector<std::pair<int, Footprint>> goal_parts_;
-  void splitGoal();
   void touchEffects(const std::vector<GroundEffect>& effects, Footprint& f) const;
+  // Splits the goal into the model's goal_parts (grounding).
+  void splitGoal(GroundModel& m) const;
+  // Sets up the per-query extern counters and timing slots.
+  void startQuery();
 
-  std::vector<GroundAction> actions_;
-  std::unordered_map<std::string, int> action_index_;
-  GroundCondition goal_;
-  KState initial_;
-  bool initial_consistent_ = true;
-  std::size_t region_offset_[5] = {0, 0, 0, 0, 0};
-  std::size_t words_per_region_atoms_ = 0, words_fn_ = 0, words_lcw_ = 0;
-  std::vector<bool> finite_fn_;
+  // The model, shared; m_ is model_.get().
+  std::shared_ptr<const GroundModel> model_;
+  const GroundModel* m_ = nullptr;
 
-  std::vector<int> relevance_, atom_relevance_, fn_relevance_;
+  // --- per query ------------------------------------------------------------
+  ExternRegistry* externs_;
+  TimingRegistry* timing_;
+  mutable std::vector<std::unique_ptr<std::vector<ExternAssignment>>> assignments_;  // per call, lazily
+  mutable std::vector<char> assignments_done_;
+  mutable std::unordered_map<std::string, bool> extern_cache_;  // key: extern id + constant args
+  mutable std::int64_t extern_calls_ = 0, extern_hits_ = 0;
+  mutable std::vector<std::pair<std::int64_t, std::int64_t>> extern_counts_;  // per extern: calls, hits
+  std::vector<TimingRegistry::Slot*> extern_slots_;
 };
 
 }  // namespace kvp::knowledge

@@ -23,7 +23,7 @@
 #include <string_view>
 
 #include "knowledge/plan.h"
-#include "knowledge/search/search.h"
+#include "knowledge/search/search.h"  // PlanResult, SearchLimits
 
 namespace kvp::knowledge {
 
@@ -79,7 +79,7 @@ class WorldModel {
   // (numeric effects, `oneof` effects).
   WorldCheck validate(const Plan& plan, const WorldLimits& limits = {}) const;
 
-  // Plans over explicit belief states (the sets of states the agent cannot
+  // Plans over explicit belief states (search/belief_search.cpp) (the sets of states the agent cannot
   // tell apart), depth-first AND-OR search ordered by the additive
   // delete-relaxation estimate of the worst sampled state; identical
   // beliefs share one subplan. Sensing splits a belief by what each state
@@ -95,18 +95,6 @@ class WorldModel {
  private:
   explicit WorldModel(std::unique_ptr<detail::WorldData> impl);
   std::unique_ptr<detail::WorldData> impl_;
-};
-
-// WorldModel::plan behind the Planner interface (the task it is given is
-// not used: the model was read from the same PDDL files).
-class WorldPlanner : public Planner {
- public:
-  explicit WorldPlanner(std::shared_ptr<const WorldModel> model, WorldLimits limits = {});
-  PlanResult solve(const GroundTask& task, const SearchLimits& limits) override;
-
- private:
-  std::shared_ptr<const WorldModel> model_;
-  WorldLimits limits_;
 };
 
 }  // namespace kvp::knowledge

@@ -10,25 +10,23 @@
 // that no plan exists from the state (safe pruning); the finite value — the
 // number of actions in a relaxed plan — guides best-first search.
 
-#include <limits>
 #include <memory>
 #include <vector>
 
+#include "knowledge/heuristics/evaluator.h"
 #include "knowledge/task.h"
 
 namespace kvp::knowledge {
 
-class RelaxedPlanHeuristic {
+class RelaxedPlanHeuristic final : public Evaluator {
  public:
-  static constexpr int kDeadEnd = std::numeric_limits<int>::max();
-
   explicit RelaxedPlanHeuristic(const GroundTask& task);
 
   // Estimated number of actions to the goal from `s`, or kDeadEnd.
-  int evaluate(const KState& s);
+  int evaluate(const KState& s) override;
   // After evaluate(): whether a ground action is in the relaxed plan found
   // (FF's "helpful" actions, used to break ties).
-  bool inRelaxedPlan(int action) const { return used_[action] != 0; }
+  bool preferred(int action) const override { return used_[action] != 0; }
 
  private:
   struct Op {

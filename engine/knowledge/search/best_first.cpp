@@ -12,7 +12,7 @@
 #include <deque>
 #include <unordered_map>
 
-#include "knowledge/heuristics/relaxed_plan.h"
+#include "knowledge/heuristics/evaluator.h"
 #include "knowledge/search/search_common.h"
 
 namespace kvp::knowledge {
@@ -23,7 +23,7 @@ using detail::LimitGuard;
 using detail::LimitReached;
 using detail::SolutionGraph;
 
-constexpr int kInf = RelaxedPlanHeuristic::kDeadEnd;
+constexpr int kInf = Evaluator::kDeadEnd;
 
 struct Edge {
   bool is_branch = false;
@@ -44,8 +44,8 @@ struct Node {
 
 class AoStar {
  public:
-  AoStar(const GroundTask& task, const SearchLimits& limits, SearchStats& stats)
-      : task_(task), limits_(limits), stats_(stats), guard_(limits, stats), h_(task) {}
+  AoStar(const GroundTask& task, const SearchLimits& limits, SearchStats& stats, std::unique_ptr<Evaluator> h)
+      : task_(task), limits_(limits), stats_(stats), guard_(limits, stats), h_(std::move(h)) {}
 
   PlanStatus run(Plan& plan) {
     int root = node(task_.initial());
@@ -67,7 +67,7 @@ class AoStar {
   const SearchLimits& limits_;
   SearchStats& stats_;
   LimitGuard guard_;
-  RelaxedPlanHeuristic h_;
+  std::unique_ptr<Evaluator> h_;
   std::vector<Node> nodes_;
   std::unordered_map<KState, int, KStateHash> index_;
   std::size_t bytes_ = 0;
@@ -151,7 +151,7 @@ class AoStar {
       n.expanded = true;
       n.cost = 0;
     } else {
-      int h = h_.evaluate(s);
+      int h = h_->evaluate(s);
       n.cost = h >= limits_.max_depth ? kInf : h;
     }
     int id = static_cast<int>(nodes_.size());
@@ -322,6 +322,8 @@ class AoStar {
 
 class BestFirstPlanner : public Planner {
  public:
+  explicit BestFirstPlanner(EvaluatorFactory evaluator) : evaluator_(std::move(evaluator)) {}
+
   PlanResult solve(const GroundTask& task, const SearchLimits& limits) override {
     PlanResult r;
     auto start = std::chrono::steady_clock::now();
@@ -329,7 +331,7 @@ class BestFirstPlanner : public Planner {
       if (!task.initialConsistent()) {
         r.status = PlanStatus::kUnsolvable;
       } else {
-        AoStar search(task, limits, r.stats);
+        AoStar search(task, limits, r.stats, evaluator_(task));
         r.status = search.run(r.plan);
       }
     } catch (const LimitReached& stop) {
@@ -339,21 +341,15 @@ class BestFirstPlanner : public Planner {
     r.stats.time_ms = millisSince(start);
     return r;
   }
+
+ private:
+  EvaluatorFactory evaluator_;
 };
 
 }  // namespace
 
-std::unique_ptr<Planner> makeDepthFirstPlanner(bool iterative);
-
-std::unique_ptr<Planner> makeBestFirstPlanner() { return std::make_unique<BestFirstPlanner>(); }
-
-std::unique_ptr<Planner> makePlanner(SearchKind kind) {
-  switch (kind) {
-    case SearchKind::kDepthFirst: return makeDepthFirstPlanner(false);
-    case SearchKind::kBreadthFirst: return makeDepthFirstPlanner(true);
-    case SearchKind::kBestFirst: return makeBestFirstPlanner();
-  }
-  return makeDepthFirstPlanner(false);
+std::unique_ptr<Planner> detail::makeBestFirstPlanner(EvaluatorFactory evaluator) {
+  return std::make_unique<BestFirstPlanner>(std::move(evaluator));
 }
 
 }  // namespace kvp::knowledge

@@ -18,7 +18,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
-#include "knowledge/heuristics/relaxed_plan.h"
+#include "knowledge/heuristics/evaluator.h"
 #include "knowledge/search/search_common.h"
 
 namespace kvp::knowledge {
@@ -31,12 +31,11 @@ using detail::SolutionGraph;
 
 class DepthFirst {
  public:
-  // With `guided`, actions are tried in order of the relaxed-plan estimate
-  // of their successor, and successors it proves dead are dropped.
-  DepthFirst(const GroundTask& task, const SearchLimits& limits, SearchStats& stats, bool guided)
-      : task_(task), limits_(limits), stats_(stats), guard_(limits, stats) {
-    if (guided) h_ = std::make_unique<RelaxedPlanHeuristic>(task);
-  }
+  // With an evaluator `h`, actions are tried in order of the estimate of
+  // their successor, and successors it proves dead are dropped; without
+  // one, in the static order.
+  DepthFirst(const GroundTask& task, const SearchLimits& limits, SearchStats& stats, std::unique_ptr<Evaluator> h)
+      : task_(task), limits_(limits), stats_(stats), guard_(limits, stats), h_(std::move(h)) {}
 
   // A plan of at most `bound` actions per branch from `s`, or -1.
   int run(const KState& s, int bound) {
@@ -74,7 +73,7 @@ class DepthFirst {
   SolutionGraph graph_;
   std::unordered_map<KState, Memo, KStateHash> memo_;
   std::unordered_set<KState, KStateHash> on_path_;
-  std::unique_ptr<RelaxedPlanHeuristic> h_;
+  std::unique_ptr<Evaluator> h_;
   std::size_t memo_bytes_ = 0;
   // Shared subplans, grouped by footprint.
   struct SharedPlan {
@@ -178,12 +177,12 @@ class DepthFirst {
   // others in the static order.
   void order(const KState& s, std::vector<Connector>& options) {
     if (options.size() == 1 && options[0].is_branch) return;
-    if (h_->evaluate(s) == RelaxedPlanHeuristic::kDeadEnd) {
+    if (h_->evaluate(s) == Evaluator::kDeadEnd) {
       options.clear();
       return;
     }
     auto helpful_end = std::stable_partition(
-        options.begin(), options.end(), [&](const Connector& c) { return c.is_branch || h_->inRelaxedPlan(c.action); });
+        options.begin(), options.end(), [&](const Connector& c) { return c.is_branch || h_->preferred(c.action); });
     // Helpful actions by their successor's estimate (dead successors dropped).
     std::vector<std::pair<int, std::size_t>> keyed;
     std::size_t helpful = static_cast<std::size_t>(helpful_end - options.begin());
@@ -194,7 +193,7 @@ class DepthFirst {
     std::vector<Connector> sorted;
     sorted.reserve(options.size());
     for (const auto& [h, i] : keyed) {
-      if (h != RelaxedPlanHeuristic::kDeadEnd) sorted.push_back(std::move(options[i]));
+      if (h != Evaluator::kDeadEnd) sorted.push_back(std::move(options[i]));
     }
     for (std::size_t i = helpful; i < options.size(); ++i) sorted.push_back(std::move(options[i]));
     options = std::move(sorted);
@@ -258,11 +257,12 @@ class DepthFirst {
 
 class DepthFirstPlanner : public Planner {
  public:
-  explicit DepthFirstPlanner(bool iterative) : iterative_(iterative) {}
+  DepthFirstPlanner(bool iterative, EvaluatorFactory evaluator)
+      : iterative_(iterative), evaluator_(std::move(evaluator)) {}
 
   PlanResult solve(const GroundTask& task, const SearchLimits& limits) override {
     PlanResult r;
-    DepthFirst search(task, limits, r.stats, !iterative_);
+    DepthFirst search(task, limits, r.stats, iterative_ ? nullptr : evaluator_(task));
     auto start = std::chrono::steady_clock::now();
     try {
       if (!task.initialConsistent()) {
@@ -274,7 +274,7 @@ class DepthFirstPlanner : public Planner {
         // A guided depth-first probe first: it proves unsolvability (which
         // deepening alone cannot, where cycles leave long acyclic paths) and
         // bounds the depth to deepen to.
-        DepthFirst probe(task, limits, r.stats, true);
+        DepthFirst probe(task, limits, r.stats, evaluator_(task));
         int found = probe.run(task.initial(), limits.max_depth);
         if (found < 0) {
           finish(r, task, probe, found);
@@ -305,6 +305,7 @@ class DepthFirstPlanner : public Planner {
 
  private:
   bool iterative_;
+  EvaluatorFactory evaluator_;
 
   static void finish(PlanResult& r, const GroundTask& task, const DepthFirst& search, int root) {
     if (root >= 0) {
@@ -321,8 +322,8 @@ class DepthFirstPlanner : public Planner {
 
 }  // namespace
 
-std::unique_ptr<Planner> makeDepthFirstPlanner(bool iterative) {
-  return std::make_unique<DepthFirstPlanner>(iterative);
+std::unique_ptr<Planner> detail::makeDepthFirstPlanner(bool iterative, EvaluatorFactory evaluator) {
+  return std::make_unique<DepthFirstPlanner>(iterative, std::move(evaluator));
 }
 
 }  // namespace kvp::knowledge

@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "knowledge/heuristics/evaluator.h"
 #include "knowledge/plan.h"
 #include "knowledge/task.h"
 
@@ -60,7 +61,10 @@ class Planner {
   virtual PlanResult solve(const GroundTask& task, const SearchLimits& limits) = 0;
 };
 
-std::unique_ptr<Planner> makePlanner(SearchKind kind);
+// The search `kind`, guided by `evaluator` (default: the relaxed-plan
+// heuristic, relaxedPlanEvaluator()).
+std::unique_ptr<Planner> makePlanner(SearchKind kind, EvaluatorFactory evaluator = {});
+EvaluatorFactory relaxedPlanEvaluator();
 
 // Convenience: makePlanner(kind)->solve(task, limits).
 PlanResult plan(const GroundTask& task, SearchKind kind, const SearchLimits& limits = {});

@@ -6,36 +6,6 @@
 
 namespace kvp::knowledge {
 
-SearchKind parseSearchKind(const std::string& name) {
-  if (name == "dfs") return SearchKind::kDepthFirst;
-  if (name == "bfs") return SearchKind::kBreadthFirst;
-  if (name == "best") return SearchKind::kBestFirst;
-  throw ValidationError("unknown search '" + name + "' (expected dfs, bfs or best)");
-}
-
-const char* toString(SearchKind kind) {
-  switch (kind) {
-    case SearchKind::kDepthFirst: return "dfs";
-    case SearchKind::kBreadthFirst: return "bfs";
-    case SearchKind::kBestFirst: return "best";
-  }
-  return "?";
-}
-
-const char* toString(PlanStatus status) {
-  switch (status) {
-    case PlanStatus::kSolved: return "solved";
-    case PlanStatus::kUnsolvable: return "unsolvable";
-    case PlanStatus::kLimit: return "limit";
-    case PlanStatus::kCancelled: return "cancelled";
-  }
-  return "?";
-}
-
-PlanResult plan(const GroundTask& task, SearchKind kind, const SearchLimits& limits) {
-  return makePlanner(kind)->solve(task, limits);
-}
-
 namespace detail {
 
 Plan SolutionGraph::toPlan(const GroundTask& task, int root) const {

@@ -6,9 +6,15 @@
 #include <unordered_map>
 #include <vector>
 
+#include "knowledge/heuristics/evaluator.h"
 #include "knowledge/search/search.h"
 
 namespace kvp::knowledge::detail {
+
+// The searches, made by makePlanner (search.cpp): dfs (iterative false) or
+// bfs (iterative true, with a guided dfs probe first); best-first (AO*).
+std::unique_ptr<Planner> makeDepthFirstPlanner(bool iterative, EvaluatorFactory evaluator);
+std::unique_ptr<Planner> makeBestFirstPlanner(EvaluatorFactory evaluator);
 
 // Thrown inside a search when a limit is hit; caught by the search's entry point.
 struct LimitReached {

@@ -15,7 +15,7 @@
 #include "knowledge/search/search.h"
 #include "knowledge/task.h"
 #include "knowledge/validate.h"
-#include "knowledge/world.h"
+#include "knowledge/search/belief_search.h"
 #include "kvp/cli/command.h"
 #include "kvp/cli/scene_plan.h"
 

@@ -5,7 +5,7 @@
 
 #include <filesystem>
 
-#include "knowledge/world.h"
+#include "knowledge/search/belief_search.h"
 #include "test_util.h"
 
 namespace kvp::knowledge {
