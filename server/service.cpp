@@ -16,6 +16,7 @@
 #include "core/timing.h"
 #include "knowledge/parser.h"
 #include "knowledge/report.h"
+#include "knowledge/solve.h"
 #include "knowledge/search/search.h"
 #include "knowledge/task.h"
 #include "knowledge/validate.h"
@@ -555,23 +556,17 @@ Response Service::postPlan(const Request& req) {
                                 "' but the problem has no 'extern-table:' to answer it (or use \"problem\": \"scene\")",
                             Location{{}, 0, 0, pr.problem_text ? "problem" : "domain"});
     }
-    text->externs = knowledge::tableExterns(task.domain, task.problem);
+    text->externs = knowledge::tableExterns(task.domain, task.problem);  // (extern check above: moves to problemExterns)
     job->work = [text, pr](PlanJob& j) {
-      TimingRegistry timing;
-      auto limits = pr.limits;
-      limits.cancel = &j.cancel;
-      knowledge::GroundTask ground(text->task.domain, text->task.problem, &text->externs, &timing);
-      knowledge::PlanResult result;
-      {
-        ScopedTimer t(timing, "planning");
-        result = knowledge::makePlanner(pr.search)->solve(ground, limits);
-      }
-      if (result.status == knowledge::PlanStatus::kSolved && pr.validate) {
-        knowledge::PlanCheck check = knowledge::validatePlan(ground, result.plan);
-        if (!check.valid) throw Error(ErrorCode::kInternal, "the plan found does not validate: " + check.str());
-      }
+      knowledge::SolveOptions so;
+      so.search = pr.search;
+      so.limits = pr.limits;
+      so.limits.cancel = &j.cancel;
+      so.validate = pr.validate;
+      knowledge::Solution solution = knowledge::solveTask(text->task, &text->externs, so);
+      const knowledge::PlanResult& result = solution.result;
       j.status = knowledge::toString(result.status);
-      j.body = knowledge::resultToJson(ground, result, &timing, -1);
+      j.body = knowledge::toJson(solution).dump();
       if (result.status == knowledge::PlanStatus::kSolved) j.plan = std::move(result.plan);
     };
   }

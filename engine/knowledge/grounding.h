@@ -1,11 +1,18 @@
 #pragma once
-// Internal to the knowledge module: the index key that grounding and the
-// task's lookups share.
+// Internal to the knowledge module: what grounding shares with the rest of
+// it (the index key of the model's maps, the relevance analysis).
 
 #include <string>
 #include <vector>
 
+namespace kvp::knowledge {
+struct GroundModel;
+}
+
 namespace kvp::knowledge::detail {
+
+// Fills model.relevance, atom_relevance and fn_relevance (relevance.cpp).
+void computeRelevance(GroundModel& model);
 
 // The key of an atom, function instance or extern call in the model's
 // indices: the symbol index, then the constant arguments, as raw bytes.

@@ -1,3 +1,9 @@
+// The KVP notation's recursive-descent parser (docs/language.md). One file,
+// over 700 lines, for one reason: it is one grammar, and its productions
+// (declarations, terms, formulas, effects, initial knowledge) call each
+// other and share the token cursor; split, the grammar would no longer read
+// top to bottom.
+
 #include "knowledge/kvp_parser.h"
 
 #include <set>

@@ -1,3 +1,10 @@
+// PDDL (classical and contingent) translated to the knowledge level
+// (docs/pddl.md). One file, over 700 lines, for one reason: the translation
+// is one reader whose parts (typed lists, terms, conditions as knowledge
+// queries, effects, the :init as initial knowledge) share its scope and
+// symbol tables and are read best side by side; split by section they
+// would all need the same private state.
+
 #include "knowledge/pddl.h"
 
 #include <algorithm>

@@ -70,12 +70,13 @@ PlanShape Plan::shape() const {
   return visit(root);
 }
 
-std::string Plan::toJson(int indent) const {
-  nlohmann::json j;
+nlohmann::ordered_json Plan::toJson() const {
+  using nlohmann::ordered_json;
+  ordered_json j;
   j["root"] = root;
-  nlohmann::json arr = nlohmann::json::array();
+  ordered_json arr = ordered_json::array();
   for (const PlanNode& n : nodes) {
-    nlohmann::json o;
+    ordered_json o;
     switch (n.kind) {
       case PlanNode::Kind::kDone: o["done"] = true; break;
       case PlanNode::Kind::kAction:
@@ -86,16 +87,16 @@ std::string Plan::toJson(int indent) const {
       case PlanNode::Kind::kBranch: {
         o["branch"] = n.branch;
         o["kind"] = n.on_value ? "Kv" : "Kw";
-        nlohmann::json on = nlohmann::json::object();
+        ordered_json on = ordered_json::object();
         for (const auto& [label, child] : n.on) on[label] = child;
-        o["on"] = on;
+        o["on"] = std::move(on);
         break;
       }
     }
     arr.push_back(std::move(o));
   }
   j["nodes"] = std::move(arr);
-  return j.dump(indent);
+  return j;
 }
 
 std::string Plan::toText() const {
@@ -191,10 +192,11 @@ std::string Plan::toDot() const {
 }
 
 Plan Plan::fromJson(std::string_view text, const std::string& file) {
-  nlohmann::json j;
+  // Ordered, so that a branch keeps its outcomes in the order written.
+  nlohmann::ordered_json j;
   try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+    j = nlohmann::ordered_json::parse(text);
+  } catch (const nlohmann::ordered_json::parse_error& e) {
     throw ParseError(std::string("not valid JSON: ") + e.what(), Location{file, 0, 0, {}});
   }
   auto fail = [&](const std::string& path, const std::string& what) -> void {
@@ -211,7 +213,7 @@ Plan Plan::fromJson(std::string_view text, const std::string& file) {
   Plan p;
   const auto& arr = j["nodes"];
   const int count = static_cast<int>(arr.size());
-  auto index = [&](const nlohmann::json& v, const std::string& path) -> int {
+  auto index = [&](const nlohmann::ordered_json& v, const std::string& path) -> int {
     if (!v.is_number_integer()) fail(path, "expected an integer node index");
     long long x = v.get<long long>();
     if (x < 0 || x >= count) {

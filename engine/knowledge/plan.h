@@ -4,6 +4,7 @@
 // shared by several branches is stored once; read as a tree, it repeats.
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -45,7 +46,7 @@ class Plan {
   PlanShape shape() const;
 
   // {"root": N, "nodes": [...]} — see api/schemas/plan.schema.json.
-  std::string toJson(int indent = -1) const;
+  nlohmann::ordered_json toJson() const;
   // Indented text in the style of the KVP paper's Figure 6.
   std::string toText() const;
   // Graphviz DOT.

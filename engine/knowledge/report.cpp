@@ -1,18 +1,24 @@
 #include "knowledge/report.h"
 
-#include <nlohmann/json.hpp>
-
 #include <cstdio>
 
 namespace kvp::knowledge {
 
-std::string resultToJson(const GroundTask& task, const PlanResult& result, const TimingRegistry* timing, int indent) {
-  nlohmann::ordered_json j;
+using nlohmann::ordered_json;
+
+ordered_json toJson(const TimingRegistry& timing) {
+  ordered_json t = ordered_json::object();
+  for (const auto& e : timing.entries()) t[e.name] = {{"ms", e.millis()}, {"count", e.count}};
+  return t;
+}
+
+ordered_json toJson(const Solution& solution) {
+  const PlanResult& result = solution.result;
+  ordered_json j;
   j["status"] = toString(result.status);
-  j["plan"] =
-      result.plan.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json::parse(result.plan.toJson());
-  PlanShape shape = result.plan.shape();
-  nlohmann::ordered_json stats;
+  j["plan"] = result.plan.empty() ? ordered_json(nullptr) : result.plan.toJson();
+  const PlanShape shape = result.plan.shape();
+  ordered_json stats;
   stats["expanded"] = result.stats.expanded;
   stats["generated"] = result.stats.generated;
   stats["shared"] = result.stats.shared;
@@ -24,26 +30,19 @@ std::string resultToJson(const GroundTask& task, const PlanResult& result, const
   stats["nodes"] = result.plan.nodes.size();  // distinct plan nodes (shared subplans once)
   stats["peak_memory_bytes"] = result.stats.peak_memory_bytes;
   if (!result.stats.limit.empty()) stats["limit"] = result.stats.limit;
-  nlohmann::ordered_json externs = nlohmann::ordered_json::object();
-  for (const auto& [name, counts] : task.externCountsByName()) {
-    nlohmann::ordered_json e;
-    e["calls"] = counts.first;
-    e["cache_hits"] = counts.second;
-    if (timing) e["ms"] = timing->get("planning/externs/" + name).millis();
-    externs[name] = e;
+  ordered_json externs = ordered_json::object();
+  for (const ExternCount& e : solution.externs) {
+    externs[e.name] = {{"calls", e.calls}, {"cache_hits", e.cache_hits}, {"ms", e.ms}};
   }
-  stats["externs"] = externs;
-  if (timing) {
-    nlohmann::ordered_json t = nlohmann::ordered_json::object();
-    for (const auto& e : timing->entries()) t[e.name] = {{"ms", e.millis()}, {"count", e.count}};
-    stats["timing"] = t;
-  }
-  j["stats"] = stats;
-  return j.dump(indent);
+  stats["externs"] = std::move(externs);
+  if (solution.timing) stats["timing"] = toJson(*solution.timing);
+  j["stats"] = std::move(stats);
+  return j;
 }
 
-std::string resultSummary(const GroundTask& task, const PlanResult& result) {
-  PlanShape shape = result.plan.shape();
+std::string summary(const Solution& solution) {
+  const PlanResult& result = solution.result;
+  const PlanShape shape = result.plan.shape();
   char line[512];
   std::snprintf(line, sizeof line,
                 "status: %s%s%s\nplan: %lld actions, %lld branches, %lld leaves, depth %d (%zu distinct nodes)\n"
@@ -55,12 +54,12 @@ std::string resultSummary(const GroundTask& task, const PlanResult& result) {
                 static_cast<long long>(result.stats.expanded), static_cast<long long>(result.stats.generated),
                 static_cast<long long>(result.stats.shared), result.stats.time_ms);
   std::string out = line;
-  for (const auto& [name, counts] : task.externCountsByName()) {
-    std::snprintf(line, sizeof line, "extern %s: %lld calls, %lld cache hits\n", name.c_str(),
-                  static_cast<long long>(counts.first), static_cast<long long>(counts.second));
+  for (const ExternCount& e : solution.externs) {
+    std::snprintf(line, sizeof line, "extern %s: %lld calls, %lld cache hits\n", e.name.c_str(),
+                  static_cast<long long>(e.calls), static_cast<long long>(e.cache_hits));
     out += line;
   }
-  for (const auto& note : task.problem().notes) out += "note: " + note + "\n";
+  for (const auto& note : solution.notes) out += "note: " + note + "\n";
   return out;
 }
 

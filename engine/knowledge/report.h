@@ -1,23 +1,28 @@
 #pragma once
-// The result of planning as JSON, shared by `kvp plan` and kvp-server:
+// A Solution (solve.h) at the edge: as a JSON value, shared by `kvp plan`
+// and kvp-server, and as a short text summary.
+//
 // {"status": "solved"|"unsolvable"|"limit"|"cancelled", "plan": {...} | null,
-//  "stats": {"expanded", "generated", "time_ms", "actions", "branches",
-//            "leaves", "depth", "peak_memory_bytes", "limit"?,
-//            "externs": {NAME: {"calls", "cache_hits", "ms"}}, "timing": {...}?}}
+//  "stats": {"expanded", "generated", "shared", "time_ms", "actions",
+//            "branches", "leaves", "depth", "nodes", "peak_memory_bytes",
+//            "limit"?, "externs": {NAME: {"calls", "cache_hits", "ms"}},
+//            "timing": {NAME: {"ms", "count"}}}}
 
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "core/timing.h"
-#include "knowledge/search/search.h"
+#include "knowledge/solve.h"
 
 namespace kvp::knowledge {
 
-// `timing`, when given, adds "timing": {name: {"ms", "count"}} in first-use order.
-std::string resultToJson(const GroundTask& task, const PlanResult& result, const TimingRegistry* timing = nullptr,
-                         int indent = 2);
+nlohmann::ordered_json toJson(const Solution& solution);
 
-// A short human summary: status, plan shape, search effort, extern calls, and
-// the problem's notes (what a front end approximated).
-std::string resultSummary(const GroundTask& task, const PlanResult& result);
+// {NAME: {"ms", "count"}} in first-use order.
+nlohmann::ordered_json toJson(const TimingRegistry& timing);
+
+// Status, plan shape, search effort, extern calls and
+// the problem's notes (what a front end approximated), a line each.
+std::string summary(const Solution& solution);
 
 }  // namespace kvp::knowledge

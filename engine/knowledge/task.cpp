@@ -474,18 +474,3 @@ std::string GroundTask::describe(const KState& s) const {
 }
 
 }  // namespace kvp::knowledge
-
-namespace kvp::knowledge {
-
-TableExterns tableExterns(const Domain& domain, const Problem& problem) {
-  TableExterns t;
-  for (const auto& e : domain.externs) t.declare(e.name, e.arg_types.size());
-  for (const auto& f : problem.extern_table) {
-    std::vector<std::string> args;
-    for (int c : f.args) args.push_back(domain.constants[c].name);
-    t.addTrue(domain.externs[f.extern_id].name, std::move(args));
-  }
-  return t;
-}
-
-}  // namespace kvp::knowledge

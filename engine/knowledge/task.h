@@ -422,11 +422,3 @@ class GroundTask {
 };
 
 }  // namespace kvp::knowledge
-
-namespace kvp::knowledge {
-
-// The externs of a problem's `extern-table:` section: every extern the domain
-// declares is provided; the listed calls answer true, all others false.
-TableExterns tableExterns(const Domain& domain, const Problem& problem);
-
-}  // namespace kvp::knowledge

@@ -978,7 +978,13 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
     if (!motion.empty()) throw Error(ErrorCode::kInternal, "a planned motion fails its re-check: " + motion);
   }
 
-  nlohmann::json j = nlohmann::json::parse(knowledge::resultToJson(*ground, out.result, &timing, -1));
+  knowledge::Solution report;  // (temporary: Session::plan moves onto solveTask)
+  report.result = out.result;
+  for (const auto& [name, counts] : ground->externCountsByName()) {
+    report.externs.push_back({name, counts.first, counts.second, timing.get("planning/externs/" + name).millis()});
+  }
+  report.timing = out.timing;
+  nlohmann::json j = knowledge::toJson(report);
   nlohmann::json motions = nlohmann::json::array();
   for (const auto& m : out.motions) {
     nlohmann::json segs = nlohmann::json::array();

@@ -10,11 +10,23 @@
 
 namespace kvp::knowledge {
 
-SearchKind parseSearchKind(const std::string& name) {
-  if (name == "dfs") return SearchKind::kDepthFirst;
-  if (name == "bfs") return SearchKind::kBreadthFirst;
-  if (name == "best") return SearchKind::kBestFirst;
-  throw ValidationError("unknown search '" + name + "' (expected dfs, bfs or best)");
+const std::vector<SearchKind>& allSearchKinds() {
+  static const std::vector<SearchKind> kinds = {SearchKind::kDepthFirst, SearchKind::kBreadthFirst,
+                                                SearchKind::kBestFirst, SearchKind::kWorld, SearchKind::kExternal};
+  return kinds;
+}
+
+SearchKind parseSearchKind(const std::string& name) { return parseSearchKind(name, allSearchKinds()); }
+
+SearchKind parseSearchKind(const std::string& name, const std::vector<SearchKind>& allowed) {
+  for (SearchKind k : allowed) {
+    if (name == toString(k)) return k;
+  }
+  std::string list;
+  for (std::size_t i = 0; i < allowed.size(); ++i) {
+    list += (i == 0 ? "" : i + 1 == allowed.size() ? " or " : ", ") + std::string(toString(allowed[i]));
+  }
+  throw ValidationError("unknown search '" + name + "' (expected " + list + ")");
 }
 
 const char* toString(SearchKind kind) {
@@ -22,6 +34,8 @@ const char* toString(SearchKind kind) {
     case SearchKind::kDepthFirst: return "dfs";
     case SearchKind::kBreadthFirst: return "bfs";
     case SearchKind::kBestFirst: return "best";
+    case SearchKind::kWorld: return "world";
+    case SearchKind::kExternal: return "external";
   }
   return "?";
 }
@@ -50,8 +64,11 @@ std::unique_ptr<Planner> makePlanner(SearchKind kind, EvaluatorFactory evaluator
     case SearchKind::kDepthFirst: return detail::makeDepthFirstPlanner(false, std::move(evaluator));
     case SearchKind::kBreadthFirst: return detail::makeDepthFirstPlanner(true, std::move(evaluator));
     case SearchKind::kBestFirst: return detail::makeBestFirstPlanner(std::move(evaluator));
+    case SearchKind::kWorld:
+    case SearchKind::kExternal: break;
   }
-  return detail::makeDepthFirstPlanner(false, std::move(evaluator));
+  throw ValidationError(std::string("search '") + toString(kind) +
+                        "' is not a knowledge-level search: plan through solveTask (knowledge/solve.h)");
 }
 
 }  // namespace kvp::knowledge

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "knowledge/heuristics/evaluator.h"
 #include "knowledge/plan.h"
@@ -18,10 +19,16 @@ enum class SearchKind {
   kDepthFirst,    // "dfs": depth-first with heuristic ordering (fast; PKS's default)
   kBreadthFirst,  // "bfs": fewest steps on the longest branch (PKS's breadth-first)
   kBestFirst,     // "best": AO*-style best-first AND-OR search, relaxed-plan heuristic
+  kWorld,         // "world": over explicit belief states, for PDDL (search/belief_search.h)
+  kExternal,      // "external": a classical planner on the deterministic fragment (search/external.h)
 };
 
-// "dfs" | "bfs" | "best"; throws ValidationError otherwise.
+// The kinds by name, in the order above.
+const std::vector<SearchKind>& allSearchKinds();
+// "dfs" | "bfs" | "best" | "world" | "external", or, with `allowed`, one of
+// those; throws ValidationError naming the ones allowed otherwise.
 SearchKind parseSearchKind(const std::string& name);
+SearchKind parseSearchKind(const std::string& name, const std::vector<SearchKind>& allowed);
 const char* toString(SearchKind kind);
 
 struct SearchLimits {
@@ -61,8 +68,10 @@ class Planner {
   virtual PlanResult solve(const GroundTask& task, const SearchLimits& limits) = 0;
 };
 
-// The search `kind`, guided by `evaluator` (default: the relaxed-plan
-// heuristic, relaxedPlanEvaluator()).
+// The knowledge-level search `kind` (dfs, bfs or best), guided by
+// `evaluator` (default: the relaxed-plan heuristic, relaxedPlanEvaluator()).
+// World and external searches need more than a task: the plan pipeline
+// (solve.h) makes them; here they throw ValidationError.
 std::unique_ptr<Planner> makePlanner(SearchKind kind, EvaluatorFactory evaluator = {});
 EvaluatorFactory relaxedPlanEvaluator();
 

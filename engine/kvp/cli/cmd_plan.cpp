@@ -11,11 +11,9 @@
 #include "core/timing.h"
 #include "knowledge/parser.h"
 #include "knowledge/report.h"
-#include "knowledge/search/external.h"
-#include "knowledge/search/search.h"
-#include "knowledge/task.h"
+#include "knowledge/solve.h"
 #include "knowledge/validate.h"
-#include "knowledge/search/belief_search.h"
+#include "knowledge/world.h"
 #include "kvp/cli/command.h"
 #include "kvp/cli/scene_plan.h"
 
@@ -62,88 +60,51 @@ struct Loaded {
 
 Loaded load(const std::vector<std::string>& files) {
   Loaded l{files.size() > 1 ? loadTask(files[0], files[1]) : loadTask(files[0]), {}};
-  if (!l.task.domain.externs.empty() && !l.task.problem.has_extern_table) {
-    throw ValidationError("the domain declares extern '" + l.task.domain.externs[0].name +
-                              "' but the problem has no 'extern-table:' to answer it (or plan with a scene)",
-                          l.task.problem.where);
-  }
-  l.externs = tableExterns(l.task.domain, l.task.problem);
+  l.externs = problemExterns(l.task);
   return l;
+}
+
+std::vector<std::string> words(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream in(s);
+  for (std::string w; in >> w;) out.push_back(w);
+  return out;
 }
 
 int runPlan(const PlanOptions& o) {
   if (o.format != "text" && o.format != "json" && o.format != "dot") {
     throw ValidationError("unknown format '" + o.format + "' (expected text, json or dot)");
   }
-  const bool world_search = o.search == "world";
-  const bool external = o.search == "external";
-  SearchKind kind = world_search || external ? SearchKind::kDepthFirst : parseSearchKind(o.search);
+  SolveOptions so;
+  so.search = parseSearchKind(o.search);
   if (o.max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(o.max_nodes));
   if (o.timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");
   if (o.max_depth <= 0) throw ValidationError("--max-depth must be positive");
   if (o.max_worlds <= 0) throw ValidationError("--max-worlds must be positive");
-  TimingRegistry timing;
+  so.limits.max_nodes = o.max_nodes;
+  so.limits.timeout_ms = o.timeout_ms;
+  so.limits.max_depth = o.max_depth;
+  so.validate = !o.no_validate;
+  so.check_worlds = o.worlds;
+  so.world_limits.max_worlds = o.max_worlds;
+  so.external.command = words(o.planner);
+  so.external.args = words(o.planner_args);
+  auto timing = std::make_shared<TimingRegistry>();
   auto start = std::chrono::steady_clock::now();
   Loaded l = load(o.files);
-  timing.add("domain definition", std::chrono::steady_clock::now() - start);
-  GroundTask task(l.task.domain, l.task.problem, &l.externs, &timing);
-  SearchLimits limits;
-  limits.max_nodes = o.max_nodes;
-  limits.timeout_ms = o.timeout_ms;
-  limits.max_depth = o.max_depth;
-  PlanResult result;
-  {
-    ScopedTimer t(timing, "planning");
-    if (world_search) {
-      WorldLimits wl;
-      wl.max_worlds = o.max_worlds;
-      result = WorldPlanner(std::make_shared<WorldModel>(loadWorlds(o.files)), wl).solve(task, limits);
-    } else if (external) {
-      auto words = [](const std::string& s) {
-        std::vector<std::string> out;
-        std::istringstream in(s);
-        for (std::string w; in >> w;) out.push_back(w);
-        return out;
-      };
-      ExternalPlannerOptions eo;
-      eo.command = words(o.planner);
-      eo.args = words(o.planner_args);
-      result = ExternalPlanner(eo).solve(task, limits);
-    } else {
-      result = makePlanner(kind)->solve(task, limits);
-    }
-  }
-  // A plan over worlds is checked in every world; the knowledge level may
-  // not be able to follow it (that is why it was found over worlds).
-  if (result.status == PlanStatus::kSolved && !o.no_validate && !world_search) {
-    PlanCheck check = validatePlan(task, result.plan);
-    if (!check.valid) {
-      std::cerr << "kvp: internal error: the plan found does not validate: " << check.str() << "\n";
-      return kExitInternal;
-    }
-  }
-  if (result.status == PlanStatus::kSolved && (o.worlds || (world_search && !o.no_validate))) {
-    WorldLimits wl;
-    wl.max_worlds = o.max_worlds;
-    WorldCheck check;
-    {
-      ScopedTimer t(timing, "world check");
-      check = loadWorlds(o.files).validate(result.plan, wl);
-    }
-    std::cerr << "world check: " << check.str() << "\n";
-    if (check.status == WorldCheck::Status::kInvalid) {
-      std::cerr << "kvp: internal error: the plan found fails in a world the problem allows\n";
-      return kExitInternal;
-    }
-  }
+  if (so.search == SearchKind::kWorld || so.check_worlds) so.worlds = std::make_shared<WorldModel>(loadWorlds(o.files));
+  timing->add("domain definition", std::chrono::steady_clock::now() - start);
+  Solution solution = solveTask(l.task, &l.externs, so, timing);
+  const PlanResult& result = solution.result;
+  if (solution.world_check) std::cerr << "world check: " << solution.world_check->str() << "\n";
   if (o.format == "json") {
-    std::cout << resultToJson(task, result, &timing) << "\n";
+    std::cout << toJson(solution).dump(2) << "\n";
   } else if (o.format == "dot") {
     std::cout << result.plan.toDot();
   } else {
-    std::cout << resultSummary(task, result);
+    std::cout << summary(solution);
     if (result.status == PlanStatus::kSolved) std::cout << "\n" << result.plan.toText();
-    std::cout << "\n" << timing.table();
+    std::cout << "\n" << timing->table();
   }
   return result.status == PlanStatus::kSolved ? kExitOk : kExitNoResult;
 }

@@ -8,6 +8,7 @@
 
 #include "knowledge/parser.h"
 #include "knowledge/search/search.h"
+#include "knowledge/solve.h"
 #include "knowledge/task.h"
 #include "knowledge/validate.h"
 

@@ -31,7 +31,7 @@ TEST(Validator, AcceptsThePlanFoundAndItsJsonRoundTrip) {
   PlanCheck c = validatePlan(*f->ground, p);
   EXPECT_TRUE(c.valid) << c.str();
   EXPECT_EQ(c.leaves, 2);
-  Plan back = Plan::fromJson(p.toJson());
+  Plan back = Plan::fromJson(p.toJson().dump());
   EXPECT_EQ(back.toJson(), p.toJson());
   EXPECT_TRUE(validatePlan(*f->ground, back).valid);
 }

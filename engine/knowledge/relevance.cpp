@@ -1,0 +1,200 @@
+// Static relevance (GroundModel::relevance): each ground action's
+// regression distance to the goal, and each atom's and function's, computed
+// once at grounding. The searches order their successors by it and skip
+// what can never matter.
+
+#include <algorithm>
+
+#include "knowledge/grounding.h"
+#include "knowledge/task.h"
+
+namespace kvp::knowledge::detail {
+
+namespace {
+
+class Relevance {
+ public:
+  explicit Relevance(GroundModel& m) : m_(m) {}
+
+  // Distances by regression from the goal, level by level.
+  void run() {
+    const int inf = GroundTask::kIrrelevant;
+    int facts = numAtoms();
+    value_base_.resize(m_.fns.size());
+    for (int f = 0; f < numFunctions(); ++f) {
+      value_base_[f] = facts;
+      facts += static_cast<int>(m_.fn_values[f].size()) + 1;
+    }
+    std::vector<int> dist(facts, inf);
+    m_.relevance.assign(m_.actions.size(), inf);
+    struct Info {
+      std::vector<int> adds, needs;
+    };
+    std::vector<Info> info(m_.actions.size());
+    for (std::size_t i = 0; i < m_.actions.size(); ++i) {
+      const auto& a = m_.actions[i];
+      touched(a.pre, info[i].needs);
+      effectTargets(a.effects, info[i].adds, info[i].needs);
+    }
+    std::vector<int> goal_facts;
+    touched(m_.goal, goal_facts);
+    for (int f : goal_facts) dist[f] = 0;
+    // Atoms of one exclusive-or clause are linked by inference: equally relevant.
+    auto linkClauses = [&](int d) {
+      for (int a = 0; a < numAtoms(); ++a) {
+        if (dist[a] != d) continue;
+        for (int c : m_.atom_clauses[a]) {
+          for (Lit l : m_.clauses[c].lits) dist[litAtom(l)] = std::min(dist[litAtom(l)], d);
+        }
+      }
+    };
+    linkClauses(0);
+    // An action at distance d touches a fact at distance d; its needs are at d + 1.
+    for (int d = 0; d <= static_cast<int>(m_.actions.size()); ++d) {
+      bool any = false;
+      for (std::size_t i = 0; i < m_.actions.size(); ++i) {
+        if (m_.relevance[i] != inf) continue;
+        bool hit = false;
+        for (int f : info[i].adds) hit = hit || dist[f] <= d;
+        if (!hit) continue;
+        m_.relevance[i] = d;
+        any = true;
+        for (int f : info[i].needs) dist[f] = std::min(dist[f], d + 1);
+      }
+      linkClauses(d + 1);
+      if (!any) {
+        bool later = false;
+        for (int x : dist) later = later || (x > d && x < inf);
+        if (!later) break;
+      }
+    }
+    m_.atom_relevance.assign(dist.begin(), dist.begin() + numAtoms());
+    m_.fn_relevance.assign(m_.fns.size(), inf);
+    for (int f = 0; f < numFunctions(); ++f) {
+      for (std::size_t i = 0; i <= m_.fn_values[f].size(); ++i) {
+        m_.fn_relevance[f] = std::min(m_.fn_relevance[f], dist[value_base_[f] + static_cast<int>(i)]);
+      }
+    }
+  }
+
+ private:
+  // Facts for relevance: every atom, and every value a ground function may
+  // take (so that "the bottle is at the dishwasher" and "the bottle is at the
+  // hand-off" are told apart). Polarity is ignored, which keeps the analysis
+  // an over-approximation: an action it calls irrelevant can never matter.
+  int valueFact(int fn, int c) const {
+    const auto& vs = m_.fn_values[fn];
+    auto it = std::find(vs.begin(), vs.end(), c);
+    return it == vs.end() ? -1 : value_base_[fn] + static_cast<int>(it - vs.begin());
+  }
+  // Every value fact of `fn`, and its "value known" fact (the last of its
+  // range), which exists even for a value type without constants.
+  void allValues(int fn, std::vector<int>& out) const {
+    for (std::size_t i = 0; i <= m_.fn_values[fn].size(); ++i) out.push_back(value_base_[fn] + static_cast<int>(i));
+  }
+  void termFacts(const GroundTerm& a, const GroundTerm& b, std::vector<int>& out) const {
+    if (a.is_fn && !b.is_fn) {
+      int f = valueFact(a.id, b.id);
+      if (f >= 0) out.push_back(f);
+    } else if (a.is_fn) {
+      allValues(a.id, out);
+    }
+    if (b.is_fn && !a.is_fn) {
+      int f = valueFact(b.id, a.id);
+      if (f >= 0) out.push_back(f);
+    } else if (b.is_fn) {
+      allValues(b.id, out);
+    }
+  }
+  void touched(const GroundCondition& c, std::vector<int>& facts) const {
+    using Op = CondNode::Op;
+    for (const CondNode& n : c.nodes) {
+      switch (n.op) {
+        case Op::kPos:
+        case Op::kNeg:
+        case Op::kWhether: facts.push_back(n.a); break;
+        case Op::kPosDyn:
+        case Op::kNegDyn:
+        case Op::kWhetherDyn: dynAtoms(n.a, facts); break;
+        case Op::kValue: allValues(n.a, facts); break;
+        case Op::kEq:
+        case Op::kNeq: termFacts(n.t1, n.t2, facts); break;
+        case Op::kExtern:
+          for (const auto& g : m_.calls[n.a].args) {
+            if (g.is_fn) allValues(g.id, facts);
+          }
+          break;
+        default: break;
+      }
+    }
+  }
+  void dynAtoms(int dyn, std::vector<int>& facts) const {
+    const auto& da = m_.dyn_atoms[dyn];
+    for (const auto& g : da.args) {
+      if (g.is_fn) allValues(g.id, facts);
+    }
+    for (int a = 0; a < numAtoms(); ++a) {
+      if (m_.atoms[a][0] == da.predicate) facts.push_back(a);  // coarse: any instance
+    }
+  }
+  void effectTargets(const std::vector<GroundEffect>& effects, std::vector<int>& adds, std::vector<int>& needs) const {
+    using K = GroundEffect::Kind;
+    for (const auto& e : effects) {
+      switch (e.kind) {
+        case K::kAddPos:
+        case K::kAddNeg:
+        case K::kDelPos:
+        case K::kDelNeg:
+          if (e.dyn) {
+            dynAtoms(e.a, adds);
+          } else {
+            adds.push_back(e.a);
+          }
+          break;
+        case K::kAddWhether:
+        case K::kDelWhether: adds.push_back(e.a); break;
+        case K::kAssign:
+        case K::kUnassign:
+          if (e.value.is_fn) {
+            allValues(e.a, adds);
+            allValues(e.value.id, needs);
+          } else if (e.value.id >= 0) {
+            int f = valueFact(e.a, e.value.id);
+            if (f >= 0) adds.push_back(f);
+          } else {
+            allValues(e.a, adds);
+          }
+          break;
+        case K::kAddValue:
+        case K::kDelValue: allValues(e.a, adds); break;
+        case K::kAddXor:
+          for (Lit l : m_.clauses[e.a].lits) adds.push_back(litAtom(l));
+          break;
+        case K::kAddLcw:
+        case K::kDelLcw:
+          for (int a = 0; a < numAtoms(); ++a) {
+            for (int p : m_.atom_lcw[a]) {
+              if (p == e.a) adds.push_back(a);
+            }
+          }
+          break;
+        case K::kWhen:
+          touched(e.condition, needs);
+          effectTargets(e.body, adds, needs);
+          break;
+      }
+    }
+  }
+
+  GroundModel& m_;
+  std::vector<int> value_base_;  // per function: its first value fact
+
+  int numAtoms() const { return static_cast<int>(m_.atoms.size()); }
+  int numFunctions() const { return static_cast<int>(m_.fns.size()); }
+};
+
+}  // namespace
+
+void computeRelevance(GroundModel& model) { Relevance(model).run(); }
+
+}  // namespace kvp::knowledge::detail

@@ -1,0 +1,92 @@
+#include "knowledge/solve.h"
+
+#include "core/error.h"
+#include "knowledge/search/belief_search.h"
+
+namespace kvp::knowledge {
+
+namespace {
+
+// The planner for `o.search`; world and external searches need more than the task.
+std::unique_ptr<Planner> plannerFor(const SolveOptions& o) {
+  switch (o.search) {
+    case SearchKind::kWorld:
+      if (!o.worlds) throw ValidationError("the world search plans over PDDL problems only");
+      return std::make_unique<WorldPlanner>(o.worlds, o.world_limits);
+    case SearchKind::kExternal: return std::make_unique<ExternalPlanner>(o.external);
+    default: return makePlanner(o.search);
+  }
+}
+
+std::vector<ExternCount> externCounts(const GroundTask& ground, const TimingRegistry& timing) {
+  std::vector<ExternCount> out;
+  for (const auto& [name, counts] : ground.externCountsByName()) {
+    out.push_back({name, counts.first, counts.second, timing.get("planning/externs/" + name).millis()});
+  }
+  return out;
+}
+
+}  // namespace
+
+Solution solveTask(const Task& task, ExternRegistry* externs, const SolveOptions& options,
+                   std::shared_ptr<TimingRegistry> timing) {
+  Solution out;
+  out.search = options.search;
+  out.timing = timing ? std::move(timing) : std::make_shared<TimingRegistry>();
+  TimingRegistry& t = *out.timing;
+  if (options.check_worlds && !options.worlds) {
+    throw ValidationError("the check in every world runs on PDDL problems only");
+  }
+  std::unique_ptr<Planner> planner = plannerFor(options);
+  std::optional<GroundTask> ground;
+  {
+    ScopedTimer planning(t, "planning");
+    ground.emplace(task.domain, task.problem, externs, &t, options.grounding);
+    ScopedTimer search(t, "planning/search");
+    out.result = planner->solve(*ground, options.limits);
+  }
+  out.externs = externCounts(*ground, t);
+  out.notes = task.problem.notes;
+  if (out.result.status != PlanStatus::kSolved) return out;
+
+  // A plan over worlds is checked in every world: the knowledge level may
+  // not be able to follow it (that is why it was found over worlds).
+  const bool world_search = options.search == SearchKind::kWorld;
+  if (options.validate && !world_search) {
+    ScopedTimer v(t, "validation");
+    out.check = validatePlan(*ground, out.result.plan);
+    if (!out.check->valid) throw Error(ErrorCode::kInternal, "the plan found does not validate: " + out.check->str());
+  }
+  if (options.check_worlds || (world_search && options.validate)) {
+    ScopedTimer w(t, "world check");
+    out.world_check = options.worlds->validate(out.result.plan, options.world_limits);
+    if (out.world_check->status == WorldCheck::Status::kInvalid) {
+      throw Error(ErrorCode::kInternal,
+                  "the plan found fails in a world the problem allows: " + out.world_check->str());
+    }
+  }
+  return out;
+}
+
+TableExterns tableExterns(const Domain& domain, const Problem& problem) {
+  TableExterns t;
+  for (const auto& e : domain.externs) t.declare(e.name, e.arg_types.size());
+  for (const auto& f : problem.extern_table) {
+    std::vector<std::string> args;
+    for (int c : f.args) args.push_back(domain.constants[c].name);
+    t.addTrue(domain.externs[f.extern_id].name, std::move(args));
+  }
+  return t;
+}
+
+TableExterns problemExterns(const Task& task) {
+  if (!task.domain.externs.empty() && !task.problem.has_extern_table) {
+    throw ValidationError("the domain declares extern '" + task.domain.externs[0].name +
+                              "' but the problem has no 'extern-table:' to answer it (or plan on a scene, whose "
+                              "geometry answers the externs)",
+                          task.problem.where);
+  }
+  return tableExterns(task.domain, task.problem);
+}
+
+}  // namespace kvp::knowledge

@@ -1,0 +1,82 @@
+#pragma once
+// The one plan pipeline (OMPL's SimpleSetup): ground -> search -> validate
+// -> stats, for a parsed task whose externs a registry answers. kvp-server,
+// `kvp plan` and kvp::Session (which adds motions and their re-check on a
+// scene) all plan through solveTask, so that they behave alike.
+//
+// Outcomes are values: Solution::result.status says solved, unsolvable,
+// limit or cancelled. Exceptions are for bad input (a search the task
+// cannot run, a PDDL world model missing) and for a plan that fails its own
+// validation (ErrorCode::kInternal: a bug).
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/timing.h"
+#include "knowledge/extern.h"
+#include "knowledge/parser.h"
+#include "knowledge/search/external.h"
+#include "knowledge/search/search.h"
+#include "knowledge/task.h"
+#include "knowledge/validate.h"
+#include "knowledge/world.h"
+
+namespace kvp::knowledge {
+
+struct SolveOptions {
+  SearchKind search = SearchKind::kDepthFirst;
+  SearchLimits limits;
+  GroundingOptions grounding;
+  // Replay the plan found at the knowledge level (validate.h); one that
+  // fails is a kInternal error. World-search plans are checked in every
+  // world instead (the knowledge level may not follow them).
+  bool validate = true;
+  // PDDL at the world level: what SearchKind::kWorld plans over, and what
+  // check_worlds runs the plan in.
+  std::shared_ptr<const WorldModel> worlds;
+  bool check_worlds = false;  // also run the plan found in every initial world (needs `worlds`)
+  WorldLimits world_limits;
+  ExternalPlannerOptions external;  // SearchKind::kExternal
+};
+
+// Calls of one extern during a plan request.
+struct ExternCount {
+  std::string name;
+  std::int64_t calls = 0;       // answered by the registry
+  std::int64_t cache_hits = 0;  // answered from the cache
+  double ms = 0;                // time in the registry (0 unless timed)
+};
+
+// What planning produced, as values; JSON and text only at the edge
+// (report.h: toJson, summary).
+struct Solution {
+  PlanResult result;  // status, plan, search stats
+  SearchKind search = SearchKind::kDepthFirst;
+  std::vector<ExternCount> externs;        // in the domain's order
+  std::vector<std::string> notes;          // what a front end approximated (Problem::notes)
+  std::optional<PlanCheck> check;          // the knowledge-level replay, when it ran
+  std::optional<WorldCheck> world_check;   // the check in every world, when it ran
+  std::shared_ptr<TimingRegistry> timing;  // "planning", "planning/grounding", "planning/search", ...
+};
+
+// Plans `task` (which must outlive the call) with externs answered by
+// `externs` (may be null when the domain declares none). Times go to
+// `timing` (a new registry when null) and are kept in the Solution.
+// @throws TypeError for an extern `externs` does not provide,
+//   ValidationError for a world search or check without `worlds`,
+//   Error(kInternal) for a plan that fails its validation.
+Solution solveTask(const Task& task, ExternRegistry* externs, const SolveOptions& options,
+                   std::shared_ptr<TimingRegistry> timing = nullptr);
+
+// The externs of a problem's `extern-table:` section: every extern the
+// domain declares is provided; the listed calls answer true, all others
+// false.
+TableExterns tableExterns(const Domain& domain, const Problem& problem);
+// The same for a task whose problem must answer its externs. @throws ValidationError when the domain declares externs
+// and the problem has no extern-table to answer them.
+TableExterns problemExterns(const Task& task);
+
+}  // namespace kvp::knowledge
