@@ -1,6 +1,7 @@
 #pragma once
 // Private to kvp_collision (includes Bullet): the prepared data behind a
-// CollisionVolume, the pair test and the tree walk shared by collide() and
+// CollisionVolume, the pair test, the tree walk and the way a query folds its
+// pair tests into an answer (QueryWalk), shared by collide() and
 // CollisionWorld. Nothing outside engine/collision/*.cpp may include it.
 
 #include <BulletCollision/BroadphaseCollision/btDbvt.h>
@@ -8,6 +9,7 @@
 #include <BulletCollision/NarrowPhaseCollision/btGjkEpa2.h>
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -135,6 +137,94 @@ template <class Enter, class Leaf>
 bool walk(const btDbvtNode* root, Enter&& enter, Leaf&& leaf) {
   return walk(root, enter, leaf, [](const btDbvtVolume&) { return 0.0; });
 }
+
+// Throws kvp::ValidationError unless request.tolerance is finite and >= 0.
+void checkRequest(const CollisionRequest& request);
+
+// One query's walk over bounding-volume trees, the same for collide() and
+// CollisionWorld: which nodes to open for a body's box, and how the outcomes
+// of the pair tests fold into the answer. kDistance keeps the nearest pair so
+// far (an overlap counts as distance 0 without request.penetration, and then
+// ends the query: nothing is nearer) and opens only nodes that may hold a
+// nearer pair, nearer child first; the contact modes keep every pair in
+// contact, up to the first (kFirstContact) or max_contacts, and open the
+// nodes within the tolerance.
+class QueryWalk {
+ public:
+  explicit QueryWalk(const CollisionRequest& request)
+      : distance_mode_(request.mode == QueryMode::kDistance),
+        first_contact_(request.mode == QueryMode::kFirstContact),
+        want_depth_(request.penetration),
+        tolerance_(request.tolerance),
+        max_contacts_(request.max_contacts) {}
+
+  // Walks the tree at `root` for one body boxed by `box` (the tree's frame).
+  // `leaf(index)` tests the body against that leaf and returns add(...).
+  template <class Leaf>
+  void walk(const btDbvtNode* root, const geometry::Aabb& box, Leaf&& leaf) {
+    auto enter = [&](const btDbvtVolume& v) {
+      if (distance_mode_) return boxDistance(v, box) < best_ || (want_depth_ && overlaps(v, box, 0));
+      return overlaps(v, box, tolerance_);
+    };
+    if (distance_mode_) {
+      detail::walk(root, enter, leaf, [&](const btDbvtVolume& v) { return boxDistance(v, box); });
+    } else {
+      detail::walk(root, enter, leaf);
+    }
+  }
+
+  // Folds the outcome of bodies (body_a, body_b) into `result` (a
+  // CollisionResult or WorldResult: its collides and contacts).
+  // `on_contact()` is called for a pair in contact, in either mode (in the
+  // contact modes just before its Contact is appended); `on_nearer(d)` for a
+  // pair nearer (distance d) than any before it (kDistance). Returns false
+  // when the query is to stop.
+  template <class Result, class OnContact, class OnNearer>
+  bool add(const PairOutcome& o, int body_a, int body_b, Result& result, OnContact&& on_contact, OnNearer&& on_nearer) {
+    if (distance_mode_) {
+      const double d = o.penetrating && !want_depth_ ? 0.0 : o.distance;
+      if (o.contact) {
+        result.collides = true;
+        on_contact();
+      }
+      if (d < best_) {
+        best_ = d;
+        on_nearer(d);
+      }
+      // Without depth, overlap (distance 0) is the smallest possible answer.
+      if (o.penetrating && !want_depth_) return stop();
+      return true;
+    }
+    if (!o.contact) return true;
+    result.collides = true;
+    on_contact();
+    Contact c;
+    c.body_a = body_a;
+    c.body_b = body_b;
+    c.has_points = o.has_points;
+    c.point_a = o.point_a;
+    c.point_b = o.point_b;
+    c.normal = o.normal;
+    c.depth = o.distance < 0 ? -o.distance : 0.0;
+    result.contacts.push_back(c);
+    if (first_contact_ || result.contacts.size() >= max_contacts_) return stop();
+    return true;
+  }
+
+  bool stopped() const { return stopped_; }
+
+ private:
+  bool stop() {
+    stopped_ = true;
+    return false;
+  }
+
+  bool distance_mode_, first_contact_, want_depth_;
+  double tolerance_;
+  std::size_t max_contacts_;
+  double best_ = std::numeric_limits<double>::infinity();  // kDistance: the nearest pair's distance so far
+  bool stopped_ = false;
+};
 
 }  // namespace detail
 }  // namespace kvp::collision

@@ -48,15 +48,28 @@ std::shared_ptr<const CollisionVolume::Impl> prepare(const geometry::ConvexSet& 
   return impl;
 }
 
-void checkRequest(const CollisionRequest& request) {
+// One pair's outcome into a collide() result.
+bool addPair(detail::QueryWalk& query, const detail::PairOutcome& o, int body_a, int body_b, CollisionResult& result) {
+  return query.add(
+      o, body_a, body_b, result, [] {},
+      [&](double d) {
+        result.distance = d;
+        result.body_a = body_a;
+        result.body_b = body_b;
+        result.nearest_a = o.point_a;
+        result.nearest_b = o.point_b;
+      });
+}
+
+}  // namespace
+
+void detail::checkRequest(const CollisionRequest& request) {
   if (!(request.tolerance >= 0) || !std::isfinite(request.tolerance)) {
     std::ostringstream msg;
     msg << "collision request: tolerance must be a finite number >= 0, got " << request.tolerance;
     throw ValidationError(msg.str());
   }
 }
-
-}  // namespace
 
 CollisionVolume::CollisionVolume() : impl_(prepare({}, kAutoId)) {}
 CollisionVolume::CollisionVolume(const geometry::ConvexSet& set, VolumeId id, Faces faces)
@@ -71,7 +84,7 @@ const geometry::ConvexSet& CollisionVolume::set() const { return impl_->set; }
 
 bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume& b, const Pose& pose_b,
              const CollisionRequest& request, CollisionResult& result) {
-  checkRequest(request);
+  detail::checkRequest(request);
   result.clear();
   const auto& A = a.impl();
   const auto& B = b.impl();
@@ -98,22 +111,8 @@ bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume
     const detail::PairOutcome o =
         detail::testPair(A.shapes[0].get(), ta, A.set.bodies[0], pose_a, B.shapes[0].get(), tb, B.set.bodies[0], pose_b,
                          detail::toBt(Vec3(pose_b * B.centers[0] - pose_a * A.centers[0])), tol, want_depth);
-    result.collides = o.contact;
-    if (distance_mode) {
-      result.distance = o.penetrating && !want_depth ? 0.0 : o.distance;
-      result.body_a = result.body_b = 0;
-      result.nearest_a = o.point_a;
-      result.nearest_b = o.has_points ? o.point_b : o.point_a;
-    } else if (o.contact) {
-      Contact c;
-      c.body_a = c.body_b = 0;
-      c.has_points = o.has_points;
-      c.point_a = o.point_a;
-      c.point_b = o.point_b;
-      c.normal = o.normal;
-      c.depth = o.distance < 0 ? -o.distance : 0.0;
-      result.contacts.push_back(c);
-    }
+    detail::QueryWalk query(request);
+    addPair(query, o, 0, 0, result);
     return result.collides;
   }
 
@@ -150,63 +149,19 @@ bool collide(const CollisionVolume& a, const Pose& pose_a, const CollisionVolume
   }
   if (distance_mode) std::sort(order.begin(), order.end());
 
-  double best = std::numeric_limits<double>::infinity();
-  bool stop = false;
-  for (std::size_t oj = 0; oj < order.size() && !stop; ++oj) {
+  detail::QueryWalk query(request);
+  for (std::size_t oj = 0; oj < order.size() && !query.stopped(); ++oj) {
     const std::size_t j = order[oj].second;
-    const geometry::Aabb& bj = b_boxes[j];
     const Vec3 cj_world = pose_b * B.centers[j];
-    auto enter = [&](const btDbvtVolume& v) {
-      if (distance_mode) return detail::boxDistance(v, bj) < best || (want_depth && detail::overlaps(v, bj, 0));
-      return detail::overlaps(v, bj, tol);
-    };
-    auto leaf = [&](int i) {
+    query.walk(A.tree.m_root, b_boxes[j], [&](int i) {
       ++result.narrow_tests;
-      const Vec3 ci_world = pose_a * A.centers[static_cast<std::size_t>(i)];
+      const auto ai = static_cast<std::size_t>(i);
+      const Vec3 ci_world = pose_a * A.centers[ai];
       const detail::PairOutcome o =
-          detail::testPair(A.shapes[static_cast<std::size_t>(i)].get(), ta, A.set.bodies[static_cast<std::size_t>(i)],
-                           pose_a, B.shapes[j].get(), tb, B.set.bodies[j], pose_b,
-                           detail::toBt(Vec3(cj_world - ci_world)), tol, want_depth, distance_mode);
-      if (distance_mode) {
-        const double d = o.penetrating && !want_depth ? 0.0 : o.distance;
-        if (o.contact) result.collides = true;
-        if (d < best) {
-          best = d;
-          result.distance = d;
-          result.body_a = i;
-          result.body_b = static_cast<int>(j);
-          result.nearest_a = o.point_a;
-          result.nearest_b = o.point_b;
-        }
-        // Without depth, overlap (distance 0) is the smallest possible answer.
-        if (o.penetrating && !want_depth) {
-          stop = true;
-          return false;
-        }
-        return true;
-      }
-      if (!o.contact) return true;
-      result.collides = true;
-      Contact c;
-      c.body_a = i;
-      c.body_b = static_cast<int>(j);
-      c.has_points = o.has_points;
-      c.point_a = o.point_a;
-      c.point_b = o.point_b;
-      c.normal = o.normal;
-      c.depth = o.distance < 0 ? -o.distance : 0.0;
-      result.contacts.push_back(c);
-      if (request.mode == QueryMode::kFirstContact || result.contacts.size() >= request.max_contacts) {
-        stop = true;
-        return false;
-      }
-      return true;
-    };
-    if (distance_mode) {
-      detail::walk(A.tree.m_root, enter, leaf, [&](const btDbvtVolume& v) { return detail::boxDistance(v, bj); });
-    } else {
-      detail::walk(A.tree.m_root, enter, leaf);
-    }
+          detail::testPair(A.shapes[ai].get(), ta, A.set.bodies[ai], pose_a, B.shapes[j].get(), tb, B.set.bodies[j],
+                           pose_b, detail::toBt(Vec3(cj_world - ci_world)), tol, want_depth, distance_mode);
+      return addPair(query, o, i, static_cast<int>(j), result);
+    });
   }
   if (distance_mode && result.body_a < 0) result.distance = std::numeric_limits<double>::infinity();
   return result.collides;

@@ -4,10 +4,6 @@
 
 #include "collision/world.h"
 
-#include <algorithm>
-#include <cmath>
-#include <sstream>
-
 #include "collision/bullet_detail.h"
 #include "core/error.h"
 
@@ -72,11 +68,7 @@ geometry::Aabb CollisionWorld::aabb() const { return impl_->aabb; }
 
 bool CollisionWorld::collide(const CollisionVolume& volume, const Pose& pose, const CollisionRequest& request,
                              WorldResult& result) const {
-  if (!(request.tolerance >= 0) || !std::isfinite(request.tolerance)) {
-    std::ostringstream msg;
-    msg << "collision request: tolerance must be a finite number >= 0, got " << request.tolerance;
-    throw ValidationError(msg.str());
-  }
+  detail::checkRequest(request);
   result.clear();
   const auto& w = *impl_;
   const auto& Q = volume.impl();
@@ -85,71 +77,35 @@ bool CollisionWorld::collide(const CollisionVolume& volume, const Pose& pose, co
   const bool distance_mode = request.mode == QueryMode::kDistance;
   const bool want_depth = request.penetration;
   const btTransform tq = detail::toBt(pose);
-  double best = std::numeric_limits<double>::infinity();
-  bool stop = false;
   std::vector<char> hit(w.objects.size(), 0);
+  detail::QueryWalk query(request);
 
-  for (std::size_t j = 0; j < Q.shapes.size() && !stop; ++j) {
-    const geometry::Aabb qj = detail::transformBox(Q.boxes[j], pose);
+  for (std::size_t j = 0; j < Q.shapes.size() && !query.stopped(); ++j) {
     const Vec3 cq = pose * Q.centers[j];
-    auto enter = [&](const btDbvtVolume& v) {
-      if (distance_mode) return detail::boxDistance(v, qj) < best || (want_depth && detail::overlaps(v, qj, 0));
-      return detail::overlaps(v, qj, tol);
-    };
-    auto leaf = [&](int li) {
+    query.walk(w.tree.m_root, detail::transformBox(Q.boxes[j], pose), [&](int li) {
       const Impl::Leaf& L = w.leaves[static_cast<std::size_t>(li)];
       const Impl::Object& obj = w.objects[L.object];
       const auto& O = obj.volume.impl();
       const std::size_t b = static_cast<std::size_t>(L.body);
-      // With kFirstContact, an object already hit needs no more tests.
       ++result.narrow_tests;
       const Vec3 co = obj.pose * O.centers[b];
       const detail::PairOutcome o =
           detail::testPair(Q.shapes[j].get(), tq, Q.set.bodies[j], pose, O.shapes[b].get(), obj.transform,
                            O.set.bodies[b], obj.pose, detail::toBt(Vec3(co - cq)), tol, want_depth, distance_mode);
-      if (distance_mode) {
-        const double d = o.penetrating && !want_depth ? 0.0 : o.distance;
-        if (o.contact) {
-          result.collides = true;
-          hit[L.object] = 1;
-        }
-        if (d < best) {
-          best = d;
-          result.distance = d;
-          result.nearest_object = L.object;
-          result.nearest_query = o.point_a;
-          result.nearest_object_point = o.point_b;
-        }
-        if (o.penetrating && !want_depth) {
-          stop = true;
-          return false;
-        }
-        return true;
-      }
-      if (!o.contact) return true;
-      result.collides = true;
-      hit[L.object] = 1;
-      Contact c;
-      c.body_a = static_cast<int>(j);
-      c.body_b = L.body;
-      c.has_points = o.has_points;
-      c.point_a = o.point_a;
-      c.point_b = o.point_b;
-      c.normal = o.normal;
-      c.depth = o.distance < 0 ? -o.distance : 0.0;
-      result.contacts.push_back(c);
-      result.object_of_contact.push_back(L.object);
-      if (request.mode == QueryMode::kFirstContact || result.contacts.size() >= request.max_contacts) {
-        stop = true;
-        return false;
-      }
-      return true;
-    };
-    if (distance_mode) {
-      detail::walk(w.tree.m_root, enter, leaf, [&](const btDbvtVolume& v) { return detail::boxDistance(v, qj); });
-    } else {
-      detail::walk(w.tree.m_root, enter, leaf);
-    }
+      return query.add(
+          o, static_cast<int>(j), L.body, result,
+          [&] {
+            hit[L.object] = 1;
+            // Contacts are kept in the contact modes only; object_of_contact parallels them.
+            if (!distance_mode) result.object_of_contact.push_back(L.object);
+          },
+          [&](double d) {
+            result.distance = d;
+            result.nearest_object = L.object;
+            result.nearest_query = o.point_a;
+            result.nearest_object_point = o.point_b;
+          });
+    });
   }
   for (std::size_t i = 0; i < hit.size(); ++i)
     if (hit[i]) result.objects.push_back(i);
