@@ -2,7 +2,8 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
 kvp_module(kvp
-  SOURCES version.cpp scene.cpp scene_problem.cpp session.cpp timing_table.cpp scene_generate.cpp scene_edit.cpp
+  SOURCES version.cpp scene.cpp scene_problem.cpp scene_generate.cpp scene_edit.cpp timing_table.cpp
+          session.cpp session_geometry.cpp geometer.cpp scene_externs.cpp motions.cpp
   DEPS kvp_knowledge kvp_motion
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 

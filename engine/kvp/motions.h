@@ -1,0 +1,53 @@
+#pragma once
+// Internal to engine/kvp (see session_geometry.h): the motions of a scene
+// plan. MotionBuilder attaches to each physical action of a plan the motion
+// of its arm, read from the action's effects (armAt assigned, handEmpty added
+// or deleted), from where the plan has the arm to where it sends it;
+// recheckPlan re-checks those motions densely along every branch.
+
+#include <map>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "knowledge/domain.h"
+#include "knowledge/plan.h"
+#include "kvp/geometer.h"
+#include "kvp/scene.h"
+#include "kvp/scene_problem.h"
+#include "kvp/session.h"
+#include "kvp/session_geometry.h"
+
+namespace kvp::detail {
+
+class MotionBuilder {
+ public:
+  // Fills out.motions and out.node_motion; the arms start at out.start_at.
+  MotionBuilder(const knowledge::Domain& domain, const Geometry& g, Geometer& geo, const SceneProblemOptions& o,
+                ScenePlanResult& out);
+
+  // Walks the plan from the root with every arm where it starts.
+  // @throws kvp::Error (kInternal) if a node is reached with the arms in
+  //   different places.
+  void build(const knowledge::Plan& plan);
+
+ private:
+  void walk(const knowledge::Plan& plan, int node, std::vector<int> at, std::vector<std::vector<int>>& seen);
+  void action(int node, const knowledge::PlanNode& n, std::vector<int>& at);
+  int make(const std::string& action, int r, int from, int to, int gripper);
+
+  const knowledge::Domain& domain_;
+  const Geometry& g_;
+  Geometer& geo_;
+  const SceneProblemOptions& o_;
+  ScenePlanResult& out_;
+  std::map<std::tuple<int, int, int, int, std::string>, int> ids_;
+};
+
+// Session::recheck: every motion of `plan` (result.node_motion), along every
+// root-to-leaf path with the arms where the plan has them, densely against
+// the static world and the parked arms. Returns "" or the first failure.
+std::string recheckPlan(const knowledge::Plan& plan, const ScenePlanResult& result, const Scene& scene,
+                        const Geometry& g);
+
+}  // namespace kvp::detail
