@@ -1,9 +1,19 @@
+// The Executor (executor.h) and ExecutablePlan::fromScenePlan.
+//
+// Why the Executor stays one file: its parts (executing a motion, sensing,
+// replanning, the trace) are members over one walk's shared state (the
+// plan's robots, command ids, the mutex-guarded result, pending replan
+// requests), and run() interleaves them with its own control flow (fail,
+// switch to a replanned plan). Split across files, every part would need
+// that state and these helpers through an internal header, and run() would
+// still hold them together. What stands apart has its own file: the result
+// and its JSON (result.h/.cpp), toString of the ports' states (ports.cpp).
+
 #include "execution/executor.h"
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -11,28 +21,6 @@
 #include "core/error.h"
 
 namespace kvp::execution {
-
-const char* toString(CommandState state) {
-  switch (state) {
-    case CommandState::kAccepted: return "ACCEPTED";
-    case CommandState::kExecuting: return "EXECUTING";
-    case CommandState::kSucceeded: return "SUCCEEDED";
-    case CommandState::kFailed: return "FAILED";
-    case CommandState::kRejected: return "REJECTED";
-  }
-  return "?";
-}
-
-const char* toString(ExecutionState state) {
-  switch (state) {
-    case ExecutionState::kPending: return "pending";
-    case ExecutionState::kRunning: return "running";
-    case ExecutionState::kSucceeded: return "succeeded";
-    case ExecutionState::kFailed: return "failed";
-    case ExecutionState::kCancelled: return "cancelled";
-  }
-  return "?";
-}
 
 namespace {
 
@@ -80,10 +68,6 @@ std::pair<double, int> maxDeviation(const Eigen::VectorXd& a, const Eigen::Vecto
   }
   return {worst, at};
 }
-
-}  // namespace
-
-namespace {
 
 void checkActionNode(const knowledge::Plan& plan, int node) {
   if (node < 0 || node >= static_cast<int>(plan.nodes.size()) ||
@@ -137,34 +121,6 @@ void ExecutionOptions::validate() const {
   if (!std::isfinite(timeout_margin) || timeout_margin < 0.0)
     throw ValidationError("execution options: timeout_margin = " + fmt(timeout_margin) + ", expected >= 0");
   if (max_replans < 0) throw ValidationError("execution options: max_replans must be >= 0");
-}
-
-std::string toJson(const ExecutionResult& r, int current_node, int indent) {
-  nlohmann::ordered_json j;
-  j["state"] = toString(r.state);
-  j["reason"] = r.reason;
-  j["current_node"] = current_node;
-  j["leaf"] = r.leaf;
-  j["replans"] = r.replans;
-  j["duration"] = r.duration;
-  j["sensed"] = nlohmann::ordered_json::object();
-  for (const auto& [f, v] : r.sensed) j["sensed"][f] = v;
-  j["trace"] = nlohmann::ordered_json::array();
-  for (const TraceEntry& e : r.trace) {
-    nlohmann::ordered_json t;
-    t["t"] = e.t;
-    t["stamp_ns"] = e.stamp_ns;
-    t["kind"] = e.kind;
-    if (e.node >= 0) t["node"] = e.node;
-    if (!e.text.empty()) t["text"] = e.text;
-    if (!e.robot.empty()) t["robot"] = e.robot;
-    if (!e.command_id.empty()) t["command_id"] = e.command_id;
-    if (!e.value.empty()) t["value"] = e.value;
-    if (!e.source.empty()) t["source"] = e.source;
-    if (e.duration > 0.0) t["duration"] = e.duration;
-    j["trace"].push_back(std::move(t));
-  }
-  return j.dump(indent);
 }
 
 Executor::Executor(std::shared_ptr<const Scene> scene, RobotPort& robots, VisionPort* vision, ExecutionOptions options)
@@ -290,6 +246,24 @@ std::optional<Executor::Failure> Executor::monitor(const std::string& moving,
   return std::nullopt;
 }
 
+template <class Check>
+std::optional<Executor::Failure> Executor::awaitSucceeded(const std::string& robot, const char* what,
+                                                          const std::string& command_id, Clock::time_point deadline,
+                                                          const std::string& late, Check&& check) {
+  while (true) {
+    if (auto f = check()) return f;
+    if (std::optional<CommandStatus> st = robots_.status(robot, command_id)) {
+      if (st->state == CommandState::kSucceeded) return std::nullopt;
+      if (st->state == CommandState::kFailed || st->state == CommandState::kRejected)
+        return Failure{"robot " + robot + ": " + what + " " + command_id + " " + toString(st->state) +
+                           (st->message.empty() ? "" : ": " + st->message),
+                       st->state == CommandState::kFailed};
+    }
+    if (Clock::now() > deadline) return Failure{"robot " + robot + ": " + late, false};
+    std::this_thread::sleep_for(kPoll);
+  }
+}
+
 std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMotion& m, const motion::JointPath& path,
                                                        int segment) {
   if (path.empty()) return std::nullopt;
@@ -346,21 +320,11 @@ std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMot
   const Clock::time_point sent = Clock::now();
   const auto deadline = sent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
                                    duration * options_.timeout_factor + options_.timeout_margin));
-  while (true) {
-    if (auto f = monitor(m.robot, &samples, &*indices)) return f;
-    if (std::optional<CommandStatus> st = robots_.status(m.robot, command.command_id)) {
-      if (st->state == CommandState::kSucceeded) break;
-      if (st->state == CommandState::kFailed || st->state == CommandState::kRejected)
-        return Failure{"robot " + m.robot + ": trajectory " + command.command_id + " " + toString(st->state) +
-                           (st->message.empty() ? "" : ": " + st->message),
-                       st->state == CommandState::kFailed};
-    }
-    if (Clock::now() > deadline)
-      return Failure{"robot " + m.robot + ": no SUCCEEDED for " + command.command_id + " within " +
-                         fmt(seconds(deadline - sent)) + " s",
-                     false};
-    std::this_thread::sleep_for(kPoll);
-  }
+  if (auto f =
+          awaitSucceeded(m.robot, "trajectory", command.command_id, deadline,
+                         "no SUCCEEDED for " + command.command_id + " within " + fmt(seconds(deadline - sent)) + " s",
+                         [&] { return monitor(m.robot, &samples, &*indices); }))
+    return f;
   // SUCCEEDED: the state must arrive at the goal (allowing for state lag).
   const Eigen::VectorXd& goal = samples.back().position;
   const auto settle =
@@ -406,21 +370,10 @@ std::optional<Executor::Failure> Executor::executeGripper(int node, const Action
   const Clock::time_point sent = Clock::now();
   const auto deadline =
       sent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.gripper_timeout));
-  while (true) {
-    if (auto f = monitor("", nullptr, nullptr)) return f;
-    if (std::optional<CommandStatus> st = robots_.status(m.robot, command.command_id)) {
-      if (st->state == CommandState::kSucceeded) return std::nullopt;
-      if (st->state == CommandState::kFailed || st->state == CommandState::kRejected)
-        return Failure{"robot " + m.robot + ": gripper " + command.command_id + " " + toString(st->state) +
-                           (st->message.empty() ? "" : ": " + st->message),
-                       st->state == CommandState::kFailed};
-    }
-    if (Clock::now() > deadline)
-      return Failure{"robot " + m.robot + ": no SUCCEEDED for gripper " + command.command_id + " within " +
-                         fmt(options_.gripper_timeout) + " s",
-                     false};
-    std::this_thread::sleep_for(kPoll);
-  }
+  return awaitSucceeded(
+      m.robot, "gripper", command.command_id, deadline,
+      "no SUCCEEDED for gripper " + command.command_id + " within " + fmt(options_.gripper_timeout) + " s",
+      [&] { return monitor("", nullptr, nullptr); });
 }
 
 std::optional<Executor::Failure> Executor::executeMotion(int node, const ActionMotion& m) {
@@ -624,11 +577,17 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
   ExecutablePlan plan = first;
   int node = plan.plan.root;
   std::size_t steps = 0;
-  auto switchTo = [&](ExecutablePlan&& next) {
-    prepare(next);
+  // A replanned plan, from its root; or why it cannot run.
+  auto switchTo = [&](ExecutablePlan&& next) -> std::optional<std::string> {
+    try {
+      prepare(next);
+    } catch (const Error& e) {
+      return "replanned plan: " + e.message();
+    }
     plan = std::move(next);
     node = plan.plan.root;
     steps = 0;
+    return std::nullopt;
   };
 
   while (true) {
@@ -646,11 +605,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
       for (const std::string& o : fresh) reason += " " + o;
       // Moves seen meanwhile are in the scene this replan reads.
       if (std::optional<ExecutablePlan> next = replan(reason, fresh, node, takeMoved())) {
-        try {
-          switchTo(std::move(*next));
-        } catch (const Error& e) {
-          return fail("replanned plan: " + e.message(), node);
-        }
+        if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
         continue;
       }
       if (replanner_) return fail("cannot replan for " + reason.substr(4) + " (" + last_replan_ + ")", node);
@@ -659,11 +614,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
       std::string reason = "object moved";
       for (const std::string& o : moved) reason += " " + o;
       if (std::optional<ExecutablePlan> next = replan(reason, {}, node, moved)) {
-        try {
-          switchTo(std::move(*next));
-        } catch (const Error& e) {
-          return fail("replanned plan: " + e.message(), node);
-        }
+        if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
         continue;
       }
       return fail("cannot replan for moved object" + reason.substr(12) + " (" + last_replan_ + ")", node);
@@ -690,11 +641,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
           if (f->replannable && options_.replan_on_failure && replanner_) {
             stopAll(f->reason);
             if (std::optional<ExecutablePlan> next = replan(callText(n) + " failed: " + f->reason, {}, node)) {
-              try {
-                switchTo(std::move(*next));
-              } catch (const Error& ex) {
-                return fail("replanned plan: " + ex.message(), node);
-              }
+              if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
               continue;
             }
           }

@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "execution/ports.h"
+#include "execution/result.h"
 #include "knowledge/plan.h"
 #include "kvp/scene.h"
 #include "kvp/session.h"
@@ -70,33 +71,6 @@ struct ExecutionOptions {
   // Checked by validate(); @throws kvp::ValidationError naming the option.
   void validate() const;
 };
-
-struct TraceEntry {
-  double t = 0.0;              // s since the execution started
-  std::uint64_t stamp_ns = 0;  // system clock, ns since the Unix epoch
-  std::string kind;            // "action", "move", "gripper", "sensed", "replan", "stop", "failure", "done", ...
-  int node = -1;
-  std::string text;  // action call, fluent, reason
-  std::string robot, command_id;
-  std::string value, source;  // sensed: value and where it came from (injected, detection, sense request)
-  double duration = 0.0;      // s: move duration as commanded, or time waited
-};
-
-enum class ExecutionState { kPending, kRunning, kSucceeded, kFailed, kCancelled };
-const char* toString(ExecutionState state);
-
-struct ExecutionResult {
-  ExecutionState state = ExecutionState::kPending;
-  std::string reason;  // why it failed or was cancelled
-  int replans = 0;
-  int leaf = -1;                              // the done node reached
-  std::map<std::string, std::string> sensed;  // fluent -> value
-  std::vector<TraceEntry> trace;
-  double duration = 0.0;  // s
-};
-
-// {"state", "reason", "current_node", "replans", "sensed": {...}, "trace": [...]}
-std::string toJson(const ExecutionResult& result, int current_node = -1, int indent = -1);
 
 // What the replanner is told; it answers with a new plan from the current
 // knowledge and robot states, or nullopt (the execution then fails).
@@ -162,6 +136,13 @@ class Executor {
   std::optional<Failure> executeGripper(int node, const ActionMotion& motion, bool close, int segment);
   std::optional<Failure> monitor(const std::string& moving, const std::vector<motion::TrajectorySample>* path,
                                  const std::vector<int>* indices);
+  // Polls command `command_id` (a `what`: "trajectory", "gripper") sent to
+  // `robot` until SUCCEEDED; FAILED or REJECTED (replannable if FAILED), no
+  // SUCCEEDED by `deadline` (the reason `late`) or a failure from check()
+  // (e.g. monitor) is a Failure.
+  template <class Check>
+  std::optional<Failure> awaitSucceeded(const std::string& robot, const char* what, const std::string& command_id,
+                                        Clock::time_point deadline, const std::string& late, Check&& check);
   std::optional<std::string> sense(int node, const std::string& fluent, std::string& value);
   std::vector<std::string> newObjects();
   std::optional<ExecutablePlan> replan(const std::string& reason, const std::vector<std::string>& new_objects, int node,
