@@ -2,7 +2,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
 kvp_module(kvp
-  SOURCES version.cpp scene.cpp scene_problem.cpp session.cpp timing_table.cpp scene_generate.cpp scene_edit.cpp
+  SOURCES version.cpp json_reader.cpp scene.cpp scene_problem.cpp session.cpp timing_table.cpp scene_generate.cpp scene_edit.cpp
   DEPS kvp_knowledge kvp_motion
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 

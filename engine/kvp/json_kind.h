@@ -1,9 +1,9 @@
 #pragma once
-// How an error message names the kind of a JSON value ("expected a string,
-// got a number"), the same in scene files (kvp/scene.cpp) and in kvp-server's
-// request checks (server/service.cpp). Header-only and inline: only code
-// that reads JSON itself includes it (kvp_kvp keeps nlohmann_json private,
-// so a user of this header links nlohmann_json on its own).
+// How an error message names the kind of a JSON value ("a string"), for the
+// JSON reading kit (kvp/json_reader.h) that scene files and kvp-server's
+// request bodies share. Header-only and inline: only code that reads JSON
+// itself includes it (kvp_kvp keeps nlohmann_json private, so a user of this
+// header links nlohmann_json on its own).
 
 #include <nlohmann/json.hpp>
 

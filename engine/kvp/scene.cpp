@@ -5,7 +5,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -13,31 +12,13 @@
 #include "core/error.h"
 #include "kinematics/chain.h"
 #include "kinematics/forward.h"
-#include "kvp/json_kind.h"
+#include "kvp/json_reader.h"
 
 namespace kvp {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace {
-
-// A JSON value shown in a message: compact, cut after 60 characters.
-std::string show(const json& j) {
-  std::string s = j.dump();
-  if (s.size() > 60) s = s.substr(0, 57) + "...";
-  return s;
-}
-
-std::string fmt(double v) {
-  std::ostringstream o;
-  o.precision(10);
-  o << v;
-  return o.str();
-}
-
-// Planning constants and types are written into KVP-notation problems:
-// a letter or '_' first, then letters, digits and '_'.
 bool isPlanningName(const std::string& s) {
   if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
   for (char c : s) {
@@ -46,18 +27,17 @@ bool isPlanningName(const std::string& s) {
   return true;
 }
 
-}  // namespace
-
-// Reads one scene document, tracking the JSON path of every value it looks at.
-class SceneReader {
+// Reads one scene document, tracking the JSON path of every value it looks at
+// (the JSON reading kit: kvp/json_reader.h).
+class SceneReader : private JsonReader {
  public:
   SceneReader(std::string file, fs::path base_dir, SceneOptions options)
-      : file_(std::move(file)), base_dir_(std::move(base_dir)), options_(options) {}
+      : JsonReader(std::move(file), "(document)"), base_dir_(std::move(base_dir)), options_(options) {}
 
   Scene read(const json& root) {
     Scene s;
-    s.file_ = file_;
-    expectObject(root, "");
+    s.file_ = file();
+    object(root, "");
     checkFields(root, "",
                 {"$schema", "name", "robots", "object_types", "obstacles", "locations", "objects", "sensors"});
     s.name_ = planningName(require(root, "name", ""), "name");
@@ -68,7 +48,8 @@ class SceneReader {
             [&](const json& j, const std::string& p) { s.obstacles_.push_back(obstacle(j, p)); });
     forEach(root, "locations", "",
             [&](const json& j, const std::string& p) { s.locations_.push_back(location(j, p)); });
-    forEach(root, "objects", "", [&](const json& j, const std::string& p) { s.objects_.push_back(object(s, j, p)); });
+    forEach(root, "objects", "",
+            [&](const json& j, const std::string& p) { s.objects_.push_back(sceneObject(s, j, p)); });
     forEach(root, "sensors", "", [&](const json& j, const std::string& p) { s.sensors_.push_back(sensor(j, p)); });
     checkNames(s);
     checkOccupancy(s);
@@ -76,118 +57,10 @@ class SceneReader {
   }
 
  private:
-  [[noreturn]] void fail(const std::string& path, const std::string& message) const {
-    throw ValidationError(message, Location{file_, 0, 0, path});
-  }
-  static std::string join(const std::string& path, const std::string& key) {
-    return path.empty() ? key : path + "." + key;
-  }
-  static std::string index(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
-
-  void expectObject(const json& j, const std::string& path) const {
-    if (!j.is_object()) fail(path.empty() ? "(document)" : path, "expected an object, got " + show(j));
-  }
-  void checkFields(const json& j, const std::string& path, std::initializer_list<const char*> allowed) const {
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      bool ok = false;
-      for (const char* a : allowed) ok = ok || it.key() == a;
-      if (ok) continue;
-      std::string list;
-      for (const char* a : allowed) {
-        if (std::string(a) == "$schema") continue;
-        list += (list.empty() ? "" : ", ") + std::string(a);
-      }
-      fail(join(path, it.key()), "unknown field '" + it.key() + "' (expected one of: " + list + ")");
-    }
-  }
-  const json& require(const json& j, const char* key, const std::string& path) const {
-    auto it = j.find(key);
-    if (it == j.end()) fail(path.empty() ? "(document)" : path, std::string("missing required field '") + key + "'");
-    return *it;
-  }
-  const json* optional(const json& j, const char* key) const {
-    auto it = j.find(key);
-    return it == j.end() ? nullptr : &*it;
-  }
-  template <class F>
-  void forEach(const json& j, const char* key, const std::string& path, F&& f) const {
-    const json* a = optional(j, key);
-    if (!a) return;
-    std::string p = join(path, key);
-    if (!a->is_array()) fail(p, std::string("expected an array, got ") + show(*a));
-    for (std::size_t i = 0; i < a->size(); ++i) f((*a)[i], index(p, i));
-  }
-
-  std::string string(const json& j, const std::string& path) const {
-    if (!j.is_string()) fail(path, std::string("expected a string, got ") + jsonKind(j) + " " + show(j));
-    std::string s = j.get<std::string>();
-    if (s.empty()) fail(path, "expected a non-empty string, got \"\"");
-    return s;
-  }
-  std::string planningName(const json& j, const std::string& path) const {
-    std::string s = string(j, path);
-    if (!isPlanningName(s)) {
-      fail(path, "'" + s + "' is not a usable name (a letter or '_', then letters, digits or '_')");
-    }
-    return s;
-  }
-  double number(const json& j, const std::string& path) const {
-    if (!j.is_number()) fail(path, std::string("expected a number, got ") + jsonKind(j) + " " + show(j));
-    double v = j.get<double>();
-    if (!std::isfinite(v)) fail(path, "expected a finite number, got " + show(j));
-    return v;
-  }
-  double positive(const json& j, const std::string& path) const {
-    double v = number(j, path);
-    if (!(v > 0)) fail(path, "expected a positive number, got " + fmt(v));
-    return v;
-  }
-  double nonNegative(const json& j, const std::string& path) const {
-    double v = number(j, path);
-    if (v < 0) fail(path, "expected a number >= 0, got " + fmt(v));
-    return v;
-  }
-  bool boolean(const json& j, const std::string& path) const {
-    if (!j.is_boolean()) fail(path, std::string("expected true or false, got ") + show(j));
-    return j.get<bool>();
-  }
-  std::vector<double> numbers(const json& j, std::size_t n, const std::string& path) const {
-    if (!j.is_array()) fail(path, "expected " + std::to_string(n) + " numbers, got " + jsonKind(j) + " " + show(j));
-    if (j.size() != n) {
-      fail(path, "expected " + std::to_string(n) + " numbers, got " + std::to_string(j.size()) + ": " + show(j));
-    }
-    std::vector<double> out;
-    for (std::size_t i = 0; i < n; ++i) out.push_back(number(j[i], index(path, i)));
-    return out;
-  }
-  Vec3 vec3(const json& j, const std::string& path) const {
-    auto v = numbers(j, 3, path);
-    return Vec3(v[0], v[1], v[2]);
-  }
   Vec3 unitVector(const json& j, const std::string& path) const {
     Vec3 v = vec3(j, path);
-    if (v.norm() < 1e-9) fail(path, "expected a non-zero direction, got " + show(j));
+    if (v.norm() < 1e-9) fail(path, "expected a non-zero direction, got " + showJson(j));
     return v.normalized();
-  }
-
-  // {"position": [x, y, z], "orientation": [qx, qy, qz, qw]}; orientation
-  // defaults to the identity and must be a unit quaternion.
-  Pose pose(const json& j, const std::string& path) const {
-    expectObject(j, path);
-    checkFields(j, path, {"position", "orientation"});
-    Pose p = Pose::Identity();
-    p.translation() = vec3(require(j, "position", path), join(path, "position"));
-    if (const json* o = optional(j, "orientation")) {
-      std::string op = join(path, "orientation");
-      auto q = numbers(*o, 4, op);
-      double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-      if (std::abs(norm - 1.0) > Scene::kQuaternionTolerance) {
-        fail(op, "quaternion " + show(*o) + " [qx, qy, qz, qw] has norm " + fmt(norm) + ", expected 1 (within " +
-                     fmt(Scene::kQuaternionTolerance) + ")");
-      }
-      p.linear() = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
-    }
-    return p;
   }
 
   // A path written in the scene file, resolved against its folder; the file
@@ -206,104 +79,104 @@ class SceneReader {
   }
 
   Shape shape(const json& j, const std::string& path) const {
-    expectObject(j, path);
+    object(j, path);
     checkFields(j, path, {"mesh", "scale", "box", "cylinder", "sphere", "origin"});
     Shape s;
     int kinds = 0;
     for (const char* k : {"mesh", "box", "cylinder", "sphere"}) kinds += j.contains(k) ? 1 : 0;
     if (kinds != 1) {
       fail(path, "expected exactly one of 'mesh', 'box', 'cylinder', 'sphere', got " + std::to_string(kinds) + ": " +
-                     show(j));
+                     showJson(j));
     }
-    if (j.contains("scale") && !j.contains("mesh")) fail(join(path, "scale"), "'scale' applies to meshes only");
+    if (j.contains("scale") && !j.contains("mesh")) fail(jsonPath(path, "scale"), "'scale' applies to meshes only");
     if (const json* m = optional(j, "mesh")) {
       s.kind = Shape::Kind::kMesh;
-      s.mesh_as_written = string(*m, join(path, "mesh"));
-      s.mesh = resolve(s.mesh_as_written, join(path, "mesh"));
+      s.mesh_as_written = string(*m, jsonPath(path, "mesh"));
+      s.mesh = resolve(s.mesh_as_written, jsonPath(path, "mesh"));
       if (const json* sc = optional(j, "scale")) {
-        s.scale = vec3(*sc, join(path, "scale"));
+        s.scale = vec3(*sc, jsonPath(path, "scale"));
         for (int i = 0; i < 3; ++i) {
           if (!(s.scale[i] > 0))
-            fail(index(join(path, "scale"), i), "expected a positive scale, got " + fmt(s.scale[i]));
+            fail(jsonPath(jsonPath(path, "scale"), i), "expected a positive scale, got " + showNumber(s.scale[i]));
         }
       }
     } else if (const json* b = optional(j, "box")) {
       s.kind = Shape::Kind::kBox;
-      s.size = vec3(*b, join(path, "box"));
+      s.size = vec3(*b, jsonPath(path, "box"));
       for (int i = 0; i < 3; ++i) {
         if (!(s.size[i] > 0))
-          fail(index(join(path, "box"), i), "expected a positive edge length, got " + fmt(s.size[i]));
+          fail(jsonPath(jsonPath(path, "box"), i), "expected a positive edge length, got " + showNumber(s.size[i]));
       }
     } else if (const json* c = optional(j, "cylinder")) {
-      std::string cp = join(path, "cylinder");
+      std::string cp = jsonPath(path, "cylinder");
       s.kind = Shape::Kind::kCylinder;
-      expectObject(*c, cp);
+      object(*c, cp);
       checkFields(*c, cp, {"radius", "length"});
-      s.radius = positive(require(*c, "radius", cp), join(cp, "radius"));
-      s.length = positive(require(*c, "length", cp), join(cp, "length"));
+      s.radius = positive(require(*c, "radius", cp), jsonPath(cp, "radius"));
+      s.length = positive(require(*c, "length", cp), jsonPath(cp, "length"));
     } else {
       s.kind = Shape::Kind::kSphere;
-      s.radius = positive(j["sphere"], join(path, "sphere"));
+      s.radius = positive(j["sphere"], jsonPath(path, "sphere"));
     }
-    if (const json* o = optional(j, "origin")) s.origin = pose(*o, join(path, "origin"));
+    if (const json* o = optional(j, "origin")) s.origin = pose(*o, jsonPath(path, "origin"));
     return s;
   }
   std::vector<Shape> shapes(const json& parent, const std::string& path) const {
     std::vector<Shape> out;
     const json& a = require(parent, "shapes", path);
-    std::string p = join(path, "shapes");
-    if (!a.is_array() || a.empty()) fail(p, "expected a non-empty array of shapes, got " + show(a));
-    for (std::size_t i = 0; i < a.size(); ++i) out.push_back(shape(a[i], index(p, i)));
+    std::string p = jsonPath(path, "shapes");
+    if (!a.is_array() || a.empty()) fail(p, "expected a non-empty array of shapes, got " + showJson(a));
+    for (std::size_t i = 0; i < a.size(); ++i) out.push_back(shape(a[i], jsonPath(p, i)));
     return out;
   }
 
   Gripper gripper(const json& j, const std::string& path) const {
-    expectObject(j, path);
+    object(j, path);
     checkFields(j, path, {"max_opening", "finger_length", "approach_axis", "closing_axis"});
     Gripper g;
-    g.max_opening = positive(require(j, "max_opening", path), join(path, "max_opening"));
-    g.finger_length = nonNegative(require(j, "finger_length", path), join(path, "finger_length"));
-    if (const json* a = optional(j, "approach_axis")) g.approach_axis = unitVector(*a, join(path, "approach_axis"));
-    if (const json* c = optional(j, "closing_axis")) g.closing_axis = unitVector(*c, join(path, "closing_axis"));
+    g.max_opening = positive(require(j, "max_opening", path), jsonPath(path, "max_opening"));
+    g.finger_length = nonNegative(require(j, "finger_length", path), jsonPath(path, "finger_length"));
+    if (const json* a = optional(j, "approach_axis")) g.approach_axis = unitVector(*a, jsonPath(path, "approach_axis"));
+    if (const json* c = optional(j, "closing_axis")) g.closing_axis = unitVector(*c, jsonPath(path, "closing_axis"));
     if (std::abs(g.approach_axis.dot(g.closing_axis)) > 1e-6) {
-      fail(join(path, "closing_axis"), "the closing axis must be orthogonal to the approach axis (dot product " +
-                                           fmt(g.approach_axis.dot(g.closing_axis)) + ")");
+      fail(jsonPath(path, "closing_axis"), "the closing axis must be orthogonal to the approach axis (dot product " +
+                                               showNumber(g.approach_axis.dot(g.closing_axis)) + ")");
     }
     return g;
   }
 
   RobotDecl robot(const json& j, const std::string& path) const {
-    expectObject(j, path);
+    object(j, path);
     checkFields(j, path, {"name", "urdf", "package_paths", "base_pose", "home", "manipulators"});
     RobotDecl r;
     r.path = path;
-    r.name = planningName(require(j, "name", path), join(path, "name"));
-    r.urdf_as_written = string(require(j, "urdf", path), join(path, "urdf"));
-    r.urdf = resolve(r.urdf_as_written, join(path, "urdf"));
+    r.name = planningName(require(j, "name", path), jsonPath(path, "name"));
+    r.urdf_as_written = requiredString(j, "urdf", path);
+    r.urdf = resolve(r.urdf_as_written, jsonPath(path, "urdf"));
     forEach(j, "package_paths", path, [&](const json& e, const std::string& p) {
       r.package_paths.push_back(resolve(string(e, p), p, /*directory=*/true));
     });
-    r.base_pose = pose(require(j, "base_pose", path), join(path, "base_pose"));
+    r.base_pose = pose(require(j, "base_pose", path), jsonPath(path, "base_pose"));
     if (const json* h = optional(j, "home")) {
-      std::string hp = join(path, "home");
-      expectObject(*h, hp);
-      for (auto it = h->begin(); it != h->end(); ++it) r.home[it.key()] = number(it.value(), join(hp, it.key()));
+      std::string hp = jsonPath(path, "home");
+      object(*h, hp);
+      for (auto it = h->begin(); it != h->end(); ++it) r.home[it.key()] = number(it.value(), jsonPath(hp, it.key()));
     }
     const json& ms = require(j, "manipulators", path);
-    std::string mp = join(path, "manipulators");
-    if (!ms.is_array() || ms.empty()) fail(mp, "expected a non-empty array of manipulators, got " + show(ms));
+    std::string mp = jsonPath(path, "manipulators");
+    if (!ms.is_array() || ms.empty()) fail(mp, "expected a non-empty array of manipulators, got " + showJson(ms));
     for (std::size_t i = 0; i < ms.size(); ++i) {
       const json& m = ms[i];
-      std::string p = index(mp, i);
-      expectObject(m, p);
+      std::string p = jsonPath(mp, i);
+      object(m, p);
       checkFields(m, p, {"name", "base_link", "tool_link", "tool_offset", "gripper"});
       ManipulatorDecl d;
       d.path = p;
-      d.name = planningName(require(m, "name", p), join(p, "name"));
-      d.base_link = string(require(m, "base_link", p), join(p, "base_link"));
-      d.tool_link = string(require(m, "tool_link", p), join(p, "tool_link"));
-      if (const json* t = optional(m, "tool_offset")) d.tool_offset = pose(*t, join(p, "tool_offset"));
-      d.gripper = gripper(require(m, "gripper", p), join(p, "gripper"));
+      d.name = planningName(require(m, "name", p), jsonPath(p, "name"));
+      d.base_link = requiredString(m, "base_link", p);
+      d.tool_link = requiredString(m, "tool_link", p);
+      if (const json* t = optional(m, "tool_offset")) d.tool_offset = pose(*t, jsonPath(p, "tool_offset"));
+      d.gripper = gripper(require(m, "gripper", p), jsonPath(p, "gripper"));
       r.manipulators.push_back(std::move(d));
     }
     if (options_.load_robots) loadRobot(r);
@@ -319,13 +192,13 @@ class SceneReader {
     try {
       model = std::make_shared<const kinematics::RobotModel>(kinematics::RobotModel::fromUrdfFile(r.urdf, uo));
     } catch (const Error& e) {
-      fail(join(r.path, "urdf"), "cannot load '" + r.urdf_as_written + "': " + std::string(e.what()));
+      fail(jsonPath(r.path, "urdf"), "cannot load '" + r.urdf_as_written + "': " + std::string(e.what()));
     }
     for (const auto& m : r.manipulators) {
       for (const auto& [key, link] : {std::pair<const char*, const std::string&>{"base_link", m.base_link},
                                       std::pair<const char*, const std::string&>{"tool_link", m.tool_link}}) {
         if (model->linkIndex(link) < 0) {
-          fail(join(m.path, key),
+          fail(jsonPath(m.path, key),
                "no link '" + link + "' in " + r.urdf_as_written + " (robot '" + model->name() + "')");
         }
       }
@@ -336,19 +209,19 @@ class SceneReader {
         fail(m.path, "'" + m.base_link + "' to '" + m.tool_link + "' is not a chain: " + e.message());
       }
       if (dof == 0)
-        fail(join(m.path, "tool_link"), "no moving joint between '" + m.base_link + "' and '" + m.tool_link + "'");
+        fail(jsonPath(m.path, "tool_link"), "no moving joint between '" + m.base_link + "' and '" + m.tool_link + "'");
     }
     Eigen::VectorXd q = model->neutralConfiguration();
     for (const auto& [joint, value] : r.home) {
-      std::string p = join(join(r.path, "home"), joint);
+      std::string p = jsonPath(jsonPath(r.path, "home"), joint);
       int ji = model->jointIndex(joint);
       if (ji < 0) fail(p, "no joint '" + joint + "' in " + r.urdf_as_written);
       int var = model->joint(ji).variable;
       if (var < 0) fail(p, "joint '" + joint + "' is not actuated (fixed or mimic)");
       const auto& lim = model->joint(ji).limits;
       if (value < lim.lower - 1e-9 || value > lim.upper + 1e-9) {
-        fail(p, "home value " + fmt(value) + " is outside the joint's limits [" + fmt(lim.lower) + ", " +
-                    fmt(lim.upper) + "]");
+        fail(p, "home value " + showNumber(value) + " is outside the joint's limits [" + showNumber(lim.lower) + ", " +
+                    showNumber(lim.upper) + "]");
       }
       q[var] = value;
     }
@@ -357,80 +230,82 @@ class SceneReader {
   }
 
   ObjectType objectType(const json& j, const std::string& path) const {
-    expectObject(j, path);
+    object(j, path);
     checkFields(j, path, {"name", "domain_type", "shapes", "grasp"});
     ObjectType t;
     t.path = path;
-    t.name = planningName(require(j, "name", path), join(path, "name"));
+    t.name = planningName(require(j, "name", path), jsonPath(path, "name"));
     t.domain_type = t.name;
-    if (const json* d = optional(j, "domain_type")) t.domain_type = planningName(*d, join(path, "domain_type"));
+    if (const json* d = optional(j, "domain_type")) t.domain_type = planningName(*d, jsonPath(path, "domain_type"));
     t.shapes = shapes(j, path);
     if (const json* g = optional(j, "grasp")) {
-      std::string gp = join(path, "grasp");
-      expectObject(*g, gp);
+      std::string gp = jsonPath(path, "grasp");
+      object(*g, gp);
       checkFields(*g, gp, {"axis", "height", "standoff", "approach_distance", "retreat_distance"});
-      if (const json* a = optional(*g, "axis")) t.grasp.axis = unitVector(*a, join(gp, "axis"));
-      if (const json* h = optional(*g, "height")) t.grasp.height = number(*h, join(gp, "height"));
-      if (const json* s = optional(*g, "standoff")) t.grasp.standoff = nonNegative(*s, join(gp, "standoff"));
+      if (const json* a = optional(*g, "axis")) t.grasp.axis = unitVector(*a, jsonPath(gp, "axis"));
+      if (const json* h = optional(*g, "height")) t.grasp.height = number(*h, jsonPath(gp, "height"));
+      if (const json* s = optional(*g, "standoff")) t.grasp.standoff = nonNegative(*s, jsonPath(gp, "standoff"));
       if (const json* a = optional(*g, "approach_distance")) {
-        t.grasp.approach_distance = nonNegative(*a, join(gp, "approach_distance"));
+        t.grasp.approach_distance = nonNegative(*a, jsonPath(gp, "approach_distance"));
       }
       if (const json* r = optional(*g, "retreat_distance")) {
-        t.grasp.retreat_distance = nonNegative(*r, join(gp, "retreat_distance"));
+        t.grasp.retreat_distance = nonNegative(*r, jsonPath(gp, "retreat_distance"));
       }
     }
     return t;
   }
 
   Obstacle obstacle(const json& j, const std::string& path) const {
-    expectObject(j, path);
+    object(j, path);
     checkFields(j, path, {"name", "pose", "shapes"});
     Obstacle o;
     o.path = path;
-    o.name = string(require(j, "name", path), join(path, "name"));
-    o.pose = pose(require(j, "pose", path), join(path, "pose"));
+    o.name = requiredString(j, "name", path);
+    o.pose = pose(require(j, "pose", path), jsonPath(path, "pose"));
     o.shapes = shapes(j, path);
     return o;
   }
 
   NamedLocation location(const json& j, const std::string& path) const {
-    expectObject(j, path);
+    object(j, path);
     checkFields(j, path, {"name", "pose", "rack"});
     NamedLocation l;
     l.path = path;
-    l.name = planningName(require(j, "name", path), join(path, "name"));
-    l.pose = pose(require(j, "pose", path), join(path, "pose"));
-    if (const json* r = optional(j, "rack")) l.rack = boolean(*r, join(path, "rack"));
+    l.name = planningName(require(j, "name", path), jsonPath(path, "name"));
+    l.pose = pose(require(j, "pose", path), jsonPath(path, "pose"));
+    if (const json* r = optional(j, "rack")) l.rack = boolean(*r, jsonPath(path, "rack"));
     return l;
   }
 
-  SceneObject object(const Scene& s, const json& j, const std::string& path) const {
-    expectObject(j, path);
+  SceneObject sceneObject(const Scene& s, const json& j, const std::string& path) const {
+    object(j, path);
     checkFields(j, path, {"name", "type", "at", "pose", "attributes"});
     SceneObject o;
     o.path = path;
-    o.name = planningName(require(j, "name", path), join(path, "name"));
-    std::string type = string(require(j, "type", path), join(path, "type"));
+    o.name = planningName(require(j, "name", path), jsonPath(path, "name"));
+    std::string type = requiredString(j, "type", path);
     o.type = s.findObjectType(type);
     if (o.type < 0)
-      fail(join(path, "type"), "unknown object type '" + type + "'" + namesOf(s.object_types_, "object types"));
+      fail(jsonPath(path, "type"), "unknown object type '" + type + "'" + namesOf(s.object_types_, "object types"));
     const json* at = optional(j, "at");
     const json* ps = optional(j, "pose");
     if (!at && !ps) fail(path, "an object needs 'at' (a location), 'pose', or both");
     if (at) {
-      std::string loc = string(*at, join(path, "at"));
+      std::string loc = string(*at, jsonPath(path, "at"));
       o.location = s.findLocation(loc);
-      if (o.location < 0) fail(join(path, "at"), "unknown location '" + loc + "'" + namesOf(s.locations_, "locations"));
+      if (o.location < 0)
+        fail(jsonPath(path, "at"), "unknown location '" + loc + "'" + namesOf(s.locations_, "locations"));
       o.pose = s.locations_[static_cast<std::size_t>(o.location)].pose;
     }
     if (ps) {
-      Pose p = pose(*ps, join(path, "pose"));
+      Pose p = pose(*ps, jsonPath(path, "pose"));
       if (at) {
         double d = (p.translation() - o.pose.translation()).norm();
         if (d > Scene::kAtTolerance) {
-          fail(join(path, "pose"), "position " + show((*ps)["position"]) + " is " + fmt(d) + " m from location '" +
-                                       s.locations_[static_cast<std::size_t>(o.location)].name + "' (at most " +
-                                       fmt(Scene::kAtTolerance) + ")");
+          fail(jsonPath(path, "pose"), "position " + showJson((*ps)["position"]) + " is " + showNumber(d) +
+                                           " m from location '" +
+                                           s.locations_[static_cast<std::size_t>(o.location)].name + "' (at most " +
+                                           showNumber(Scene::kAtTolerance) + ")");
         }
       } else {
         double best = Scene::kAtTolerance;
@@ -444,35 +319,29 @@ class SceneReader {
       }
       o.pose = p;
     }
-    if (const json* a = optional(j, "attributes")) {
-      std::string ap = join(path, "attributes");
-      expectObject(*a, ap);
-      for (auto it = a->begin(); it != a->end(); ++it) {
-        if (!isPlanningName(it.key())) fail(join(ap, it.key()), "'" + it.key() + "' is not a usable predicate name");
-        o.attributes[it.key()] = boolean(it.value(), join(ap, it.key()));
-      }
-    }
+    if (const json* a = optional(j, "attributes")) o.attributes = attributes(*a, jsonPath(path, "attributes"));
     return o;
   }
 
   Sensor sensor(const json& j, const std::string& path) const {
-    expectObject(j, path);
+    object(j, path);
     checkFields(j, path, {"name", "pose", "fov", "range"});
     Sensor c;
     c.path = path;
-    c.name = string(require(j, "name", path), join(path, "name"));
-    c.pose = pose(require(j, "pose", path), join(path, "pose"));
-    std::string fp = join(path, "fov");
+    c.name = requiredString(j, "name", path);
+    c.pose = pose(require(j, "pose", path), jsonPath(path, "pose"));
+    std::string fp = jsonPath(path, "fov");
     auto fov = numbers(require(j, "fov", path), 2, fp);
     for (std::size_t i = 0; i < 2; ++i) {
       if (!(fov[i] > 0 && fov[i] < M_PI))
-        fail(index(fp, i), "field of view " + fmt(fov[i]) + " rad is outside (0, pi)");
+        fail(jsonPath(fp, i), "field of view " + showNumber(fov[i]) + " rad is outside (0, pi)");
     }
-    std::string rp = join(path, "range");
+    std::string rp = jsonPath(path, "range");
     auto range = numbers(require(j, "range", path), 2, rp);
-    if (range[0] < 0) fail(index(rp, 0), "near distance " + fmt(range[0]) + " is negative");
+    if (range[0] < 0) fail(jsonPath(rp, 0), "near distance " + showNumber(range[0]) + " is negative");
     if (!(range[1] > range[0])) {
-      fail(index(rp, 1), "far distance " + fmt(range[1]) + " is not beyond the near distance " + fmt(range[0]));
+      fail(jsonPath(rp, 1),
+           "far distance " + showNumber(range[1]) + " is not beyond the near distance " + showNumber(range[0]));
     }
     c.fov_x = fov[0];
     c.fov_y = fov[1];
@@ -497,7 +366,7 @@ class SceneReader {
       std::map<std::string, std::string> seen;
       for (const auto& it : items) {
         auto [pos, fresh] = seen.emplace(it.name, it.path);
-        if (!fresh) fail(join(it.path, field), "duplicate name '" + it.name + "' (also " + pos->second + ")");
+        if (!fresh) fail(jsonPath(it.path, field), "duplicate name '" + it.name + "' (also " + pos->second + ")");
       }
     };
     unique(s.robots_, "name");
@@ -507,7 +376,7 @@ class SceneReader {
     std::map<std::string, std::string> constants;
     auto constant = [&](const std::string& name, const std::string& path) {
       auto [pos, fresh] = constants.emplace(name, path);
-      if (!fresh) fail(join(path, "name"), "duplicate planning name '" + name + "' (also " + pos->second + ")");
+      if (!fresh) fail(jsonPath(path, "name"), "duplicate planning name '" + name + "' (also " + pos->second + ")");
     };
     for (const auto& r : s.robots_) {
       for (const auto& m : r.manipulators) constant(m.name, m.path);
@@ -531,33 +400,13 @@ class SceneReader {
     }
   }
 
-  std::string file_;
   fs::path base_dir_;
   SceneOptions options_;
 };
 
 Scene Scene::fromJson(const std::string& text, const std::string& file, const std::string& base_dir,
                       const SceneOptions& options) {
-  json root;
-  try {
-    root = json::parse(text);
-  } catch (const json::parse_error& e) {
-    // Byte offset to line and column (1-based).
-    std::size_t at = e.byte > 0 ? e.byte - 1 : 0;
-    int line = 1, column = 1;
-    for (std::size_t i = 0; i < at && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        column = 1;
-      } else {
-        ++column;
-      }
-    }
-    std::string what = e.what();
-    auto pos = what.find("syntax error");
-    throw ParseError("malformed JSON: " + (pos == std::string::npos ? what : what.substr(pos)),
-                     Location{file, line, column, {}});
-  }
+  json root = parseJson(text, file);
   SceneReader reader(file, fs::path(base_dir), options);
   return reader.read(root);
 }

@@ -210,6 +210,11 @@ class Scene {
   std::vector<Sensor> sensors_;
 };
 
+// A name usable in KVP notation (objects, locations, manipulators, types,
+// predicates become planning constants and symbols): a letter or '_' first,
+// then letters, digits and '_'.
+bool isPlanningName(const std::string& s);
+
 // --- what the extern library builds from a scene ---------------------------
 
 // The chain base link frame of manipulator `m` of robot `r` in the world: the

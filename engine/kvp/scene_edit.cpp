@@ -1,7 +1,6 @@
 #include "kvp/scene_edit.h"
 
 #include <Eigen/Geometry>
-#include <cctype>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -11,14 +10,6 @@ namespace kvp {
 using nlohmann::json;
 
 namespace {
-
-bool isPlanningName(const std::string& s) {
-  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
-  for (char c : s) {
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
-  }
-  return true;
-}
 
 Location at(const Scene& scene, const std::string& path) { return Location{scene.file(), 0, 0, path}; }
 
