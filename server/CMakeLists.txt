@@ -13,15 +13,6 @@ target_include_directories(kvp_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(kvp_server_lib
   PUBLIC kvp_kvp kvp_dds_bridge  # kvp_dds_bridge: client/CMakeLists.txt (the execution routes over DDS)
   PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json yaml-cpp spdlog::spdlog Threads::Threads)
-# Scene plans and geometric checks need kvp::Session (engine/kvp/session.cpp
-# in kvp_kvp); a build without it answers those routes with 503.
-get_target_property(kvp_kvp_sources kvp_kvp SOURCES)
-list(FIND kvp_kvp_sources session.cpp kvp_session_index)
-if(kvp_session_index GREATER -1)
-  target_compile_definitions(kvp_server_lib PRIVATE KVP_HAVE_SESSION=1)
-else()
-  target_compile_definitions(kvp_server_lib PRIVATE KVP_HAVE_SESSION=0)
-endif()
 kvp_warnings(kvp_server_lib)
 
 add_executable(kvp_server main.cpp)

@@ -22,11 +22,9 @@
 #include "kvp/json_kind.h"
 #include "kvp/scene.h"
 #include "kvp/scene_edit.h"
+#include "kvp/session.h"
 #include "kvp/version.h"
 #include "server/routes_execution.h"
-#if KVP_HAVE_SESSION
-#include "kvp/session.h"
-#endif
 
 namespace kvp::server {
 
@@ -182,9 +180,7 @@ bool isName(const std::string& s) {
 
 struct Service::SceneState {
   std::shared_ptr<const Scene> scene;
-#if KVP_HAVE_SESSION
   std::shared_ptr<const Session> session;
-#endif
 };
 
 struct PlanJob {
@@ -256,11 +252,9 @@ void Service::startLoading() {
     try {
       auto state = std::make_shared<SceneState>();
       state->scene = std::make_shared<const Scene>(Scene::fromFile(config_.scene));
-#if KVP_HAVE_SESSION
       SessionOptions so;
       so.cache_folder = config_.cache_folder;
       state->session = Session::create(state->scene, so);
-#endif
       std::lock_guard<std::mutex> lock(scene_mutex_);
       scene_ = state;
       loading_ = false;
@@ -293,11 +287,7 @@ void Service::setScene(std::shared_ptr<const SceneState> next) {
 std::shared_ptr<const Service::SceneState> Service::advance(const std::shared_ptr<const SceneState>& from, Scene next) {
   auto state = std::make_shared<SceneState>();
   state->scene = std::make_shared<const Scene>(std::move(next));
-#if KVP_HAVE_SESSION
   state->session = from->session ? from->session->update(state->scene) : Session::create(state->scene);
-#else
-  (void)from;
-#endif
   setScene(state);
   return state;
 }
@@ -503,7 +493,6 @@ Response Service::postPlan(const Request& req) {
   auto job = std::make_shared<PlanJob>();
   job->id = "p" + std::to_string(next_plan_.fetch_add(1));
   if (pr.scene) {
-#if KVP_HAVE_SESSION
     auto state = currentScene();
     if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
     auto domain_ptr = std::make_shared<knowledge::Domain>();
@@ -531,11 +520,6 @@ Response Service::postPlan(const Request& req) {
       }
       j.body = std::move(r.json);
     };
-#else
-    throw HttpError(503, "unavailable",
-                    "planning on the scene is not available in this build (no kvp::Session); send a problem text",
-                    "problem");
-#endif
   } else {
     auto text = std::make_shared<TextTask>();
     std::string problem_text;
@@ -690,11 +674,9 @@ Response Service::putScene(const Request& req) {
   }
   auto state = std::make_shared<SceneState>();
   state->scene = std::make_shared<const Scene>(SceneEditor::withVersion(scene, version));
-#if KVP_HAVE_SESSION
   SessionOptions so;
   so.cache_folder = config_.cache_folder;
   state->session = Session::create(state->scene, so);
-#endif
   setScene(state);
   log()->info("scene '{}' replaced (version {})", state->scene->name(), version);
   return ok(json{{"version", version}, {"name", state->scene->name()}});
@@ -792,7 +774,6 @@ Response Service::check(const Request& req) {
   } else {
     invalid("query", "unknown query '" + query + "' (expected reachable, hands_clear, in_view or swept_volume)");
   }
-#if KVP_HAVE_SESSION
   auto state = currentScene();
   if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
   const Session& s = *state->session;
@@ -819,9 +800,6 @@ Response Service::check(const Request& req) {
     out["bodies"] = bodies;
   }
   return ok(out);
-#else
-  throw HttpError(503, "unavailable", "geometric checks are not available in this build (no kvp::Session)");
-#endif
 }
 
 // --- the rest -----------------------------------------------------------------
@@ -838,14 +816,9 @@ Response Service::ready(const Request&) {
 }
 
 Response Service::version(const Request&) {
-#if KVP_HAVE_SESSION
-  bool session = true;
-#else
-  bool session = false;
-#endif
   return ok(json{{"version", versionString()},
                  {"api", "v1"},
-                 {"features", {{"scene_plans", session}, {"checks", session}, {"tls", !config_.tls_cert.empty()}}}});
+                 {"features", {{"scene_plans", true}, {"checks", true}, {"tls", !config_.tls_cert.empty()}}}});
 }
 
 Response Service::metrics(const Request&) {
@@ -859,7 +832,6 @@ Response Service::metrics(const Request&) {
   }
   o << "# HELP kvp_scene_version Version of the current scene (0: none).\n# TYPE kvp_scene_version gauge\n"
     << "kvp_scene_version " << (state ? state->scene->version() : 0) << "\n";
-#if KVP_HAVE_SESSION
   if (state && state->session) {
     Session::CacheStats cs = state->session->cacheStats();
     o << "# HELP kvp_extern_cache_entries Cached extern answers of the current session.\n"
@@ -872,7 +844,6 @@ Response Service::metrics(const Request&) {
       o << "kvp_extern_cache_hits_total{extern=\"" << name << "\"} " << c.second << "\n";
     }
   }
-#endif
   if (!config_.cache_folder.empty()) {
     // The on-disk volume cache: a directory walk, cheap for the few hundred
     // files a scene's decompositions make.
