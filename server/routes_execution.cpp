@@ -2,54 +2,16 @@
 
 #include <spdlog/spdlog.h>
 
-#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/log.h"
+#include "server/request_body.h"
 #include "server/scene_detections.h"
 
 namespace kvp::server {
 
 using nlohmann::json;
-
-namespace {
-
-// The body as a JSON object whose fields are all in `allowed`.
-json objectBody(const Request& req, std::initializer_list<const char*> allowed) {
-  json j;
-  try {
-    j = json::parse(req.body);
-  } catch (const json::parse_error& e) {
-    throw ParseError(std::string("malformed JSON: ") + e.what(), Location{"(body)", 0, 0, {}});
-  }
-  if (!j.is_object()) throw ValidationError("expected a JSON object");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    bool known = false;
-    std::string list;
-    for (const char* a : allowed) {
-      known = known || it.key() == a;
-      list += (list.empty() ? "" : ", ") + std::string(a);
-    }
-    if (!known) {
-      throw ValidationError("unknown field '" + it.key() + "' (expected one of: " + list + ")",
-                            Location{{}, 0, 0, it.key()});
-    }
-  }
-  return j;
-}
-
-std::string requiredString(const json& j, const char* key) {
-  auto it = j.find(key);
-  if (it == j.end())
-    throw ValidationError(std::string("missing required field '") + key + "'", Location{{}, 0, 0, key});
-  if (!it->is_string() || it->get<std::string>().empty()) {
-    throw ValidationError("expected a non-empty string", Location{{}, 0, 0, key});
-  }
-  return it->get<std::string>();
-}
-
-}  // namespace
 
 ExecutionRoutes::ExecutionRoutes(int dds_domain, ExecutionHost host) : dds_domain_(dds_domain), host_(std::move(host)) {
   if (dds_domain_ < 0) return;
@@ -95,15 +57,15 @@ Executions& ExecutionRoutes::executions() const {
 
 Response ExecutionRoutes::execute(const Request& req) {
   Executions& ex = executions();
-  json body = objectBody(req, {"plan_id", "speed"});
-  std::string plan_id = requiredString(body, "plan_id");
+  json body = parseBody(req);
+  kBodyReader.checkFields(body, "", {"plan_id", "speed"});
+  std::string plan_id = kBodyReader.requiredString(body, "plan_id", "");
   double speed = 1.0;
-  if (auto it = body.find("speed"); it != body.end()) {
-    if (!it->is_number() || !std::isfinite(it->get<double>()) || it->get<double>() <= 0.0 ||
-        it->get<double>() > 1000.0) {
-      throw ValidationError("expected a number in (0, 1000]", Location{{}, 0, 0, "speed"});
+  if (const json* v = JsonReader::optional(body, "speed")) {
+    speed = kBodyReader.number(*v, "speed");
+    if (!(speed > 0.0 && speed <= 1000.0)) {
+      kBodyReader.fail("speed", "expected a number in (0, 1000], got " + showNumber(speed));
     }
-    speed = it->get<double>();
   }
   ExecutionRequest request;
   try {
@@ -139,14 +101,15 @@ Response ExecutionRoutes::cancel(const Request& req) {
 
 Response ExecutionRoutes::sense(const Request& req) {
   Executions& ex = executions();
-  json body = objectBody(req, {"execution_id", "fluent", "value"});
-  std::string id = requiredString(body, "execution_id");
-  std::string fluent = requiredString(body, "fluent");
+  json body = parseBody(req);
+  kBodyReader.checkFields(body, "", {"execution_id", "fluent", "value"});
+  std::string id = kBodyReader.requiredString(body, "execution_id", "");
+  std::string fluent = kBodyReader.requiredString(body, "fluent", "");
   std::string value;
-  if (auto it = body.find("value"); it != body.end() && it->is_boolean()) {
-    value = it->get<bool>() ? "true" : "false";
+  if (const json* v = JsonReader::optional(body, "value"); v && v->is_boolean()) {
+    value = v->get<bool>() ? "true" : "false";
   } else {
-    value = requiredString(body, "value");
+    value = kBodyReader.requiredString(body, "value", "");
   }
   if (fluent.size() > 256 || value.size() > 256) throw ValidationError("fluent and value: at most 256 characters");
   try {

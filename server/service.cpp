@@ -19,11 +19,11 @@
 #include "knowledge/search/search.h"
 #include "knowledge/task.h"
 #include "knowledge/validate.h"
-#include "kvp/json_kind.h"
 #include "kvp/scene.h"
 #include "kvp/scene_edit.h"
 #include "kvp/session.h"
 #include "kvp/version.h"
+#include "server/request_body.h"
 #include "server/routes_execution.h"
 
 namespace kvp::server {
@@ -32,139 +32,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-// --- request bodies ---------------------------------------------------------
-
 namespace {
-
-[[noreturn]] void invalid(const std::string& path, const std::string& message) {
-  throw ValidationError(message, Location{{}, 0, 0, path});
-}
-
-std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
-
-// The body as a JSON object; malformed JSON is a ParseError with the line
-// and column in the body.
-json parseBody(const Request& req) {
-  json j;
-  try {
-    j = json::parse(req.body);
-  } catch (const json::parse_error& e) {
-    std::size_t at = e.byte > 0 ? e.byte - 1 : 0;
-    int line = 1, column = 1;
-    for (std::size_t i = 0; i < at && i < req.body.size(); ++i) {
-      if (req.body[i] == '\n') {
-        ++line;
-        column = 1;
-      } else {
-        ++column;
-      }
-    }
-    std::string what = e.what();
-    auto pos = what.find("syntax error");
-    throw ParseError("malformed JSON: " + (pos == std::string::npos ? what : what.substr(pos)),
-                     Location{"(body)", line, column, {}});
-  }
-  if (!j.is_object()) invalid("", std::string("expected a JSON object, got ") + jsonKind(j));
-  return j;
-}
-
-void checkFields(const json& j, const std::string& path, std::initializer_list<const char*> allowed) {
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    bool ok = false;
-    for (const char* a : allowed) ok = ok || it.key() == a;
-    if (ok) continue;
-    std::string list;
-    for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-    invalid(join(path, it.key()), "unknown field '" + it.key() + "' (expected one of: " + list + ")");
-  }
-}
-
-const json* field(const json& j, const char* key) {
-  auto it = j.find(key);
-  return it == j.end() ? nullptr : &*it;
-}
-
-std::string string(const json& j, const std::string& path) {
-  if (!j.is_string()) invalid(path, std::string("expected a string, got ") + jsonKind(j));
-  std::string s = j.get<std::string>();
-  if (s.empty()) invalid(path, "expected a non-empty string");
-  return s;
-}
-
-std::string requiredString(const json& j, const char* key, const std::string& path) {
-  const json* v = field(j, key);
-  if (!v) invalid(path, std::string("missing required field '") + key + "'");
-  return string(*v, join(path, key));
-}
-
-std::optional<std::string> optionalString(const json& j, const char* key, const std::string& path) {
-  const json* v = field(j, key);
-  if (!v) return std::nullopt;
-  return string(*v, join(path, key));
-}
-
-std::int64_t integer(const json& j, const std::string& path, std::int64_t min, std::int64_t max) {
-  if (!j.is_number_integer()) invalid(path, std::string("expected an integer, got ") + jsonKind(j));
-  std::int64_t v = j.get<std::int64_t>();
-  if (v < min || v > max) {
-    invalid(path, "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " +
-                      std::to_string(v));
-  }
-  return v;
-}
-
-bool boolean(const json& j, const std::string& path) {
-  if (!j.is_boolean()) invalid(path, std::string("expected true or false, got ") + jsonKind(j));
-  return j.get<bool>();
-}
-
-double number(const json& j, const std::string& path) {
-  if (!j.is_number()) invalid(path, std::string("expected a number, got ") + jsonKind(j));
-  double v = j.get<double>();
-  if (!std::isfinite(v)) invalid(path, "expected a finite number");
-  return v;
-}
-
-// {"position": [x, y, z], "orientation": [qx, qy, qz, qw]?} as in scene files.
-Pose pose(const json& j, const std::string& path) {
-  if (!j.is_object()) invalid(path, std::string("expected an object, got ") + jsonKind(j));
-  checkFields(j, path, {"position", "orientation"});
-  Pose p = Pose::Identity();
-  const json* pos = field(j, "position");
-  if (!pos) invalid(path, "missing required field 'position'");
-  std::string pp = join(path, "position");
-  if (!pos->is_array() || pos->size() != 3) invalid(pp, "expected 3 numbers");
-  p.translation() = Vec3(number((*pos)[0], pp + "[0]"), number((*pos)[1], pp + "[1]"), number((*pos)[2], pp + "[2]"));
-  if (const json* o = field(j, "orientation")) {
-    std::string op = join(path, "orientation");
-    if (!o->is_array() || o->size() != 4) invalid(op, "expected 4 numbers [qx, qy, qz, qw]");
-    double q[4];
-    for (int i = 0; i < 4; ++i) q[i] = number((*o)[static_cast<std::size_t>(i)], op + "[" + std::to_string(i) + "]");
-    double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    if (std::abs(norm - 1.0) > Scene::kQuaternionTolerance) {
-      invalid(op, "the quaternion has norm " + std::to_string(norm) + ", expected 1");
-    }
-    p.linear() = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
-  }
-  return p;
-}
-
-std::map<std::string, bool> attributes(const json& j, const std::string& path) {
-  if (!j.is_object()) invalid(path, std::string("expected an object, got ") + jsonKind(j));
-  std::map<std::string, bool> out;
-  for (auto it = j.begin(); it != j.end(); ++it) out[it.key()] = boolean(it.value(), join(path, it.key()));
-  return out;
-}
-
-// An engine error about an object, re-pointed into the request body.
-[[noreturn]] void rethrowAt(const Error& e, const std::string& prefix) {
-  Location w = e.where();
-  w.file.clear();
-  w.path = w.path.empty() ? prefix : join(prefix, w.path);
-  throw Error(e.code(), e.message(), w);
-}
-
-Response ok(json body, int status = 200) { return Response::json(status, body.dump()); }
 
 bool isName(const std::string& s) {
   if (s.empty() || s.size() > 128) return false;
@@ -452,11 +320,11 @@ Error pointedAt(const Error& e, const PlanRequest& pr) {
 
 Response Service::postPlan(const Request& req) {
   json body = parseBody(req);
-  checkFields(body, "", {"domain", "problem", "goal", "search", "limits", "wait", "validate"});
+  kBodyReader.checkFields(body, "", {"domain", "problem", "goal", "search", "limits", "wait", "validate"});
   PlanRequest pr;
-  std::string domain = requiredString(body, "domain", "");
+  std::string domain = kBodyReader.requiredString(body, "domain", "");
   std::tie(pr.domain_text, pr.domain_name) = resolveText(domain, "domain", false);
-  if (auto problem = optionalString(body, "problem", "")) {
+  if (auto problem = kBodyReader.optionalString(body, "problem", "")) {
     if (*problem == "scene") {
       pr.scene = true;
     } else {
@@ -465,30 +333,30 @@ Response Service::postPlan(const Request& req) {
       pr.problem_name = name;
     }
   }
-  if (auto goal = optionalString(body, "goal", "")) pr.goal = *goal;
-  if (auto search = optionalString(body, "search", "")) {
+  if (auto goal = kBodyReader.optionalString(body, "goal", "")) pr.goal = *goal;
+  if (auto search = kBodyReader.optionalString(body, "search", "")) {
     if (*search != "dfs" && *search != "bfs" && *search != "best") {
-      invalid("search", "unknown search '" + *search + "' (expected dfs, bfs or best)");
+      kBodyReader.fail("search", "unknown search '" + *search + "' (expected dfs, bfs or best)");
     }
     pr.search = knowledge::parseSearchKind(*search);
   }
   pr.limits.max_nodes = config_.max_nodes;
   pr.limits.timeout_ms = config_.timeout_ms;
   pr.limits.max_depth = config_.max_depth;
-  if (const json* limits = field(body, "limits")) {
-    if (!limits->is_object()) invalid("limits", std::string("expected an object, got ") + jsonKind(*limits));
-    checkFields(*limits, "limits", {"max_nodes", "timeout_ms", "max_depth"});
-    if (const json* v = field(*limits, "max_nodes"))
-      pr.limits.max_nodes = integer(*v, "limits.max_nodes", 1, config_.max_nodes);
-    if (const json* v = field(*limits, "timeout_ms")) {
-      pr.limits.timeout_ms = integer(*v, "limits.timeout_ms", 1, config_.max_timeout_ms);
+  if (const json* limits = JsonReader::optional(body, "limits")) {
+    kBodyReader.object(*limits, "limits");
+    kBodyReader.checkFields(*limits, "limits", {"max_nodes", "timeout_ms", "max_depth"});
+    if (const json* v = JsonReader::optional(*limits, "max_nodes"))
+      pr.limits.max_nodes = kBodyReader.integer(*v, "limits.max_nodes", 1, config_.max_nodes);
+    if (const json* v = JsonReader::optional(*limits, "timeout_ms")) {
+      pr.limits.timeout_ms = kBodyReader.integer(*v, "limits.timeout_ms", 1, config_.max_timeout_ms);
     }
-    if (const json* v = field(*limits, "max_depth")) {
-      pr.limits.max_depth = static_cast<int>(integer(*v, "limits.max_depth", 1, config_.max_depth));
+    if (const json* v = JsonReader::optional(*limits, "max_depth")) {
+      pr.limits.max_depth = static_cast<int>(kBodyReader.integer(*v, "limits.max_depth", 1, config_.max_depth));
     }
   }
-  if (const json* v = field(body, "wait")) pr.wait = boolean(*v, "wait");
-  if (const json* v = field(body, "validate")) pr.validate = boolean(*v, "validate");
+  if (const json* v = JsonReader::optional(body, "wait")) pr.wait = kBodyReader.boolean(*v, "wait");
+  if (const json* v = JsonReader::optional(body, "validate")) pr.validate = kBodyReader.boolean(*v, "validate");
 
   auto job = std::make_shared<PlanJob>();
   job->id = "p" + std::to_string(next_plan_.fetch_add(1));
@@ -590,7 +458,7 @@ Response Service::getPlan(const Request& req) {
   auto job = findPlan(req.params.at("id"));
   std::string format = req.queryValue("format", "json");
   if (format != "json" && format != "text" && format != "dot") {
-    invalid("format", "unknown format '" + format + "' (expected json, text or dot)");
+    kBodyReader.fail("format", "unknown format '" + format + "' (expected json, text or dot)");
   }
   PlanJob::State state;
   {
@@ -644,12 +512,12 @@ Response Service::putScene(const Request& req) {
     if (v.is_string()) confine(v.get<std::string>(), base_dir, where);
   };
   auto each = [&](const char* key, auto&& f) {
-    const json* a = field(doc, key);
+    const json* a = JsonReader::optional(doc, key);
     if (!a || !a->is_array()) return;
     for (std::size_t i = 0; i < a->size(); ++i) f((*a)[i], std::string(key) + "[" + std::to_string(i) + "]");
   };
   auto shapes = [&](const json& owner, const std::string& path) {
-    const json* s = owner.is_object() ? field(owner, "shapes") : nullptr;
+    const json* s = owner.is_object() ? JsonReader::optional(owner, "shapes") : nullptr;
     if (!s || !s->is_array()) return;
     for (std::size_t i = 0; i < s->size(); ++i) {
       const json& sh = (*s)[i];
@@ -659,7 +527,7 @@ Response Service::putScene(const Request& req) {
   each("robots", [&](const json& r, const std::string& path) {
     if (!r.is_object()) return;
     if (r.contains("urdf")) check(r["urdf"], path + ".urdf");
-    if (const json* pp = field(r, "package_paths"); pp && pp->is_array()) {
+    if (const json* pp = JsonReader::optional(r, "package_paths"); pp && pp->is_array()) {
       for (std::size_t i = 0; i < pp->size(); ++i) check((*pp)[i], path + ".package_paths[" + std::to_string(i) + "]");
     }
   });
@@ -685,13 +553,13 @@ Response Service::putScene(const Request& req) {
 namespace {
 
 ObjectSpec objectSpec(const json& j) {
-  checkFields(j, "", {"name", "type", "at", "pose", "attributes"});
+  kBodyReader.checkFields(j, "", {"name", "type", "at", "pose", "attributes"});
   ObjectSpec s;
-  s.name = requiredString(j, "name", "");
-  s.type = requiredString(j, "type", "");
-  s.at = optionalString(j, "at", "");
-  if (const json* p = field(j, "pose")) s.pose = pose(*p, "pose");
-  if (const json* a = field(j, "attributes")) s.attributes = attributes(*a, "attributes");
+  s.name = kBodyReader.requiredString(j, "name", "");
+  s.type = kBodyReader.requiredString(j, "type", "");
+  s.at = kBodyReader.optionalString(j, "at", "");
+  if (const json* p = JsonReader::optional(j, "pose")) s.pose = kBodyReader.pose(*p, "pose");
+  if (const json* a = JsonReader::optional(j, "attributes")) s.attributes = kBodyReader.attributes(*a, "attributes");
   return s;
 }
 
@@ -716,11 +584,12 @@ Response Service::addObject(const Request& req) {
 
 Response Service::patchObject(const Request& req) {
   json body = parseBody(req);
-  checkFields(body, "", {"at", "pose", "attributes"});
+  kBodyReader.checkFields(body, "", {"at", "pose", "attributes"});
   ObjectChange change;
-  change.at = optionalString(body, "at", "");
-  if (const json* p = field(body, "pose")) change.pose = pose(*p, "pose");
-  if (const json* a = field(body, "attributes")) change.attributes = attributes(*a, "attributes");
+  change.at = kBodyReader.optionalString(body, "at", "");
+  if (const json* p = JsonReader::optional(body, "pose")) change.pose = kBodyReader.pose(*p, "pose");
+  if (const json* a = JsonReader::optional(body, "attributes"))
+    change.attributes = kBodyReader.attributes(*a, "attributes");
   const std::string& id = req.params.at("id");
   std::lock_guard<std::mutex> edit(edit_mutex_);
   auto from = currentScene();
@@ -756,23 +625,24 @@ Response Service::deleteObject(const Request& req) {
 
 Response Service::check(const Request& req) {
   json body = parseBody(req);
-  std::string query = requiredString(body, "query", "");
+  auto arg = [&](const char* key) { return kBodyReader.requiredString(body, key, ""); };
+  std::string query = arg("query");
   std::vector<std::string> args;
   if (query == "reachable") {
-    checkFields(body, "", {"query", "location", "manipulator"});
-    args = {requiredString(body, "location", ""), requiredString(body, "manipulator", "")};
+    kBodyReader.checkFields(body, "", {"query", "location", "manipulator"});
+    args = {arg("location"), arg("manipulator")};
   } else if (query == "hands_clear") {
-    checkFields(body, "", {"query", "moving", "to", "other", "other_at"});
-    args = {requiredString(body, "moving", ""), requiredString(body, "to", ""), requiredString(body, "other", ""),
-            requiredString(body, "other_at", "")};
+    kBodyReader.checkFields(body, "", {"query", "moving", "to", "other", "other_at"});
+    args = {arg("moving"), arg("to"), arg("other"), arg("other_at")};
   } else if (query == "in_view") {
-    checkFields(body, "", {"query", "target", "sensor"});
-    args = {requiredString(body, "target", ""), requiredString(body, "sensor", "")};
+    kBodyReader.checkFields(body, "", {"query", "target", "sensor"});
+    args = {arg("target"), arg("sensor")};
   } else if (query == "swept_volume") {
-    checkFields(body, "", {"query", "manipulator", "location"});
-    args = {requiredString(body, "manipulator", ""), requiredString(body, "location", "")};
+    kBodyReader.checkFields(body, "", {"query", "manipulator", "location"});
+    args = {arg("manipulator"), arg("location")};
   } else {
-    invalid("query", "unknown query '" + query + "' (expected reachable, hands_clear, in_view or swept_volume)");
+    kBodyReader.fail("query",
+                     "unknown query '" + query + "' (expected reachable, hands_clear, in_view or swept_volume)");
   }
   auto state = currentScene();
   if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
