@@ -8,7 +8,9 @@ find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 
-add_library(kvp_server_lib STATIC http.cpp config.cpp metrics.cpp request_body.cpp service.cpp routes_execution.cpp)
+add_library(kvp_server_lib STATIC
+  http.cpp config.cpp metrics.cpp request_body.cpp model_roots.cpp scene_store.cpp plan_queue.cpp
+  routes_plan.cpp routes_scene.cpp routes_check.cpp routes_execution.cpp service.cpp)
 target_include_directories(kvp_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(kvp_server_lib
   PUBLIC kvp_kvp kvp_dds_bridge  # kvp_dds_bridge: client/CMakeLists.txt (the execution routes over DDS)

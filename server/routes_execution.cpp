@@ -34,20 +34,6 @@ ExecutionRoutes::~ExecutionRoutes() {
   bridge_.reset();                                             // no more detection callbacks after this
 }
 
-std::vector<Route> ExecutionRoutes::routes() {
-  auto h = [this](Response (ExecutionRoutes::*f)(const Request&)) {
-    return [this, f](const Request& r) { return (this->*f)(r); };
-  };
-  return {
-      {"POST", "/v1/execute", h(&ExecutionRoutes::execute), false},
-      {"GET", "/v1/executions/{id}", h(&ExecutionRoutes::getExecution), false},
-      {"POST", "/v1/executions/{id}/cancel", h(&ExecutionRoutes::cancel), false},
-      {"POST", "/v1/sense", h(&ExecutionRoutes::sense), false},
-      {"GET", "/v1/robots", h(&ExecutionRoutes::robots), false},
-      {"GET", "/v1/knowledge", h(&ExecutionRoutes::knowledge), false},
-  };
-}
-
 Executions& ExecutionRoutes::executions() const {
   if (!executions_) {
     throw HttpError(409, "conflict", "DDS is off: start kvp-server with --dds-domain N to execute plans on robots");

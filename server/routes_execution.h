@@ -29,7 +29,6 @@
 #include <set>
 #include <string>
 #include <thread>
-#include <vector>
 
 #include "server/dds_executions.h"
 #include "server/http.h"
@@ -57,16 +56,17 @@ class ExecutionRoutes {
   ExecutionRoutes(const ExecutionRoutes&) = delete;
   ExecutionRoutes& operator=(const ExecutionRoutes&) = delete;
 
-  std::vector<Route> routes();
   bool enabled() const { return executions_ != nullptr; }
 
+  // The handlers (the Service's route table lists them).
+  Response execute(const Request& request);       // POST /v1/execute
+  Response getExecution(const Request& request);  // GET /v1/executions/{id}
+  Response cancel(const Request& request);        // POST /v1/executions/{id}/cancel
+  Response sense(const Request& request);         // POST /v1/sense
+  Response robots(const Request& request);        // GET /v1/robots
+  Response knowledge(const Request& request);     // GET /v1/knowledge
+
  private:
-  Response execute(const Request& request);
-  Response getExecution(const Request& request);
-  Response cancel(const Request& request);
-  Response sense(const Request& request);
-  Response robots(const Request& request);
-  Response knowledge(const Request& request);
   Executions& executions() const;  // @throws HttpError 409 without DDS
 
   void queueDetection(const ObjectInfo& object);

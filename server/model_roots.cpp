@@ -1,0 +1,68 @@
+#include "server/model_roots.h"
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+#include "core/error.h"
+#include "knowledge/parser.h"
+#include "server/http.h"
+
+namespace kvp::server {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// A domain name: letters, digits, '_' and '-', at most 128 characters.
+bool isName(const std::string& s) {
+  if (s.empty() || s.size() > 128) return false;
+  for (char c : s) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::string ModelRoots::confine(const std::string& written, const std::string& base, const std::string& where) const {
+  if (written.empty() || written.find('\0') != std::string::npos) {
+    throw HttpError(400, "validation", "expected a non-empty path", where);
+  }
+  fs::path p(written);
+  for (const auto& part : p) {
+    if (part == "..") throw HttpError(403, "forbidden", "'" + written + "': paths may not contain '..'", where);
+  }
+  if (p.is_relative()) p = fs::path(base) / p;
+  std::error_code ec;
+  fs::path canon = fs::weakly_canonical(p, ec);  // resolves symbolic links of the part that exists
+  if (ec) throw HttpError(403, "forbidden", "'" + written + "' cannot be resolved", where);
+  for (const auto& root : roots_) {
+    auto r = fs::path(root);
+    auto mismatch = std::mismatch(r.begin(), r.end(), canon.begin(), canon.end());
+    if (mismatch.first == r.end()) return canon.string();
+  }
+  throw HttpError(403, "forbidden", "'" + written + "' is outside the server's model roots", where);
+}
+
+std::pair<std::string, std::string> ModelRoots::resolveText(const std::string& value, const std::string& field_name,
+                                                            bool is_problem) const {
+  bool inline_text = value.find_first_of(" \t\r\n") != std::string::npos;
+  if (inline_text) return {value, field_name};
+  std::vector<std::string> candidates;
+  if (!is_problem && isName(value)) {
+    for (const auto& root : roots_) candidates.push_back(root + "/domains/" + value + "/domain.kvp");
+  } else {
+    for (const auto& root : roots_) candidates.push_back(confine(value, root, field_name));
+  }
+  for (const auto& c : candidates) {
+    std::error_code ec;
+    if (fs::is_regular_file(c, ec)) return {knowledge::readTextFile(c), value};
+  }
+  throw NotFoundError(std::string(is_problem ? "problem" : "domain") + " '" + value +
+                          "' is neither text nor a file in the model roots" +
+                          (is_problem ? "" : " (a name looks for domains/NAME/domain.kvp)"),
+                      Location{{}, 0, 0, field_name});
+}
+
+}  // namespace kvp::server

@@ -1,0 +1,150 @@
+#include "server/plan_queue.h"
+
+#include <algorithm>
+#include <nlohmann/json.hpp>
+
+#include "core/timing.h"
+#include "server/http.h"
+
+namespace kvp::server {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+const char* stateName(PlanJob::State s) {
+  switch (s) {
+    case PlanJob::State::kQueued: return "queued";
+    case PlanJob::State::kRunning: return "running";
+    case PlanJob::State::kDone: return "done";
+  }
+  return "done";
+}
+
+PlanQueue::PlanQueue(const Config& config, Metrics& metrics) : config_(config), metrics_(metrics) {
+  for (int i = 0; i < config_.plan_threads; ++i) workers_.emplace_back([this] { workerLoop(); });
+}
+
+PlanQueue::~PlanQueue() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = true;
+    for (auto& j : jobs_) j->cancel = true;
+  }
+  cv_.notify_all();
+  for (auto& w : workers_) w.join();
+}
+
+std::shared_ptr<PlanJob> PlanQueue::newJob() {
+  auto job = std::make_shared<PlanJob>();
+  job->id = "p" + std::to_string(next_id_.fetch_add(1));
+  return job;
+}
+
+void PlanQueue::submit(const std::shared_ptr<PlanJob>& job) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (stopping_) throw HttpError(503, "unavailable", "the server is shutting down");
+  if (in_flight_.load() >= config_.max_concurrent_plans) {
+    throw HttpError(429, "too_many_requests",
+                    "already " + std::to_string(in_flight_.load()) + " plans queued or running (the limit is " +
+                        std::to_string(config_.max_concurrent_plans) + "); retry later");
+  }
+  ++in_flight_;
+  queue_.push_back(job);
+  jobs_.push_back(job);
+  // Forget the oldest finished plans beyond the limit.
+  std::size_t done = 0;
+  for (const auto& p : jobs_) done += p->state == PlanJob::State::kDone ? 1 : 0;
+  for (auto it = jobs_.begin(); done > config_.max_stored_plans && it != jobs_.end();) {
+    if ((*it)->state == PlanJob::State::kDone) {
+      it = jobs_.erase(it);
+      --done;
+    } else {
+      ++it;
+    }
+  }
+  cv_.notify_all();
+}
+
+std::unique_ptr<PlanQueue::WaitSlot> PlanQueue::reserveWait() {
+  int reserve = std::max(1, std::min(4, config_.threads / 4));
+  if (++waiting_ > std::max(1, config_.threads - reserve)) {
+    --waiting_;
+    throw HttpError(429, "too_many_requests",
+                    "too many requests are waiting for their plans (" + std::to_string(config_.threads - reserve) +
+                        " HTTP threads); retry later or send \"wait\": false");
+  }
+  return std::make_unique<WaitSlot>(waiting_);
+}
+
+void PlanQueue::wait(const PlanJob& job) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait(lock, [&] { return job.state == PlanJob::State::kDone; });
+}
+
+void PlanQueue::workerLoop() {
+  for (;;) {
+    std::shared_ptr<PlanJob> job;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+      if (queue_.empty()) return;
+      job = queue_.front();
+      queue_.pop_front();
+      job->state = PlanJob::State::kRunning;
+    }
+    auto start = Clock::now();
+    if (job->cancel) {
+      job->status = "cancelled";
+      job->body = json{{"status", "cancelled"}, {"plan", nullptr}}.dump();
+    } else {
+      try {
+        job->work(*job);
+      } catch (...) {
+        Response r = responseForCurrentException();
+        job->http_status = r.status;
+        job->status = "error";
+        job->body = r.body;
+      }
+    }
+    metrics_.plan(job->status, millisSince(start));
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job->state = PlanJob::State::kDone;
+      job->work = nullptr;  // drops the task and its scene snapshot
+      --in_flight_;
+    }
+    cv_.notify_all();
+  }
+}
+
+std::shared_ptr<PlanJob> PlanQueue::find(const std::string& id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& p : jobs_) {
+    if (p->id == id) return p;
+  }
+  throw HttpError(404, "not_found", "no plan '" + id + "' (unknown, or forgotten)", "id");
+}
+
+PlanJob::State PlanQueue::state(const PlanJob& job) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return job.state;
+}
+
+bool PlanQueue::cancel(PlanJob& job) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  bool running = job.state != PlanJob::State::kDone;
+  if (running) job.cancel = true;
+  return running;
+}
+
+void PlanQueue::cancelAll() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto& p : jobs_) p->cancel = true;
+}
+
+bool PlanQueue::waitForAll(std::int64_t timeout_ms) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  return cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms), [this] { return in_flight_.load() == 0; });
+}
+
+}  // namespace kvp::server

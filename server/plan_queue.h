@@ -1,0 +1,114 @@
+#pragma once
+// PlanQueue: the plans of kvp-server. POST /v1/plan reads and checks its
+// request on the HTTP thread and submits a PlanJob whose `work` does the
+// planning; worker threads (Config::plan_threads) take the jobs in order,
+// never on an HTTP thread. Finished jobs stay for GET /v1/plans/{id} and
+// POST /v1/execute until Config::max_stored_plans newer ones have finished.
+// The limits answer 429: Config::max_concurrent_plans jobs queued or
+// running, and the HTTP threads a `wait: true` request may hold (reserveWait).
+// Thread-safe.
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "knowledge/plan.h"
+#include "kvp/session.h"
+#include "server/config.h"
+#include "server/metrics.h"
+
+namespace kvp::server {
+
+struct PlanJob {
+  std::string id;
+  std::atomic<bool> cancel{false};
+  enum class State { kQueued, kRunning, kDone } state = State::kQueued;  // guarded by the PlanQueue's lock
+  std::function<void(PlanJob&)> work;                                    // fills the fields below
+  // Results (written by the worker before state becomes kDone).
+  int http_status = 200;
+  std::string body;  // the response JSON without plan_id and state
+  std::string status;
+  std::optional<knowledge::Plan> plan;
+  std::shared_ptr<const Scene> scene;                 // a solved scene plan: its snapshot (POST /v1/execute)
+  std::shared_ptr<const ScenePlanResult> scene_plan;  // and its motions
+  std::shared_ptr<const knowledge::Domain> domain;    // and for replanning: its domain
+  ScenePlanRequest scene_request;                     // and request
+  std::chrono::steady_clock::time_point created = std::chrono::steady_clock::now();
+};
+
+// "queued", "running", "done".
+const char* stateName(PlanJob::State s);
+
+class PlanQueue {
+ public:
+  // Starts Config::plan_threads workers; `metrics` counts the finished plans.
+  PlanQueue(const Config& config, Metrics& metrics);
+  ~PlanQueue();  // cancels what is queued or running and joins the workers
+  PlanQueue(const PlanQueue&) = delete;
+  PlanQueue& operator=(const PlanQueue&) = delete;
+
+  // A new job with the next id ("p1", "p2", ...), not yet submitted.
+  std::shared_ptr<PlanJob> newJob();
+  // Queues `job` (its `work` set). @throws HttpError 503 (shutting down),
+  // 429 (Config::max_concurrent_plans plans already queued or running).
+  void submit(const std::shared_ptr<PlanJob>& job);
+
+  // Counts one HTTP thread that waits for its plan, while it lives.
+  class WaitSlot {
+   public:
+    explicit WaitSlot(std::atomic<int>& count) : count_(count) {}
+    ~WaitSlot() { --count_; }
+    WaitSlot(const WaitSlot&) = delete;
+    WaitSlot& operator=(const WaitSlot&) = delete;
+
+   private:
+    std::atomic<int>& count_;
+  };
+  // A slot for a request that waits for its plan (`wait: true`).
+  // @throws HttpError 429 when Config::threads minus a reserve (a quarter of
+  // them, 1 to 4) already wait, so that health, metrics and cancels are
+  // still answered.
+  std::unique_ptr<WaitSlot> reserveWait();
+  // Blocks until `job` is done.
+  void wait(const PlanJob& job);
+
+  // The job with id `id`. @throws HttpError 404 (where.path "id").
+  std::shared_ptr<PlanJob> find(const std::string& id) const;
+  // Its state now; once kDone, its results no longer change.
+  PlanJob::State state(const PlanJob& job) const;
+  // Asks `job` to stop; false if it had already finished.
+  bool cancel(PlanJob& job);
+  // Asks every queued and running job to stop.
+  void cancelAll();
+
+  // Jobs queued or running.
+  int inFlight() const { return in_flight_.load(); }
+  // Waits until no job is queued or running, at most `timeout_ms`; true if none is.
+  bool waitForAll(std::int64_t timeout_ms);
+
+ private:
+  void workerLoop();
+
+  const Config& config_;
+  Metrics& metrics_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;  // queue changes, job completion
+  std::deque<std::shared_ptr<PlanJob>> queue_;
+  std::vector<std::shared_ptr<PlanJob>> jobs_;  // every known job, oldest first
+  std::vector<std::thread> workers_;
+  bool stopping_ = false;
+  std::atomic<int> in_flight_{0};
+  std::atomic<int> waiting_{0};  // HTTP threads blocked in wait()
+  std::atomic<std::uint64_t> next_id_{1};
+};
+
+}  // namespace kvp::server

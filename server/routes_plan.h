@@ -1,0 +1,35 @@
+#pragma once
+// The plan routes of kvp-server (api/openapi.yaml, docs/service.md):
+//   POST   /v1/plan        {domain, problem?, goal?, search?, limits?, wait?, validate?}
+//   GET    /v1/plans/{id}  ?format=json|text|dot
+//   DELETE /v1/plans/{id}  -> {plan_id, cancelled}
+// A request is read and checked, and its domain and problem parsed, on the
+// HTTP thread (so a mistake is a 4xx at once); grounding and search run on
+// the PlanQueue's workers. "problem": "scene" plans on the current scene
+// with its kvp::Session (the snapshot is the plan's for as long as it runs).
+
+#include "server/config.h"
+#include "server/http.h"
+#include "server/model_roots.h"
+#include "server/plan_queue.h"
+#include "server/scene_store.h"
+
+namespace kvp::server {
+
+class PlanRoutes {
+ public:
+  PlanRoutes(const Config& config, const ModelRoots& roots, const SceneStore& scenes, PlanQueue& plans)
+      : config_(config), roots_(roots), scenes_(scenes), plans_(plans) {}
+
+  Response post(const Request& request);    // POST /v1/plan
+  Response get(const Request& request);     // GET /v1/plans/{id}
+  Response cancel(const Request& request);  // DELETE /v1/plans/{id}
+
+ private:
+  const Config& config_;
+  const ModelRoots& roots_;
+  const SceneStore& scenes_;
+  PlanQueue& plans_;
+};
+
+}  // namespace kvp::server

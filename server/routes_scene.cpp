@@ -1,0 +1,137 @@
+#include "server/routes_scene.h"
+
+#include <spdlog/spdlog.h>
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "core/error.h"
+#include "core/log.h"
+#include "kvp/scene_edit.h"
+#include "server/request_body.h"
+
+namespace kvp::server {
+
+using nlohmann::json;
+
+namespace {
+
+// Every file scene document `doc` names (URDFs, package paths, meshes) must
+// lie inside the model roots: checked before Scene::fromJson reads any.
+// What is not where the scene reader expects it is left to the reader.
+void confineSceneFiles(const ModelRoots& roots, const json& doc, const std::string& base_dir) {
+  auto check = [&](const json& v, const std::string& where) {
+    if (v.is_string()) roots.confine(v.get<std::string>(), base_dir, where);
+  };
+  auto each = [&](const char* key, auto&& f) {
+    const json* a = JsonReader::optional(doc, key);
+    if (!a || !a->is_array()) return;
+    for (std::size_t i = 0; i < a->size(); ++i) f((*a)[i], jsonPath(key, i));
+  };
+  auto shapes = [&](const json& owner, const std::string& path) {
+    const json* s = owner.is_object() ? JsonReader::optional(owner, "shapes") : nullptr;
+    if (!s || !s->is_array()) return;
+    for (std::size_t i = 0; i < s->size(); ++i) {
+      const json& sh = (*s)[i];
+      if (sh.is_object() && sh.contains("mesh"))
+        check(sh["mesh"], jsonPath(jsonPath(jsonPath(path, "shapes"), i), "mesh"));
+    }
+  };
+  each("robots", [&](const json& r, const std::string& path) {
+    if (!r.is_object()) return;
+    if (r.contains("urdf")) check(r["urdf"], jsonPath(path, "urdf"));
+    if (const json* pp = JsonReader::optional(r, "package_paths"); pp && pp->is_array()) {
+      for (std::size_t i = 0; i < pp->size(); ++i) check((*pp)[i], jsonPath(jsonPath(path, "package_paths"), i));
+    }
+  });
+  each("object_types", shapes);
+  each("obstacles", shapes);
+}
+
+ObjectSpec objectSpec(const json& j) {
+  kBodyReader.checkFields(j, "", {"name", "type", "at", "pose", "attributes"});
+  ObjectSpec s;
+  s.name = kBodyReader.requiredString(j, "name", "");
+  s.type = kBodyReader.requiredString(j, "type", "");
+  s.at = kBodyReader.optionalString(j, "at", "");
+  if (const json* p = JsonReader::optional(j, "pose")) s.pose = kBodyReader.pose(*p, "pose");
+  if (const json* a = JsonReader::optional(j, "attributes")) s.attributes = kBodyReader.attributes(*a, "attributes");
+  return s;
+}
+
+// {"version", "object"}: object `name` of the new snapshot.
+Response objectAnswer(int status, const SceneState& state, const std::string& name) {
+  const Scene& s = *state.scene;
+  return Response::json(status, "{\"version\":" + std::to_string(s.version()) + ",\"object\":" +
+                                    objectToJson(s, s.objects()[static_cast<std::size_t>(s.findObject(name))]) + "}");
+}
+
+}  // namespace
+
+Response SceneRoutes::get(const Request&) {
+  auto state = scenes_.current();
+  std::string doc = sceneToJson(*state->scene);
+  return Response::json(200, "{\"version\":" + std::to_string(state->scene->version()) +
+                                 ",\"name\":" + json(state->scene->name()).dump() + ",\"scene\":" + doc + "}");
+}
+
+Response SceneRoutes::put(const Request& req) {
+  json doc = parseBody(req);
+  std::string base = req.queryValue("base");
+  std::string base_dir = base.empty() ? roots_.first() : roots_.confine(base, roots_.first(), "base");
+  confineSceneFiles(roots_, doc, base_dir);
+  Scene scene = Scene::fromJson(req.body, "", base_dir);
+  auto state = scenes_.replace(scene);
+  log()->info("scene '{}' replaced (version {})", state->scene->name(), state->scene->version());
+  return ok(json{{"version", state->scene->version()}, {"name", state->scene->name()}});
+}
+
+Response SceneRoutes::addObject(const Request& req) {
+  json body = parseBody(req);
+  ObjectSpec spec = objectSpec(body);
+  auto state = scenes_.edit([&](const Scene& scene) -> std::optional<Scene> {
+    try {
+      return withObject(scene, spec);
+    } catch (const Error& e) {
+      rethrowAt(e, "");
+    }
+  });
+  return objectAnswer(201, *state, spec.name);
+}
+
+Response SceneRoutes::patchObject(const Request& req) {
+  json body = parseBody(req);
+  kBodyReader.checkFields(body, "", {"at", "pose", "attributes"});
+  ObjectChange change;
+  change.at = kBodyReader.optionalString(body, "at", "");
+  if (const json* p = JsonReader::optional(body, "pose")) change.pose = kBodyReader.pose(*p, "pose");
+  if (const json* a = JsonReader::optional(body, "attributes")) {
+    change.attributes = kBodyReader.attributes(*a, "attributes");
+  }
+  const std::string& id = req.params.at("id");
+  auto state = scenes_.edit([&](const Scene& scene) -> std::optional<Scene> {
+    try {
+      return withObjectChange(scene, id, change);
+    } catch (const NotFoundError& e) {
+      throw HttpError(404, "not_found", e.message(), "id");
+    } catch (const Error& e) {
+      rethrowAt(e, "");
+    }
+  });
+  return objectAnswer(200, *state, id);
+}
+
+Response SceneRoutes::deleteObject(const Request& req) {
+  const std::string& id = req.params.at("id");
+  auto state = scenes_.edit([&](const Scene& scene) -> std::optional<Scene> {
+    try {
+      return withoutObject(scene, id);
+    } catch (const NotFoundError& e) {
+      throw HttpError(404, "not_found", e.message(), "id");
+    }
+  });
+  return ok(json{{"version", state->scene->version()}});
+}
+
+}  // namespace kvp::server

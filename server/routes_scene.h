@@ -1,0 +1,33 @@
+#pragma once
+// The scene routes of kvp-server (api/openapi.yaml, docs/service.md):
+//   GET    /v1/scene                  -> {version, name, scene}
+//   PUT    /v1/scene?base=DIR         a new scene document -> {version, name}
+//   POST   /v1/scene/objects          {name, type, at?, pose?, attributes?} -> 201 {version, object}
+//   PATCH  /v1/scene/objects/{id}     {at?, pose?, attributes?} -> {version, object}
+//   DELETE /v1/scene/objects/{id}     -> {version}
+// Each change is a new snapshot in the SceneStore (kvp/scene_edit.h); every
+// file a scene document names must lie inside the model roots, checked
+// before anything is read.
+
+#include "server/http.h"
+#include "server/model_roots.h"
+#include "server/scene_store.h"
+
+namespace kvp::server {
+
+class SceneRoutes {
+ public:
+  SceneRoutes(const ModelRoots& roots, SceneStore& scenes) : roots_(roots), scenes_(scenes) {}
+
+  Response get(const Request& request);
+  Response put(const Request& request);
+  Response addObject(const Request& request);
+  Response patchObject(const Request& request);
+  Response deleteObject(const Request& request);
+
+ private:
+  const ModelRoots& roots_;
+  SceneStore& scenes_;
+};
+
+}  // namespace kvp::server

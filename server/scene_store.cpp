@@ -1,0 +1,96 @@
+#include "server/scene_store.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+
+#include "core/log.h"
+#include "core/timing.h"
+#include "kvp/scene_edit.h"
+#include "server/http.h"
+
+namespace kvp::server {
+
+using Clock = std::chrono::steady_clock;
+
+SceneStore::~SceneStore() {
+  if (loader_.joinable()) loader_.join();
+}
+
+std::shared_ptr<const SceneState> SceneStore::withSession(Scene scene) const {
+  auto state = std::make_shared<SceneState>();
+  state->scene = std::make_shared<const Scene>(std::move(scene));
+  SessionOptions so;
+  so.cache_folder = cache_folder_;
+  state->session = Session::create(state->scene, so);
+  return state;
+}
+
+void SceneStore::startLoading(const std::string& file) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    loading_ = true;
+  }
+  loader_ = std::thread([this, file] {
+    auto start = Clock::now();
+    try {
+      auto state = withSession(Scene::fromFile(file));
+      std::lock_guard<std::mutex> lock(mutex_);
+      state_ = state;
+      loading_ = false;
+      log()->info("scene '{}' loaded from {} in {:.1f} ms", state->scene->name(), file, millisSince(start));
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      loading_ = false;
+      load_error_ = e.what();
+      log()->error("cannot load scene {}: {}", file, e.what());
+    }
+  });
+}
+
+std::shared_ptr<const SceneState> SceneStore::current() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (loading_) throw HttpError(503, "unavailable", "the scene is still loading");
+  if (!state_) {
+    throw HttpError(404, "not_found",
+                    load_error_.empty() ? "no scene is loaded (PUT /v1/scene)" : "no scene: " + load_error_);
+  }
+  return state_;
+}
+
+SceneStore::Status SceneStore::status() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return Status{loading_, load_error_, state_};
+}
+
+void SceneStore::publish(std::shared_ptr<const SceneState> next) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  state_ = std::move(next);
+  load_error_.clear();
+}
+
+std::shared_ptr<const SceneState> SceneStore::replace(const Scene& scene) {
+  std::lock_guard<std::mutex> edit(edit_mutex_);
+  std::uint64_t version = 1;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (state_) version = state_->scene->version() + 1;
+  }
+  auto state = withSession(SceneEditor::withVersion(scene, version));
+  publish(state);
+  return state;
+}
+
+std::shared_ptr<const SceneState> SceneStore::edit(const std::function<std::optional<Scene>(const Scene&)>& change) {
+  std::lock_guard<std::mutex> edit(edit_mutex_);
+  auto from = current();
+  std::optional<Scene> next = change(*from->scene);
+  if (!next) return nullptr;
+  auto state = std::make_shared<SceneState>();
+  state->scene = std::make_shared<const Scene>(std::move(*next));
+  state->session = from->session ? from->session->update(state->scene) : Session::create(state->scene);
+  publish(state);
+  return state;
+}
+
+}  // namespace kvp::server

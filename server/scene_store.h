@@ -1,0 +1,76 @@
+#pragma once
+// SceneStore: kvp-server's current scene — an immutable snapshot (kvp::Scene)
+// with its planning session (kvp::Session) — loaded in the background at
+// start, replaced by PUT /v1/scene, edited by the object routes and by vision
+// detections. Readers take the snapshot and keep it as long as they need it
+// (a plan holds the scene it started with), so a change never disturbs them.
+// Changes are serialised: read, change, publish under one edit lock.
+// Thread-safe.
+
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "kvp/scene.h"
+#include "kvp/session.h"
+
+namespace kvp::server {
+
+// One snapshot of the scene and its session.
+struct SceneState {
+  std::shared_ptr<const Scene> scene;
+  std::shared_ptr<const Session> session;
+};
+
+class SceneStore {
+ public:
+  // `cache_folder`: SessionOptions::cache_folder of the sessions made for a
+  // loaded or replaced scene ("" for none).
+  explicit SceneStore(std::string cache_folder) : cache_folder_(std::move(cache_folder)) {}
+  ~SceneStore();  // waits for a background load
+  SceneStore(const SceneStore&) = delete;
+  SceneStore& operator=(const SceneStore&) = delete;
+
+  // Loads scene file `file` (and prepares its session) on a background
+  // thread; a failure is logged and kept as the load error.
+  void startLoading(const std::string& file);
+
+  // The current snapshot. @throws HttpError 503 while loading, 404 when
+  // there is no scene (none given, or it failed to load).
+  std::shared_ptr<const SceneState> current() const;
+
+  // What GET /v1/ready and /metrics say; never throws.
+  struct Status {
+    bool loading = false;
+    std::string load_error;                   // why the scene file did not load ("" if it did)
+    std::shared_ptr<const SceneState> state;  // nullptr: no scene
+  };
+  Status status() const;
+
+  // `scene` as the current scene, with a new session; its version continues
+  // the count of the scene it replaces (1 if none). Returns the new state.
+  std::shared_ptr<const SceneState> replace(const Scene& scene);
+
+  // Calls `change` with the current scene and makes what it returns the
+  // current scene, its session updated from the old one (cached extern
+  // answers are kept); nullopt: no change. Returns the new state (nullptr
+  // for no change). @throws what current() and `change` throw.
+  std::shared_ptr<const SceneState> edit(const std::function<std::optional<Scene>(const Scene&)>& change);
+
+ private:
+  std::shared_ptr<const SceneState> withSession(Scene scene) const;  // a new session
+  void publish(std::shared_ptr<const SceneState> next);
+
+  std::string cache_folder_;
+  mutable std::mutex mutex_;  // guards state_, loading_, load_error_
+  std::mutex edit_mutex_;     // serialises changes (read, change, publish)
+  std::shared_ptr<const SceneState> state_;
+  bool loading_ = false;
+  std::string load_error_;
+  std::thread loader_;
+};
+
+}  // namespace kvp::server
