@@ -358,7 +358,7 @@ std::string Executions::runningLocked() const {
   return "";
 }
 
-std::string Executions::json(const std::string& id) const {
+nlohmann::ordered_json Executions::json(const std::string& id) const {
   std::shared_ptr<Job> job = find(id);
   execution::ExecutionResult result;
   int node;
@@ -377,9 +377,9 @@ std::string Executions::json(const std::string& id) const {
   j["execution_id"] = job->id;
   j["plan_id"] = job->plan_id;
   j["speed"] = job->speed;
-  const nlohmann::ordered_json body = nlohmann::ordered_json::parse(execution::toJson(result, node));
-  for (const auto& [k, v] : body.items()) j[k] = v;
-  return j.dump();
+  nlohmann::ordered_json body = execution::toJson(result, node);
+  for (auto& [k, v] : body.items()) j[k] = std::move(v);
+  return j;
 }
 
 execution::ExecutionState Executions::state(const std::string& id) const {
@@ -408,7 +408,7 @@ bool Executions::wait(const std::string& id, std::chrono::milliseconds timeout) 
   return job->ended_cv.wait_for(lock, timeout, [&] { return job->ended; });
 }
 
-std::string Executions::robotsJson() const {
+nlohmann::ordered_json Executions::robotsJson() const {
   nlohmann::ordered_json robots = nlohmann::ordered_json::array();
   for (const RobotInfo& r : bridge_.robotInfo()) {
     nlohmann::ordered_json joints = nlohmann::ordered_json::array();
@@ -424,10 +424,10 @@ std::string Executions::robotsJson() const {
                       {"samples", r.samples},
                       {"joints", std::move(joints)}});
   }
-  return nlohmann::ordered_json{{"robots", std::move(robots)}}.dump();
+  return nlohmann::ordered_json{{"robots", std::move(robots)}};
 }
 
-std::string Executions::knowledgeJson() const {
+nlohmann::ordered_json Executions::knowledgeJson() const {
   nlohmann::ordered_json objects = nlohmann::ordered_json::array();
   for (const ObjectInfo& o : bridge_.objectInfo()) {
     objects.push_back({{"object", o.object},
@@ -442,8 +442,7 @@ std::string Executions::knowledgeJson() const {
   }
   return nlohmann::ordered_json{{"objects", std::move(objects)},
                                 {"invalid_samples", bridge_.invalidSamples()},
-                                {"dropped_samples", bridge_.droppedSamples()}}
-      .dump();
+                                {"dropped_samples", bridge_.droppedSamples()}};
 }
 
 }  // namespace kvp::server

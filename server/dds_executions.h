@@ -17,6 +17,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <string>
@@ -77,7 +78,7 @@ class Executions {
   // {"execution_id", "plan_id", "speed", "state", "reason", "current_node",
   //  "leaf", "replans", "duration", "sensed", "trace"} (execution/README.md).
   // @throws kvp::NotFoundError.
-  std::string json(const std::string& id) const;
+  nlohmann::ordered_json json(const std::string& id) const;
   execution::ExecutionState state(const std::string& id) const;
   // @throws kvp::NotFoundError, kvp::Error kConflict (already ended).
   void cancel(const std::string& id);
@@ -108,10 +109,10 @@ class Executions {
   bool noteObjectMoved(const std::string& object, const std::string& how, const std::string& location = {});
 
   // {"robots": [{"robot", "live", "age", "stamp_ns", "samples", "joints": [{"name", "position", "velocity"}]}]}
-  std::string robotsJson() const;
+  nlohmann::ordered_json robotsJson() const;
   // {"objects": [{"object", "type", "sensor", "age", "confidence", "pose": {"position": [...],
   //   "orientation": [...]}, "attributes": {...}}], "invalid_samples": N, "dropped_samples": N}
-  std::string knowledgeJson() const;
+  nlohmann::ordered_json knowledgeJson() const;
 
  private:
   struct Job;

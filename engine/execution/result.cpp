@@ -1,4 +1,4 @@
-// An execution's result in text: toString(ExecutionState) and toJson (result.h).
+// An execution's result at the edge: toString(ExecutionState) and toJson (result.h).
 
 #include "execution/result.h"
 
@@ -17,7 +17,7 @@ const char* toString(ExecutionState state) {
   return "?";
 }
 
-std::string toJson(const ExecutionResult& r, int current_node, int indent) {
+nlohmann::ordered_json toJson(const ExecutionResult& r, int current_node) {
   nlohmann::ordered_json j;
   j["state"] = toString(r.state);
   j["reason"] = r.reason;
@@ -42,7 +42,7 @@ std::string toJson(const ExecutionResult& r, int current_node, int indent) {
     if (e.duration > 0.0) t["duration"] = e.duration;
     j["trace"].push_back(std::move(t));
   }
-  return j.dump(indent);
+  return j;
 }
 
 }  // namespace kvp::execution

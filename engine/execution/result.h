@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,6 @@ struct ExecutionResult {
 };
 
 // {"state", "reason", "current_node", "replans", "sensed": {...}, "trace": [...]}
-std::string toJson(const ExecutionResult& result, int current_node = -1, int indent = -1);
+nlohmann::ordered_json toJson(const ExecutionResult& result, int current_node = -1);
 
 }  // namespace kvp::execution

@@ -467,43 +467,30 @@ Decomposition decomposeFile(const std::string& path, const DecomposeParams& para
   return decompose(loaded.mesh, params, loaded.diagnostics);
 }
 
-std::string toJson(const Decomposition& d) {
-  std::ostringstream s;
-  s << std::setprecision(17);
+nlohmann::ordered_json toJson(const Decomposition& d) {
+  using nlohmann::ordered_json;
   const auto& r = d.report;
-  s << "{\n  \"report\": {\"hull_count\": " << r.hull_count << ", \"vertex_count\": " << r.vertex_count
-    << ", \"input_triangles\": " << r.input_triangles << ", \"hacd_triangles\": " << r.hacd_triangles
-    << ", \"hacd_clusters\": " << r.hacd_clusters << ", \"mesh_volume\": " << r.mesh_volume
-    << ", \"hull_volume_sum\": " << r.hull_volume_sum << ", \"union_volume\": " << r.union_volume
-    << ", \"volume_ratio\": " << r.volumeRatio() << ", \"max_uncovered\": " << r.max_uncovered
-    << ", \"seconds\": " << r.seconds << ", \"from_cache\": " << (r.from_cache ? "true" : "false")
-    << ", \"warnings\": [";
-  const auto w = r.diagnostics.warnings();
-  for (std::size_t i = 0; i < w.size(); ++i) {
-    s << (i ? ", " : "") << '"';
-    for (char ch : w[i]) {
-      if (ch == '"' || ch == '\\') s << '\\';
-      s << ch;
-    }
-    s << '"';
+  ordered_json report{{"hull_count", r.hull_count},
+                      {"vertex_count", r.vertex_count},
+                      {"input_triangles", r.input_triangles},
+                      {"hacd_triangles", r.hacd_triangles},
+                      {"hacd_clusters", r.hacd_clusters},
+                      {"mesh_volume", r.mesh_volume},
+                      {"hull_volume_sum", r.hull_volume_sum},
+                      {"union_volume", r.union_volume},
+                      {"volume_ratio", r.volumeRatio()},
+                      {"max_uncovered", r.max_uncovered},
+                      {"seconds", r.seconds},
+                      {"from_cache", r.from_cache},
+                      {"warnings", r.diagnostics.warnings()}};
+  ordered_json hulls = ordered_json::array();
+  for (const auto& b : d.volume.bodies) {
+    ordered_json points = ordered_json::array(), faces = ordered_json::array();
+    for (const auto& p : b.points()) points.push_back({p.x(), p.y(), p.z()});
+    for (const auto& f : b.faces()) faces.push_back({f[0], f[1], f[2]});
+    hulls.push_back({{"points", std::move(points)}, {"faces", std::move(faces)}});
   }
-  s << "]},\n  \"hulls\": [";
-  for (std::size_t h = 0; h < d.volume.bodies.size(); ++h) {
-    const auto& b = d.volume.bodies[h];
-    s << (h ? ",\n    " : "\n    ") << "{\"points\": [";
-    for (std::size_t i = 0; i < b.points().size(); ++i) {
-      const auto& p = b.points()[i];
-      s << (i ? ", " : "") << '[' << p.x() << ", " << p.y() << ", " << p.z() << ']';
-    }
-    s << "], \"faces\": [";
-    for (std::size_t i = 0; i < b.faces().size(); ++i) {
-      const auto& f = b.faces()[i];
-      s << (i ? ", " : "") << '[' << f[0] << ", " << f[1] << ", " << f[2] << ']';
-    }
-    s << "]}";
-  }
-  s << "\n  ]\n}\n";
-  return s.str();
+  return {{"report", std::move(report)}, {"hulls", std::move(hulls)}};
 }
 
 }  // namespace kvp::geometry

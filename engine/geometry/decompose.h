@@ -9,6 +9,7 @@
 // overshoot (union of hulls / mesh volume).
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -92,6 +93,6 @@ double unionVolume(const ConvexSet& set, int samples);
 
 // The decomposition as JSON: {"report": {...}, "hulls": [{"points": [[x,y,z],...],
 // "faces": [[i,j,k],...]}, ...]}.
-std::string toJson(const Decomposition& d);
+nlohmann::ordered_json toJson(const Decomposition& d);
 
 }  // namespace kvp::geometry

@@ -1,24 +1,15 @@
 #include "kvp/scene_edit.h"
 
 #include <Eigen/Geometry>
-#include <cctype>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 
 namespace kvp {
 
-using nlohmann::json;
+using json = nlohmann::ordered_json;
 
 namespace {
-
-bool isPlanningName(const std::string& s) {
-  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
-  for (char c : s) {
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
-  }
-  return true;
-}
 
 Location at(const Scene& scene, const std::string& path) { return Location{scene.file(), 0, 0, path}; }
 
@@ -197,7 +188,7 @@ Scene withObjectChange(const Scene& scene, const std::string& name, const Object
   return SceneEditor::withObjects(scene, std::move(objects));
 }
 
-std::string sceneToJson(const Scene& scene, int indent) {
+nlohmann::ordered_json sceneToJson(const Scene& scene) {
   json root;
   root["name"] = scene.name();
   json robots = json::array();
@@ -259,9 +250,9 @@ std::string sceneToJson(const Scene& scene, int indent) {
                        {"range", json::array({s.near, s.far})}});
   }
   root["sensors"] = sensors;
-  return root.dump(indent);
+  return root;
 }
 
-std::string objectToJson(const Scene& scene, const SceneObject& object) { return objectJson(scene, object).dump(); }
+nlohmann::ordered_json objectToJson(const Scene& scene, const SceneObject& object) { return objectJson(scene, object); }
 
 }  // namespace kvp

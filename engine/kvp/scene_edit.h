@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
@@ -65,10 +66,9 @@ Scene withObjectChange(const Scene& scene, const std::string& name, const Object
 
 // The scene as a scene document (api/schemas/scene.schema.json) with every
 // file path absolute, so that Scene::fromJson reads it back from any folder.
-// `indent` < 0: compact.
-std::string sceneToJson(const Scene& scene, int indent = -1);
+nlohmann::ordered_json sceneToJson(const Scene& scene);
 
-// One object as its "objects" entry (compact JSON).
-std::string objectToJson(const Scene& scene, const SceneObject& object);
+// One object as its "objects" entry.
+nlohmann::ordered_json objectToJson(const Scene& scene, const SceneObject& object);
 
 }  // namespace kvp

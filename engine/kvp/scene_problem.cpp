@@ -244,7 +244,8 @@ std::string sceneProblemText(const Scene& scene, const knowledge::Domain& domain
   return ProblemWriter(scene, domain, options).write();
 }
 
-knowledge::Task sceneTask(const Scene& scene, const knowledge::Domain& domain, const SceneProblemOptions& options) {
+knowledge::Task sceneTask(const Scene& scene, const knowledge::Domain& domain, const SceneProblemOptions& options,
+                          std::string* problem_text) {
   std::string text = sceneProblemText(scene, domain, options);
   knowledge::Task task{domain, {}};
   std::optional<knowledge::Problem> p = knowledge::parseInto(task.domain, text, scene.file() + " (problem)");
@@ -253,6 +254,7 @@ knowledge::Task sceneTask(const Scene& scene, const knowledge::Domain& domain, c
   if (!task.problem.goal && !task.domain.goal) {
     throw ValidationError("domain " + domain.name + " has no goal and none was given (SceneProblemOptions::goal)");
   }
+  if (problem_text) *problem_text = std::move(text);
   return task;
 }
 

@@ -71,8 +71,10 @@ std::string sceneProblemText(const Scene& scene, const knowledge::Domain& domain
                              const SceneProblemOptions& options = {});
 
 // The domain with the scene's constants appended, and the problem (parsed
-// from sceneProblemText; errors in that text, which would be bugs, are the
-// parser's ParseError/TypeError naming "<scene file> (problem)").
-knowledge::Task sceneTask(const Scene& scene, const knowledge::Domain& domain, const SceneProblemOptions& options = {});
+// from sceneProblemText, which goes to `problem_text` when given; errors in
+// that text, which would be bugs, are the parser's ParseError/TypeError
+// naming "<scene file> (problem)").
+knowledge::Task sceneTask(const Scene& scene, const knowledge::Domain& domain, const SceneProblemOptions& options = {},
+                          std::string* problem_text = nullptr);
 
 }  // namespace kvp

@@ -11,8 +11,7 @@
 
 #include "core/error.h"
 #include "knowledge/report.h"
-#include "knowledge/task.h"
-#include "knowledge/validate.h"
+#include "knowledge/solve.h"
 #include "kvp/geometer.h"
 #include "kvp/motions.h"
 #include "kvp/scene_externs.h"
@@ -158,10 +157,10 @@ std::string Session::recheck(const knowledge::Plan& plan, const ScenePlanResult&
 
 namespace {
 
-nlohmann::json pathJson(const motion::JointPath& path) {
-  nlohmann::json out = nlohmann::json::array();
+nlohmann::ordered_json pathJson(const motion::JointPath& path) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
   for (const auto& q : path) {
-    nlohmann::json row = nlohmann::json::array();
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
     for (int i = 0; i < q.size(); ++i) row.push_back(q[i]);
     out.push_back(row);
   }
@@ -171,49 +170,46 @@ nlohmann::json pathJson(const motion::JointPath& path) {
 }  // namespace
 
 ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRequest& request) const {
+  auto timing = std::make_shared<TimingRegistry>();
+  for (const auto& e : impl_->definition) timing->add(e.name, std::chrono::nanoseconds(e.nanos), e.count);
   ScenePlanResult out;
-  out.timing = std::make_shared<TimingRegistry>();
-  TimingRegistry& timing = *out.timing;
-  for (const auto& e : impl_->definition) timing.add(e.name, std::chrono::nanoseconds(e.nanos), e.count);
-  const Geometry& g = *impl_->geometry;
   knowledge::Task task;
+  {
+    ScopedTimer t(*timing, timing::kSceneProblem);
+    task = sceneTask(*impl_->scene, domain, request.problem, &out.problem_text);
+  }
+  SceneExterns externs(*impl_->scene, impl_->geometry, timing.get(), request.problem.home_location);
+  knowledge::SolveOptions options;
+  options.search = request.search;
+  options.limits = request.limits;
+  options.validate = request.validate;
+  static_cast<knowledge::Solution&>(out) = knowledge::solveTask(task, &externs, options, timing);
   out.start_at = request.problem.arm_at;
+  out.scene_name = impl_->scene->name();
+  out.scene_version = impl_->scene->version();
+  if (out.result.status != knowledge::PlanStatus::kSolved) return out;
   {
-    ScopedTimer t(timing, timing::kSceneProblem);
-    out.problem_text = sceneProblemText(*impl_->scene, domain, request.problem);
-    task = sceneTask(*impl_->scene, domain, request.problem);
-  }
-  SceneExterns externs(*impl_->scene, impl_->geometry, &timing, request.problem.home_location);
-  std::unique_ptr<knowledge::GroundTask> ground;
-  {
-    ScopedTimer t(timing, timing::kPlanning);
-    ground = std::make_unique<knowledge::GroundTask>(task.domain, task.problem, &externs, &timing);
+    // The motions are part of planning (Table II), after the search.
+    const auto start = std::chrono::steady_clock::now();
     {
-      ScopedTimer s(timing, timing::kSearch);
-      out.result = knowledge::makePlanner(request.search)->solve(*ground, request.limits);
+      ScopedTimer m(*timing, timing::kMotions);
+      MotionBuilder(task.domain, *impl_->geometry, externs.geometer(), request.problem, out).build(out.result.plan);
     }
-    if (out.result.status == knowledge::PlanStatus::kSolved) {
-      ScopedTimer m(timing, timing::kMotions);
-      MotionBuilder(task.domain, g, externs.geometer(), request.problem, out).build(out.result.plan);
-    }
+    timing->add(timing::kPlanning, std::chrono::steady_clock::now() - start, 0);
   }
-  if (request.validate && out.result.status == knowledge::PlanStatus::kSolved) {
-    knowledge::PlanCheck check = knowledge::validatePlan(*ground, out.result.plan);
-    if (!check.valid) throw Error(ErrorCode::kInternal, "the plan found does not validate: " + check.str());
+  if (request.validate) {
     std::string motion = recheck(out.result.plan, out);
     if (!motion.empty()) throw Error(ErrorCode::kInternal, "a planned motion fails its re-check: " + motion);
   }
+  return out;
+}
 
-  knowledge::Solution report;  // (temporary: Session::plan moves onto solveTask)
-  report.result = out.result;
-  for (const auto& [name, counts] : ground->externCountsByName()) {
-    report.externs.push_back({name, counts.first, counts.second, timing.get("planning/externs/" + name).millis()});
-  }
-  report.timing = out.timing;
-  nlohmann::json j = knowledge::toJson(report);
-  nlohmann::json motions = nlohmann::json::array();
-  for (const auto& m : out.motions) {
-    nlohmann::json segs = nlohmann::json::array();
+nlohmann::ordered_json toJson(const ScenePlanResult& r) {
+  using nlohmann::ordered_json;
+  ordered_json j = knowledge::toJson(static_cast<const knowledge::Solution&>(r));
+  ordered_json motions = ordered_json::array();
+  for (const auto& m : r.motions) {
+    ordered_json segs = ordered_json::array();
     for (const auto& s : m.segments) {
       if (s.kind == MotionSegment::Kind::kMove) {
         segs.push_back({{"move", pathJson(s.path)}});
@@ -228,16 +224,15 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
                        {"from", m.from},
                        {"to", m.to},
                        {"joints", m.joint_names},
-                       {"segments", segs},
+                       {"segments", std::move(segs)},
                        {"swept_volume", m.swept_volume}});
   }
-  nlohmann::json nodes = nlohmann::json::object();
-  for (const auto& [node, id] : out.node_motion) nodes[std::to_string(node)] = id;
-  j["motions"] = motions;
-  j["node_motions"] = nodes;
-  j["scene"] = {{"name", impl_->scene->name()}, {"version", impl_->scene->version()}};
-  out.json = j.dump();
-  return out;
+  ordered_json nodes = ordered_json::object();
+  for (const auto& [node, id] : r.node_motion) nodes[std::to_string(node)] = id;
+  j["motions"] = std::move(motions);
+  j["node_motions"] = std::move(nodes);
+  j["scene"] = {{"name", r.scene_name}, {"version", r.scene_version}};
+  return j;
 }
 
 }  // namespace kvp

@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -30,6 +31,7 @@
 #include "knowledge/domain.h"
 #include "knowledge/extern.h"
 #include "knowledge/search/search.h"
+#include "knowledge/solve.h"
 #include "kvp/scene.h"
 #include "kvp/scene_problem.h"
 #include "motion/path.h"
@@ -83,16 +85,22 @@ struct ScenePlanRequest {
   bool validate = true;
 };
 
-struct ScenePlanResult {
-  knowledge::PlanResult result;                 // status, plan tree, search stats
+// A plan on a scene: what the plan pipeline produced (knowledge::Solution:
+// status, plan tree, search stats, extern counts, and `timing`, the Table II
+// rows of timing.h), and the plan's motions.
+struct ScenePlanResult : knowledge::Solution {
   std::vector<ActionMotion> motions;            // every distinct motion of the plan
   std::map<int, int> node_motion;               // action node (index into result.plan.nodes) -> motion id
   std::string problem_text;                     // the problem the scene became (KVP notation)
   std::map<std::string, std::string> start_at;  // where the arms started (SceneProblemOptions::arm_at)
-  std::shared_ptr<TimingRegistry> timing;       // the Table II rows (timing.h) and the rest
-  // {"status", "plan", "stats": {..., "timing": {...}, "externs": {...}}, "motions": [...]}
-  std::string json;
+  std::string scene_name;                       // the snapshot planned on
+  std::uint64_t scene_version = 0;
 };
+
+// {"status", "plan", "stats": {..., "externs": {...}, "timing": {...}},
+//  "motions": [...], "node_motions": {NODE: MOTION}, "scene": {"name", "version"}}
+// (api/openapi.yaml, PlanResult).
+nlohmann::ordered_json toJson(const ScenePlanResult& result);
 
 // Answers of the geometric checks (POST /v1/check, `kvp check`).
 struct ReachAnswer {

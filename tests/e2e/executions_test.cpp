@@ -100,7 +100,7 @@ TEST_F(ExecutionsTest, PostedSenseValueDrivesTheBranchAndTheTraceIsJson) {
   EXPECT_THROW(executions.sense(id, "", "true"), ValidationError);
   executions.sense(id, "isEmptyBottle(bottle0)", "true");
   ASSERT_TRUE(executions.wait(id, 10s));
-  const auto j = nlohmann::json::parse(executions.json(id));
+  const auto j = executions.json(id);
   EXPECT_EQ(j["execution_id"], id);
   EXPECT_EQ(j["plan_id"], "p1");
   ASSERT_EQ(j["state"], "succeeded") << j.dump(1) << robot.log();
@@ -122,12 +122,12 @@ TEST_F(ExecutionsTest, PostedSenseValueDrivesTheBranchAndTheTraceIsJson) {
   EXPECT_THROW(executions.json("x99"), NotFoundError);
   EXPECT_THROW(executions.cancel("x99"), NotFoundError);
 
-  const auto robots = nlohmann::json::parse(executions.robotsJson());
+  const auto robots = executions.robotsJson();
   ASSERT_EQ(robots["robots"].size(), 2u);
   EXPECT_EQ(robots["robots"][0]["robot"], "arm_left");
   EXPECT_TRUE(robots["robots"][0]["live"].get<bool>());
   EXPECT_EQ(robots["robots"][0]["joints"].size(), 6u);
-  EXPECT_EQ(nlohmann::json::parse(executions.knowledgeJson())["objects"].size(), 0u) << "no vision on this domain";
+  EXPECT_EQ(executions.knowledgeJson()["objects"].size(), 0u) << "no vision on this domain";
 }
 
 TEST_F(ExecutionsTest, CancelStopsTheRobotsAndFreesThem) {
@@ -174,7 +174,7 @@ TEST_F(ExecutionsTest, TheObjectBeingPickedUpIsHandledAndMovesSeenMeanwhileAreTr
   EXPECT_FALSE(executions.handledObjects().count("bottle3"));
   ASSERT_TRUE(executions.wait(id, 20s));
   EXPECT_TRUE(executions.handledObjects().empty());
-  const auto j = nlohmann::json::parse(executions.json(id));
+  const auto j = executions.json(id);
   ASSERT_EQ(j["state"], "succeeded") << j.dump(1) << robot.log();
   int moved = 0;
   for (const auto& e : j["trace"]) {

@@ -48,7 +48,7 @@ void runDecompose(const DecomposeOptions& o, int& exit_code) {
     } else {
       std::ofstream f(o.out);
       if (!f) throw IoError("cannot open for writing", Location{o.out, 0, 0, {}});
-      f << geometry::toJson(d);
+      f << geometry::toJson(d).dump(2) << "\n";
       if (!f) throw IoError("write failed", Location{o.out, 0, 0, {}});
     }
     std::cout << "written          " << o.out << "\n";

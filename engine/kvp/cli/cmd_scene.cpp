@@ -69,7 +69,7 @@ int runScenePlan(const ScenePlanOptions& o) {
 
   const auto& result = r.result;
   if (o.format == "json") {
-    std::cout << r.json << "\n";
+    std::cout << toJson(r).dump() << "\n";
   } else if (o.format == "dot") {
     std::cout << result.plan.toDot();
   } else {

@@ -107,7 +107,7 @@ TEST_F(ExecutorTest, LinearPlanMovesBothArmsAndReturnsHome) {
   EXPECT_LT(first.points.back().velocity.norm(), 1e-9);
   EXPECT_LT(first.points.back().time, 0.5);
 
-  const auto j = nlohmann::json::parse(toJson(r));
+  const auto j = toJson(r);
   EXPECT_EQ(j["state"], "succeeded");
   EXPECT_EQ(j["trace"].front()["kind"], "action");
   EXPECT_EQ(j["trace"].front()["text"], "pickUp(robotleft, bottle0, l0)");

@@ -188,7 +188,7 @@ TEST(Session, PlansTheHandOffWithGeometry) {
         "swept volume simplification", "collision checking", "calls to path generation", "collision checks"}) {
     EXPECT_NE(table.find(row), std::string::npos) << row;
   }
-  nlohmann::json j = nlohmann::json::parse(result.json);
+  const nlohmann::ordered_json j = toJson(result);
   EXPECT_EQ(j["status"], "solved");
   EXPECT_TRUE(j["stats"]["timing"].contains("planning/collision checking"));
   EXPECT_EQ(j["motions"].size(), result.motions.size());

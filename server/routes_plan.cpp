@@ -1,0 +1,214 @@
+#include "server/routes_plan.h"
+
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "core/error.h"
+#include "knowledge/parser.h"
+#include "knowledge/report.h"
+#include "knowledge/solve.h"
+#include "server/request_body.h"
+
+namespace kvp::server {
+
+using nlohmann::json;
+
+namespace {
+
+// The searches a plan request may ask for.
+const std::vector<knowledge::SearchKind> kSearches = {
+    knowledge::SearchKind::kDepthFirst, knowledge::SearchKind::kBreadthFirst, knowledge::SearchKind::kBestFirst};
+
+// What a plan request asks, read and checked on the HTTP thread.
+struct PlanRequest {
+  std::string domain_text, domain_name;
+  bool scene = false;
+  std::optional<std::string> problem_text;
+  std::string problem_name;
+  std::string goal;
+  knowledge::SearchKind search = knowledge::SearchKind::kDepthFirst;
+  knowledge::SearchLimits limits;
+  bool wait = true;
+  bool validate = true;
+};
+
+// A text task: parsed on the HTTP thread (errors are 4xx at once), grounded
+// and searched on a worker.
+struct TextTask {
+  knowledge::Task task;
+  knowledge::TableExterns externs;
+};
+
+// A parse or type error in the domain or problem text, with `where.path`
+// naming the request field the text came from.
+Error pointedAt(const Error& e, const PlanRequest& pr) {
+  Location w = e.where();
+  if (w.path.empty()) {
+    if (w.file == pr.domain_name) w.path = "domain";
+    if (pr.problem_text && w.file == pr.problem_name) w.path = "problem";
+  }
+  return Error(e.code(), e.message(), w);
+}
+
+// {"plan_id", "state", ...the result}: the result as a JSON value, once done.
+nlohmann::ordered_json planBody(const PlanJob& job, PlanJob::State state) {
+  nlohmann::ordered_json out{{"plan_id", job.id}, {"state", stateName(state)}};
+  if (state != PlanJob::State::kDone) return out;
+  nlohmann::ordered_json result;
+  if (job.scene_plan) {
+    result = toJson(*job.scene_plan);
+  } else if (job.solution) {
+    result = knowledge::toJson(*job.solution);
+  } else {
+    result = {{"status", job.status}, {"plan", nullptr}};  // cancelled before it started
+  }
+  for (auto& [key, value] : result.items()) out[key] = std::move(value);
+  return out;
+}
+
+Response answer(const nlohmann::ordered_json& body, int status = 200) { return Response::json(status, body.dump()); }
+
+}  // namespace
+
+Response PlanRoutes::post(const Request& req) {
+  json body = parseBody(req);
+  kBodyReader.checkFields(body, "", {"domain", "problem", "goal", "search", "limits", "wait", "validate"});
+  PlanRequest pr;
+  std::string domain = kBodyReader.requiredString(body, "domain", "");
+  std::tie(pr.domain_text, pr.domain_name) = roots_.resolveText(domain, "domain", false);
+  if (auto problem = kBodyReader.optionalString(body, "problem", "")) {
+    if (*problem == "scene") {
+      pr.scene = true;
+    } else {
+      auto [text, name] = roots_.resolveText(*problem, "problem", true);
+      pr.problem_text = text;
+      pr.problem_name = name;
+    }
+  }
+  if (auto goal = kBodyReader.optionalString(body, "goal", "")) pr.goal = *goal;
+  if (auto search = kBodyReader.optionalString(body, "search", "")) {
+    try {
+      pr.search = knowledge::parseSearchKind(*search, kSearches);
+    } catch (const Error& e) {
+      kBodyReader.fail("search", e.message());
+    }
+  }
+  pr.limits.max_nodes = config_.max_nodes;
+  pr.limits.timeout_ms = config_.timeout_ms;
+  pr.limits.max_depth = config_.max_depth;
+  if (const json* limits = JsonReader::optional(body, "limits")) {
+    kBodyReader.object(*limits, "limits");
+    kBodyReader.checkFields(*limits, "limits", {"max_nodes", "timeout_ms", "max_depth"});
+    if (const json* v = JsonReader::optional(*limits, "max_nodes"))
+      pr.limits.max_nodes = kBodyReader.integer(*v, "limits.max_nodes", 1, config_.max_nodes);
+    if (const json* v = JsonReader::optional(*limits, "timeout_ms")) {
+      pr.limits.timeout_ms = kBodyReader.integer(*v, "limits.timeout_ms", 1, config_.max_timeout_ms);
+    }
+    if (const json* v = JsonReader::optional(*limits, "max_depth")) {
+      pr.limits.max_depth = static_cast<int>(kBodyReader.integer(*v, "limits.max_depth", 1, config_.max_depth));
+    }
+  }
+  if (const json* v = JsonReader::optional(body, "wait")) pr.wait = kBodyReader.boolean(*v, "wait");
+  if (const json* v = JsonReader::optional(body, "validate")) pr.validate = kBodyReader.boolean(*v, "validate");
+
+  auto job = plans_.newJob();
+  if (pr.scene) {
+    auto state = scenes_.current();
+    if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
+    auto domain_ptr = std::make_shared<knowledge::Domain>();
+    try {
+      knowledge::parseInto(*domain_ptr, pr.domain_text, pr.domain_name);
+    } catch (const Error& e) {
+      throw pointedAt(e, pr);
+    }
+    ScenePlanRequest spr;
+    spr.search = pr.search;
+    spr.limits = pr.limits;
+    spr.problem.goal = pr.goal;
+    spr.validate = pr.validate;
+    job->work = [state, domain_ptr, spr](PlanJob& j) mutable {
+      spr.limits.cancel = &j.cancel;
+      auto result = std::make_shared<const ScenePlanResult>(state->session->plan(*domain_ptr, spr));
+      j.status = knowledge::toString(result->result.status);
+      j.solution = result;
+      j.scene_plan = result;
+      if (result->result.status == knowledge::PlanStatus::kSolved) {
+        j.scene = state->scene;
+        j.domain = domain_ptr;
+        j.scene_request = spr;
+        j.scene_request.limits.cancel = nullptr;
+      }
+    };
+  } else {
+    auto text = std::make_shared<TextTask>();
+    std::string problem_text;
+    if (pr.problem_text) {
+      problem_text = *pr.problem_text;
+      if (!pr.goal.empty()) problem_text += "\n\ngoal: " + pr.goal + "\n";
+    }
+    try {
+      text->task = pr.problem_text ? knowledge::parseTask(pr.domain_text, pr.domain_name, problem_text, pr.problem_name)
+                                   : knowledge::parseTask(pr.domain_text, pr.domain_name);
+    } catch (const Error& e) {
+      throw pointedAt(e, pr);
+    }
+    try {
+      text->externs = knowledge::problemExterns(text->task);
+    } catch (const Error& e) {
+      kBodyReader.fail(pr.problem_text ? "problem" : "domain", e.message());
+    }
+    knowledge::SolveOptions options;
+    options.search = pr.search;
+    options.limits = pr.limits;
+    options.validate = pr.validate;
+    job->work = [text, options](PlanJob& j) mutable {
+      options.limits.cancel = &j.cancel;
+      auto solution =
+          std::make_shared<const knowledge::Solution>(knowledge::solveTask(text->task, &text->externs, options));
+      j.status = knowledge::toString(solution->result.status);
+      j.solution = std::move(solution);
+    };
+  }
+  // A waiting request holds an HTTP thread (PlanQueue::reserveWait).
+  std::unique_ptr<PlanQueue::WaitSlot> waiting;
+  if (pr.wait) waiting = plans_.reserveWait();
+  plans_.submit(job);
+  if (!pr.wait) return answer(planBody(*job, PlanJob::State::kQueued), 202);
+  plans_.wait(*job);
+  if (job->error_status != 0) return Response::json(job->error_status, job->error.dump());
+  return answer(planBody(*job, PlanJob::State::kDone));
+}
+
+Response PlanRoutes::get(const Request& req) {
+  auto job = plans_.find(req.params.at("id"));
+  std::string format = req.queryValue("format", "json");
+  if (format != "json" && format != "text" && format != "dot") {
+    kBodyReader.fail("format", "unknown format '" + format + "' (expected json, text or dot)");
+  }
+  PlanJob::State state = plans_.state(*job);
+  if (state != PlanJob::State::kDone) {
+    if (format != "json") throw HttpError(409, "conflict", "plan '" + job->id + "' is still " + stateName(state));
+    return answer(planBody(*job, state));
+  }
+  if (format == "json") {
+    if (job->error_status != 0) {
+      return ok(json{{"plan_id", job->id}, {"state", "done"}, {"status", "error"}, {"error", job->error["error"]}});
+    }
+    return answer(planBody(*job, state));
+  }
+  if (!job->solution || job->solution->result.plan.empty())
+    return Response::text(200, "no plan: " + job->status + "\n");
+  const knowledge::Plan& plan = job->solution->result.plan;
+  if (format == "dot") return Response::text(200, plan.toDot(), "text/vnd.graphviz; charset=utf-8");
+  return Response::text(200, plan.toText());
+}
+
+Response PlanRoutes::cancel(const Request& req) {
+  auto job = plans_.find(req.params.at("id"));
+  bool was_running = plans_.cancel(*job);
+  return ok(json{{"plan_id", job->id}, {"cancelled", was_running}});
+}
+
+}  // namespace kvp::server
