@@ -16,7 +16,7 @@
 namespace kvp::server {
 
 // The reader of request bodies (no file, the body itself has no path).
-inline const JsonReader kBodyReader{};
+inline const SceneJsonReader kBodyReader{};
 
 // The body of `request` as a JSON object (its fields are checked by the
 // handler: kBodyReader.checkFields). @throws kvp::ParseError,

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "core/error.h"
+#include "core/json_reader.h"
 
 namespace kvp::knowledge {
 
@@ -193,12 +194,7 @@ std::string Plan::toDot() const {
 
 Plan Plan::fromJson(std::string_view text, const std::string& file) {
   // Ordered, so that a branch keeps its outcomes in the order written.
-  nlohmann::ordered_json j;
-  try {
-    j = nlohmann::ordered_json::parse(text);
-  } catch (const nlohmann::ordered_json::parse_error& e) {
-    throw ParseError(std::string("not valid JSON: ") + e.what(), Location{file, 0, 0, {}});
-  }
+  nlohmann::ordered_json j = parseOrderedJson(text, file);
   auto fail = [&](const std::string& path, const std::string& what) -> void {
     throw ValidationError(what, Location{file, 0, 0, path});
   };

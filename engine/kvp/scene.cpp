@@ -29,10 +29,10 @@ bool isPlanningName(const std::string& s) {
 
 // Reads one scene document, tracking the JSON path of every value it looks at
 // (the JSON reading kit: kvp/json_reader.h).
-class SceneReader : private JsonReader {
+class SceneReader : private SceneJsonReader {
  public:
   SceneReader(std::string file, fs::path base_dir, SceneOptions options)
-      : JsonReader(std::move(file), "(document)"), base_dir_(std::move(base_dir)), options_(options) {}
+      : SceneJsonReader(std::move(file), "(document)"), base_dir_(std::move(base_dir)), options_(options) {}
 
   Scene read(const json& root) {
     Scene s;
