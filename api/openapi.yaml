@@ -629,8 +629,8 @@ components:
           type: string
           description: |
             domain text (KVP notation, PKS XML or PDDL; anything with a space or
-            newline), a domain name (models/domains/NAME/domain.kvp in a model
-            root), or a path inside the model roots
+            newline), a domain name (NAME/domain.kvp or domains/NAME/domain.kvp
+            in a model root, never both), or a path inside the model roots
         problem:
           type: string
           description: problem text or path, or "scene" to plan on the server's scene; absent when the domain text holds the problem
@@ -677,6 +677,10 @@ components:
           type: array
           description: scene plans only; the motion of each physical action
           items: {type: object}
+        warnings:
+          type: array
+          description: what to know of the plan (e.g. a domain whose actions carry no motions on a scene)
+          items: {type: string}
         error:
           type: object
           description: status error (a plan that failed on the worker)

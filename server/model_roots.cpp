@@ -49,19 +49,40 @@ std::pair<std::string, std::string> ModelRoots::resolveText(const std::string& v
                                                             bool is_problem) const {
   bool inline_text = value.find_first_of(" \t\r\n") != std::string::npos;
   if (inline_text) return {value, field_name};
-  std::vector<std::string> candidates;
-  if (!is_problem && isName(value)) {
-    for (const auto& root : roots_) candidates.push_back(root + "/domains/" + value + "/domain.kvp");
-  } else {
-    for (const auto& root : roots_) candidates.push_back(confine(value, root, field_name));
-  }
-  for (const auto& c : candidates) {
+  if (!is_problem && isName(value)) return resolveDomainName(value, field_name);
+  for (const auto& root : roots_) {
+    const std::string path = confine(value, root, field_name);
     std::error_code ec;
-    if (fs::is_regular_file(c, ec)) return {knowledge::readTextFile(c), value};
+    if (fs::is_regular_file(path, ec)) return {knowledge::readTextFile(path), value};
   }
   throw NotFoundError(std::string(is_problem ? "problem" : "domain") + " '" + value +
                           "' is neither text nor a file in the model roots" +
-                          (is_problem ? "" : " (a name looks for domains/NAME/domain.kvp)"),
+                          (is_problem ? "" : " (a name looks for domains/NAME/domain.kvp and NAME/domain.kvp)"),
+                      Location{{}, 0, 0, field_name});
+}
+
+std::pair<std::string, std::string> ModelRoots::resolveDomainName(const std::string& name,
+                                                                  const std::string& field_name) const {
+  // In the first root that has it: a domain of the collection
+  // (domains/NAME/domain.kvp) or the domain of a model folder with its
+  // scene (NAME/domain.kvp). One name has one meaning: both is an error.
+  for (const auto& root : roots_) {
+    std::vector<std::string> found;
+    for (const std::string& candidate : {"domains/" + name + "/domain.kvp", name + "/domain.kvp"}) {
+      std::error_code ec;
+      if (!fs::is_regular_file(fs::path(root) / candidate, ec)) continue;
+      found.push_back(confine(candidate, root, field_name));  // a link out of the root is refused
+    }
+    if (found.size() > 1) {
+      throw ValidationError(
+          "domain name '" + name + "' is ambiguous: both " + found[0] + " and " + found[1] + " exist (give a path)",
+          Location{{}, 0, 0, field_name});
+    }
+    if (!found.empty()) return {knowledge::readTextFile(found[0]), name};
+  }
+  throw NotFoundError("domain '" + name +
+                          "' is neither text nor a file in the model roots (a name looks for domains/NAME/domain.kvp "
+                          "and NAME/domain.kvp)",
                       Location{{}, 0, 0, field_name});
 }
 

@@ -26,13 +26,16 @@ class ModelRoots {
 
   // A domain or problem field of POST /v1/plan as {text, name for errors}:
   // inline text (anything with white space; named by `field`), a domain name
-  // (<root>/domains/NAME/domain.kvp), or a path inside the model roots (named
-  // as written). @throws what confine throws; kvp::NotFoundError at `field`
-  // when no such file exists.
+  // (<root>/domains/NAME/domain.kvp, or <root>/NAME/domain.kvp beside a
+  // model's scene; both is a ValidationError), or a path inside the model
+  // roots (named as written). @throws what confine throws;
+  // kvp::NotFoundError at `field` when no such file exists.
   std::pair<std::string, std::string> resolveText(const std::string& value, const std::string& field,
                                                   bool is_problem) const;
 
  private:
+  std::pair<std::string, std::string> resolveDomainName(const std::string& name, const std::string& field) const;
+
   std::vector<std::string> roots_;
 };
 

@@ -265,6 +265,11 @@ int main(int argc, char** argv) {
         std::cout << r.plan_id << "\n";
         return kOk;
       }
+      if (r.body.contains("warnings") && r.body["warnings"].is_array()) {
+        for (const auto& w : r.body["warnings"]) {
+          if (w.is_string()) std::cerr << "kvpctl: warning: " << w.get<std::string>() << "\n";
+        }
+      }
       if (format == "json") {
         print(r.body);
       } else {

@@ -37,6 +37,7 @@ ordered_json toJson(const Solution& solution) {
   stats["externs"] = std::move(externs);
   if (solution.timing) stats["timing"] = toJson(*solution.timing);
   j["stats"] = std::move(stats);
+  if (!solution.warnings.empty()) j["warnings"] = solution.warnings;
   return j;
 }
 
@@ -60,6 +61,7 @@ std::string summary(const Solution& solution) {
     out += line;
   }
   for (const auto& note : solution.notes) out += "note: " + note + "\n";
+  for (const auto& warning : solution.warnings) out += "warning: " + warning + "\n";
   return out;
 }
 

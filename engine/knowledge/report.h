@@ -6,7 +6,8 @@
 //  "stats": {"expanded", "generated", "shared", "time_ms", "actions",
 //            "branches", "leaves", "depth", "nodes", "peak_memory_bytes",
 //            "limit"?, "externs": {NAME: {"calls", "cache_hits", "ms"}},
-//            "timing": {NAME: {"ms", "count"}}}}
+//            "timing": {NAME: {"ms", "count"}}},
+//  "warnings": [...]?}
 
 #include <nlohmann/json.hpp>
 #include <string>
@@ -21,8 +22,8 @@ nlohmann::ordered_json toJson(const Solution& solution);
 // {NAME: {"ms", "count"}} in first-use order.
 nlohmann::ordered_json toJson(const TimingRegistry& timing);
 
-// Status, plan shape, search effort, extern calls and
-// the problem's notes (what a front end approximated), a line each.
+// Status, plan shape, search effort, extern calls, the problem's notes
+// (what a front end approximated) and the warnings, a line each.
 std::string summary(const Solution& solution);
 
 }  // namespace kvp::knowledge

@@ -57,6 +57,7 @@ struct Solution {
   SearchKind search = SearchKind::kDepthFirst;
   std::vector<ExternCount> externs;        // in the domain's order
   std::vector<std::string> notes;          // what a front end approximated (Problem::notes)
+  std::vector<std::string> warnings;       // what the caller should know of a plan that still solved
   std::optional<PlanCheck> check;          // the knowledge-level replay, when it ran
   std::optional<WorldCheck> world_check;   // the check in every world, when it ran
   std::shared_ptr<TimingRegistry> timing;  // "planning", "planning/grounding", "planning/search", ...

@@ -184,6 +184,12 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   options.limits = request.limits;
   options.validate = request.validate;
   static_cast<knowledge::Solution&>(out) = knowledge::solveTask(task, &externs, options, timing);
+  if (task.domain.findFunction(request.problem.arm_location) < 0) {
+    // The motions are read from the arm-location function's assignments.
+    out.warnings.push_back(
+        "domain " + domain.name + " has no function " + request.problem.arm_location +
+        "(robot): location: its actions carry no motions, and the geometry answers only its externs");
+  }
   out.start_at = request.problem.arm_at;
   out.scene_name = impl_->scene->name();
   out.scene_version = impl_->scene->version();

@@ -31,7 +31,9 @@ using nlohmann::json;
 
 const std::string kToken = "service-test-token";
 
-std::string bartender(const std::string& file) { return readFile(sourcePath("models/domains/bartender/" + file)); }
+std::string bartender(const std::string& file) {
+  return readFile(sourcePath("models/domains/bartender-symbolic/" + file));
+}
 
 // A domain whose search runs as long as it is allowed to: a and b exclude
 // each other, but the relaxation (and so the heuristic) does not know it,
@@ -215,8 +217,8 @@ TEST_F(ServiceTest, PlanWithDomainAndProblemText) {
 TEST_F(ServiceTest, PlanWithDomainByNameAndPathAndGoal) {
   auto c = client();
   PlanRequest r;
-  r.domain = "bartender";
-  r.problem = "domains/bartender/p01.kvp";
+  r.domain = "bartender-symbolic";
+  r.problem = "domains/bartender-symbolic/p01.kvp";
   EXPECT_EQ(c.plan(r).status, "solved");
   // A domain name found in the second model root; the goal is the request's.
   PlanRequest lights;
@@ -226,6 +228,24 @@ TEST_F(ServiceTest, PlanWithDomainByNameAndPathAndGoal) {
   auto reply = c.plan(lights);
   ASSERT_EQ(reply.status, "solved") << reply.body.dump();
   EXPECT_NE(c.getPlanText(reply.plan_id).find("toggle(hall)"), std::string::npos);
+  // A name means one domain: one both under domains/ and beside a scene is refused.
+  fs::create_directories(root2_ / "domains" / "twice");
+  fs::create_directories(root2_ / "twice");
+  fs::copy_file(sourcePath("models/domains/lights/domain.kvp"), root2_ / "domains" / "twice" / "domain.kvp");
+  fs::copy_file(sourcePath("models/domains/lights/domain.kvp"), root2_ / "twice" / "domain.kvp");
+  PlanRequest twice = lights;
+  twice.domain = "twice";
+  auto [status, body] = c.raw("POST", "/v1/plan", twice.toJson().dump());
+  EXPECT_EQ(status, 400) << body;
+  EXPECT_NE(body.find("ambiguous"), std::string::npos) << body;
+  // A domain name whose file links out of the model root is refused.
+  fs::create_directories(root2_ / "domains" / "outside");
+  fs::create_symlink("/etc/passwd", root2_ / "domains" / "outside" / "domain.kvp");
+  PlanRequest outside = lights;
+  outside.domain = "outside";
+  std::tie(status, body) = c.raw("POST", "/v1/plan", outside.toJson().dump());
+  EXPECT_EQ(status, 403) << body;
+  EXPECT_EQ(body.find("root:"), std::string::npos) << "quotes the file it must not read: " << body;
   // Unsolvable is an outcome, not an error.
   PlanRequest safe;
   safe.domain = readFile(sourcePath("models/domains/safe/domain.kvp"));
@@ -349,8 +369,8 @@ TEST_F(ServiceTest, BadRequestsGetTheRightErrorAndTheServerKeepsServing) {
       {"domain syntax error", "POST", "/v1/plan",
        R"({"domain": "domain d\ntype t\naction a(\n", "problem": "problem p for d\n"})", 400, "parse", "domain"},
       {"extern without table", "POST", "/v1/plan",
-       "{\"domain\": " + domain + ", \"problem\": \"problem p for bartender\\n\\nobjects:\\n  b: bottle\\n\"}", 400,
-       "validation", "problem"},
+       "{\"domain\": " + domain + ", \"problem\": \"problem p for bartender-symbolic\\n\\nobjects:\\n  b: bottle\\n\"}",
+       400, "validation", "problem"},
       {"unknown domain name", "POST", "/v1/plan", R"({"domain": "nosuchdomain", "problem": "x y"})", 404, "not_found",
        "domain"},
       {"traversal in domain", "POST", "/v1/plan", R"({"domain": "domains/../../../../etc/passwd"})", 403, "forbidden",
@@ -601,12 +621,13 @@ TEST(ServiceConfig, FileThenEnvironmentThenFlags) {
   o.token = "from-file";
   Client c(s.url(), o);
   auto [status, body] =
-      c.raw("POST", "/v1/plan", json{{"domain", "bartender"}, {"limits", {{"max_nodes", 51}}}}.dump());
+      c.raw("POST", "/v1/plan", json{{"domain", "bartender-symbolic"}, {"limits", {{"max_nodes", 51}}}}.dump());
   EXPECT_EQ(status, 400) << body;
   EXPECT_NE(body.find("50"), std::string::npos) << body;
   std::tie(status, body) =
       c.raw("POST", "/v1/plan",
-            json{{"domain", "bartender"}, {"problem", bartender("p01.kvp")}, {"limits", {{"max_nodes", 50}}}}.dump());
+            json{{"domain", "bartender-symbolic"}, {"problem", bartender("p01.kvp")}, {"limits", {{"max_nodes", 50}}}}
+                .dump());
   EXPECT_EQ(status, 200) << body;
   // A bad config file: the server refuses to start with exit code 2.
   std::ofstream(dir / "bad.yaml") << "colour: blue\n";
@@ -737,6 +758,22 @@ TEST_F(SceneServiceTest, PlanOnTheSceneAndCheck) {
   EXPECT_TRUE(reply.body.contains("stats"));
   EXPECT_TRUE(reply.body["stats"].contains("timing"));
   EXPECT_TRUE(reply.body.contains("motions"));
+  // "bartender" names the scene's own domain (models/bartender/domain.kvp),
+  // whose actions carry motions; no warning.
+  EXPECT_FALSE(reply.body["motions"].empty()) << reply.body.dump().substr(0, 2000);
+  EXPECT_FALSE(reply.body.contains("warnings")) << reply.body["warnings"].dump();
+  // A domain without the arm-location function plans on the scene, with a
+  // warning that its actions carry no motions.
+  PlanRequest symbolic;
+  symbolic.domain = "bartender-symbolic";
+  symbolic.problem = "scene";
+  symbolic.timeout_ms = 20'000;
+  auto warned = c.plan(symbolic);
+  ASSERT_EQ(warned.status, "solved") << warned.body.dump().substr(0, 2000);
+  EXPECT_TRUE(warned.body["motions"].empty());
+  ASSERT_TRUE(warned.body.contains("warnings")) << warned.body.dump().substr(0, 2000);
+  EXPECT_NE(warned.body["warnings"][0].get<std::string>().find("no function armAt"), std::string::npos)
+      << warned.body["warnings"].dump();
 
   json reach = c.reachable("far_left", "robotleft");
   EXPECT_EQ(reach["query"], "reachable");
@@ -809,14 +846,14 @@ TEST_F(SceneServiceTest, ScenePlansWhileTheSceneChanges) {
 
 TEST_F(ServiceTest, KvpctlExitCodes) {
   auto run = [&](const std::string& args, const std::string& token = kToken) { return kvpctl(args, token); };
-  std::string dom = sourcePath("models/domains/bartender/domain.kvp");
+  std::string dom = sourcePath("models/domains/bartender-symbolic/domain.kvp");
   EXPECT_EQ(run("health"), 0);
-  EXPECT_EQ(run("plan --domain " + dom + " --problem " + sourcePath("models/domains/bartender/p01.kvp")), 0);
+  EXPECT_EQ(run("plan --domain " + dom + " --problem " + sourcePath("models/domains/bartender-symbolic/p01.kvp")), 0);
   EXPECT_NE(readFile((dir_ / "out").string()).find("pickUp("), std::string::npos) << readFile((dir_ / "out").string());
   EXPECT_EQ(run("plan --domain " + sourcePath("models/domains/safe/domain.kvp") + " --problem " +
                 sourcePath("models/domains/safe/p03.kvp")),
             1);
-  EXPECT_EQ(run("plan --domain bartender --problem domains/bartender/p01.kvp --no-wait"), 0);
+  EXPECT_EQ(run("plan --domain bartender-symbolic --problem domains/bartender-symbolic/p01.kvp --no-wait"), 0);
   std::string id = readFile((dir_ / "out").string());
   id.erase(id.find_last_not_of("\n") + 1);
   client().waitPlan(id, 30);

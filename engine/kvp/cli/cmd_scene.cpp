@@ -82,6 +82,7 @@ int runScenePlan(const ScenePlanOptions& o) {
       std::cout << "plan: " << shape.actions << " actions, " << shape.branches << " branches, " << shape.leaves
                 << " leaves, depth " << shape.depth << "; " << r.motions.size() << " distinct motions\n";
     }
+    for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
     std::cout << "search: " << knowledge::toString(request.search) << ", " << result.stats.expanded << " expanded, "
               << result.stats.generated << " generated\n";
     if (result.status == knowledge::PlanStatus::kSolved) std::cout << "\n" << result.plan.toText();

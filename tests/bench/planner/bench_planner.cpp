@@ -16,7 +16,7 @@ using namespace kvp::knowledge;
 namespace {
 
 std::string problem(int bottles, int arms) {
-  std::string p = "problem bench for bartender\nobjects:\n  ";
+  std::string p = "problem bench for bartender-symbolic\nobjects:\n  ";
   for (int i = 0; i < bottles; ++i) p += (i ? ", " : "") + ("bottle" + std::to_string(i));
   p += ": bottle;\n  ";
   for (int a = 0; a < arms; ++a) p += (a ? ", " : "") + ("arm" + std::to_string(a));
@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--timeout-ms")) limits.timeout_ms = std::atoll(argv[i + 1]);
     if (!std::strcmp(argv[i], "--max-nodes")) limits.max_nodes = std::atoll(argv[i + 1]);
   }
-  std::string domain = readTextFile(std::string(KVP_SOURCE_DIR) + "/models/domains/bartender/domain.kvp");
+  std::string domain = readTextFile(std::string(KVP_SOURCE_DIR) + "/models/domains/bartender-symbolic/domain.kvp");
   std::printf("bartender, table externs; limits: %lld nodes, %lld ms per run\n\n",
               static_cast<long long>(limits.max_nodes), static_cast<long long>(limits.timeout_ms));
   std::printf("%7s %4s %6s %-10s %10s %11s %12s %9s %6s %7s %6s\n", "bottles", "arms", "search", "status", "expanded",

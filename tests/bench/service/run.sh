@@ -27,7 +27,7 @@ curl -sf "$url/v1/ready" >/dev/null || { echo "run.sh: the server is not ready";
 
 scene_body='{"domain":"bartender","problem":"scene","search":"dfs"}'
 text_body=$(python3 -c 'import json,sys; print(json.dumps({"domain":"bartender","problem":open(sys.argv[1]).read(),"search":"dfs"}))' \
-  "$root/models/domains/bartender/p02.kvp")
+  "$root/models/domains/bartender-symbolic/p02.kvp")
 # Warm the extern cache of the scene session.
 for _ in 1 2 3; do curl -sf -XPOST "$url/v1/plan" -d "$scene_body" -o /dev/null; done
 status=$(curl -sf -XPOST "$url/v1/plan" -d "$scene_body" | python3 -c 'import json,sys; print(json.load(sys.stdin)["status"])')

@@ -18,8 +18,8 @@ def main(argv):
     jsonschema.Draft202012Validator.check_schema(schema)
     validator = jsonschema.Draft202012Validator(schema)
     cases = [
-        ["models/domains/bartender/domain.kvp", "models/domains/bartender/p03.kvp"],
-        ["models/domains/bartender/domain.kvp", "models/domains/bartender/p01.kvp", "--search", "best"],
+        ["models/domains/bartender-symbolic/domain.kvp", "models/domains/bartender-symbolic/p03.kvp"],
+        ["models/domains/bartender-symbolic/domain.kvp", "models/domains/bartender-symbolic/p01.kvp", "--search", "best"],
     ]
     for case in cases:
         out = subprocess.run([kvp, "plan", *[str(src / c) if c.endswith(".kvp") else c for c in case],

@@ -156,7 +156,7 @@ TEST(Parser, DetectsFormat) {
 // Random garbage and random truncations of real files: an Error, never a crash or hang.
 TEST(Parser, GarbageNeverCrashes) {
   std::mt19937 rng(7);
-  std::string real = readTextFile(testing::sourcePath("models/domains/bartender/domain.kvp"));
+  std::string real = readTextFile(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp"));
   std::string xml = readTextFile(testing::sharedPath("benchmarks/pks/room.xml"));
   const std::string alphabet = "()?:,;&|!=>{}<>/ aK_wvfx\n\"'-#^";
   int errors = 0;

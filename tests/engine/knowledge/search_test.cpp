@@ -15,8 +15,8 @@ using testing::Fixture;
 
 std::unique_ptr<Fixture> bartender(int bottles) {
   char name[64];
-  std::snprintf(name, sizeof name, "models/domains/bartender/p%02d.kvp", bottles);
-  return Fixture::fromFiles(testing::sourcePath("models/domains/bartender/domain.kvp"), testing::sourcePath(name));
+  std::snprintf(name, sizeof name, "models/domains/bartender-symbolic/p%02d.kvp", bottles);
+  return Fixture::fromFiles(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp"), testing::sourcePath(name));
 }
 
 class EverySearch : public ::testing::TestWithParam<SearchKind> {};
@@ -53,11 +53,11 @@ TEST_P(EverySearch, SolvesFourBottlesAndIsDeterministic) {
 
 TEST_P(EverySearch, ReportsUnsolvable) {
   // Reachability removed from the hand-off: the empty far-left bottle cannot be cleared.
-  std::string problem = readTextFile(testing::sourcePath("models/domains/bartender/p01.kvp"));
+  std::string problem = readTextFile(testing::sourcePath("models/domains/bartender-symbolic/p01.kvp"));
   std::size_t at = problem.find("isReachable(handoff, robotright),");
   ASSERT_NE(at, std::string::npos);
   problem.erase(at, std::string("isReachable(handoff, robotright),").size());
-  auto f = Fixture::fromText(readTextFile(testing::sourcePath("models/domains/bartender/domain.kvp")), problem);
+  auto f = Fixture::fromText(readTextFile(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp")), problem);
   PlanResult r = plan(*f->ground, GetParam());
   EXPECT_EQ(r.status, PlanStatus::kUnsolvable);
   EXPECT_TRUE(r.plan.empty());
@@ -152,8 +152,8 @@ TEST(Search, ExternsAreCalledOncePerGroundCallAndCounted) {
 }
 
 TEST(Search, LazyExternsAreCachedDuringSearch) {
-  std::string domain = readTextFile(testing::sourcePath("models/domains/bartender/domain.kvp"));
-  std::string problem = readTextFile(testing::sourcePath("models/domains/bartender/p02.kvp"));
+  std::string domain = readTextFile(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp"));
+  std::string problem = readTextFile(testing::sourcePath("models/domains/bartender-symbolic/p02.kvp"));
   GroundingOptions lazy;
   lazy.eager_externs = false;
   auto f = Fixture::fromText(domain, problem, lazy);

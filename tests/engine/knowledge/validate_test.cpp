@@ -8,8 +8,8 @@ namespace {
 using testing::Fixture;
 
 std::unique_ptr<Fixture> bartender1() {
-  return Fixture::fromFiles(testing::sourcePath("models/domains/bartender/domain.kvp"),
-                            testing::sourcePath("models/domains/bartender/p01.kvp"));
+  return Fixture::fromFiles(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp"),
+                            testing::sourcePath("models/domains/bartender-symbolic/p01.kvp"));
 }
 
 Plan solved(const GroundTask& t) {

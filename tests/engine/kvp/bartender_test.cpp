@@ -179,7 +179,7 @@ knowledge::TableExterns geometricReachability(const Scene& s, std::map<std::stri
 
 TEST(Bartender, PlansTheHandOffFromGeometricReachability) {
   Scene s = Scene::fromFile(test::bartenderScene());
-  std::string domain_file = test::sourcePath("models/domains/bartender/domain.kvp");
+  std::string domain_file = test::sourcePath("models/domains/bartender-symbolic/domain.kvp");
   knowledge::Domain domain;
   knowledge::parseInto(domain, test::readFile(domain_file), domain_file);
   knowledge::Task task = sceneTask(s, domain);
@@ -281,7 +281,7 @@ TEST(Bartender, WithoutTheSharedLocationTheFarBottlesCannotBeCleared) {
   ASSERT_FALSE(kept.empty());
   j["objects"] = kept;
   Scene s = Scene::fromJson(j.dump(), "scene.json", test::bartenderDir());
-  std::string domain_file = test::sourcePath("models/domains/bartender/domain.kvp");
+  std::string domain_file = test::sourcePath("models/domains/bartender-symbolic/domain.kvp");
   knowledge::Domain domain;
   knowledge::parseInto(domain, test::readFile(domain_file), domain_file);
   knowledge::Task task = sceneTask(s, domain);

@@ -19,7 +19,7 @@ using nlohmann::json;
 using test::expectValidation;
 
 Domain bartenderDomain() {
-  std::string path = test::sourcePath("models/domains/bartender/domain.kvp");
+  std::string path = test::sourcePath("models/domains/bartender-symbolic/domain.kvp");
   Domain d;
   auto embedded = knowledge::parseInto(d, test::readFile(path), path);
   EXPECT_FALSE(embedded.has_value());
@@ -117,7 +117,7 @@ TEST(SceneProblem, TextIsAProblemTheParserReads) {
   EXPECT_NE(text.find("LCW(rack(?l))"), std::string::npos) << text;
   EXPECT_EQ(text.find("dishwasher:"), std::string::npos) << "the domain constant is not redeclared\n" << text;
   // The same text as a problem file next to the domain file.
-  knowledge::Task t = knowledge::parseTask(test::readFile(test::sourcePath("models/domains/bartender/domain.kvp")),
+  knowledge::Task t = knowledge::parseTask(test::readFile(test::sourcePath("models/domains/bartender-symbolic/domain.kvp")),
                                            "domain.kvp", std::string_view(text), "scene-problem.kvp");
   EXPECT_EQ(t.problem.init.size(), sceneTask(s, d).problem.init.size());
   SceneProblemOptions o;
