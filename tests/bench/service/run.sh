@@ -25,8 +25,10 @@ url="http://127.0.0.1:$(cat "$work/port")"
 for _ in $(seq 1 600); do curl -sf "$url/v1/ready" >/dev/null && break; sleep 0.1; done
 curl -sf "$url/v1/ready" >/dev/null || { echo "run.sh: the server is not ready"; cat "$work/server.log"; exit 1; }
 
-scene_body='{"domain":"bartender","problem":"scene","search":"dfs"}'
-text_body=$(python3 -c 'import json,sys; print(json.dumps({"domain":"bartender","problem":open(sys.argv[1]).read(),"search":"dfs"}))' \
+# The scene's domain (KVP_BENCH_SCENE_DOMAIN: a name or path, default the
+# geometric bartender domain beside the scene).
+scene_body="{\"domain\":\"${KVP_BENCH_SCENE_DOMAIN:-bartender}\",\"problem\":\"scene\",\"search\":\"dfs\"}"
+text_body=$(python3 -c 'import json,sys; print(json.dumps({"domain":"bartender-symbolic","problem":open(sys.argv[1]).read(),"search":"dfs"}))' \
   "$root/models/domains/bartender-symbolic/p02.kvp")
 # Warm the extern cache of the scene session.
 for _ in 1 2 3; do curl -sf -XPOST "$url/v1/plan" -d "$scene_body" -o /dev/null; done
