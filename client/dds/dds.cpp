@@ -221,15 +221,22 @@ void setLimits(fdds::ResourceLimitsQosPolicy& limits, int depth) {
   limits.max_samples = kMaxInstances * depth;
 }
 
-template <class T>
-fdds::DataWriterQos writerQos(const fdds::Publisher& publisher) {
-  fdds::DataWriterQos qos;
-  publisher.get_default_datawriter_qos(qos);
+// What writers and readers of T agree on: reliability by the type, volatile,
+// keep-last with the type's depth, and the instance limits.
+template <class T, class Qos>
+void setCommonQos(Qos& qos) {
   qos.reliability().kind = Traits<T>::reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
   qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = Traits<T>::reliable ? kReliableDepth : kStateDepth;
   setLimits(qos.resource_limits(), qos.history().depth);
+}
+
+template <class T>
+fdds::DataWriterQos writerQos(const fdds::Publisher& publisher) {
+  fdds::DataWriterQos qos;
+  publisher.get_default_datawriter_qos(qos);
+  setCommonQos<T>(qos);
   // A reader may match a little after the writer matched it (discovery is
   // not symmetric in time): a short heartbeat period gets it the samples it
   // missed within ~100 ms instead of Fast DDS's default 3 s. Writer side
@@ -243,11 +250,7 @@ template <class T>
 fdds::DataReaderQos readerQos(const fdds::Subscriber& subscriber) {
   fdds::DataReaderQos qos;
   subscriber.get_default_datareader_qos(qos);
-  qos.reliability().kind = Traits<T>::reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
-  qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
-  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = Traits<T>::reliable ? kReliableDepth : kStateDepth;
-  setLimits(qos.resource_limits(), qos.history().depth);
+  setCommonQos<T>(qos);
   // Deadline and liveliness stay at their defaults (infinite, automatic with
   // an infinite lease): a reader asking for more would not match a default
   // writer.

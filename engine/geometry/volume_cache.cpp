@@ -233,31 +233,13 @@ Decomposition VolumeCache::decomposeFile(const std::string& mesh_path, const Dec
   std::error_code ec;
   if (!std::filesystem::exists(mesh_path, ec))
     throw NotFoundError("mesh file does not exist", Location{mesh_path, 0, 0, {}});
-  const std::uint64_t key = keyFor(hashFile(mesh_path), params);
-  Decomposition d;
-  if (load(key, d)) {
-    hits_.fetch_add(1);
-    return d;
-  }
-  misses_.fetch_add(1);
-  d = geometry::decomposeFile(mesh_path, params);
-  store(key, d);
-  return d;
+  return loadOr(keyFor(hashFile(mesh_path), params), [&] { return geometry::decomposeFile(mesh_path, params); });
 }
 
 Decomposition VolumeCache::decompose(const TriangleMesh& mesh, const DecomposeParams& params,
                                      const MeshDiagnostics& diagnostics) {
   params.validate();
-  const std::uint64_t key = keyFor(hashMesh(mesh), params);
-  Decomposition d;
-  if (load(key, d)) {
-    hits_.fetch_add(1);
-    return d;
-  }
-  misses_.fetch_add(1);
-  d = geometry::decompose(mesh, params, diagnostics);
-  store(key, d);
-  return d;
+  return loadOr(keyFor(hashMesh(mesh), params), [&] { return geometry::decompose(mesh, params, diagnostics); });
 }
 
 }  // namespace kvp::geometry

@@ -42,6 +42,19 @@ class VolumeCache {
  private:
   bool load(std::uint64_t key, Decomposition& out);
   void store(std::uint64_t key, const Decomposition& d);
+  // The entry `key`, or compute() stored under it (counting the hit or miss).
+  template <class Compute>
+  Decomposition loadOr(std::uint64_t key, Compute compute) {
+    Decomposition d;
+    if (load(key, d)) {
+      hits_.fetch_add(1);
+      return d;
+    }
+    misses_.fetch_add(1);
+    d = compute();
+    store(key, d);
+    return d;
+  }
 
   std::string folder_;
   std::atomic<std::int64_t> hits_{0}, misses_{0}, rejected_{0};

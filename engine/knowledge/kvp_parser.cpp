@@ -151,6 +151,15 @@ class KvpParser::Impl {
     return next();
   }
   const Token& expect(Tok k) { return expectKind(k, toString(k)); }
+  // After the query word: '(' body ')', the body's result.
+  template <class Body>
+  Formula inParens(Body body) {
+    next();
+    expect(Tok::kLParen);
+    Formula f = body();
+    expect(Tok::kRParen);
+    return f;
+  }
   void expectWord(const char* w) {
     if (!atWord(w)) throw ParseError(std::string("expected '") + w + "', found " + describe(peek()), peek().where);
     next();
@@ -571,35 +580,27 @@ class KvpParser::Impl {
       next();
       return Formula{};
     }
-    if (w == "K") {
-      next();
-      expect(Tok::kLParen);
-      Formula f = parseKnowLiteral(s, where);
-      expect(Tok::kRParen);
-      return f;
-    }
+    if (w == "K") return inParens([&] { return parseKnowLiteral(s, where); });
     if (w == "Kw") {
-      next();
-      expect(Tok::kLParen);
-      Formula f;
-      f.op = Formula::Op::kKnowWhether;
-      f.where = where;
-      f.atom = parseAtom(s);
-      expect(Tok::kRParen);
-      return f;
+      return inParens([&] {
+        Formula f;
+        f.op = Formula::Op::kKnowWhether;
+        f.where = where;
+        f.atom = parseAtom(s);
+        return f;
+      });
     }
     if (w == "Kv") {
-      next();
-      expect(Tok::kLParen);
-      Formula f;
-      f.op = Formula::Op::kKnowValue;
-      f.where = where;
-      f.lhs = parseTerm(s);
-      if (f.lhs.kind != Term::Kind::kFunction) {
-        throw TypeError("Kv(...) needs a function term, found " + termToString(d_, f.lhs), f.lhs.where);
-      }
-      expect(Tok::kRParen);
-      return f;
+      return inParens([&] {
+        Formula f;
+        f.op = Formula::Op::kKnowValue;
+        f.where = where;
+        f.lhs = parseTerm(s);
+        if (f.lhs.kind != Term::Kind::kFunction) {
+          throw TypeError("Kv(...) needs a function term, found " + termToString(d_, f.lhs), f.lhs.where);
+        }
+        return f;
+      });
     }
     if (w == "forallK") {
       next();

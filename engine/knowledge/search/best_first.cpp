@@ -325,21 +325,10 @@ class BestFirstPlanner : public Planner {
   explicit BestFirstPlanner(EvaluatorFactory evaluator) : evaluator_(std::move(evaluator)) {}
 
   PlanResult solve(const GroundTask& task, const SearchLimits& limits) override {
-    PlanResult r;
-    auto start = std::chrono::steady_clock::now();
-    try {
-      if (!task.initialConsistent()) {
-        r.status = PlanStatus::kUnsolvable;
-      } else {
-        AoStar search(task, limits, r.stats, evaluator_(task));
-        r.status = search.run(r.plan);
-      }
-    } catch (const LimitReached& stop) {
-      r.status = stop.status;
-      r.stats.limit = stop.which;
-    }
-    r.stats.time_ms = millisSince(start);
-    return r;
+    return detail::runSearch(task, [&](PlanResult& r) {
+      AoStar search(task, limits, r.stats, evaluator_(task));
+      r.status = search.run(r.plan);
+    });
   }
 
  private:

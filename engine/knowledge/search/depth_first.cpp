@@ -261,46 +261,35 @@ class DepthFirstPlanner : public Planner {
       : iterative_(iterative), evaluator_(std::move(evaluator)) {}
 
   PlanResult solve(const GroundTask& task, const SearchLimits& limits) override {
-    PlanResult r;
-    DepthFirst search(task, limits, r.stats, iterative_ ? nullptr : evaluator_(task));
-    auto start = std::chrono::steady_clock::now();
-    try {
-      if (!task.initialConsistent()) {
-        r.status = PlanStatus::kUnsolvable;
-      } else if (!iterative_) {
-        int root = search.run(task.initial(), limits.max_depth);
+    return detail::runSearch(task, [&](PlanResult& r) {
+      DepthFirst search(task, limits, r.stats, iterative_ ? nullptr : evaluator_(task));
+      if (!iterative_) {
+        finish(r, task, search, search.run(task.initial(), limits.max_depth));
+        return;
+      }
+      // A guided depth-first probe first: it proves unsolvability (which
+      // deepening alone cannot, where cycles leave long acyclic paths) and
+      // bounds the depth to deepen to.
+      DepthFirst probe(task, limits, r.stats, evaluator_(task));
+      const int found = probe.run(task.initial(), limits.max_depth);
+      if (found < 0) {
+        finish(r, task, probe, found);
+        return;
+      }
+      const int upper = probe.graph()[found].depth;
+      int root = -1;
+      for (int bound = 0; bound <= upper; ++bound) {
+        root = search.run(task.initial(), bound);
+        if (root >= 0 || !search.hitDepthBound()) break;
+      }
+      // Deepening to the probe's depth always succeeds; should it not, the
+      // probe's plan is still a valid answer.
+      if (root >= 0) {
         finish(r, task, search, root);
       } else {
-        // A guided depth-first probe first: it proves unsolvability (which
-        // deepening alone cannot, where cycles leave long acyclic paths) and
-        // bounds the depth to deepen to.
-        DepthFirst probe(task, limits, r.stats, evaluator_(task));
-        int found = probe.run(task.initial(), limits.max_depth);
-        if (found < 0) {
-          finish(r, task, probe, found);
-          r.stats.time_ms = millisSince(start);
-          return r;
-        }
-        const int upper = probe.graph()[found].depth;
-        int root = -1;
-        for (int bound = 0; bound <= upper; ++bound) {
-          root = search.run(task.initial(), bound);
-          if (root >= 0 || !search.hitDepthBound()) break;
-        }
-        // Deepening to the probe's depth always succeeds; should it not, the
-        // probe's plan is still a valid answer.
-        if (root >= 0) {
-          finish(r, task, search, root);
-        } else {
-          finish(r, task, probe, found);
-        }
+        finish(r, task, probe, found);
       }
-    } catch (const detail::LimitReached& stop) {
-      r.status = stop.status;
-      r.stats.limit = stop.which;
-    }
-    r.stats.time_ms = millisSince(start);
-    return r;
+    });
   }
 
  private:

@@ -50,6 +50,27 @@ class LimitGuard {
   std::uint64_t ticks_ = 0;
 };
 
+// Runs body(result) as the whole of a search: unsolvable at once when the
+// initial knowledge is inconsistent; a limit reached ends it with its status
+// (LimitReached); the time taken goes to stats.time_ms.
+template <class Body>
+PlanResult runSearch(const GroundTask& task, Body&& body) {
+  PlanResult r;
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    if (!task.initialConsistent()) {
+      r.status = PlanStatus::kUnsolvable;
+    } else {
+      body(r);
+    }
+  } catch (const LimitReached& stop) {
+    r.status = stop.status;
+    r.stats.limit = stop.which;
+  }
+  r.stats.time_ms = millisSince(start);
+  return r;
+}
+
 // A solved subplan: a leaf, an action then a subplan, or a branch.
 struct SolutionNode {
   enum class Kind { kDone, kAction, kBranch } kind = Kind::kDone;

@@ -24,12 +24,7 @@ using namespace kvp::knowledge;
 
 struct PlanOptions {
   std::vector<std::string> files;
-  std::string search = "dfs";
-  std::string format = "text";
-  std::int64_t max_nodes = 2'000'000;
-  std::int64_t timeout_ms = 0;
-  int max_depth = 1024;
-  bool no_validate = false;
+  SearchOptions search;
   bool worlds = false;                                   // also check the plan found in every initial world (PDDL)
   std::string planner = "fast-downward.py";              // --search external: the command
   std::string planner_args = "--search astar(lmcut())";  // and what follows the two files
@@ -72,19 +67,11 @@ std::vector<std::string> words(const std::string& s) {
 }
 
 int runPlan(const PlanOptions& o) {
-  if (o.format != "text" && o.format != "json" && o.format != "dot") {
-    throw ValidationError("unknown format '" + o.format + "' (expected text, json or dot)");
-  }
   SolveOptions so;
-  so.search = parseSearchKind(o.search);
-  if (o.max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(o.max_nodes));
-  if (o.timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");
-  if (o.max_depth <= 0) throw ValidationError("--max-depth must be positive");
+  so.search = parseSearchKind(o.search.search);
+  so.limits = o.search.limits();
   if (o.max_worlds <= 0) throw ValidationError("--max-worlds must be positive");
-  so.limits.max_nodes = o.max_nodes;
-  so.limits.timeout_ms = o.timeout_ms;
-  so.limits.max_depth = o.max_depth;
-  so.validate = !o.no_validate;
+  so.validate = !o.search.no_validate;
   so.check_worlds = o.worlds;
   so.world_limits.max_worlds = o.max_worlds;
   so.external.command = words(o.planner);
@@ -97,9 +84,9 @@ int runPlan(const PlanOptions& o) {
   Solution solution = solveTask(l.task, &l.externs, so, timing);
   const PlanResult& result = solution.result;
   if (solution.world_check) std::cerr << "world check: " << solution.world_check->str() << "\n";
-  if (o.format == "json") {
+  if (o.search.format == "json") {
     std::cout << toJson(solution).dump(2) << "\n";
-  } else if (o.format == "dot") {
+  } else if (o.search.format == "dot") {
     std::cout << result.plan.toDot();
   } else {
     std::cout << summary(solution);
@@ -144,7 +131,7 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
       ->check(CLI::ExistingFile);
   plan->add_option("--cache", scene->cache, "with --scene: volume cache folder (default: $KVP_CACHE or ~/.cache/kvp)");
   plan->add_flag("--no-cache", scene->no_cache, "with --scene: decompose every mesh again");
-  plan->add_option("--search", opts->search,
+  plan->add_option("--search", opts->search.search,
                    "dfs | bfs | best | world (PDDL: over explicit belief states) | external (a classical planner "
                    "on the deterministic fragment)")
       ->check(CLI::IsMember({"dfs", "bfs", "best", "world", "external"}));
@@ -152,11 +139,11 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
                    "--search external: the planner command, found on PATH (default fast-downward.py)");
   plan->add_option("--planner-args", opts->planner_args,
                    "--search external: arguments after domain.pddl problem.pddl (default \"--search astar(lmcut())\")");
-  plan->add_option("--format", opts->format, "text | json | dot")->check(CLI::IsMember({"text", "json", "dot"}));
-  plan->add_option("--max-nodes", opts->max_nodes, "stop after expanding this many knowledge states");
-  plan->add_option("--timeout-ms", opts->timeout_ms, "stop after this many milliseconds (0: no limit)");
-  plan->add_option("--max-depth", opts->max_depth, "most actions on one branch");
-  plan->add_flag("--no-validate", opts->no_validate, "skip re-checking the plan found");
+  plan->add_option("--format", opts->search.format, "text | json | dot")->check(CLI::IsMember({"text", "json", "dot"}));
+  plan->add_option("--max-nodes", opts->search.max_nodes, "stop after expanding this many knowledge states");
+  plan->add_option("--timeout-ms", opts->search.timeout_ms, "stop after this many milliseconds (0: no limit)");
+  plan->add_option("--max-depth", opts->search.max_depth, "most actions on one branch");
+  plan->add_flag("--no-validate", opts->search.no_validate, "skip re-checking the plan found");
   plan->add_flag("--worlds", opts->worlds, "PDDL: also run the plan found in every initial world the :init allows");
   plan->add_option("--max-worlds", opts->max_worlds, "most initial worlds --worlds enumerates (default 65536)");
   plan->callback([opts, scene, &exit_code] {
@@ -167,11 +154,6 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
     }
     if (!opts->files.empty()) throw ValidationError("kvp plan: with --scene, give the domain by --domain FILE");
     scene->search = opts->search;
-    scene->format = opts->format;
-    scene->max_nodes = opts->max_nodes;
-    scene->timeout_ms = opts->timeout_ms;
-    scene->max_depth = opts->max_depth;
-    scene->no_validate = opts->no_validate;
     exit_code = runScenePlan(*scene);
   });
 
@@ -191,4 +173,18 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
 Registrar registrar{"plan", &addPlanCommands};
 
 }  // namespace
+
+knowledge::SearchLimits SearchOptions::limits() const {
+  if (format != "text" && format != "json" && format != "dot") {
+    throw ValidationError("unknown format '" + format + "' (expected text, json or dot)");
+  }
+  if (max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(max_nodes));
+  if (timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");
+  if (max_depth <= 0) throw ValidationError("--max-depth must be positive");
+  knowledge::SearchLimits l;
+  l.max_nodes = max_nodes;
+  l.timeout_ms = timeout_ms;
+  l.max_depth = max_depth;
+  return l;
+}
 }  // namespace kvp::cli

@@ -39,9 +39,10 @@ std::string readFile(const std::string& path) {
 }  // namespace
 
 int runScenePlan(const ScenePlanOptions& o) {
-  if (o.max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(o.max_nodes));
-  if (o.timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");
-  if (o.max_depth <= 0) throw ValidationError("--max-depth must be positive");
+  ScenePlanRequest request;
+  request.search = knowledge::parseSearchKind(o.search.search);
+  request.limits = o.search.limits();
+  request.validate = !o.search.no_validate;
   std::string domain_file = o.domain;
   if (domain_file.empty()) {
     domain_file = (fs::path(o.scene).parent_path() / "domain.kvp").string();
@@ -59,18 +60,12 @@ int runScenePlan(const ScenePlanOptions& o) {
   if (!so.cache_folder.empty()) fs::create_directories(so.cache_folder);
   std::shared_ptr<const Session> session = Session::create(scene, so, &definition);
 
-  ScenePlanRequest request;
-  request.search = knowledge::parseSearchKind(o.search);
-  request.limits.max_nodes = o.max_nodes;
-  request.limits.timeout_ms = o.timeout_ms;
-  request.limits.max_depth = o.max_depth;
-  request.validate = !o.no_validate;
   ScenePlanResult r = session->plan(domain, request);
 
   const auto& result = r.result;
-  if (o.format == "json") {
+  if (o.search.format == "json") {
     std::cout << toJson(r).dump() << "\n";
-  } else if (o.format == "dot") {
+  } else if (o.search.format == "dot") {
     std::cout << result.plan.toDot();
   } else {
     auto shape = result.plan.shape();

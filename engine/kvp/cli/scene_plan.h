@@ -1,20 +1,31 @@
 #pragma once
-// `kvp plan --scene`: planning with geometry (cmd_scene.cpp).
+// What `kvp plan` and `kvp plan --scene` share: the search and its limits
+// as given on the command line, and planning with geometry (cmd_scene.cpp).
 
 #include <cstdint>
 #include <string>
 
+#include "knowledge/search/search.h"
+
 namespace kvp::cli {
 
-struct ScenePlanOptions {
-  std::string scene;
-  std::string domain;  // default: domain.kvp next to the scene file
+// --search, --format, --max-nodes, --timeout-ms, --max-depth, --no-validate.
+struct SearchOptions {
   std::string search = "dfs";
   std::string format = "text";
   std::int64_t max_nodes = 2'000'000;
   std::int64_t timeout_ms = 0;
   int max_depth = 1024;
   bool no_validate = false;
+
+  // The limits, checked. @throws kvp::ValidationError naming the option.
+  knowledge::SearchLimits limits() const;
+};
+
+struct ScenePlanOptions {
+  std::string scene;
+  std::string domain;  // default: domain.kvp next to the scene
+  SearchOptions search;
   std::string cache;  // volume cache folder; default: $KVP_CACHE, else ~/.cache/kvp
   bool no_cache = false;
 };
