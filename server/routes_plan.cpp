@@ -21,6 +21,8 @@ namespace {
 const std::vector<knowledge::SearchKind> kSearches = {
     knowledge::SearchKind::kDepthFirst, knowledge::SearchKind::kBreadthFirst, knowledge::SearchKind::kBestFirst};
 
+}  // namespace
+
 // What a plan request asks, read and checked on the HTTP thread.
 struct PlanRequest {
   std::string domain_text, domain_name;
@@ -33,6 +35,8 @@ struct PlanRequest {
   bool wait = true;
   bool validate = true;
 };
+
+namespace {
 
 // A text task: parsed on the HTTP thread (errors are 4xx at once), grounded
 // and searched on a worker.
@@ -72,7 +76,7 @@ Response answer(const nlohmann::ordered_json& body, int status = 200) { return R
 
 }  // namespace
 
-Response PlanRoutes::post(const Request& req) {
+PlanRequest PlanRoutes::read(const Request& req) const {
   json body = parseBody(req);
   kBodyReader.checkFields(body, "", {"domain", "problem", "goal", "search", "limits", "wait", "validate"});
   PlanRequest pr;
@@ -112,65 +116,72 @@ Response PlanRoutes::post(const Request& req) {
   }
   if (const json* v = JsonReader::optional(body, "wait")) pr.wait = kBodyReader.boolean(*v, "wait");
   if (const json* v = JsonReader::optional(body, "validate")) pr.validate = kBodyReader.boolean(*v, "validate");
+  return pr;
+}
 
-  auto job = plans_.newJob();
-  if (pr.scene) {
-    auto state = scenes_.current();
-    if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
-    auto domain_ptr = std::make_shared<knowledge::Domain>();
-    try {
-      knowledge::parseInto(*domain_ptr, pr.domain_text, pr.domain_name);
-    } catch (const Error& e) {
-      throw pointedAt(e, pr);
-    }
-    ScenePlanRequest spr;
-    spr.search = pr.search;
-    spr.limits = pr.limits;
-    spr.problem.goal = pr.goal;
-    spr.validate = pr.validate;
-    job->work = [state, domain_ptr, spr](PlanJob& j) mutable {
-      spr.limits.cancel = &j.cancel;
-      auto result = std::make_shared<const ScenePlanResult>(state->session->plan(*domain_ptr, spr));
-      j.status = knowledge::toString(result->result.status);
-      j.solution = result;
-      j.scene_plan = result;
-      if (result->result.status == knowledge::PlanStatus::kSolved) {
-        j.scene = state->scene;
-        j.domain = domain_ptr;
-        j.scene_request = spr;
-        j.scene_request.limits.cancel = nullptr;
-      }
-    };
-  } else {
-    auto text = std::make_shared<TextTask>();
-    std::string problem_text;
-    if (pr.problem_text) {
-      problem_text = *pr.problem_text;
-      if (!pr.goal.empty()) problem_text += "\n\ngoal: " + pr.goal + "\n";
-    }
-    try {
-      text->task = pr.problem_text ? knowledge::parseTask(pr.domain_text, pr.domain_name, problem_text, pr.problem_name)
-                                   : knowledge::parseTask(pr.domain_text, pr.domain_name);
-    } catch (const Error& e) {
-      throw pointedAt(e, pr);
-    }
-    try {
-      text->externs = knowledge::problemExterns(text->task);
-    } catch (const Error& e) {
-      kBodyReader.fail(pr.problem_text ? "problem" : "domain", e.message());
-    }
-    knowledge::SolveOptions options;
-    options.search = pr.search;
-    options.limits = pr.limits;
-    options.validate = pr.validate;
-    job->work = [text, options](PlanJob& j) mutable {
-      options.limits.cancel = &j.cancel;
-      auto solution =
-          std::make_shared<const knowledge::Solution>(knowledge::solveTask(text->task, &text->externs, options));
-      j.status = knowledge::toString(solution->result.status);
-      j.solution = std::move(solution);
-    };
+PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr) const {
+  auto state = scenes_.current();
+  if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
+  auto domain = std::make_shared<knowledge::Domain>();
+  try {
+    knowledge::parseInto(*domain, pr.domain_text, pr.domain_name);
+  } catch (const Error& e) {
+    throw pointedAt(e, pr);
   }
+  ScenePlanRequest spr;
+  spr.search = pr.search;
+  spr.limits = pr.limits;
+  spr.problem.goal = pr.goal;
+  spr.validate = pr.validate;
+  return [state, domain, spr](PlanJob& j) mutable {
+    spr.limits.cancel = &j.cancel;
+    auto result = std::make_shared<const ScenePlanResult>(state->session->plan(*domain, spr));
+    j.status = knowledge::toString(result->result.status);
+    j.solution = result;
+    j.scene_plan = result;
+    if (result->result.status == knowledge::PlanStatus::kSolved) {
+      j.scene = state->scene;
+      j.domain = domain;
+      j.scene_request = spr;
+      j.scene_request.limits.cancel = nullptr;
+    }
+  };
+}
+
+PlanRoutes::Work PlanRoutes::textPlan(const PlanRequest& pr) const {
+  auto text = std::make_shared<TextTask>();
+  std::string problem_text;
+  if (pr.problem_text) {
+    problem_text = *pr.problem_text;
+    if (!pr.goal.empty()) problem_text += "\n\ngoal: " + pr.goal + "\n";
+  }
+  try {
+    text->task = pr.problem_text ? knowledge::parseTask(pr.domain_text, pr.domain_name, problem_text, pr.problem_name)
+                                 : knowledge::parseTask(pr.domain_text, pr.domain_name);
+  } catch (const Error& e) {
+    throw pointedAt(e, pr);
+  }
+  try {
+    text->externs = knowledge::problemExterns(text->task);
+  } catch (const Error& e) {
+    kBodyReader.fail(pr.problem_text ? "problem" : "domain", e.message());
+  }
+  knowledge::SolveOptions options;
+  options.search = pr.search;
+  options.limits = pr.limits;
+  options.validate = pr.validate;
+  return [text, options](PlanJob& j) mutable {
+    options.limits.cancel = &j.cancel;
+    auto solution = std::make_shared<const knowledge::Solution>(knowledge::solveTask(text->task, &text->externs, options));
+    j.status = knowledge::toString(solution->result.status);
+    j.solution = std::move(solution);
+  };
+}
+
+Response PlanRoutes::post(const Request& req) {
+  const PlanRequest pr = read(req);
+  auto job = plans_.newJob();
+  job->work = pr.scene ? scenePlan(pr) : textPlan(pr);
   // A waiting request holds an HTTP thread (PlanQueue::reserveWait).
   std::unique_ptr<PlanQueue::WaitSlot> waiting;
   if (pr.wait) waiting = plans_.reserveWait();

@@ -8,6 +8,8 @@
 // the PlanQueue's workers. "problem": "scene" plans on the current scene
 // with its kvp::Session (the snapshot is the plan's for as long as it runs).
 
+#include <functional>
+
 #include "server/config.h"
 #include "server/http.h"
 #include "server/model_roots.h"
@@ -15,6 +17,8 @@
 #include "server/scene_store.h"
 
 namespace kvp::server {
+
+struct PlanRequest;
 
 class PlanRoutes {
  public:
@@ -26,6 +30,15 @@ class PlanRoutes {
   Response cancel(const Request& request);  // DELETE /v1/plans/{id}
 
  private:
+  // What a job does on the worker.
+  using Work = std::function<void(PlanJob&)>;
+  // The request read and checked; its texts resolved.
+  PlanRequest read(const Request& request) const;
+  // A plan on the current scene (its snapshot and session are the job's).
+  Work scenePlan(const PlanRequest& request) const;
+  // A plan on domain and problem texts, parsed here (a mistake is a 4xx at once).
+  Work textPlan(const PlanRequest& request) const;
+
   const Config& config_;
   const ModelRoots& roots_;
   const SceneStore& scenes_;
