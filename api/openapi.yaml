@@ -639,8 +639,12 @@ components:
           description: a goal in KVP notation, for a problem that has none
         search:
           type: string
-          enum: [dfs, bfs, best]
-          default: dfs
+          enum: [auto, dfs, bfs, best, world]
+          default: auto
+          description: |
+            auto: dfs (goal conjuncts one at a time, then the whole goal), and for
+            a PDDL problem the world search where the knowledge level finds no plan;
+            world: over explicit belief states (PDDL text only)
         limits:
           type: object
           additionalProperties: false

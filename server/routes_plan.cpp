@@ -9,6 +9,7 @@
 #include "knowledge/parser.h"
 #include "knowledge/report.h"
 #include "knowledge/solve.h"
+#include "knowledge/world.h"
 #include "server/request_body.h"
 
 namespace kvp::server {
@@ -17,9 +18,10 @@ using nlohmann::json;
 
 namespace {
 
-// The searches a plan request may ask for.
-const std::vector<knowledge::SearchKind> kSearches = {
-    knowledge::SearchKind::kDepthFirst, knowledge::SearchKind::kBreadthFirst, knowledge::SearchKind::kBestFirst};
+// The searches a plan request may ask for (world: PDDL text only).
+const std::vector<knowledge::SearchKind> kSearches = {knowledge::SearchKind::kAuto, knowledge::SearchKind::kDepthFirst,
+                                                      knowledge::SearchKind::kBreadthFirst,
+                                                      knowledge::SearchKind::kBestFirst, knowledge::SearchKind::kWorld};
 
 }  // namespace
 
@@ -30,7 +32,7 @@ struct PlanRequest {
   std::optional<std::string> problem_text;
   std::string problem_name;
   std::string goal;
-  knowledge::SearchKind search = knowledge::SearchKind::kDepthFirst;
+  knowledge::SearchKind search = knowledge::SearchKind::kAuto;
   knowledge::SearchLimits limits;
   bool wait = true;
   bool validate = true;
@@ -170,9 +172,25 @@ PlanRoutes::Work PlanRoutes::textPlan(const PlanRequest& pr) const {
   options.search = pr.search;
   options.limits = pr.limits;
   options.validate = pr.validate;
+  if (knowledge::detectFormat(pr.domain_text) == knowledge::Format::kPddl &&
+      (pr.search == knowledge::SearchKind::kAuto || pr.search == knowledge::SearchKind::kWorld)) {
+    // PDDL at the world level too: the world search (and auto's fallback) plans over it.
+    try {
+      options.worlds = std::make_shared<const knowledge::WorldModel>(
+          pr.problem_text ? knowledge::WorldModel::fromPddl(pr.domain_text, pr.domain_name,
+                                                            std::string_view(*pr.problem_text), pr.problem_name)
+                          : knowledge::WorldModel::fromPddl(pr.domain_text, pr.domain_name));
+    } catch (const Error& e) {
+      if (pr.search == knowledge::SearchKind::kWorld) throw pointedAt(e, pr);
+    }
+  }
+  if (pr.search == knowledge::SearchKind::kWorld && !options.worlds) {
+    kBodyReader.fail("search", "the world search plans on PDDL problems only");
+  }
   return [text, options](PlanJob& j) mutable {
     options.limits.cancel = &j.cancel;
-    auto solution = std::make_shared<const knowledge::Solution>(knowledge::solveTask(text->task, &text->externs, options));
+    auto solution =
+        std::make_shared<const knowledge::Solution>(knowledge::solveTask(text->task, &text->externs, options));
     j.status = knowledge::toString(solution->result.status);
     j.solution = std::move(solution);
   };
@@ -180,6 +198,9 @@ PlanRoutes::Work PlanRoutes::textPlan(const PlanRequest& pr) const {
 
 Response PlanRoutes::post(const Request& req) {
   const PlanRequest pr = read(req);
+  if (pr.scene && pr.search == knowledge::SearchKind::kWorld) {
+    kBodyReader.fail("search", "the world search plans on PDDL problems only, not on the scene");
+  }
   auto job = plans_.newJob();
   job->work = pr.scene ? scenePlan(pr) : textPlan(pr);
   // A waiting request holds an HTTP thread (PlanQueue::reserveWait).

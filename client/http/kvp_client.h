@@ -47,10 +47,10 @@ struct ClientOptions {
 
 // POST /v1/plan.
 struct PlanRequest {
-  std::string domain;                  // a domain name (models/domains/NAME), a path in the model roots, or text
+  std::string domain;                  // a domain name (NAME/ or domains/NAME/ in a model root), a path there, or text
   std::optional<std::string> problem;  // problem text or path; "scene" plans on the server's scene
   std::optional<std::string> goal;
-  std::string search = "dfs";  // dfs | bfs | best
+  std::string search = "auto";  // auto | dfs | bfs | best | world
   std::optional<std::int64_t> max_nodes, timeout_ms;
   std::optional<int> max_depth;
   bool wait = true;

@@ -141,14 +141,15 @@ int main(int argc, char** argv) {
   scene_delete->add_option("id", object_id)->required();
 
   auto* plan = app.add_subcommand("plan", "plan (or, with get/cancel, look after a plan)");
-  std::string domain, problem, goal, search = "dfs", format = "text", plan_id;
+  std::string domain, problem, goal, search = "auto", format = "text", plan_id;
   bool on_scene = false, no_wait = false;
   std::int64_t max_nodes = 0, timeout_ms = 0;
   plan->add_option("--domain", domain, "domain file, or a domain name / path on the server");
   plan->add_option("--problem", problem, "problem file, or a path on the server");
   plan->add_flag("--scene", on_scene, "plan on the server's scene");
   plan->add_option("--goal", goal, "goal in KVP notation");
-  plan->add_option("--search", search, "dfs | bfs | best")->check(CLI::IsMember({"dfs", "bfs", "best"}));
+  plan->add_option("--search", search, "auto (default) | dfs | bfs | best | world (PDDL)")
+      ->check(CLI::IsMember({"auto", "dfs", "bfs", "best", "world"}));
   plan->add_option("--max-nodes", max_nodes, "expanded states at most");
   plan->add_option("--timeout-ms", timeout_ms, "planning time at most");
   plan->add_flag("--no-wait", no_wait, "return the plan id at once (the plan runs on the server)");

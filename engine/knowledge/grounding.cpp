@@ -757,6 +757,7 @@ GroundTask::GroundTask(const Domain& domain, const Problem& problem, ExternRegis
   auto start = std::chrono::steady_clock::now();
   detail::Grounder(*this, *model).run();
   splitGoal(*model);
+  detail::computePartRelevance(*model);
   if (timing_) timing_->add("planning/grounding", std::chrono::steady_clock::now() - start);
 }
 

@@ -13,6 +13,8 @@ namespace kvp::knowledge::detail {
 
 // Fills model.relevance, atom_relevance and fn_relevance (relevance.cpp).
 void computeRelevance(GroundModel& model);
+// Fills model.part_relevance, one per goal part (after goal_parts).
+void computePartRelevance(GroundModel& model);
 
 // The key of an atom, function instance or extern call in the model's
 // indices: the symbol index, then the constant arguments, as raw bytes.

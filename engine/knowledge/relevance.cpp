@@ -12,32 +12,61 @@ namespace kvp::knowledge::detail {
 
 namespace {
 
+constexpr std::size_t kMaxFocusParts = 64;
+
 class Relevance {
  public:
   explicit Relevance(GroundModel& m) : m_(m) {}
 
-  // Distances by regression from the goal, level by level.
+  // The distances to the whole goal (GroundModel::relevance, ...), and to
+  // each of its conjuncts alone (GroundModel::part_relevance).
   void run() {
-    const int inf = GroundTask::kIrrelevant;
-    int facts = numAtoms();
-    value_base_.resize(m_.fns.size());
-    for (int f = 0; f < numFunctions(); ++f) {
-      value_base_[f] = facts;
-      facts += static_cast<int>(m_.fn_values[f].size()) + 1;
-    }
-    std::vector<int> dist(facts, inf);
-    m_.relevance.assign(m_.actions.size(), inf);
-    struct Info {
-      std::vector<int> adds, needs;
-    };
-    std::vector<Info> info(m_.actions.size());
-    for (std::size_t i = 0; i < m_.actions.size(); ++i) {
-      const auto& a = m_.actions[i];
-      touched(a.pre, info[i].needs);
-      effectTargets(a.effects, info[i].adds, info[i].needs);
-    }
+    setUp();
     std::vector<int> goal_facts;
     touched(m_.goal, goal_facts);
+    Distances all = distances(goal_facts);
+    m_.relevance = std::move(all.actions);
+    m_.atom_relevance = std::move(all.atoms);
+    m_.fn_relevance = std::move(all.fns);
+  }
+  void runParts() {
+    m_.part_relevance.clear();
+    // One conjunct has nothing to focus on; very many would cost more than
+    // focusing saves (every conjunct is a regression over every action).
+    if (m_.goal_parts.size() < 2 || m_.goal_parts.size() > kMaxFocusParts) return;
+    setUp();
+    for (const auto& part : m_.goal_parts) {
+      std::vector<int> facts;
+      touchedFrom(m_.goal, part.first, facts);
+      m_.part_relevance.push_back(distances(facts));
+    }
+  }
+
+ private:
+  using Distances = GroundModel::Distances;
+
+  void setUp() {
+    if (!info_.empty() || m_.actions.empty()) return;
+    facts_ = numAtoms();
+    value_base_.resize(m_.fns.size());
+    for (int f = 0; f < numFunctions(); ++f) {
+      value_base_[f] = facts_;
+      facts_ += static_cast<int>(m_.fn_values[f].size()) + 1;
+    }
+    info_.resize(m_.actions.size());
+    for (std::size_t i = 0; i < m_.actions.size(); ++i) {
+      const auto& a = m_.actions[i];
+      touched(a.pre, info_[i].needs);
+      effectTargets(a.effects, info_[i].adds, info_[i].needs);
+    }
+  }
+
+  // Distances by regression from `goal_facts`, level by level.
+  Distances distances(const std::vector<int>& goal_facts) const {
+    const int inf = GroundTask::kIrrelevant;
+    Distances out;
+    std::vector<int> dist(static_cast<std::size_t>(facts_), inf);
+    out.actions.assign(m_.actions.size(), inf);
     for (int f : goal_facts) dist[f] = 0;
     // Atoms of one exclusive-or clause are linked by inference: equally relevant.
     auto linkClauses = [&](int d) {
@@ -53,13 +82,13 @@ class Relevance {
     for (int d = 0; d <= static_cast<int>(m_.actions.size()); ++d) {
       bool any = false;
       for (std::size_t i = 0; i < m_.actions.size(); ++i) {
-        if (m_.relevance[i] != inf) continue;
+        if (out.actions[i] != inf) continue;
         bool hit = false;
-        for (int f : info[i].adds) hit = hit || dist[f] <= d;
+        for (int f : info_[i].adds) hit = hit || dist[f] <= d;
         if (!hit) continue;
-        m_.relevance[i] = d;
+        out.actions[i] = d;
         any = true;
-        for (int f : info[i].needs) dist[f] = std::min(dist[f], d + 1);
+        for (int f : info_[i].needs) dist[f] = std::min(dist[f], d + 1);
       }
       linkClauses(d + 1);
       if (!any) {
@@ -68,16 +97,16 @@ class Relevance {
         if (!later) break;
       }
     }
-    m_.atom_relevance.assign(dist.begin(), dist.begin() + numAtoms());
-    m_.fn_relevance.assign(m_.fns.size(), inf);
+    out.atoms.assign(dist.begin(), dist.begin() + numAtoms());
+    out.fns.assign(m_.fns.size(), inf);
     for (int f = 0; f < numFunctions(); ++f) {
       for (std::size_t i = 0; i <= m_.fn_values[f].size(); ++i) {
-        m_.fn_relevance[f] = std::min(m_.fn_relevance[f], dist[value_base_[f] + static_cast<int>(i)]);
+        out.fns[f] = std::min(out.fns[f], dist[value_base_[f] + static_cast<int>(i)]);
       }
     }
+    return out;
   }
 
- private:
   // Facts for relevance: every atom, and every value a ground function may
   // take (so that "the bottle is at the dishwasher" and "the bottle is at the
   // hand-off" are told apart). Polarity is ignored, which keeps the analysis
@@ -107,8 +136,23 @@ class Relevance {
     }
   }
   void touched(const GroundCondition& c, std::vector<int>& facts) const {
+    for (const CondNode& n : c.nodes) touchedNode(n, facts);
+  }
+  // The facts of the subtree of `c` at `node`.
+  void touchedFrom(const GroundCondition& c, int node, std::vector<int>& facts) const {
+    std::vector<int> todo{node};
+    while (!todo.empty()) {
+      const CondNode& n = c.nodes[static_cast<std::size_t>(todo.back())];
+      todo.pop_back();
+      touchedNode(n, facts);
+      if (n.op == CondNode::Op::kNot || n.op == CondNode::Op::kAnd || n.op == CondNode::Op::kOr) {
+        for (int k = 0; k < n.count; ++k) todo.push_back(n.first + k);
+      }
+    }
+  }
+  void touchedNode(const CondNode& n, std::vector<int>& facts) const {
     using Op = CondNode::Op;
-    for (const CondNode& n : c.nodes) {
+    {
       switch (n.op) {
         case Op::kPos:
         case Op::kNeg:
@@ -188,6 +232,11 @@ class Relevance {
 
   GroundModel& m_;
   std::vector<int> value_base_;  // per function: its first value fact
+  int facts_ = 0;                // atoms, then each function's value facts
+  struct Info {
+    std::vector<int> adds, needs;  // per action: the facts it changes and those it reads
+  };
+  std::vector<Info> info_;
 
   int numAtoms() const { return static_cast<int>(m_.atoms.size()); }
   int numFunctions() const { return static_cast<int>(m_.fns.size()); }
@@ -196,5 +245,7 @@ class Relevance {
 }  // namespace
 
 void computeRelevance(GroundModel& model) { Relevance(model).run(); }
+
+void computePartRelevance(GroundModel& model) { Relevance(model).runParts(); }
 
 }  // namespace kvp::knowledge::detail

@@ -29,6 +29,16 @@ ordered_json toJson(const Solution& solution) {
   stats["depth"] = shape.depth;
   stats["nodes"] = result.plan.nodes.size();  // distinct plan nodes (shared subplans once)
   stats["peak_memory_bytes"] = result.stats.peak_memory_bytes;
+  if (!result.stats.search.empty()) stats["search"] = result.stats.search;
+  if (solution.improved) {
+    const ImproveStats& i = *solution.improved;
+    stats["improved"] = {{"removed", i.removed},
+                         {"tried", i.tried},
+                         {"depth_before", i.depth_before},
+                         {"actions_before", i.actions_before},
+                         {"ms", i.time_ms},
+                         {"complete", i.complete}};
+  }
   if (!result.stats.limit.empty()) stats["limit"] = result.stats.limit;
   ordered_json externs = ordered_json::object();
   for (const ExternCount& e : solution.externs) {

@@ -1,7 +1,10 @@
 #include "knowledge/solve.h"
 
+#include <algorithm>
+
 #include "core/error.h"
 #include "knowledge/search/belief_search.h"
+#include "knowledge/search/portfolio.h"
 
 namespace kvp::knowledge {
 
@@ -14,6 +17,7 @@ std::unique_ptr<Planner> plannerFor(const SolveOptions& o) {
       if (!o.worlds) throw ValidationError("the world search plans over PDDL problems only");
       return std::make_unique<WorldPlanner>(o.worlds, o.world_limits);
     case SearchKind::kExternal: return std::make_unique<ExternalPlanner>(o.external);
+    case SearchKind::kAuto: return std::make_unique<PortfolioPlanner>(o.worlds, o.world_limits);
     default: return makePlanner(o.search);
   }
 }
@@ -45,13 +49,27 @@ Solution solveTask(const Task& task, ExternRegistry* externs, const SolveOptions
     ScopedTimer search(t, "planning/search");
     out.result = planner->solve(*ground, options.limits);
   }
+  if (out.result.stats.search.empty()) out.result.stats.search = toString(options.search);
   out.externs = externCounts(*ground, t);
   out.notes = task.problem.notes;
   if (out.result.status != PlanStatus::kSolved) return out;
 
   // A plan over worlds is checked in every world: the knowledge level may
   // not be able to follow it (that is why it was found over worlds).
-  const bool world_search = options.search == SearchKind::kWorld;
+  const bool world_search = out.result.stats.search == toString(SearchKind::kWorld);
+  if (options.improve.value_or(options.search == SearchKind::kAuto) && !world_search) {
+    ScopedTimer improving(t, "planning/improve");
+    ImproveOptions io;
+    io.timeout_ms = options.improve_ms;
+    if (options.limits.timeout_ms > 0) {
+      const auto left = options.limits.timeout_ms - static_cast<std::int64_t>(t.get("planning").millis());
+      io.timeout_ms = std::max<std::int64_t>(1, std::min(io.timeout_ms, left));
+    }
+    io.cancel = options.limits.cancel;
+    ImproveStats stats;
+    out.result.plan = improvePlan(*ground, out.result.plan, io, &stats);
+    out.improved = stats;
+  }
   if (options.validate && !world_search) {
     ScopedTimer v(t, "validation");
     out.check = validatePlan(*ground, out.result.plan);

@@ -17,6 +17,7 @@
 
 #include "core/timing.h"
 #include "knowledge/extern.h"
+#include "knowledge/improve.h"
 #include "knowledge/parser.h"
 #include "knowledge/search/external.h"
 #include "knowledge/search/search.h"
@@ -27,19 +28,25 @@
 namespace kvp::knowledge {
 
 struct SolveOptions {
-  SearchKind search = SearchKind::kDepthFirst;
+  SearchKind search = SearchKind::kAuto;
   SearchLimits limits;
   GroundingOptions grounding;
   // Replay the plan found at the knowledge level (validate.h); one that
   // fails is a kInternal error. World-search plans are checked in every
   // world instead (the knowledge level may not follow them).
   bool validate = true;
-  // PDDL at the world level: what SearchKind::kWorld plans over, and what
-  // check_worlds runs the plan in.
+  // PDDL at the world level: what SearchKind::kWorld (and kAuto, where the
+  // knowledge level finds no plan) plans over, and what check_worlds runs
+  // the plan in.
   std::shared_ptr<const WorldModel> worlds;
   bool check_worlds = false;  // also run the plan found in every initial world (needs `worlds`)
   WorldLimits world_limits;
   ExternalPlannerOptions external;  // SearchKind::kExternal
+  // Take out of the plan found what it does not need (improve.h), within
+  // improve_ms (and what is left of limits.timeout_ms). Default: for the
+  // auto search's knowledge-level plans only.
+  std::optional<bool> improve;
+  std::int64_t improve_ms = 1000;
 };
 
 // Calls of one extern during a plan request.
@@ -60,6 +67,7 @@ struct Solution {
   std::vector<std::string> warnings;       // what the caller should know of a plan that still solved
   std::optional<PlanCheck> check;          // the knowledge-level replay, when it ran
   std::optional<WorldCheck> world_check;   // the check in every world, when it ran
+  std::optional<ImproveStats> improved;    // what the improvement pass took out, when it ran
   std::shared_ptr<TimingRegistry> timing;  // "planning", "planning/grounding", "planning/search", ...
 };
 

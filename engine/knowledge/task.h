@@ -234,6 +234,13 @@ struct GroundModel {
   std::vector<bool> finite_fn;
 
   std::vector<int> relevance, atom_relevance, fn_relevance;
+  // Regression distances to the goal's conjuncts one by one (goal_parts
+  // order), for a search that works on one conjunct at a time; empty when
+  // the goal has one conjunct or more than 64.
+  struct Distances {
+    std::vector<int> actions, atoms, fns;
+  };
+  std::vector<Distances> part_relevance;
 };
 
 class GroundTask {
@@ -363,6 +370,20 @@ class GroundTask {
   // Relevance of branching on an atom / function (distance of its facts).
   int atomRelevance(int atom) const { return m_->atom_relevance[atom]; }
   int functionRelevance(int fn) const { return m_->fn_relevance[fn]; }
+  // The goal's conjuncts (the leaves of the and-tree at its root), in order.
+  int numGoalParts() const { return static_cast<int>(m_->goal_parts.size()); }
+  bool goalPartHolds(int part, const KState& s) const { return eval(m_->goal, m_->goal_parts[part].first, s); }
+  // The first goal conjunct that does not hold in `s`, or -1.
+  int firstOpenGoalPart(const KState& s) const {
+    for (int k = 0; k < numGoalParts(); ++k) {
+      if (!goalPartHolds(k, s)) return k;
+    }
+    return -1;
+  }
+  // Whether partRelevance is known (2 to 64 conjuncts).
+  bool canFocus() const { return !m_->part_relevance.empty(); }
+  // The relevance of actions, atoms and functions to goal conjunct `part` alone.
+  const GroundModel::Distances& partRelevance(int part) const { return m_->part_relevance[part]; }
   static constexpr int kIrrelevant = 1 << 20;
 
   // --- layout ---------------------------------------------------------------

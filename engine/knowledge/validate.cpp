@@ -36,6 +36,70 @@ bool splitGroundName(const std::string& text, std::string& name, std::vector<std
 
 namespace {
 
+// The constants named, or false with the error.
+bool constants(const GroundTask& task, const std::vector<std::string>& names, std::vector<int>& out,
+               std::string& error) {
+  out.clear();
+  for (const auto& n : names) {
+    int c = task.domain().findConstant(n);
+    if (c < 0) {
+      error = "unknown constant '" + n + "'";
+      return false;
+    }
+    out.push_back(c);
+  }
+  return true;
+}
+
+}  // namespace
+
+ResolvedNode resolveNode(const GroundTask& task, const PlanNode& n) {
+  ResolvedNode r;
+  std::vector<int> args;
+  if (n.kind == PlanNode::Kind::kAction) {
+    r.call = n.action + "(";
+    for (std::size_t k = 0; k < n.args.size(); ++k) r.call += (k ? ", " : "") + n.args[k];
+    r.call += ")";
+    const int schema = task.domain().findAction(n.action);
+    if (schema < 0) {
+      r.error = "unknown action '" + n.action + "'";
+    } else if (const ActionDecl& decl = task.domain().actions[schema]; decl.params.size() != n.args.size()) {
+      r.error = "action " + n.action + " takes " + std::to_string(decl.params.size()) +
+                " argument(s), the plan gives " + std::to_string(n.args.size());
+    } else if (constants(task, n.args, args, r.error)) {
+      for (std::size_t k = 0; k < args.size() && r.error.empty(); ++k) {
+        if (!task.domain().isSubtype(task.domain().constants[args[k]].type, decl.params[k].type)) {
+          r.error = "argument " + n.args[k] + " is not of type " + task.domain().types[decl.params[k].type].name;
+        }
+      }
+      if (r.error.empty()) {
+        r.action = task.instantiate(schema, args);
+        r.ok = true;
+      }
+    }
+  } else if (n.kind == PlanNode::Kind::kBranch) {
+    std::string name;
+    std::vector<std::string> names;
+    if (!splitGroundName(n.branch, name, names) || !constants(task, names, args, r.error)) {
+      if (r.error.empty()) r.error = "cannot read the branch formula '" + n.branch + "'";
+    } else {
+      r.branch.on_value = n.on_value;
+      r.branch.id = n.on_value ? task.findFunction(name, args) : task.findAtom(name, args);
+      if (r.branch.id < 0) {
+        r.error = std::string("'") + n.branch + "' is not a " + (n.on_value ? "function" : "predicate") +
+                  " instance of this task";
+      } else {
+        r.ok = true;
+      }
+    }
+  } else {
+    r.ok = true;
+  }
+  return r;
+}
+
+namespace {
+
 class Replayer {
  public:
   Replayer(const GroundTask& task, const Plan& plan) : task_(task), plan_(plan) {}
@@ -54,14 +118,7 @@ class Replayer {
   const GroundTask& task_;
   const Plan& plan_;
   PlanCheck result_;
-  // A node's action or branch point once read, or why it cannot be.
-  struct Resolved {
-    bool ok = false;
-    std::string call;  // "move(p1, p2)"
-    std::string error;
-    GroundAction action;
-    BranchPoint branch;
-  };
+  using Resolved = ResolvedNode;
   std::vector<std::unique_ptr<Resolved>> resolved_;
   // Subplans already replayed from a state, per node: a later state that
   // agrees with one of them on the subplan's footprint replays it alike.
@@ -82,19 +139,6 @@ class Replayer {
       result_.message = message;
     }
     return result_;
-  }
-
-  bool constants(const std::vector<std::string>& names, std::vector<int>& out, std::string& error) const {
-    out.clear();
-    for (const auto& n : names) {
-      int c = task_.domain().findConstant(n);
-      if (c < 0) {
-        error = "unknown constant '" + n + "'";
-        return false;
-      }
-      out.push_back(c);
-    }
-    return true;
   }
 
   // Every edge leads to a node of the plan and no path comes back to a node
@@ -139,53 +183,10 @@ class Replayer {
     return true;
   }
 
-  // Reads node i's action (name, arity, constants, types) or branch point.
+  // Reads node i's action or branch point (resolveNode), once.
   const Resolved& resolve(int i) {
     if (resolved_.empty()) resolved_.resize(plan_.nodes.size());
-    if (resolved_[i]) return *resolved_[i];
-    auto r = std::make_unique<Resolved>();
-    const PlanNode& n = plan_.nodes[i];
-    std::vector<int> args;
-    if (n.kind == PlanNode::Kind::kAction) {
-      r->call = n.action + "(";
-      for (std::size_t k = 0; k < n.args.size(); ++k) r->call += (k ? ", " : "") + n.args[k];
-      r->call += ")";
-      const int schema = task_.domain().findAction(n.action);
-      if (schema < 0) {
-        r->error = "unknown action '" + n.action + "'";
-      } else if (const ActionDecl& decl = task_.domain().actions[schema]; decl.params.size() != n.args.size()) {
-        r->error = "action " + n.action + " takes " + std::to_string(decl.params.size()) +
-                   " argument(s), the plan gives " + std::to_string(n.args.size());
-      } else if (constants(n.args, args, r->error)) {
-        for (std::size_t k = 0; k < args.size() && r->error.empty(); ++k) {
-          if (!task_.domain().isSubtype(task_.domain().constants[args[k]].type, decl.params[k].type)) {
-            r->error = "argument " + n.args[k] + " is not of type " + task_.domain().types[decl.params[k].type].name;
-          }
-        }
-        if (r->error.empty()) {
-          r->action = task_.instantiate(schema, args);
-          r->ok = true;
-        }
-      }
-    } else if (n.kind == PlanNode::Kind::kBranch) {
-      std::string name;
-      std::vector<std::string> names;
-      if (!splitGroundName(n.branch, name, names) || !constants(names, args, r->error)) {
-        if (r->error.empty()) r->error = "cannot read the branch formula '" + n.branch + "'";
-      } else {
-        r->branch.on_value = n.on_value;
-        r->branch.id = n.on_value ? task_.findFunction(name, args) : task_.findAtom(name, args);
-        if (r->branch.id < 0) {
-          r->error = std::string("'") + n.branch + "' is not a " + (n.on_value ? "function" : "predicate") +
-                     " instance of this task";
-        } else {
-          r->ok = true;
-        }
-      }
-    } else {
-      r->ok = true;
-    }
-    resolved_[i] = std::move(r);
+    if (!resolved_[i]) resolved_[i] = std::make_unique<Resolved>(resolveNode(task_, plan_.nodes[i]));
     return *resolved_[i];
   }
 

@@ -27,6 +27,17 @@ struct PlanCheck {
 
 PlanCheck validatePlan(const GroundTask& task, const Plan& plan);
 
+// A plan node read against `task`: its ground action (name, arity,
+// constants, types) or branch point, or why it cannot be read.
+struct ResolvedNode {
+  bool ok = false;
+  std::string call;   // "move(p1, p2)"
+  std::string error;  // when not ok
+  GroundAction action;
+  BranchPoint branch;
+};
+ResolvedNode resolveNode(const GroundTask& task, const PlanNode& node);
+
 // "name(a, b)" → name and args; false if malformed.
 bool splitGroundName(const std::string& text, std::string& name, std::vector<std::string>& args);
 

@@ -18,6 +18,7 @@ namespace {
 
 constexpr double kSpacing = 1.1;    // m between neighbouring arm bases
 constexpr double kBarHeight = 0.9;  // m, the counter top
+constexpr int kPlacesPerArm = 5;    // its own places: front left, right and far, back, back left
 
 json pose(double x, double y, double z, const std::vector<double>& q = {0, 0, 0, 1}) {
   return {{"position", {x, y, z}}, {"orientation", q}};
@@ -33,7 +34,7 @@ std::string defaultBartenderModels() { return std::string(KVP_SOURCE_DIR) + "/mo
 
 std::string generateBartenderScene(const BartenderSceneOptions& o, const std::string& output_dir) {
   if (o.arms < 2) throw ValidationError("--arms must be 2 or more, got " + std::to_string(o.arms));
-  const int places = 3 * o.arms + 3;
+  const int places = kPlacesPerArm * o.arms + 3;
   if (o.bottles < 0 || o.bottles > places) {
     throw ValidationError("--bottles must be between 0 and " + std::to_string(places) + " for " +
                           std::to_string(o.arms) + " arms, got " + std::to_string(o.bottles));
@@ -46,7 +47,9 @@ std::string generateBartenderScene(const BartenderSceneOptions& o, const std::st
   if (!fs::exists(models / "arm.urdf")) {
     throw ValidationError("no arm.urdf in the models folder '" + models.string() + "' (--models)");
   }
+  // Relative to where the scene is written; absolute when that is unknown.
   auto rel = [&](const std::string& file) {
+    if (output_dir.empty()) return (models / file).lexically_normal().generic_string();
     return fs::relative(models / file, fs::absolute(output_dir)).generic_string();
   };
 
@@ -119,7 +122,11 @@ std::string generateBartenderScene(const BartenderSceneOptions& o, const std::st
     place("a" + n + "_front_left", x - 0.2, 0.45);
     place("a" + n + "_front_right", x + 0.2, 0.45);
     place("a" + n + "_back", x, -0.45);
-    for (const char* k : {"_front_left", "_front_right", "_back"}) own.push_back("a" + n + k);
+    place("a" + n + "_front", x, 0.62);
+    place("a" + n + "_back_left", x - 0.22, -0.5);
+    for (const char* k : {"_front_left", "_front_right", "_back", "_front", "_back_left"}) {
+      own.push_back("a" + n + k);
+    }
     if (i + 1 < o.arms) place("handoff" + n, x + kSpacing / 2, 0.4);
     if (i + 1 == o.arms) own.push_back("end_right"), place("end_right", x + 0.65, 0.35);
   }

@@ -76,7 +76,7 @@ struct ActionMotion {
 };
 
 struct ScenePlanRequest {
-  knowledge::SearchKind search = knowledge::SearchKind::kDepthFirst;
+  knowledge::SearchKind search = knowledge::SearchKind::kAuto;
   knowledge::SearchLimits limits;
   SceneProblemOptions problem;
   // Replay the plan at the knowledge level (knowledge::validatePlan) and

@@ -638,10 +638,16 @@ TEST(ServerOverDds, KvpctlExecuteOfAFailingExecutionExitsOne) {
   auto [start_rc, started] = kvpctl(server, "execute " + stage.plan_id, "fail_start");
   ASSERT_EQ(start_rc, 0) << started;
   const std::string id = started.substr(0, started.find('\n'));
+  // The plan senses a bottle when it needs to: the first value drives it to
+  // the first motion, which the robot rejects; values posted after the
+  // execution has ended are a conflict (exit 3).
+  bool first = true;
   for (const char* bottle : {"bottle0", "bottle1", "bottle2"}) {
     auto [sense_rc, sensed] =
         kvpctl(server, "sense " + id + " 'isEmptyBottle(" + bottle + ")' true", std::string("fail_sense_") + bottle);
-    EXPECT_EQ(sense_rc, 0) << sensed;
+    if (first) EXPECT_EQ(sense_rc, 0) << sensed;
+    if (!first && sense_rc != 0) EXPECT_EQ(sense_rc, 3) << sensed;
+    first = false;
   }
   server.waitFor("/v1/executions/" + id, ended, 20s);
   auto [rc, out] = kvpctl(server, "execution " + id, "fail_execution");

@@ -34,8 +34,11 @@ class DepthFirst {
   // With an evaluator `h`, actions are tried in order of the estimate of
   // their successor, and successors it proves dead are dropped; without
   // one, in the static order.
-  DepthFirst(const GroundTask& task, const SearchLimits& limits, SearchStats& stats, std::unique_ptr<Evaluator> h)
-      : task_(task), limits_(limits), stats_(stats), guard_(limits, stats), h_(std::move(h)) {}
+  // With `focus`, the goal's conjuncts are worked on one at a time
+  // (SearchLimits::focus_goals).
+  DepthFirst(const GroundTask& task, const SearchLimits& limits, SearchStats& stats, std::unique_ptr<Evaluator> h,
+             bool focus = false)
+      : task_(task), limits_(limits), stats_(stats), guard_(limits, stats), h_(std::move(h)), focus_(focus) {}
 
   // A plan of at most `bound` actions per branch from `s`, or -1.
   int run(const KState& s, int bound) {
@@ -74,6 +77,7 @@ class DepthFirst {
   std::unordered_map<KState, Memo, KStateHash> memo_;
   std::unordered_set<KState, KStateHash> on_path_;
   std::unique_ptr<Evaluator> h_;
+  bool focus_ = false;
   std::size_t memo_bytes_ = 0;
   // Shared subplans, grouped by footprint.
   struct SharedPlan {
@@ -124,7 +128,7 @@ class DepthFirst {
     ++stats_.expanded;
     guard_.tick(memo_bytes_ + on_path_.size() * s.bytes());
     std::vector<Connector> options;
-    detail::connectors(task_, s, options, stats_, limits_.eager_branching);
+    detail::connectors(task_, s, options, stats_, limits_.eager_branching, focus_);
     if (h_) order(s, options);
     on_path_.insert(s);
     Why below;
@@ -262,6 +266,15 @@ class DepthFirstPlanner : public Planner {
 
   PlanResult solve(const GroundTask& task, const SearchLimits& limits) override {
     return detail::runSearch(task, [&](PlanResult& r) {
+      if (!iterative_ && limits.focus_goals && task.canFocus()) {
+        // One conjunct at a time first; without a plan so, the whole goal.
+        DepthFirst focused(task, limits, r.stats, evaluator_(task), true);
+        const int root = focused.run(task.initial(), limits.max_depth);
+        if (root >= 0) {
+          finish(r, task, focused, root);
+          return;
+        }
+      }
       DepthFirst search(task, limits, r.stats, iterative_ ? nullptr : evaluator_(task));
       if (!iterative_) {
         finish(r, task, search, search.run(task.initial(), limits.max_depth));

@@ -12,7 +12,8 @@ namespace kvp::knowledge {
 
 const std::vector<SearchKind>& allSearchKinds() {
   static const std::vector<SearchKind> kinds = {SearchKind::kDepthFirst, SearchKind::kBreadthFirst,
-                                                SearchKind::kBestFirst, SearchKind::kWorld, SearchKind::kExternal};
+                                                SearchKind::kBestFirst,  SearchKind::kWorld,
+                                                SearchKind::kExternal,   SearchKind::kAuto};
   return kinds;
 }
 
@@ -36,6 +37,7 @@ const char* toString(SearchKind kind) {
     case SearchKind::kBestFirst: return "best";
     case SearchKind::kWorld: return "world";
     case SearchKind::kExternal: return "external";
+    case SearchKind::kAuto: return "auto";
   }
   return "?";
 }
@@ -65,7 +67,8 @@ std::unique_ptr<Planner> makePlanner(SearchKind kind, EvaluatorFactory evaluator
     case SearchKind::kBreadthFirst: return detail::makeDepthFirstPlanner(true, std::move(evaluator));
     case SearchKind::kBestFirst: return detail::makeBestFirstPlanner(std::move(evaluator));
     case SearchKind::kWorld:
-    case SearchKind::kExternal: break;
+    case SearchKind::kExternal:
+    case SearchKind::kAuto: break;
   }
   throw ValidationError(std::string("search '") + toString(kind) +
                         "' is not a knowledge-level search: plan through solveTask (knowledge/solve.h)");

@@ -21,11 +21,13 @@ enum class SearchKind {
   kBestFirst,     // "best": AO*-style best-first AND-OR search, relaxed-plan heuristic
   kWorld,         // "world": over explicit belief states, for PDDL (search/belief_search.h)
   kExternal,      // "external": a classical planner on the deterministic fragment (search/external.h)
+  kAuto,          // "auto" (the default): dfs, then the world search where the knowledge level found
+                  // no plan of a PDDL problem (search/portfolio.h)
 };
 
 // The kinds by name, in the order above.
 const std::vector<SearchKind>& allSearchKinds();
-// "dfs" | "bfs" | "best" | "world" | "external", or, with `allowed`, one of
+// "dfs" | "bfs" | "best" | "world" | "external" | "auto", or, with `allowed`, one of
 // those; throws ValidationError naming the ones allowed otherwise.
 SearchKind parseSearchKind(const std::string& name);
 SearchKind parseSearchKind(const std::string& name, const std::vector<SearchKind>& allowed);
@@ -42,6 +44,13 @@ struct SearchLimits {
   // more enables more, so this loses plans only in domains whose actions
   // require *not* knowing a fact that has just been sensed (docs/language.md).
   bool eager_branching = true;
+  // Work on the goal's conjuncts one at a time, in the goal's order (dfs):
+  // a state tries only the actions and branches relevant to its first
+  // conjunct that does not hold. Sensing then happens when that conjunct
+  // needs it, object by object, and independent objects get subplans that
+  // shared subplans (Footprint) can join. Incomplete on its own: dfs
+  // searches again without it when it finds no plan.
+  bool focus_goals = true;
 };
 
 enum class PlanStatus { kSolved, kUnsolvable, kLimit, kCancelled };
@@ -54,6 +63,7 @@ struct SearchStats {
   double time_ms = 0;
   std::size_t peak_memory_bytes = 0;  // states held by the search at its peak
   std::string limit;                  // which limit stopped the search ("nodes", "time", "memory", "depth")
+  std::string search;                 // the search that produced the result ("dfs", "world", ...)
 };
 
 struct PlanResult {

@@ -48,12 +48,15 @@ Plan SolutionGraph::toPlan(const GroundTask& task, int root) const {
 }
 
 void connectors(const GroundTask& task, const KState& s, std::vector<Connector>& out, SearchStats& stats,
-                bool eager_branching) {
+                bool eager_branching, bool focus) {
   out.clear();
+  const int part = focus && task.canFocus() ? task.firstOpenGoalPart(s) : -1;
+  const GroundModel::Distances* in_focus = part >= 0 ? &task.partRelevance(part) : nullptr;
   thread_local std::vector<BranchPoint> points;
   task.branchPoints(s, points);
   for (const BranchPoint& b : points) {
-    int rel = b.on_value ? task.functionRelevance(b.id) : task.atomRelevance(b.id);
+    int rel = in_focus ? (b.on_value ? in_focus->fns[b.id] : in_focus->atoms[b.id])
+                       : (b.on_value ? task.functionRelevance(b.id) : task.atomRelevance(b.id));
     if (rel >= GroundTask::kIrrelevant) continue;
     Connector c;
     c.is_branch = true;
@@ -73,7 +76,7 @@ void connectors(const GroundTask& task, const KState& s, std::vector<Connector>&
     return;
   }
   const auto& actions = task.actions();
-  const auto& relevance = task.relevance();
+  const auto& relevance = in_focus ? in_focus->actions : task.relevance();
   KState next;
   for (int i = 0; i < static_cast<int>(actions.size()); ++i) {
     if (relevance[i] >= GroundTask::kIrrelevant) continue;

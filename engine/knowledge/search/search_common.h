@@ -133,8 +133,9 @@ struct Connector {
 // (ties: branches first, then action index). Successors equal to `s` and
 // inconsistent ones are dropped. Counts generated states into `stats`.
 // With `eager_branching`, a state with a relevant branch point gets only the
-// first such branch.
+// first such branch. With `focus` (and a task that can focus), relevance is
+// that of the first goal conjunct `s` does not satisfy.
 void connectors(const GroundTask& task, const KState& s, std::vector<Connector>& out, SearchStats& stats,
-                bool eager_branching);
+                bool eager_branching, bool focus = false);
 
 }  // namespace kvp::knowledge::detail

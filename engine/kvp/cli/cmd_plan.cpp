@@ -79,7 +79,10 @@ int runPlan(const PlanOptions& o) {
   auto timing = std::make_shared<TimingRegistry>();
   auto start = std::chrono::steady_clock::now();
   Loaded l = load(o.files);
-  if (so.search == SearchKind::kWorld || so.check_worlds) so.worlds = std::make_shared<WorldModel>(loadWorlds(o.files));
+  const bool pddl = detectFormat(readTextFile(o.files[0])) == Format::kPddl;
+  if (so.search == SearchKind::kWorld || so.check_worlds || (so.search == SearchKind::kAuto && pddl)) {
+    so.worlds = std::make_shared<WorldModel>(loadWorlds(o.files));
+  }
   timing->add("domain definition", std::chrono::steady_clock::now() - start);
   Solution solution = solveTask(l.task, &l.externs, so, timing);
   const PlanResult& result = solution.result;
@@ -132,9 +135,9 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
   plan->add_option("--cache", scene->cache, "with --scene: volume cache folder (default: $KVP_CACHE or ~/.cache/kvp)");
   plan->add_flag("--no-cache", scene->no_cache, "with --scene: decompose every mesh again");
   plan->add_option("--search", opts->search.search,
-                   "dfs | bfs | best | world (PDDL: over explicit belief states) | external (a classical planner "
-                   "on the deterministic fragment)")
-      ->check(CLI::IsMember({"dfs", "bfs", "best", "world", "external"}));
+                   "auto (default: dfs, then for PDDL the world search) | dfs | bfs | best | world (PDDL: over "
+                   "explicit belief states) | external (a classical planner on the deterministic fragment)")
+      ->check(CLI::IsMember({"auto", "dfs", "bfs", "best", "world", "external"}));
   plan->add_option("--planner", opts->planner,
                    "--search external: the planner command, found on PATH (default fast-downward.py)");
   plan->add_option("--planner-args", opts->planner_args,

@@ -125,7 +125,8 @@ void addSceneCommands(CLI::App& app, int& exit_code) {
   gen->callback([g, out, &exit_code] {
     BartenderSceneOptions o = *g;
     if (o.models_dir.empty()) o.models_dir = defaultBartenderModels();
-    std::string base = out->empty() ? fs::current_path().string() : fs::absolute(*out).parent_path().string();
+    // On standard output the file may land anywhere: absolute model paths.
+    std::string base = out->empty() ? std::string() : fs::absolute(*out).parent_path().string();
     std::string text = generateBartenderScene(o, base);
     if (out->empty()) {
       std::cout << text;

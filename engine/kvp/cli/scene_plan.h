@@ -11,7 +11,7 @@ namespace kvp::cli {
 
 // --search, --format, --max-nodes, --timeout-ms, --max-depth, --no-validate.
 struct SearchOptions {
-  std::string search = "dfs";
+  std::string search = "auto";
   std::string format = "text";
   std::int64_t max_nodes = 2'000'000;
   std::int64_t timeout_ms = 0;

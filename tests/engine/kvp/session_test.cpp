@@ -330,9 +330,9 @@ TEST(GenerateScene, RejectsWhatCannotBeBuilt) {
   o.arms = 1;
   EXPECT_THROW(generateBartenderScene(o, "."), ValidationError);
   o.arms = 2;
-  o.bottles = 9;  // 3·2 + 3 places
+  o.bottles = 13;  // 5·2 + 3 places
   EXPECT_NO_THROW(generateBartenderScene(o, "."));
-  o.bottles = 10;
+  o.bottles = 14;
   EXPECT_THROW(generateBartenderScene(o, "."), ValidationError);
   o.bottles = 4;
   o.known_full = 5;
@@ -347,6 +347,24 @@ TEST(GenerateScene, RejectsWhatCannotBeBuilt) {
   BartenderSceneOptions p = o;
   p.seed = 2;
   EXPECT_NE(generateBartenderScene(o, "."), generateBartenderScene(p, "."));
+}
+
+TEST(GenerateScene, OnStandardOutputItReadsFromAnyFolder) {
+  // No output folder (kvp scene generate > FILE): the model paths are
+  // absolute, so the scene reads wherever the file lands.
+  BartenderSceneOptions o;
+  o.models_dir = test::bartenderDir();
+  o.bottles = 16;  // a 16x4 bar: five places an arm
+  o.arms = 4;
+  const std::string text = generateBartenderScene(o, "");
+  const nlohmann::json j = nlohmann::json::parse(text);
+  const std::string urdf = j["robots"][0]["urdf"].get<std::string>();
+  EXPECT_TRUE(std::filesystem::path(urdf).is_absolute()) << urdf;
+  EXPECT_TRUE(std::filesystem::exists(urdf)) << urdf;
+  auto elsewhere = test::freshDir("generated_elsewhere");
+  Scene scene = Scene::fromJson(text, (elsewhere / "scene.json").string(), elsewhere.string());
+  EXPECT_EQ(scene.robots().size(), 4u);
+  EXPECT_EQ(scene.objects().size(), 16u);
 }
 
 }  // namespace

@@ -1,0 +1,322 @@
+// Plan improvement (improve.h). The plan is read into ground actions and
+// replayed from the initial state; every node keeps the states the plan
+// reaches it with (`entries`), each a state the subplan below is valid
+// from, with the states below it recorded too. Taking out action X
+// redirects X's predecessors to X.next, which must then be valid from every
+// entry of X; taking out X and a later Y on one stretch (nodes between with
+// one predecessor each) needs the stretch between applicable and Y.next
+// valid. A check that passes leaves what it replayed among the entries
+// (valid, with what follows); a kept change replays the plan again, since
+// the entries above it described the old plan.
+
+#include "knowledge/improve.h"
+
+#include <chrono>
+#include <functional>
+#include <unordered_map>
+
+#include "core/error.h"
+#include "core/timing.h"
+#include "knowledge/validate.h"
+
+namespace kvp::knowledge {
+
+namespace {
+
+struct Stop {};  // a limit reached: keep what was improved
+
+class Improver {
+ public:
+  Improver(const GroundTask& task, const Plan& plan, const ImproveOptions& options)
+      : task_(task), plan_(plan), options_(options), start_(std::chrono::steady_clock::now()) {}
+
+  Plan run(ImproveStats& stats) {
+    if (!read()) return plan_;
+    try {
+      if (!validFrom(root_, task_.initial())) return plan_;  // not a valid plan: nothing to improve on
+      for (bool changed = true; changed;) {
+        changed = false;
+        for (int x : order()) {
+          if (nodes_[x].kind != PlanNode::Kind::kAction || removed_[x]) continue;
+          if (tryRemove(x, stats)) {
+            changed = true;
+            replayAll();
+          }
+        }
+      }
+    } catch (const Stop&) {
+      stats.complete = false;
+    }
+    return write();
+  }
+
+ private:
+  struct Node {
+    PlanNode::Kind kind = PlanNode::Kind::kDone;
+    GroundAction action;
+    BranchPoint branch;
+    int next = -1;
+    std::vector<std::pair<std::string, int>> on;
+    std::vector<KState> entries;
+  };
+
+  const GroundTask& task_;
+  const Plan& plan_;
+  const ImproveOptions& options_;
+  std::chrono::steady_clock::time_point start_;
+  std::vector<Node> nodes_;
+  std::vector<std::vector<int>> preds_;  // per node: the nodes with an edge into it (with repeats)
+  std::vector<char> removed_;
+  int root_ = -1;
+  std::int64_t replayed_ = 0;
+
+  bool read() {
+    nodes_.resize(plan_.nodes.size());
+    removed_.assign(plan_.nodes.size(), 0);
+    for (std::size_t i = 0; i < plan_.nodes.size(); ++i) {
+      const PlanNode& p = plan_.nodes[i];
+      ResolvedNode r = resolveNode(task_, p);
+      if (!r.ok) return false;
+      Node& n = nodes_[i];
+      n.kind = p.kind;
+      n.action = std::move(r.action);
+      n.branch = r.branch;
+      n.next = p.next;
+      n.on = p.on;
+    }
+    root_ = plan_.root;
+    return root_ >= 0;
+  }
+
+  void checkLimits() {
+    if (++replayed_ > options_.max_replayed) throw Stop{};
+    if ((replayed_ & 255) == 0) {
+      if (options_.cancel && options_.cancel->load(std::memory_order_relaxed)) throw Stop{};
+      if (options_.timeout_ms > 0 && millisSince(start_) > static_cast<double>(options_.timeout_ms)) throw Stop{};
+    }
+  }
+
+  // After a change: the entries again from the initial state, so that each
+  // is a state the plan reaches the node with now (a change leaves states
+  // recorded above it whose way down it no longer takes).
+  void replayAll() {
+    for (Node& n : nodes_) n.entries.clear();
+    const bool valid = validFrom(root_, task_.initial());
+    KVP_ASSERT(valid, "an improvement keeps the plan valid");
+  }
+
+  bool entered(int i, const KState& s) const {
+    for (const KState& e : nodes_[i].entries) {
+      if (e == s) return true;
+    }
+    return false;
+  }
+
+  // Whether the subplan at node i is valid from `s`; every state it passes
+  // through joins that node's entries (only when the whole is valid).
+  bool validFrom(int i, const KState& s) {
+    std::vector<std::pair<int, KState>> seen;
+    KState state = s;
+    int cur = i;
+    while (true) {
+      checkLimits();
+      if (entered(cur, state)) break;
+      const Node& n = nodes_[cur];
+      seen.emplace_back(cur, state);
+      if (n.kind == PlanNode::Kind::kDone) {
+        if (!task_.isGoal(state)) return false;
+        break;
+      }
+      if (n.kind == PlanNode::Kind::kAction) {
+        KState next;
+        if (!task_.applicable(n.action, state) || !task_.apply(n.action, state, next)) return false;
+        state = std::move(next);
+        cur = n.next;
+        continue;
+      }
+      if (!branchValid(n, state)) return false;
+      break;
+    }
+    for (auto& [node, st] : seen) nodes_[node].entries.push_back(std::move(st));
+    return true;
+  }
+
+  // A branch's outcomes from `s`, each valid below (as validatePlan checks them).
+  bool branchValid(const Node& n, const KState& s) {
+    const BranchPoint& b = n.branch;
+    std::vector<std::pair<std::string, KState>> outcomes;
+    const bool known = b.on_value ? task_.value(s, b.id) >= 0 : (task_.knownTrue(s, b.id) || task_.knownFalse(s, b.id));
+    const bool sensed = b.on_value ? task_.valueKnownWhether(s, b.id) : task_.knownWhether(s, b.id);
+    if (!known && !sensed) return false;
+    if (known) {
+      outcomes.emplace_back(
+          b.on_value ? task_.constantName(task_.value(s, b.id)) : (task_.knownTrue(s, b.id) ? "true" : "false"), s);
+    } else {
+      task_.branchOutcomes(s, b, outcomes);
+      if (outcomes.empty()) return false;
+    }
+    for (auto& [label, child] : outcomes) {
+      int target = -1;
+      for (const auto& [l, c] : n.on) {
+        if (l == label) target = c;
+      }
+      if (target < 0 || !validFrom(target, child)) return false;
+    }
+    return true;
+  }
+
+  // Reachable nodes, parents before children; preds_ of the reachable part.
+  std::vector<int> order() {
+    preds_.assign(nodes_.size(), {});
+    std::vector<int> post;
+    std::vector<char> state(nodes_.size(), 0);
+    std::vector<std::pair<int, std::size_t>> stack{{root_, 0}};
+    state[static_cast<std::size_t>(root_)] = 1;
+    auto edges = [&](int i) {
+      std::vector<int> out;
+      if (nodes_[i].kind == PlanNode::Kind::kAction) out.push_back(nodes_[i].next);
+      for (const auto& [label, child] : nodes_[i].on) out.push_back(child);
+      return out;
+    };
+    while (!stack.empty()) {
+      auto& [i, k] = stack.back();
+      const std::vector<int> out = edges(i);
+      if (k == out.size()) {
+        post.push_back(i);
+        stack.pop_back();
+        continue;
+      }
+      const int j = out[k++];
+      preds_[static_cast<std::size_t>(j)].push_back(i);
+      if (!state[static_cast<std::size_t>(j)]) {
+        state[static_cast<std::size_t>(j)] = 1;
+        stack.emplace_back(j, 0);
+      }
+    }
+    return std::vector<int>(post.rbegin(), post.rend());
+  }
+
+  // Every edge into `from` now leads to `to`.
+  void redirect(int from, int to) {
+    for (int p : preds_[from]) {
+      Node& n = nodes_[p];
+      if (n.kind == PlanNode::Kind::kAction && n.next == from) n.next = to;
+      for (auto& [label, child] : n.on) {
+        if (child == from) child = to;
+      }
+      preds_[to].push_back(p);
+    }
+    if (root_ == from) root_ = to;
+    preds_[from].clear();
+  }
+
+  // Takes out x alone, or x and a later action on its stretch; true if one did.
+  bool tryRemove(int x, ImproveStats& stats) {
+    const int after = nodes_[x].next;
+    ++stats.tried;
+    bool ok = true;
+    for (const KState& s : std::vector<KState>(nodes_[x].entries)) {
+      if (!validFrom(after, s)) {
+        ok = false;
+        break;
+      }
+    }
+    if (ok) {
+      redirect(x, after);
+      removed_[x] = 1;
+      ++stats.removed;
+      return true;
+    }
+    // x and y: the nodes from after to y follow one another alone.
+    int y = after;
+    for (int step = 0; step < options_.window; ++step) {
+      if (y < 0 || nodes_[y].kind != PlanNode::Kind::kAction || preds_[y].size() != 1) return false;
+      const int z = nodes_[y].next;
+      ++stats.tried;
+      if (pairValid(x, after, y, z)) {
+        // x's predecessors go to `after` (or past y when y is `after`), and y's predecessor past y.
+        if (y == after) {
+          redirect(x, z);
+        } else {
+          int before_y = preds_[y][0];
+          nodes_[before_y].next = z;
+          preds_[z].push_back(before_y);
+          preds_[y].clear();
+          redirect(x, after);
+        }
+        removed_[x] = removed_[y] = 1;
+        stats.removed += 2;
+        return true;
+      }
+      y = nodes_[y].next;
+    }
+    return false;
+  }
+
+  // Whether, from every entry of x, the actions after x up to y (not y) apply
+  // and the subplan at z is valid after them.
+  bool pairValid(int x, int after, int y, int z) {
+    std::vector<std::pair<int, KState>> stretch;
+    for (const KState& s : std::vector<KState>(nodes_[x].entries)) {
+      KState state = s;
+      for (int cur = after; cur != y; cur = nodes_[cur].next) {
+        checkLimits();
+        KState next;
+        stretch.emplace_back(cur, state);
+        if (!task_.applicable(nodes_[cur].action, state) || !task_.apply(nodes_[cur].action, state, next)) {
+          return false;
+        }
+        state = std::move(next);
+      }
+      if (!validFrom(z, state)) return false;
+    }
+    for (auto& [node, st] : stretch) {
+      if (!entered(node, st)) nodes_[node].entries.push_back(std::move(st));
+    }
+    return true;
+  }
+
+  Plan write() const {
+    Plan out;
+    std::unordered_map<int, int> mapped;
+    std::function<int(int)> copy = [&](int i) -> int {
+      auto it = mapped.find(i);
+      if (it != mapped.end()) return it->second;
+      const Node& n = nodes_[i];
+      const PlanNode& p = plan_.nodes[i];
+      int j = -1;
+      if (n.kind == PlanNode::Kind::kDone) {
+        j = out.addDone();
+      } else if (n.kind == PlanNode::Kind::kAction) {
+        j = out.addAction(p.action, p.args, copy(n.next));
+      } else {
+        std::vector<std::pair<std::string, int>> on;
+        for (const auto& [label, child] : n.on) on.emplace_back(label, copy(child));
+        j = out.addBranch(p.branch, p.on_value, std::move(on));
+      }
+      mapped[i] = j;
+      return j;
+    };
+    out.root = copy(root_);
+    return out;
+  }
+};
+
+}  // namespace
+
+Plan improvePlan(const GroundTask& task, const Plan& plan, const ImproveOptions& options, ImproveStats* stats) {
+  ImproveStats local;
+  ImproveStats& st = stats ? *stats : local;
+  const auto start = std::chrono::steady_clock::now();
+  const PlanShape before = plan.shape();
+  st.depth_before = before.depth;
+  st.actions_before = before.actions;
+  Plan out = plan.empty() ? plan : Improver(task, plan, options).run(st);
+  const PlanShape after = out.shape();
+  st.depth_after = after.depth;
+  st.actions_after = after.actions;
+  st.time_ms = millisSince(start);
+  return out;
+}
+
+}  // namespace kvp::knowledge
