@@ -78,6 +78,7 @@ class Grounder {
   GroundTask& t_;
   GroundModel& m_;
   const Domain& d_;
+  std::unordered_map<std::string, int> call_index_;  // extern call (groundKey of its arguments) -> index
   std::vector<bool> fluent_pred_, fluent_fn_;
   // Initial knowledge by atom/function key, for static folding and the initial state.
   std::unordered_map<std::string, bool> init_literal_;  // atom key -> true (pos) / false (neg)
@@ -311,9 +312,17 @@ class Grounder {
           for (const auto& g : call.args) args.push_back(g.id);
           return leaf(t_.callExternOn(f.extern_id, args) ? Op::kTrue : Op::kFalse);
         }
-        int id = static_cast<int>(m_.calls.size());
-        m_.calls.push_back(std::move(call));
-        return leaf(Op::kExtern, id);
+        // One index a distinct call: many actions ask the same (an arm's
+        // motion clear of each other arm), and what is learnt of a call
+        // (its true assignments) is kept per index.
+        std::vector<int> key{f.extern_id};
+        for (const auto& g : call.args) {
+          key.push_back(g.is_fn ? 1 : 0);
+          key.push_back(g.id);
+        }
+        auto [it, fresh] = call_index_.emplace(groundKey(key), static_cast<int>(m_.calls.size()));
+        if (fresh) m_.calls.push_back(std::move(call));
+        return leaf(Op::kExtern, it->second);
       }
       case Formula::Op::kNot: {
         TNode k = compile(f.kids[0], binding);

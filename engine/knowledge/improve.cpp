@@ -33,6 +33,7 @@ class Improver {
   Plan run(ImproveStats& stats) {
     if (!read()) return plan_;
     try {
+      computeFootprints();
       if (!validFrom(root_, task_.initial())) return plan_;  // not a valid plan: nothing to improve on
       for (bool changed = true; changed;) {
         changed = false;
@@ -58,6 +59,7 @@ class Improver {
     int next = -1;
     std::vector<std::pair<std::string, int>> on;
     std::vector<KState> entries;
+    Footprint footprint;  // of the subplan here, closed (GroundTask::close)
   };
 
   const GroundTask& task_;
@@ -100,16 +102,46 @@ class Improver {
   // is a state the plan reaches the node with now (a change leaves states
   // recorded above it whose way down it no longer takes).
   void replayAll() {
+    computeFootprints();
     for (Node& n : nodes_) n.entries.clear();
     const bool valid = validFrom(root_, task_.initial());
     KVP_ASSERT(valid, "an improvement keeps the plan valid");
   }
 
+  // Whether the subplan at i is known valid from a state that agrees with
+  // `s` on its footprint (so it runs alike from `s`). The footprint of a
+  // subplan with actions taken out is part of the old one's, so states
+  // alike for the old subplan are alike for the new.
   bool entered(int i, const KState& s) const {
-    for (const KState& e : nodes_[i].entries) {
-      if (e == s) return true;
+    const Node& n = nodes_[i];
+    for (const KState& e : n.entries) {
+      if (e == s || task_.agreeOn(s, e, n.footprint)) return true;
     }
     return false;
+  }
+
+  // The closed footprint of every reachable subplan, children first.
+  void computeFootprints() {
+    const std::vector<int> parents_first = order();
+    std::vector<Footprint> open(nodes_.size());
+    for (auto it = parents_first.rbegin(); it != parents_first.rend(); ++it) {
+      const int i = *it;
+      Node& n = nodes_[i];
+      Footprint f = task_.emptyFootprint();
+      switch (n.kind) {
+        case PlanNode::Kind::kDone: task_.touchGoal(f); break;
+        case PlanNode::Kind::kAction:
+          task_.touch(n.action, f);
+          f.unite(open[static_cast<std::size_t>(n.next)]);
+          break;
+        case PlanNode::Kind::kBranch:
+          task_.touch(n.branch, f);
+          for (const auto& [label, child] : n.on) f.unite(open[static_cast<std::size_t>(child)]);
+          break;
+      }
+      n.footprint = task_.close(f);
+      open[static_cast<std::size_t>(i)] = std::move(f);
+    }
   }
 
   // Whether the subplan at node i is valid from `s`; every state it passes

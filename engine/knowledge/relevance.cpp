@@ -38,7 +38,23 @@ class Relevance {
     for (const auto& part : m_.goal_parts) {
       std::vector<int> facts;
       touchedFrom(m_.goal, part.first, facts);
-      m_.part_relevance.push_back(distances(facts));
+      Distances d = distances(facts);
+      // What the search may sense for this conjunct: its facts, and what the
+      // actions that achieve them directly read.
+      std::vector<int> sense = facts;
+      for (std::size_t i = 0; i < m_.actions.size(); ++i) {
+        if (d.actions[i] == 0) sense.insert(sense.end(), info_[i].needs.begin(), info_[i].needs.end());
+      }
+      d.sense_atoms.assign(m_.atoms.size(), 0);
+      d.sense_fns.assign(m_.fns.size(), 0);
+      for (int f : sense) {
+        if (f < numAtoms()) {
+          d.sense_atoms[f] = 1;
+        } else {
+          d.sense_fns[functionOf(f)] = 1;
+        }
+      }
+      m_.part_relevance.push_back(std::move(d));
     }
   }
 
@@ -115,6 +131,11 @@ class Relevance {
     const auto& vs = m_.fn_values[fn];
     auto it = std::find(vs.begin(), vs.end(), c);
     return it == vs.end() ? -1 : value_base_[fn] + static_cast<int>(it - vs.begin());
+  }
+  // The function a value fact belongs to.
+  int functionOf(int fact) const {
+    auto it = std::upper_bound(value_base_.begin(), value_base_.end(), fact);
+    return static_cast<int>(it - value_base_.begin()) - 1;
   }
   // Every value fact of `fn`, and its "value known" fact (the last of its
   // range), which exists even for a value type without constants.

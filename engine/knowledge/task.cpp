@@ -23,6 +23,26 @@ inline std::uint64_t mix(std::uint64_t h, std::uint64_t x) {
 
 GroundTask::~GroundTask() = default;
 
+bool GroundTask::inFocus(int part, int action) const {
+  const GroundModel::Distances& d = m_->part_relevance[part];
+  const GroundAction& a = m_->actions[action];
+  if (d.actions[action] >= kIrrelevant) return false;
+  if (!a.sensing) return true;
+  // Sensing (possibly under a condition): what it makes known-whether or known-value.
+  std::vector<const GroundEffect*> todo;
+  for (const auto& e : a.effects) todo.push_back(&e);
+  while (!todo.empty()) {
+    const GroundEffect& e = *todo.back();
+    todo.pop_back();
+    if (e.kind == GroundEffect::Kind::kAddWhether && !e.dyn && d.sense_atoms[e.a]) return true;
+    if (e.kind == GroundEffect::Kind::kAddValue && d.sense_fns[e.a]) return true;
+    if (e.kind == GroundEffect::Kind::kWhen) {
+      for (const auto& b : e.body) todo.push_back(&b);
+    }
+  }
+  return false;
+}
+
 std::string GroundTask::atomName(int atom) const {
   const auto& k = m_->atoms[atom];
   std::string s = m_->domain.predicates[k[0]].name + "(";
@@ -160,13 +180,20 @@ const std::vector<GroundTask::ExternAssignment>* GroundTask::externAssignments(i
   return assignments_[slot].get();
 }
 
+std::size_t GroundTask::IntsHash::operator()(const std::vector<int>& v) const {
+  std::uint64_t h = v.size();
+  for (int x : v) h = mix(h, static_cast<std::uint64_t>(static_cast<std::uint32_t>(x)));
+  return static_cast<std::size_t>(h);
+}
+
 bool GroundTask::callExternOn(int extern_id, const std::vector<int>& args) const {
-  std::vector<int> k{extern_id};
+  // The key in a buffer: a lookup allocates nothing (the search asks often).
+  thread_local std::vector<int> k;
+  k.assign(1, extern_id);
   k.insert(k.end(), args.begin(), args.end());
   const ExternDecl& decl = m_->domain.externs[extern_id];
-  std::string ks = detail::groundKey(k);
   if (decl.cached) {
-    auto it = extern_cache_.find(ks);
+    auto it = extern_cache_.find(k);
     if (it != extern_cache_.end()) {
       ++extern_hits_;
       ++extern_counts_[extern_id].second;
@@ -181,7 +208,7 @@ bool GroundTask::callExternOn(int extern_id, const std::vector<int>& args) const
   if (extern_slots_[extern_id]) extern_slots_[extern_id]->add(std::chrono::steady_clock::now() - start);
   ++extern_calls_;
   ++extern_counts_[extern_id].first;
-  if (decl.cached) extern_cache_.emplace(std::move(ks), answer);
+  if (decl.cached) extern_cache_.emplace(k, answer);
   return answer;
 }
 

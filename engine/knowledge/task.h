@@ -239,6 +239,9 @@ struct GroundModel {
   // the goal has one conjunct or more than 64.
   struct Distances {
     std::vector<int> actions, atoms, fns;
+    // What a search focused on this conjunct may sense and branch on: the
+    // facts the conjunct reads, and those the actions achieving them read.
+    std::vector<char> sense_atoms, sense_fns;
   };
   std::vector<Distances> part_relevance;
 };
@@ -380,6 +383,14 @@ class GroundTask {
     }
     return -1;
   }
+  // Whether a search focused on goal conjunct `part` may take `a`: a
+  // sensing action only when it senses what the conjunct needs (its sense
+  // facts), any other action when it is relevant to the conjunct.
+  bool inFocus(int part, int action) const;
+  bool inFocus(int part, const BranchPoint& b) const {
+    const GroundModel::Distances& d = m_->part_relevance[part];
+    return b.on_value ? d.sense_fns[b.id] != 0 : d.sense_atoms[b.id] != 0;
+  }
   // Whether partRelevance is known (2 to 64 conjuncts).
   bool canFocus() const { return !m_->part_relevance.empty(); }
   // The relevance of actions, atoms and functions to goal conjunct `part` alone.
@@ -436,7 +447,10 @@ class GroundTask {
   TimingRegistry* timing_;
   mutable std::vector<std::unique_ptr<std::vector<ExternAssignment>>> assignments_;  // per call, lazily
   mutable std::vector<char> assignments_done_;
-  mutable std::unordered_map<std::string, bool> extern_cache_;  // key: extern id + constant args
+  struct IntsHash {
+    std::size_t operator()(const std::vector<int>& v) const;
+  };
+  mutable std::unordered_map<std::vector<int>, bool, IntsHash> extern_cache_;  // key: extern id, constant args
   mutable std::int64_t extern_calls_ = 0, extern_hits_ = 0;
   mutable std::vector<std::pair<std::int64_t, std::int64_t>> extern_counts_;  // per extern: calls, hits
   std::vector<TimingRegistry::Slot*> extern_slots_;

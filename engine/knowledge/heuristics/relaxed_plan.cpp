@@ -34,6 +34,12 @@ RelaxedPlanHeuristic::RelaxedPlanHeuristic(const GroundTask& task) : task_(task)
   }
   lcw_base_ = next;
   facts_ = next + task.numLcwPatterns();
+  // The function of each K(f = c) fact, so that a cheaper value bumps its version.
+  eq_fn_.assign(static_cast<std::size_t>(facts_), -1);
+  for (int f = 0; f < fns_; ++f) {
+    for (std::size_t i = 0; i < task.valuesOf(f).size(); ++i) eq_fn_[static_cast<std::size_t>(eq_base_[f]) + i] = f;
+  }
+  fn_version_.assign(fns_, 0);
   atom_forgettable_.assign(atoms_, 0);
   fn_forgettable_.assign(fns_, 0);
   std::function<void(const std::vector<GroundEffect>&)> forget = [&](const std::vector<GroundEffect>& effects) {
@@ -251,7 +257,7 @@ int RelaxedPlanHeuristic::condCost(const GroundCondition& c, int node, const KSt
       // Static calls have one answer forever. A call on function values costs
       // the cheapest values that make it true (optimistic when too many).
       if (task_.externIsStatic(n.a)) return task_.holdsNode(c, node, s) ? 0 : kInf;
-      return cheapestAssignment(*externFacts(n.a), nullptr);
+      return cheapestAssignment(*externFacts(n.a), s, nullptr);
     }
     case Op::kAnd: {
       int sum = 0;
@@ -299,11 +305,28 @@ const RelaxedPlanHeuristic::ExternFacts* RelaxedPlanHeuristic::externFacts(int c
     slot->facts.push_back(first);
     slot->groups.push_back(std::move(rest));
   }
+  for (const auto& [fn, value] : assignments->front()) {
+    (void)value;
+    slot->all_fns.push_back(fn);
+  }
   return slot.get();
 }
 
-int RelaxedPlanHeuristic::cheapestAssignment(const ExternFacts& e, std::vector<int>* facts) const {
+int RelaxedPlanHeuristic::cheapestAssignment(const ExternFacts& e, const KState& s, std::vector<int>* facts) const {
   if (e.optimistic) return 0;
+  // The same answer while no value of its functions got cheaper (an
+  // operator is re-evaluated whenever any fact of it improves).
+  std::uint64_t stamp = 0;
+  for (int fn : e.all_fns) stamp += fn_version_[static_cast<std::size_t>(fn)];
+  if (!facts && e.cached_evaluation == evaluation_ && e.cached_stamp == stamp) return e.cached_cost;
+  const int cost = cheapestAssignmentNow(e, s, facts);
+  e.cached_evaluation = evaluation_;
+  e.cached_stamp = stamp;
+  e.cached_cost = cost;
+  return cost;
+}
+
+int RelaxedPlanHeuristic::cheapestAssignmentNow(const ExternFacts& e, const KState& s, std::vector<int>* facts) const {
   int best = kInf;
   std::size_t pick_group = 0, pick = 0;
   const std::size_t rest = e.stride > 0 ? static_cast<std::size_t>(e.stride - 1) : 0;
@@ -323,6 +346,7 @@ int RelaxedPlanHeuristic::cheapestAssignment(const ExternFacts& e, std::vector<i
         sum = addCost(sum, f < 0 ? kInf : cost_[f]);
       }
       if (sum < best) best = sum, pick_group = g, pick = i;
+      if (best == 0) break;
     }
   }
   if (facts && best != kInf) {
@@ -351,7 +375,7 @@ void RelaxedPlanHeuristic::markNeeded(const GroundCondition& c, int node, const 
     }
     case Op::kExtern: {
       if (task_.externIsStatic(n.a)) return;
-      cheapestAssignment(*externFacts(n.a), &stack);
+      cheapestAssignment(*externFacts(n.a), s, &stack);
       return;
     }
     case Op::kTrue:
@@ -375,10 +399,20 @@ int RelaxedPlanHeuristic::evaluate(const KState& s) {
   // Free derivations: Kw(p) gives both K(p) and K(!p) (branching);
   // Kv(f) gives every K(f = c) and back; LCW gives K(!p) for covered atoms.
   changed_.clear();
+  ++evaluation_;
+  std::fill(fn_version_.begin(), fn_version_.end(), 0);
   auto set = [&](int fact, int cost, int achiever) {
+    if (cost == cost_[fact] && achiever > achiever_[fact] && achiever_[fact] >= 0) {
+      // Of equally cheap achievers the one listed last, whatever the order
+      // operators were evaluated in (the relaxed plan, and so the estimate,
+      // depends on the choice).
+      achiever_[fact] = achiever;
+      return false;
+    }
     if (cost >= cost_[fact]) return false;
     cost_[fact] = cost;
     achiever_[fact] = achiever;
+    if (const int fn = eq_fn_[static_cast<std::size_t>(fact)]; fn >= 0) ++fn_version_[static_cast<std::size_t>(fn)];
     work.push_back(fact);
     changed_.push_back(fact);
     return true;
@@ -432,11 +466,15 @@ int RelaxedPlanHeuristic::evaluate(const KState& s) {
     if (task_.lcwActive(s, p)) set(factLcw(p), 0, kInitial);
   }
   propagate();
-  // Operators are (re)evaluated when a fact they depend on gets cheaper.
+  // Operators are (re)evaluated when a fact they depend on gets cheaper, in
+  // first-in first-out order: an operator waits while the facts queued
+  // before it settle, so few facts get cheaper twice (last-in first-out
+  // order ran long chains of dear facts first and re-evaluated every
+  // operator behind them for each cheaper value).
   std::vector<int> queue;
   std::vector<char> queued(ops_.size(), 1);
   queue.reserve(ops_.size());
-  for (int i = static_cast<int>(ops_.size()) - 1; i >= 0; --i) queue.push_back(i);
+  for (int i = 0; i < static_cast<int>(ops_.size()); ++i) queue.push_back(i);
   auto improved = [&](int fact) {
     for (int o : fact_ops_[fact]) {
       if (!queued[o]) {
@@ -445,9 +483,8 @@ int RelaxedPlanHeuristic::evaluate(const KState& s) {
       }
     }
   };
-  while (!queue.empty()) {
-    int i = queue.back();
-    queue.pop_back();
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const int i = queue[head];
     queued[i] = 0;
     const Op& op = ops_[i];
     int c = 0;

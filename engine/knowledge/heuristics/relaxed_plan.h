@@ -10,6 +10,7 @@
 // that no plan exists from the state (safe pruning); the finite value — the
 // number of actions in a relaxed plan — guides best-first search.
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -59,11 +60,19 @@ class RelaxedPlanHeuristic final : public Evaluator {
     int stride = 0;
     std::vector<int> facts;
     std::vector<std::vector<int>> groups;
+    std::vector<int> all_fns;  // the function of each position
+    // The last answer of this evaluation, and the versions it was for.
+    mutable std::uint64_t cached_evaluation = 0, cached_stamp = 0;
+    mutable int cached_cost = 0;
   };
   const ExternFacts* externFacts(int call) const;
   // The cost of the cheapest assignment (sum of its facts' costs); its facts
   // go to `facts` when given.
-  int cheapestAssignment(const ExternFacts& e, std::vector<int>* facts) const;
+  int cheapestAssignment(const ExternFacts& e, const KState& s, std::vector<int>* facts) const;
+  int cheapestAssignmentNow(const ExternFacts& e, const KState& s, std::vector<int>* facts) const;
+  std::vector<int> eq_fn_;                 // per fact: its function, for K(f = c) facts; else -1
+  std::vector<std::uint64_t> fn_version_;  // per function: how often one of its values got cheaper
+  std::uint64_t evaluation_ = 0;
   mutable std::vector<std::unique_ptr<ExternFacts>> extern_facts_;  // per extern call, lazily
 
   const GroundTask& task_;

@@ -187,9 +187,26 @@ class DepthFirst {
     }
     auto helpful_end = std::stable_partition(
         options.begin(), options.end(), [&](const Connector& c) { return c.is_branch || h_->preferred(c.action); });
+    std::size_t helpful = static_cast<std::size_t>(helpful_end - options.begin());
+    if (focus_) {
+      // Working on one conjunct, the helpful actions stay in the order of
+      // their relevance to it, and the first whose successor the estimate
+      // calls closer goes first: one or two evaluations an expansion rather
+      // than one a helpful action (the focused order is already close).
+      const int here = h_->evaluate(s);
+      for (std::size_t i = 0; i < helpful; ++i) {
+        if (options[i].is_branch) break;
+        const int h = h_->evaluate(options[i].children[0].second);
+        if (h < here) {
+          std::rotate(options.begin(), options.begin() + static_cast<long>(i),
+                      options.begin() + static_cast<long>(i) + 1);
+          break;
+        }
+      }
+      return;
+    }
     // Helpful actions by their successor's estimate (dead successors dropped).
     std::vector<std::pair<int, std::size_t>> keyed;
-    std::size_t helpful = static_cast<std::size_t>(helpful_end - options.begin());
     for (std::size_t i = 0; i < helpful; ++i) {
       keyed.emplace_back(options[i].is_branch ? 0 : h_->evaluate(options[i].children[0].second), i);
     }
@@ -267,12 +284,20 @@ class DepthFirstPlanner : public Planner {
   PlanResult solve(const GroundTask& task, const SearchLimits& limits) override {
     return detail::runSearch(task, [&](PlanResult& r) {
       if (!iterative_ && limits.focus_goals && task.canFocus()) {
-        // One conjunct at a time first; without a plan so, the whole goal.
-        DepthFirst focused(task, limits, r.stats, evaluator_(task), true);
-        const int root = focused.run(task.initial(), limits.max_depth);
-        if (root >= 0) {
-          finish(r, task, focused, root);
-          return;
+        // One conjunct at a time first, with half the nodes and time; without
+        // a plan so (none, or none within that), the whole goal with the rest.
+        SearchLimits half = limits;
+        half.max_nodes = std::max<std::int64_t>(1, limits.max_nodes / 2);
+        if (limits.timeout_ms > 0) half.timeout_ms = std::max<std::int64_t>(1, limits.timeout_ms / 2);
+        try {
+          DepthFirst focused(task, half, r.stats, evaluator_(task), true);
+          const int root = focused.run(task.initial(), limits.max_depth);
+          if (root >= 0) {
+            finish(r, task, focused, root);
+            return;
+          }
+        } catch (const detail::LimitReached& stop) {
+          if (stop.status == PlanStatus::kCancelled) throw;
         }
       }
       DepthFirst search(task, limits, r.stats, iterative_ ? nullptr : evaluator_(task));

@@ -55,8 +55,8 @@ void connectors(const GroundTask& task, const KState& s, std::vector<Connector>&
   thread_local std::vector<BranchPoint> points;
   task.branchPoints(s, points);
   for (const BranchPoint& b : points) {
-    int rel = in_focus ? (b.on_value ? in_focus->fns[b.id] : in_focus->atoms[b.id])
-                       : (b.on_value ? task.functionRelevance(b.id) : task.atomRelevance(b.id));
+    if (in_focus && !task.inFocus(part, b)) continue;
+    int rel = b.on_value ? task.functionRelevance(b.id) : task.atomRelevance(b.id);
     if (rel >= GroundTask::kIrrelevant) continue;
     Connector c;
     c.is_branch = true;
@@ -76,10 +76,13 @@ void connectors(const GroundTask& task, const KState& s, std::vector<Connector>&
     return;
   }
   const auto& actions = task.actions();
-  const auto& relevance = in_focus ? in_focus->actions : task.relevance();
+  // Focused, only sensing is restricted to what the conjunct needs; the
+  // other actions are ordered as for the whole goal.
+  const auto& relevance = task.relevance();
   KState next;
   for (int i = 0; i < static_cast<int>(actions.size()); ++i) {
     if (relevance[i] >= GroundTask::kIrrelevant) continue;
+    if (in_focus && actions[i].sensing && !task.inFocus(part, i)) continue;
     if (!task.applicable(actions[i], s)) continue;
     ++stats.generated;
     if (!task.apply(actions[i], s, next)) continue;
