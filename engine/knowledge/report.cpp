@@ -57,11 +57,12 @@ std::string summary(const Solution& solution) {
   char line[512];
   std::snprintf(line, sizeof line,
                 "status: %s%s%s\nplan: %lld actions, %lld branches, %lld leaves, depth %d (%zu distinct nodes)\n"
-                "search: %lld expanded, %lld generated, %lld shared, %.3f ms\n",
+                "search: %s%s%lld expanded, %lld generated, %lld shared, %.3f ms\n",
                 toString(result.status), result.stats.limit.empty() ? "" : " (limit: ",
                 result.stats.limit.empty() ? "" : (result.stats.limit + ")").c_str(),
                 static_cast<long long>(shape.actions), static_cast<long long>(shape.branches),
                 static_cast<long long>(shape.leaves), shape.depth, result.plan.nodes.size(),
+                result.stats.search.c_str(), result.stats.search.empty() ? "" : ", ",
                 static_cast<long long>(result.stats.expanded), static_cast<long long>(result.stats.generated),
                 static_cast<long long>(result.stats.shared), result.stats.time_ms);
   std::string out = line;

@@ -18,6 +18,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -501,8 +502,8 @@ TEST(ServerOverDds, AnEmptyBottleMovedDuringAnExecutionIsReplannedForAndCleared)
   // bottle2 (empty, not yet touched) is seen at "left" while the left arm
   // picks up bottle0: the replan starts with bottle0 in the left hand and
   // bottle2 at left, and both end in the dishwasher.
-  // Best-first: depth-first's replan here takes a long detour (67 nodes).
-  const MovedRun run = runWithAMove("move_empty", 229, "best", "bottle2", "left");
+  // The default search (auto) replans.
+  const MovedRun run = runWithAMove("move_empty", 229, "", "bottle2", "left");
   ASSERT_TRUE(replannedFor(run, "bottle2"));
   const json& done = run.done;
   // The old plan picked bottle2 up at far_right; the new one where it is now.
@@ -526,12 +527,25 @@ TEST(ServerOverDds, AnEmptyBottleMovedDuringAnExecutionIsReplannedForAndCleared)
   EXPECT_EQ(at["bottle1"], "left_back");
   EXPECT_EQ(at["bottle3"], "right");
   EXPECT_EQ(endsAt(done, "bottle2", "left"), "dishwasher") << done.dump(1);
-  // No sensing after the replan: it knows the values sensed so far.
+  // The replan knows the values sensed so far: what was sensed before it
+  // is not sensed again after it (the plan senses each bottle when it needs
+  // to, so the bottles not yet reached are sensed after the replan).
   replanned = false;
+  std::set<std::string> sensed_before;
   for (const json& e : done["trace"]) {
-    replanned |= e.value("kind", "") == "replan";
-    if (replanned) {
-      EXPECT_NE(e.value("text", "").rfind("senseIfEmpty", 0), 0u) << e.dump();
+    const std::string kind = e.value("kind", ""), text = e.value("text", "");
+    replanned |= kind == "replan";
+    if (!replanned && kind == "sensed") sensed_before.insert(text);
+    if (replanned && kind == "action" && text.rfind("senseIfEmpty(", 0) == 0) {
+      const std::string bottle = text.substr(13, text.find(',') - 13);
+      EXPECT_EQ(sensed_before.count("isEmptyBottle(" + bottle + ")"), 0u) << "sensed again: " << e.dump();
+    }
+  }
+  EXPECT_FALSE(sensed_before.empty()) << done.dump(1);
+  for (const json& e : done["trace"]) {
+    if (e.value("kind", "") == "replan") {
+      std::printf("[figure] replan for a moved empty bottle (default search): %.1f ms, %s\n",
+                  1000 * e.value("duration", 0.0), e.value("value", "").c_str());
     }
   }
 }
@@ -539,8 +553,7 @@ TEST(ServerOverDds, AnEmptyBottleMovedDuringAnExecutionIsReplannedForAndCleared)
 TEST(ServerOverDds, AFullBottleMovedDuringAnExecutionStaysWhereItWasMoved) {
   // bottle1 (full) is seen at "left" while the left arm picks up bottle0:
   // the execution replans, leaves bottle1 there and clears the empty ones.
-  // Depth-first: its replan leaves bottle1 alone (best-first's picks it up,
-  // at left, and keeps it: the goal says nothing of full bottles).
+  // The default search (auto): its replan leaves bottle1 alone.
   const MovedRun run = runWithAMove("move_full", 230, "", "bottle1", "left");
   ASSERT_TRUE(replannedFor(run, "bottle1"));
   const json& done = run.done;

@@ -25,6 +25,7 @@
 
 #include "core/error.h"
 #include "knowledge/parser.h"
+#include "knowledge/search/portfolio.h"
 #include "knowledge/search/search.h"
 #include "knowledge/task.h"
 #include "knowledge/validate.h"
@@ -140,6 +141,9 @@ void runOne(const Instance& in, const std::string& search, std::int64_t timeout_
     PlanResult r;
     if (search == "world") {
       r = WorldModel::load(in.domain_file, in.problem_file).plan(limits);
+    } else if (search == "auto") {
+      r = PortfolioPlanner(std::make_shared<WorldModel>(WorldModel::load(in.domain_file, in.problem_file)))
+              .solve(ground, limits);
     } else {
       r = makePlanner(parseSearchKind(search))->solve(ground, limits);
     }
@@ -162,7 +166,9 @@ void runOne(const Instance& in, const std::string& search, std::int64_t timeout_
       emit(fd, o);
       o.note.clear();
       // A plan found over worlds need not replay at the knowledge level.
-      o.kcheck = search == "world" ? "-" : validatePlan(ground, r.plan).valid ? "valid" : "INVALID";
+      o.kcheck = search == "world" || r.stats.search == "world" ? "-"
+                 : validatePlan(ground, r.plan).valid           ? "valid"
+                                                                : "INVALID";
       WorldLimits world_limits;
       world_limits.max_worlds = kMaxWorlds;
       WorldCheck w = WorldModel::load(in.domain_file, in.problem_file).validate(r.plan, world_limits);
@@ -266,7 +272,7 @@ double median(std::vector<double> v) {
 int main(int argc, char** argv) {
   std::string root = std::string(KVP_SHARED_DIR) + "/benchmarks";
   std::int64_t timeout_ms = 10'000;
-  std::vector<std::string> kinds = {"dfs", "bfs", "best", "world"};
+  std::vector<std::string> kinds = {"dfs", "bfs", "best", "world", "auto"};
   std::string only;
   bool verbose = false;
   for (int i = 1; i < argc; ++i) {
