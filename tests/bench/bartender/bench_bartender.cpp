@@ -16,6 +16,9 @@
 #include "kvp/scene_generate.h"
 #include "kvp/session.h"
 #include "kvp/timing_table.h"
+#include "kvp/scene_problem.h"
+#include "knowledge/heuristics/relaxed_plan.h"
+#include "knowledge/task.h"
 
 namespace fs = std::filesystem;
 using namespace kvp;
@@ -103,6 +106,112 @@ void printTable(const std::string& title, const std::vector<std::pair<std::strin
     std::printf("  %-12s %s; %s\n", name.c_str(), row.status.c_str(), row.shape.c_str());
 }
 
+std::string generated(const std::string& models, const fs::path& work, int bottles, int arms, int known_full,
+                      std::uint64_t seed) {
+  BartenderSceneOptions o;
+  o.bottles = bottles;
+  o.arms = arms;
+  o.known_full = known_full;
+  o.seed = seed;
+  o.models_dir = models;
+  return generateBartenderScene(o, work.string());
+}
+
+// One `kvp plan --scene` on a warm volume cache: the session, then the plan.
+struct Whole {
+  ScenePlanResult result;
+  double ms = 0;  // session and plan
+};
+Whole planWhole(const std::string& text, const fs::path& work, const knowledge::Domain& domain,
+                knowledge::SearchKind search, const std::string& cache, std::int64_t timeout_ms) {
+  const auto start = std::chrono::steady_clock::now();
+  SessionOptions so;
+  so.cache_folder = cache;
+  auto session = Session::create(std::make_shared<const Scene>(Scene::fromJson(text, "bench.json", work.string())), so);
+  ScenePlanRequest request;
+  request.search = search;
+  request.limits.timeout_ms = timeout_ms;
+  Whole w{session->plan(domain, request), 0};
+  w.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return w;
+}
+
+// Bars of a real size, every bottle unknown, on the default search: the
+// plan DAG and its longest branch per bottle, and the whole time.
+void barsAtScale(const knowledge::Domain& domain, const std::string& models, const fs::path& work,
+                 const std::string& cache, bool quick) {
+  std::printf("\nBars at scale: every bottle unknown, auto, warm volume cache (session + plan + checks)\n");
+  std::printf("%-10s %5s %-9s %10s %8s %8s %12s %12s %10s %8s\n", "scene", "seed", "status", "ms", "nodes", "depth",
+              "nodes/bottle", "depth/bottle", "expanded", "removed");
+  for (int bottles : {12, 16}) {
+    for (std::uint64_t seed = 1; seed <= (quick ? 2u : 5u); ++seed) {
+      Whole w = planWhole(generated(models, work, bottles, 4, 0, seed), work, domain, knowledge::SearchKind::kAuto,
+                          cache, 60'000);
+      const auto& r = w.result.result;
+      std::printf("%-10s %5llu %-9s %10.1f %8zu %8d %12.1f %12.2f %10lld %8lld\n",
+                  (std::to_string(bottles) + "x4").c_str(), static_cast<unsigned long long>(seed),
+                  knowledge::toString(r.status), w.ms, r.plan.nodes.size(), r.plan.shape().depth,
+                  static_cast<double>(r.plan.nodes.size()) / bottles, static_cast<double>(r.plan.shape().depth) / bottles,
+                  static_cast<long long>(r.stats.expanded),
+                  static_cast<long long>(w.result.improved ? w.result.improved->removed : 0));
+    }
+  }
+}
+
+// The default search's longest branch against the shortest one bfs or
+// best-first find (where they finish within 30 s).
+void againstTheShortest(const knowledge::Domain& domain, const std::string& models, const fs::path& work,
+                        const std::string& cache, bool quick) {
+  std::printf("\nThe default search's longest branch against the shortest (bfs, best; 30 s each)\n");
+  std::printf("%-12s %5s %10s %10s %10s %10s %8s\n", "scene", "seed", "auto", "auto ms", "bfs", "best", "ratio");
+  struct Scene_ {
+    std::string name, text;
+  };
+  std::vector<Scene_> scenes{{"bartender", readFile(models + "/scene.json")}};
+  for (std::uint64_t seed = 1; seed <= (quick ? 2u : 5u); ++seed) {
+    scenes.push_back({"4x3/2u s" + std::to_string(seed), generated(models, work, 4, 3, 2, seed)});
+  }
+  for (std::uint64_t seed = 1; seed <= (quick ? 1u : 5u); ++seed) {
+    scenes.push_back({"8x3/4u s" + std::to_string(seed), generated(models, work, 8, 3, 4, seed)});
+  }
+  for (const auto& sc : scenes) {
+    const fs::path base = sc.name == "bartender" ? fs::path(models) : work;
+    Whole a = planWhole(sc.text, base, domain, knowledge::SearchKind::kAuto, cache, 60'000);
+    auto depth = [&](knowledge::SearchKind k) {
+      Whole w = planWhole(sc.text, base, domain, k, cache, 30'000);
+      return w.result.result.status == knowledge::PlanStatus::kSolved ? w.result.result.plan.shape().depth : -1;
+    };
+    const int bfs = depth(knowledge::SearchKind::kBreadthFirst), best = depth(knowledge::SearchKind::kBestFirst);
+    const int shortest = bfs < 0 ? best : (best < 0 ? bfs : std::min(bfs, best));
+    const int ad = a.result.result.plan.shape().depth;
+    auto show = [](int d) { return d < 0 ? std::string("limit") : std::to_string(d); };
+    std::printf("%-12s %5s %10d %10.1f %10s %10s %8s\n", sc.name.c_str(), "", ad, a.ms, show(bfs).c_str(),
+                show(best).c_str(), shortest > 0 ? std::to_string(static_cast<double>(ad) / shortest).substr(0, 4).c_str() : "-");
+  }
+}
+
+// What one relaxed-plan evaluation costs on a 12x4 bar (its initial state).
+void heuristicCost(const knowledge::Domain& domain, const std::string& models, const fs::path& work,
+                   const std::string& cache) {
+  const std::string text = generated(models, work, 12, 4, 0, 1);
+  SessionOptions so;
+  so.cache_folder = cache;
+  auto scene = std::make_shared<const Scene>(Scene::fromJson(text, "bench.json", work.string()));
+  auto session = Session::create(scene, so);
+  knowledge::Task task = sceneTask(*scene, domain);
+  auto externs = session->externs();
+  knowledge::GroundTask ground(task.domain, task.problem, externs.get());
+  knowledge::RelaxedPlanHeuristic h(ground);
+  h.evaluate(ground.initial());  // answers the externs it needs once
+  const int n = 200;
+  const auto start = std::chrono::steady_clock::now();
+  int value = 0;
+  for (int i = 0; i < n; ++i) value = h.evaluate(ground.initial());
+  const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() / n;
+  std::printf("\nRelaxed-plan heuristic on 12x4 (%zu ground actions): %.1f us per evaluation (h = %d)\n",
+              ground.actions().size(), us, value);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -166,18 +275,22 @@ int main(int argc, char** argv) {
     }
     printTable("Domain definition of models/bartender/scene.json (volume cache cold vs warm)", rows);
   }
-  for (auto search :
-       {knowledge::SearchKind::kDepthFirst, knowledge::SearchKind::kBreadthFirst, knowledge::SearchKind::kBestFirst}) {
+  for (auto search : {knowledge::SearchKind::kAuto, knowledge::SearchKind::kDepthFirst,
+                      knowledge::SearchKind::kBreadthFirst, knowledge::SearchKind::kBestFirst}) {
     std::vector<std::pair<std::string, Row>> rows;
     for (const auto& c : cases) {
       // The uninformed and best-first searches on the paper's scene only:
       // on the generated ones they run into the limits.
-      if (search != knowledge::SearchKind::kDepthFirst && c.name != "bartender") continue;
+      const bool depth_first = search == knowledge::SearchKind::kDepthFirst || search == knowledge::SearchKind::kAuto;
+      if (!depth_first && c.name != "bartender") continue;
       Row row;
       for (int k = 0; k < repeat; ++k) runOnce(c.text, c.base, domain, search, warm_cache, row);
       rows.emplace_back(c.name, row);
     }
     printTable(std::string("Table II, ") + knowledge::toString(search) + ", warm volume cache", rows);
   }
+  barsAtScale(domain, models, work, warm_cache, quick);
+  againstTheShortest(domain, models, work, warm_cache, quick);
+  heuristicCost(domain, models, work, warm_cache);
   return 0;
 }
