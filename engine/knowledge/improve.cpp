@@ -12,8 +12,6 @@
 #include "knowledge/improve.h"
 
 #include <chrono>
-#include <functional>
-#include <unordered_map>
 
 #include "core/error.h"
 #include "core/timing.h"
@@ -308,29 +306,16 @@ class Improver {
     return true;
   }
 
+  // The plan as it is now: the original nodes with their edges redirected,
+  // only what the root reaches.
   Plan write() const {
-    Plan out;
-    std::unordered_map<int, int> mapped;
-    std::function<int(int)> copy = [&](int i) -> int {
-      auto it = mapped.find(i);
-      if (it != mapped.end()) return it->second;
-      const Node& n = nodes_[i];
-      const PlanNode& p = plan_.nodes[i];
-      int j = -1;
-      if (n.kind == PlanNode::Kind::kDone) {
-        j = out.addDone();
-      } else if (n.kind == PlanNode::Kind::kAction) {
-        j = out.addAction(p.action, p.args, copy(n.next));
-      } else {
-        std::vector<std::pair<std::string, int>> on;
-        for (const auto& [label, child] : n.on) on.emplace_back(label, copy(child));
-        j = out.addBranch(p.branch, p.on_value, std::move(on));
-      }
-      mapped[i] = j;
-      return j;
-    };
-    out.root = copy(root_);
-    return out;
+    Plan out = plan_;
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+      out.nodes[i].next = nodes_[i].next;
+      out.nodes[i].on = nodes_[i].on;
+    }
+    out.root = root_;
+    return out.compacted();
   }
 };
 

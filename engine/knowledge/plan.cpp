@@ -4,6 +4,7 @@
 
 #include <functional>
 #include <map>
+#include <unordered_map>
 
 #include "core/error.h"
 #include "core/json_reader.h"
@@ -69,6 +70,41 @@ PlanShape Plan::shape() const {
     return memo[i] = s;
   };
   return visit(root);
+}
+
+Plan Plan::compacted(int from) const {
+  Plan out;
+  if (from < 0) from = root;
+  if (from < 0) return out;
+  std::unordered_map<int, int> mapped;
+  // Iterative post-order: plans can be deep.
+  std::vector<std::pair<int, bool>> stack{{from, false}};
+  while (!stack.empty()) {
+    auto [i, children_done] = stack.back();
+    stack.pop_back();
+    if (mapped.count(i)) continue;
+    const PlanNode& n = nodes[static_cast<std::size_t>(i)];
+    if (!children_done) {
+      stack.push_back({i, true});
+      if (n.kind == PlanNode::Kind::kAction) stack.push_back({n.next, false});
+      // Reversed, so that children are numbered in their order.
+      for (auto it = n.on.rbegin(); it != n.on.rend(); ++it) stack.push_back({it->second, false});
+      continue;
+    }
+    int j = -1;
+    if (n.kind == PlanNode::Kind::kDone) {
+      j = out.addDone();
+    } else if (n.kind == PlanNode::Kind::kAction) {
+      j = out.addAction(n.action, n.args, mapped.at(n.next));
+    } else {
+      std::vector<std::pair<std::string, int>> on;
+      for (const auto& [label, child] : n.on) on.emplace_back(label, mapped.at(child));
+      j = out.addBranch(n.branch, n.on_value, std::move(on));
+    }
+    mapped[i] = j;
+  }
+  out.root = mapped.at(from);
+  return out;
 }
 
 nlohmann::ordered_json Plan::toJson() const {

@@ -42,6 +42,10 @@ class Plan {
   int addAction(std::string action, std::vector<std::string> args, int next);
   int addBranch(std::string branch, bool on_value, std::vector<std::pair<std::string, int>> on);
 
+  // The nodes reachable from `from` (default: the root), renumbered
+  // children first, with `from` the root.
+  Plan compacted(int from = -1) const;
+
   // Counts over the plan read as a tree (shared subplans counted per use).
   PlanShape shape() const;
 

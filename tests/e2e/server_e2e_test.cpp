@@ -658,8 +658,11 @@ TEST(ServerOverDds, KvpctlExecuteOfAFailingExecutionExitsOne) {
   for (const char* bottle : {"bottle0", "bottle1", "bottle2"}) {
     auto [sense_rc, sensed] =
         kvpctl(server, "sense " + id + " 'isEmptyBottle(" + bottle + ")' true", std::string("fail_sense_") + bottle);
-    if (first) EXPECT_EQ(sense_rc, 0) << sensed;
-    if (!first && sense_rc != 0) EXPECT_EQ(sense_rc, 3) << sensed;
+    if (first) {
+      EXPECT_EQ(sense_rc, 0) << sensed;
+    } else if (sense_rc != 0) {
+      EXPECT_EQ(sense_rc, 3) << sensed;
+    }
     first = false;
   }
   server.waitFor("/v1/executions/" + id, ended, 20s);

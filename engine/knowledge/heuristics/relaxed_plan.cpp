@@ -257,7 +257,7 @@ int RelaxedPlanHeuristic::condCost(const GroundCondition& c, int node, const KSt
       // Static calls have one answer forever. A call on function values costs
       // the cheapest values that make it true (optimistic when too many).
       if (task_.externIsStatic(n.a)) return task_.holdsNode(c, node, s) ? 0 : kInf;
-      return cheapestAssignment(*externFacts(n.a), s, nullptr);
+      return cheapestAssignment(*externFacts(n.a), nullptr);
     }
     case Op::kAnd: {
       int sum = 0;
@@ -312,21 +312,21 @@ const RelaxedPlanHeuristic::ExternFacts* RelaxedPlanHeuristic::externFacts(int c
   return slot.get();
 }
 
-int RelaxedPlanHeuristic::cheapestAssignment(const ExternFacts& e, const KState& s, std::vector<int>* facts) const {
+int RelaxedPlanHeuristic::cheapestAssignment(const ExternFacts& e, std::vector<int>* facts) const {
   if (e.optimistic) return 0;
   // The same answer while no value of its functions got cheaper (an
   // operator is re-evaluated whenever any fact of it improves).
   std::uint64_t stamp = 0;
   for (int fn : e.all_fns) stamp += fn_version_[static_cast<std::size_t>(fn)];
   if (!facts && e.cached_evaluation == evaluation_ && e.cached_stamp == stamp) return e.cached_cost;
-  const int cost = cheapestAssignmentNow(e, s, facts);
+  const int cost = cheapestAssignmentNow(e, facts);
   e.cached_evaluation = evaluation_;
   e.cached_stamp = stamp;
   e.cached_cost = cost;
   return cost;
 }
 
-int RelaxedPlanHeuristic::cheapestAssignmentNow(const ExternFacts& e, const KState& s, std::vector<int>* facts) const {
+int RelaxedPlanHeuristic::cheapestAssignmentNow(const ExternFacts& e, std::vector<int>* facts) const {
   int best = kInf;
   std::size_t pick_group = 0, pick = 0;
   const std::size_t rest = e.stride > 0 ? static_cast<std::size_t>(e.stride - 1) : 0;
@@ -375,7 +375,7 @@ void RelaxedPlanHeuristic::markNeeded(const GroundCondition& c, int node, const 
     }
     case Op::kExtern: {
       if (task_.externIsStatic(n.a)) return;
-      cheapestAssignment(*externFacts(n.a), s, &stack);
+      cheapestAssignment(*externFacts(n.a), &stack);
       return;
     }
     case Op::kTrue:

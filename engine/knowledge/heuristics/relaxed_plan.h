@@ -68,8 +68,8 @@ class RelaxedPlanHeuristic final : public Evaluator {
   const ExternFacts* externFacts(int call) const;
   // The cost of the cheapest assignment (sum of its facts' costs); its facts
   // go to `facts` when given.
-  int cheapestAssignment(const ExternFacts& e, const KState& s, std::vector<int>* facts) const;
-  int cheapestAssignmentNow(const ExternFacts& e, const KState& s, std::vector<int>* facts) const;
+  int cheapestAssignment(const ExternFacts& e, std::vector<int>* facts) const;
+  int cheapestAssignmentNow(const ExternFacts& e, std::vector<int>* facts) const;
   std::vector<int> eq_fn_;                 // per fact: its function, for K(f = c) facts; else -1
   std::vector<std::uint64_t> fn_version_;  // per function: how often one of its values got cheaper
   std::uint64_t evaluation_ = 0;

@@ -173,7 +173,7 @@ class BeliefSearch {
       int root = solve(b0, 0, path_dependent);
       if (root >= 0) {
         r.status = PlanStatus::kSolved;
-        r.plan = compact(root);
+        r.plan = plan_.compacted(root);
       } else {
         r.status = hit_depth_ ? PlanStatus::kLimit : PlanStatus::kUnsolvable;
         if (hit_depth_) r.stats.limit = "depth";
@@ -404,31 +404,6 @@ class BeliefSearch {
   int doneNode() {
     if (done_ < 0) done_ = plan_.addDone();
     return done_;
-  }
-
-  // The nodes reachable from `root`, renumbered.
-  Plan compact(int root) const {
-    Plan out;
-    std::unordered_map<int, int> map;
-    std::function<int(int)> copy = [&](int i) -> int {
-      auto it = map.find(i);
-      if (it != map.end()) return it->second;
-      const PlanNode& n = plan_.nodes[i];
-      int j = -1;
-      if (n.kind == PlanNode::Kind::kDone) {
-        j = out.addDone();
-      } else if (n.kind == PlanNode::Kind::kAction) {
-        j = out.addAction(n.action, n.args, copy(n.next));
-      } else {
-        std::vector<std::pair<std::string, int>> on;
-        for (const auto& [label, child] : n.on) on.emplace_back(label, copy(child));
-        j = out.addBranch(n.branch, n.on_value, std::move(on));
-      }
-      map[i] = j;
-      return j;
-    };
-    out.root = copy(root);
-    return out;
   }
 };
 
