@@ -637,6 +637,12 @@ components:
         goal:
           type: string
           description: a goal in KVP notation, for a problem that has none
+        stay_unless:
+          type: string
+          description: |
+            scene plans only: a unary predicate p (e.g. isEmptyBottle); every object
+            on the bar that p applies to ends where it stands unless known p (the
+            goal gets K(getObjectLocation(o) = its place) | K(p(o)) per object)
         search:
           type: string
           enum: [auto, dfs, bfs, best, world]

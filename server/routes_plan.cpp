@@ -32,6 +32,7 @@ struct PlanRequest {
   std::optional<std::string> problem_text;
   std::string problem_name;
   std::string goal;
+  std::string stay_unless;  // scene plans: SceneProblemOptions::stay_unless
   knowledge::SearchKind search = knowledge::SearchKind::kAuto;
   knowledge::SearchLimits limits;
   bool wait = true;
@@ -80,7 +81,7 @@ Response answer(const nlohmann::ordered_json& body, int status = 200) { return R
 
 PlanRequest PlanRoutes::read(const Request& req) const {
   json body = parseBody(req);
-  kBodyReader.checkFields(body, "", {"domain", "problem", "goal", "search", "limits", "wait", "validate"});
+  kBodyReader.checkFields(body, "", {"domain", "problem", "goal", "stay_unless", "search", "limits", "wait", "validate"});
   PlanRequest pr;
   std::string domain = kBodyReader.requiredString(body, "domain", "");
   std::tie(pr.domain_text, pr.domain_name) = roots_.resolveText(domain, "domain", false);
@@ -94,6 +95,10 @@ PlanRequest PlanRoutes::read(const Request& req) const {
     }
   }
   if (auto goal = kBodyReader.optionalString(body, "goal", "")) pr.goal = *goal;
+  if (auto stay = kBodyReader.optionalString(body, "stay_unless", "")) {
+    if (!pr.scene) kBodyReader.fail("stay_unless", "applies to plans on the scene (\"problem\": \"scene\")");
+    pr.stay_unless = *stay;
+  }
   if (auto search = kBodyReader.optionalString(body, "search", "")) {
     try {
       pr.search = knowledge::parseSearchKind(*search, kSearches);
@@ -134,6 +139,7 @@ PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr) const {
   spr.search = pr.search;
   spr.limits = pr.limits;
   spr.problem.goal = pr.goal;
+  spr.problem.stay_unless = pr.stay_unless;
   spr.validate = pr.validate;
   return [state, domain, spr](PlanJob& j) mutable {
     spr.limits.cancel = &j.cancel;

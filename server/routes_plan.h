@@ -1,6 +1,6 @@
 #pragma once
 // The plan routes of kvp-server (api/openapi.yaml, docs/service.md):
-//   POST   /v1/plan        {domain, problem?, goal?, search?, limits?, wait?, validate?}
+//   POST   /v1/plan        {domain, problem?, goal?, stay_unless?, search?, limits?, wait?, validate?}
 //   GET    /v1/plans/{id}  ?format=json|text|dot
 //   DELETE /v1/plans/{id}  -> {plan_id, cancelled}
 // A request is read and checked, and its domain and problem parsed, on the

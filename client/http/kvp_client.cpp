@@ -73,6 +73,7 @@ json PlanRequest::toJson() const {
   json j{{"domain", domain}, {"search", search}, {"wait", wait}, {"validate", validate}};
   if (problem) j["problem"] = *problem;
   if (goal) j["goal"] = *goal;
+  if (stay_unless) j["stay_unless"] = *stay_unless;
   json limits = json::object();
   if (max_nodes) limits["max_nodes"] = *max_nodes;
   if (timeout_ms) limits["timeout_ms"] = *timeout_ms;

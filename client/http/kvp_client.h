@@ -50,6 +50,7 @@ struct PlanRequest {
   std::string domain;                  // a domain name (NAME/ or domains/NAME/ in a model root), a path there, or text
   std::optional<std::string> problem;  // problem text or path; "scene" plans on the server's scene
   std::optional<std::string> goal;
+  std::optional<std::string> stay_unless;  // scene plans: objects stay unless known this predicate
   std::string search = "auto";  // auto | dfs | bfs | best | world
   std::optional<std::int64_t> max_nodes, timeout_ms;
   std::optional<int> max_depth;

@@ -141,13 +141,15 @@ int main(int argc, char** argv) {
   scene_delete->add_option("id", object_id)->required();
 
   auto* plan = app.add_subcommand("plan", "plan (or, with get/cancel, look after a plan)");
-  std::string domain, problem, goal, search = "auto", format = "text", plan_id;
+  std::string domain, problem, goal, stay_unless, search = "auto", format = "text", plan_id;
   bool on_scene = false, no_wait = false;
   std::int64_t max_nodes = 0, timeout_ms = 0;
   plan->add_option("--domain", domain, "domain file, or a domain name / path on the server");
   plan->add_option("--problem", problem, "problem file, or a path on the server");
   plan->add_flag("--scene", on_scene, "plan on the server's scene");
   plan->add_option("--goal", goal, "goal in KVP notation");
+  plan->add_option("--stay-unless", stay_unless,
+                   "with --scene: objects stay where they stand unless known PREDICATE (e.g. isEmptyBottle)");
   plan->add_option("--search", search, "auto (default) | dfs | bfs | best | world (PDDL)")
       ->check(CLI::IsMember({"auto", "dfs", "bfs", "best", "world"}));
   plan->add_option("--max-nodes", max_nodes, "expanded states at most");
@@ -257,6 +259,10 @@ int main(int argc, char** argv) {
       if (on_scene) pr.problem = "scene";
       if (!problem.empty()) pr.problem = fileOrValue(problem);
       if (!goal.empty()) pr.goal = goal;
+      if (!stay_unless.empty()) {
+        if (!on_scene) throw UsageError("plan: --stay-unless needs --scene");
+        pr.stay_unless = stay_unless;
+      }
       pr.search = search;
       if (max_nodes > 0) pr.max_nodes = max_nodes;
       if (timeout_ms > 0) pr.timeout_ms = timeout_ms;

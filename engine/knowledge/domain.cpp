@@ -1,5 +1,7 @@
 #include "knowledge/domain.h"
 
+#include <algorithm>
+
 namespace kvp::knowledge {
 
 const char* toString(Database db) {
@@ -72,6 +74,68 @@ std::string atomToString(const Domain& d, const Atom& a, const std::vector<std::
   std::string s = d.predicates[a.predicate].name + "(";
   for (std::size_t i = 0; i < a.args.size(); ++i) s += (i ? ", " : "") + termToString(d, a.args[i], slot_names);
   return s + ")";
+}
+
+namespace {
+
+int largestSlot(const Term& t) {
+  int m = t.kind == Term::Kind::kVariable ? t.id : -1;
+  for (const auto& a : t.args) m = std::max(m, largestSlot(a));
+  return m;
+}
+
+int largestSlot(const Formula& f) {
+  int m = std::max({f.var, largestSlot(f.lhs), largestSlot(f.rhs)});
+  for (const auto& a : f.atom.args) m = std::max(m, largestSlot(a));
+  for (const auto& a : f.extern_args) m = std::max(m, largestSlot(a));
+  for (const auto& k : f.kids) m = std::max(m, largestSlot(k));
+  return m;
+}
+
+std::string formulaText(const Domain& d, const Formula& f, const std::vector<std::string>& names) {
+  using Op = Formula::Op;
+  auto terms = [&](const std::vector<Term>& args) {
+    std::string s;
+    for (std::size_t i = 0; i < args.size(); ++i) s += (i ? ", " : "") + termToString(d, args[i], &names);
+    return s;
+  };
+  auto part = [&](const Formula& k) {
+    std::string s = formulaText(d, k, names);
+    return k.op == Op::kAnd || k.op == Op::kOr ? "(" + s + ")" : s;
+  };
+  switch (f.op) {
+    case Op::kTrue: return "true";
+    case Op::kKnowAtom: return std::string("K(") + (f.negative ? "!" : "") + atomToString(d, f.atom, &names) + ")";
+    case Op::kKnowEqual:
+      return "K(" + termToString(d, f.lhs, &names) + (f.negative ? " != " : " = ") + termToString(d, f.rhs, &names) +
+             ")";
+    case Op::kKnowWhether: return "Kw(" + atomToString(d, f.atom, &names) + ")";
+    case Op::kKnowValue: return "Kv(" + termToString(d, f.lhs, &names) + ")";
+    case Op::kExtern: {
+      const std::string& name = d.externs[static_cast<std::size_t>(f.extern_id)].name;
+      return "extern(" + name + (f.extern_args.empty() ? "" : "(" + terms(f.extern_args) + ")") + ")";
+    }
+    case Op::kNot: return "!" + part(f.kids[0]);
+    case Op::kAnd:
+    case Op::kOr: {
+      std::string s;
+      for (std::size_t i = 0; i < f.kids.size(); ++i) s += (i ? (f.op == Op::kAnd ? " & " : " | ") : "") + part(f.kids[i]);
+      return f.kids.empty() ? (f.op == Op::kAnd ? "true" : "!true") : s;
+    }
+    case Op::kForall:
+    case Op::kExists:
+      return std::string(f.op == Op::kForall ? "forallK(?" : "existsK(?") + names[static_cast<std::size_t>(f.var)] +
+             ":" + d.types[static_cast<std::size_t>(f.var_type)].name + ") " + part(f.kids[0]);
+  }
+  return "true";
+}
+
+}  // namespace
+
+std::string formulaToString(const Domain& d, const Formula& f) {
+  std::vector<std::string> names;
+  for (int i = 0; i <= largestSlot(f); ++i) names.push_back("v" + std::to_string(i));
+  return formulaText(d, f, names);
 }
 
 }  // namespace kvp::knowledge

@@ -212,5 +212,8 @@ class Domain {
 // Human-readable forms, used by plan output and error messages.
 std::string termToString(const Domain& d, const Term& t, const std::vector<std::string>* slot_names = nullptr);
 std::string atomToString(const Domain& d, const Atom& a, const std::vector<std::string>* slot_names = nullptr);
+// A query in KVP notation that the parser reads back to the same formula
+// (variables are named ?v<slot>; compound parts are parenthesised).
+std::string formulaToString(const Domain& d, const Formula& f);
 
 }  // namespace kvp::knowledge

@@ -178,13 +178,45 @@ class ProblemWriter {
       out << "\ninit:\n";
       for (std::size_t i = 0; i < init.size(); ++i) out << "  " << init[i] << (i + 1 < init.size() ? "," : "") << "\n";
     }
-    if (!options_.goal.empty()) out << "\ngoal: " << options_.goal << "\n";
+    std::string goal = goalText(held_by);
+    if (!goal.empty()) out << "\ngoal: " << goal << "\n";
     return out.str();
   }
 
  private:
   [[noreturn]] void fail(const std::string& path, const std::string& message) const {
     throw ValidationError(message, Location{scene_.file(), 0, 0, path});
+  }
+
+  // options.goal, with the conjuncts of options.stay_unless when it is set.
+  std::string goalText(const std::map<std::string, std::string>& held_by) const {
+    if (options_.stay_unless.empty()) return options_.goal;
+    const std::string& p = options_.stay_unless;
+    int predicate = domain_.findPredicate(p);
+    if (predicate < 0 || domain_.predicates[static_cast<std::size_t>(predicate)].arg_types.size() != 1) {
+      throw ValidationError("domain " + domain_.name + " has no unary predicate '" + p +
+                            "' (SceneProblemOptions::stay_unless)");
+    }
+    if (options_.object_location.empty()) {
+      throw ValidationError("stay_unless needs the object-location function (SceneProblemOptions::object_location)");
+    }
+    std::string base = options_.goal;
+    if (base.empty()) {
+      if (!domain_.goal) {
+        throw ValidationError("domain " + domain_.name + " has no goal and none was given (SceneProblemOptions::goal)");
+      }
+      base = knowledge::formulaToString(domain_, *domain_.goal);
+    }
+    const int arg_type = domain_.predicates[static_cast<std::size_t>(predicate)].arg_types[0];
+    std::string goal = "(" + base + ")";
+    for (const auto& o : scene_.objects()) {
+      const int type = domain_.findType(scene_.objectTypes()[static_cast<std::size_t>(o.type)].domain_type);
+      if (held_by.count(o.name) || !domain_.isSubtype(type, arg_type)) continue;
+      goal += "\n  & (K(" + options_.object_location + "(" + o.name +
+              ") = " + scene_.locations()[static_cast<std::size_t>(o.location)].name + ") | K(" + p + "(" + o.name +
+              ")))";
+    }
+    return goal;
   }
 
   int requireType(const std::string& name, const char* option) const {

@@ -23,8 +23,8 @@
 // Arms and objects named in arm_at / holding must exist (ValidationError).
 // A scene name equal to a constant the domain declares (the bartender's
 // `dishwasher`) is that constant; its type must fit.
-// The problem has no goal (the domain's goal applies unless options.goal is
-// set) and no extern-table: an ExternRegistry over the scene answers externs.
+// The problem has no goal (the domain's goal applies unless options.goal or
+// options.stay_unless is set) and no extern-table: an ExternRegistry over the scene answers externs.
 
 #include <map>
 #include <string>
@@ -58,6 +58,13 @@ struct SceneProblemOptions {
   std::map<std::string, std::string> holding;  // manipulator -> object
   // A goal in KVP notation ("goal: ..." is added), or empty for the domain's goal.
   std::string goal;
+  // A unary predicate p (e.g. isEmptyBottle), or empty: objects stay where
+  // they are unless known p. The goal (`goal`, or the domain's) gets, for
+  // every object on the bar that p applies to, the conjunct
+  //   K(getObjectLocation(o) = its place) | K(p(o))
+  // so that a bartender plan leaves full bottles where they stand. Objects
+  // in a hand (`holding`) have no place to keep and get none.
+  std::string stay_unless;
 };
 
 // The problem as KVP-notation text, for `domain` (which must declare the

@@ -366,6 +366,9 @@ TEST_F(ServiceTest, BadRequestsGetTheRightErrorAndTheServerKeepsServing) {
        "validation", "limits.depth"},
       {"wait not a boolean", "POST", "/v1/plan", "{\"domain\": " + domain + ", \"wait\": \"yes\"}", 400, "validation",
        "wait"},
+      {"stay_unless off the scene", "POST", "/v1/plan",
+       "{\"domain\": " + domain + ", \"problem\": " + problem + ", \"stay_unless\": \"isEmptyBottle\"}", 400,
+       "validation", "stay_unless"},
       {"domain syntax error", "POST", "/v1/plan",
        R"({"domain": "domain d\ntype t\naction a(\n", "problem": "problem p for d\n"})", 400, "parse", "domain"},
       {"extern without table", "POST", "/v1/plan",
@@ -774,6 +777,21 @@ TEST_F(SceneServiceTest, PlanOnTheSceneAndCheck) {
   ASSERT_TRUE(warned.body.contains("warnings")) << warned.body.dump().substr(0, 2000);
   EXPECT_NE(warned.body["warnings"][0].get<std::string>().find("no function armAt"), std::string::npos)
       << warned.body["warnings"].dump();
+
+  // Full bottles stay: the goal gains a conjunct per bottle; a predicate
+  // the domain lacks is a 400.
+  PlanRequest stay = r;
+  stay.stay_unless = "isEmptyBottle";
+  auto stayed = c.plan(stay);
+  EXPECT_EQ(stayed.status, "solved") << stayed.body.dump().substr(0, 2000);
+  stay.stay_unless = "isFull";
+  try {
+    c.plan(stay);
+    ADD_FAILURE() << "a predicate the domain lacks";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 400) << e.what();
+    EXPECT_NE(std::string(e.what()).find("isFull"), std::string::npos) << e.what();
+  }
 
   json reach = c.reachable("far_left", "robotleft");
   EXPECT_EQ(reach["query"], "reachable");

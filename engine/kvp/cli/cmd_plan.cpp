@@ -134,6 +134,10 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
       ->check(CLI::ExistingFile);
   plan->add_option("--cache", scene->cache, "with --scene: volume cache folder (default: $KVP_CACHE or ~/.cache/kvp)");
   plan->add_flag("--no-cache", scene->no_cache, "with --scene: decompose every mesh again");
+  plan->add_option("--goal", scene->goal, "with --scene: a goal in KVP notation instead of the domain's");
+  plan->add_option("--stay-unless", scene->stay_unless,
+                   "with --scene: objects stay where they stand unless known PREDICATE (e.g. isEmptyBottle: full "
+                   "bottles stay)");
   plan->add_option("--search", opts->search.search,
                    "auto (default: dfs, then for PDDL the world search) | dfs | bfs | best | world (PDDL: over "
                    "explicit belief states) | external (a classical planner on the deterministic fragment)")
@@ -152,6 +156,9 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
   plan->callback([opts, scene, &exit_code] {
     if (scene->scene.empty()) {
       if (opts->files.empty()) throw ValidationError("kvp plan: give DOMAIN [PROBLEM], or --scene FILE");
+      if (!scene->goal.empty() || !scene->stay_unless.empty()) {
+        throw ValidationError("kvp plan: --goal and --stay-unless need --scene (a problem file states its own goal)");
+      }
       exit_code = runPlan(*opts);
       return;
     }

@@ -43,6 +43,8 @@ int runScenePlan(const ScenePlanOptions& o) {
   request.search = knowledge::parseSearchKind(o.search.search);
   request.limits = o.search.limits();
   request.validate = !o.search.no_validate;
+  request.problem.goal = o.goal;
+  request.problem.stay_unless = o.stay_unless;
   std::string domain_file = o.domain;
   if (domain_file.empty()) {
     domain_file = (fs::path(o.scene).parent_path() / "domain.kvp").string();

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <random>
 
 #include "test_util.h"
@@ -8,6 +9,8 @@ namespace kvp::knowledge {
 namespace {
 
 using testing::Fixture;
+using testing::sharedPath;
+using testing::sourcePath;
 
 // The paper's Table I, as printed (plus the declarations it relies on).
 const char* kTableOne = R"(
@@ -177,6 +180,67 @@ TEST(Parser, GarbageNeverCrashes) {
     }
   }
   EXPECT_GT(errors, 1000);
+}
+
+
+// formulaToString writes what the parser reads back to the same formula:
+// printed, parsed as a problem's goal and printed again, the text is the same.
+std::string reprinted(Domain d, const std::string& text) {
+  auto p = parseInto(d, "problem rt for " + d.name + "\ngoal: " + text + "\n", "rt.kvp");
+  EXPECT_TRUE(p && p->goal) << text;
+  return p && p->goal ? formulaToString(d, *p->goal) : "";
+}
+
+TEST(Parser, FormulasPrintAsTheyParse) {
+  Domain d;
+  parseInto(d, R"(
+domain every
+type robot, location, object
+predicate handEmpty(robot)
+predicate isEmptyBottle(object)
+function getObjectLocation(object): location
+function armAt(robot): location
+constant dishwasher, home: location
+extern isReachable(location, robot)
+extern ready()
+goal: (forallK(?o:object) (K(getObjectLocation(?o) = dishwasher) | K(!isEmptyBottle(?o)) | Kw(isEmptyBottle(?o))))
+  & existsK(?r:robot) (K(handEmpty(?r)) & K(armAt(?r) != home) & Kv(armAt(?r))
+                       & !forallK(?l:location) K(extern(isReachable(?l, ?r))))
+  & !K(!extern(ready)) & extern(ready) & true
+)",
+            "every.kvp");
+  ASSERT_TRUE(d.goal.has_value());
+  const std::string printed = formulaToString(d, *d.goal);
+  for (const char* piece : {"forallK(?v0:object)", "K(!isEmptyBottle(?v0))", "Kw(isEmptyBottle(?v0))",
+                            "K(armAt(?v1) != home)", "Kv(armAt(?v1))", "!forallK(?v2:location)",
+                            "!forallK(?v2:location) extern(isReachable(?v2, ?v1))", "!!extern(ready)", "true"}) {
+    EXPECT_NE(printed.find(piece), std::string::npos) << piece << " in " << printed;
+  }
+  EXPECT_EQ(reprinted(d, printed), printed);
+
+  // The goals of the domain collection and the PKS benchmark.
+  std::vector<std::pair<std::string, std::string>> files;
+  for (const auto& dir : std::filesystem::directory_iterator(sourcePath("models/domains"))) {
+    const std::string domain = (dir.path() / "domain.kvp").string();
+    if (!std::filesystem::exists(domain)) continue;
+    for (const auto& f : std::filesystem::directory_iterator(dir.path())) {
+      if (f.path().extension() == ".kvp" && f.path().filename() != "domain.kvp") {
+        files.emplace_back(domain, f.path().string());
+      }
+    }
+  }
+  files.emplace_back(sharedPath("benchmarks/pks/room.xml"), "");
+  int goals = 0;
+  for (const auto& [domain, problem] : files) {
+    SCOPED_TRACE(problem.empty() ? domain : problem);
+    Task t = problem.empty() ? loadTask(domain) : loadTask(domain, problem);
+    const Formula* goal = t.problem.goal ? &*t.problem.goal : t.domain.goal ? &*t.domain.goal : nullptr;
+    if (!goal) continue;
+    const std::string text = formulaToString(t.domain, *goal);
+    EXPECT_EQ(reprinted(t.domain, text), text);
+    ++goals;
+  }
+  EXPECT_GT(goals, 20);
 }
 
 }  // namespace

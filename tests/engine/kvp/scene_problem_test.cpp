@@ -7,7 +7,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "knowledge/search/search.h"
 #include "knowledge/task.h"
+#include "knowledge/validate.h"
 #include "test_util.h"
 
 namespace kvp {
@@ -207,6 +209,67 @@ TEST(SceneProblem, MappingErrorsNameTheSceneEntry) {
     o.hand_empty = "";  // left out: no handEmpty facts
     EXPECT_EQ(sceneProblemText(s, d, o).find("handEmpty"), std::string::npos);
   }
+}
+
+
+// stay_unless: objects not known p end where they stand.
+TEST(SceneProblem, StayUnlessKeepsObjectsNotKnownToBeEmpty) {
+  Domain d = bartenderDomain();
+  json j = bartenderJson();
+  j["objects"] = json::array({j["objects"][0], j["objects"][1]});
+  j["objects"][0]["attributes"] = {{"isEmptyBottle", false}};  // known full
+  Scene s = load(j);
+  const std::string full = s.objects()[0].name, other = s.objects()[1].name;
+  const std::string full_at = s.locations()[static_cast<std::size_t>(s.objects()[0].location)].name;
+
+  SceneProblemOptions o;
+  o.stay_unless = "isEmptyBottle";
+  std::string text = sceneProblemText(s, d, o);
+  // The domain's goal, written out, and one conjunct per bottle.
+  EXPECT_NE(text.find("goal: (forallK(?v0:object) (K(getObjectLocation(?v0) = dishwasher) | K(!isEmptyBottle(?v0))))"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("(K(getObjectLocation(" + full + ") = " + full_at + ") | K(isEmptyBottle(" + full + ")))"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("K(isEmptyBottle(" + other + ")))"), std::string::npos) << text;
+
+  auto solve = [&](const SceneProblemOptions& options) {
+    knowledge::Task task = sceneTask(s, d, options);
+    knowledge::ConstantExterns externs(true);
+    GroundTask g(task.domain, task.problem, &externs);
+    knowledge::SearchLimits limits;
+    limits.max_nodes = 20000;
+    knowledge::PlanResult r = knowledge::plan(g, knowledge::SearchKind::kDepthFirst, limits);
+    if (r.status == knowledge::PlanStatus::kSolved) {
+      knowledge::PlanCheck check = knowledge::validatePlan(g, r.plan);
+      EXPECT_TRUE(check.valid) << check.str();
+    }
+    return r.status;
+  };
+  // With the domain's goal: solved either way (the full bottle may stay).
+  EXPECT_EQ(solve(o), knowledge::PlanStatus::kSolved);
+  // Asked to move the full bottle to a free place: possible, unless it has to stay.
+  std::string free_place;
+  for (std::size_t l = 0; l < s.locations().size(); ++l) {
+    bool taken = s.locations()[l].rack;
+    for (const auto& obj : s.objects()) taken = taken || obj.location == static_cast<int>(l);
+    if (!taken) free_place = s.locations()[l].name;
+  }
+  ASSERT_FALSE(free_place.empty());
+  SceneProblemOptions clear;
+  clear.goal = "K(getObjectLocation(" + full + ") = " + free_place + ")";
+  EXPECT_EQ(solve(clear), knowledge::PlanStatus::kSolved);
+  clear.stay_unless = "isEmptyBottle";  // no plan (the search runs into its node limit proving it)
+  EXPECT_NE(solve(clear), knowledge::PlanStatus::kSolved);
+  // A bottle in a hand has no place to keep.
+  SceneProblemOptions held = o;
+  held.holding = {{s.robots()[0].manipulators[0].name, full}};
+  EXPECT_EQ(sceneProblemText(s, d, held).find("K(getObjectLocation(" + full + ") = "), std::string::npos);
+
+  SceneProblemOptions bad;
+  bad.stay_unless = "isFull";
+  expectValidation([&] { sceneProblemText(s, d, bad); }, "", "no unary predicate 'isFull'");
 }
 
 }  // namespace
