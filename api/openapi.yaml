@@ -643,6 +643,13 @@ components:
             scene plans only: a unary predicate p (e.g. isEmptyBottle); every object
             on the bar that p applies to ends where it stands unless known p (the
             goal gets K(getObjectLocation(o) = its place) | K(p(o)) per object)
+        prior:
+          type: object
+          additionalProperties: {type: number, minimum: 0, maximum: 1}
+          description: |
+            scene plans only: the chance that a sensed atom is true, by atom
+            ("isEmptyBottle(bottle0)") or predicate ("isEmptyBottle"), for the
+            expected motion time in cost; other outcomes are equally likely
         search:
           type: string
           enum: [auto, dfs, bfs, best, world]
@@ -683,9 +690,18 @@ components:
         stats:
           type: object
           description: search effort, extern calls and the timing breakdown
+        cost:
+          type: object
+          description: |
+            scene plans with motions: the motion time in seconds (quintic
+            trajectories at the arms' limits), on the worst branch and expected
+            over the sensed outcomes (uniform, or the request's prior)
+          properties:
+            worst_s: {type: number}
+            expected_s: {type: number}
         motions:
           type: array
-          description: scene plans only; the motion of each physical action
+          description: scene plans only; the motion of each physical action (its time in seconds)
           items: {type: object}
         warnings:
           type: array

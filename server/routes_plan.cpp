@@ -1,5 +1,6 @@
 #include "server/routes_plan.h"
 
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -32,7 +33,8 @@ struct PlanRequest {
   std::optional<std::string> problem_text;
   std::string problem_name;
   std::string goal;
-  std::string stay_unless;  // scene plans: SceneProblemOptions::stay_unless
+  std::string stay_unless;             // scene plans: SceneProblemOptions::stay_unless
+  std::map<std::string, double> prior;  // scene plans: ScenePlanRequest::prior
   knowledge::SearchKind search = knowledge::SearchKind::kAuto;
   knowledge::SearchLimits limits;
   bool wait = true;
@@ -81,7 +83,7 @@ Response answer(const nlohmann::ordered_json& body, int status = 200) { return R
 
 PlanRequest PlanRoutes::read(const Request& req) const {
   json body = parseBody(req);
-  kBodyReader.checkFields(body, "", {"domain", "problem", "goal", "stay_unless", "search", "limits", "wait", "validate"});
+  kBodyReader.checkFields(body, "", {"domain", "problem", "goal", "stay_unless", "prior", "search", "limits", "wait", "validate"});
   PlanRequest pr;
   std::string domain = kBodyReader.requiredString(body, "domain", "");
   std::tie(pr.domain_text, pr.domain_name) = roots_.resolveText(domain, "domain", false);
@@ -98,6 +100,16 @@ PlanRequest PlanRoutes::read(const Request& req) const {
   if (auto stay = kBodyReader.optionalString(body, "stay_unless", "")) {
     if (!pr.scene) kBodyReader.fail("stay_unless", "applies to plans on the scene (\"problem\": \"scene\")");
     pr.stay_unless = *stay;
+  }
+  if (const json* prior = JsonReader::optional(body, "prior")) {
+    if (!pr.scene) kBodyReader.fail("prior", "applies to plans on the scene (\"problem\": \"scene\")");
+    kBodyReader.object(*prior, "prior");
+    for (const auto& [atom, chance] : prior->items()) {
+      const std::string path = "prior." + atom;
+      const double p = kBodyReader.number(chance, path);
+      if (p < 0 || p > 1) kBodyReader.fail(path, "a chance is in [0, 1], got " + showNumber(p));
+      pr.prior[atom] = p;
+    }
   }
   if (auto search = kBodyReader.optionalString(body, "search", "")) {
     try {
@@ -140,6 +152,7 @@ PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr) const {
   spr.limits = pr.limits;
   spr.problem.goal = pr.goal;
   spr.problem.stay_unless = pr.stay_unless;
+  spr.prior = pr.prior;
   spr.validate = pr.validate;
   return [state, domain, spr](PlanJob& j) mutable {
     spr.limits.cancel = &j.cancel;

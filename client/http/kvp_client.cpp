@@ -74,6 +74,7 @@ json PlanRequest::toJson() const {
   if (problem) j["problem"] = *problem;
   if (goal) j["goal"] = *goal;
   if (stay_unless) j["stay_unless"] = *stay_unless;
+  if (!prior.empty()) j["prior"] = prior;
   json limits = json::object();
   if (max_nodes) limits["max_nodes"] = *max_nodes;
   if (timeout_ms) limits["timeout_ms"] = *timeout_ms;

@@ -8,6 +8,7 @@
 // A Client is not thread-safe; use one per thread (they are cheap).
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -51,6 +52,7 @@ struct PlanRequest {
   std::optional<std::string> problem;  // problem text or path; "scene" plans on the server's scene
   std::optional<std::string> goal;
   std::optional<std::string> stay_unless;  // scene plans: objects stay unless known this predicate
+  std::map<std::string, double> prior;     // scene plans: chance a sensed atom (or predicate) is true
   std::string search = "auto";  // auto | dfs | bfs | best | world
   std::optional<std::int64_t> max_nodes, timeout_ms;
   std::optional<int> max_depth;

@@ -281,6 +281,11 @@ int main(int argc, char** argv) {
         print(r.body);
       } else {
         std::cout << "plan " << r.plan_id << ": " << r.status << "\n";
+        if (r.body.contains("cost") && r.body["cost"].is_object()) {
+          const auto& cost = r.body["cost"];
+          std::cout << "motion time: " << fixed(cost.value("worst_s", 0.0), 1) << " s on the worst branch, "
+                    << fixed(cost.value("expected_s", 0.0), 1) << " s expected\n";
+        }
         if (r.solved()) std::cout << c.getPlanText(r.plan_id, format);
       }
       return planExit(r);

@@ -2,9 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <functional>
 #include <map>
-#include <unordered_map>
 
 #include "core/error.h"
 #include "core/json_reader.h"
@@ -72,39 +72,87 @@ PlanShape Plan::shape() const {
   return visit(root);
 }
 
-Plan Plan::compacted(int from) const {
-  Plan out;
-  if (from < 0) from = root;
-  if (from < 0) return out;
-  std::unordered_map<int, int> mapped;
-  // Iterative post-order: plans can be deep.
+namespace {
+
+// Calls visit(i) once for every node reachable from `from`, its children
+// first (in their order). Iterative: plans can be deep.
+template <class Visit>
+void visitChildrenFirst(const std::vector<PlanNode>& nodes, int from, Visit visit) {
+  std::vector<bool> seen(nodes.size(), false);
   std::vector<std::pair<int, bool>> stack{{from, false}};
   while (!stack.empty()) {
     auto [i, children_done] = stack.back();
     stack.pop_back();
-    if (mapped.count(i)) continue;
-    const PlanNode& n = nodes[static_cast<std::size_t>(i)];
-    if (!children_done) {
-      stack.push_back({i, true});
-      if (n.kind == PlanNode::Kind::kAction) stack.push_back({n.next, false});
-      // Reversed, so that children are numbered in their order.
-      for (auto it = n.on.rbegin(); it != n.on.rend(); ++it) stack.push_back({it->second, false});
+    const auto at = static_cast<std::size_t>(i);
+    if (children_done) {
+      visit(i);
       continue;
     }
+    if (seen[at]) continue;
+    seen[at] = true;
+    stack.push_back({i, true});
+    const PlanNode& n = nodes[at];
+    if (n.kind == PlanNode::Kind::kAction) stack.push_back({n.next, false});
+    for (auto it = n.on.rbegin(); it != n.on.rend(); ++it) stack.push_back({it->second, false});
+  }
+}
+
+}  // namespace
+
+Plan Plan::compacted(int from) const {
+  Plan out;
+  if (from < 0) from = root;
+  if (from < 0) return out;
+  std::vector<int> mapped(nodes.size(), -1);
+  visitChildrenFirst(nodes, from, [&](int i) {
+    const PlanNode& n = nodes[static_cast<std::size_t>(i)];
     int j = -1;
     if (n.kind == PlanNode::Kind::kDone) {
       j = out.addDone();
     } else if (n.kind == PlanNode::Kind::kAction) {
-      j = out.addAction(n.action, n.args, mapped.at(n.next));
+      j = out.addAction(n.action, n.args, mapped[static_cast<std::size_t>(n.next)]);
     } else {
       std::vector<std::pair<std::string, int>> on;
-      for (const auto& [label, child] : n.on) on.emplace_back(label, mapped.at(child));
+      for (const auto& [label, child] : n.on) on.emplace_back(label, mapped[static_cast<std::size_t>(child)]);
       j = out.addBranch(n.branch, n.on_value, std::move(on));
     }
-    mapped[i] = j;
-  }
-  out.root = mapped.at(from);
+    mapped[static_cast<std::size_t>(i)] = j;
+  });
+  out.root = mapped[static_cast<std::size_t>(from)];
   return out;
+}
+
+PlanCost Plan::cost(const std::function<double(int node)>& action_cost,
+                    const std::function<double(int node, const std::string& label)>& probability) const {
+  if (root < 0) return {};
+  std::vector<PlanCost> memo(nodes.size());  // a shared subplan costs the same in each use
+  visitChildrenFirst(nodes, root, [&](int i) {
+    const PlanNode& n = nodes[static_cast<std::size_t>(i)];
+    PlanCost c;
+    if (n.kind == PlanNode::Kind::kAction) {
+      const PlanCost& rest = memo[static_cast<std::size_t>(n.next)];
+      const double own = action_cost(i);
+      c = {own + rest.worst, own + rest.expected};
+    } else if (n.kind == PlanNode::Kind::kBranch && !n.on.empty()) {
+      std::vector<double> chance(n.on.size(), 1.0);
+      if (probability) {
+        for (std::size_t k = 0; k < n.on.size(); ++k) chance[k] = std::max(0.0, probability(i, n.on[k].first));
+      }
+      double sum = 0;
+      for (double p : chance) sum += p;
+      if (sum <= 0) {
+        std::fill(chance.begin(), chance.end(), 1.0);
+        sum = static_cast<double>(chance.size());
+      }
+      for (std::size_t k = 0; k < n.on.size(); ++k) {
+        const PlanCost& child = memo[static_cast<std::size_t>(n.on[k].second)];
+        c.worst = std::max(c.worst, child.worst);
+        c.expected += chance[k] / sum * child.expected;
+      }
+    }
+    memo[static_cast<std::size_t>(i)] = c;
+  });
+  return memo[static_cast<std::size_t>(root)];
 }
 
 nlohmann::ordered_json Plan::toJson() const {

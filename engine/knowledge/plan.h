@@ -4,6 +4,7 @@
 // shared by several branches is stored once; read as a tree, it repeats.
 
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
@@ -32,6 +33,13 @@ struct PlanShape {
   int depth = 0;  // most actions on one root-to-leaf path
 };
 
+// What a plan costs, given what each action costs: on its costliest
+// root-to-leaf path, and expected over the outcomes of its branches.
+struct PlanCost {
+  double worst = 0;
+  double expected = 0;
+};
+
 class Plan {
  public:
   std::vector<PlanNode> nodes;
@@ -48,6 +56,13 @@ class Plan {
 
   // Counts over the plan read as a tree (shared subplans counted per use).
   PlanShape shape() const;
+
+  // The cost with `action_cost(node)` per action node (non-negative). An
+  // outcome of a branch node has the chance `probability(node, label)`,
+  // normalised over the node's outcomes; without it, or where a node's
+  // chances sum to 0, every outcome is as likely.
+  PlanCost cost(const std::function<double(int node)>& action_cost,
+                const std::function<double(int node, const std::string& label)>& probability = {}) const;
 
   // {"root": N, "nodes": [...]} — see api/schemas/plan.schema.json.
   nlohmann::ordered_json toJson() const;

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "motion/arm_checker.h"
 #include "motion/planner.h"
+#include "motion/trajectory.h"
 
 namespace kvp::detail {
 namespace {
@@ -93,8 +94,9 @@ std::string recheckMotion(const ActionMotion& m, const std::vector<int>& at, con
 }  // namespace
 
 MotionBuilder::MotionBuilder(const knowledge::Domain& domain, const Geometry& g, Geometer& geo,
-                             const SceneProblemOptions& o, ScenePlanResult& out)
-    : domain_(domain), g_(g), geo_(geo), o_(o), out_(out) {}
+                             const SceneProblemOptions& o, const motion::TrajectoryOptions& trajectory,
+                             ScenePlanResult& out)
+    : domain_(domain), g_(g), geo_(geo), o_(o), trajectory_(trajectory), out_(out) {}
 
 void MotionBuilder::build(const knowledge::Plan& plan) {
   std::vector<int> at = startPlaces(g_, out_.start_at);
@@ -180,6 +182,16 @@ int MotionBuilder::make(const std::string& action, int r, int from, int to, int 
                           motion::JointPath(v->path.begin() + static_cast<long>(v->grasp_index), v->path.end()),
                           false});
     m.swept_volume = v->swept_id;
+  }
+  try {
+    for (const auto& s : m.segments) {
+      if (s.kind == MotionSegment::Kind::kMove && s.path.size() > 1) {
+        m.seconds += motion::quinticTrajectory(arm.manipulator->chain, s.path, trajectory_).duration();
+      }
+    }
+  } catch (const ValidationError& e) {
+    m.seconds = -1;
+    if (untimed_.empty()) untimed_ = arm.name + ": " + e.message();
   }
   out_.motions.push_back(std::move(m));
   return out_.motions.back().id;

@@ -23,13 +23,16 @@ namespace kvp::detail {
 class MotionBuilder {
  public:
   // Fills out.motions and out.node_motion; the arms start at out.start_at.
+  // Motion times (ActionMotion::seconds) use `trajectory`; a motion that
+  // cannot be timed has seconds < 0 and untimed() says why.
   MotionBuilder(const knowledge::Domain& domain, const Geometry& g, Geometer& geo, const SceneProblemOptions& o,
-                ScenePlanResult& out);
+                const motion::TrajectoryOptions& trajectory, ScenePlanResult& out);
 
   // Walks the plan from the root with every arm where it starts.
   // @throws kvp::Error (kInternal) if a node is reached with the arms in
   //   different places.
   void build(const knowledge::Plan& plan);
+  const std::string& untimed() const { return untimed_; }
 
  private:
   void walk(const knowledge::Plan& plan, int node, std::vector<int> at, std::vector<std::vector<int>>& seen);
@@ -40,7 +43,9 @@ class MotionBuilder {
   const Geometry& g_;
   Geometer& geo_;
   const SceneProblemOptions& o_;
+  const motion::TrajectoryOptions& trajectory_;
   ScenePlanResult& out_;
+  std::string untimed_;
   std::map<std::tuple<int, int, int, int, std::string>, int> ids_;
 };
 

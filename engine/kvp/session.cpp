@@ -167,6 +167,24 @@ nlohmann::ordered_json pathJson(const motion::JointPath& path) {
   return out;
 }
 
+// The plan's motion time: each action node costs its motion's seconds;
+// a branch on an atom the prior names is true with its chance.
+knowledge::PlanCost motionCost(const ScenePlanResult& r, const std::map<std::string, double>& prior) {
+  const knowledge::Plan& plan = r.result.plan;
+  auto seconds = [&](int node) {
+    auto it = r.node_motion.find(node);
+    return it == r.node_motion.end() ? 0.0 : r.motions[static_cast<std::size_t>(it->second)].seconds;
+  };
+  auto chance = [&](int node, const std::string& label) {
+    const std::string& atom = plan.nodes[static_cast<std::size_t>(node)].branch;
+    auto it = prior.find(atom);
+    if (it == prior.end()) it = prior.find(atom.substr(0, atom.find('(')));
+    if (it == prior.end() || (label != "true" && label != "false")) return 1.0;
+    return label == "true" ? it->second : 1.0 - it->second;
+  };
+  return plan.cost(seconds, chance);
+}
+
 }  // namespace
 
 ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRequest& request) const {
@@ -199,7 +217,14 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
     const auto start = std::chrono::steady_clock::now();
     {
       ScopedTimer m(*timing, timing::kMotions);
-      MotionBuilder(task.domain, *impl_->geometry, externs.geometer(), request.problem, out).build(out.result.plan);
+      MotionBuilder motions(task.domain, *impl_->geometry, externs.geometer(), request.problem,
+                            impl_->geometry->options.trajectory, out);
+      motions.build(out.result.plan);
+      if (!motions.untimed().empty()) {
+        out.warnings.push_back("the plan has no motion time: " + motions.untimed());
+      } else if (!out.motions.empty()) {
+        out.cost = motionCost(out, request.prior);
+      }
     }
     timing->add(timing::kPlanning, std::chrono::steady_clock::now() - start, 0);
   }
@@ -231,10 +256,12 @@ nlohmann::ordered_json toJson(const ScenePlanResult& r) {
                        {"to", m.to},
                        {"joints", m.joint_names},
                        {"segments", std::move(segs)},
-                       {"swept_volume", m.swept_volume}});
+                       {"swept_volume", m.swept_volume},
+                       {"seconds", m.seconds}});
   }
   ordered_json nodes = ordered_json::object();
   for (const auto& [node, id] : r.node_motion) nodes[std::to_string(node)] = id;
+  if (r.cost) j["cost"] = {{"worst_s", r.cost->worst}, {"expected_s", r.cost->expected}};
   j["motions"] = std::move(motions);
   j["node_motions"] = std::move(nodes);
   j["scene"] = {{"name", r.scene_name}, {"version", r.scene_version}};

@@ -35,6 +35,7 @@
 #include "kvp/scene.h"
 #include "kvp/scene_problem.h"
 #include "motion/path.h"
+#include "motion/trajectory.h"
 
 namespace kvp {
 
@@ -51,6 +52,9 @@ struct SessionOptions {
   double path_resolution = 0.01;   // m, largest arm displacement between collision checks
   double path_time_limit = 0.5;    // s, OMPL budget per path when the straight line is blocked
   std::uint64_t seed = 1;          // path planning: same scene, same paths
+  // Limits of the quintic trajectories whose times a plan's cost reports
+  // (ActionMotion::seconds; the executor's defaults).
+  motion::TrajectoryOptions trajectory;
 };
 
 // One motion of a plan's physical action, ready for execution.
@@ -73,6 +77,7 @@ struct ActionMotion {
   std::vector<std::string> joint_names;  // the chain's joints, in path order
   std::vector<MotionSegment> segments;
   std::uint64_t swept_volume = 0;  // id of the swept volume of the moves (0: none)
+  double seconds = 0;              // the moves as quintic trajectories (SessionOptions::trajectory)
 };
 
 struct ScenePlanRequest {
@@ -83,6 +88,10 @@ struct ScenePlanRequest {
   // re-check every motion densely against the static world and the other
   // arms; a failure is an internal error (kvp::Error with code kInternal).
   bool validate = true;
+  // The chance that a sensed atom is true, for the expected cost: by the
+  // atom ("isEmptyBottle(bottle0)") or its predicate ("isEmptyBottle");
+  // outcomes of other branches are equally likely. Values in [0, 1].
+  std::map<std::string, double> prior;
 };
 
 // A plan on a scene: what the plan pipeline produced (knowledge::Solution:
@@ -95,10 +104,14 @@ struct ScenePlanResult : knowledge::Solution {
   std::map<std::string, std::string> start_at;  // where the arms started (SceneProblemOptions::arm_at)
   std::string scene_name;                       // the snapshot planned on
   std::uint64_t scene_version = 0;
+  // Motion time in seconds, the plan's worst branch and expected over its
+  // outcomes (ScenePlanRequest::prior); absent without motions or where an
+  // arm's joints have no velocity limit (then a warning says so).
+  std::optional<knowledge::PlanCost> cost;
 };
 
 // {"status", "plan", "stats": {..., "externs": {...}, "timing": {...}},
-//  "motions": [...], "node_motions": {NODE: MOTION}, "scene": {"name", "version"}}
+//  "cost": {"worst_s", "expected_s"}, "motions": [{..., "seconds"}], "node_motions": {NODE: MOTION}, "scene": {"name", "version"}}
 // (api/openapi.yaml, PlanResult).
 nlohmann::ordered_json toJson(const ScenePlanResult& result);
 

@@ -369,6 +369,12 @@ TEST_F(ServiceTest, BadRequestsGetTheRightErrorAndTheServerKeepsServing) {
       {"stay_unless off the scene", "POST", "/v1/plan",
        "{\"domain\": " + domain + ", \"problem\": " + problem + ", \"stay_unless\": \"isEmptyBottle\"}", 400,
        "validation", "stay_unless"},
+      {"prior off the scene", "POST", "/v1/plan",
+       "{\"domain\": " + domain + ", \"problem\": " + problem + ", \"prior\": {\"isEmptyBottle\": 0.5}}", 400,
+       "validation", "prior"},
+      {"prior out of range", "POST", "/v1/plan",
+       "{\"domain\": " + domain + ", \"problem\": \"scene\", \"prior\": {\"isEmptyBottle\": 1.5}}", 400,
+       "validation", "prior.isEmptyBottle"},
       {"domain syntax error", "POST", "/v1/plan",
        R"({"domain": "domain d\ntype t\naction a(\n", "problem": "problem p for d\n"})", 400, "parse", "domain"},
       {"extern without table", "POST", "/v1/plan",
@@ -761,6 +767,10 @@ TEST_F(SceneServiceTest, PlanOnTheSceneAndCheck) {
   EXPECT_TRUE(reply.body.contains("stats"));
   EXPECT_TRUE(reply.body["stats"].contains("timing"));
   EXPECT_TRUE(reply.body.contains("motions"));
+  // The motion time, and its expectation under a prior.
+  ASSERT_TRUE(reply.body.contains("cost")) << reply.body.dump().substr(0, 2000);
+  EXPECT_GT(reply.body["cost"]["worst_s"].get<double>(), 0.0);
+  EXPECT_LE(reply.body["cost"]["expected_s"].get<double>(), reply.body["cost"]["worst_s"].get<double>());
   // "bartender" names the scene's own domain (models/bartender/domain.kvp),
   // whose actions carry motions; no warning.
   EXPECT_FALSE(reply.body["motions"].empty()) << reply.body.dump().substr(0, 2000);

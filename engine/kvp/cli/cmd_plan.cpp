@@ -135,6 +135,9 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
   plan->add_option("--cache", scene->cache, "with --scene: volume cache folder (default: $KVP_CACHE or ~/.cache/kvp)");
   plan->add_flag("--no-cache", scene->no_cache, "with --scene: decompose every mesh again");
   plan->add_option("--goal", scene->goal, "with --scene: a goal in KVP notation instead of the domain's");
+  plan->add_option("--prior", scene->prior,
+                   "with --scene: the chance a sensed atom is true, ATOM=P or PREDICATE=P (isEmptyBottle=0.3), for the "
+                   "expected motion time (default: outcomes equally likely)");
   plan->add_option("--stay-unless", scene->stay_unless,
                    "with --scene: objects stay where they stand unless known PREDICATE (e.g. isEmptyBottle: full "
                    "bottles stay)");
@@ -156,8 +159,8 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
   plan->callback([opts, scene, &exit_code] {
     if (scene->scene.empty()) {
       if (opts->files.empty()) throw ValidationError("kvp plan: give DOMAIN [PROBLEM], or --scene FILE");
-      if (!scene->goal.empty() || !scene->stay_unless.empty()) {
-        throw ValidationError("kvp plan: --goal and --stay-unless need --scene (a problem file states its own goal)");
+      if (!scene->goal.empty() || !scene->stay_unless.empty() || !scene->prior.empty()) {
+        throw ValidationError("kvp plan: --goal, --stay-unless and --prior need --scene");
       }
       exit_code = runPlan(*opts);
       return;

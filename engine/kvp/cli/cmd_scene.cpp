@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 
 #include "core/error.h"
@@ -45,6 +46,23 @@ int runScenePlan(const ScenePlanOptions& o) {
   request.validate = !o.search.no_validate;
   request.problem.goal = o.goal;
   request.problem.stay_unless = o.stay_unless;
+  for (const auto& p : o.prior) {
+    const auto eq = p.rfind('=');
+    double chance = -1;
+    if (eq != std::string::npos && eq > 0) {
+      try {
+        std::size_t used = 0;
+        chance = std::stod(p.substr(eq + 1), &used);
+        if (used != p.size() - eq - 1) chance = -1;
+      } catch (const std::exception&) {
+        chance = -1;
+      }
+    }
+    if (!(chance >= 0 && chance <= 1)) {
+      throw ValidationError("--prior '" + p + "': expected ATOM=P or PREDICATE=P with P in [0, 1]");
+    }
+    request.prior[p.substr(0, eq)] = chance;
+  }
   std::string domain_file = o.domain;
   if (domain_file.empty()) {
     domain_file = (fs::path(o.scene).parent_path() / "domain.kvp").string();
@@ -78,6 +96,12 @@ int runScenePlan(const ScenePlanOptions& o) {
     if (result.status == knowledge::PlanStatus::kSolved) {
       std::cout << "plan: " << shape.actions << " actions, " << shape.branches << " branches, " << shape.leaves
                 << " leaves, depth " << shape.depth << "; " << r.motions.size() << " distinct motions\n";
+      if (r.cost) {
+        std::cout << "motion time: " << std::fixed << std::setprecision(1) << r.cost->worst << " s on the worst branch, "
+                  << r.cost->expected << " s expected (" << (request.prior.empty() ? "outcomes equally likely" : "--prior")
+                  << ")\n"
+                  << std::defaultfloat;
+      }
     }
     for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
     std::cout << "search: " << knowledge::toString(request.search) << ", " << result.stats.expanded << " expanded, "

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "knowledge/search/search.h"
 
@@ -30,6 +31,7 @@ struct ScenePlanOptions {
   bool no_cache = false;
   std::string goal;         // a goal in KVP notation instead of the domain's
   std::string stay_unless;  // SceneProblemOptions::stay_unless
+  std::vector<std::string> prior;  // ATOM=P or PREDICATE=P (ScenePlanRequest::prior)
 };
 
 // Returns the exit code (command.h).

@@ -162,8 +162,10 @@ void barsAtScale(const knowledge::Domain& domain, const std::string& models, con
 // best-first find (where they finish within 30 s).
 void againstTheShortest(const knowledge::Domain& domain, const std::string& models, const fs::path& work,
                         const std::string& cache, bool quick) {
-  std::printf("\nThe default search's longest branch against the shortest (bfs, best; 30 s each)\n");
-  std::printf("%-12s %5s %10s %10s %10s %10s %8s\n", "scene", "seed", "auto", "auto ms", "bfs", "best", "ratio");
+  std::printf("\nThe default search's longest branch against the shortest (bfs, best; 30 s each), in actions and in\n"
+              "motion time on the worst branch (s)\n");
+  std::printf("%-12s %7s %9s %7s %7s %6s %9s %9s %9s\n", "scene", "auto", "auto ms", "bfs", "best", "ratio", "auto s",
+              "bfs s", "best s");
   struct Scene_ {
     std::string name, text;
   };
@@ -174,19 +176,34 @@ void againstTheShortest(const knowledge::Domain& domain, const std::string& mode
   for (std::uint64_t seed = 1; seed <= (quick ? 1u : 5u); ++seed) {
     scenes.push_back({"8x3/4u s" + std::to_string(seed), generated(models, work, 8, 3, 4, seed)});
   }
+  struct Found {
+    int depth = -1;        // -1: no plan within the limit
+    double seconds = -1;   // the worst branch's motion time
+  };
+  auto found = [](const Whole& w) {
+    Found f;
+    if (w.result.result.status != knowledge::PlanStatus::kSolved) return f;
+    f.depth = w.result.result.plan.shape().depth;
+    if (w.result.cost) f.seconds = w.result.cost->worst;
+    return f;
+  };
   for (const auto& sc : scenes) {
     const fs::path base = sc.name == "bartender" ? fs::path(models) : work;
     Whole a = planWhole(sc.text, base, domain, knowledge::SearchKind::kAuto, cache, 60'000);
-    auto depth = [&](knowledge::SearchKind k) {
-      Whole w = planWhole(sc.text, base, domain, k, cache, 30'000);
-      return w.result.result.status == knowledge::PlanStatus::kSolved ? w.result.result.plan.shape().depth : -1;
-    };
-    const int bfs = depth(knowledge::SearchKind::kBreadthFirst), best = depth(knowledge::SearchKind::kBestFirst);
-    const int shortest = bfs < 0 ? best : (best < 0 ? bfs : std::min(bfs, best));
-    const int ad = a.result.result.plan.shape().depth;
+    const Found ours = found(a);
+    const Found bfs = found(planWhole(sc.text, base, domain, knowledge::SearchKind::kBreadthFirst, cache, 30'000));
+    const Found best = found(planWhole(sc.text, base, domain, knowledge::SearchKind::kBestFirst, cache, 30'000));
+    const int shortest = bfs.depth < 0 ? best.depth : (best.depth < 0 ? bfs.depth : std::min(bfs.depth, best.depth));
     auto show = [](int d) { return d < 0 ? std::string("limit") : std::to_string(d); };
-    std::printf("%-12s %5s %10d %10.1f %10s %10s %8s\n", sc.name.c_str(), "", ad, a.ms, show(bfs).c_str(),
-                show(best).c_str(), shortest > 0 ? std::to_string(static_cast<double>(ad) / shortest).substr(0, 4).c_str() : "-");
+    auto time = [](double t) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%.1f", t);
+      return t < 0 ? std::string("-") : std::string(b);
+    };
+    std::printf("%-12s %7d %9.1f %7s %7s %6s %9s %9s %9s\n", sc.name.c_str(), ours.depth, a.ms, show(bfs.depth).c_str(),
+                show(best.depth).c_str(),
+                shortest > 0 ? std::to_string(static_cast<double>(ours.depth) / shortest).substr(0, 4).c_str() : "-",
+                time(ours.seconds).c_str(), time(bfs.seconds).c_str(), time(best.seconds).c_str());
   }
 }
 

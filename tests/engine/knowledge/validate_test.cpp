@@ -185,5 +185,48 @@ TEST(PlanOutput, TextAndDotShowTheTree) {
   EXPECT_NE(dot.find("[label=\"true\"]"), std::string::npos);
 }
 
+
+// Costs: the worst branch and the expected cost, a shared subplan counted
+// in each of its uses; compacted keeps what the root reaches, in order.
+TEST(PlanCost, WorstAndExpectedOverTheOutcomes) {
+  Plan p;
+  const int done = p.addDone();
+  const int tail = p.addAction("c", {}, done);  // shared by both outcomes, costs 4
+  const int on_true = p.addAction("t", {}, tail);
+  const int on_false = p.addAction("f1", {}, p.addAction("f2", {}, tail));
+  const int branch = p.addBranch("isEmptyBottle(b)", false, {{"true", on_true}, {"false", on_false}});
+  p.root = p.addAction("a", {}, branch);
+  p.addAction("unreached", {}, done);
+  auto cost = [&](int node) {
+    const std::string& a = p.nodes[static_cast<std::size_t>(node)].action;
+    return a == "a" ? 1.0 : a == "t" ? 2.0 : a == "c" ? 4.0 : a == "unreached" ? 100.0 : 3.0;
+  };
+  // true: 1 + 2 + 4 = 7; false: 1 + 3 + 3 + 4 = 11.
+  PlanCost uniform = p.cost(cost);
+  EXPECT_DOUBLE_EQ(uniform.worst, 11.0);
+  EXPECT_DOUBLE_EQ(uniform.expected, 9.0);
+  PlanCost likely_true = p.cost(cost, [](int, const std::string& label) { return label == "true" ? 0.75 : 0.25; });
+  EXPECT_DOUBLE_EQ(likely_true.worst, 11.0);
+  EXPECT_DOUBLE_EQ(likely_true.expected, 0.75 * 7 + 0.25 * 11);
+  // Chances that sum to 0 count as equally likely; unnormalised ones are normalised.
+  EXPECT_DOUBLE_EQ(p.cost(cost, [](int, const std::string&) { return 0.0; }).expected, 9.0);
+  EXPECT_DOUBLE_EQ(p.cost(cost, [](int, const std::string& l) { return l == "true" ? 3.0 : 1.0; }).expected,
+                   0.75 * 7 + 0.25 * 11);
+  EXPECT_DOUBLE_EQ(Plan().cost(cost).worst, 0.0);
+
+  Plan c = p.compacted();
+  EXPECT_EQ(c.nodes.size(), p.nodes.size() - 1);  // "unreached" is gone
+  EXPECT_EQ(c.toText(), p.toText());
+  auto by_name = [&](int node) {
+    const std::string& a = c.nodes[static_cast<std::size_t>(node)].action;
+    return a == "a" ? 1.0 : a == "t" ? 2.0 : a == "c" ? 4.0 : 3.0;
+  };
+  EXPECT_DOUBLE_EQ(c.cost(by_name).worst, 11.0);
+  EXPECT_DOUBLE_EQ(c.cost(by_name).expected, 9.0);
+  const PlanNode& top = c.nodes[static_cast<std::size_t>(c.root)];
+  ASSERT_EQ(top.kind, PlanNode::Kind::kAction);
+  EXPECT_EQ(top.action, "a");
+}
+
 }  // namespace
 }  // namespace kvp::knowledge

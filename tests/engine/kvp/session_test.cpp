@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -192,6 +193,39 @@ TEST(Session, PlansTheHandOffWithGeometry) {
   EXPECT_EQ(j["status"], "solved");
   EXPECT_TRUE(j["stats"]["timing"].contains("planning/collision checking"));
   EXPECT_EQ(j["motions"].size(), result.motions.size());
+
+  // The motion time: the worst path's, and the mean over the paths with
+  // outcomes equally likely (each branch halves a path's weight).
+  ASSERT_TRUE(result.cost.has_value());
+  const auto& nodes = result.result.plan.nodes;
+  auto seconds = [&](const test::Path& p) {
+    double t = 0;
+    for (const auto* a : p.actions) {
+      auto it = result.node_motion.find(static_cast<int>(a - nodes.data()));
+      if (it != result.node_motion.end()) t += result.motions[static_cast<std::size_t>(it->second)].seconds;
+    }
+    return t;
+  };
+  double worst = 0, expected = 0, all_true = -1;
+  for (const test::Path& p : all) {
+    worst = std::max(worst, seconds(p));
+    expected += std::ldexp(seconds(p), -static_cast<int>(p.outcomes.size()));
+    bool every_true = true;
+    for (const auto& [atom, value] : p.outcomes) every_true = every_true && value == "true";
+    if (every_true) all_true = seconds(p);
+  }
+  for (const auto& m : result.motions) EXPECT_GT(m.seconds, 0.1) << m.action << " " << m.to;
+  EXPECT_NEAR(result.cost->worst, worst, 1e-9);
+  EXPECT_NEAR(result.cost->expected, expected, 1e-9);
+  EXPECT_LT(result.cost->expected, result.cost->worst);
+  EXPECT_NEAR(j["cost"]["worst_s"].get<double>(), worst, 1e-9);
+  // Every bottle empty, for sure: the expected time is that path's.
+  ASSERT_GE(all_true, 0);
+  ScenePlanRequest sure;
+  sure.prior = {{"isEmptyBottle", 1.0}};
+  ScenePlanResult certain = s->plan(bartenderDomain(), sure);
+  ASSERT_TRUE(certain.cost.has_value());
+  EXPECT_NEAR(certain.cost->expected, all_true, 1e-9);
 }
 
 TEST(Session, TheReCheckCatchesAMotionThroughTheCounter) {
