@@ -18,6 +18,6 @@ if(NOT TARGET kvp_bullet64_math)
 endif()
 
 kvp_module(geometry
-  SOURCES convex.cpp mesh.cpp decompose.cpp volume_cache.cpp view_cone.cpp
+  SOURCES convex.cpp quickhull.cpp mesh.cpp decompose.cpp volume_cache.cpp view_cone.cpp
   DEPS kvp_core Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE_DEPS kvp_bullet64_math ${KVP_HACD} assimp::assimp spdlog::spdlog)
