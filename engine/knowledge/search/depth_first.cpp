@@ -14,6 +14,7 @@
 // of a wall already passed was open) then no longer multiplies the plan.
 
 #include <algorithm>
+#include <chrono>
 #include <limits>
 #include <unordered_map>
 #include <unordered_set>
@@ -278,19 +279,25 @@ class DepthFirst {
 
 class DepthFirstPlanner : public Planner {
  public:
+  // Most expansions of the focused dfs before the whole goal is searched.
+  static constexpr std::int64_t kFocusedNodes = 5'000;
+
   DepthFirstPlanner(bool iterative, EvaluatorFactory evaluator)
       : iterative_(iterative), evaluator_(std::move(evaluator)) {}
 
   PlanResult solve(const GroundTask& task, const SearchLimits& limits) override {
     return detail::runSearch(task, [&](PlanResult& r) {
+      const auto start = std::chrono::steady_clock::now();
       if (!iterative_ && limits.focus_goals && task.canFocus()) {
-        // One conjunct at a time first, with half the nodes and time; without
-        // a plan so (none, or none within that), the whole goal with the rest.
-        SearchLimits half = limits;
-        half.max_nodes = std::max<std::int64_t>(1, limits.max_nodes / 2);
-        if (limits.timeout_ms > 0) half.timeout_ms = std::max<std::int64_t>(1, limits.timeout_ms / 2);
+        // One conjunct at a time first, with at most half the nodes
+        // (kFocusedNodes: where the focus works it needs few, and where it
+        // does not it should give up early) and half the time; without a
+        // plan so, the whole goal with the rest.
+        SearchLimits focus = limits;
+        focus.max_nodes = std::max<std::int64_t>(1, std::min(limits.max_nodes / 2, kFocusedNodes));
+        if (limits.timeout_ms > 0) focus.timeout_ms = std::max<std::int64_t>(1, limits.timeout_ms / 2);
         try {
-          DepthFirst focused(task, half, r.stats, evaluator_(task), true);
+          DepthFirst focused(task, focus, r.stats, evaluator_(task), true);
           const int root = focused.run(task.initial(), limits.max_depth);
           if (root >= 0) {
             finish(r, task, focused, root);
@@ -300,7 +307,13 @@ class DepthFirstPlanner : public Planner {
           if (stop.status == PlanStatus::kCancelled) throw;
         }
       }
-      DepthFirst search(task, limits, r.stats, iterative_ ? nullptr : evaluator_(task));
+      // What is left of the time (the guard of each search starts its own clock).
+      SearchLimits rest = limits;
+      if (limits.timeout_ms > 0) {
+        const auto used = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start);
+        rest.timeout_ms = std::max<std::int64_t>(1, limits.timeout_ms - used.count());
+      }
+      DepthFirst search(task, rest, r.stats, iterative_ ? nullptr : evaluator_(task));
       if (!iterative_) {
         finish(r, task, search, search.run(task.initial(), limits.max_depth));
         return;
@@ -308,7 +321,7 @@ class DepthFirstPlanner : public Planner {
       // A guided depth-first probe first: it proves unsolvability (which
       // deepening alone cannot, where cycles leave long acyclic paths) and
       // bounds the depth to deepen to.
-      DepthFirst probe(task, limits, r.stats, evaluator_(task));
+      DepthFirst probe(task, rest, r.stats, evaluator_(task));
       const int found = probe.run(task.initial(), limits.max_depth);
       if (found < 0) {
         finish(r, task, probe, found);
