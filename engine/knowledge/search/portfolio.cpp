@@ -14,7 +14,11 @@ PortfolioPlanner::PortfolioPlanner(std::shared_ptr<const WorldModel> worlds, Wor
 
 PlanResult PortfolioPlanner::solve(const GroundTask& task, const SearchLimits& limits) {
   const auto start = std::chrono::steady_clock::now();
-  PlanResult first = makePlanner(SearchKind::kDepthFirst)->solve(task, limits);
+  // With a world search to fall back on, dfs gets half the time: where it
+  // runs into the limit, the world search still gets its turn.
+  SearchLimits knowledge_level = limits;
+  if (worlds_ && limits.timeout_ms > 0) knowledge_level.timeout_ms = std::max<std::int64_t>(1, limits.timeout_ms / 2);
+  PlanResult first = makePlanner(SearchKind::kDepthFirst)->solve(task, knowledge_level);
   first.stats.search = "dfs";
   if (first.status == PlanStatus::kSolved || first.status == PlanStatus::kCancelled || !worlds_) return first;
 

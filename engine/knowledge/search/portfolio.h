@@ -4,7 +4,8 @@
 // SearchLimits::focus_goals). Where it finds no plan of a PDDL problem, the
 // knowledge-level translation may be what failed (it approximates some
 // constructs: docs/pddl.md), so the belief-state search over the problem's
-// worlds (belief_search.h) tries, with the time that is left. "unsolvable"
+// worlds (belief_search.h) tries, with the time that is left (dfs gets at
+// most half of a timeout when that fallback exists). "unsolvable"
 // only when every member that ran says so; a member that cannot run
 // (too many worlds) turns a knowledge-level "unsolvable" into "limit".
 
