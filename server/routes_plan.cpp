@@ -33,7 +33,7 @@ struct PlanRequest {
   std::optional<std::string> problem_text;
   std::string problem_name;
   std::string goal;
-  std::string stay_unless;             // scene plans: SceneProblemOptions::stay_unless
+  std::string stay_unless;              // scene plans: SceneProblemOptions::stay_unless
   std::map<std::string, double> prior;  // scene plans: ScenePlanRequest::prior
   knowledge::SearchKind search = knowledge::SearchKind::kAuto;
   knowledge::SearchLimits limits;
@@ -83,7 +83,8 @@ Response answer(const nlohmann::ordered_json& body, int status = 200) { return R
 
 PlanRequest PlanRoutes::read(const Request& req) const {
   json body = parseBody(req);
-  kBodyReader.checkFields(body, "", {"domain", "problem", "goal", "stay_unless", "prior", "search", "limits", "wait", "validate"});
+  kBodyReader.checkFields(
+      body, "", {"domain", "problem", "goal", "stay_unless", "prior", "search", "limits", "wait", "validate"});
   PlanRequest pr;
   std::string domain = kBodyReader.requiredString(body, "domain", "");
   std::tie(pr.domain_text, pr.domain_name) = roots_.resolveText(domain, "domain", false);

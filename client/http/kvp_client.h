@@ -53,7 +53,7 @@ struct PlanRequest {
   std::optional<std::string> goal;
   std::optional<std::string> stay_unless;  // scene plans: objects stay unless known this predicate
   std::map<std::string, double> prior;     // scene plans: chance a sensed atom (or predicate) is true
-  std::string search = "auto";  // auto | dfs | bfs | best | world
+  std::string search = "auto";             // auto | dfs | bfs | best | world
   std::optional<std::int64_t> max_nodes, timeout_ms;
   std::optional<int> max_depth;
   bool wait = true;

@@ -119,7 +119,8 @@ std::string formulaText(const Domain& d, const Formula& f, const std::vector<std
     case Op::kAnd:
     case Op::kOr: {
       std::string s;
-      for (std::size_t i = 0; i < f.kids.size(); ++i) s += (i ? (f.op == Op::kAnd ? " & " : " | ") : "") + part(f.kids[i]);
+      for (std::size_t i = 0; i < f.kids.size(); ++i)
+        s += (i ? (f.op == Op::kAnd ? " & " : " | ") : "") + part(f.kids[i]);
       return f.kids.empty() ? (f.op == Op::kAnd ? "true" : "!true") : s;
     }
     case Op::kForall:

@@ -8,6 +8,8 @@
 
 #include <set>
 
+#include "knowledge/text_cursor.h"
+
 namespace kvp::knowledge::detail {
 
 namespace {
@@ -118,6 +120,7 @@ class KvpParser::Impl {
 
  private:
   std::vector<Token> toks_;
+  int depth_ = 0;  // queries and effects open around the one being read
   std::size_t pos_ = 0;
   Domain& d_;
 
@@ -475,6 +478,7 @@ class KvpParser::Impl {
   }
 
   Formula parseUnary(Scope& s) {
+    const detail::NestingGuard level(depth_, peek().where);  // every nested query passes here
     if (at(Tok::kNot)) {
       Location where = next().where;
       Formula f;
@@ -710,6 +714,7 @@ class KvpParser::Impl {
 
   Effect parseEffect(Scope& s) {
     Location where = peek().where;
+    const detail::NestingGuard level(depth_, where);
     if (atWord("add") || atWord("del")) {
       Effect e;
       e.where = where;

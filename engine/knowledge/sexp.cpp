@@ -30,6 +30,7 @@ class SexpReader {
 
  private:
   TextCursor c_;
+  int depth_ = 0;  // lists open around the one being read
 
   void skip() {
     while (!c_.done()) {
@@ -48,6 +49,7 @@ class SexpReader {
   Sexp read() {
     Sexp e;
     e.where = c_.here();
+    const NestingGuard level(depth_, e.where);
     if (c_.peek() == '(') {
       e.list = true;
       c_.advance();

@@ -1,7 +1,8 @@
 #pragma once
 // A read position in a text with its line and column, for the hand-written
 // readers (PKS XML, PDDL s-expressions): what every error needs to say
-// where it is. Columns count UTF-8 code points, as the lexer's do.
+// where it is. Columns count UTF-8 code points, as the lexer's do. And the
+// nesting guard every reader (KVP notation too) keeps its recursion under.
 
 #include <string>
 #include <string_view>
@@ -9,6 +10,29 @@
 #include "core/error.h"
 
 namespace kvp::knowledge::detail {
+
+// How deep the readers let formulas, effects, lists and elements nest: far
+// beyond any domain, and far below what would overflow the stack.
+constexpr int kMaxNesting = 200;
+
+// One level of nesting for as long as it lives; one level too many is a
+// ParseError at `where` (the readers recurse, and a hostile text must not
+// overflow the stack).
+class NestingGuard {
+ public:
+  NestingGuard(int& depth, const Location& where) : depth_(depth) {
+    if (depth_ >= kMaxNesting) {
+      throw ParseError("nested more than " + std::to_string(kMaxNesting) + " levels deep", where);
+    }
+    ++depth_;
+  }
+  ~NestingGuard() { --depth_; }
+  NestingGuard(const NestingGuard&) = delete;
+  NestingGuard& operator=(const NestingGuard&) = delete;
+
+ private:
+  int& depth_;
+};
 
 class TextCursor {
  public:

@@ -37,6 +37,7 @@ class XmlReader {
 
  private:
   TextCursor c_;
+  int depth_ = 0;  // elements open around the one being read
 
   // Moves past the next `close`.
   void skipPast(std::string_view close, const char* what) {
@@ -101,6 +102,7 @@ class XmlReader {
   XmlElement readElement() {
     XmlElement e;
     e.where = c_.here();
+    const NestingGuard level(depth_, e.where);
     c_.advance(1);  // '<'
     e.name = readName();
     const bool empty = readAttributes(e);

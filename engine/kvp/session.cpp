@@ -188,6 +188,11 @@ knowledge::PlanCost motionCost(const ScenePlanResult& r, const std::map<std::str
 }  // namespace
 
 ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRequest& request) const {
+  for (const auto& [atom, chance] : request.prior) {
+    if (!(chance >= 0 && chance <= 1)) {
+      throw ValidationError("prior of '" + atom + "': a chance is in [0, 1], got " + std::to_string(chance));
+    }
+  }
   auto timing = std::make_shared<TimingRegistry>();
   for (const auto& e : impl_->definition) timing->add(e.name, std::chrono::nanoseconds(e.nanos), e.count);
   ScenePlanResult out;

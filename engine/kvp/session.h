@@ -90,7 +90,8 @@ struct ScenePlanRequest {
   bool validate = true;
   // The chance that a sensed atom is true, for the expected cost: by the
   // atom ("isEmptyBottle(bottle0)") or its predicate ("isEmptyBottle");
-  // outcomes of other branches are equally likely. Values in [0, 1].
+  // outcomes of other branches are equally likely. A value outside [0, 1]
+  // (or NaN) is a ValidationError.
   std::map<std::string, double> prior;
 };
 
@@ -111,7 +112,8 @@ struct ScenePlanResult : knowledge::Solution {
 };
 
 // {"status", "plan", "stats": {..., "externs": {...}, "timing": {...}},
-//  "cost": {"worst_s", "expected_s"}, "motions": [{..., "seconds"}], "node_motions": {NODE: MOTION}, "scene": {"name", "version"}}
+//  "cost": {"worst_s", "expected_s"}, "motions": [{..., "seconds"}], "node_motions": {NODE: MOTION}, "scene": {"name",
+//  "version"}}
 // (api/openapi.yaml, PlanResult).
 nlohmann::ordered_json toJson(const ScenePlanResult& result);
 

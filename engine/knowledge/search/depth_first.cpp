@@ -310,7 +310,8 @@ class DepthFirstPlanner : public Planner {
       // What is left of the time (the guard of each search starts its own clock).
       SearchLimits rest = limits;
       if (limits.timeout_ms > 0) {
-        const auto used = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start);
+        const auto used =
+            std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start);
         rest.timeout_ms = std::max<std::int64_t>(1, limits.timeout_ms - used.count());
       }
       DepthFirst search(task, rest, r.stats, iterative_ ? nullptr : evaluator_(task));

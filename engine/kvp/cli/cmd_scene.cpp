@@ -97,9 +97,9 @@ int runScenePlan(const ScenePlanOptions& o) {
       std::cout << "plan: " << shape.actions << " actions, " << shape.branches << " branches, " << shape.leaves
                 << " leaves, depth " << shape.depth << "; " << r.motions.size() << " distinct motions\n";
       if (r.cost) {
-        std::cout << "motion time: " << std::fixed << std::setprecision(1) << r.cost->worst << " s on the worst branch, "
-                  << r.cost->expected << " s expected (" << (request.prior.empty() ? "outcomes equally likely" : "--prior")
-                  << ")\n"
+        std::cout << "motion time: " << std::fixed << std::setprecision(1) << r.cost->worst
+                  << " s on the worst branch, " << r.cost->expected << " s expected ("
+                  << (request.prior.empty() ? "outcomes equally likely" : "--prior") << ")\n"
                   << std::defaultfloat;
       }
     }

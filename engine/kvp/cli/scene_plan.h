@@ -29,8 +29,8 @@ struct ScenePlanOptions {
   SearchOptions search;
   std::string cache;  // volume cache folder; default: $KVP_CACHE, else ~/.cache/kvp
   bool no_cache = false;
-  std::string goal;         // a goal in KVP notation instead of the domain's
-  std::string stay_unless;  // SceneProblemOptions::stay_unless
+  std::string goal;                // a goal in KVP notation instead of the domain's
+  std::string stay_unless;         // SceneProblemOptions::stay_unless
   std::vector<std::string> prior;  // ATOM=P or PREDICATE=P (ScenePlanRequest::prior)
 };
 

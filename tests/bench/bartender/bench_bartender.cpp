@@ -12,13 +12,13 @@
 #include <string>
 #include <vector>
 
+#include "knowledge/heuristics/relaxed_plan.h"
 #include "knowledge/parser.h"
+#include "knowledge/task.h"
 #include "kvp/scene_generate.h"
+#include "kvp/scene_problem.h"
 #include "kvp/session.h"
 #include "kvp/timing_table.h"
-#include "kvp/scene_problem.h"
-#include "knowledge/heuristics/relaxed_plan.h"
-#include "knowledge/task.h"
 
 namespace fs = std::filesystem;
 using namespace kvp;
@@ -151,8 +151,8 @@ void barsAtScale(const knowledge::Domain& domain, const std::string& models, con
       std::printf("%-10s %5llu %-9s %10.1f %8zu %8d %12.1f %12.2f %10lld %8lld\n",
                   (std::to_string(bottles) + "x4").c_str(), static_cast<unsigned long long>(seed),
                   knowledge::toString(r.status), w.ms, r.plan.nodes.size(), r.plan.shape().depth,
-                  static_cast<double>(r.plan.nodes.size()) / bottles, static_cast<double>(r.plan.shape().depth) / bottles,
-                  static_cast<long long>(r.stats.expanded),
+                  static_cast<double>(r.plan.nodes.size()) / bottles,
+                  static_cast<double>(r.plan.shape().depth) / bottles, static_cast<long long>(r.stats.expanded),
                   static_cast<long long>(w.result.improved ? w.result.improved->removed : 0));
     }
   }
@@ -162,8 +162,9 @@ void barsAtScale(const knowledge::Domain& domain, const std::string& models, con
 // best-first find (where they finish within 30 s).
 void againstTheShortest(const knowledge::Domain& domain, const std::string& models, const fs::path& work,
                         const std::string& cache, bool quick) {
-  std::printf("\nThe default search's longest branch against the shortest (bfs, best; 30 s each), in actions and in\n"
-              "motion time on the worst branch (s)\n");
+  std::printf(
+      "\nThe default search's longest branch against the shortest (bfs, best; 30 s each), in actions and in\n"
+      "motion time on the worst branch (s)\n");
   std::printf("%-12s %7s %9s %7s %7s %6s %9s %9s %9s\n", "scene", "auto", "auto ms", "bfs", "best", "ratio", "auto s",
               "bfs s", "best s");
   struct Scene_ {
@@ -177,8 +178,8 @@ void againstTheShortest(const knowledge::Domain& domain, const std::string& mode
     scenes.push_back({"8x3/4u s" + std::to_string(seed), generated(models, work, 8, 3, 4, seed)});
   }
   struct Found {
-    int depth = -1;        // -1: no plan within the limit
-    double seconds = -1;   // the worst branch's motion time
+    int depth = -1;       // -1: no plan within the limit
+    double seconds = -1;  // the worst branch's motion time
   };
   auto found = [](const Whole& w) {
     Found f;

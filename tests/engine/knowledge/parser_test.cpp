@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 #include <random>
 
+#include "knowledge/sexp.h"
+#include "knowledge/xml.h"
 #include "test_util.h"
 
 namespace kvp::knowledge {
@@ -182,7 +185,6 @@ TEST(Parser, GarbageNeverCrashes) {
   EXPECT_GT(errors, 1000);
 }
 
-
 // formulaToString writes what the parser reads back to the same formula:
 // printed, parsed as a problem's goal and printed again, the text is the same.
 std::string reprinted(Domain d, const std::string& text) {
@@ -241,6 +243,45 @@ goal: (forallK(?o:object) (K(getObjectLocation(?o) = dishwasher) | K(!isEmptyBot
     ++goals;
   }
   EXPECT_GT(goals, 20);
+}
+
+// Nesting past the readers' limit is a parse error that says where, never a
+// stack overflow; what real domains nest (far less) still reads.
+TEST(Parser, DeepNestingIsAnErrorNotACrash) {
+  auto expectTooDeep = [](const std::function<void()>& read, const std::string& what) {
+    try {
+      read();
+      ADD_FAILURE() << what << ": read without an error";
+    } catch (const ParseError& e) {
+      EXPECT_NE(e.message().find("nested more than"), std::string::npos) << what << ": " << e.what();
+      EXPECT_GT(e.where().line, 0) << what;
+    }
+  };
+  const std::string head = "domain d\ntype t\npredicate p(t)\nconstant c: t\n";
+  auto nested = [](int levels, const std::string& open, const std::string& inner, const std::string& close) {
+    std::string s;
+    for (int i = 0; i < levels; ++i) s += open;
+    s += inner;
+    for (int i = 0; i < levels; ++i) s += close;
+    return s;
+  };
+  for (int levels : {100'000, 1'000}) {
+    expectTooDeep([&] { parseTask(head + "goal: " + nested(levels, "(", "K(p(c))", ")"), "deep.kvp"); }, "parentheses");
+    expectTooDeep([&] { parseTask(head + "goal: " + nested(levels, "!", "K(p(c))", ""), "deep.kvp"); }, "negations");
+    expectTooDeep(
+        [&] {
+          parseTask(head + "action a()\npreconds: true\neffects: " + nested(levels, "true => ", "add(Kf, p(c))", ""),
+                    "deep.kvp");
+        },
+        "effects");
+    expectTooDeep([&] { detail::readSexps(nested(levels, "(", "x", ")"), "deep.pddl"); }, "s-expressions");
+    expectTooDeep([&] { detail::readXml(nested(levels, "<a>", "", "</a>"), "deep.xml"); }, "XML elements");
+  }
+  // Below the limit it reads.
+  Domain d;
+  parseInto(d, head + "goal: " + nested(150, "(", "K(p(c))", ")"), "ok.kvp");
+  EXPECT_TRUE(d.goal.has_value());
+  EXPECT_EQ(detail::readSexps(nested(150, "(", "x", ")"), "ok.pddl").size(), 1u);
 }
 
 }  // namespace

@@ -185,7 +185,6 @@ TEST(PlanOutput, TextAndDotShowTheTree) {
   EXPECT_NE(dot.find("[label=\"true\"]"), std::string::npos);
 }
 
-
 // Costs: the worst branch and the expected cost, a shared subplan counted
 // in each of its uses; compacted keeps what the root reaches, in order.
 TEST(PlanCost, WorstAndExpectedOverTheOutcomes) {

@@ -119,8 +119,9 @@ TEST(SceneProblem, TextIsAProblemTheParserReads) {
   EXPECT_NE(text.find("LCW(rack(?l))"), std::string::npos) << text;
   EXPECT_EQ(text.find("dishwasher:"), std::string::npos) << "the domain constant is not redeclared\n" << text;
   // The same text as a problem file next to the domain file.
-  knowledge::Task t = knowledge::parseTask(test::readFile(test::sourcePath("models/domains/bartender-symbolic/domain.kvp")),
-                                           "domain.kvp", std::string_view(text), "scene-problem.kvp");
+  knowledge::Task t =
+      knowledge::parseTask(test::readFile(test::sourcePath("models/domains/bartender-symbolic/domain.kvp")),
+                           "domain.kvp", std::string_view(text), "scene-problem.kvp");
   EXPECT_EQ(t.problem.init.size(), sceneTask(s, d).problem.init.size());
   SceneProblemOptions o;
   o.problem_name = "other";
@@ -210,7 +211,6 @@ TEST(SceneProblem, MappingErrorsNameTheSceneEntry) {
     EXPECT_EQ(sceneProblemText(s, d, o).find("handEmpty"), std::string::npos);
   }
 }
-
 
 // stay_unless: objects not known p end where they stand.
 TEST(SceneProblem, StayUnlessKeepsObjectsNotKnownToBeEmpty) {

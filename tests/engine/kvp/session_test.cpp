@@ -226,6 +226,9 @@ TEST(Session, PlansTheHandOffWithGeometry) {
   ScenePlanResult certain = s->plan(bartenderDomain(), sure);
   ASSERT_TRUE(certain.cost.has_value());
   EXPECT_NEAR(certain.cost->expected, all_true, 1e-9);
+  ScenePlanRequest impossible;
+  impossible.prior = {{"isEmptyBottle", 1.5}};
+  EXPECT_THROW(s->plan(bartenderDomain(), impossible), ValidationError);
 }
 
 TEST(Session, TheReCheckCatchesAMotionThroughTheCounter) {
