@@ -509,13 +509,18 @@ TEST(ServerOverDds, AnEmptyBottleMovedDuringAnExecutionIsReplannedForAndCleared)
   // The old plan picked bottle2 up at far_right; the new one where it is now.
   EXPECT_FALSE(traced(done, "action", std::regex(R"(^pickUp\(\w+, bottle2, far_right\)$)"))) << done.dump(1);
   EXPECT_TRUE(traced(done, "action", std::regex(R"(^pickUp\(\w+, bottle2, left\)$)"))) << done.dump(1);
-  // The replan knew bottle0 was in the left hand: it puts it down before
-  // any pickUp of it.
-  bool replanned = false, put = false;
+  // The replan knows what is in a hand: with bottle0 held when it replans
+  // (the move is usually seen during that first pickUp; on a loaded machine
+  // it can land after bottle0 was put down), the new plan puts it down
+  // before any pickUp of it.
+  bool replanned = false, held = false, put = false;
   for (const json& e : done["trace"]) {
     const std::string kind = e.value("kind", ""), text = e.value("text", "");
+    if (!replanned && kind == "action" && text.find(", bottle0,") != std::string::npos) {
+      held = text.rfind("pickUp(", 0) == 0;  // the last action on bottle0 before the replan
+    }
     replanned |= kind == "replan";
-    if (!replanned || kind != "action") continue;
+    if (!replanned || !held || kind != "action") continue;
     if (text.rfind("putDown(robotleft, bottle0,", 0) == 0) put = true;
     if (text.find("pickUp(") == 0 && text.find(", bottle0,") != std::string::npos) {
       EXPECT_TRUE(put) << "picks up bottle0 from its hand: " << done.dump(1);
