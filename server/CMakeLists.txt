@@ -9,7 +9,7 @@ find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 
 add_library(kvp_server_lib STATIC
-  http.cpp config.cpp metrics.cpp request_body.cpp model_roots.cpp scene_store.cpp plan_queue.cpp
+  http.cpp http_connection.cpp config.cpp metrics.cpp request_body.cpp model_roots.cpp scene_store.cpp plan_queue.cpp
   routes_plan.cpp routes_scene.cpp routes_check.cpp routes_execution.cpp service.cpp)
 target_include_directories(kvp_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(kvp_server_lib

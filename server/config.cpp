@@ -62,7 +62,11 @@ const std::vector<ConfigKey>& configKeys() {
                    c.listen = v;
                  },
                  false});
-    k.push_back(number("threads", "HTTP threads", &Config::threads, 1));
+    k.push_back(number("threads", "HTTP threads kept ready", &Config::threads, 1));
+    k.push_back(number("max_connections", "connections served at once (a thread each, made as needed)",
+                       &Config::max_connections, 1));
+    k.push_back(number("request_timeout_ms", "a request (headers and body) must arrive whole within this (ms)",
+                       &Config::request_timeout_ms, 1));
     k.push_back(number("plan_threads", "planning worker threads", &Config::plan_threads, 1));
     k.push_back(number("max_concurrent_plans", "plans queued or running at once; more get 429",
                        &Config::max_concurrent_plans, 1));

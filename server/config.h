@@ -14,10 +14,12 @@
 namespace kvp::server {
 
 struct Config {
-  std::string listen = "127.0.0.1:8080";  // HOST:PORT; port 0 picks a free port
-  int threads = 48;                       // HTTP threads; an open keep-alive connection or a waiting plan holds one
-  int plan_threads = 2;                   // planning worker threads
-  int max_concurrent_plans = 64;          // queued + running; past it: 429
+  std::string listen = "127.0.0.1:8080";     // HOST:PORT; port 0 picks a free port
+  int threads = 48;                          // HTTP threads kept ready; a waiting plan holds one
+  int max_connections = 1024;                // connections served at once (a thread each, made as needed)
+  std::int64_t request_timeout_ms = 30'000;  // a request must arrive whole within this
+  int plan_threads = 2;                      // planning worker threads
+  int max_concurrent_plans = 64;             // queued + running; past it: 429
   std::size_t max_body_bytes = std::size_t{8} << 20;
   std::int64_t max_nodes = 2'000'000;     // per plan: default and ceiling
   std::int64_t timeout_ms = 10'000;       // per plan: default

@@ -5,11 +5,14 @@
 
 #include <sys/socket.h>
 
+#include <charconv>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 
 #include "core/error.h"
 #include "core/log.h"
+#include "server/http_connection.h"
 
 namespace kvp::server {
 
@@ -138,10 +141,59 @@ struct HttpServer::Impl {
   RequestObserver observer;
   std::unique_ptr<httplib::Server> server;
 
-  Response dispatch(const httplib::Request& hreq, Request& req) {
+  // A body that is not read is left on the connection: close it after the
+  // answer.
+  static bool hasBody(const httplib::Request& hreq) {
+    return hreq.has_header("Transfer-Encoding") ||
+           (hreq.has_header("Content-Length") && hreq.get_header_value("Content-Length") != "0");
+  }
+
+  Response tooLarge() const {
+    return Response::json(413, errorJson("too_large", "the request body is larger than the server's limit (" +
+                                                          std::to_string(options.max_body_bytes) + " bytes)"));
+  }
+
+  // Reads the body of a request whose route and token are good, at most
+  // max_body_bytes of it: a declared length past the limit is refused before
+  // a byte is read, a chunked body as soon as it passes the limit.
+  std::optional<Response> readBody(const httplib::Request& hreq, const httplib::ContentReader& reader,
+                                   std::string& body) const {
+    const std::size_t limit = options.max_body_bytes;
+    if (hreq.has_header("Content-Length")) {
+      std::string declared = hreq.get_header_value("Content-Length");
+      unsigned long long n = 0;
+      auto [end, ec] = std::from_chars(declared.data(), declared.data() + declared.size(), n);
+      if (ec != std::errc() || end != declared.data() + declared.size()) {
+        return Response::json(400, errorJson("bad_request", "Content-Length '" + declared + "' is not a number"));
+      }
+      if (n > limit) return tooLarge();
+      body.reserve(static_cast<std::size_t>(n));
+    }
+    bool over = false;
+    bool read = reader([&](const char* data, std::size_t size) {
+      if (body.size() + size > limit) {
+        over = true;
+        return false;
+      }
+      body.append(data, size);
+      return true;
+    });
+    if (over) return tooLarge();
+    if (!read) {
+      return Response::json(400, errorJson("bad_request",
+                                           "the request body could not be read (cut short, or not "
+                                           "all there within the request deadline)"));
+    }
+    return std::nullopt;
+  }
+
+  Response dispatch(const httplib::Request& hreq, Request& req, const httplib::ContentReader* reader, bool& body_read) {
     req.method = hreq.method == "HEAD" ? "GET" : hreq.method;
     req.path = hreq.path;
-    req.body = hreq.body;
+    if (!reader) {
+      req.body = hreq.body;
+      body_read = true;
+    }
     req.remote = hreq.remote_addr + ":" + std::to_string(hreq.remote_port);
     for (const auto& [k, v] : hreq.params) req.query.emplace(k, v);
     req.header = [&hreq](const std::string& name) { return hreq.get_header_value(name); };
@@ -185,6 +237,10 @@ struct HttpServer::Impl {
         return r;
       }
     }
+    if (reader) {
+      if (auto refused = readBody(hreq, *reader, req.body)) return *refused;
+      body_read = true;
+    }
     try {
       return found->route.handler(req);
     } catch (...) {
@@ -192,14 +248,19 @@ struct HttpServer::Impl {
     }
   }
 
-  void handle(const httplib::Request& hreq, httplib::Response& hres) {
+  void handle(const httplib::Request& hreq, httplib::Response& hres, const httplib::ContentReader* reader) {
     auto start = std::chrono::steady_clock::now();
     Request req;
     Response res;
+    bool body_read = false;
     try {
-      res = dispatch(hreq, req);
+      res = dispatch(hreq, req, reader, body_read);
     } catch (...) {
       res = responseForCurrentException();
+    }
+    if (!body_read && hasBody(hreq)) {
+      closeAfterResponse();
+      if (hreq.get_header_value("Connection") != "close") res.headers["Connection"] = "close";
     }
     write(res, hres);
     if (observer) {
@@ -239,14 +300,19 @@ void HttpServer::bind() {
     }
     m.server = std::move(ssl);
   } else {
-    m.server = std::make_unique<httplib::Server>();
+    ConnectionLimits limits;
+    limits.request_deadline = m.options.request_timeout;
+    // Headers, and the framing of a chunked body, on top of the body.
+    limits.request_bytes = 2 * m.options.max_body_bytes + (std::size_t{1} << 20);
+    m.server = std::make_unique<GuardedServer>(limits);
   }
   httplib::Server& s = *m.server;
-  int threads = std::max(1, m.options.threads);
-  s.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
+  auto warm = static_cast<std::size_t>(std::max(1, m.options.threads));
+  auto most = static_cast<std::size_t>(std::max(m.options.threads, m.options.max_connections));
+  s.new_task_queue = [warm, most] { return new ElasticThreadPool(warm, most, std::chrono::seconds(30)); };
   s.set_payload_max_length(m.options.max_body_bytes);
-  s.set_read_timeout(m.options.read_timeout);
-  s.set_write_timeout(m.options.read_timeout);
+  s.set_read_timeout(m.options.request_timeout);  // per read: what the TLS server has
+  s.set_write_timeout(m.options.request_timeout);
   s.set_keep_alive_max_count(1000);
   s.set_tcp_nodelay(true);  // no Nagle delay between the header and body writes
   // An idle keep-alive connection holds an HTTP thread, and shutdown waits
@@ -261,12 +327,16 @@ void HttpServer::bind() {
     httplib::default_socket_options(sock);
     *listen_fd = static_cast<int>(sock);
   });
-  auto h = [this](const httplib::Request& q, httplib::Response& r) { impl_->handle(q, r); };
+  // Methods with a body read it themselves, after the route and the token.
+  auto h = [this](const httplib::Request& q, httplib::Response& r) { impl_->handle(q, r, nullptr); };
+  auto hb = [this](const httplib::Request& q, httplib::Response& r, const httplib::ContentReader& reader) {
+    impl_->handle(q, r, &reader);
+  };
   s.Get(".*", h);
-  s.Post(".*", h);
-  s.Put(".*", h);
-  s.Patch(".*", h);
-  s.Delete(".*", h);
+  s.Post(".*", hb);
+  s.Put(".*", hb);
+  s.Patch(".*", hb);
+  s.Delete(".*", hb);
   s.Options(".*", h);
   // What httplib answers itself (a body over the limit, a request line it
   // cannot read) still gets error JSON.

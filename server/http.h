@@ -78,12 +78,13 @@ struct Route {
 
 struct HttpOptions {
   std::string host = "127.0.0.1";
-  int port = 8080;  // 0: any free port (see HttpServer::port)
-  int threads = 8;
+  int port = 8080;             // 0: any free port (see HttpServer::port)
+  int threads = 8;             // HTTP threads kept ready
+  int max_connections = 1024;  // connections served at once (one thread each); more wait to be accepted
   std::size_t max_body_bytes = std::size_t{8} << 20;
-  std::string token;              // empty: no authentication
-  std::string tls_cert, tls_key;  // both set: HTTPS
-  std::chrono::seconds read_timeout{30};
+  std::string token;                                 // empty: no authentication
+  std::string tls_cert, tls_key;                     // both set: HTTPS
+  std::chrono::milliseconds request_timeout{30000};  // a request must arrive whole (headers and body) within this
 };
 
 // Called once per answered request (metrics, access log).

@@ -123,6 +123,8 @@ int run(int argc, char** argv) {
   ho.host = config.host();
   ho.port = config.port();
   ho.threads = config.threads;
+  ho.max_connections = config.max_connections;
+  ho.request_timeout = std::chrono::milliseconds(config.request_timeout_ms);
   ho.max_body_bytes = config.max_body_bytes;
   ho.token = config.token;
   ho.tls_cert = config.tls_cert;

@@ -15,6 +15,10 @@ target_compile_definitions(service_test PRIVATE
   KVPCTL_BIN="$<TARGET_FILE:kvpctl>")
 add_dependencies(service_test kvp_server kvpctl)
 
+kvp_test(hostile_http_test SOURCES hostile_http_test.cpp LABEL service)
+target_compile_definitions(hostile_http_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")
+add_dependencies(hostile_http_test kvp_server)
+
 # The validator is looked up when the test runs, so a build configured before
 # setup.sh installed it still finds it.
 add_test(NAME service.openapi_lint

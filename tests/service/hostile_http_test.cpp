@@ -1,0 +1,226 @@
+// Hostile HTTP clients against the real kvp-server: silent connections, a
+// request that trickles in a byte at a time, chunked bodies past the limit, a
+// declared length past the limit, a body sent to the wrong token. Each test
+// checks the answer the client gets and that /v1/health is still answered
+// meanwhile. Raw sockets: an HTTP library would not misbehave on purpose.
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "server_process.h"
+
+namespace kvp::test {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+const std::string kToken = "hostile-test-token";
+
+// A loopback TCP connection to the server; closed with the object.
+class Socket {
+ public:
+  explicit Socket(int port) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+    if (fd_ < 0) throw std::runtime_error("socket failed");
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<std::uint16_t>(port));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+      ::close(fd_);
+      throw std::runtime_error("connect failed");
+    }
+  }
+  ~Socket() { ::close(fd_); }
+  Socket(const Socket&) = delete;
+  Socket& operator=(const Socket&) = delete;
+
+  // False once the server has closed its side (or the send failed).
+  bool send(const std::string& data) {
+    std::size_t done = 0;
+    while (done < data.size()) {
+      ssize_t n = ::send(fd_, data.data() + done, data.size() - done, MSG_NOSIGNAL);
+      if (n <= 0) return false;
+      done += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+  // Reads until the answer's headers and `Content-Length` bytes of body are
+  // in, the server closes, or `timeout` passes; what arrived.
+  std::string answer(std::chrono::milliseconds timeout) {
+    return readUntil(timeout, [](const std::string& in) {
+      auto head = in.find("\r\n\r\n");
+      if (head == std::string::npos) return false;
+      auto cl = in.find("Content-Length: ");
+      return cl != std::string::npos && cl < head && in.size() >= head + 4 + std::stoul(in.substr(cl + 16));
+    });
+  }
+  // Reads until `done(what arrived)`, the server closes, or `timeout` passes.
+  template <class Done>
+  std::string readUntil(std::chrono::milliseconds timeout, Done done) {
+    std::string in;
+    auto end = Clock::now() + timeout;
+    for (;;) {
+      if (done(in)) return in;
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()).count();
+      if (left <= 0) return in;
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left)) <= 0) return in;
+      char buf[4096];
+      ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+      if (n <= 0) return in;
+      in.append(buf, static_cast<std::size_t>(n));
+    }
+  }
+  // True when the server closed the connection within `timeout` (bytes it
+  // sends first are skipped).
+  bool closedWithin(std::chrono::milliseconds timeout) {
+    auto end = Clock::now() + timeout;
+    for (;;) {
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()).count();
+      if (left <= 0) return false;
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left)) <= 0) return false;
+      char buf[4096];
+      if (::recv(fd_, buf, sizeof buf, 0) <= 0) return true;
+    }
+  }
+
+ private:
+  int fd_;
+};
+
+std::string statusLine(const std::string& answer) { return answer.substr(0, answer.find("\r\n")); }
+
+class HostileHttpTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = freshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::ofstream(dir_ / "token") << kToken << "\n";
+    // A small body limit and a short request deadline keep the tests short.
+    server_ = std::make_unique<ServerProcess>(
+        std::vector<std::string>{"--model-root", sourcePath("models"), "--token-file", (dir_ / "token").string(),
+                                 "--log-level", "warn", "--max-body-bytes", std::to_string(kLimit),
+                                 "--request-timeout-ms", "2000", "--threads", "4"},
+        dir_);
+  }
+  void TearDown() override {
+    server_.reset();
+    std::error_code ec;
+    if (!::getenv("KVP_KEEP")) fs::remove_all(dir_, ec);
+  }
+
+  // One health probe on a new connection: its status line, or "" when no
+  // answer came within `timeout`.
+  std::string health(std::chrono::milliseconds timeout = std::chrono::milliseconds(5000)) {
+    Socket s(server_->port());
+    if (!s.send("GET /v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")) return "";
+    return statusLine(s.answer(timeout));
+  }
+
+  static constexpr std::size_t kLimit = 1u << 20;
+  fs::path dir_;
+  std::unique_ptr<ServerProcess> server_;
+};
+
+TEST_F(HostileHttpTest, SilentConnectionsDoNotStarveHealth) {
+  // 200 connections that never send a byte. Served a thread each, they used
+  // to queue the probes behind them for tens of seconds.
+  std::vector<std::unique_ptr<Socket>> silent;
+  for (int i = 0; i < 200; ++i) silent.push_back(std::make_unique<Socket>(server_->port()));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(health(), "HTTP/1.1 200 OK") << "probe " << i;
+}
+
+TEST_F(HostileHttpTest, ARequestTricklingInIsCutAtTheDeadline) {
+  // One byte every 200 ms: each read is quick, the request never ends. The
+  // whole request must be in within 2 s (--request-timeout-ms).
+  Socket s(server_->port());
+  ASSERT_TRUE(s.send("GET /v1/health HTTP/1.1\r\n"));
+  auto start = Clock::now();
+  bool cut = false;
+  while (Clock::now() - start < std::chrono::seconds(20)) {
+    if (!s.send("X")) {
+      cut = true;
+      break;
+    }
+    if (s.closedWithin(std::chrono::milliseconds(200))) {
+      cut = true;
+      break;
+    }
+  }
+  EXPECT_TRUE(cut) << "the server still reads a request that started 20 s ago";
+  EXPECT_EQ(health(), "HTTP/1.1 200 OK");
+}
+
+TEST_F(HostileHttpTest, AChunkedBodyPastTheLimitIs413) {
+  Socket s(server_->port());
+  ASSERT_TRUE(s.send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + kToken +
+                     "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n"));
+  // 4 MiB in 64 KiB chunks; the server may stop reading (and close) early.
+  std::string chunk(64u << 10, ' ');
+  char size[32];
+  std::snprintf(size, sizeof size, "%zx\r\n", chunk.size());
+  for (int i = 0; i < 64; ++i) {
+    if (!s.send(size + chunk + "\r\n")) break;
+  }
+  s.send("0\r\n\r\n");
+  std::string answer = s.answer(std::chrono::seconds(10));
+  EXPECT_EQ(statusLine(answer), "HTTP/1.1 413 Payload Too Large") << answer.substr(0, 300);
+  EXPECT_NE(answer.find("too_large"), std::string::npos) << answer.substr(0, 300);
+  EXPECT_EQ(health(), "HTTP/1.1 200 OK");
+}
+
+TEST_F(HostileHttpTest, ADeclaredLengthPastTheLimitIs413BeforeTheBody) {
+  // The body never comes: the answer must not wait for it.
+  Socket s(server_->port());
+  ASSERT_TRUE(s.send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + kToken +
+                     "\r\nContent-Type: application/json\r\nContent-Length: 104857600\r\n\r\n{\"dom"));
+  std::string answer = s.answer(std::chrono::seconds(1));
+  EXPECT_EQ(statusLine(answer), "HTTP/1.1 413 Payload Too Large") << answer.substr(0, 300);
+  EXPECT_TRUE(s.closedWithin(std::chrono::seconds(1))) << "the connection stays open with the body unread";
+  EXPECT_EQ(health(), "HTTP/1.1 200 OK");
+}
+
+TEST_F(HostileHttpTest, AWrongTokenIs401BeforeTheBody) {
+  Socket s(server_->port());
+  ASSERT_TRUE(
+      s.send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer wrong\r\nContent-Type: "
+             "application/json\r\nContent-Length: 500000\r\n\r\n"));
+  std::string answer = s.answer(std::chrono::seconds(1));
+  EXPECT_EQ(statusLine(answer), "HTTP/1.1 401 Unauthorized") << answer.substr(0, 300);
+  EXPECT_TRUE(s.closedWithin(std::chrono::seconds(1)));
+}
+
+TEST_F(HostileHttpTest, AKeepAliveConnectionServesRequestsInTurn) {
+  // The guarded connection keeps keep-alive and pipelining working: two
+  // requests in one write, two answers in order.
+  Socket s(server_->port());
+  ASSERT_TRUE(
+      s.send("GET /v1/health HTTP/1.1\r\nHost: x\r\n\r\nGET /v1/version HTTP/1.1\r\nHost: x\r\nAuthorization: "
+             "Bearer " +
+             kToken + "\r\n\r\n"));
+  std::string both = s.readUntil(std::chrono::seconds(5), [](const std::string& in) {
+    return in.find("\"status\"") != std::string::npos && in.find("\"version\"") != std::string::npos;
+  });
+  EXPECT_EQ(statusLine(both), "HTTP/1.1 200 OK");
+  auto status = both.find("\"status\""), version = both.find("\"version\"");
+  ASSERT_NE(status, std::string::npos) << both;
+  ASSERT_NE(version, std::string::npos) << both;
+  EXPECT_LT(status, version) << "answers out of order: " << both;
+  EXPECT_NE(both.find("HTTP/1.1 200 OK", both.find("\r\n\r\n")), std::string::npos) << both;
+}
+
+}  // namespace
+}  // namespace kvp::test
