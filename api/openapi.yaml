@@ -760,8 +760,15 @@ components:
         execution_id: {type: string}
         plan_id: {type: string}
         speed: {type: number}
-        state: {type: string, enum: [pending, running, succeeded, failed, cancelled]}
+        state:
+          type: string
+          enum: [pending, running, succeeded, failed, cancelled, interrupted]
+          description: interrupted - kvp-server stopped while it ran (read from the store after the restart)
         reason: {type: string}
+        robots:
+          type: array
+          items: {type: string}
+          description: the robots this execution may command (those of its scene)
         current_node: {type: integer}
         leaf: {type: integer}
         replans: {type: integer}

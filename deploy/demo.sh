@@ -57,7 +57,7 @@ python3 -c 'import json, sys; t = json.loads(sys.argv[1]); print(json.dumps({"is
 echo "== kvp demo: the bartender on DDS domain $domain (work folder $work)"
 start=$(date +%s.%N)
 "$bin/kvp-server" --listen 127.0.0.1:0 --port-file "$work/port" --scene "$scene" --model-root "$root/models" \
-  --cache-folder "$work/volume_cache" --dds-domain "$domain" >"$work/server.log" 2>&1 &
+  --cache-folder "$work/volume_cache" --store "sqlite:$work/kvp.db" --dds-domain "$domain" >"$work/server.log" 2>&1 &
 pids+=($!)
 "$bin/kvp-fake-robot" --scene "$scene" --dds-domain "$domain" --speed "$speed" >"$work/robot.log" 2>&1 &
 pids+=($!)

@@ -1,5 +1,7 @@
 #include "server/config.h"
 
+#include <cstdlib>
+
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
@@ -48,6 +50,20 @@ int Config::port() const {
   return colon == std::string::npos ? 8080 : static_cast<int>(integer("listen", listen.substr(colon + 1), 0));
 }
 
+std::string Config::storeSpec() const {
+  if (!store.empty()) return store;
+  std::string dir = state_dir;
+  auto env = [](const char* name) {
+    const char* v = std::getenv(name);
+    return std::string(v ? v : "");
+  };
+  if (dir.empty()) dir = env("STATE_DIRECTORY");  // systemd's StateDirectory=
+  if (dir.empty() && !env("XDG_STATE_HOME").empty()) dir = env("XDG_STATE_HOME") + "/kvp";
+  if (dir.empty() && !env("HOME").empty()) dir = env("HOME") + "/.local/state/kvp";
+  if (dir.empty()) dir = "kvp-state";
+  return "sqlite:" + dir + "/kvp.db";
+}
+
 const std::vector<ConfigKey>& configKeys() {
   static const std::vector<ConfigKey> keys = [] {
     std::vector<ConfigKey> k;
@@ -78,6 +94,13 @@ const std::vector<ConfigKey>& configKeys() {
         number("max_timeout_ms", "largest planning time a request may ask for (ms)", &Config::max_timeout_ms, 1));
     k.push_back(number("max_depth", "most actions on one branch of a plan", &Config::max_depth, 1));
     k.push_back(number("max_stored_plans", "finished plans kept for GET /v1/plans/{id}", &Config::max_stored_plans, 1));
+    k.push_back(text("store",
+                     "where plans, executions and scene versions are kept: sqlite:PATH or memory "
+                     "(default: sqlite:STATE_DIR/kvp.db)",
+                     &Config::store));
+    k.push_back(text("state_dir",
+                     "the state folder (default: $STATE_DIRECTORY, $XDG_STATE_HOME/kvp or ~/.local/state/kvp)",
+                     &Config::state_dir));
     k.push_back({"model_roots", "folders that request paths (domains, scene files, meshes) must lie in",
                  [](Config& c, const std::string& v) { c.model_roots.push_back(v); }, true});
     k.push_back(text("cache_folder", "volume cache folder (empty: in memory)", &Config::cache_folder));

@@ -25,7 +25,9 @@ struct Config {
   std::int64_t timeout_ms = 10'000;       // per plan: default
   std::int64_t max_timeout_ms = 120'000;  // per plan: ceiling
   int max_depth = 1024;
-  std::size_t max_stored_plans = 1000;             // finished plans kept for GET /v1/plans/{id}
+  std::size_t max_stored_plans = 1000;  // finished plans kept in memory (the store keeps more)
+  std::string store;                    // "sqlite:PATH" or "memory"; empty: sqlite:<state_dir>/kvp.db
+  std::string state_dir;                // empty: $STATE_DIRECTORY, else $XDG_STATE_HOME/kvp, else ~/.local/state/kvp
   std::vector<std::string> model_roots{"models"};  // request paths resolve only inside these
   std::string cache_folder;                        // the volume cache (empty: in memory)
   std::string scene;                               // scene file loaded at start (trusted: not confined)
@@ -38,8 +40,9 @@ struct Config {
   std::string port_file;                   // write the bound port here once listening (tests)
   int dds_domain = -1;                     // DDS domain id 0..232 for robots and vision; -1 ("off"): no DDS
 
-  std::string host() const;  // of listen
-  int port() const;          // of listen
+  std::string host() const;       // of listen
+  int port() const;               // of listen
+  std::string storeSpec() const;  // `store`, or its default in the state folder
 };
 
 // One configuration key: its name in files ("max_nodes"), its help, and how

@@ -1,5 +1,7 @@
 #include "server/dds_executions.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -8,6 +10,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/log.h"
 #include "kvp/scene_edit.h"
 
 namespace kvp::server {
@@ -28,6 +31,9 @@ struct Walk {
 
 struct Executions::Job {
   std::string id, plan_id;
+  std::vector<std::string> robots;  // the scene's: those it may command
+  std::mutex record_mutex;          // orders the store writes: a checkpoint never follows the last one
+  bool recorded_end = false;
   double speed = 1.0;
   std::shared_ptr<const Scene> scene;
   execution::ExecutablePlan plan;
@@ -40,13 +46,88 @@ struct Executions::Job {
   execution::ExecutionResult result;  // when ended
 };
 
-Executions::Executions(DdsBridge& bridge, execution::ExecutionOptions defaults, int max_kept)
-    : bridge_(bridge), defaults_(std::move(defaults)), max_kept_(max_kept) {
+Executions::Executions(DdsBridge& bridge, execution::ExecutionOptions defaults, int max_kept, Store* store)
+    : bridge_(bridge), defaults_(std::move(defaults)), max_kept_(max_kept), store_(store) {
   defaults_.validate();
   if (max_kept_ < 1) throw ValidationError("executions: max_kept must be >= 1");
+  if (store_) {
+    for (const StoredRecord& r : store_->executionsIn("running")) {
+      auto body = nlohmann::ordered_json::parse(r.body, nullptr, false);
+      if (!body.is_object()) body = nlohmann::ordered_json{{"execution_id", r.id}};
+      body["state"] = "interrupted";
+      body["reason"] = "kvp-server stopped during this execution; its robots are sent a stop when they are heard";
+      body["current_node"] = -1;
+      if (const auto it = body.find("robots"); it != body.end() && it->is_array()) {
+        for (const auto& robot : *it) {
+          if (robot.is_string()) to_stop_.insert(robot.get<std::string>());
+        }
+      }
+      store_->putExecution({r.id, "interrupted", body.dump()});
+      log()->warn("execution {} was running when kvp-server stopped: recorded as interrupted", r.id);
+    }
+  }
+  keeper_ = std::thread([this] { keep(); });
+}
+
+void Executions::keep() {
+  using Clock = std::chrono::steady_clock;
+  const auto stop_until = Clock::now() + std::chrono::minutes(5);
+  std::map<std::string, std::size_t> written;  // execution -> trace entries at its last checkpoint
+  std::unique_lock lock(mutex_);
+  while (!stopping_) {
+    keeper_cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; });
+    if (stopping_) break;
+    // Stops for the robots of interrupted executions, once each is heard.
+    if (!to_stop_.empty() && Clock::now() < stop_until) {
+      for (const std::string& robot : bridge_.robots()) {
+        if (!to_stop_.erase(robot)) continue;
+        execution::TrajectoryCommand stop;
+        stop.robot = robot;
+        stop.command_id = "stop-after-restart";
+        bridge_.sendTrajectory(stop);
+        log()->warn("robot {} sent a stop: the execution commanding it was interrupted", robot);
+      }
+    }
+    // A checkpoint of the running execution when its trace has grown.
+    const std::string id = runningLocked();
+    if (id.empty() || !store_) continue;
+    std::shared_ptr<Job> job = jobs_.at(id);
+    lock.unlock();
+    nlohmann::ordered_json body = jsonOf(*job);
+    std::size_t entries = body.contains("trace") ? body["trace"].size() : 0;
+    if (!written.count(id) || written[id] != entries) {
+      written[id] = entries;
+      std::lock_guard record_lock(job->record_mutex);
+      try {
+        if (!job->recorded_end) store_->putExecution({id, "running", body.dump()});
+      } catch (const std::exception& e) {
+        log()->error("execution {}: {}", id, e.what());
+      }
+    }
+    lock.lock();
+  }
+}
+
+void Executions::record(Job& job) {
+  if (!store_) return;
+  nlohmann::ordered_json body = jsonOf(job);
+  std::string state = body.value("state", "failed");
+  std::lock_guard record_lock(job.record_mutex);
+  job.recorded_end = true;
+  try {
+    store_->putExecution({job.id, state, body.dump()});
+  } catch (const std::exception& e) {
+    log()->error("execution {}: {}", job.id, e.what());
+  }
 }
 
 Executions::~Executions() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  keeper_cv_.notify_all();
+  if (keeper_.joinable()) keeper_.join();
   std::vector<std::shared_ptr<Job>> jobs;
   {
     std::lock_guard lock(mutex_);
@@ -226,7 +307,15 @@ std::string Executions::start(const ExecutionRequest& request) {
       return execution::ExecutablePlan::fromScenePlan(*result);
     });
   }
-  job->id = "x" + std::to_string(next_++);
+  job->id = "x" + std::to_string(store_ ? store_->next("execution") : next_++);
+  for (const auto& r : request.scene->robots()) job->robots.push_back(r.name);
+  if (store_) {
+    // Written before the answer gives the id; a store that cannot write
+    // refuses the execution (503) before a robot moves.
+    nlohmann::ordered_json body = jsonOf(*job);
+    body["state"] = "running";
+    store_->putExecution({job->id, "running", body.dump()});
+  }
   jobs_.emplace(job->id, job);
   order_.push_back(job->id);
   // Forget the oldest finished executions beyond max_kept.
@@ -242,7 +331,7 @@ std::string Executions::start(const ExecutionRequest& request) {
     jobs_.erase(old);
     order_.erase(order_.begin());
   }
-  job->thread = std::thread([job] {
+  job->thread = std::thread([this, job] {
     execution::ExecutionResult result;
     try {
       result = job->executor->run(job->plan, job->id);
@@ -250,19 +339,30 @@ std::string Executions::start(const ExecutionRequest& request) {
       result.state = execution::ExecutionState::kFailed;
       result.reason = e.what();
     }
+    {
+      std::lock_guard lock(job->mutex);
+      job->result = std::move(result);
+      job->ended = true;
+    }
+    record(*job);  // before anyone is told it ended
     std::lock_guard lock(job->mutex);
-    job->result = std::move(result);
-    job->ended = true;
     job->ended_cv.notify_all();
   });
   return job->id;
 }
 
-std::shared_ptr<Executions::Job> Executions::find(const std::string& id) const {
+std::shared_ptr<Executions::Job> Executions::findKept(const std::string& id) const {
   std::lock_guard lock(mutex_);
   auto it = jobs_.find(id);
-  if (it == jobs_.end()) throw NotFoundError("no execution '" + id + "'");
-  return it->second;
+  return it == jobs_.end() ? nullptr : it->second;
+}
+
+std::shared_ptr<Executions::Job> Executions::find(const std::string& id) const {
+  if (auto job = findKept(id)) return job;
+  if (store_ && store_->execution(id)) {
+    throw Error(ErrorCode::kConflict, "execution " + id + " has already ended (before kvp-server restarted)");
+  }
+  throw NotFoundError("no execution '" + id + "'");
 }
 
 std::shared_ptr<Executions::Job> Executions::runningJob() const {
@@ -359,7 +459,18 @@ std::string Executions::runningLocked() const {
 }
 
 nlohmann::ordered_json Executions::json(const std::string& id) const {
-  std::shared_ptr<Job> job = find(id);
+  if (std::shared_ptr<Job> job = findKept(id)) return jsonOf(*job);
+  if (store_) {
+    if (std::optional<StoredRecord> kept = store_->execution(id)) {
+      auto body = nlohmann::ordered_json::parse(kept->body, nullptr, false);
+      if (body.is_object()) return body;
+    }
+  }
+  throw NotFoundError("no execution '" + id + "'");
+}
+
+nlohmann::ordered_json Executions::jsonOf(const Job& job_ref) const {
+  const Job* job = &job_ref;
   execution::ExecutionResult result;
   int node;
   {
@@ -379,6 +490,7 @@ nlohmann::ordered_json Executions::json(const std::string& id) const {
   j["speed"] = job->speed;
   nlohmann::ordered_json body = execution::toJson(result, node);
   for (auto& [k, v] : body.items()) j[k] = std::move(v);
+  j["robots"] = job->robots;
   return j;
 }
 

@@ -8,11 +8,19 @@
 // runs is a conflict. Finished executions stay readable until the object goes
 // (or until more than max_kept have finished; the oldest go first).
 //
+// With a Store, each execution is written when it starts, every second while
+// it runs (its state, trace and sensed values so far) and when it ends; GET
+// answers from the store once it is no longer kept here. Executions the last
+// server left running are recorded "interrupted" at start, and every robot
+// they could command is sent a stop (a trajectory of no points) as soon as
+// it is heard on DDS (for a few minutes).
+//
 // Thread-safe. Errors: kvp::ValidationError (bad speed, empty fluent or
 // value), kvp::NotFoundError (unknown execution id), kvp::Error with
 // ErrorCode::kConflict (an execution already running; sensing or cancelling
 // one that has ended).
 
+#include <condition_variable>
 #include <functional>
 #include <map>
 #include <memory>
@@ -26,6 +34,7 @@
 #include "execution/executor.h"
 #include "kvp/session.h"
 #include "server/dds_bridge.h"
+#include "server/store.h"
 
 namespace kvp::server {
 
@@ -63,7 +72,8 @@ Scene sceneStanding(const Scene& scene, const Standing& standing, const std::map
 class Executions {
  public:
   // `defaults`: options of every execution (speed comes from each request).
-  explicit Executions(DdsBridge& bridge, execution::ExecutionOptions defaults = {}, int max_kept = 100);
+  explicit Executions(DdsBridge& bridge, execution::ExecutionOptions defaults = {}, int max_kept = 100,
+                      Store* store = nullptr);
   ~Executions();  // cancels what runs and waits for it
   Executions(const Executions&) = delete;
   Executions& operator=(const Executions&) = delete;
@@ -126,6 +136,12 @@ class Executions {
   };
   std::optional<Now> now() const;
   std::shared_ptr<Job> find(const std::string& id) const;
+  std::shared_ptr<Job> findKept(const std::string& id) const;  // or null
+  nlohmann::ordered_json jsonOf(const Job& job) const;
+  void record(Job& job);  // the last write (logs a store failure)
+  // The keeper thread: checkpoints of the running execution, stops for the
+  // robots of interrupted ones.
+  void keep();
   std::shared_ptr<Job> runningJob() const;  // or null
   std::string runningLocked() const;        // with mutex_ held
 
@@ -137,6 +153,11 @@ class Executions {
   std::map<std::string, std::shared_ptr<Job>> jobs_;
   std::vector<std::string> order_;  // ids, oldest first
   std::uint64_t next_ = 1;
+  Store* store_;
+  std::set<std::string> to_stop_;  // robots of interrupted executions not yet stopped
+  bool stopping_ = false;
+  std::condition_variable keeper_cv_;
+  std::thread keeper_;
 };
 
 }  // namespace kvp::server

@@ -153,31 +153,51 @@ struct HttpServer::Impl {
                                                           std::to_string(options.max_body_bytes) + " bytes)"));
   }
 
-  // Reads the body of a request whose route and token are good, at most
-  // max_body_bytes of it: a declared length past the limit is refused before
-  // a byte is read, a chunked body as soon as it passes the limit.
+  // The declared Content-Length: nullopt when there is none, -1 when it is
+  // not a number.
+  static std::optional<long long> declaredLength(const httplib::Request& hreq) {
+    if (!hreq.has_header("Content-Length")) return std::nullopt;
+    std::string declared = hreq.get_header_value("Content-Length");
+    unsigned long long n = 0;
+    auto [end, ec] = std::from_chars(declared.data(), declared.data() + declared.size(), n);
+    if (ec != std::errc() || end != declared.data() + declared.size() || n > (1ull << 62)) return -1;
+    return static_cast<long long>(n);
+  }
+
+  // A refused body up to this size is still read (and dropped) before the
+  // answer: many clients (cpp-httplib's among them) stop at a write error
+  // and never see an answer sent while they still write. Past it, the
+  // answer comes at once and the connection closes.
+  std::size_t drainCap() const { return 2 * options.max_body_bytes; }
+
+  // Reads the body of a request whose route and token are good, keeping at
+  // most max_body_bytes of it. A declared length past drainCap is refused
+  // before a byte is read. `whole` says whether all of it was read.
   std::optional<Response> readBody(const httplib::Request& hreq, const httplib::ContentReader& reader,
-                                   std::string& body) const {
+                                   std::string& body, bool& whole) const {
     const std::size_t limit = options.max_body_bytes;
-    if (hreq.has_header("Content-Length")) {
-      std::string declared = hreq.get_header_value("Content-Length");
-      unsigned long long n = 0;
-      auto [end, ec] = std::from_chars(declared.data(), declared.data() + declared.size(), n);
-      if (ec != std::errc() || end != declared.data() + declared.size()) {
-        return Response::json(400, errorJson("bad_request", "Content-Length '" + declared + "' is not a number"));
-      }
-      if (n > limit) return tooLarge();
-      body.reserve(static_cast<std::size_t>(n));
+    whole = false;
+    std::optional<long long> declared = declaredLength(hreq);
+    if (declared && *declared < 0) {
+      return Response::json(400, errorJson("bad_request", "Content-Length '" + hreq.get_header_value("Content-Length") +
+                                                              "' is not a number"));
     }
+    if (declared && static_cast<unsigned long long>(*declared) > drainCap()) return tooLarge();
+    if (declared && static_cast<std::size_t>(*declared) <= limit) body.reserve(static_cast<std::size_t>(*declared));
     bool over = false;
+    std::size_t seen = 0;
     bool read = reader([&](const char* data, std::size_t size) {
-      if (body.size() + size > limit) {
+      seen += size;
+      if (seen > drainCap()) return false;
+      if (!over && body.size() + size <= limit) {
+        body.append(data, size);
+      } else {
         over = true;
-        return false;
+        body.clear();
       }
-      body.append(data, size);
       return true;
     });
+    whole = read;
     if (over) return tooLarge();
     if (!read) {
       return Response::json(400, errorJson("bad_request",
@@ -185,6 +205,18 @@ struct HttpServer::Impl {
                                            "all there within the request deadline)"));
     }
     return std::nullopt;
+  }
+
+  // Reads and drops the body of a refused request if it is no longer than
+  // drainCap; true when it was read whole.
+  bool drain(const httplib::Request& hreq, const httplib::ContentReader& reader) const {
+    std::optional<long long> declared = declaredLength(hreq);
+    if (declared && (*declared < 0 || static_cast<unsigned long long>(*declared) > drainCap())) return false;
+    std::size_t seen = 0;
+    return reader([&](const char*, std::size_t size) {
+      seen += size;
+      return seen <= drainCap();
+    });
   }
 
   Response dispatch(const httplib::Request& hreq, Request& req, const httplib::ContentReader* reader, bool& body_read) {
@@ -238,8 +270,8 @@ struct HttpServer::Impl {
       }
     }
     if (reader) {
-      if (auto refused = readBody(hreq, *reader, req.body)) return *refused;
-      body_read = true;
+      auto refused = readBody(hreq, *reader, req.body, body_read);
+      if (refused) return *refused;
     }
     try {
       return found->route.handler(req);
@@ -258,6 +290,7 @@ struct HttpServer::Impl {
     } catch (...) {
       res = responseForCurrentException();
     }
+    if (!body_read && reader && hasBody(hreq)) body_read = drain(hreq, *reader);
     if (!body_read && hasBody(hreq)) {
       closeAfterResponse();
       if (hreq.get_header_value("Connection") != "close") res.headers["Connection"] = "close";
@@ -310,7 +343,9 @@ void HttpServer::bind() {
   auto warm = static_cast<std::size_t>(std::max(1, m.options.threads));
   auto most = static_cast<std::size_t>(std::max(m.options.threads, m.options.max_connections));
   s.new_task_queue = [warm, most] { return new ElasticThreadPool(warm, most, std::chrono::seconds(30)); };
-  s.set_payload_max_length(m.options.max_body_bytes);
+  // The methods with a body apply max_body_bytes themselves (readBody); this
+  // bounds what httplib reads for the others, and must not stop readBody.
+  s.set_payload_max_length(m.drainCap());
   s.set_read_timeout(m.options.request_timeout);  // per read: what the TLS server has
   s.set_write_timeout(m.options.request_timeout);
   s.set_keep_alive_max_count(1000);

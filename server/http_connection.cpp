@@ -147,6 +147,9 @@ class DeadlineStream final : public httplib::Stream {
     deadline_ = Clock::now() + limits.request_deadline;
     budget_ = limits.request_bytes;
   }
+  // A read of the last request ran into its deadline or budget (httplib may
+  // still have answered it, with a 400): the connection is done.
+  bool cutShort() const { return cut_short_; }
 
   // Waits up to `wait` for the first byte of a request; gives up early when
   // `running()` turns false (the server stops).
@@ -172,7 +175,10 @@ class DeadlineStream final : public httplib::Stream {
       pos_ += n;
       return static_cast<ssize_t>(n);
     }
-    if (budget_ == 0 || !waitFor(fd_, POLLIN, left())) return -1;
+    if (budget_ == 0 || !waitFor(fd_, POLLIN, left())) {
+      cut_short_ = true;
+      return -1;
+    }
     bool direct = size >= sizeof(buffer_);
     std::size_t want = std::min(direct ? size : sizeof(buffer_), budget_);
     ssize_t n;
@@ -210,6 +216,7 @@ class DeadlineStream final : public httplib::Stream {
   std::chrono::milliseconds write_timeout_;
   Clock::time_point deadline_ = Clock::now();
   std::size_t budget_ = 0;
+  bool cut_short_ = false;
   char buffer_[4096];
   std::size_t pos_ = 0, len_ = 0;
 };
@@ -231,7 +238,7 @@ bool GuardedServer::process_and_close_socket(socket_t sock) {
     bool connection_closed = false;
     t_close_after_response = false;
     ok = process_request(stream, close_connection, connection_closed, nullptr);
-    if (!ok || connection_closed || close_connection || t_close_after_response) break;
+    if (!ok || connection_closed || close_connection || t_close_after_response || stream.cutShort()) break;
   }
   t_close_after_response = false;
   ::shutdown(sock, SHUT_RDWR);

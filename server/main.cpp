@@ -114,7 +114,8 @@ int run(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
 
-  Service service(config);
+  if (print_routes) config.store = "memory";
+  Service service(config);  // opens the store: a failure ends here (exit 1, the reason on stderr)
   if (print_routes) {
     for (const auto& r : service.routes()) std::cout << r.method << " " << r.pattern << "\n";
     return 0;

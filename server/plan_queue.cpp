@@ -1,8 +1,11 @@
 #include "server/plan_queue.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
+#include "core/log.h"
 #include "core/timing.h"
 #include "server/http.h"
 
@@ -20,7 +23,19 @@ const char* stateName(PlanJob::State s) {
   return "done";
 }
 
-PlanQueue::PlanQueue(const Config& config, Metrics& metrics) : config_(config), metrics_(metrics) {
+PlanQueue::PlanQueue(const Config& config, Metrics& metrics, Store& store)
+    : config_(config), metrics_(metrics), store_(store) {
+  // Plans the last server queued or ran but did not finish.
+  for (const char* state : {"queued", "running"}) {
+    for (const StoredRecord& r : store_.plansIn(state)) {
+      json error{{"code", "interrupted"},
+                 {"message", "kvp-server stopped before this plan finished; plan again"},
+                 {"where", nullptr}};
+      store_.putPlan(
+          {r.id, "done", json{{"plan_id", r.id}, {"state", "done"}, {"status", "error"}, {"error", error}}.dump()});
+      log()->warn("plan {} was {} when kvp-server stopped: recorded as interrupted", r.id, state);
+    }
+  }
   for (int i = 0; i < config_.plan_threads; ++i) workers_.emplace_back([this] { workerLoop(); });
 }
 
@@ -36,8 +51,12 @@ PlanQueue::~PlanQueue() {
 
 std::shared_ptr<PlanJob> PlanQueue::newJob() {
   auto job = std::make_shared<PlanJob>();
-  job->id = "p" + std::to_string(next_id_.fetch_add(1));
+  job->id = "p" + std::to_string(store_.next("plan"));
   return job;
+}
+
+void PlanQueue::record(const PlanJob& job, PlanJob::State state) {
+  if (recorder_) store_.putPlan({job.id, stateName(state), recorder_(job, state)});
 }
 
 void PlanQueue::submit(const std::shared_ptr<PlanJob>& job) {
@@ -48,6 +67,7 @@ void PlanQueue::submit(const std::shared_ptr<PlanJob>& job) {
                     "already " + std::to_string(in_flight_.load()) + " plans queued or running (the limit is " +
                         std::to_string(config_.max_concurrent_plans) + "); retry later");
   }
+  record(*job, PlanJob::State::kQueued);
   ++in_flight_;
   queue_.push_back(job);
   jobs_.push_back(job);
@@ -106,6 +126,12 @@ void PlanQueue::workerLoop() {
       }
     }
     metrics_.plan(job->status, millisSince(start));
+    try {
+      record(*job, PlanJob::State::kDone);
+    } catch (const std::exception& e) {
+      // Still answered from memory; only a restart loses it.
+      log()->error("plan {}: {}", job->id, e.what());
+    }
     {
       std::lock_guard<std::mutex> lock(mutex_);
       job->state = PlanJob::State::kDone;
@@ -116,11 +142,16 @@ void PlanQueue::workerLoop() {
   }
 }
 
-std::shared_ptr<PlanJob> PlanQueue::find(const std::string& id) const {
+std::shared_ptr<PlanJob> PlanQueue::findKept(const std::string& id) const {
   std::lock_guard<std::mutex> lock(mutex_);
   for (const auto& p : jobs_) {
     if (p->id == id) return p;
   }
+  return nullptr;
+}
+
+std::shared_ptr<PlanJob> PlanQueue::find(const std::string& id) const {
+  if (auto job = findKept(id)) return job;
   throw HttpError(404, "not_found", "no plan '" + id + "' (unknown, or forgotten)", "id");
 }
 

@@ -6,6 +6,10 @@
 // POST /v1/execute until Config::max_stored_plans newer ones have finished.
 // The limits answer 429: Config::max_concurrent_plans jobs queued or
 // running, and the HTTP threads a `wait: true` request may hold (reserveWait).
+// Every job is written to the Store when it is queued and when it is done
+// (its GET answer, made by the recorder), so that GET answers for it after a
+// restart; plans the last server did not finish are recorded as errors
+// ("interrupted") at start, and ids go on from the stored count.
 // Thread-safe.
 
 #include <atomic>
@@ -15,6 +19,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -25,6 +30,7 @@
 #include "kvp/session.h"
 #include "server/config.h"
 #include "server/metrics.h"
+#include "server/store.h"
 
 namespace kvp::server {
 
@@ -52,15 +58,22 @@ const char* stateName(PlanJob::State s);
 class PlanQueue {
  public:
   // Starts Config::plan_threads workers; `metrics` counts the finished plans.
-  PlanQueue(const Config& config, Metrics& metrics);
+  PlanQueue(const Config& config, Metrics& metrics, Store& store);
   ~PlanQueue();  // cancels what is queued or running and joins the workers
   PlanQueue(const PlanQueue&) = delete;
   PlanQueue& operator=(const PlanQueue&) = delete;
 
-  // A new job with the next id ("p1", "p2", ...), not yet submitted.
+  // What GET /v1/plans/{id} answers for `job` in `state` (JSON text): what
+  // the store keeps. Set once, before the first submit.
+  using Recorder = std::function<std::string(const PlanJob& job, PlanJob::State state)>;
+  void setRecorder(Recorder recorder) { recorder_ = std::move(recorder); }
+
+  // A new job with the next id ("p1", "p2", ...; the count is the store's),
+  // not yet submitted.
   std::shared_ptr<PlanJob> newJob();
-  // Queues `job` (its `work` set). @throws HttpError 503 (shutting down),
-  // 429 (Config::max_concurrent_plans plans already queued or running).
+  // Records `job` as queued and queues it (its `work` set). @throws
+  // HttpError 503 (shutting down), 429 (Config::max_concurrent_plans plans
+  // already queued or running), StoreError (503: the store cannot write).
   void submit(const std::shared_ptr<PlanJob>& job);
 
   // Counts one HTTP thread that waits for its plan, while it lives.
@@ -84,6 +97,11 @@ class PlanQueue {
 
   // The job with id `id`. @throws HttpError 404 (where.path "id").
   std::shared_ptr<PlanJob> find(const std::string& id) const;
+  // The same, or nullptr when it is not kept in memory.
+  std::shared_ptr<PlanJob> findKept(const std::string& id) const;
+  // What the store keeps of plan `id` (made by an earlier server, or
+  // forgotten here), or nullopt. @throws StoreError.
+  std::optional<StoredRecord> stored(const std::string& id) const { return store_.plan(id); }
   // Its state now; once kDone, its results no longer change.
   PlanJob::State state(const PlanJob& job) const;
   // Asks `job` to stop; false if it had already finished.
@@ -99,8 +117,12 @@ class PlanQueue {
  private:
   void workerLoop();
 
+  void record(const PlanJob& job, PlanJob::State state);
+
   const Config& config_;
   Metrics& metrics_;
+  Store& store_;
+  Recorder recorder_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;  // queue changes, job completion
   std::deque<std::shared_ptr<PlanJob>> queue_;
@@ -109,7 +131,6 @@ class PlanQueue {
   bool stopping_ = false;
   std::atomic<int> in_flight_{0};
   std::atomic<int> waiting_{0};  // HTTP threads blocked in wait()
-  std::atomic<std::uint64_t> next_id_{1};
 };
 
 }  // namespace kvp::server

@@ -18,7 +18,7 @@ ExecutionRoutes::ExecutionRoutes(int dds_domain, ExecutionHost host) : dds_domai
   bridge_ = std::make_unique<DdsBridge>(dds_domain_);
   execution::ExecutionOptions options;
   options.state_timeout = 1.0;  // s: a loaded host may delay a 100 Hz state stream by a few hundred ms
-  executions_ = std::make_unique<Executions>(*bridge_, options);
+  executions_ = std::make_unique<Executions>(*bridge_, options, 100, host_.store);
   detection_thread_ = std::thread([this] { detectionLoop(); });
   bridge_->onDetection([this](const ObjectInfo& object, bool) { queueDetection(object); });
 }

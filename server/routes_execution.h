@@ -45,6 +45,8 @@ struct ExecutionHost {
   // what it returns the current scene (nullopt: no change).
   // @throws what currentScene and `edit` throw.
   std::function<void(const std::function<std::optional<Scene>(const Scene&)>& edit)> editScene;
+  // Where the executions are kept (nullptr: in memory only).
+  Store* store = nullptr;
 };
 
 class ExecutionRoutes {

@@ -77,6 +77,14 @@ nlohmann::ordered_json planBody(const PlanJob& job, PlanJob::State state) {
   return out;
 }
 
+// What GET /v1/plans/{id} answers as JSON, and what the store keeps.
+nlohmann::ordered_json planRecord(const PlanJob& job, PlanJob::State state) {
+  if (state == PlanJob::State::kDone && job.error_status != 0) {
+    return {{"plan_id", job.id}, {"state", "done"}, {"status", "error"}, {"error", job.error["error"]}};
+  }
+  return planBody(job, state);
+}
+
 Response answer(const nlohmann::ordered_json& body, int status = 200) { return Response::json(status, body.dump()); }
 
 }  // namespace
@@ -137,6 +145,11 @@ PlanRequest PlanRoutes::read(const Request& req) const {
   if (const json* v = JsonReader::optional(body, "wait")) pr.wait = kBodyReader.boolean(*v, "wait");
   if (const json* v = JsonReader::optional(body, "validate")) pr.validate = kBodyReader.boolean(*v, "validate");
   return pr;
+}
+
+PlanRoutes::PlanRoutes(const Config& config, const ModelRoots& roots, const SceneStore& scenes, PlanQueue& plans)
+    : config_(config), roots_(roots), scenes_(scenes), plans_(plans) {
+  plans_.setRecorder([](const PlanJob& job, PlanJob::State state) { return planRecord(job, state).dump(); });
 }
 
 PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr) const {
@@ -234,22 +247,27 @@ Response PlanRoutes::post(const Request& req) {
 }
 
 Response PlanRoutes::get(const Request& req) {
-  auto job = plans_.find(req.params.at("id"));
+  const std::string& id = req.params.at("id");
   std::string format = req.queryValue("format", "json");
+  auto job = plans_.findKept(id);
+  // Made by an earlier server, or no longer in memory: the store's copy.
+  std::optional<StoredRecord> kept = job ? std::nullopt : plans_.stored(id);
+  if (!job && !kept) plans_.find(id);  // 404
   if (format != "json" && format != "text" && format != "dot") {
     kBodyReader.fail("format", "unknown format '" + format + "' (expected json, text or dot)");
+  }
+  if (!job) {
+    if (format != "json") {
+      throw HttpError(409, "conflict", "plan '" + id + "' is kept as JSON only (format=json)");
+    }
+    return Response::json(200, kept->body);
   }
   PlanJob::State state = plans_.state(*job);
   if (state != PlanJob::State::kDone) {
     if (format != "json") throw HttpError(409, "conflict", "plan '" + job->id + "' is still " + stateName(state));
     return answer(planBody(*job, state));
   }
-  if (format == "json") {
-    if (job->error_status != 0) {
-      return ok(json{{"plan_id", job->id}, {"state", "done"}, {"status", "error"}, {"error", job->error["error"]}});
-    }
-    return answer(planBody(*job, state));
-  }
+  if (format == "json") return answer(planRecord(*job, state));
   if (!job->solution || job->solution->result.plan.empty())
     return Response::text(200, "no plan: " + job->status + "\n");
   const knowledge::Plan& plan = job->solution->result.plan;
@@ -258,7 +276,10 @@ Response PlanRoutes::get(const Request& req) {
 }
 
 Response PlanRoutes::cancel(const Request& req) {
-  auto job = plans_.find(req.params.at("id"));
+  const std::string& id = req.params.at("id");
+  auto job = plans_.findKept(id);
+  if (!job && plans_.stored(id)) return ok(json{{"plan_id", id}, {"cancelled", false}});  // long done
+  job = plans_.find(id);
   bool was_running = plans_.cancel(*job);
   return ok(json{{"plan_id", job->id}, {"cancelled", was_running}});
 }

@@ -22,8 +22,8 @@ struct PlanRequest;
 
 class PlanRoutes {
  public:
-  PlanRoutes(const Config& config, const ModelRoots& roots, const SceneStore& scenes, PlanQueue& plans)
-      : config_(config), roots_(roots), scenes_(scenes), plans_(plans) {}
+  // Sets the plans' recorder (what the store keeps of a plan).
+  PlanRoutes(const Config& config, const ModelRoots& roots, const SceneStore& scenes, PlanQueue& plans);
 
   Response post(const Request& request);    // POST /v1/plan
   Response get(const Request& request);     // GET /v1/plans/{id}

@@ -27,24 +27,47 @@ std::shared_ptr<const SceneState> SceneStore::withSession(Scene scene) const {
 }
 
 void SceneStore::startLoading(const std::string& file) {
+  std::optional<std::pair<std::int64_t, std::string>> kept;
+  try {
+    kept = store_.latestScene();
+  } catch (const std::exception& e) {
+    log()->error("cannot read the stored scene: {}", e.what());
+  }
+  if (!kept && file.empty()) return;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     loading_ = true;
   }
-  loader_ = std::thread([this, file] {
+  loader_ = std::thread([this, file, kept] {
     auto start = Clock::now();
-    try {
-      auto state = withSession(Scene::fromFile(file));
-      std::lock_guard<std::mutex> lock(mutex_);
-      state_ = state;
-      loading_ = false;
-      log()->info("scene '{}' loaded from {} in {:.1f} ms", state->scene->name(), file, millisSince(start));
-    } catch (const std::exception& e) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      loading_ = false;
-      load_error_ = e.what();
-      log()->error("cannot load scene {}: {}", file, e.what());
+    std::shared_ptr<const SceneState> state;
+    std::string error;
+    if (kept) {
+      try {
+        Scene scene = Scene::fromJson(kept->second, store_.describe(), "");
+        state = withSession(SceneEditor::withVersion(scene, static_cast<std::uint64_t>(kept->first)));
+        log()->info("scene '{}' version {} restored from {} in {:.1f} ms", state->scene->name(), kept->first,
+                    store_.describe(), millisSince(start));
+      } catch (const std::exception& e) {
+        error = e.what();
+        log()->error("cannot restore scene version {} from {}: {}{}", kept->first, store_.describe(), e.what(),
+                     file.empty() ? "" : "; loading " + file);
+      }
     }
+    if (!state && !file.empty()) {
+      try {
+        state = withSession(Scene::fromFile(file));
+        store_.putScene(static_cast<std::int64_t>(state->scene->version()), sceneToJson(*state->scene).dump());
+        log()->info("scene '{}' loaded from {} in {:.1f} ms", state->scene->name(), file, millisSince(start));
+      } catch (const std::exception& e) {
+        if (!state) error = e.what();
+        log()->error("cannot load scene {}: {}", file, e.what());
+      }
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    state_ = state;
+    loading_ = false;
+    load_error_ = state ? "" : error;
   });
 }
 
@@ -64,6 +87,7 @@ SceneStore::Status SceneStore::status() const {
 }
 
 void SceneStore::publish(std::shared_ptr<const SceneState> next) {
+  store_.putScene(static_cast<std::int64_t>(next->scene->version()), sceneToJson(*next->scene).dump());
   std::lock_guard<std::mutex> lock(mutex_);
   state_ = std::move(next);
   load_error_.clear();

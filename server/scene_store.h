@@ -4,7 +4,10 @@
 // start, replaced by PUT /v1/scene, edited by the object routes and by vision
 // detections. Readers take the snapshot and keep it as long as they need it
 // (a plan holds the scene it started with), so a change never disturbs them.
-// Changes are serialised: read, change, publish under one edit lock.
+// Changes are serialised: read, change, publish under one edit lock. Each
+// new version is written to the Store before it is published (a write that
+// fails refuses the change with 503), and at start the newest stored version
+// comes back in place of the scene file.
 // Thread-safe.
 
 #include <functional>
@@ -16,6 +19,7 @@
 
 #include "kvp/scene.h"
 #include "kvp/session.h"
+#include "server/store.h"
 
 namespace kvp::server {
 
@@ -29,13 +33,14 @@ class SceneStore {
  public:
   // `cache_folder`: SessionOptions::cache_folder of the sessions made for a
   // loaded or replaced scene ("" for none).
-  explicit SceneStore(std::string cache_folder) : cache_folder_(std::move(cache_folder)) {}
+  SceneStore(std::string cache_folder, Store& store) : cache_folder_(std::move(cache_folder)), store_(store) {}
   ~SceneStore();  // waits for a background load
   SceneStore(const SceneStore&) = delete;
   SceneStore& operator=(const SceneStore&) = delete;
 
-  // Loads scene file `file` (and prepares its session) on a background
-  // thread; a failure is logged and kept as the load error.
+  // Loads the newest scene version in the store, or else scene file `file`
+  // ("" for none), and prepares its session, on a background thread; a
+  // failure is logged and kept as the load error. Nothing to load: no scene.
   void startLoading(const std::string& file);
 
   // The current snapshot. @throws HttpError 503 while loading, 404 when
@@ -62,9 +67,11 @@ class SceneStore {
 
  private:
   std::shared_ptr<const SceneState> withSession(Scene scene) const;  // a new session
+  // Stores, then publishes. @throws StoreError.
   void publish(std::shared_ptr<const SceneState> next);
 
   std::string cache_folder_;
+  Store& store_;
   mutable std::mutex mutex_;  // guards state_, loading_, load_error_
   std::mutex edit_mutex_;     // serialises changes (read, change, publish)
   std::shared_ptr<const SceneState> state_;

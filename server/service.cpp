@@ -18,9 +18,10 @@ using nlohmann::json;
 
 Service::Service(Config config)
     : config_(std::move(config)),
+      store_(openStore(config_.storeSpec())),
       roots_(config_.model_roots),
-      scenes_(config_.cache_folder),
-      plans_(config_, metrics_),
+      scenes_(config_.cache_folder, *store_),
+      plans_(config_, metrics_, *store_),
       plan_routes_(config_, roots_, scenes_, plans_),
       scene_routes_(roots_, scenes_),
       check_routes_(scenes_),
@@ -34,9 +35,7 @@ Service::~Service() {
   execution_.reset();
 }
 
-void Service::startLoading() {
-  if (!config_.scene.empty()) scenes_.startLoading(config_.scene);
-}
+void Service::startLoading() { scenes_.startLoading(config_.scene); }
 
 Response Service::health(const Request&) { return ok(json{{"status", "ok"}}); }
 
@@ -155,6 +154,7 @@ std::unique_ptr<ExecutionRoutes> Service::makeExecutionRoutes() {
     return request;
   };
   host.editScene = [this](const std::function<std::optional<Scene>(const Scene&)>& edit) { scenes_.edit(edit); };
+  host.store = store_.get();
   return std::make_unique<ExecutionRoutes>(config_.dds_domain, std::move(host));
 }
 

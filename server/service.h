@@ -62,6 +62,7 @@ class Service {
 
   // In order of construction; destroyed in reverse (see ~Service).
   Config config_;
+  std::unique_ptr<Store> store_;
   Metrics metrics_;
   ModelRoots roots_;
   SceneStore scenes_;

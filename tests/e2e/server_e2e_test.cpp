@@ -47,7 +47,12 @@ class Server {
   Server(const std::string& name, int dds_domain) {
     const std::string port_file = kOut + "server_" + name + ".port";
     std::filesystem::remove(port_file);
+    // A store of its own, empty at the start (the scene comes from the file).
+    const std::string store = kOut + "server_" + name + ".db";
+    for (const char* suffix : {"", "-wal", "-shm", ".lock"}) std::filesystem::remove(store + suffix);
     std::vector<std::string> args{kBin + "kvp-server",
+                                  "--store",
+                                  "sqlite:" + store,
                                   "--listen",
                                   "127.0.0.1:0",
                                   "--port-file",

@@ -5,6 +5,7 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(yaml-cpp REQUIRED)
+find_package(SQLite3 REQUIRED)
 
 kvp_test(service_test
   SOURCES service_test.cpp
@@ -14,6 +15,10 @@ target_compile_definitions(service_test PRIVATE
   KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>"
   KVPCTL_BIN="$<TARGET_FILE:kvpctl>")
 add_dependencies(service_test kvp_server kvpctl)
+
+kvp_test(restart_test SOURCES restart_test.cpp LIBS kvp_client kvp_server_lib SQLite::SQLite3 LABEL service)
+target_compile_definitions(restart_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")
+add_dependencies(restart_test kvp_server)
 
 kvp_test(hostile_http_test SOURCES hostile_http_test.cpp LABEL service)
 target_compile_definitions(hostile_http_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")

@@ -194,10 +194,12 @@ TEST_F(HostileHttpTest, ADeclaredLengthPastTheLimitIs413BeforeTheBody) {
 }
 
 TEST_F(HostileHttpTest, AWrongTokenIs401BeforeTheBody) {
+  // A body of a few MiB would be read and dropped first (clients that stop
+  // at a write error would not see the answer otherwise); 100 MB is not.
   Socket s(server_->port());
   ASSERT_TRUE(
       s.send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer wrong\r\nContent-Type: "
-             "application/json\r\nContent-Length: 500000\r\n\r\n"));
+             "application/json\r\nContent-Length: 104857600\r\n\r\n"));
   std::string answer = s.answer(std::chrono::seconds(1));
   EXPECT_EQ(statusLine(answer), "HTTP/1.1 401 Unauthorized") << answer.substr(0, 300);
   EXPECT_TRUE(s.closedWithin(std::chrono::seconds(1)));

@@ -40,6 +40,12 @@ class ServerProcess {
   explicit ServerProcess(std::vector<std::string> args, const std::filesystem::path& dir) {
     port_file_ = (dir / "port").string();
     std::filesystem::remove(port_file_);
+    // Tests that do not say where the store is get one of their own in `dir`
+    // (the default file in ~/.local/state is one per user: servers of tests
+    // that run side by side would share it).
+    bool has_store = false;
+    for (const auto& a : args) has_store = has_store || a == "--store";
+    if (!has_store) args.insert(args.end(), {"--store", "sqlite:" + (dir / "kvp.db").string()});
     args.insert(args.begin(), KVP_SERVER_BIN);
     args.insert(args.end(), {"--listen", "127.0.0.1:0", "--port-file", port_file_});
     log_ = (dir / "server.log").string();

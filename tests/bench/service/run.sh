@@ -17,7 +17,7 @@ command -v wrk >/dev/null || { echo "run.sh: wrk is not installed (deploy/setup.
 work=$(mktemp -d)
 trap 'kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; rm -rf "$work"' EXIT
 "$server" --listen 127.0.0.1:0 --port-file "$work/port" --model-root "$root/models" \
-  --scene "$root/models/bartender/scene.json" --cache-folder "$work/cache" \
+  --scene "$root/models/bartender/scene.json" --cache-folder "$work/cache" --store "sqlite:$work/kvp.db" \
   --threads 40 --plan-threads 2 --log-level warn 2>"$work/server.log" &
 pid=$!
 for _ in $(seq 1 200); do [ -s "$work/port" ] && break; sleep 0.05; done

@@ -1,0 +1,78 @@
+#pragma once
+// Store: what kvp-server must not lose when it stops or crashes — the plans
+// (their GET answer), the executions (state, trace, sensed values, replans),
+// every scene version, and the id counters — written through before an HTTP
+// answer says the thing exists. Two backends behind one interface:
+//
+//   sqlite:PATH   the default (a file in the state folder): SQLite in WAL
+//                 mode, one writer, a transaction per write, a versioned
+//                 schema with migrations (store_sqlite.cpp)
+//   memory        nothing survives the process (tests, demos)
+//
+// Records are JSON documents as text with a few indexed fields; the store
+// does not read the documents. Thread-safe. Errors: StoreError (HTTP 503)
+// when the store cannot be written (disk full, read-only, locked) or read.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "server/http.h"
+
+namespace kvp::server {
+
+class StoreError : public HttpError {
+ public:
+  explicit StoreError(const std::string& message) : HttpError(503, "unavailable", "the store: " + message) {}
+};
+
+// One plan or execution.
+struct StoredRecord {
+  std::string id;     // "p12", "x3"
+  std::string state;  // "queued", "running", "done"; an execution's state ("succeeded", "interrupted", ...)
+  std::string body;   // the JSON document (what GET answers)
+};
+
+class Store {
+ public:
+  virtual ~Store() = default;
+
+  // "sqlite:/var/lib/kvp/kvp.db" or "memory".
+  virtual std::string describe() const = 0;
+
+  // The next value of counter `name` ("plan", "execution"): 1, 2, ...;
+  // after a restart the count goes on.
+  virtual std::uint64_t next(const std::string& name) = 0;
+
+  // Inserts or replaces. Plans past the newest `keep_plans` are forgotten.
+  virtual void putPlan(const StoredRecord& plan) = 0;
+  virtual std::optional<StoredRecord> plan(const std::string& id) const = 0;
+  // Plans whose state is `state`, oldest first.
+  virtual std::vector<StoredRecord> plansIn(const std::string& state) const = 0;
+  virtual void putExecution(const StoredRecord& execution) = 0;
+  virtual std::optional<StoredRecord> execution(const std::string& id) const = 0;
+  // Executions whose state is `state`, oldest first.
+  virtual std::vector<StoredRecord> executionsIn(const std::string& state) const = 0;
+
+  // A scene version (its document, as GET /v1/scene answers it). Versions
+  // past the newest `keep_scenes` are forgotten.
+  virtual void putScene(std::int64_t version, const std::string& document) = 0;
+  // The newest version and its document, or nullopt.
+  virtual std::optional<std::pair<std::int64_t, std::string>> latestScene() const = 0;
+
+  std::size_t keep_plans = 100'000;
+  std::size_t keep_scenes = 100;
+};
+
+// "memory", "sqlite:PATH" (PATH's folder is made if missing).
+// @throws kvp::ValidationError (an unknown kind), StoreError (cannot open,
+//   a schema newer than this server knows).
+std::unique_ptr<Store> openStore(const std::string& spec);
+
+std::unique_ptr<Store> makeMemoryStore();
+// @throws StoreError.
+std::unique_ptr<Store> openSqliteStore(const std::string& path);
+
+}  // namespace kvp::server
