@@ -55,6 +55,12 @@ class ChildProcess {
     reap(true);
     return status_;
   }
+  // SIGKILL, as a crash would end it.
+  void killNow() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGKILL);
+    reap(true);
+  }
   // Waits for the process to exit by itself (up to `timeout`); -1000 if it did not.
   int wait(std::chrono::milliseconds timeout) {
     const auto until = std::chrono::steady_clock::now() + timeout;

@@ -44,12 +44,16 @@ struct Reply {
 // kvp-server on a free port with the bartender scene; `dds_domain` < 0: no DDS.
 class Server {
  public:
-  Server(const std::string& name, int dds_domain) {
+  // `fresh_store`: start on an empty store (else on what a server of the
+  // same name left).
+  Server(const std::string& name, int dds_domain, bool fresh_store = true) {
     const std::string port_file = kOut + "server_" + name + ".port";
     std::filesystem::remove(port_file);
     // A store of its own, empty at the start (the scene comes from the file).
     const std::string store = kOut + "server_" + name + ".db";
-    for (const char* suffix : {"", "-wal", "-shm", ".lock"}) std::filesystem::remove(store + suffix);
+    if (fresh_store) {
+      for (const char* suffix : {"", "-wal", "-shm", ".lock"}) std::filesystem::remove(store + suffix);
+    }
     std::vector<std::string> args{kBin + "kvp-server",
                                   "--store",
                                   "sqlite:" + store,
@@ -104,6 +108,7 @@ class Server {
   }
 
   std::string log() const { return process_->log(); }
+  void kill() { process_->killNow(); }
   std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
 
  private:
@@ -681,6 +686,43 @@ TEST(ServerOverDds, KvpctlExecuteOfAFailingExecutionExitsOne) {
   EXPECT_NE(out.find(": failed"), std::string::npos) << out;
   EXPECT_NE(out.find("REJECTED"), std::string::npos) << out;
   EXPECT_NE(out.find("isEmptyBottle(bottle0) = true  (injected)"), std::string::npos) << out;
+}
+
+TEST(ServerOverDds, AServerKilledMidExecutionComesBackWithItInterruptedAndTheRobotsStopped) {
+  const int domain = 212;
+  Stage stage("restart", domain, "1");  // real time: each motion takes seconds
+  ASSERT_EQ(stage.prepare(), "");
+  Reply started = stage.server.call("POST", "/v1/execute", {{"plan_id", stage.plan_id}});
+  ASSERT_EQ(started.status, 202) << started.body.dump();
+  const std::string id = started.body["execution_id"];
+  // Until the first trajectory has gone to the robot.
+  Reply moving = stage.server.waitFor(
+      "/v1/executions/" + id,
+      [](const Reply& r) {
+        if (r.status != 200) return false;
+        for (const json& e : r.body.value("trace", json::array()))
+          if (!e.value("command_id", "").empty()) return true;
+        return false;
+      },
+      30s);
+  ASSERT_EQ(moving.body.value("state", ""), "running") << moving.body.dump(1);
+  stage.server.kill();
+
+  Server again("restart", domain, /*fresh_store=*/false);
+  ASSERT_EQ(again.waitFor("/v1/ready", ready, 30s).status, 200) << again.log();
+  Reply after = again.call("GET", "/v1/executions/" + id);
+  ASSERT_EQ(after.status, 200) << after.body.dump();
+  EXPECT_EQ(after.body.value("state", ""), "interrupted") << after.body.dump(1);
+  EXPECT_EQ(after.body.value("plan_id", ""), stage.plan_id);
+  // The robot, still moving on its own, is sent a stop once it is heard.
+  EXPECT_TRUE(stage.robot.waitForLog("stop-after-restart", 20s)) << stage.robot.log() << again.log();
+  // Cancelling what ended before the restart is a conflict, as for any ended execution.
+  EXPECT_EQ(again.call("POST", "/v1/executions/" + id + "/cancel").status, 409);
+  // The plan of before answers; a new plan gets a new id.
+  EXPECT_EQ(again.call("GET", "/v1/plans/" + stage.plan_id).body.value("status", ""), "solved");
+  Reply next = again.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(next.status, 200) << next.body.dump();
+  EXPECT_NE(next.body.value("plan_id", ""), stage.plan_id);
 }
 
 TEST(ServerWithoutDds, ExecutionRoutesAnswer409) {
