@@ -230,6 +230,16 @@ Scene sceneStanding(const Scene& scene, const Standing& standing, const std::map
   return SceneEditor::withObjects(scene, std::move(objects));
 }
 
+void Executions::onSucceeded(Succeeded handler) {
+  std::lock_guard lock(mutex_);
+  on_succeeded_ = std::move(handler);
+}
+
+std::optional<Standing> Executions::lastStanding() const {
+  std::lock_guard lock(mutex_);
+  return last_standing_;
+}
+
 void Executions::setReplanner(execution::Replanner replanner) {
   std::lock_guard lock(mutex_);
   replanner_ = std::move(replanner);
@@ -338,6 +348,29 @@ std::string Executions::start(const ExecutionRequest& request) {
     } catch (const std::exception& e) {
       result.state = execution::ExecutionState::kFailed;
       result.reason = e.what();
+    }
+    // Where it left the arms and the objects: the next plan starts there.
+    std::optional<Standing> standing;
+    if (job->walk && result.state == execution::ExecutionState::kSucceeded) {
+      try {
+        std::lock_guard walk_lock(job->walk->mutex);
+        standing = standingAt(*job->walk->plan, *job->walk->scene, job->walk->holding, result.leaf, result.sensed);
+      } catch (const std::exception& e) {
+        log()->error("execution {}: where it ended is not known: {}", job->id, e.what());
+      }
+    }
+    Succeeded on_succeeded;
+    {
+      std::lock_guard lock(mutex_);
+      last_standing_ = standing;
+      on_succeeded = on_succeeded_;
+    }
+    if (standing && on_succeeded) {
+      try {
+        on_succeeded(*standing, result.sensed);
+      } catch (const std::exception& e) {
+        log()->error("execution {}: the scene could not be brought up to date: {}", job->id, e.what());
+      }
     }
     {
       std::lock_guard lock(job->mutex);

@@ -80,6 +80,16 @@ class Executions {
 
   // Used by every execution started afterwards.
   void setReplanner(execution::Replanner replanner);
+  // Called on the execution's thread when an execution on the scene has
+  // succeeded, with where it left the arms and the objects and what it
+  // sensed (the routes bring the scene up to date with it).
+  using Succeeded = std::function<void(const Standing& standing, const std::map<std::string, std::string>& sensed)>;
+  void onSucceeded(Succeeded handler);
+  // Where the last execution left the arms and what they hold: after one
+  // that succeeded, its end; nullopt before any, and after one that failed
+  // or was cancelled (the arms may be between places: plans start at home,
+  // and a robot elsewhere fails the start check).
+  std::optional<Standing> lastStanding() const;
 
   // Starts executing; returns the execution id ("x1", "x2", ...).
   // @throws kvp::ValidationError (speed, no plan, no scene, an unsolved
@@ -154,6 +164,8 @@ class Executions {
   std::vector<std::string> order_;  // ids, oldest first
   std::uint64_t next_ = 1;
   Store* store_;
+  Succeeded on_succeeded_;
+  std::optional<Standing> last_standing_;
   std::set<std::string> to_stop_;  // robots of interrupted executions not yet stopped
   bool stopping_ = false;
   std::condition_variable keeper_cv_;

@@ -19,6 +19,11 @@ ExecutionRoutes::ExecutionRoutes(int dds_domain, ExecutionHost host) : dds_domai
   execution::ExecutionOptions options;
   options.state_timeout = 1.0;  // s: a loaded host may delay a 100 Hz state stream by a few hundred ms
   executions_ = std::make_unique<Executions>(*bridge_, options, 100, host_.store);
+  // A succeeded execution moved the objects and sensed their attributes:
+  // the scene says so, for the next plan (vision, when it runs, agrees).
+  executions_->onSucceeded([this](const Standing& standing, const std::map<std::string, std::string>& sensed) {
+    host_.editScene([&](const Scene& scene) -> std::optional<Scene> { return sceneStanding(scene, standing, sensed); });
+  });
   detection_thread_ = std::thread([this] { detectionLoop(); });
   bridge_->onDetection([this](const ObjectInfo& object, bool) { queueDetection(object); });
 }
@@ -32,6 +37,14 @@ ExecutionRoutes::~ExecutionRoutes() {
   if (detection_thread_.joinable()) detection_thread_.join();  // it asks executions_
   executions_.reset();                                         // cancels and joins a running execution
   bridge_.reset();                                             // no more detection callbacks after this
+}
+
+void ExecutionRoutes::startFromLastExecution(ScenePlanRequest& request) const {
+  if (!executions_) return;
+  std::optional<Standing> standing = executions_->lastStanding();
+  if (!standing) return;
+  for (const auto& [arm, place] : standing->arm_at) request.problem.arm_at.emplace(arm, place);
+  for (const auto& [arm, object] : standing->holding) request.problem.holding.emplace(arm, object);
 }
 
 Executions& ExecutionRoutes::executions() const {

@@ -60,6 +60,11 @@ class ExecutionRoutes {
 
   bool enabled() const { return executions_ != nullptr; }
 
+  // Where a scene plan starts: where the last execution left the arms and
+  // what they hold (Executions::lastStanding); nothing changed when none
+  // is known (no DDS, no execution yet, the last one did not succeed).
+  void startFromLastExecution(ScenePlanRequest& request) const;
+
   // The handlers (the Service's route table lists them).
   Response execute(const Request& request);       // POST /v1/execute
   Response getExecution(const Request& request);  // GET /v1/executions/{id}

@@ -168,6 +168,7 @@ PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr) const {
   spr.problem.stay_unless = pr.stay_unless;
   spr.prior = pr.prior;
   spr.validate = pr.validate;
+  if (start_hook_) start_hook_(spr);
   return [state, domain, spr](PlanJob& j) mutable {
     spr.limits.cancel = &j.cancel;
     auto result = std::make_shared<const ScenePlanResult>(state->session->plan(*domain, spr));

@@ -25,6 +25,12 @@ class PlanRoutes {
   // Sets the plans' recorder (what the store keeps of a plan).
   PlanRoutes(const Config& config, const ModelRoots& roots, const SceneStore& scenes, PlanQueue& plans);
 
+  // Fills in where a scene plan starts (ScenePlanRequest::problem.arm_at and
+  // holding) when the robots are not at home: where the last execution
+  // left them. Unset: every plan starts with the arms at home, empty.
+  using StartHook = std::function<void(ScenePlanRequest&)>;
+  void setStartHook(StartHook hook) { start_hook_ = std::move(hook); }
+
   Response post(const Request& request);    // POST /v1/plan
   Response get(const Request& request);     // GET /v1/plans/{id}
   Response cancel(const Request& request);  // DELETE /v1/plans/{id}
@@ -39,6 +45,7 @@ class PlanRoutes {
   // A plan on domain and problem texts, parsed here (a mistake is a 4xx at once).
   Work textPlan(const PlanRequest& request) const;
 
+  StartHook start_hook_;
   const Config& config_;
   const ModelRoots& roots_;
   const SceneStore& scenes_;

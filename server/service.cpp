@@ -25,7 +25,9 @@ Service::Service(Config config)
       plan_routes_(config_, roots_, scenes_, plans_),
       scene_routes_(roots_, scenes_),
       check_routes_(scenes_),
-      execution_(makeExecutionRoutes()) {}
+      execution_(makeExecutionRoutes()) {
+  plan_routes_.setStartHook([this](ScenePlanRequest& r) { execution_->startFromLastExecution(r); });
+}
 
 Service::~Service() {
   // Members go in reverse order; the execution routes first, explicitly: they

@@ -287,6 +287,41 @@ TEST(ServerOverDds, ValuesPostedToSenseDriveTheBranch) {
   EXPECT_EQ(injected, 3) << done.body.dump(1);
 }
 
+TEST(ServerOverDds, ASecondExecutionStartsWhereTheFirstLeftTheArms) {
+  // No vision: the values are posted. After the first execution the arms
+  // are not at home and the bottles not where the scene file has them; the
+  // second plan must start from there, or its first motion fails the
+  // robots' start check.
+  Stage stage("twice", 213);
+  ASSERT_EQ(stage.prepare(), "");
+  Server& server = stage.server;
+  auto run = [&](const std::string& plan_id, const std::map<std::string, bool>& empty) {
+    Reply started = server.call("POST", "/v1/execute", {{"plan_id", plan_id}});
+    if (started.status != 202) return started.body;
+    const std::string id = started.body["execution_id"];
+    for (const auto& [bottle, value] : empty) {
+      server.call("POST", "/v1/sense",
+                  {{"execution_id", id}, {"fluent", "isEmptyBottle(" + bottle + ")"}, {"value", value}});
+    }
+    return server.waitFor("/v1/executions/" + id, ended, 30s).body;
+  };
+  json first = run(stage.plan_id, {{"bottle0", false}, {"bottle1", true}, {"bottle2", true}});
+  ASSERT_EQ(first.value("state", ""), "succeeded") << first.dump(1) << server.log();
+  // The scene knows what the execution did.
+  Reply scene = server.call("GET", "/v1/scene");
+  EXPECT_EQ(sceneObject(scene, "bottle1")["at"], "dishwasher") << scene.body.dump();
+  EXPECT_EQ(sceneObject(scene, "bottle0")["at"], "far_left") << scene.body.dump();
+  // A new bottle where bottle1 stood, and a plan for it.
+  ASSERT_EQ(
+      server.call("POST", "/v1/scene/objects", {{"name", "bottle9"}, {"type", "bottle"}, {"at", "left_back"}}).status,
+      201);
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.body.value("status", ""), "solved") << plan.body.dump();
+  json second = run(plan.body["plan_id"], {{"bottle9", true}});
+  EXPECT_EQ(second.value("state", ""), "succeeded") << second.dump(1) << server.log();
+  EXPECT_EQ(placesAfter(second)["bottle9"], "dishwasher") << second.dump(1);
+}
+
 TEST(ServerOverDds, DetectionsBecomeSceneKnowledgeAndNewObjects) {
   const int domain = 219;
   ChildProcess vision(
