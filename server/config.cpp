@@ -8,20 +8,16 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "core/number_text.h"
 
 namespace kvp::server {
 
 namespace {
 
 std::int64_t integer(const std::string& key, const std::string& text, std::int64_t min) {
-  std::size_t used = 0;
-  long long v = 0;
-  try {
-    v = std::stoll(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) throw ValidationError(key + ": expected an integer, got '" + text + "'");
+  std::optional<std::int64_t> read = integerFromText(text);
+  if (!read) throw ValidationError(key + ": expected an integer, got '" + text + "'");
+  std::int64_t v = *read;
   if (v < min) throw ValidationError(key + ": expected at least " + std::to_string(min) + ", got " + text);
   return v;
 }

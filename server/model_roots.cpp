@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <fstream>
 
 #include "core/error.h"
-#include "knowledge/parser.h"
 #include "server/http.h"
 
 namespace kvp::server {
@@ -37,12 +37,48 @@ std::string ModelRoots::confine(const std::string& written, const std::string& b
   std::error_code ec;
   fs::path canon = fs::weakly_canonical(p, ec);  // resolves symbolic links of the part that exists
   if (ec) throw HttpError(403, "forbidden", "'" + written + "' cannot be resolved", where);
+  bool inside = false;
   for (const auto& root : roots_) {
     auto r = fs::path(root);
     auto mismatch = std::mismatch(r.begin(), r.end(), canon.begin(), canon.end());
-    if (mismatch.first == r.end()) return canon.string();
+    inside = inside || mismatch.first == r.end();
   }
-  throw HttpError(403, "forbidden", "'" + written + "' is outside the server's model roots", where);
+  if (!inside) throw HttpError(403, "forbidden", "'" + written + "' is outside the server's model roots", where);
+  if (fs::is_regular_file(canon, ec)) {
+    const std::uintmax_t size = fs::file_size(canon, ec);
+    if (!ec && size > max_file_bytes_) tooLarge(written, std::to_string(size) + " bytes", where);
+  }
+  return canon.string();
+}
+
+void ModelRoots::tooLarge(const std::string& written, const std::string& size, const std::string& where) const {
+  throw HttpError(413, "too_large",
+                  "'" + written + "' (" + size + ") is larger than the server's limit for model files (" +
+                      std::to_string(max_file_bytes_) + " bytes)",
+                  where);
+}
+
+std::optional<std::string> ModelRoots::confinedFile(const std::string& written, const std::string& base,
+                                                    const std::string& where) const {
+  std::string path = confine(written, base, where);
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return std::nullopt;
+  return path;
+}
+
+std::string ModelRoots::read(const std::string& path, const std::string& written, const std::string& where) const {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("cannot read '" + written + "'", Location{{}, 0, 0, where});
+  std::string text;
+  std::vector<char> chunk(1 << 16);
+  while (in) {
+    in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
+    if (text.size() > max_file_bytes_)
+      tooLarge(written, "more than " + std::to_string(max_file_bytes_) + " bytes", where);
+  }
+  if (in.bad()) throw IoError("cannot read '" + written + "'", Location{{}, 0, 0, where});
+  return text;
 }
 
 std::pair<std::string, std::string> ModelRoots::resolveText(const std::string& value, const std::string& field_name,
@@ -51,9 +87,7 @@ std::pair<std::string, std::string> ModelRoots::resolveText(const std::string& v
   if (inline_text) return {value, field_name};
   if (!is_problem && isName(value)) return resolveDomainName(value, field_name);
   for (const auto& root : roots_) {
-    const std::string path = confine(value, root, field_name);
-    std::error_code ec;
-    if (fs::is_regular_file(path, ec)) return {knowledge::readTextFile(path), value};
+    if (auto path = confinedFile(value, root, field_name)) return {read(*path, value, field_name), value};
   }
   throw NotFoundError(std::string(is_problem ? "problem" : "domain") + " '" + value +
                           "' is neither text nor a file in the model roots" +
@@ -66,19 +100,19 @@ std::pair<std::string, std::string> ModelRoots::resolveDomainName(const std::str
   // In the first root that has it: a domain of the collection
   // (domains/NAME/domain.kvp) or the domain of a model folder with its
   // scene (NAME/domain.kvp). One name has one meaning: both is an error.
+  // Each candidate is confined as a path would be (canonical, inside a
+  // root, not too large) before anything is known about it.
   for (const auto& root : roots_) {
     std::vector<std::string> found;
     for (const std::string& candidate : {"domains/" + name + "/domain.kvp", name + "/domain.kvp"}) {
-      std::error_code ec;
-      if (!fs::is_regular_file(fs::path(root) / candidate, ec)) continue;
-      found.push_back(confine(candidate, root, field_name));  // a link out of the root is refused
+      if (auto path = confinedFile(candidate, root, field_name)) found.push_back(*path);
     }
     if (found.size() > 1) {
       throw ValidationError(
           "domain name '" + name + "' is ambiguous: both " + found[0] + " and " + found[1] + " exist (give a path)",
           Location{{}, 0, 0, field_name});
     }
-    if (!found.empty()) return {knowledge::readTextFile(found[0]), name};
+    if (!found.empty()) return {read(found[0], name, field_name), name};
   }
   throw NotFoundError("domain '" + name +
                           "' is neither text nor a file in the model roots (a name looks for domains/NAME/domain.kvp "

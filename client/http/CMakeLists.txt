@@ -8,9 +8,10 @@ find_package(CLI11 REQUIRED)
 add_library(kvp_client STATIC kvp_client.cpp)
 set_target_properties(kvp_client PROPERTIES OUTPUT_NAME kvpclient POSITION_INDEPENDENT_CODE ON)
 target_include_directories(kvp_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(kvp_client PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::HTTPLIB)
+# kvp_core for its JSON reader (kvp::parseJson: nesting and numbers bounded).
+target_link_libraries(kvp_client PUBLIC nlohmann_json::nlohmann_json PRIVATE kvp_core PkgConfig::HTTPLIB)
 kvp_warnings(kvp_client)
 
 add_executable(kvpctl kvpctl.cpp)
-target_link_libraries(kvpctl PRIVATE kvp_client CLI11::CLI11)
+target_link_libraries(kvpctl PRIVATE kvp_client kvp_core CLI11::CLI11)
 kvp_warnings(kvpctl)

@@ -6,11 +6,28 @@
 #include <cmath>
 #include <thread>
 
+#include "core/error.h"
+#include "core/json_reader.h"
+
 namespace kvp::client {
 
 using nlohmann::json;
 
 namespace {
+
+// A reply's body through the one JSON reader (kvp::parseJson: nesting and
+// numbers bounded), so that a broken or hostile server cannot crash the
+// client. @throws kvp::ParseError.
+json parseReply(const std::string& text) { return kvp::parseJson(text, "(reply)"); }
+
+// An error reply's body, or a discarded value if it is not JSON.
+json errorReply(const std::string& text) {
+  try {
+    return parseReply(text);
+  } catch (const kvp::ParseError&) {
+    return json(json::value_t::discarded);
+  }
+}
 
 std::string describe(int status, const json& body) {
   std::string out = "HTTP " + std::to_string(status);
@@ -150,8 +167,8 @@ json Client::call(const std::string& method, const std::string& path, const std:
   auto [status, text] = raw(method, path, body);
   json j;
   try {
-    j = text.empty() ? json(nullptr) : json::parse(text);
-  } catch (const json::parse_error&) {
+    j = text.empty() ? json(nullptr) : parseReply(text);
+  } catch (const kvp::ParseError&) {
     if (status >= 400) throw ApiError(status, json{{"error", {{"code", "http"}, {"message", text}}}});
     throw TransportError("the server's reply to " + method + " " + path + " is not JSON");
   }
@@ -165,7 +182,7 @@ json Client::version() { return call("GET", "/v1/version"); }
 
 std::string Client::metrics() {
   auto [status, text] = raw("GET", "/metrics");
-  if (status >= 400) throw ApiError(status, json::parse(text, nullptr, false));
+  if (status >= 400) throw ApiError(status, errorReply(text));
   return text;
 }
 
@@ -193,7 +210,7 @@ PlanReply Client::getPlan(const std::string& id) {
 
 std::string Client::getPlanText(const std::string& id, const std::string& format) {
   auto [status, text] = raw("GET", "/v1/plans/" + percentEncode(id) + "?format=" + percentEncode(format));
-  if (status >= 400) throw ApiError(status, json::parse(text, nullptr, false));
+  if (status >= 400) throw ApiError(status, errorReply(text));
   return text;
 }
 

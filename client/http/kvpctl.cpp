@@ -11,12 +11,15 @@
 //   5  the server cannot be reached
 
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <optional>
 #include <sstream>
 
+#include "core/error.h"
+#include "core/json_reader.h"
 #include "kvp_client.h"
 
 namespace {
@@ -48,10 +51,11 @@ bool isFile(const std::string& path) {
 std::string fileOrValue(const std::string& arg) { return isFile(arg) ? readFile(arg) : arg; }
 
 json jsonArg(const std::string& arg) {
-  std::string text = isFile(arg) ? readFile(arg) : arg;
+  const bool file = isFile(arg);
+  std::string text = file ? readFile(arg) : arg;
   try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
+    return kvp::parseJson(text, file ? arg : "(argument)");
+  } catch (const kvp::ParseError& e) {
     throw UsageError("'" + arg + "' is neither a JSON file nor JSON text: " + e.what());
   }
 }
@@ -103,6 +107,9 @@ std::string executionText(const kvp::client::ExecutionReply& r) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A server that answers before it has read the whole body (a 413) closes
+  // the connection: the write fails with EPIPE instead of killing kvpctl.
+  std::signal(SIGPIPE, SIG_IGN);
   CLI::App app{
       "kvpctl: talk to a kvp-server (docs/cli.md). Exit codes: 0 ok, 1 negative answer, 2 usage,\n"
       "3 request rejected (4xx), 4 server error (5xx), 5 server unreachable."};

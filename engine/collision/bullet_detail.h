@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -140,6 +141,12 @@ bool walk(const btDbvtNode* root, Enter&& enter, Leaf&& leaf) {
 
 // Throws kvp::ValidationError unless request.tolerance is finite and >= 0.
 void checkRequest(const CollisionRequest& request);
+
+// Every box that goes into a btDbvt passes here first: a box with an
+// infinite, NaN or absurd coordinate (|c| > geometry::kMaxAbsCoordinate)
+// makes btDbvt::optimizeTopDown corrupt the heap. @throws
+// kvp::ValidationError "<what> reaches beyond ..." with the box.
+void checkBox(const geometry::Aabb& box, const std::string& what);
 
 // One query's walk over bounding-volume trees, the same for collide() and
 // CollisionWorld: which nodes to open for a body's box, and how the outcomes

@@ -32,6 +32,15 @@ std::shared_ptr<const CollisionVolume::Impl> prepare(const geometry::ConvexSet& 
   for (std::size_t i = 0; i < set.bodies.size(); ++i) {
     const auto& pts = set.bodies[i].points();
     if (pts.empty()) throw ValidationError("collision volume: body " + std::to_string(i) + " has no points");
+    // Each point, not only the box: Eigen's min/max would pass over a NaN.
+    geometry::Aabb points_box;
+    for (const auto& p : pts) {
+      if (!p.allFinite()) {
+        throw ValidationError("collision volume: body " + std::to_string(i) + " has a non-finite point");
+      }
+      points_box.extend(p);
+    }
+    detail::checkBox(points_box, "collision volume: body " + std::to_string(i));
     static_assert(sizeof(Vec3) == 3 * sizeof(btScalar), "Bullet must be the double-precision build");
     auto shape = std::make_unique<btConvexHullShape>(pts.front().data(), static_cast<int>(pts.size()),
                                                      static_cast<int>(sizeof(Vec3)));
@@ -62,6 +71,16 @@ bool addPair(detail::QueryWalk& query, const detail::PairOutcome& o, int body_a,
 }
 
 }  // namespace
+
+void detail::checkBox(const geometry::Aabb& box, const std::string& what) {
+  const double bound = geometry::kMaxAbsCoordinate;
+  const bool inside = (box.min.array().abs() <= bound).all() && (box.max.array().abs() <= bound).all();
+  if (inside) return;
+  std::ostringstream msg;
+  msg << what << " reaches beyond the coordinate bound (|x|, |y|, |z| <= " << bound << " m): its box is ["
+      << box.min.transpose() << "] to [" << box.max.transpose() << "]";
+  throw ValidationError(msg.str());
+}
 
 void detail::checkRequest(const CollisionRequest& request) {
   if (!(request.tolerance >= 0) || !std::isfinite(request.tolerance)) {

@@ -50,7 +50,8 @@ class CollisionVolume {
   enum class Faces { kPrepare, kLazy };
 
   CollisionVolume();  // an empty volume: collides with nothing
-  // Throws kvp::ValidationError if a body has no points.
+  // Throws kvp::ValidationError if a body has no points, or a non-finite
+  // one, or one beyond |coordinate| <= geometry::kMaxAbsCoordinate.
   explicit CollisionVolume(const geometry::ConvexSet& set, VolumeId id = kAutoId, Faces faces = Faces::kPrepare);
   explicit CollisionVolume(const geometry::ConvexBody& body, VolumeId id = kAutoId);
 

@@ -36,15 +36,19 @@ std::size_t CollisionWorld::add(const CollisionVolume& volume, const Pose& pose,
   if (!pose.matrix().allFinite()) {
     throw ValidationError("collision world: object '" + name + "' has a non-finite pose");
   }
+  // Exact world box of each body (its transformed points), tighter than a
+  // transformed local box; all checked before the world changes.
+  const auto& set = volume.set();
+  std::vector<geometry::Aabb> boxes(set.bodies.size());
+  for (std::size_t b = 0; b < set.bodies.size(); ++b) {
+    for (const auto& p : set.bodies[b].points()) boxes[b].extend(pose * p);
+    detail::checkBox(boxes[b], "collision world: object '" + name + "' (body " + std::to_string(b) + ")");
+  }
   auto& w = *impl_;
   const std::size_t index = w.objects.size();
   w.objects.push_back({volume, pose, detail::toBt(pose), std::move(name)});
-  const auto& set = volume.set();
-  for (std::size_t b = 0; b < set.bodies.size(); ++b) {
-    // Exact world box of the body (its transformed points), tighter than a
-    // transformed local box.
-    geometry::Aabb box;
-    for (const auto& p : set.bodies[b].points()) box.extend(pose * p);
+  for (std::size_t b = 0; b < boxes.size(); ++b) {
+    const geometry::Aabb& box = boxes[b];
     w.aabb.extend(box);
     const std::size_t leaf = w.leaves.size();
     w.leaves.push_back({index, static_cast<int>(b)});

@@ -51,7 +51,9 @@ class CollisionWorld {
   CollisionWorld& operator=(CollisionWorld&&) noexcept;
 
   // Registers a static volume at `pose` (world frame); returns its index.
-  // Throws kvp::ValidationError on a non-finite pose.
+  // Throws kvp::ValidationError on a non-finite pose, or when a body at
+  // `pose` reaches beyond |coordinate| <= geometry::kMaxAbsCoordinate (the
+  // world is then unchanged).
   std::size_t add(const CollisionVolume& volume, const Pose& pose = Pose::Identity(), std::string name = {});
   std::size_t size() const;
   const std::string& name(std::size_t object) const;

@@ -3,6 +3,9 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <string_view>
+#include <utility>
+#include <vector>
 
 #include "core/error.h"
 
@@ -12,9 +15,8 @@ using nlohmann::json;
 
 namespace {
 
-[[noreturn]] void syntaxError(const json::parse_error& e, std::string_view text, const std::string& file) {
-  // Byte offset to line and column (1-based).
-  std::size_t at = e.byte > 0 ? e.byte - 1 : 0;
+// (line, column) of byte `at` of `text`, 1-based.
+std::pair<int, int> lineColumn(std::string_view text, std::size_t at) {
   int line = 1, column = 1;
   for (std::size_t i = 0; i < at && i < text.size(); ++i) {
     if (text[i] == '\n') {
@@ -24,28 +26,156 @@ namespace {
       ++column;
     }
   }
-  std::string what = e.what();
-  auto pos = what.find("syntax error");
-  throw ParseError("not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos)),
-                   Location{file, line, column, {}});
+  return {line, column};
+}
+
+// The byte where nesting level `level` (1-based) is first opened: the text
+// up to there is a valid JSON prefix (the parser read it), so tracking
+// strings is enough.
+std::size_t openingOfLevel(std::string_view text, int level) {
+  int depth = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') {
+        ++i;
+      } else if (c == '"') {
+        in_string = false;
+      }
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth == level) return i;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return text.size();
+}
+
+std::string cut(std::string s, std::size_t n) {
+  if (s.size() > n) s = s.substr(0, n - 3) + "...";
+  return s;
+}
+
+// nlohmann's DOM builder behind a SAX handler that bounds the nesting depth
+// and keeps the JSON path of the value being read, so that every error says
+// where it is: a syntax error, a number beyond double range (nlohmann's
+// out_of_range.406, which is bad input, not a failure of ours) and nesting
+// deeper than kMaxJsonDepth.
+template <class Json>
+class BoundedSax {
+ public:
+  using number_integer_t = typename Json::number_integer_t;
+  using number_unsigned_t = typename Json::number_unsigned_t;
+  using number_float_t = typename Json::number_float_t;
+  using string_t = typename Json::string_t;
+  using binary_t = typename Json::binary_t;
+
+  BoundedSax(Json& root, std::string_view text, const std::string& file)
+      : dom_(root, false), text_(text), file_(file) {}
+
+  bool null() { return scalar(dom_.null()); }
+  bool boolean(bool v) { return scalar(dom_.boolean(v)); }
+  bool number_integer(number_integer_t v) { return scalar(dom_.number_integer(v)); }
+  bool number_unsigned(number_unsigned_t v) { return scalar(dom_.number_unsigned(v)); }
+  bool number_float(number_float_t v, const string_t& s) { return scalar(dom_.number_float(v, s)); }
+  bool string(string_t& v) { return scalar(dom_.string(v)); }
+  bool binary(binary_t& v) { return scalar(dom_.binary(v)); }
+
+  bool start_object(std::size_t n) { return open(false) && dom_.start_object(n); }
+  bool key(string_t& k) {
+    frames_.back().key = k;
+    frames_.back().in_value = true;
+    return dom_.key(k);
+  }
+  bool end_object() { return close() && dom_.end_object(); }
+  bool start_array(std::size_t n) { return open(true) && dom_.start_array(n); }
+  bool end_array() { return close() && dom_.end_array(); }
+
+  template <class Exception>
+  bool parse_error(std::size_t position, const std::string& token, const Exception& ex) {
+    if (ex.id == 406) {  // out_of_range.406: "number overflow parsing '1e400'"
+      // `position` is just past the number; point at its first character.
+      const std::size_t at = position >= token.size() ? position - token.size() : 0;
+      fail("number " + cut(token, 40) + " is out of range (a number's magnitude is at most about 1.8e308)", at);
+    }
+    std::string what = ex.what();
+    auto pos = what.find("syntax error");
+    fail("not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos)), position > 0 ? position - 1 : 0);
+    return false;  // not reached: fail throws
+  }
+
+ private:
+  struct Frame {
+    bool array;
+    std::size_t index = 0;  // arrays: the element being read
+    string_t key;           // objects: the key of the value being read,
+    bool in_value = false;  // while that value is read
+  };
+
+  // After a value: the next element of an array, no member of an object.
+  bool scalar(bool ok) {
+    if (!frames_.empty()) {
+      Frame& f = frames_.back();
+      if (f.array) {
+        ++f.index;
+      } else {
+        f.in_value = false;
+      }
+    }
+    return ok;
+  }
+  bool open(bool array) {
+    if (frames_.size() >= static_cast<std::size_t>(kMaxJsonDepth)) {
+      fail("arrays and objects nested more than " + std::to_string(kMaxJsonDepth) + " levels deep",
+           openingOfLevel(text_, kMaxJsonDepth + 1));
+    }
+    frames_.push_back({array, 0, {}, false});
+    return true;
+  }
+  bool close() {
+    frames_.pop_back();
+    return scalar(true);
+  }
+  // The JSON path of the value being read ("limits.max_nodes", "a[3]"),
+  // cut after 200 characters.
+  std::string path() const {
+    std::string out;
+    for (const Frame& f : frames_) {
+      if (out.size() > 200 || (!f.array && !f.in_value)) break;
+      out = f.array ? jsonPath(out, f.index) : jsonPath(out, cut(f.key, 60));
+    }
+    return cut(out, 200);
+  }
+  [[noreturn]] void fail(const std::string& message, std::size_t at) const {
+    auto [line, column] = lineColumn(text_, at);
+    throw ParseError(message, Location{file_, line, column, path()});
+  }
+
+  nlohmann::detail::json_sax_dom_parser<Json> dom_;
+  std::string_view text_;
+  const std::string& file_;
+  std::vector<Frame> frames_;
+};
+
+template <class Json>
+Json parseBounded(std::string_view text, const std::string& file) {
+  Json root;
+  BoundedSax<Json> sax(root, text, file);
+  // Every failure throws from inside the handler; a handler that returns
+  // false without throwing would be a bug here.
+  KVP_ASSERT(Json::sax_parse(text, &sax), "JSON parse stopped without an error");
+  return root;
 }
 
 }  // namespace
 
-json parseJson(std::string_view text, const std::string& file) {
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    syntaxError(e, text, file);
-  }
-}
+json parseJson(std::string_view text, const std::string& file) { return parseBounded<json>(text, file); }
 
 nlohmann::ordered_json parseOrderedJson(std::string_view text, const std::string& file) {
-  try {
-    return nlohmann::ordered_json::parse(text);
-  } catch (const json::parse_error& e) {
-    syntaxError(e, text, file);
-  }
+  return parseBounded<nlohmann::ordered_json>(text, file);
 }
 
 std::string showJson(const json& j) {

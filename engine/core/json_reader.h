@@ -1,16 +1,19 @@
 #pragma once
 // Reading JSON input, the same way everywhere: plan files
 // (knowledge/plan.cpp), scene files (kvp/scene.cpp, which adds poses and
-// names: kvp/json_reader.h) and kvp-server's request bodies (server/). Text
-// becomes nlohmann::json with parseJson (a syntax error is a kvp::ParseError with file, line and column);
-// a JsonReader then takes values out of it, each at its JSON path
+// names: kvp/json_reader.h), kvp-server's request bodies (server/) and
+// kvpctl's arguments (client/). Text becomes nlohmann::json with parseJson
+// (a syntax error, a number beyond double range or nesting deeper than
+// kMaxJsonDepth is a kvp::ParseError with file, line and column); a
+// JsonReader then takes values out of it, each at its JSON path
 // ("objects[3].pose.position[2]"), and every mistake is a
 // kvp::ValidationError with Location{file, 0, 0, path} whose message names
 // what was expected and what was found: "expected a number, got a string
 // \"x\"", "expected an object, got [1,2]" (the value as JSON, cut after 60
 // characters; a string also says it is one).
 //
-// Nothing here recurses into the document: each call looks at one value.
+// Nothing here recurses into the document: each call looks at one value
+// (showJson dumps one, which recurses, hence the depth bound of parseJson).
 
 #include <cstddef>
 #include <cstdint>
@@ -23,8 +26,18 @@
 
 namespace kvp {
 
-// `text` as JSON. @throws kvp::ParseError "not valid JSON: syntax error ..."
-// with Location{file, line, column} of the error (1-based).
+// Arrays and objects nest at most this deep in JSON input: code that walks a
+// document recursively (nlohmann's dump, which every error message uses)
+// must not overflow the stack on "[[[[...]]]]". KVP's own documents (scenes,
+// plans, request bodies) nest fewer than 10 levels.
+constexpr int kMaxJsonDepth = 100;
+
+// `text` as JSON: the one way user-supplied JSON is parsed (scene files and
+// documents, plan files, request bodies, kvpctl arguments). @throws
+// kvp::ParseError with Location{file, line, column (1-based), path (the JSON
+// path of the value being read, "" at the top)}: "not valid JSON: syntax
+// error ...", "number 1e400 is out of range ..." (beyond double range), or
+// "arrays and objects nested more than 100 levels deep" (kMaxJsonDepth).
 nlohmann::json parseJson(std::string_view text, const std::string& file);
 // The same, keeping the order of object keys as written (plan files, whose
 // branch outcomes keep their order).

@@ -15,6 +15,13 @@ using Vec3 = Eigen::Vector3d;
 using Pose = Eigen::Isometry3d;
 using Triangle = std::array<int, 3>;  // indices into a point list
 
+// The largest |coordinate| (metres) a volume may have anywhere (mesh files as
+// loaded, bodies in the collision module's trees). Far beyond any workcell —
+// scenes are bounded at kvp::Scene::kMaxCoordinate = 1e4 m, and a mesh file in
+// millimetres or micrometres still fits — yet far from overflow: a coordinate
+// of 1e308 turns a box's extent into infinity and corrupts Bullet's tree.
+constexpr double kMaxAbsCoordinate = 1e6;
+
 // Axis-aligned bounding box; an empty box has min > max.
 struct Aabb {
   Vec3 min = Vec3::Constant(std::numeric_limits<double>::infinity());

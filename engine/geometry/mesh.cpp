@@ -107,6 +107,12 @@ LoadedMesh cleanMesh(TriangleMesh mesh) {
     if (!mesh.vertices[i].allFinite()) {
       throw ValidationError("mesh vertex " + std::to_string(i) + " has a non-finite coordinate");
     }
+    if (mesh.vertices[i].cwiseAbs().maxCoeff() > kMaxAbsCoordinate) {
+      std::ostringstream msg;
+      msg << "mesh vertex " << i << " (" << mesh.vertices[i].transpose()
+          << ") is beyond the coordinate bound (|c| <= " << kMaxAbsCoordinate << ", geometry::kMaxAbsCoordinate)";
+      throw ValidationError(msg.str());
+    }
   }
   // Weld identical positions.
   std::unordered_map<Vec3, int, Vec3Hash, Vec3Eq> index;

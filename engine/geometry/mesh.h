@@ -45,7 +45,8 @@ struct LoadedMesh {
 // triangle mesh, welds identical positions and drops degenerate triangles.
 // Throws kvp::NotFoundError (no such file), kvp::IoError (unreadable),
 // kvp::ParseError (the importer rejects it) or kvp::ValidationError (no
-// triangles, a non-finite coordinate); every message names the file.
+// triangles, a non-finite coordinate, one beyond kMaxAbsCoordinate); every
+// message names the file.
 LoadedMesh loadMesh(const std::string& path);
 
 // Welds vertices with identical coordinates, drops degenerate triangles and

@@ -1,5 +1,6 @@
 #include "knowledge/pks_reader.h"
 
+#include "core/number_text.h"
 #include "knowledge/kvp_parser.h"
 #include "knowledge/xml.h"
 
@@ -11,6 +12,10 @@ namespace {
 std::vector<Token> tokensOf(const XmlElement& e) {
   return tokenize(decodeEntities(e.text), e.text_start.file, e.text_start.line, e.text_start.column);
 }
+
+// The largest arity a PKS symbol may declare: no real predicate comes near
+// it, and the arity sizes a vector (p/2000000000 would allocate gigabytes).
+constexpr std::int64_t kMaxArity = 64;
 
 // "name/arity" in a PKS <symbols> list.
 struct Signature {
@@ -72,7 +77,7 @@ class PksReader {
         if (toks[i].kind != Tok::kIdent || toks[i].text.find_first_not_of("0123456789") != std::string::npos) {
           throw ParseError("expected an arity after '" + sig.name + "/', found '" + toks[i].text + "'", toks[i].where);
         }
-        sig.arity = std::stoi(toks[i].text);
+        sig.arity = static_cast<int>(parseInteger(toks[i].text, 0, kMaxArity, "an arity", toks[i].where));
         ++i;
       }
       out.push_back(sig);

@@ -16,8 +16,28 @@ std::string SceneJsonReader::planningName(const json& j, const std::string& path
   return s;
 }
 
+double SceneJsonReader::coordinate(const json& j, const std::string& path) const {
+  const double v = number(j, path);
+  if (std::abs(v) > Scene::kMaxCoordinate) {
+    fail(path, showNumber(v) + " is beyond the scene's bound (|value| <= " + showNumber(Scene::kMaxCoordinate) +
+                   " m, Scene::kMaxCoordinate)");
+  }
+  return v;
+}
+
+double SceneJsonReader::length(const json& j, const std::string& path) const {
+  positive(j, path);
+  return coordinate(j, path);
+}
+
+double SceneJsonReader::distance(const json& j, const std::string& path) const {
+  nonNegative(j, path);
+  return coordinate(j, path);
+}
+
 geometry::Vec3 SceneJsonReader::vec3(const json& j, const std::string& path) const {
   auto v = numbers(j, 3, path);
+  for (std::size_t i = 0; i < 3; ++i) coordinate(j[i], jsonPath(path, i));
   return geometry::Vec3(v[0], v[1], v[2]);
 }
 

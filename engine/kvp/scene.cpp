@@ -112,11 +112,11 @@ class SceneReader : private SceneJsonReader {
       s.kind = Shape::Kind::kCylinder;
       object(*c, cp);
       checkFields(*c, cp, {"radius", "length"});
-      s.radius = positive(require(*c, "radius", cp), jsonPath(cp, "radius"));
-      s.length = positive(require(*c, "length", cp), jsonPath(cp, "length"));
+      s.radius = length(require(*c, "radius", cp), jsonPath(cp, "radius"));
+      s.length = length(require(*c, "length", cp), jsonPath(cp, "length"));
     } else {
       s.kind = Shape::Kind::kSphere;
-      s.radius = positive(j["sphere"], jsonPath(path, "sphere"));
+      s.radius = length(j["sphere"], jsonPath(path, "sphere"));
     }
     if (const json* o = optional(j, "origin")) s.origin = pose(*o, jsonPath(path, "origin"));
     return s;
@@ -134,8 +134,8 @@ class SceneReader : private SceneJsonReader {
     object(j, path);
     checkFields(j, path, {"max_opening", "finger_length", "approach_axis", "closing_axis"});
     Gripper g;
-    g.max_opening = positive(require(j, "max_opening", path), jsonPath(path, "max_opening"));
-    g.finger_length = nonNegative(require(j, "finger_length", path), jsonPath(path, "finger_length"));
+    g.max_opening = length(require(j, "max_opening", path), jsonPath(path, "max_opening"));
+    g.finger_length = distance(require(j, "finger_length", path), jsonPath(path, "finger_length"));
     if (const json* a = optional(j, "approach_axis")) g.approach_axis = unitVector(*a, jsonPath(path, "approach_axis"));
     if (const json* c = optional(j, "closing_axis")) g.closing_axis = unitVector(*c, jsonPath(path, "closing_axis"));
     if (std::abs(g.approach_axis.dot(g.closing_axis)) > 1e-6) {
@@ -243,13 +243,13 @@ class SceneReader : private SceneJsonReader {
       object(*g, gp);
       checkFields(*g, gp, {"axis", "height", "standoff", "approach_distance", "retreat_distance"});
       if (const json* a = optional(*g, "axis")) t.grasp.axis = unitVector(*a, jsonPath(gp, "axis"));
-      if (const json* h = optional(*g, "height")) t.grasp.height = number(*h, jsonPath(gp, "height"));
-      if (const json* s = optional(*g, "standoff")) t.grasp.standoff = nonNegative(*s, jsonPath(gp, "standoff"));
+      if (const json* h = optional(*g, "height")) t.grasp.height = coordinate(*h, jsonPath(gp, "height"));
+      if (const json* s = optional(*g, "standoff")) t.grasp.standoff = distance(*s, jsonPath(gp, "standoff"));
       if (const json* a = optional(*g, "approach_distance")) {
-        t.grasp.approach_distance = nonNegative(*a, jsonPath(gp, "approach_distance"));
+        t.grasp.approach_distance = distance(*a, jsonPath(gp, "approach_distance"));
       }
       if (const json* r = optional(*g, "retreat_distance")) {
-        t.grasp.retreat_distance = nonNegative(*r, jsonPath(gp, "retreat_distance"));
+        t.grasp.retreat_distance = distance(*r, jsonPath(gp, "retreat_distance"));
       }
     }
     return t;
@@ -338,6 +338,7 @@ class SceneReader : private SceneJsonReader {
     }
     std::string rp = jsonPath(path, "range");
     auto range = numbers(require(j, "range", path), 2, rp);
+    for (std::size_t i = 0; i < 2; ++i) coordinate(require(j, "range", path)[i], jsonPath(rp, i));
     if (range[0] < 0) fail(jsonPath(rp, 0), "near distance " + showNumber(range[0]) + " is negative");
     if (!(range[1] > range[0])) {
       fail(jsonPath(rp, 1),

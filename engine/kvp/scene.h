@@ -158,6 +158,13 @@ class Scene {
   static constexpr double kAtTolerance = 0.02;
   // Largest allowed | |q| - 1 | of a pose's orientation quaternion.
   static constexpr double kQuaternionTolerance = 1e-6;
+  // Largest |value| (m) of every coordinate, size and distance in a scene:
+  // positions, box edges, radii, lengths, mesh scale factors, grasp and
+  // gripper distances, sensor ranges. 10 km is far beyond any workcell and
+  // catches unit mistakes and hostile values (an obstacle at z = 1e308
+  // corrupted the collision tree), well inside the collision module's own
+  // bound (geometry::kMaxAbsCoordinate).
+  static constexpr double kMaxCoordinate = 1e4;
 
   // Reads a scene file. Relative paths inside it resolve against its folder.
   // @throws kvp::NotFoundError / kvp::IoError (the scene file itself),

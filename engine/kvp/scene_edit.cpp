@@ -1,9 +1,11 @@
 #include "kvp/scene_edit.h"
 
 #include <Eigen/Geometry>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json_reader.h"
 
 namespace kvp {
 
@@ -33,6 +35,18 @@ int locationOf(const Scene& scene, const Pose& pose) {
 // location; both must agree within kAtTolerance.
 void place(const Scene& scene, SceneObject& object, const std::optional<std::string>& at_name,
            const std::optional<Pose>& pose) {
+  // Poses also come from detections and library callers, not only from
+  // scene JSON (which SceneJsonReader::pose bounds the same way).
+  if (pose) {
+    if (!pose->matrix().allFinite()) throw ValidationError("the pose is not finite", at(scene, "pose"));
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(pose->translation()[i]) > Scene::kMaxCoordinate) {
+        throw ValidationError(showNumber(pose->translation()[i]) + " is beyond the scene's bound (|value| <= " +
+                                  showNumber(Scene::kMaxCoordinate) + " m, Scene::kMaxCoordinate)",
+                              at(scene, "pose.position[" + std::to_string(i) + "]"));
+      }
+    }
+  }
   if (at_name) {
     int l = scene.findLocation(*at_name);
     if (l < 0) throw ValidationError("unknown location '" + *at_name + "'", at(scene, "at"));

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <sstream>
 
+#include "core/error.h"
 #include "geometry/view_cone.h"
 #include "kinematics/link_volume.h"
 #include "kvp/timing_table.h"
@@ -163,7 +164,15 @@ std::shared_ptr<Geometry> prepareGeometry(const Scene& scene, const SessionOptio
   }
   for (const auto& type : scene.objectTypes()) g->type_volumes.push_back(shapesVolume(type.shapes, loader));
   for (const auto& b : scene.obstacles()) {
-    g->world.add(CollisionVolume(shapesVolume(b.shapes, loader)), b.pose, b.name);
+    try {
+      g->world.add(CollisionVolume(shapesVolume(b.shapes, loader)), b.pose, b.name);
+    } catch (const ValidationError& e) {
+      // The collision module's refusals (a body beyond its coordinate
+      // bound: a large mesh scaled up) know no scene; a mesh file's own
+      // errors name the file.
+      if (!e.where().empty()) throw;
+      throw ValidationError("obstacle '" + b.name + "': " + e.message(), Location{scene.file(), 0, 0, b.path});
+    }
   }
   t.add(timing::kVolumeSimplification, std::chrono::nanoseconds(volume_ns));
 

@@ -19,6 +19,7 @@
 
 #include "kvp_client.h"
 #include "server_process.h"
+#include "slow_plan.h"
 
 namespace kvp::test {
 namespace {
@@ -33,45 +34,6 @@ const std::string kToken = "service-test-token";
 
 std::string bartender(const std::string& file) {
   return readFile(sourcePath("models/domains/bartender-symbolic/" + file));
-}
-
-// A domain whose search runs as long as it is allowed to: a and b exclude
-// each other, but the relaxation (and so the heuristic) does not know it,
-// and every ordering of the switches is a new state.
-const char* kSlowDomain = R"(domain slow
-type switch
-predicate on(switch)
-predicate a()
-predicate b()
-
-action flip(?s:switch)
-preconds:
-  K(!on(?s))
-effects:
-  add(Kf, on(?s))
-
-action setA()
-preconds:
-  K(!b()) & forallK(?s:switch) K(on(?s))
-effects:
-  add(Kf, a())
-
-action setB()
-preconds:
-  K(!a()) & forallK(?s:switch) K(on(?s))
-effects:
-  add(Kf, b())
-
-goal: K(a()) & K(b())
-)";
-
-std::string slowProblem() {
-  std::string names, init;
-  for (int i = 0; i < 22; ++i) {
-    names += (i ? ", s" : "s") + std::to_string(i);
-    init += "  K(!on(s" + std::to_string(i) + ")),\n";
-  }
-  return "problem p for slow\n\nobjects:\n  " + names + ": switch\n\ninit:\n" + init + "  K(!a()),\n  K(!b())\n";
 }
 
 PlanRequest slowPlan(std::int64_t timeout_ms, bool wait) {
@@ -448,6 +410,100 @@ TEST_F(ServiceTest, ParseErrorsPointIntoTheDomainText) {
   EXPECT_EQ(res->status, 400);
   where = json::parse(res->body)["error"]["where"];
   EXPECT_EQ(where.value("line", 0), 3) << res->body;
+}
+
+// Hostile JSON in request bodies: 100,000 nested brackets (a stack overflow
+// when an error message quoted the value), numbers beyond double range
+// (nlohmann's out_of_range, a 500), coordinates that corrupted the collision
+// tree. Each is a 400 saying what and where, and the server keeps serving.
+TEST_F(ServiceTest, HostileJsonIsA400WithItsPlace) {
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  const std::string domain = json(bartender("domain.kvp")).dump();
+  const std::string problem = json(bartender("p01.kvp")).dump();
+  std::vector<BadCase> cases{
+      {"deep plan body", "POST", "/v1/plan", "{\"domain\": " + deep + "}", 400, "parse", ""},
+      {"deep scene", "PUT", "/v1/scene", "{\"name\": " + deep + "}", 400, "parse", ""},
+      {"deep unknown field", "PUT", "/v1/scene", "{\"name\": \"s\", \"colour\": " + deep + "}", 400, "parse", ""},
+      {"deep object", "POST", "/v1/scene/objects", "{\"name\": \"b9\", \"attributes\": " + deep + "}", 400, "parse",
+       ""},
+      {"limit beyond double range", "POST", "/v1/plan",
+       "{\"domain\": " + domain + ", \"problem\": " + problem + ", \"limits\": {\"timeout_ms\": 1e400}}", 400, "parse",
+       "limits.timeout_ms"},
+      {"pose beyond double range", "POST", "/v1/scene/objects",
+       R"({"name": "b9", "type": "bottle", "pose": {"position": [0, 0, -1e400]}})", 400, "parse", "pose.position[2]"},
+      {"pose beyond the scene bound", "POST", "/v1/scene/objects",
+       R"({"name": "b9", "type": "bottle", "pose": {"position": [0, 0, 1e308]}})", 400, "validation",
+       "pose.position[2]"},
+      {"obstacle beyond the scene bound", "PUT", "/v1/scene",
+       R"({"name": "s", "obstacles": [{"name": "o", "pose": {"position": [0, 0, 1e308]}, "shapes": [{"box": [1, 1, 1]}]}]})",
+       400, "validation", "obstacles[0].pose.position[2]"},
+  };
+  auto r = raw();
+  for (const auto& c : cases) {
+    httplib::Result res = c.method == "POST" ? r.Post(c.path.c_str(), c.body, "application/json")
+                                             : r.Put(c.path.c_str(), c.body, "application/json");
+    ASSERT_TRUE(res) << c.name << ": no answer (did the server crash?)";
+    EXPECT_EQ(res->status, c.status) << c.name << ": " << res->body.substr(0, 300);
+    auto [code, where] = errorOf(res->body);
+    EXPECT_EQ(code, c.code) << c.name << ": " << res->body.substr(0, 300);
+    if (!c.where.empty()) {
+      EXPECT_EQ(where, c.where) << c.name << ": " << res->body.substr(0, 300);
+    }
+    EXPECT_LT(res->body.size(), 2000u) << c.name << ": the error quotes too much";
+    expectHealthy();
+  }
+  // The nesting error names the field, line and column.
+  auto res = r.Post("/v1/plan", "{\"domain\": " + deep + "}", "application/json");
+  ASSERT_TRUE(res);
+  json error = json::parse(res->body)["error"];
+  EXPECT_NE(error["message"].get<std::string>().find("nested more than 100 levels deep"), std::string::npos)
+      << res->body;
+  EXPECT_EQ(error["where"]["path"].get<std::string>().rfind("domain[0][0]", 0), 0u) << res->body;
+  EXPECT_EQ(error["where"].value("line", 0), 1) << res->body;
+  EXPECT_EQ(error["where"].value("column", 0), 111) << res->body;
+  // kvpctl reads its JSON arguments the same way: a usage error (2), not a crash.
+  std::ofstream(dir_ / "deep.json") << "{\"name\": \"b9\", \"type\": " << deep << "}";
+  EXPECT_EQ(kvpctl("scene add-object " + (dir_ / "deep.json").string()), 2) << kvpctlOutput().substr(0, 300);
+  EXPECT_NE(kvpctlOutput().find("nested more than 100 levels deep"), std::string::npos)
+      << kvpctlOutput().substr(0, 300);
+  EXPECT_EQ(kvpctl("scene add-object '{\"pose\": 1e400}'"), 2) << kvpctlOutput();
+  EXPECT_NE(kvpctlOutput().find("out of range"), std::string::npos) << kvpctlOutput();
+}
+
+// Model files: a domain given by name is resolved and confined exactly like
+// one given by path (a symbolic link out of the root is 403 either way), and
+// a file beyond the size bound is refused (413) without being read.
+TEST_F(ServiceTest, ModelFilesByNameOrPathAreConfinedAndBounded) {
+  auto c = client();
+  // A model folder's domain (NAME/domain.kvp) linking out, by name and by path.
+  fs::create_directories(root2_ / "linked");
+  fs::create_symlink("/etc/passwd", root2_ / "linked" / "domain.kvp");
+  fs::create_directories(root2_ / "domains" / "relative");
+  fs::create_symlink("../../../../../../../../../../etc/passwd", root2_ / "domains" / "relative" / "domain.kvp");
+  for (const std::string domain : {"linked", "linked/domain.kvp", "relative", "domains/relative/domain.kvp"}) {
+    auto [status, body] = c.raw("POST", "/v1/plan", json{{"domain", domain}}.dump());
+    EXPECT_EQ(status, 403) << domain << ": " << body;
+    EXPECT_EQ(errorOf(body), std::make_pair(std::string("forbidden"), std::string("domain"))) << body;
+    EXPECT_EQ(body.find("root:"), std::string::npos) << "quotes the file it must not read: " << body;
+  }
+  // A (sparse) file beyond 64 MiB inside the root: by name, by path, as a mesh.
+  fs::create_directories(root2_ / "domains" / "huge");
+  const fs::path huge = root2_ / "domains" / "huge" / "domain.kvp";
+  std::ofstream(huge) << "domain huge\n";
+  fs::resize_file(huge, (64u << 20) + 1);
+  for (const std::string& domain : {std::string("huge"), std::string("domains/huge/domain.kvp"), huge.string()}) {
+    auto [status, body] = c.raw("POST", "/v1/plan", json{{"domain", domain}}.dump());
+    EXPECT_EQ(status, 413) << domain << ": " << body.substr(0, 300);
+    EXPECT_EQ(errorOf(body), std::make_pair(std::string("too_large"), std::string("domain"))) << body.substr(0, 300);
+    EXPECT_NE(body.find("larger than the server's limit for model files"), std::string::npos) << body.substr(0, 300);
+  }
+  json scene = {
+      {"name", "s"},
+      {"obstacles", {{{"name", "o"}, {"pose", {{"position", {0, 0, 0}}}}, {"shapes", {{{"mesh", huge.string()}}}}}}}};
+  auto [status, body] = c.raw("PUT", "/v1/scene", scene.dump());
+  EXPECT_EQ(status, 413) << body.substr(0, 300);
+  EXPECT_EQ(errorOf(body).second, "obstacles[0].shapes[0].mesh") << body.substr(0, 300);
+  expectHealthy();
 }
 
 TEST_F(ServiceTest, HugeBodyIs413) {

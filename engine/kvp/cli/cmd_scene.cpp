@@ -6,8 +6,10 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <string_view>
 
 #include "core/error.h"
+#include "core/number_text.h"
 #include "core/timing.h"
 #include "knowledge/parser.h"
 #include "knowledge/search/search.h"
@@ -49,15 +51,7 @@ int runScenePlan(const ScenePlanOptions& o) {
   for (const auto& p : o.prior) {
     const auto eq = p.rfind('=');
     double chance = -1;
-    if (eq != std::string::npos && eq > 0) {
-      try {
-        std::size_t used = 0;
-        chance = std::stod(p.substr(eq + 1), &used);
-        if (used != p.size() - eq - 1) chance = -1;
-      } catch (const std::exception&) {
-        chance = -1;
-      }
-    }
+    if (eq != std::string::npos && eq > 0) chance = numberFromText(std::string_view(p).substr(eq + 1)).value_or(-1);
     if (!(chance >= 0 && chance <= 1)) {
       throw ValidationError("--prior '" + p + "': expected ATOM=P or PREDICATE=P with P in [0, 1]");
     }

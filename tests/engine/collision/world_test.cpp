@@ -69,5 +69,36 @@ TEST(CollisionWorld, RejectsBadInput) {
   EXPECT_FALSE(CollisionWorld().collide(box, Pose::Identity(), CollisionRequest{}, wr));
 }
 
+// A body far out (z = 1e308: its box overflows to infinity) or beyond the
+// bound corrupted Bullet's tree (btDbvt::optimizeTopDown: "double free or
+// corruption"); it is refused before Bullet sees it, naming the object.
+TEST(CollisionWorld, RefusesBodiesBeyondTheCoordinateBound) {
+  const CollisionVolume box(geometry::ConvexBody::box(Vec3(1, 1, 1)));
+  for (double z : {1e308, -1e308, 2 * geometry::kMaxAbsCoordinate}) {
+    SCOPED_TRACE(z);
+    CollisionWorld world;
+    for (int i = 0; i < 4; ++i) world.add(box, Pose(Eigen::Translation3d(2.0 * i, 0, 0)), "b" + std::to_string(i));
+    Pose far = Pose::Identity();
+    far.translation().z() = z;
+    std::string message = "(nothing thrown)";
+    try {
+      world.add(box, far, "far_shelf");
+    } catch (const ValidationError& e) {
+      message = e.message();
+    }
+    EXPECT_NE(message.find("'far_shelf'"), std::string::npos) << message;
+    EXPECT_NE(message.find("beyond"), std::string::npos) << message;
+    // The world is as before, and grows (rebalancing its tree) and answers.
+    EXPECT_EQ(world.size(), 4u);
+    for (int i = 4; i < 9; ++i) world.add(box, Pose(Eigen::Translation3d(2.0 * i, 0, 0)));
+    WorldResult r;
+    EXPECT_TRUE(world.collide(box, Pose(Eigen::Translation3d(6, 0, 0)), CollisionRequest::allContacts(), r));
+  }
+  // A volume whose own bodies lie out there is refused when it is made.
+  EXPECT_THROW(
+      CollisionVolume(geometry::ConvexBody::box(Vec3(1, 1, 1)).transformed(Pose(Eigen::Translation3d(0, 0, 1e308)))),
+      ValidationError);
+}
+
 }  // namespace
 }  // namespace kvp::collision

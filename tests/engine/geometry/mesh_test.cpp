@@ -140,6 +140,8 @@ TEST_F(MeshFiles, BadFilesAreErrorsNamingTheFile) {
   expectError(write("garbage.obj", std::string("\x01\x02\x03 not a mesh at all \xff", 25)), ErrorCode::kValidation);
   expectError(write("garbage.xyz", "hello"), ErrorCode::kParse);
   expectError(write("points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"), ErrorCode::kValidation);
+  // Beyond kMaxAbsCoordinate (Assimp reads floats: 1e308 would be inf).
+  expectError(write("far.obj", "v 0 0 0\nv 1 0 0\nv 0 1 2e7\nf 1 2 3\n"), ErrorCode::kValidation);
   expectError(write("trunc.stl", std::string(84, '\0') + "abc"), ErrorCode::kParse);
   expectError(dir_.string(), ErrorCode::kIo);
 }

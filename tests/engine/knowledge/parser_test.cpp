@@ -140,6 +140,32 @@ TEST(Parser, PksErrorsPointIntoTheXmlFile) {
   }
 }
 
+// An arity beyond int made std::stoi throw std::out_of_range ("internal
+// error: stoi", kvp exit 3); it is a ParseError at the number, as is one
+// beyond the bound (it sizes a vector).
+TEST(Parser, PksArityIsRangeChecked) {
+  for (const std::string arity : {"99999999999999999999999", "2147483648", "65"}) {
+    SCOPED_TRACE(arity);
+    const std::string xml =
+        "<pks>\n<domain name=\"d\">\n<symbols><predicates>p/1, q/" + arity + "</predicates></symbols>\n</domain></pks>";
+    Domain d;
+    try {
+      parseInto(d, xml, "big.xml");
+      FAIL() << "no error";
+    } catch (const ParseError& e) {
+      EXPECT_NE(e.message().find("an arity " + arity + " is out of range [0, 64]"), std::string::npos) << e.what();
+      EXPECT_EQ(e.where().file, "big.xml");
+      EXPECT_EQ(e.where().line, 3);
+      EXPECT_EQ(e.where().column, 29);
+    } catch (const std::exception& e) {
+      FAIL() << "not a ParseError: " << e.what();
+    }
+  }
+  Domain d;
+  parseInto(d, "<pks>\n<domain name=\"d\">\n<symbols><predicates>p/64</predicates></symbols>\n</domain></pks>",
+            "ok.xml");
+}
+
 TEST(Parser, ProblemErrorsNameTheProblemFile) {
   std::string domain = "type t\npredicate p(t)\n";
   try {

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "kvp/scene_edit.h"
 #include "test_util.h"
 
 namespace kvp {
@@ -218,6 +219,53 @@ TEST(Scene, EveryMistakeNamesItsPathAndValue) {
        "robots[0].manipulators[0].gripper.closing_axis", "orthogonal"},
       {"no manipulators", [](json& j) { j["robots"][0]["manipulators"] = json::array(); }, "robots[0].manipulators",
        "non-empty array of manipulators"},
+      // Coordinates and sizes are bounded (Scene::kMaxCoordinate): an
+      // obstacle at z = 1e308 corrupted the collision tree.
+      {"obstacle far away", [](json& j) { j["obstacles"][0]["pose"]["position"][2] = 1e308; },
+       "obstacles[0].pose.position[2]", "1e+308 is beyond the scene's bound (|value| <= 10000 m"},
+      {"location far away", [](json& j) { j["locations"][0]["pose"]["position"][0] = -2e4; },
+       "locations[0].pose.position[0]", "-20000 is beyond"},
+      {"robot far away", [](json& j) { j["robots"][1]["base_pose"]["position"][1] = 1e300; },
+       "robots[1].base_pose.position[1]", "is beyond"},
+      {"shape origin far away",
+       [](json& j) {
+         j["obstacles"][0]["shapes"][0]["origin"] = {{"position", {0, 0, 1e10}}};
+       },
+       "obstacles[0].shapes[0].origin.position[2]", "is beyond"},
+      {"huge box",
+       [](json& j) {
+         j["obstacles"][0]["shapes"][0] = {{"box", {1.0, 1e5, 1.0}}};
+       },
+       "obstacles[0].shapes[0].box[1]", "100000 is beyond"},
+      {"huge sphere",
+       [](json& j) {
+         j["obstacles"][0]["shapes"][0] = {{"sphere", 1e300}};
+       },
+       "obstacles[0].shapes[0].sphere", "is beyond"},
+      {"huge cylinder",
+       [](json& j) {
+         j["obstacles"][0]["shapes"][0] = {{"cylinder", {{"radius", 0.1}, {"length", 1e7}}}};
+       },
+       "obstacles[0].shapes[0].cylinder.length", "is beyond"},
+      {"huge mesh scale",
+       [](json& j) {
+         j["object_types"][0]["shapes"][0]["scale"] = {1.0, 1.0, 1e6};
+       },
+       "object_types[0].shapes[0].scale[2]", "is beyond"},
+      {"huge standoff", [](json& j) { j["object_types"][0]["grasp"]["standoff"] = 1e9; },
+       "object_types[0].grasp.standoff", "is beyond"},
+      {"huge grasp axis",
+       [](json& j) {
+         j["object_types"][0]["grasp"]["axis"] = {1e308, 1e308, 0};
+       },
+       "object_types[0].grasp.axis[0]", "is beyond"},
+      {"huge gripper", [](json& j) { j["robots"][0]["manipulators"][0]["gripper"]["max_opening"] = 1e20; },
+       "robots[0].manipulators[0].gripper.max_opening", "is beyond"},
+      {"huge sensor range",
+       [](json& j) {
+         j["sensors"][0]["range"] = {0.1, 1e9};
+       },
+       "sensors[0].range[1]", "is beyond"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.label);
@@ -250,6 +298,57 @@ TEST(Scene, MalformedJsonIsAParseErrorWithLineAndColumn) {
     EXPECT_GT(e.where().column, 1);
   }
   EXPECT_THROW(Scene::fromFile(bartenderDir() + "/no_such_scene.json"), NotFoundError);
+}
+
+// Hostile JSON text: 100,000 nested brackets as a field's value crashed the
+// reader (a stack overflow in nlohmann's dump, quoting the value in the
+// error); a number beyond double range was nlohmann's out_of_range. Both are
+// ParseErrors with their place.
+TEST(Scene, HostileJsonIsAParseErrorWithItsPlace) {
+  const std::string deep(100000, '[');
+  for (const std::string& field : {std::string("name"), std::string("objects"), std::string("colour")}) {
+    SCOPED_TRACE(field);
+    const std::string text = "{\"" + field + "\": " + deep + std::string(100000, ']') + "}";
+    try {
+      Scene::fromJson(text, "deep.json", bartenderDir());
+      FAIL() << "no error";
+    } catch (const ParseError& e) {
+      EXPECT_EQ(e.where().file, "deep.json");
+      EXPECT_EQ(e.where().line, 1);
+      EXPECT_NE(e.message().find("nested more than 100 levels deep"), std::string::npos) << e.message();
+      EXPECT_EQ(e.where().path.rfind(field + "[0]", 0), 0u) << e.where().path;
+    }
+  }
+  json j = bartenderJson();
+  j["objects"][0]["pose"] = {{"position", {0.0, 0.0, 12345.5}}};
+  std::string text = j.dump();
+  text.replace(text.find("12345.5"), 7, "1e400");
+  try {
+    Scene::fromJson(text, "big.json", bartenderDir());
+    FAIL() << "no error";
+  } catch (const ParseError& e) {
+    EXPECT_EQ(e.where().file, "big.json");
+    EXPECT_EQ(e.where().path, "objects[0].pose.position[2]");
+    EXPECT_NE(e.message().find("number 1e400 is out of range"), std::string::npos) << e.message();
+  }
+}
+
+// Poses that do not come from scene JSON (detections, library callers) are
+// bounded the same way.
+TEST(Scene, EditsRefuseAbsurdPoses) {
+  Scene s = Scene::fromFile(bartenderScene(), SceneOptions{false});
+  const std::string name = s.objects()[0].name;
+  Pose far = s.objects()[0].pose;
+  far.translation().z() = 1e308;
+  expectValidation([&] { withObjectPose(s, name, far); }, "pose.position[2]", "1e+308 is beyond the scene's bound");
+  Pose nan = s.objects()[0].pose;
+  nan.translation().x() = std::nan("");
+  expectValidation([&] { withObjectPose(s, name, nan); }, "pose", "not finite");
+  ObjectSpec spec;
+  spec.name = "extra";
+  spec.type = s.objectTypes()[0].name;
+  spec.pose = far;
+  expectValidation([&] { withObject(s, spec); }, "pose.position[2]", "is beyond");
 }
 
 TEST(Scene, PathsResolveAgainstTheSceneFile) {
