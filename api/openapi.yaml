@@ -399,7 +399,7 @@ paths:
       summary: Cancel a running execution (every robot is stopped)
       responses:
         '200':
-          description: cancelled
+          description: cancelled (false - it had already ended; nothing changes)
           content:
             application/json:
               schema:

@@ -533,11 +533,16 @@ execution::ExecutionState Executions::state(const std::string& id) const {
   return job->ended ? job->result.state : job->executor->snapshot().result.state;
 }
 
-void Executions::cancel(const std::string& id) {
-  std::shared_ptr<Job> job = find(id);
+bool Executions::cancel(const std::string& id) {
+  std::shared_ptr<Job> job = findKept(id);
+  if (!job) {
+    if (store_ && store_->execution(id)) return false;  // ended before the restart
+    throw NotFoundError("no execution '" + id + "'");
+  }
   std::lock_guard lock(job->mutex);
-  if (job->ended) throw Error(ErrorCode::kConflict, "execution " + id + " has already ended");
+  if (job->ended) return false;
   job->executor->cancel();
+  return true;
 }
 
 void Executions::sense(const std::string& id, const std::string& fluent, const std::string& value) {

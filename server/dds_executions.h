@@ -100,8 +100,9 @@ class Executions {
   // @throws kvp::NotFoundError.
   nlohmann::ordered_json json(const std::string& id) const;
   execution::ExecutionState state(const std::string& id) const;
-  // @throws kvp::NotFoundError, kvp::Error kConflict (already ended).
-  void cancel(const std::string& id);
+  // Asks execution `id` to stop; false when it had already ended (as a
+  // plan's cancel). @throws kvp::NotFoundError.
+  bool cancel(const std::string& id);
   // A sensed value posted by a person. Same @throws, plus ValidationError.
   void sense(const std::string& id, const std::string& fluent, const std::string& value);
   // Waits until execution `id` has ended; false on timeout.

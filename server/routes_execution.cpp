@@ -90,12 +90,13 @@ Response ExecutionRoutes::getExecution(const Request& req) {
 Response ExecutionRoutes::cancel(const Request& req) {
   Executions& ex = executions();
   const std::string& id = req.params.at("id");
+  bool was_running = false;
   try {
-    ex.cancel(id);
+    was_running = ex.cancel(id);
   } catch (const NotFoundError& e) {
     throw HttpError(404, "not_found", e.message(), "id");
   }
-  return Response::json(200, json{{"execution_id", id}, {"cancelled", true}}.dump());
+  return Response::json(200, json{{"execution_id", id}, {"cancelled", was_running}}.dump());
 }
 
 Response ExecutionRoutes::sense(const Request& req) {

@@ -328,8 +328,8 @@ int main(int argc, char** argv) {
         std::cout << executionText(r);
       return executionExit(r);
     } else if (cancel->parsed()) {
-      c.cancelExecution(execution_id);
-      std::cout << "cancelled " << execution_id << "\n";
+      bool was = c.cancelExecution(execution_id).value("cancelled", false);
+      std::cout << (was ? "cancelled " : "already ended: ") << execution_id << "\n";
     } else if (sense->parsed()) {
       if (fluent.find_first_not_of(" \t") == std::string::npos) throw UsageError("sense: the fluent is empty");
       if (sensed_value.find_first_not_of(" \t") == std::string::npos) throw UsageError("sense: the value is empty");

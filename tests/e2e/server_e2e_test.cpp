@@ -6,8 +6,10 @@
 // scene (attributes, new objects, moved objects), and a server without DDS
 // answers the execution routes with 409; kvpctl execute, execution, cancel,
 // sense and robots against it; a bottle vision sees moved during an
-// execution is replanned for. Each test has its own DDS domain id (200,
-// 217..220, 223..225, 228..230).
+// execution is replanned for; a second execution starts where the first
+// left the arms; kvp-server killed mid-execution and started again on its
+// store. Each test has its own DDS domain id (200, 212, 213, 217..220,
+// 223..225, 228..230).
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -243,8 +245,11 @@ TEST(ServerOverDds, ScenePlanRequestedOverHttpIsExecutedOnTheFakeRobot) {
   EXPECT_EQ(at["bottle2"], "dishwasher");
   EXPECT_EQ(at["bottle3"], "right");
 
-  // Ended: cancelling is a conflict; unknown ids are 404.
-  EXPECT_EQ(server.call("POST", "/v1/executions/" + id + "/cancel").status, 409);
+  // Ended: cancelling changes nothing (as a finished plan's); unknown ids are 404.
+  Reply late = server.call("POST", "/v1/executions/" + id + "/cancel");
+  EXPECT_EQ(late.status, 200);
+  EXPECT_EQ(late.body.value("cancelled", true), false) << late.body.dump();
+  EXPECT_EQ(server.call("GET", "/v1/executions/" + id).body.value("state", ""), "succeeded");
   EXPECT_EQ(server.call("GET", "/v1/executions/x999").status, 404);
   EXPECT_EQ(server.call("POST", "/v1/executions/x999/cancel").status, 404);
 
@@ -672,8 +677,10 @@ TEST(ServerOverDds, KvpctlExecuteWaitsAndPrintsTheTrace) {
   const json j = json::parse(json_out, nullptr, false);
   EXPECT_EQ(j.value("state", ""), "succeeded") << json_out;
   EXPECT_EQ(j.value("speed", 0.0), 2.0) << json_out;
-  // It has ended: cancelling is a conflict, and so is a sensed value.
-  EXPECT_EQ(kvpctl(server, "cancel " + id, "cancel").first, 3);
+  // It has ended: cancelling leaves it be (exit 0, as plan cancel); a sensed value is a conflict.
+  auto [late_rc, late] = kvpctl(server, "cancel " + id, "cancel");
+  EXPECT_EQ(late_rc, 0) << late;
+  EXPECT_NE(late.find("already ended: " + id), std::string::npos) << late;
   EXPECT_EQ(kvpctl(server, "sense " + id + " 'isEmptyBottle(bottle0)' true", "sense").first, 3);
 
   // A slow one: --wait gives up while it runs (exit 1); then cancel it.
@@ -751,8 +758,10 @@ TEST(ServerOverDds, AServerKilledMidExecutionComesBackWithItInterruptedAndTheRob
   EXPECT_EQ(after.body.value("plan_id", ""), stage.plan_id);
   // The robot, still moving on its own, is sent a stop once it is heard.
   EXPECT_TRUE(stage.robot.waitForLog("stop-after-restart", 20s)) << stage.robot.log() << again.log();
-  // Cancelling what ended before the restart is a conflict, as for any ended execution.
-  EXPECT_EQ(again.call("POST", "/v1/executions/" + id + "/cancel").status, 409);
+  // Cancelling what ended before the restart changes nothing, as for any ended execution.
+  Reply late = again.call("POST", "/v1/executions/" + id + "/cancel");
+  EXPECT_EQ(late.status, 200);
+  EXPECT_EQ(late.body.value("cancelled", true), false) << late.body.dump();
   // The plan of before answers; a new plan gets a new id.
   EXPECT_EQ(again.call("GET", "/v1/plans/" + stage.plan_id).body.value("status", ""), "solved");
   Reply next = again.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
