@@ -24,6 +24,12 @@ function(kvp_warnings target)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
+  if(KVP_FUZZ)
+    # Coverage for libFuzzer in every KVP library; the fuzz targets link the
+    # fuzzer's main (tests/fuzz).
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
 endfunction()
 
 # kvp_module(NAME SOURCES ... DEPS ... PRIVATE_DEPS ...): the library kvp_NAME

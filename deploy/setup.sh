@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian package KVP's build, tests and benchmarks need.
 # Non-interactive and idempotent: when everything is present it installs
-# nothing and says so. Run as root (or with sudo available).
+# nothing and says so. Run as root (or with sudo available). With --fuzz, also
+# what the libFuzzer targets need (clang, libclang-rt-14-dev).
 set -euo pipefail
 
 packages=(
@@ -20,6 +21,8 @@ packages=(
   # the OpenAPI validator of the service tests (installed below with npm)
   npm
 )
+# --fuzz: also clang and libFuzzer, for the fuzz preset (tests/fuzz/README.md).
+if [ "${1:-}" = "--fuzz" ]; then packages+=(clang libclang-rt-14-dev); fi
 
 # The OpenAPI validator (tests/service: service.openapi_lint), from the npm
 # registry into build/tools/npm (project-local, never global). 1.34 runs on

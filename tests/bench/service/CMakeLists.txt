@@ -5,3 +5,6 @@ add_custom_target(bench_service
   DEPENDS kvp_server
   USES_TERMINAL
   COMMENT "wrk against kvp-server (tests/bench/service/run.sh)")
+
+# The store's write and read costs, SQLite against memory (bench_store.cpp).
+kvp_bench(bench_store SOURCES bench_store.cpp LIBS kvp_server_lib benchmark::benchmark)
