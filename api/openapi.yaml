@@ -364,6 +364,10 @@ paths:
                   execution_id: {type: string}
                   plan_id: {type: string}
                   state: {type: string}
+                  warnings:
+                    type: array
+                    items: {type: string}
+                    description: e.g. a plan with no motions, which commands no robot
         '400': {$ref: '#/components/responses/Error'}
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
@@ -769,6 +773,10 @@ components:
           type: array
           items: {type: string}
           description: the robots this execution may command (those of its scene)
+        warnings:
+          type: array
+          items: {type: string}
+          description: e.g. a plan with no motions, which commands no robot
         current_node: {type: integer}
         leaf: {type: integer}
         replans: {type: integer}

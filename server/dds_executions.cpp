@@ -32,7 +32,8 @@ struct Walk {
 struct Executions::Job {
   std::string id, plan_id;
   std::vector<std::string> robots;  // the scene's: those it may command
-  std::mutex record_mutex;          // orders the store writes: a checkpoint never follows the last one
+  std::vector<std::string> warnings;
+  std::mutex record_mutex;  // orders the store writes: a checkpoint never follows the last one
   bool recorded_end = false;
   double speed = 1.0;
   std::shared_ptr<const Scene> scene;
@@ -319,6 +320,11 @@ std::string Executions::start(const ExecutionRequest& request) {
   }
   job->id = "x" + std::to_string(store_ ? store_->next("execution") : next_++);
   for (const auto& r : request.scene->robots()) job->robots.push_back(r.name);
+  if (request.plan->motions.empty() && !request.plan->result.plan.empty()) {
+    // A domain without geometry on the scene: it "succeeds" with the robots
+    // standing still.
+    job->warnings.push_back("the plan has no motions: no robot is commanded (is the domain one without geometry?)");
+  }
   if (store_) {
     // Written before the answer gives the id; a store that cannot write
     // refuses the execution (503) before a robot moves.
@@ -524,6 +530,7 @@ nlohmann::ordered_json Executions::jsonOf(const Job& job_ref) const {
   nlohmann::ordered_json body = execution::toJson(result, node);
   for (auto& [k, v] : body.items()) j[k] = std::move(v);
   j["robots"] = job->robots;
+  if (!job->warnings.empty()) j["warnings"] = job->warnings;
   return j;
 }
 

@@ -75,7 +75,14 @@ Response ExecutionRoutes::execute(const Request& req) {
   request.speed = speed;
   std::string id = ex.start(request);
   log()->info("execution {} of plan {} started (speed {})", id, plan_id, speed);
-  return Response::json(202, json{{"execution_id", id}, {"plan_id", plan_id}, {"state", "running"}}.dump());
+  json answer{{"execution_id", id}, {"plan_id", plan_id}, {"state", "running"}};
+  // What the execution warns of (a plan with no motions) is said at once too.
+  nlohmann::ordered_json now = ex.json(id);
+  if (now.contains("warnings")) {
+    answer["warnings"] = now["warnings"];
+    log()->warn("execution {}: {}", id, now["warnings"].dump());
+  }
+  return Response::json(202, answer.dump());
 }
 
 Response ExecutionRoutes::getExecution(const Request& req) {

@@ -8,7 +8,7 @@
 // sense and robots against it; a bottle vision sees moved during an
 // execution is replanned for; a second execution starts where the first
 // left the arms; kvp-server killed mid-execution and started again on its
-// store. Each test has its own DDS domain id (200, 212, 213, 217..220,
+// store. Each test has its own DDS domain id (199, 200, 212, 213, 217..220,
 // 223..225, 228..230).
 
 #include <gtest/gtest.h>
@@ -325,6 +325,22 @@ TEST(ServerOverDds, ASecondExecutionStartsWhereTheFirstLeftTheArms) {
   json second = run(plan.body["plan_id"], {{"bottle9", true}});
   EXPECT_EQ(second.value("state", ""), "succeeded") << second.dump(1) << server.log();
   EXPECT_EQ(placesAfter(second)["bottle9"], "dishwasher") << second.dump(1);
+}
+
+TEST(ServerOverDds, AnExecutionOfAPlanWithoutMotionsSaysSo) {
+  // The geometry-free bartender on the scene: a solved plan that moves no
+  // robot. It "succeeds" at once; the answers say why nothing moved.
+  Stage stage("nomotion", 199);
+  ASSERT_EQ(stage.prepare(), "");
+  Reply plan = stage.server.call("POST", "/v1/plan", {{"domain", "bartender-symbolic"}, {"problem", "scene"}});
+  if (plan.status != 200 || plan.body.value("status", "") != "solved") GTEST_SKIP() << plan.body.dump();
+  ASSERT_TRUE(plan.body["motions"].empty()) << plan.body["motions"].dump();
+  Reply started = stage.server.call("POST", "/v1/execute", {{"plan_id", plan.body["plan_id"]}});
+  ASSERT_EQ(started.status, 202) << started.body.dump();
+  ASSERT_TRUE(started.body.contains("warnings")) << started.body.dump();
+  EXPECT_NE(started.body["warnings"][0].get<std::string>().find("no motions"), std::string::npos);
+  Reply done = stage.server.waitFor("/v1/executions/" + started.body["execution_id"].get<std::string>(), ended, 30s);
+  EXPECT_TRUE(done.body.contains("warnings")) << done.body.dump(1);
 }
 
 TEST(ServerOverDds, DetectionsBecomeSceneKnowledgeAndNewObjects) {
