@@ -100,7 +100,11 @@ class MemoryStore final : public Store {
 
 }  // namespace
 
-std::unique_ptr<Store> makeMemoryStore() { return std::make_unique<MemoryStore>(); }
+std::unique_ptr<Store> makeMemoryStore() {
+  auto store = std::make_unique<MemoryStore>();
+  store->keep_plans = 1000;  // in memory, as the plan queue's own: not the file's 100,000
+  return store;
+}
 
 std::unique_ptr<Store> openStore(const std::string& spec) {
   if (spec == "memory") return makeMemoryStore();
