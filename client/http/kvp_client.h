@@ -6,6 +6,11 @@
 // client does not model are nlohmann::json.
 //
 // A Client is not thread-safe; use one per thread (they are cheap).
+//
+// Programs using it should ignore SIGPIPE (kvpctl does): the HTTP library
+// writes without MSG_NOSIGNAL, and a server that refuses a large body (413)
+// and closes the connection while the request is still being written would
+// otherwise end the program. The write then fails as a TransportError.
 
 #include <cstdint>
 #include <map>
