@@ -27,6 +27,18 @@ struct Walk {
   std::map<std::string, std::string> holding;
 };
 
+bool hasReturned(execution::ExecutionState state) {
+  using S = execution::ExecutionState;
+  return state == S::kSucceeded || state == S::kFailed || state == S::kCancelled;
+}
+
+// What a job that has not ended reports: once its executor returns, the
+// scene and the record are brought up to date before anyone is told it
+// ended (the next plan must start from the edited scene).
+execution::ExecutionState stillRunning(execution::ExecutionState state) {
+  return hasReturned(state) ? execution::ExecutionState::kRunning : state;
+}
+
 }  // namespace
 
 struct Executions::Job {
@@ -521,6 +533,9 @@ nlohmann::ordered_json Executions::jsonOf(const Job& job_ref) const {
       execution::Executor::Snapshot s = job->executor->snapshot();
       result = std::move(s.result);
       node = s.current_node;
+      // The executor has returned but the scene and the record are being
+      // brought up to date: not ended yet for anyone who asks.
+      result.state = stillRunning(result.state);
     }
   }
   nlohmann::ordered_json j;
@@ -537,7 +552,7 @@ nlohmann::ordered_json Executions::jsonOf(const Job& job_ref) const {
 execution::ExecutionState Executions::state(const std::string& id) const {
   std::shared_ptr<Job> job = find(id);
   std::lock_guard lock(job->mutex);
-  return job->ended ? job->result.state : job->executor->snapshot().result.state;
+  return job->ended ? job->result.state : stillRunning(job->executor->snapshot().result.state);
 }
 
 bool Executions::cancel(const std::string& id) {
@@ -547,7 +562,8 @@ bool Executions::cancel(const std::string& id) {
     throw NotFoundError("no execution '" + id + "'");
   }
   std::lock_guard lock(job->mutex);
-  if (job->ended) return false;
+  // Ended, or its last step is done and only the bookkeeping is left.
+  if (job->ended || hasReturned(job->executor->snapshot().result.state)) return false;
   job->executor->cancel();
   return true;
 }

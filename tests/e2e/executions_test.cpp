@@ -2,10 +2,12 @@
 // and the fake robot process: start, read the trace as JSON, a posted sense
 // value driving the branch (no vision), one execution at a time, cancel,
 // unknown ids, the robots and knowledge JSON, the objects an execution
-// handles and the moves noted in its trace.
+// handles and the moves noted in its trace, and an end told only once the
+// scene is brought up to date.
 
 #include <gtest/gtest.h>
 
+#include <future>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -148,6 +150,35 @@ TEST_F(ExecutionsTest, CancelStopsTheRobotsAndFreesThem) {
   EXPECT_NE(next, id);
   executions.cancel(next);
   EXPECT_TRUE(executions.wait(next, 5s));
+}
+
+TEST_F(ExecutionsTest, ItEndsOnlyOnceTheSceneIsBroughtUpToDate) {
+  Rig rig(196);
+  server::Executions& executions = rig.executions;
+  ASSERT_TRUE(rig.bridge.waitForDrivers(1, 10s)) << rig.robot.log();
+  // The scene edit after success is held until the checks below are done.
+  std::promise<void> edited, release;
+  std::shared_future<void> released = release.get_future().share();
+  executions.onSucceeded([&](const server::Standing&, const std::map<std::string, std::string>&) {
+    edited.set_value();
+    released.wait();
+  });
+  const std::string id = executions.start(request(scene_, plan(), "p1", 4.0));
+  executions.sense(id, "isEmptyBottle(bottle0)", "true");
+  ASSERT_EQ(edited.get_future().wait_for(20s), std::future_status::ready) << rig.robot.log();
+  // Its last step is done; until the scene is edited it is not ended to
+  // anyone: it still runs, it holds the robots, a cancel finds nothing to do.
+  EXPECT_EQ(executions.state(id), execution::ExecutionState::kRunning);
+  EXPECT_EQ(executions.json(id)["state"], "running");
+  EXPECT_EQ(executions.running(), id);
+  EXPECT_FALSE(executions.cancel(id));
+  EXPECT_FALSE(executions.wait(id, 10ms));
+  release.set_value();
+  ASSERT_TRUE(executions.wait(id, 5s));
+  EXPECT_EQ(executions.state(id), execution::ExecutionState::kSucceeded);
+  EXPECT_EQ(executions.json(id)["state"], "succeeded");
+  EXPECT_FALSE(executions.cancel(id));
+  EXPECT_EQ(executions.running(), "");
 }
 
 TEST_F(ExecutionsTest, TheObjectBeingPickedUpIsHandledAndMovesSeenMeanwhileAreTraced) {
