@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -96,8 +97,12 @@ Response Service::metrics(const Request&) {
 
 void Service::observe(const Request& req, const Response& res, double millis) {
   metrics_.request(req.method, req.route.empty() ? "(unmatched)" : req.route, res.status, millis);
-  auto level = res.status >= 500 ? spdlog::level::err : spdlog::level::info;
-  log()->log(level, "http {} {} {} {:.2f}ms remote={}", req.method, req.path, res.status, millis, req.remote);
+  logFields(res.status >= 500 ? LogLevel::kError : LogLevel::kInfo, "http",
+            {{"method", req.method},
+             {"path", req.path},
+             {"status", static_cast<long long>(res.status)},
+             {"ms", std::round(millis * 100.0) / 100.0},
+             {"remote", req.remote}});
 }
 
 std::vector<Route> Service::routes() {
