@@ -506,6 +506,7 @@ paths:
                 properties:
                   invalid_samples: {type: integer, description: DDS samples dropped as malformed}
                   dropped_samples: {type: integer, description: "DDS state samples, detected objects and attributes dropped because the world model is full (at most 64 robots, 1024 objects, 64 attributes per object)"}
+                  forgotten_entries: {type: integer, description: "robots (no longer live, never commanded) and objects (unseen for 60 s) forgotten to make room in a full world model"}
                   objects:
                     type: array
                     items:

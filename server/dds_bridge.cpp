@@ -45,20 +45,38 @@ bool valid(const T& sample, std::atomic<std::int64_t>& invalid) {
 
 }  // namespace
 
-DdsBridge::DdsBridge(int domain_id, double live_timeout)
+template <typename Table, typename Stamp, typename MayForget>
+bool DdsBridge::makeRoom(Table& table, std::size_t bound, Stamp stamp, double silent, MayForget may_forget) {
+  if (table.size() < bound) return true;
+  auto stalest = table.end();
+  for (auto it = table.begin(); it != table.end(); ++it) {
+    if (may_forget(it->first) && (stalest == table.end() || stamp(it->second) < stamp(stalest->second))) stalest = it;
+  }
+  if (stalest == table.end()) return false;
+  if (std::chrono::duration<double>(execution::Clock::now() - stamp(stalest->second)).count() <= silent) return false;
+  table.erase(stalest);
+  ++forgotten_;
+  return true;
+}
+
+DdsBridge::DdsBridge(int domain_id, double live_timeout, double forget_objects_after)
     : live_timeout_(live_timeout),
+      forget_objects_after_(forget_objects_after),
       participant_(domain_id, "kvp-server"),
       trajectory_(participant_),
       gripper_(participant_),
       sense_request_(participant_) {
   if (!(live_timeout > 0.0)) throw ValidationError("DDS bridge: live timeout must be > 0 s");
+  if (!(forget_objects_after > 0.0)) throw ValidationError("DDS bridge: the object memory must be > 0 s");
   state_reader_ = std::make_unique<dds::Reader<dds::JointState>>(participant_, [this](const dds::JointState& s) {
     if (!valid(s, invalid_)) return;
     std::optional<std::string> warning;
     {
       std::lock_guard lock(mutex_);
       auto found = robots_.find(s.robot);
-      if (found == robots_.end() && robots_.size() >= kMaxRobots) {
+      const auto arrived = [](const Robot& r) { return r.arrived; };
+      const auto never_commanded = [this](const std::string& robot) { return !commands_.count(robot); };
+      if (found == robots_.end() && !makeRoom(robots_, kMaxRobots, arrived, live_timeout_, never_commanded)) {
         warning = dropped("state of robot '" + s.robot.substr(0, 64) + "': already " + std::to_string(kMaxRobots) +
                           " robots (DdsBridge::kMaxRobots)");
       } else {
@@ -107,7 +125,9 @@ DdsBridge::DdsBridge(int domain_id, double live_timeout)
         auto it = objects_.find(o.object);
         const bool first = it == objects_.end();
         if (first) {
-          if (objects_.size() >= kMaxObjects) {
+          const auto seen_at = [](const Object& object) { return object.seen; };
+          const auto any = [](const std::string&) { return true; };
+          if (!makeRoom(objects_, kMaxObjects, seen_at, forget_objects_after_, any)) {
             drop("detection of object '" + o.object.substr(0, 64) + "' (sensor " + d.sensor.substr(0, 64) +
                  "): already " + std::to_string(kMaxObjects) + " objects (DdsBridge::kMaxObjects)");
             continue;

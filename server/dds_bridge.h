@@ -22,8 +22,11 @@
 // detection of an object beyond the first kMaxObjects, and a new attribute
 // name beyond the limit are dropped and counted (droppedSamples()), with one
 // warning per kDropLogInterval at most; the robots and objects already
-// known keep updating. Nothing is forgotten while the bridge lives (a
-// kvp-server restart clears the tables).
+// known keep updating. A full table makes room by forgetting its stalest
+// entry once that has gone silent: a robot not live (and never commanded by
+// this bridge), an object not seen for `forget_objects_after`. A flood of
+// names that stops thus locks no new robot or object out for longer than
+// that (forgottenEntries() counts them); one that goes on is dropped.
 
 #include <atomic>
 #include <deque>
@@ -69,8 +72,9 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   static constexpr double kDropLogInterval = 10.0;         // s
 
   // `live_timeout`: s without state after which a robot is not live (robots()).
-  // @throws kvp::ValidationError (domain id), kvp::dds::DdsError.
-  explicit DdsBridge(int domain_id, double live_timeout = 0.5);
+  // `forget_objects_after`: s unseen after which an object may make room.
+  // @throws kvp::ValidationError (domain id, timeouts), kvp::dds::DdsError.
+  explicit DdsBridge(int domain_id, double live_timeout = 0.5, double forget_objects_after = 60.0);
   ~DdsBridge() override;
 
   // Called (on a DDS thread, outside the bridge's lock) for every valid
@@ -103,6 +107,8 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   // Samples (state samples, detected objects, attributes) dropped by the
   // bounds above.
   std::int64_t droppedSamples() const { return dropped_.load(); }
+  // Robots and objects forgotten to make room for new ones.
+  std::int64_t forgottenEntries() const { return forgotten_.load(); }
   // Commands whose status is kept (all robots), and sense requests whose
   // result is kept: each at most the bound above.
   std::size_t keptCommands() const;
@@ -132,8 +138,14 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   // Counts a dropped sample (with mutex_ held); the warning to log, if one
   // is due.
   std::optional<std::string> dropped(const std::string& what);
+  // With mutex_ held, on a full table: erases its stalest entry if that has
+  // been silent for longer than `silent` (and `may_forget` allows it); true
+  // when there is room now.
+  template <typename Table, typename Stamp, typename MayForget>
+  bool makeRoom(Table& table, std::size_t bound, Stamp stamp, double silent, MayForget may_forget);
 
   double live_timeout_;
+  double forget_objects_after_;
   mutable std::mutex mutex_;
   std::map<std::string, Robot> robots_;
   std::map<std::string, std::deque<Sent>> commands_;  // robot -> commands sent, oldest first
@@ -143,6 +155,7 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   std::size_t latency_next_ = 0;
   std::atomic<std::int64_t> invalid_{0};
   std::atomic<std::int64_t> dropped_{0};
+  std::atomic<std::int64_t> forgotten_{0};
   std::int64_t dropped_unlogged_ = 0;
   std::optional<execution::Clock::time_point> drop_logged_;
   std::function<void(const ObjectInfo&, bool)> detection_handler_;

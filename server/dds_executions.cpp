@@ -615,7 +615,8 @@ nlohmann::ordered_json Executions::knowledgeJson() const {
   }
   return nlohmann::ordered_json{{"objects", std::move(objects)},
                                 {"invalid_samples", bridge_.invalidSamples()},
-                                {"dropped_samples", bridge_.droppedSamples()}};
+                                {"dropped_samples", bridge_.droppedSamples()},
+                                {"forgotten_entries", bridge_.forgottenEntries()}};
 }
 
 }  // namespace kvp::server

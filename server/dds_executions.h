@@ -132,7 +132,8 @@ class Executions {
   // {"robots": [{"robot", "live", "age", "stamp_ns", "samples", "joints": [{"name", "position", "velocity"}]}]}
   nlohmann::ordered_json robotsJson() const;
   // {"objects": [{"object", "type", "sensor", "age", "confidence", "pose": {"position": [...],
-  //   "orientation": [...]}, "attributes": {...}}], "invalid_samples": N, "dropped_samples": N}
+  //   "orientation": [...]}, "attributes": {...}}], "invalid_samples": N, "dropped_samples": N,
+  //   "forgotten_entries": N}
   nlohmann::ordered_json knowledgeJson() const;
 
  private:

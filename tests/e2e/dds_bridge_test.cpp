@@ -4,8 +4,9 @@
 // still pending when many newer ones finish keeps its status. A driver in the
 // same process answers over DDS loopback (domains 221, 222). A flood of robot
 // and object names fills the world model only up to kMaxRobots and
-// kMaxObjects, and the ones known first keep updating; absurdly long names
-// are dropped as invalid (domains 231, 232).
+// kMaxObjects, and the ones known first keep updating; a flood that stops
+// makes room for new names once its own have gone silent (domain 190);
+// absurdly long names are dropped as invalid (domains 231, 232).
 
 #include <gtest/gtest.h>
 
@@ -168,7 +169,10 @@ TEST(DdsBridgeMemory, AFloodOfNamesFillsTheWorldModelOnlyUpToItsBounds) {
   const std::size_t robots = server::DdsBridge::kMaxRobots * 2;
   ASSERT_TRUE(eventually(
       [&] {
-        for (std::size_t i = 0; i < robots; ++i) publish(state("flood_robot_" + std::to_string(i), 0.0));
+        for (std::size_t i = 0; i < robots; ++i) {
+          publish(state("flood_robot_" + std::to_string(i), 0.0));
+          if (i % 16 == 0) publish(state("arm", 0.0));  // live: a full table may forget silent robots
+        }
         return bridge.robotInfo().size() == server::DdsBridge::kMaxRobots && bridge.droppedSamples() > 0;
       },
       10s))
@@ -240,6 +244,92 @@ TEST(DdsBridgeMemory, AFloodOfNamesFillsTheWorldModelOnlyUpToItsBounds) {
     if (o.object == "bottle0") {
       EXPECT_EQ(o.attributes.size(), server::DdsBridge::kMaxObjectAttributes);
     }
+}
+
+TEST(DdsBridgeMemory, AFloodThatStopsMakesRoomForNewNames) {
+  constexpr int kDomainId = 190;
+  driver::Driver driver({kDomainId, "bridge-test-silent-flood", {}}, {});
+  // Robots not live after 1 s, objects forgettable after 1 s unseen.
+  server::DdsBridge bridge(kDomainId, 1.0, 1.0);
+  auto publish = [&](const std::string& robot) {
+    try {
+      driver.publishState({robot, {"j1"}, {0.0}, {}, 0});
+    } catch (const dds::DdsError&) {
+      std::this_thread::sleep_for(1ms);  // a flooded writer refuses now and then
+    }
+  };
+  auto known = [&](const std::string& robot) {
+    for (const server::RobotInfo& r : bridge.robotInfo())
+      if (r.robot == robot) return true;
+    return false;
+  };
+  ASSERT_TRUE(eventually(
+      [&] {
+        publish("arm");
+        return known("arm");
+      },
+      10s));
+  // Fill the robot table once; one of the flood's names is commanded by
+  // this bridge (it is then never forgotten).
+  ASSERT_TRUE(eventually(
+      [&] {
+        for (std::size_t i = 0; i < server::DdsBridge::kMaxRobots; ++i) publish("flood_robot_" + std::to_string(i));
+        publish("arm");
+        return bridge.robotInfo().size() == server::DdsBridge::kMaxRobots;
+      },
+      10s));
+  ASSERT_TRUE(known("flood_robot_0"));
+  bridge.sendTrajectory(stop("flood_robot_0", "silent-flood/stop/1"));
+  // The flood stops; the arm goes on. A new robot gets in once the flood's
+  // names are no longer live, in place of one of them.
+  ASSERT_TRUE(eventually(
+      [&] {
+        publish("arm");
+        publish("late_arm");
+        return known("late_arm");
+      },
+      10s))
+      << bridge.droppedSamples() << " dropped";
+  EXPECT_GT(bridge.forgottenEntries(), 0);
+  EXPECT_TRUE(known("arm"));
+  EXPECT_TRUE(known("flood_robot_0")) << "a robot this bridge commanded was forgotten";
+  EXPECT_EQ(bridge.robotInfo().size(), server::DdsBridge::kMaxRobots);
+
+  // Objects: the table filled once, then a new one gets in once the old
+  // ones have been unseen for the object memory.
+  const dds::Pose at{0, 0, 1, 0, 0, 0, 1};
+  auto detect = [&](const dds::Detections& d) {
+    try {
+      driver.publishDetections(d);
+    } catch (const dds::DdsError&) {
+      std::this_thread::sleep_for(1ms);
+    }
+  };
+  ASSERT_TRUE(eventually(
+      [&] {
+        for (std::size_t first = 0; first < server::DdsBridge::kMaxObjects; first += dds::kMaxDetected) {
+          dds::Detections d{"camera", {}, 0};
+          for (std::size_t i = first; i < std::min(server::DdsBridge::kMaxObjects, first + dds::kMaxDetected); ++i)
+            d.objects.push_back({"flood_object_" + std::to_string(i), "bottle", at, {}, 1.0});
+          detect(d);
+        }
+        return bridge.objects().size() == server::DdsBridge::kMaxObjects;
+      },
+      10s));
+  const std::int64_t forgotten = bridge.forgottenEntries();
+  auto seen = [&](const std::string& object) {
+    for (const std::string& o : bridge.objects())
+      if (o == object) return true;
+    return false;
+  };
+  ASSERT_TRUE(eventually(
+      [&] {
+        detect({"camera", {{"late_bottle", "bottle", at, {}, 1.0}}, 0});
+        return seen("late_bottle");
+      },
+      10s));
+  EXPECT_EQ(bridge.objects().size(), server::DdsBridge::kMaxObjects);
+  EXPECT_GT(bridge.forgottenEntries(), forgotten);
 }
 
 TEST(DdsBridgeMemory, SamplesWithAbsurdNamesAreDroppedAsInvalid) {
