@@ -808,6 +808,47 @@ TEST_F(SceneServiceTest, EditsBumpTheVersion) {
   expectHealthy();
 }
 
+// No scene at start and a cache folder of its own: a PUT /v1/scene prepares
+// every volume from nothing.
+class ColdSceneServiceTest : public ServiceTest {
+  std::vector<std::string> extraArgs() const override { return {"--cache-folder", (dir_ / "cache").string()}; }
+};
+
+TEST_F(ColdSceneServiceTest, APutOfASceneHoldsOnlyItsOwnRequest) {
+  std::atomic<bool> put_done{false};
+  json put;
+  std::thread putter([&] {
+    try {
+      put = client().putScene(readFile(sourcePath("models/bartender/scene.json")), "bartender");
+    } catch (const std::exception& e) {
+      put = {{"exception", e.what()}};
+    }
+    put_done = true;
+  });
+  // Meanwhile the server answers everyone else: health, a plan, the scene
+  // (not there until the PUT is done).
+  const auto started = std::chrono::steady_clock::now();
+  int health_during = 0, plans_during = 0;
+  auto c = client();
+  while (!put_done) {
+    if (c.health().value("status", "") == "ok" && !put_done) ++health_during;
+    if (health_during % 20 == 1) {
+      PlanRequest r;
+      r.domain = "lights";
+      r.problem = readFile(sourcePath("models/domains/lights/p01.kvp"));
+      if (c.plan(r).status == "solved" && !put_done) ++plans_during;
+    }
+  }
+  putter.join();
+  const double put_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  ASSERT_EQ(put.value("version", 0), 1) << put.dump();
+  EXPECT_EQ(c.scene()["name"], "bartender");
+  if (put_s < 0.2) GTEST_SKIP() << "the cold PUT took only " << put_s << " s: too short to see the others answered";
+  // A server held by the PUT would answer nothing until it is done.
+  EXPECT_GE(health_during, 10) << "in " << put_s << " s of PUT";
+  EXPECT_GE(plans_during, 1) << "in " << put_s << " s of PUT";
+}
+
 TEST_F(SceneServiceTest, PlanOnTheSceneAndCheck) {
   waitReady();
   auto c = client();
