@@ -90,6 +90,8 @@ const std::vector<ConfigKey>& configKeys() {
         number("max_timeout_ms", "largest planning time a request may ask for (ms)", &Config::max_timeout_ms, 1));
     k.push_back(number("max_depth", "most actions on one branch of a plan", &Config::max_depth, 1));
     k.push_back(number("max_stored_plans", "finished plans kept for GET /v1/plans/{id}", &Config::max_stored_plans, 1));
+    k.push_back(number("max_stored_plan_bytes", "finished plans kept in memory: their JSON bytes in all",
+                       &Config::max_stored_plan_bytes, 1));
     k.push_back(text("store",
                      "where plans, executions and scene versions are kept: sqlite:PATH or memory "
                      "(default: sqlite:STATE_DIR/kvp.db)",

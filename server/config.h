@@ -25,9 +25,10 @@ struct Config {
   std::int64_t timeout_ms = 10'000;       // per plan: default
   std::int64_t max_timeout_ms = 120'000;  // per plan: ceiling
   int max_depth = 1024;
-  std::size_t max_stored_plans = 1000;  // finished plans kept in memory (the store keeps more)
-  std::string store;                    // "sqlite:PATH" or "memory"; empty: sqlite:<state_dir>/kvp.db
-  std::string state_dir;                // empty: $STATE_DIRECTORY, else $XDG_STATE_HOME/kvp, else ~/.local/state/kvp
+  std::size_t max_stored_plans = 1000;                         // finished plans kept in memory (the store keeps more)
+  std::size_t max_stored_plan_bytes = std::size_t{256} << 20;  // ... and their JSON bytes in all
+  std::string store;      // "sqlite:PATH" or "memory"; empty: sqlite:<state_dir>/kvp.db
+  std::string state_dir;  // empty: $STATE_DIRECTORY, else $XDG_STATE_HOME/kvp, else ~/.local/state/kvp
   std::vector<std::string> model_roots{"models"};  // request paths resolve only inside these
   std::string cache_folder;                        // the volume cache (empty: in memory)
   std::string scene;                               // scene file loaded at start (trusted: not confined)

@@ -55,8 +55,28 @@ std::shared_ptr<PlanJob> PlanQueue::newJob() {
   return job;
 }
 
-void PlanQueue::record(const PlanJob& job, PlanJob::State state) {
-  if (recorder_) store_.putPlan({job.id, stateName(state), recorder_(job, state)});
+void PlanQueue::record(const PlanJob& job, PlanJob::State state, std::size_t* bytes) {
+  if (!recorder_) return;
+  StoredRecord r{job.id, stateName(state), recorder_(job, state)};
+  if (bytes) *bytes = r.body.size();
+  store_.putPlan(std::move(r));
+}
+
+void PlanQueue::forgetOldLocked() {
+  std::size_t done = 0;
+  for (const auto& p : jobs_) done += p->state == PlanJob::State::kDone ? 1 : 0;
+  auto over = [&] {
+    return done > config_.max_stored_plans || (done > 1 && done_bytes_ > config_.max_stored_plan_bytes);
+  };
+  for (auto it = jobs_.begin(); over() && it != jobs_.end();) {
+    if ((*it)->state == PlanJob::State::kDone) {
+      done_bytes_ -= (*it)->bytes;
+      it = jobs_.erase(it);
+      --done;
+    } else {
+      ++it;
+    }
+  }
 }
 
 void PlanQueue::submit(const std::shared_ptr<PlanJob>& job) {
@@ -71,17 +91,6 @@ void PlanQueue::submit(const std::shared_ptr<PlanJob>& job) {
   ++in_flight_;
   queue_.push_back(job);
   jobs_.push_back(job);
-  // Forget the oldest finished plans beyond the limit.
-  std::size_t done = 0;
-  for (const auto& p : jobs_) done += p->state == PlanJob::State::kDone ? 1 : 0;
-  for (auto it = jobs_.begin(); done > config_.max_stored_plans && it != jobs_.end();) {
-    if ((*it)->state == PlanJob::State::kDone) {
-      it = jobs_.erase(it);
-      --done;
-    } else {
-      ++it;
-    }
-  }
   cv_.notify_all();
 }
 
@@ -126,8 +135,9 @@ void PlanQueue::workerLoop() {
       }
     }
     metrics_.plan(job->status, millisSince(start));
+    std::size_t bytes = 0;
     try {
-      record(*job, PlanJob::State::kDone);
+      record(*job, PlanJob::State::kDone, &bytes);
     } catch (const std::exception& e) {
       // Still answered from memory; only a restart loses it.
       log()->error("plan {}: {}", job->id, e.what());
@@ -136,7 +146,10 @@ void PlanQueue::workerLoop() {
       std::lock_guard<std::mutex> lock(mutex_);
       job->state = PlanJob::State::kDone;
       job->work = nullptr;  // drops the task and its scene snapshot
+      job->bytes = bytes;
+      done_bytes_ += bytes;
       --in_flight_;
+      forgetOldLocked();
     }
     cv_.notify_all();
   }

@@ -3,7 +3,10 @@
 // request on the HTTP thread and submits a PlanJob whose `work` does the
 // planning; worker threads (Config::plan_threads) take the jobs in order,
 // never on an HTTP thread. Finished jobs stay for GET /v1/plans/{id} and
-// POST /v1/execute until Config::max_stored_plans newer ones have finished.
+// POST /v1/execute while they are among the newest Config::max_stored_plans
+// finished ones and their JSON answers come to at most
+// Config::max_stored_plan_bytes (a plan larger than that on its own is
+// kept until the next one finishes); the store answers GET for the others.
 // The limits answer 429: Config::max_concurrent_plans jobs queued or
 // running, and the HTTP threads a `wait: true` request may hold (reserveWait).
 // Every job is written to the Store when it is queued and when it is done
@@ -50,6 +53,7 @@ struct PlanJob {
   std::shared_ptr<const Scene> scene;               // the snapshot planned on
   std::shared_ptr<const knowledge::Domain> domain;  // the domain
   ScenePlanRequest scene_request;                   // the request
+  std::size_t bytes = 0;                            // its JSON answer when done (guarded by the PlanQueue's lock)
 };
 
 // "queued", "running", "done".
@@ -117,7 +121,11 @@ class PlanQueue {
  private:
   void workerLoop();
 
-  void record(const PlanJob& job, PlanJob::State state);
+  // Writes `job` to the store; `bytes`, if given: the size of its JSON
+  // (set before the write, which may throw).
+  void record(const PlanJob& job, PlanJob::State state, std::size_t* bytes = nullptr);
+  // With mutex_ held: forgets the oldest finished jobs beyond the limits.
+  void forgetOldLocked();
 
   const Config& config_;
   Metrics& metrics_;
@@ -127,6 +135,7 @@ class PlanQueue {
   std::condition_variable cv_;  // queue changes, job completion
   std::deque<std::shared_ptr<PlanJob>> queue_;
   std::vector<std::shared_ptr<PlanJob>> jobs_;  // every known job, oldest first
+  std::size_t done_bytes_ = 0;                  // the bytes of the finished ones
   std::vector<std::thread> workers_;
   bool stopping_ = false;
   std::atomic<int> in_flight_{0};

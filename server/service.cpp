@@ -140,7 +140,13 @@ std::vector<Route> Service::routes() {
 std::unique_ptr<ExecutionRoutes> Service::makeExecutionRoutes() {
   ExecutionHost host;
   host.scenePlan = [this](const std::string& id) {
-    std::shared_ptr<PlanJob> job = plans_.find(id);
+    std::shared_ptr<PlanJob> job = plans_.findKept(id);
+    if (!job && plans_.stored(id)) {
+      throw HttpError(
+          409, "conflict",
+          "plan '" + id + "' is no longer in memory (made before a restart, or one of the oldest): plan again");
+    }
+    if (!job) job = plans_.find(id);  // 404
     PlanJob::State state = plans_.state(*job);
     if (state != PlanJob::State::kDone) {
       throw HttpError(409, "conflict", "plan '" + id + "' is still " + stateName(state));

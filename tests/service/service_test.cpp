@@ -647,6 +647,31 @@ TEST_F(FewThreadsServiceTest, WaitingPlansLeaveThreadsForHealth) {
   EXPECT_EQ(client().waitPlan(id, 10).status, "limit");
 }
 
+class ByteBoundServiceTest : public ServiceTest {
+  std::vector<std::string> extraArgs() const override { return {"--max-stored-plan-bytes", "1"}; }
+};
+
+TEST_F(ByteBoundServiceTest, PlansBeyondTheByteBoundAreAnsweredFromTheStore) {
+  // Every plan's JSON is more than 1 byte: memory keeps only the newest.
+  PlanRequest r;
+  r.domain = "bartender-symbolic";
+  r.problem = bartender("p01.kvp");
+  std::vector<std::string> ids;
+  std::vector<json> bodies;
+  for (int i = 0; i < 3; ++i) {
+    auto solved = client().plan(r);
+    ASSERT_EQ(solved.status, "solved");
+    ids.push_back(solved.plan_id);
+    bodies.push_back(client().getPlan(solved.plan_id).body);
+  }
+  auto c = client();
+  for (std::size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(c.getPlan(ids[i]).body, bodies[i]) << ids[i];
+  // Only the JSON of a plan no longer in memory is there; the newest has
+  // its text too.
+  EXPECT_EQ(c.raw("GET", "/v1/plans/" + ids[0] + "?format=text").first, 409);
+  EXPECT_EQ(c.raw("GET", "/v1/plans/" + ids[2] + "?format=text").first, 200);
+}
+
 class ShortDrainServiceTest : public ServiceTest {
   std::vector<std::string> extraArgs() const override { return {"--drain-timeout-ms", "200"}; }
 };
