@@ -24,6 +24,12 @@ kvp_test(hostile_http_test SOURCES hostile_http_test.cpp LABEL service)
 target_compile_definitions(hostile_http_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")
 add_dependencies(hostile_http_test kvp_server)
 
+# Mixed traffic for KVP_SOAK_SECONDS (60 by default) with the server's RSS
+# sampled (label soak).
+kvp_test(soak_test SOURCES soak_test.cpp LIBS kvp_client kvp_core LABEL soak)
+target_compile_definitions(soak_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")
+add_dependencies(soak_test kvp_server)
+
 # The validator is looked up when the test runs, so a build configured before
 # setup.sh installed it still finds it.
 add_test(NAME service.openapi_lint
