@@ -86,3 +86,14 @@ kvp_test(server_e2e_test
   LABEL e2e)
 target_compile_definitions(server_e2e_test PRIVATE KVPCTL_BIN="$<TARGET_FILE:kvpctl>")
 add_dependencies(server_e2e_test kvp_server kvp_fake_robot kvp_fake_vision kvpctl)
+
+# The fault campaign (label soak): the real kvp-server with a robot killed,
+# stalling, dropping out or rejecting, vision silent, a flood of unknown
+# robots on DDS, and a store that cannot write (RLIMIT_FSIZE through
+# prlimit(1), an immutable file). Domains 160..165.
+find_package(SQLite3 REQUIRED)
+kvp_test(fault_test
+  SOURCES fault_test.cpp
+  LIBS kvp_dds PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3
+  LABEL soak)
+add_dependencies(fault_test kvp_server kvp_fake_robot)
