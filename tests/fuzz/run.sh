@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs one fuzz target for a while on a corpus seeded from models/ and the
 # shared benchmarks: tests/fuzz/run.sh TARGET SECONDS [BUILD_DIR]
-#   TARGET: kvp | pddl | pks | scene | http_body
+#   TARGET: kvp | pddl | pks | scene | http_body | urdf | dds
 # The corpus grows in BUILD_DIR/fuzz-corpus/TARGET (kept between runs);
 # crashes, leaks and timeouts land in BUILD_DIR/fuzz-findings/TARGET.
 set -euo pipefail
@@ -43,6 +43,23 @@ case $target in
     printf 'POST /v1/scene/objects\n{"name": "b9", "type": "bottle", "at": "left"}' > "$corpus/seed-object"
     printf 'PATCH /v1/scene/objects/b9\n{"pose": {"position": [0.5, 0, 0.8]}}' > "$corpus/seed-patch"
     printf 'POST /v1/check\n{"kind": "reachable", "location": "left", "manipulator": "robotleft"}' > "$corpus/seed-check" ;;
+  urdf)
+    # The shared robots' relative mesh paths as package:// URIs (fuzz_urdf
+    # resolves packages against ../shared/models; relative paths against
+    # models/bartender, where arm.urdf's meshes are).
+    seed "$root/models/bartender/arm.urdf"
+    for f in "$shared"/models/ur5/ur5_robot.urdf "$shared"/models/yumi/yumi.urdf; do
+      [[ -e "$f" ]] || continue
+      package=$(basename "$(dirname "$f")")
+      sed "s#filename=\"meshes/#filename=\"package://$package/meshes/#g" "$f" > "$corpus/seed-$package-$(basename "$f")"
+    done ;;
+  dds)
+    # Bytes for FuzzedDataProvider: no text to start from, a few fixed
+    # pseudo-random inputs of growing length.
+    python3 -c 'import random,sys
+for n in range(8):
+    random.seed(n)
+    open(sys.argv[1] + "/seed-random-%d" % n, "wb").write(bytes(random.randrange(256) for _ in range(64 << n)))' "$corpus" ;;
   *) echo "run.sh: unknown target '$target'" >&2; exit 2 ;;
 esac
 
