@@ -113,6 +113,9 @@ int run(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
+  // A write past a file size limit (LimitFSIZE=, ulimit -f) fails with EFBIG,
+  // and the store answers 503, instead of the signal ending the server.
+  std::signal(SIGXFSZ, SIG_IGN);
 
   if (print_routes) config.store = "memory";
   Service service(config);  // opens the store: a failure ends here (exit 1, the reason on stderr)

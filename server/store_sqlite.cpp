@@ -12,6 +12,7 @@
 
 #include <fcntl.h>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <mutex>
 
@@ -37,6 +38,19 @@ std::int64_t nowMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
+
+// SQLite's message for the last failure on `db`, with the system's reason
+// when there is one: "disk I/O error (File too large)", "database or disk is
+// full (No space left on device)".
+// (The system's errno is that of SQLite's latest failed system call: only
+// told for the failures that come from one.)
+std::string systemReason(sqlite3* db) {
+  const int primary = sqlite3_errcode(db) & 0xff;
+  const int e = sqlite3_system_errno(db);
+  if (e == 0 || (primary != SQLITE_IOERR && primary != SQLITE_FULL && primary != SQLITE_CANTOPEN)) return "";
+  return std::string(" (") + std::strerror(e) + ")";
+}
+std::string whyFailed(sqlite3* db) { return sqlite3_errmsg(db) + systemReason(db); }
 
 // A prepared statement, finalized with the object.
 class Statement {
@@ -70,7 +84,7 @@ class Statement {
   }
   std::int64_t integer(int column) const { return sqlite3_column_int64(stmt_, column); }
 
-  [[noreturn]] void fail(const char* what) const { throw StoreError(std::string(what) + ": " + sqlite3_errmsg(db_)); }
+  [[noreturn]] void fail(const char* what) const { throw StoreError(std::string(what) + ": " + whyFailed(db_)); }
 
  private:
   sqlite3* db_;
@@ -92,7 +106,7 @@ class SqliteStore final : public Store {
     int rc =
         sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
     if (rc != SQLITE_OK) {
-      std::string why = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+      std::string why = db_ ? whyFailed(db_) : sqlite3_errstr(rc);
       close();
       throw StoreError("cannot open '" + path + "': " + why);
     }
@@ -179,7 +193,7 @@ class SqliteStore final : public Store {
   void exec(const char* sql) const {
     char* message = nullptr;
     if (sqlite3_exec(db_, sql, nullptr, nullptr, &message) != SQLITE_OK) {
-      std::string why = message ? message : sqlite3_errmsg(db_);
+      std::string why = message ? message + systemReason(db_) : whyFailed(db_);
       sqlite3_free(message);
       throw StoreError(why);
     }
