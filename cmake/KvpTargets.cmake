@@ -21,7 +21,10 @@ function(kvp_warnings target)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
   if(KVP_SANITIZE)
-    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
+    # GCC's flow analysis under the sanitizers reports maybe-uninitialized
+    # inside libstdc++ (std::regex's std::function states): not KVP's.
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
+      $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
   if(KVP_FUZZ)
