@@ -88,7 +88,13 @@ void Executions::keep() {
   std::map<std::string, std::size_t> written;  // execution -> trace entries at its last checkpoint
   std::unique_lock lock(mutex_);
   while (!stopping_) {
-    keeper_cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; });
+    // Every second while there is something to do; asleep otherwise, until
+    // an execution starts.
+    if ((to_stop_.empty() || Clock::now() >= stop_until) && runningLocked().empty()) {
+      keeper_cv_.wait(lock, [this] { return stopping_ || !runningLocked().empty(); });
+    } else {
+      keeper_cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; });
+    }
     if (stopping_) break;
     // Stops for the robots of interrupted executions, once each is heard.
     if (!to_stop_.empty() && Clock::now() < stop_until) {
@@ -346,6 +352,7 @@ std::string Executions::start(const ExecutionRequest& request) {
   }
   jobs_.emplace(job->id, job);
   order_.push_back(job->id);
+  keeper_cv_.notify_all();  // checkpoints from now on
   // Forget the oldest finished executions beyond max_kept.
   while (static_cast<int>(order_.size()) > max_kept_) {
     auto old = jobs_.find(order_.front());
