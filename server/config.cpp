@@ -135,12 +135,6 @@ const std::vector<ConfigKey>& configKeys() {
   return keys;
 }
 
-// GCC 12 reports -Wdangling-pointer / -Wmaybe-uninitialized inside
-// yaml-cpp's iterator proxies (inlined into this function); they are false
-// positives of the header, not of this code.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wdangling-pointer"
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 void applyConfigFile(Config& config, const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw NotFoundError("no such config file '" + path + "'");
@@ -153,24 +147,28 @@ void applyConfigFile(Config& config, const std::string& path) {
   if (root.IsNull()) return;
   if (!root.IsMap()) throw ValidationError("config: expected a mapping of keys to values", Location{path, 0, 0, {}});
   bool roots_seen = false;
-  for (auto it = root.begin(); it != root.end(); ++it) {
-    std::string key = it->first.as<std::string>();
+  // Each entry is copied out of the iterator: yaml-cpp's operator-> hands
+  // out a pointer into a temporary (a use after scope under ASan).
+  for (const auto& entry : root) {
+    const YAML::Node name = entry.first;
+    const YAML::Node value = entry.second;
+    std::string key = name.as<std::string>();
     const ConfigKey* found = nullptr;
     for (const auto& k : configKeys()) found = k.name == key ? &k : found;
-    Location where{path, it->first.Mark().line + 1, it->first.Mark().column + 1, key};
+    Location where{path, name.Mark().line + 1, name.Mark().column + 1, key};
     if (!found) throw ValidationError("unknown config key '" + key + "'", where);
     try {
       if (found->list) {
         if (!roots_seen) config.model_roots.clear();
         roots_seen = true;
-        if (it->second.IsSequence()) {
-          for (const auto& v : it->second) found->set(config, v.as<std::string>());
+        if (value.IsSequence()) {
+          for (std::size_t i = 0; i < value.size(); ++i) found->set(config, value[i].as<std::string>());
         } else {
-          found->set(config, it->second.as<std::string>());
+          found->set(config, value.as<std::string>());
         }
       } else {
-        if (!it->second.IsScalar()) throw ValidationError(key + ": expected a single value");
-        found->set(config, it->second.as<std::string>());
+        if (!value.IsScalar()) throw ValidationError(key + ": expected a single value");
+        found->set(config, value.as<std::string>());
       }
     } catch (const ValidationError& e) {
       throw ValidationError(e.message(), where);
@@ -179,8 +177,6 @@ void applyConfigFile(Config& config, const std::string& path) {
     }
   }
 }
-
-#pragma GCC diagnostic pop
 
 void finishConfig(Config& config) {
   if (config.tls_cert.empty() != config.tls_key.empty()) {

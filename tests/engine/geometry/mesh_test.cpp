@@ -137,7 +137,7 @@ TEST_F(MeshFiles, BadFilesAreErrorsNamingTheFile) {
   };
   expectError((dir_ / "missing.stl").string(), ErrorCode::kNotFound);
   expectError(write("empty.stl", ""), ErrorCode::kValidation);
-  expectError(write("garbage.obj", std::string("\x01\x02\x03 not a mesh at all \xff", 25)), ErrorCode::kValidation);
+  expectError(write("garbage.obj", std::string("\x01\x02\x03 not a mesh at all \xff")), ErrorCode::kValidation);
   expectError(write("garbage.xyz", "hello"), ErrorCode::kParse);
   expectError(write("points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"), ErrorCode::kValidation);
   // Beyond kMaxAbsCoordinate (Assimp reads floats: 1e308 would be inf).

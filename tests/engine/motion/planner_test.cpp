@@ -101,7 +101,9 @@ TEST_F(PlannerTest, OtherPlannersByName) {
     r.start = start;
     r.goal = goal;
     r.planner = name;
-    r.time_limit = 5.0;
+    // Ample: the planners stop once solved (well under a second here), but
+    // a sanitizer build or a loaded host is many times slower.
+    r.time_limit = 60.0;
     const auto result = planPath(body, checker.validity(), r);
     EXPECT_EQ(result.status, PlanStatus::kPlanned) << name;
   }
