@@ -201,6 +201,13 @@ LoadedMesh loadMesh(const std::string& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw NotFoundError("mesh file does not exist", Location{path, 0, 0, {}});
   if (fs::is_directory(path, ec)) throw IoError("mesh path is a directory, not a file", Location{path, 0, 0, {}});
+  // A device or a pipe (/dev/zero, a FIFO) would be read without end.
+  if (!fs::is_regular_file(path, ec)) throw IoError("mesh path is not a regular file", Location{path, 0, 0, {}});
+  if (const auto bytes = fs::file_size(path, ec); !ec && bytes > kMaxMeshFileBytes) {
+    throw ValidationError("mesh file is " + std::to_string(bytes) + " bytes, more than the limit of " +
+                              std::to_string(kMaxMeshFileBytes) + " (geometry::kMaxMeshFileBytes)",
+                          Location{path, 0, 0, {}});
+  }
   {
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw IoError("mesh file cannot be opened for reading", Location{path, 0, 0, {}});

@@ -41,12 +41,16 @@ struct LoadedMesh {
   MeshDiagnostics diagnostics;
 };
 
+// The largest mesh file loadMesh reads (real robot meshes are a few MiB).
+constexpr std::uintmax_t kMaxMeshFileBytes = std::uintmax_t{256} << 20;
+
 // Loads every mesh of a file (all nodes, with their transforms) into one
 // triangle mesh, welds identical positions and drops degenerate triangles.
-// Throws kvp::NotFoundError (no such file), kvp::IoError (unreadable),
-// kvp::ParseError (the importer rejects it) or kvp::ValidationError (no
-// triangles, a non-finite coordinate, one beyond kMaxAbsCoordinate); every
-// message names the file.
+// Throws kvp::NotFoundError (no such file), kvp::IoError (unreadable, not a
+// regular file), kvp::ParseError (the importer rejects it) or
+// kvp::ValidationError (larger than kMaxMeshFileBytes, no triangles, a
+// non-finite coordinate, one beyond kMaxAbsCoordinate); every message names
+// the file.
 LoadedMesh loadMesh(const std::string& path);
 
 // Welds vertices with identical coordinates, drops degenerate triangles and

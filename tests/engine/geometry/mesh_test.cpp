@@ -1,6 +1,7 @@
 #include "geometry/mesh.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
@@ -144,6 +145,15 @@ TEST_F(MeshFiles, BadFilesAreErrorsNamingTheFile) {
   expectError(write("far.obj", "v 0 0 0\nv 1 0 0\nv 0 1 2e7\nf 1 2 3\n"), ErrorCode::kValidation);
   expectError(write("trunc.stl", std::string(84, '\0') + "abc"), ErrorCode::kParse);
   expectError(dir_.string(), ErrorCode::kIo);
+  // Not read at all: what is not a regular file (it could be read without
+  // end), and a file past kMaxMeshFileBytes (sparse here: no disk used).
+  expectError("/dev/zero", ErrorCode::kIo);
+  const std::string fifo = (dir_ / "pipe.stl").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  expectError(fifo, ErrorCode::kIo);
+  const std::string huge = write("huge.stl", "solid x\n");
+  std::filesystem::resize_file(huge, kMaxMeshFileBytes + 1);
+  expectError(huge, ErrorCode::kValidation);
 }
 
 TEST(Mesh, HashesDependOnContent) {
