@@ -5,8 +5,6 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
-#include <chrono>
-#include <cstdio>
 #include <ctime>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -59,30 +57,18 @@ std::string textValue(const LogField& field) {
   return jsonValue(field);
 }
 
-// {"time":"2026-12-18T15:50:34.123Z","level":"info","msg":"...",<fields>}
-class JsonLineFormatter final : public spdlog::formatter {
+// spdlog flag %*: the message as a JSON string, then the fields of
+// logFields as members: {"time":...,"level":...,"msg":%*} is one object.
+class JsonMessageFlag final : public spdlog::custom_flag_formatter {
  public:
-  void format(const spdlog::details::log_msg& msg, spdlog::memory_buf_t& dest) override {
-    using namespace std::chrono;
-    const auto since_epoch = msg.time.time_since_epoch();
-    const std::time_t seconds = duration_cast<std::chrono::seconds>(since_epoch).count();
-    const auto millis = duration_cast<milliseconds>(since_epoch).count() % 1000;
-    std::tm utc{};
-    gmtime_r(&seconds, &utc);
-    char stamp[40];
-    const std::size_t n = std::strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%S", &utc);
-    std::snprintf(stamp + n, sizeof stamp - n, ".%03dZ", static_cast<int>(millis));
-    const auto level = spdlog::level::to_string_view(msg.level);
-    std::string line = std::string(R"({"time":")") + stamp + R"(","level":")" +
-                       std::string(level.data(), level.size()) + R"(","msg":)" +
-                       jsonString(std::string_view(msg.payload.data(), msg.payload.size()));
+  void format(const spdlog::details::log_msg& msg, const std::tm&, spdlog::memory_buf_t& dest) override {
+    std::string out = jsonString(std::string_view(msg.payload.data(), msg.payload.size()));
     if (t_fields) {
-      for (const LogField& f : *t_fields) line += "," + jsonString(f.key) + ":" + jsonValue(f);
+      for (const LogField& f : *t_fields) out += "," + jsonString(f.key) + ":" + jsonValue(f);
     }
-    line += "}\n";
-    dest.append(line.data(), line.data() + line.size());
+    dest.append(out.data(), out.data() + out.size());
   }
-  std::unique_ptr<spdlog::formatter> clone() const override { return std::make_unique<JsonLineFormatter>(); }
+  std::unique_ptr<custom_flag_formatter> clone() const override { return std::make_unique<JsonMessageFlag>(); }
 };
 
 spdlog::level::level_enum toSpdlog(LogLevel level) {
@@ -112,7 +98,9 @@ void configureLogging(LogFormat format, std::string_view level) {
   auto logger = log();
   logger->set_level(lvl);
   if (format == LogFormat::kJson) {
-    logger->set_formatter(std::make_unique<JsonLineFormatter>());
+    auto formatter = std::make_unique<spdlog::pattern_formatter>(spdlog::pattern_time_type::utc);
+    formatter->add_flag<JsonMessageFlag>('*').set_pattern(R"({"time":"%Y-%m-%dT%H:%M:%S.%eZ","level":"%l","msg":%*})");
+    logger->set_formatter(std::move(formatter));
   } else {
     logger->set_pattern(kTextPattern);
   }
