@@ -490,6 +490,43 @@ paths:
                               velocity: {type: number}
         '401': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
+  /v1/robots/home:
+    post:
+      tags: [execution]
+      operationId: homeRobots
+      summary: Bring every arm that is not at home there, from its live joint state
+      description: >-
+        After a failed or cancelled execution an arm may stand between places. For every arm not
+        at home, a path from its live joint state to home, free of the static world and of the
+        other arms, runs as an execution of its own (plan_id "home"); on success the next plan
+        starts the arms at home.
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                speed:
+                  type: number
+                  description: time scale of the trajectories, (0, 1000]; above 1 only for simulated robots
+                  default: 1
+      responses:
+        '200':
+          description: every arm is home already; nothing moves
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/HomeReply'}
+        '202':
+          description: the execution that brings the arms home
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/HomeReply'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
   /v1/knowledge:
     get:
       tags: [execution]
@@ -757,13 +794,29 @@ components:
                 items:
                   type: array
                   items: {type: number}
+    HomeReply:
+      type: object
+      required: [execution_id, moving, at_home]
+      properties:
+        execution_id:
+          type: string
+          nullable: true
+          description: the execution bringing the arms home; null when every arm is home
+        state: {type: string, enum: [running]}
+        moving:
+          type: array
+          items: {type: string}
+          description: the manipulators it moves, in the order they move
+        at_home:
+          type: array
+          items: {type: string}
     Execution:
       type: object
       required: [execution_id, plan_id, state]
       description: engine/execution/README.md describes the trace
       properties:
         execution_id: {type: string}
-        plan_id: {type: string}
+        plan_id: {type: string, description: 'the plan it runs, or "home" (POST /v1/robots/home)'}
         speed: {type: number}
         state:
           type: string

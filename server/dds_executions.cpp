@@ -210,6 +210,57 @@ Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::
   return st;
 }
 
+Standing standingAfterFault(const ScenePlanResult& plan, const Scene& scene,
+                            const std::map<std::string, std::string>& holding,
+                            const execution::ExecutionResult& result) {
+  const knowledge::Plan& p = plan.result.plan;
+  // The node it stopped in, and the entries of the trace since its action began.
+  int node = -1;
+  std::size_t from = result.trace.size();
+  for (std::size_t i = result.trace.size(); i-- > 0;) {
+    if (result.trace[i].kind == "failure") {
+      node = result.trace[i].node;
+      break;
+    }
+  }
+  if (node < 0 || node >= static_cast<int>(p.nodes.size())) return standingAt(plan, scene, holding, p.root, {});
+  for (std::size_t i = result.trace.size(); i-- > 0;) {
+    if (result.trace[i].kind == "action" && result.trace[i].node == node) {
+      from = i;
+      break;
+    }
+    if (result.trace[i].kind == "replan") break;
+  }
+  Standing before = standingAt(plan, scene, holding, node, result.sensed);
+  const knowledge::PlanNode& n = p.nodes[static_cast<std::size_t>(node)];
+  auto m = plan.node_motion.find(node);
+  if (n.kind != knowledge::PlanNode::Kind::kAction || m == plan.node_motion.end() || from == result.trace.size())
+    return before;  // stopped before its motion began
+  const ActionMotion& motion = plan.motions.at(static_cast<std::size_t>(m->second));
+  int moves = 0, moved = 0;
+  bool gripped = false, gripping = false;
+  for (const MotionSegment& seg : motion.segments) moves += seg.kind == MotionSegment::Kind::kMove;
+  for (std::size_t i = from; i < result.trace.size(); ++i) {
+    const execution::TraceEntry& e = result.trace[i];
+    if (e.node != node) continue;
+    if (e.kind == "gripper") gripping = true;
+    if (e.kind == "move" && gripping) gripped = true;
+    if (e.kind == "moved") ++moved;
+  }
+  Standing out = before;
+  if (gripped && n.next >= 0) {
+    const Standing after = standingAt(plan, scene, holding, n.next, result.sensed);
+    out.holding = after.holding;
+    out.placed = after.placed;
+  }
+  if (moved >= moves) {
+    out.arm_at[motion.manipulator] = motion.to;
+  } else {
+    out.arm_at.erase(motion.manipulator);
+  }
+  return out;
+}
+
 Scene sceneStanding(const Scene& scene, const Standing& standing, const std::map<std::string, std::string>& sensed) {
   std::vector<SceneObject> objects = scene.objects();
   std::set<std::string> held;
@@ -287,6 +338,7 @@ std::string Executions::start(const ExecutionRequest& request) {
   job->walk = std::make_shared<Walk>();
   job->walk->plan = request.plan;
   job->walk->scene = request.scene;
+  job->walk->holding = request.scene_request.problem.holding;
   if (request.domain && request.session) {
     // Replan on the scene as it is now, from where the execution stands.
     std::shared_ptr<Walk> current = job->walk;
@@ -376,10 +428,13 @@ std::string Executions::start(const ExecutionRequest& request) {
     }
     // Where it left the arms and the objects: the next plan starts there.
     std::optional<Standing> standing;
-    if (job->walk && result.state == execution::ExecutionState::kSucceeded) {
+    const bool succeeded = result.state == execution::ExecutionState::kSucceeded;
+    if (job->walk) {
       try {
         std::lock_guard walk_lock(job->walk->mutex);
-        standing = standingAt(*job->walk->plan, *job->walk->scene, job->walk->holding, result.leaf, result.sensed);
+        standing = succeeded
+                       ? standingAt(*job->walk->plan, *job->walk->scene, job->walk->holding, result.leaf, result.sensed)
+                       : standingAfterFault(*job->walk->plan, *job->walk->scene, job->walk->holding, result);
       } catch (const std::exception& e) {
         log()->error("execution {}: where it ended is not known: {}", job->id, e.what());
       }
@@ -390,7 +445,7 @@ std::string Executions::start(const ExecutionRequest& request) {
       last_standing_ = standing;
       on_succeeded = on_succeeded_;
     }
-    if (standing && on_succeeded) {
+    if (succeeded && standing && on_succeeded) {
       try {
         on_succeeded(*standing, result.sensed);
       } catch (const std::exception& e) {
@@ -407,6 +462,28 @@ std::string Executions::start(const ExecutionRequest& request) {
     job->ended_cv.notify_all();
   });
   return job->id;
+}
+
+std::string Executions::startHoming(std::shared_ptr<const Scene> scene, const HomingPlan& homing, double speed) {
+  auto plan = std::make_shared<ScenePlanResult>();
+  plan->result.status = knowledge::PlanStatus::kSolved;
+  knowledge::Plan& p = plan->result.plan;
+  int next = p.addDone();
+  for (auto m = homing.motions.rbegin(); m != homing.motions.rend(); ++m) {
+    next = p.addAction("home", {m->manipulator}, next);
+    plan->node_motion[next] = static_cast<int>(plan->motions.size());
+    ActionMotion motion = *m;
+    motion.id = static_cast<int>(plan->motions.size());
+    plan->motions.push_back(std::move(motion));
+  }
+  p.root = next;
+  ExecutionRequest request;
+  request.scene = std::move(scene);
+  request.plan = plan;
+  request.plan_id = "home";
+  request.speed = speed;
+  if (std::optional<Standing> last = lastStanding()) request.scene_request.problem.holding = last->holding;
+  return start(request);
 }
 
 std::shared_ptr<Executions::Job> Executions::findKept(const std::string& id) const {

@@ -63,6 +63,16 @@ struct Standing {
 Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::map<std::string, std::string>& holding,
                     int node, const std::map<std::string, std::string>& sensed);
 
+// Where an execution of `plan` that failed or was cancelled left things,
+// read from its trace: the walk up to the node it stopped in (its last
+// "failure" entry; none: nothing moved); of that node's motion, a gripper
+// command counts once a later move of the node has begun (it succeeded),
+// and its arm stands at the motion's goal only if every move of the motion
+// ended ("moved"), else at no place (not in arm_at).
+Standing standingAfterFault(const ScenePlanResult& plan, const Scene& scene,
+                            const std::map<std::string, std::string>& holding,
+                            const execution::ExecutionResult& result);
+
 // The scene with the objects moved as `standing` says and the sensed
 // attributes ("p(o)" = "true"/"false") known.
 // @throws kvp::Error kConflict if that puts two objects on one location
@@ -86,10 +96,18 @@ class Executions {
   using Succeeded = std::function<void(const Standing& standing, const std::map<std::string, std::string>& sensed)>;
   void onSucceeded(Succeeded handler);
   // Where the last execution left the arms and what they hold: after one
-  // that succeeded, its end; nullopt before any, and after one that failed
-  // or was cancelled (the arms may be between places: plans start at home,
-  // and a robot elsewhere fails the start check).
+  // that succeeded, its end; after one that failed or was cancelled,
+  // standingAfterFault (an arm that stopped between places is in no place:
+  // plans start it at home, and its robot fails the start check until it
+  // is brought home, startHoming); nullopt before any.
   std::optional<Standing> lastStanding() const;
+
+  // Brings the arms home: an execution (id "x<N>", plan_id "home") of one
+  // "home" action per motion of `homing` (Session::homing, from the live
+  // joint states), holding what the last execution left held. On success
+  // the arms are home for the next plan.
+  // @throws as start().
+  std::string startHoming(std::shared_ptr<const Scene> scene, const HomingPlan& homing, double speed = 1.0);
 
   // Starts executing; returns the execution id ("x1", "x2", ...).
   // @throws kvp::ValidationError (speed, no plan, no scene, an unsolved

@@ -131,6 +131,54 @@ Response ExecutionRoutes::robots(const Request&) { return Response::json(200, ex
 
 Response ExecutionRoutes::knowledge(const Request&) { return Response::json(200, executions().knowledgeJson().dump()); }
 
+Response ExecutionRoutes::home(const Request& req) {
+  Executions& ex = executions();
+  json body = req.body.empty() ? json::object() : parseBody(req);
+  kBodyReader.checkFields(body, "", {"speed"});
+  double speed = 1.0;
+  if (const json* v = JsonReader::optional(body, "speed")) {
+    speed = kBodyReader.number(*v, "speed");
+    if (!(speed > 0.0 && speed <= 1000.0)) {
+      kBodyReader.fail("speed", "expected a number in (0, 1000], got " + showNumber(speed));
+    }
+  }
+  if (const std::string running = ex.running(); !running.empty()) {
+    throw HttpError(409, "conflict", "execution " + running + " is still running (the robots are shared)");
+  }
+  std::shared_ptr<const Session> session = host_.session();
+  // Where every robot of the scene stands, from its live joint state.
+  std::map<std::string, std::map<std::string, double>> joints;
+  std::map<std::string, RobotInfo> live;
+  for (const RobotInfo& r : bridge_->robotInfo()) live.emplace(r.robot, r);
+  for (const RobotDecl& r : session->scene().robots()) {
+    if (r.manipulators.empty()) continue;
+    auto it = live.find(r.name);
+    if (it == live.end() || !it->second.live) {
+      throw HttpError(409, "conflict",
+                      "robot " + r.name + " is not live: bringing it home needs its joint state (is its driver on " +
+                          "DDS domain " + std::to_string(dds_domain_) + "?)");
+    }
+    for (std::size_t j = 0; j < it->second.names.size() && j < it->second.positions.size(); ++j)
+      joints[r.name][it->second.names[j]] = it->second.positions[j];
+  }
+  HomingPlan homing;
+  try {
+    homing = session->homing(joints);
+  } catch (const Error& e) {
+    if (e.code() != ErrorCode::kConflict) throw;
+    throw HttpError(409, "conflict", e.message());
+  }
+  json moving = json::array();
+  for (const ActionMotion& m : homing.motions) moving.push_back(m.manipulator);
+  json answer{{"execution_id", nullptr}, {"moving", moving}, {"at_home", homing.at_home}};
+  if (homing.motions.empty()) return Response::json(200, answer.dump());
+  const std::string id = ex.startHoming(session->scenePtr(), homing, speed);
+  log()->info("execution {} brings {} home (speed {})", id, moving.dump(), speed);
+  answer["execution_id"] = id;
+  answer["state"] = "running";
+  return Response::json(202, answer.dump());
+}
+
 // --- detections -> scene ------------------------------------------------------
 
 void ExecutionRoutes::queueDetection(const ObjectInfo& object) {

@@ -5,6 +5,8 @@
 //   POST /v1/executions/{id}/cancel          -> {execution_id, cancelled}
 //   POST /v1/sense {execution_id, fluent, value} -> 202 {execution_id, fluent, value}
 //   GET  /v1/robots, GET /v1/knowledge       -> the DDS world model
+//   POST /v1/robots/home {speed?}            -> 202 {execution_id, moving, at_home}, or 200
+//                                               {execution_id: null, ...} when every arm is home
 // With a DDS domain they run over a DdsBridge and server::Executions; without
 // one (kvp-server --dds-domain off, the default) every route answers 409.
 //
@@ -47,6 +49,8 @@ struct ExecutionHost {
   std::function<void(const std::function<std::optional<Scene>(const Scene&)>& edit)> editScene;
   // Where the executions are kept (nullptr: in memory only).
   Store* store = nullptr;
+  // The current scene's session. @throws HttpError 404 (no scene), 503 (loading).
+  std::function<std::shared_ptr<const Session>()> session;
 };
 
 class ExecutionRoutes {
@@ -72,6 +76,7 @@ class ExecutionRoutes {
   Response sense(const Request& request);         // POST /v1/sense
   Response robots(const Request& request);        // GET /v1/robots
   Response knowledge(const Request& request);     // GET /v1/knowledge
+  Response home(const Request& request);          // POST /v1/robots/home
 
  private:
   Executions& executions() const;  // @throws HttpError 409 without DDS

@@ -132,6 +132,7 @@ std::vector<Route> Service::routes() {
       {"POST", "/v1/sense", h(execution_.get(), &ExecutionRoutes::sense), false},
       {"GET", "/v1/robots", h(execution_.get(), &ExecutionRoutes::robots), false},
       {"GET", "/v1/knowledge", h(execution_.get(), &ExecutionRoutes::knowledge), false},
+      {"POST", "/v1/robots/home", h(execution_.get(), &ExecutionRoutes::home), false},
   };
 }
 
@@ -168,6 +169,7 @@ std::unique_ptr<ExecutionRoutes> Service::makeExecutionRoutes() {
   };
   host.editScene = [this](const std::function<std::optional<Scene>(const Scene&)>& edit) { scenes_.edit(edit); };
   host.store = store_.get();
+  host.session = [this]() { return scenes_.current()->session; };
   return std::make_unique<ExecutionRoutes>(config_.dds_domain, std::move(host));
 }
 

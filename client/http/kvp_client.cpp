@@ -228,14 +228,26 @@ json Client::reachable(const std::string& location, const std::string& manipulat
   return check(json{{"query", "reachable"}, {"location", location}, {"manipulator", manipulator}});
 }
 
+namespace {
+// Sets body["speed"]. @throws std::invalid_argument out of (0, 1000].
+void setSpeed(json& body, std::optional<double> speed) {
+  if (!speed) return;
+  if (!std::isfinite(*speed) || *speed <= 0.0 || *speed > 1000.0)
+    throw std::invalid_argument("speed " + std::to_string(*speed) + ": must be in (0, 1000]");
+  body["speed"] = *speed;
+}
+}  // namespace
+
 ExecutionReply Client::execute(const std::string& plan_id, std::optional<double> speed) {
   json body{{"plan_id", plan_id}};
-  if (speed) {
-    if (!std::isfinite(*speed) || *speed <= 0.0 || *speed > 1000.0)
-      throw std::invalid_argument("speed " + std::to_string(*speed) + ": must be in (0, 1000]");
-    body["speed"] = *speed;
-  }
+  setSpeed(body, speed);
   return ExecutionReply::fromJson(call("POST", "/v1/execute", body.dump()));
+}
+
+json Client::home(std::optional<double> speed) {
+  json body = json::object();
+  setSpeed(body, speed);
+  return call("POST", "/v1/robots/home", body.dump());
 }
 
 ExecutionReply Client::execution(const std::string& id) {

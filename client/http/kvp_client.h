@@ -139,7 +139,12 @@ class Client {
   // POST /v1/sense: a value for `fluent` ("isEmptyBottle(bottle0)"), e.g.
   // "true"/"false". @throws std::invalid_argument for an empty fluent or value.
   nlohmann::json sense(const std::string& execution_id, const std::string& fluent, const std::string& value);
-  nlohmann::json robots();     // GET /v1/robots
+  nlohmann::json robots();  // GET /v1/robots
+  // POST /v1/robots/home: brings every arm that is not home there (after a
+  // failed or cancelled execution an arm may have stopped between places):
+  // {execution_id, moving, at_home}, execution_id null when all are home.
+  // Same @throws as execute().
+  nlohmann::json home(std::optional<double> speed = std::nullopt);
   nlohmann::json knowledge();  // GET /v1/knowledge
 
   // Any request, for what the typed methods do not cover: returns (status,

@@ -204,6 +204,11 @@ int main(int argc, char** argv) {
   sense->add_option("fluent", fluent, "as the plan's branch names it, e.g. 'isEmptyBottle(bottle0)'")->required();
   sense->add_option("value", sensed_value, "true | false, or a constant")->required();
   auto* robots = app.add_subcommand("robots", "the robots heard from over DDS (GET /v1/robots)");
+  auto* home = app.add_subcommand(
+      "home", "bring every arm that is not home there, from its live joint state (POST /v1/robots/home)");
+  auto* home_speed = home->add_option("--speed", speed, "time scale of the trajectories, (0, 1000]");
+  home->add_flag("--wait", wait, "wait until the arms are home; exit 1 if that failed or was cancelled");
+  home->add_option("--wait-timeout", wait_timeout, "seconds --wait waits at most")->check(CLI::Range(0.1, 86400.0));
   auto* knowledge = app.add_subcommand("knowledge", "the objects vision reports (GET /v1/knowledge)");
 
   try {
@@ -336,6 +341,24 @@ int main(int argc, char** argv) {
       print(c.sense(execution_id, fluent, sensed_value));
     } else if (robots->parsed()) {
       print(c.robots());
+    } else if (home->parsed()) {
+      std::optional<double> given;
+      if (home_speed->count() > 0) given = speed;
+      const json started = c.home(given);
+      if (!started["execution_id"].is_string()) {
+        std::cout << "every arm is home\n";
+        return kOk;
+      }
+      const std::string id = started["execution_id"];
+      std::cout << id << ": bringing " << started["moving"].dump() << " home\n";
+      if (!wait) return kOk;
+      auto r = c.waitExecution(id, wait_timeout);
+      std::cout << executionText(r);
+      if (!r.ended()) {
+        std::cerr << "kvpctl: execution " << id << " still " << r.state << " after " << wait_timeout << " s\n";
+        return kNegative;
+      }
+      return executionExit(r);
     } else if (knowledge->parsed()) {
       print(c.knowledge());
     } else if (reach->parsed()) {

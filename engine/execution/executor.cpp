@@ -264,17 +264,17 @@ std::optional<Executor::Failure> Executor::awaitSucceeded(const std::string& rob
   }
 }
 
-std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMotion& m, const motion::JointPath& path,
-                                                       int segment) {
-  if (path.empty()) return std::nullopt;
-  const kinematics::Chain& c = chain(m.manipulator);
-  std::optional<RobotState> s = robots_.state(m.robot);
+std::optional<Executor::Failure> Executor::atStart(const ActionMotion& m, const motion::JointPath& path,
+                                                   std::optional<RobotState>* state,
+                                                   std::optional<std::vector<int>>* indices,
+                                                   Eigen::VectorXd& current) const {
+  std::optional<RobotState>& s = *state;
   if (!s) return Failure{"robot " + m.robot + ": no joint state", false};
-  std::optional<std::vector<int>> indices = jointIndices(*s, m.joint_names);
-  if (!indices) return Failure{"robot " + m.robot + ": its joint state lacks a joint of " + m.manipulator, false};
-  Eigen::VectorXd current(static_cast<Eigen::Index>(indices->size()));
-  for (std::size_t i = 0; i < indices->size(); ++i)
-    current[static_cast<Eigen::Index>(i)] = s->positions[static_cast<std::size_t>((*indices)[i])];
+  *indices = jointIndices(*s, m.joint_names);
+  if (!*indices) return Failure{"robot " + m.robot + ": its joint state lacks a joint of " + m.manipulator, false};
+  current.resize(static_cast<Eigen::Index>((*indices)->size()));
+  for (std::size_t i = 0; i < (*indices)->size(); ++i)
+    current[static_cast<Eigen::Index>(i)] = s->positions[static_cast<std::size_t>((**indices)[i])];
   if (path.front().size() != current.size())
     return Failure{"motion of " + m.manipulator + ": path has " + std::to_string(path.front().size()) +
                        " joints, the chain " + std::to_string(current.size()),
@@ -284,6 +284,53 @@ std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMot
     return Failure{"robot " + m.robot + " is " + fmt(off) + " from the planned start (joint " +
                        m.joint_names[static_cast<std::size_t>(joint)] + ")",
                    false};
+  return std::nullopt;
+}
+
+std::optional<Executor::Failure> Executor::checkStarts(const ExecutablePlan& plan) const {
+  // Every branch starts an arm at the same place: its first motion on any
+  // path starts where the plan has it.
+  std::set<std::string> seen;
+  std::vector<int> stack{plan.plan.root};
+  std::set<int> visited;
+  while (!stack.empty()) {
+    const int node = stack.back();
+    stack.pop_back();
+    if (node < 0 || node >= static_cast<int>(plan.plan.nodes.size()) || !visited.insert(node).second) continue;
+    const knowledge::PlanNode& n = plan.plan.nodes[static_cast<std::size_t>(node)];
+    if (n.kind == knowledge::PlanNode::Kind::kBranch) {
+      for (auto it = n.on.rbegin(); it != n.on.rend(); ++it) stack.push_back(it->second);
+      continue;
+    }
+    if (n.kind == knowledge::PlanNode::Kind::kDone) continue;
+    if (auto motion = plan.motions.find(node); motion != plan.motions.end()) {
+      const ActionMotion& m = motion->second;
+      auto move = std::find_if(m.segments.begin(), m.segments.end(), [](const MotionSegment& seg) {
+        return seg.kind == MotionSegment::Kind::kMove && !seg.path.empty();
+      });
+      if (move != m.segments.end() && seen.insert(m.manipulator).second) {
+        std::optional<RobotState> s = robots_.state(m.robot);
+        std::optional<std::vector<int>> indices;
+        Eigen::VectorXd current;
+        if (std::optional<Failure> f = atStart(m, move->path, &s, &indices, current)) {
+          f->reason += ": the plan starts " + m.manipulator + " at " + m.from + " (bring it there first, e.g. home)";
+          return f;
+        }
+      }
+    }
+    stack.push_back(n.next);
+  }
+  return std::nullopt;
+}
+
+std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMotion& m, const motion::JointPath& path,
+                                                       int segment) {
+  if (path.empty()) return std::nullopt;
+  const kinematics::Chain& c = chain(m.manipulator);
+  std::optional<RobotState> s = robots_.state(m.robot);
+  std::optional<std::vector<int>> indices;
+  Eigen::VectorXd current;
+  if (std::optional<Failure> f = atStart(m, path, &s, &indices, current)) return f;
 
   motion::JointPath from_here = path;
   from_here.front() = current;
@@ -573,6 +620,9 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
       return fail(f->reason == "cancelled" ? f->reason : f->reason + " (is its driver on this DDS domain?)", -1);
     std::this_thread::sleep_for(kPoll);
   }
+
+  // Every arm where the plan starts it, before anything moves.
+  if (std::optional<Failure> f = checkStarts(first)) return fail(f->reason, -1);
 
   ExecutablePlan plan = first;
   int node = plan.plan.root;

@@ -131,6 +131,14 @@ class Executor {
     std::string reason;
     bool replannable = false;  // a FAILED command
   };
+  // Whether the arm of `motion` stands at the start of `path` (within
+  // path_tolerance); fills the robot's joint indices of the chain and its
+  // chain configuration.
+  std::optional<Failure> atStart(const ActionMotion& motion, const motion::JointPath& path,
+                                 std::optional<RobotState>* state, std::optional<std::vector<int>>* indices,
+                                 Eigen::VectorXd& current) const;
+  // atStart for the first motion of every arm the plan moves.
+  std::optional<Failure> checkStarts(const ExecutablePlan& plan) const;
   std::optional<Failure> executeMotion(int node, const ActionMotion& motion);
   std::optional<Failure> executeMove(int node, const ActionMotion& motion, const motion::JointPath& path, int segment);
   std::optional<Failure> executeGripper(int node, const ActionMotion& motion, bool close, int segment);

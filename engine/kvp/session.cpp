@@ -13,6 +13,7 @@
 #include "knowledge/report.h"
 #include "knowledge/solve.h"
 #include "kvp/geometer.h"
+#include "kvp/homing.h"
 #include "kvp/motions.h"
 #include "kvp/scene_externs.h"
 #include "kvp/session_geometry.h"
@@ -151,6 +152,11 @@ Session::CacheStats Session::cacheStats() const {
 
 std::string Session::recheck(const knowledge::Plan& plan, const ScenePlanResult& result) const {
   return detail::recheckPlan(plan, result, *impl_->scene, *impl_->geometry);
+}
+
+HomingPlan Session::homing(const std::map<std::string, std::map<std::string, double>>& at,
+                           const HomingOptions& options) const {
+  return detail::planHoming(*impl_->geometry, at, options);
 }
 
 // --- plans -------------------------------------------------------------------

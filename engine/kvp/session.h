@@ -117,6 +117,22 @@ struct ScenePlanResult : knowledge::Solution {
 // (api/openapi.yaml, PlanResult).
 nlohmann::ordered_json toJson(const ScenePlanResult& result);
 
+// Bringing arms home from wherever they stand (Session::homing).
+struct HomingOptions {
+  // rad (or m): an arm this close to its home configuration is home already.
+  double tolerance = 1e-3;
+  std::string home_location = "home";  // the name the motions give home (SceneProblemOptions::home_location)
+};
+
+// One motion per arm that is not home ("home" actions, from "here" to the
+// home location), in the order they are to run: each is free of the static
+// world and of the other arms — those moved before it at home, the others
+// where they stand. `at_home`: the arms already there.
+struct HomingPlan {
+  std::vector<ActionMotion> motions;
+  std::vector<std::string> at_home;
+};
+
 // Answers of the geometric checks (POST /v1/check, `kvp check`).
 struct ReachAnswer {
   bool reachable = false;
@@ -162,6 +178,17 @@ class Session {
   // The swept volume of `manipulator`'s motion from home to `location` and
   // back (world frame); empty if unreachable.
   geometry::ConvexSet sweptVolume(const std::string& manipulator, const std::string& location) const;
+
+  // The way home of every manipulator not at home, with the robots' joints
+  // where `at` says (robot -> joint name -> position, e.g. the live joint
+  // states); the arms of a robot the map does not name are taken to be home.
+  // @throws kvp::NotFoundError (a robot the scene has no manipulator of),
+  //   kvp::ValidationError (a chain joint missing, not finite, or beyond its
+  //   limits by more than the tolerance), kvp::Error kConflict (an arm with
+  //   no free way home: it stands in collision, or no path within the
+  //   path planner's time).
+  HomingPlan homing(const std::map<std::string, std::map<std::string, double>>& at,
+                    const HomingOptions& options = {}) const;
 
   struct CacheStats {
     std::int64_t entries = 0;

@@ -4,7 +4,8 @@
 // onto a taken location is refused while attributes still apply, unknown
 // objects are added or refused; a place the running plan has put an object
 // on is taken, for moves and new objects, and a scene a replan would start
-// from with two objects on one place is refused (sceneStanding).
+// from with two objects on one place is refused (sceneStanding); where a
+// failed or cancelled execution left the arms and objects (standingAfterFault).
 
 #include <gtest/gtest.h>
 
@@ -252,6 +253,89 @@ TEST_F(SceneDetections, AReplanDoesNotStartFromTwoObjectsOnOnePlace) {
   const Scene both = server::sceneStanding(in_rack, standing, {});
   EXPECT_EQ(locationOf(both, "bottle0"), "dishwasher");
   EXPECT_EQ(locationOf(both, "bottle1"), "dishwasher");
+}
+
+// pickUp(robotleft, bottle0, far_left) then putDown(robotleft, bottle0,
+// handoff), each a move out, the gripper and a move back; and what a trace
+// that stops in node `node` after `kinds` (of that node) left.
+class FaultStanding : public SceneDetections {
+ protected:
+  void SetUp() override {
+    knowledge::Plan& p = plan_.result.plan;
+    const int done = p.addDone();
+    put_ = p.addAction("putDown", {"robotleft", "bottle0", "handoff"}, done);
+    pick_ = p.addAction("pickUp", {"robotleft", "bottle0", "far_left"}, put_);
+    p.root = pick_;
+    plan_.result.status = knowledge::PlanStatus::kSolved;
+    plan_.start_at = {{"robotleft", "home"}, {"robotright", "home"}};
+    for (const auto& [node, to, close] : {std::tuple{pick_, "far_left", true}, std::tuple{put_, "handoff", false}}) {
+      ActionMotion m;
+      m.id = static_cast<int>(plan_.motions.size());
+      m.manipulator = "robotleft";
+      m.robot = "arm_left";
+      m.from = close ? "home" : "far_left";
+      m.to = to;
+      m.segments = {{MotionSegment::Kind::kMove, {}, false},
+                    {MotionSegment::Kind::kGripper, {}, close},
+                    {MotionSegment::Kind::kMove, {}, false}};
+      plan_.node_motion[node] = m.id;
+      plan_.motions.push_back(m);
+    }
+  }
+  void add(int node, const std::vector<std::string>& kinds) {
+    for (const std::string& k : kinds) {
+      execution::TraceEntry e;
+      e.kind = k;
+      e.node = node;
+      result_.trace.push_back(e);
+    }
+  }
+  server::Standing stoppedIn(int node, const std::vector<std::string>& kinds) {
+    add(node, kinds);
+    add(node, {"failure"});
+    return server::standingAfterFault(plan_, scene(), {}, result_);
+  }
+
+  ScenePlanResult plan_;
+  execution::ExecutionResult result_;
+  int pick_ = -1, put_ = -1;
+};
+
+TEST_F(FaultStanding, NothingMovedEverythingIsWhereThePlanStarted) {
+  add(-1, {"failure"});
+  const server::Standing st = server::standingAfterFault(plan_, scene(), {}, result_);
+  EXPECT_EQ(st.arm_at, plan_.start_at);
+  EXPECT_TRUE(st.holding.empty());
+}
+
+TEST_F(FaultStanding, StoppedOnItsWayTheArmIsAtNoPlace) {
+  const server::Standing st = stoppedIn(pick_, {"action", "move"});
+  EXPECT_FALSE(st.arm_at.count("robotleft"));
+  EXPECT_EQ(st.arm_at.at("robotright"), "home");
+  EXPECT_TRUE(st.holding.empty());
+}
+
+TEST_F(FaultStanding, AGripperCountsOnceTheMoveAfterItBegan) {
+  EXPECT_TRUE(stoppedIn(pick_, {"action", "move", "moved", "gripper"}).holding.empty());
+  result_.trace.clear();
+  const server::Standing st = stoppedIn(pick_, {"action", "move", "moved", "gripper", "move"});
+  EXPECT_EQ(st.holding.at("robotleft"), "bottle0");
+  EXPECT_FALSE(st.arm_at.count("robotleft"));
+}
+
+TEST_F(FaultStanding, AfterAWholeActionTheNextOneStartsFromIt) {
+  add(pick_, {"action", "move", "moved", "gripper", "move", "moved"});
+  // The putDown stopped on its way out: bottle0 still in hand.
+  server::Standing st = stoppedIn(put_, {"action", "move"});
+  EXPECT_EQ(st.holding.at("robotleft"), "bottle0");
+  EXPECT_FALSE(st.arm_at.count("robotleft"));
+  // Stopped after every move of the putDown ended: put down, at the handoff.
+  result_.trace.clear();
+  add(pick_, {"action", "move", "moved", "gripper", "move", "moved"});
+  st = stoppedIn(put_, {"action", "move", "moved", "gripper", "move", "moved"});
+  EXPECT_TRUE(st.holding.empty());
+  EXPECT_EQ(st.placed.at("bottle0"), "handoff");
+  EXPECT_EQ(st.arm_at.at("robotleft"), "handoff");
 }
 
 }  // namespace

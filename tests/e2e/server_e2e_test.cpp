@@ -8,8 +8,8 @@
 // sense and robots against it; a bottle vision sees moved during an
 // execution is replanned for; a second execution starts where the first
 // left the arms; kvp-server killed mid-execution and started again on its
-// store. Each test has its own DDS domain id (199, 200, 212, 213, 217..220,
-// 223..225, 228..230).
+// store; after a cancel mid-motion the arms are brought home. Each test has
+// its own DDS domain id (101, 199, 200, 212, 213, 217..220, 223..225, 228..230).
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -325,6 +325,73 @@ TEST(ServerOverDds, ASecondExecutionStartsWhereTheFirstLeftTheArms) {
   json second = run(plan.body["plan_id"], {{"bottle9", true}});
   EXPECT_EQ(second.value("state", ""), "succeeded") << second.dump(1) << server.log();
   EXPECT_EQ(placesAfter(second)["bottle9"], "dishwasher") << second.dump(1);
+}
+
+TEST(ServerOverDds, AfterACancelMidMotionTheArmsAreBroughtHomeAndTheNextPlanRuns) {
+  // The robot plays trajectories in real time, so that the cancel lands
+  // while an arm moves and leaves it between places.
+  Stage stage("home", 101, "1");
+  ASSERT_EQ(stage.prepare(), "");
+  Server& server = stage.server;
+  const std::map<std::string, bool> empty{{"bottle0", false}, {"bottle1", true}, {"bottle2", true}, {"bottle3", false}};
+  auto start = [&](const std::string& plan_id, double speed) -> std::string {
+    Reply started = server.call("POST", "/v1/execute", {{"plan_id", plan_id}, {"speed", speed}});
+    if (started.status != 202) return "";
+    const std::string id = started.body["execution_id"];
+    for (const auto& [bottle, value] : empty) {
+      server.call("POST", "/v1/sense",
+                  {{"execution_id", id}, {"fluent", "isEmptyBottle(" + bottle + ")"}, {"value", value}});
+    }
+    return id;
+  };
+  auto moves = [](const json& execution) {
+    int n = 0;
+    for (const json& e : execution.value("trace", json::array())) n += e.value("kind", "") == "move";
+    return n;
+  };
+  const std::string first = start(stage.plan_id, 1);
+  ASSERT_FALSE(first.empty());
+  Reply moving = server.waitFor(
+      "/v1/executions/" + first, [&](const Reply& r) { return moves(r.body) > 0; }, 30s);
+  ASSERT_GT(moves(moving.body), 0) << moving.body.dump(1) << server.log();
+  std::this_thread::sleep_for(500ms);
+  ASSERT_EQ(server.call("POST", "/v1/executions/" + first + "/cancel").body.value("cancelled", false), true);
+  EXPECT_EQ(server.waitFor("/v1/executions/" + first, ended, 30s).body.value("state", ""), "cancelled");
+
+  // A plan now starts that arm at home: its execution stops before anything
+  // moves, and says why.
+  Reply plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.body.value("status", ""), "solved") << plan.body.dump();
+  const std::string refused = start(plan.body["plan_id"], 8);
+  ASSERT_FALSE(refused.empty());
+  json second = server.waitFor("/v1/executions/" + refused, ended, 30s).body;
+  EXPECT_EQ(second.value("state", ""), "failed") << second.dump(1);
+  EXPECT_NE(second.value("reason", "").find("from the planned start"), std::string::npos) << second.dump(1);
+  EXPECT_NE(second.value("reason", "").find("bring it there first"), std::string::npos) << second.dump(1);
+  EXPECT_EQ(moves(second), 0) << second.dump(1);
+
+  // Home: one motion for the arm that stopped on its way.
+  Reply home = server.call("POST", "/v1/robots/home", {{"speed", 8}});
+  ASSERT_EQ(home.status, 202) << home.body.dump();
+  ASSERT_EQ(home.body["moving"].size(), 1u) << home.body.dump();
+  EXPECT_EQ(home.body["at_home"].size(), 1u) << home.body.dump();
+  json homed = server.waitFor("/v1/executions/" + home.body["execution_id"].get<std::string>(), ended, 60s).body;
+  ASSERT_EQ(homed.value("state", ""), "succeeded") << homed.dump(1) << server.log();
+  EXPECT_EQ(homed.value("plan_id", ""), "home");
+  // Every arm is home now: nothing to do.
+  Reply again = server.call("POST", "/v1/robots/home", json::object());
+  EXPECT_EQ(again.status, 200) << again.body.dump();
+  EXPECT_TRUE(again.body["execution_id"].is_null()) << again.body.dump();
+  EXPECT_TRUE(again.body["moving"].empty()) << again.body.dump();
+
+  // And the next plan runs to its end.
+  plan = server.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(plan.body.value("status", ""), "solved") << plan.body.dump();
+  const std::string third = start(plan.body["plan_id"], 8);
+  ASSERT_FALSE(third.empty());
+  json done = server.waitFor("/v1/executions/" + third, ended, 120s).body;
+  EXPECT_EQ(done.value("state", ""), "succeeded") << done.dump(1) << server.log();
+  EXPECT_EQ(placesAfter(done)["bottle1"], "dishwasher") << done.dump(1);
 }
 
 TEST(ServerOverDds, AnExecutionOfAPlanWithoutMotionsSaysSo) {
@@ -698,6 +765,17 @@ TEST(ServerOverDds, KvpctlExecuteWaitsAndPrintsTheTrace) {
   EXPECT_EQ(late_rc, 0) << late;
   EXPECT_NE(late.find("already ended: " + id), std::string::npos) << late;
   EXPECT_EQ(kvpctl(server, "sense " + id + " 'isEmptyBottle(bottle0)' true", "sense").first, 3);
+
+  // The arms stand where the plan left them, not where it starts them: home
+  // brings them there, then has nothing to do.
+  auto [home_rc, homed] = kvpctl(server, "home --speed 8 --wait", "home");
+  EXPECT_EQ(home_rc, 0) << homed << server.log();
+  EXPECT_NE(homed.find("bringing [\"robot"), std::string::npos) << homed;
+  EXPECT_NE(homed.find("of plan home: succeeded"), std::string::npos) << homed;
+  auto [idle_rc, idle] = kvpctl(server, "home", "home_idle");
+  EXPECT_EQ(idle_rc, 0) << idle;
+  EXPECT_NE(idle.find("every arm is home"), std::string::npos) << idle;
+  EXPECT_EQ(kvpctl(server, "home --speed 0", "home_bad").first, 2);
 
   // A slow one: --wait gives up while it runs (exit 1); then cancel it.
   auto [slow_rc, slow] = kvpctl(server, "execute " + plan_id + " --speed 0.05 --wait --wait-timeout 0.5", "slow");

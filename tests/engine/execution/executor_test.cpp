@@ -438,6 +438,23 @@ TEST_F(ExecutorTest, RobotAwayFromThePlannedStartFails) {
   EXPECT_NE(r.reason.find("from the planned start (joint elbow)"), std::string::npos) << r.reason;
 }
 
+// The right arm's first motion comes second, but the left arm must not move
+// toward a plan the right arm cannot start: every arm is checked first.
+TEST_F(ExecutorTest, AnArmAwayFromWhereThePlanStartsItStopsTheExecutionBeforeAnythingMoves) {
+  Eigen::VectorXd away = home_["robotright"];
+  away[1] -= 0.4;
+  robots_.addRobot("arm_right", names_["robotright"], away);
+  ExecutablePlan p = linear();
+  for (auto& [node, m] : p.motions) m.from = "home";
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(p);
+  EXPECT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("robot arm_right is 0.4 from the planned start"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("the plan starts robotright at home"), std::string::npos) << r.reason;
+  EXPECT_EQ(robots_.motions("arm_left"), 0);
+  EXPECT_EQ(count(r, "action"), 0);
+}
+
 TEST_F(ExecutorTest, BadInputIsAValidationError) {
   ExecutablePlan p = linear();
   p.motions.begin()->second.manipulator = "robotmiddle";

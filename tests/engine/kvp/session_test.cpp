@@ -97,6 +97,80 @@ TEST(Session, AnArmParkedAtTheHandOffBlocksTheOther) {
   EXPECT_TRUE(s->handsClear(r.right, r.rack, r.left, *r.left_only.begin()));
 }
 
+// Joint name -> position of `robot` with its first manipulator at chain
+// configuration `q` (the other joints at the robot's home).
+std::map<std::string, double> jointsAt(const RobotDecl& robot, const Eigen::VectorXd& q) {
+  const kinematics::Manipulator m = makeManipulator(robot, robot.manipulators.front());
+  std::map<std::string, double> out;
+  for (std::size_t j = 0; j < m.chain.jointNames().size(); ++j)
+    out[m.chain.jointNames()[j]] = q[static_cast<Eigen::Index>(j)];
+  return out;
+}
+
+TEST(Session, AnArmStoppedOnItsWayIsBroughtHomeClearOfTheWorldAndTheOtherArm) {
+  auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
+  const Scene& scene = s->scene();
+  Reach r = reachOf(*s);
+  const RobotDecl& left = scene.robots().front();
+  const RobotDecl& right = scene.robots().back();
+  const kinematics::Manipulator lm = makeManipulator(left, left.manipulators.front());
+  const Eigen::VectorXd home = lm.chain.fromModel(left.home_q);
+
+  // Both at home: nothing to do.
+  HomingPlan plan = s->homing({{left.name, jointsAt(left, home)}});
+  EXPECT_TRUE(plan.motions.empty());
+  EXPECT_EQ(plan.at_home.size(), 2u);
+
+  // The left arm stopped halfway to the rack-side place it reaches alone.
+  const ReachAnswer reach = s->reachable(*r.left_only.begin(), r.left);
+  ASSERT_TRUE(reach.reachable) << reach.reason;
+  const Eigen::VectorXd stopped = reach.path[reach.path.size() / 2];
+  plan = s->homing({{left.name, jointsAt(left, stopped)}});
+  ASSERT_EQ(plan.motions.size(), 1u);
+  const ActionMotion& m = plan.motions.front();
+  EXPECT_EQ(m.manipulator, r.left);
+  EXPECT_EQ(m.robot, left.name);
+  EXPECT_EQ(m.action, "home");
+  EXPECT_EQ(m.to, "home");
+  ASSERT_EQ(m.segments.size(), 1u);
+  const motion::JointPath& path = m.segments.front().path;
+  ASSERT_GE(path.size(), 2u);
+  EXPECT_LT((path.front() - stopped).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((path.back() - home).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_GT(m.seconds, 0.0);
+  EXPECT_EQ(plan.at_home, std::vector<std::string>{r.right});
+
+  // Bad input says what and where.
+  EXPECT_THROW(s->homing({{"nobody", {}}}), NotFoundError);
+  std::map<std::string, double> missing = jointsAt(left, stopped);
+  missing.erase(missing.begin());
+  EXPECT_THROW(s->homing({{left.name, missing}}), ValidationError);
+  std::map<std::string, double> nan = jointsAt(left, stopped);
+  nan.begin()->second = std::nan("");
+  EXPECT_THROW(s->homing({{left.name, nan}}), ValidationError);
+  std::map<std::string, double> beyond = jointsAt(left, stopped);
+  beyond.begin()->second = lm.chain.upperLimits()[0] + 1.0;
+  if (std::isfinite(lm.chain.upperLimits()[0])) {
+    EXPECT_THROW(s->homing({{left.name, beyond}}), ValidationError);
+  }
+
+  // Both arms at the grasp pose of the place they share: each stands in
+  // the other, and neither may move through it.
+  ASSERT_FALSE(r.shared.empty());
+  const ReachAnswer lshared = s->reachable(*r.shared.begin(), r.left);
+  const ReachAnswer rshared = s->reachable(*r.shared.begin(), r.right);
+  ASSERT_TRUE(lshared.reachable && rshared.reachable);
+  try {
+    s->homing({{left.name, jointsAt(left, lshared.path[lshared.path.size() - 2])},
+               {right.name, jointsAt(right, rshared.path[rshared.path.size() - 2])}});
+    ADD_FAILURE() << "both arms at one grasp pose";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kConflict);
+    EXPECT_NE(std::string(e.what()).find("has no way home: it stands in collision (with arm "), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Session, TheCameraSeesEveryLocation) {
   auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
   const Scene& scene = s->scene();
