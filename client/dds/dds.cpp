@@ -4,6 +4,7 @@
 
 #include "dds/dds.h"
 
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -22,6 +23,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -301,13 +303,30 @@ struct Participant::Impl {
   }
 };
 
+Transport ddsTransport() {
+  const char* given = std::getenv("KVP_DDS_TRANSPORT");
+  const std::string t = given ? given : "";
+  if (t.empty()) return std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE") ? Transport::kProfile : Transport::kUdp;
+  if (t == "udp") return Transport::kUdp;
+  if (t == "shm") return Transport::kShm;
+  if (t == "profile") return Transport::kProfile;
+  throw ValidationError("KVP_DDS_TRANSPORT is '" + t + "': expected udp, shm or profile");
+}
+
 Participant::Participant(int domain_id, const std::string& name) : domain_id_(domain_id) {
   if (domain_id < 0 || domain_id > kMaxDomainId)
     throw ValidationError("DDS domain id " + std::to_string(domain_id) + " is outside [0, " +
                           std::to_string(kMaxDomainId) + "]");
+  const Transport transport = ddsTransport();
   impl_ = std::make_unique<Impl>();
   fdds::DomainParticipantQos qos = fdds::PARTICIPANT_QOS_DEFAULT;
   qos.name(name);
+  if (transport == Transport::kUdp) {
+    // Fast DDS's built-in transports add shared memory, whose segments in
+    // /dev/shm outlive a process that is killed: UDPv4 alone leaves nothing.
+    qos.transport().use_builtin_transports = false;
+    qos.transport().user_transports.push_back(std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>());
+  }
   impl_->participant =
       fdds::DomainParticipantFactory::get_instance()->create_participant(static_cast<fdds::DomainId_t>(domain_id), qos);
   if (!impl_->participant) throw DdsError("DDS: cannot create a participant on domain " + std::to_string(domain_id));

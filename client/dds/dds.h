@@ -56,11 +56,25 @@ const char* topicName();
 template <class T>
 bool topicReliable();
 
+// How participants talk (environment variable KVP_DDS_TRANSPORT):
+//   udp      UDPv4 only (the default): nothing is left in /dev/shm by a
+//            process that is killed;
+//   shm      Fast DDS's built-in transports, shared memory and UDPv4 (faster
+//            between processes of one host; a killed process leaves its
+//            segments in /dev/shm);
+//   profile  whatever the XML profile in FASTRTPS_DEFAULT_PROFILES_FILE says
+//            (the default when that variable is set).
+// @throws kvp::ValidationError for another value.
+enum class Transport { kUdp, kShm, kProfile };
+Transport ddsTransport();
+
 // One DDS domain participant. Not copyable; outlives its writers and readers.
 class Participant {
  public:
-  // @throws kvp::ValidationError if domain_id is outside [0, kMaxDomainId];
-  //   DdsError if Fast DDS cannot create the participant.
+  // Its transport is ddsTransport()'s.
+  // @throws kvp::ValidationError if domain_id is outside [0, kMaxDomainId]
+  //   or KVP_DDS_TRANSPORT is not one of its values; DdsError if Fast DDS
+  //   cannot create the participant.
   explicit Participant(int domain_id, const std::string& name = "kvp");
   ~Participant();
   Participant(const Participant&) = delete;

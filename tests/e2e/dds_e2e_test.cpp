@@ -7,8 +7,10 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <set>
 #include <thread>
 
 #include "child_process.h"
@@ -239,6 +241,49 @@ TEST(DdsE2e, DroppedRobotStopsPublishingAndTheOtherKeepsGoing) {
   EXPECT_EQ(o.count["arm_left"], left) << "arm_left still publishing";
   EXPECT_GT(o.count["arm_right"], right + 10);
   EXPECT_FALSE(o.terminal("d1").has_value());
+}
+
+// What Fast DDS keeps in /dev/shm (shared-memory transport segments and
+// their locks, data-sharing pools).
+std::set<std::string> shmEntries() {
+  std::set<std::string> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/dev/shm", ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("fast", 0) == 0) out.insert(name);
+  }
+  return out;
+}
+
+TEST(DdsE2e, AKilledProcessLeavesNothingInDevShm) {
+  // The default transport (UDPv4) leaves nothing; with Fast DDS's built-in
+  // shared memory (KVP_DDS_TRANSPORT=shm) a SIGKILL leaves segments, which
+  // shows that the check sees them (and they are removed here).
+  const int domain = 102;
+  Observer seen(domain);
+  for (const bool shm : {false, true}) {
+    SCOPED_TRACE(shm ? "shm" : "udp");
+    const std::set<std::string> before = shmEntries();
+    std::vector<std::string> argv{kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain)};
+    if (shm) argv.insert(argv.begin(), {"/usr/bin/env", "KVP_DDS_TRANSPORT=shm"});
+    int heard = 0;
+    {
+      std::lock_guard lock(seen.mutex);
+      heard = seen.count["arm_left"];
+    }
+    ChildProcess robot(argv, tempFile(std::string("fake_robot_shm_") + (shm ? "on" : "off") + ".log"));
+    ASSERT_TRUE(seen.waitFor([&] { return seen.count["arm_left"] > heard + 10; }, 15s)) << robot.log();
+    robot.killNow();
+    std::vector<std::string> left;
+    for (const std::string& e : shmEntries())
+      if (!before.count(e)) left.push_back(e);
+    if (!shm) {
+      EXPECT_TRUE(left.empty()) << left.size() << " new entries, e.g. " << left.front();
+    } else {
+      EXPECT_FALSE(left.empty());
+      for (const std::string& e : left) std::filesystem::remove("/dev/shm/" + e);
+    }
+  }
 }
 
 TEST(DdsE2e, BadFlagsAndScenesExitWithTwo) {
