@@ -243,14 +243,14 @@ TEST(DdsE2e, DroppedRobotStopsPublishingAndTheOtherKeepsGoing) {
   EXPECT_FALSE(o.terminal("d1").has_value());
 }
 
-// What Fast DDS keeps in /dev/shm (shared-memory transport segments and
-// their locks, data-sharing pools).
+// What Fast DDS keeps in /dev/shm (shared-memory transport segments, their
+// locks and port semaphores, data-sharing pools).
 std::set<std::string> shmEntries() {
   std::set<std::string> out;
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator("/dev/shm", ec)) {
     const std::string name = e.path().filename().string();
-    if (name.rfind("fast", 0) == 0) out.insert(name);
+    if (name.rfind("fast", 0) == 0 || name.rfind("sem.fast", 0) == 0) out.insert(name);
   }
   return out;
 }
