@@ -517,12 +517,57 @@ paths:
           description: every arm is home already; nothing moves
           content:
             application/json:
-              schema: {$ref: '#/components/schemas/HomeReply'}
+              schema: {$ref: '#/components/schemas/MoveReply'}
         '202':
           description: the execution that brings the arms home
           content:
             application/json:
-              schema: {$ref: '#/components/schemas/HomeReply'}
+              schema: {$ref: '#/components/schemas/MoveReply'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /v1/robots/{robot}/move:
+    post:
+      tags: [execution]
+      operationId: moveRobot
+      summary: Move a robot's arms to joint positions, from its live joint state
+      description: >-
+        A path from the live joint state to the target (joints not named stay), free of the static
+        world and of the other arms, planned with the motion planner, timed as a quintic trajectory
+        and run as an execution of its own (plan_id "move"). An arm moved elsewhere than home stands
+        at no place afterwards: POST /v1/robots/home before the next plan.
+      parameters:
+        - {name: robot, in: path, required: true, schema: {type: string}}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [joints]
+              properties:
+                joints:
+                  type: object
+                  minProperties: 1
+                  additionalProperties: {type: number}
+                  description: joint name -> position (rad or m), within the joint's limits
+                speed:
+                  type: number
+                  description: time scale of the trajectories, (0, 1000]; above 1 only for simulated robots
+                  default: 1
+      responses:
+        '200':
+          description: the arms are there already; nothing moves
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/MoveReply'}
+        '202':
+          description: the execution that moves the arms
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/MoveReply'}
         '400': {$ref: '#/components/responses/Error'}
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
@@ -794,29 +839,30 @@ components:
                 items:
                   type: array
                   items: {type: number}
-    HomeReply:
+    MoveReply:
       type: object
-      required: [execution_id, moving, at_home]
+      required: [execution_id, moving, unmoved]
       properties:
         execution_id:
           type: string
           nullable: true
-          description: the execution bringing the arms home; null when every arm is home
+          description: the execution moving the arms; null when every arm is there already
         state: {type: string, enum: [running]}
         moving:
           type: array
           items: {type: string}
           description: the manipulators it moves, in the order they move
-        at_home:
+        unmoved:
           type: array
           items: {type: string}
+          description: the manipulators already there
     Execution:
       type: object
       required: [execution_id, plan_id, state]
       description: engine/execution/README.md describes the trace
       properties:
         execution_id: {type: string}
-        plan_id: {type: string, description: 'the plan it runs, or "home" (POST /v1/robots/home)'}
+        plan_id: {type: string, description: 'the plan it runs, or "home" or "move" (POST /v1/robots/home, /v1/robots/{robot}/move)'}
         speed: {type: number}
         state:
           type: string

@@ -203,7 +203,11 @@ Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::
           st.holding.erase(h);
         }
       }
-      st.arm_at[motion.manipulator] = motion.to;
+      if (motion.to.empty()) {
+        st.arm_at.erase(motion.manipulator);  // moved to no place (a move request)
+      } else {
+        st.arm_at[motion.manipulator] = motion.to;
+      }
     }
     n = pn.next;
   }
@@ -253,7 +257,7 @@ Standing standingAfterFault(const ScenePlanResult& plan, const Scene& scene,
     out.holding = after.holding;
     out.placed = after.placed;
   }
-  if (moved >= moves) {
+  if (moved >= moves && !motion.to.empty()) {
     out.arm_at[motion.manipulator] = motion.to;
   } else {
     out.arm_at.erase(motion.manipulator);
@@ -464,25 +468,28 @@ std::string Executions::start(const ExecutionRequest& request) {
   return job->id;
 }
 
-std::string Executions::startHoming(std::shared_ptr<const Scene> scene, const HomingPlan& homing, double speed) {
+std::string Executions::startMoves(std::shared_ptr<const Scene> scene, const ArmMoves& moves,
+                                   const std::string& plan_id, double speed) {
   auto plan = std::make_shared<ScenePlanResult>();
   plan->result.status = knowledge::PlanStatus::kSolved;
   knowledge::Plan& p = plan->result.plan;
   int next = p.addDone();
-  for (auto m = homing.motions.rbegin(); m != homing.motions.rend(); ++m) {
-    next = p.addAction("home", {m->manipulator}, next);
+  for (auto m = moves.motions.rbegin(); m != moves.motions.rend(); ++m) {
+    next = p.addAction(m->action, {m->manipulator}, next);
     plan->node_motion[next] = static_cast<int>(plan->motions.size());
     ActionMotion motion = *m;
     motion.id = static_cast<int>(plan->motions.size());
     plan->motions.push_back(std::move(motion));
   }
   p.root = next;
+  std::optional<Standing> last = lastStanding();
+  if (last) plan->start_at = last->arm_at;
   ExecutionRequest request;
   request.scene = std::move(scene);
   request.plan = plan;
-  request.plan_id = "home";
+  request.plan_id = plan_id;
   request.speed = speed;
-  if (std::optional<Standing> last = lastStanding()) request.scene_request.problem.holding = last->holding;
+  if (last) request.scene_request.problem.holding = last->holding;
   return start(request);
 }
 

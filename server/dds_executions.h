@@ -99,15 +99,18 @@ class Executions {
   // that succeeded, its end; after one that failed or was cancelled,
   // standingAfterFault (an arm that stopped between places is in no place:
   // plans start it at home, and its robot fails the start check until it
-  // is brought home, startHoming); nullopt before any.
+  // is brought home, startMoves); nullopt before any.
   std::optional<Standing> lastStanding() const;
 
-  // Brings the arms home: an execution (id "x<N>", plan_id "home") of one
-  // "home" action per motion of `homing` (Session::homing, from the live
-  // joint states), holding what the last execution left held. On success
-  // the arms are home for the next plan.
+  // Moves arms from where they stand: an execution (id "x<N>", plan_id
+  // `plan_id`) of one action per motion of `moves` (Session::homing or
+  // moveTo, from the live joint states: "home(arm)", "move(arm)"), the
+  // arms holding what the last execution left them holding. On success an
+  // arm that went home is home for the next plan; one moved elsewhere is
+  // at no place.
   // @throws as start().
-  std::string startHoming(std::shared_ptr<const Scene> scene, const HomingPlan& homing, double speed = 1.0);
+  std::string startMoves(std::shared_ptr<const Scene> scene, const ArmMoves& moves, const std::string& plan_id,
+                         double speed = 1.0);
 
   // Starts executing; returns the execution id ("x1", "x2", ...).
   // @throws kvp::ValidationError (speed, no plan, no scene, an unsolved

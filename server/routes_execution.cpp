@@ -131,10 +131,10 @@ Response ExecutionRoutes::robots(const Request&) { return Response::json(200, ex
 
 Response ExecutionRoutes::knowledge(const Request&) { return Response::json(200, executions().knowledgeJson().dump()); }
 
-Response ExecutionRoutes::home(const Request& req) {
-  Executions& ex = executions();
-  json body = req.body.empty() ? json::object() : parseBody(req);
-  kBodyReader.checkFields(body, "", {"speed"});
+namespace {
+
+// The speed of a move request body: (0, 1000], default 1.
+double moveSpeed(const json& body) {
   double speed = 1.0;
   if (const json* v = JsonReader::optional(body, "speed")) {
     speed = kBodyReader.number(*v, "speed");
@@ -142,41 +142,82 @@ Response ExecutionRoutes::home(const Request& req) {
       kBodyReader.fail("speed", "expected a number in (0, 1000], got " + showNumber(speed));
     }
   }
-  if (const std::string running = ex.running(); !running.empty()) {
-    throw HttpError(409, "conflict", "execution " + running + " is still running (the robots are shared)");
-  }
-  std::shared_ptr<const Session> session = host_.session();
-  // Where every robot of the scene stands, from its live joint state.
-  std::map<std::string, std::map<std::string, double>> joints;
+  return speed;
+}
+
+}  // namespace
+
+JointsByRobot ExecutionRoutes::liveJoints(const Session& session) const {
   std::map<std::string, RobotInfo> live;
   for (const RobotInfo& r : bridge_->robotInfo()) live.emplace(r.robot, r);
-  for (const RobotDecl& r : session->scene().robots()) {
+  JointsByRobot joints;
+  for (const RobotDecl& r : session.scene().robots()) {
     if (r.manipulators.empty()) continue;
     auto it = live.find(r.name);
     if (it == live.end() || !it->second.live) {
       throw HttpError(409, "conflict",
-                      "robot " + r.name + " is not live: bringing it home needs its joint state (is its driver on " +
-                          "DDS domain " + std::to_string(dds_domain_) + "?)");
+                      "robot " + r.name +
+                          " is not live: moving it needs its joint state (is its driver on DDS domain " +
+                          std::to_string(dds_domain_) + "?)");
     }
     for (std::size_t j = 0; j < it->second.names.size() && j < it->second.positions.size(); ++j)
       joints[r.name][it->second.names[j]] = it->second.positions[j];
   }
-  HomingPlan homing;
+  return joints;
+}
+
+Response ExecutionRoutes::startMoves(const Session& session, const std::function<ArmMoves(const JointsByRobot&)>& plan,
+                                     const std::string& plan_id, double speed) {
+  Executions& ex = executions();
+  if (const std::string running = ex.running(); !running.empty()) {
+    throw HttpError(409, "conflict", "execution " + running + " is still running (the robots are shared)");
+  }
+  ArmMoves moves;
   try {
-    homing = session->homing(joints);
+    moves = plan(liveJoints(session));
+  } catch (const NotFoundError& e) {
+    throw HttpError(404, "not_found", e.message(), "robot");
+  } catch (const ValidationError&) {
+    throw;
   } catch (const Error& e) {
     if (e.code() != ErrorCode::kConflict) throw;
     throw HttpError(409, "conflict", e.message());
   }
   json moving = json::array();
-  for (const ActionMotion& m : homing.motions) moving.push_back(m.manipulator);
-  json answer{{"execution_id", nullptr}, {"moving", moving}, {"at_home", homing.at_home}};
-  if (homing.motions.empty()) return Response::json(200, answer.dump());
-  const std::string id = ex.startHoming(session->scenePtr(), homing, speed);
-  log()->info("execution {} brings {} home (speed {})", id, moving.dump(), speed);
+  for (const ActionMotion& m : moves.motions) moving.push_back(m.manipulator);
+  json answer{{"execution_id", nullptr}, {"moving", moving}, {"unmoved", moves.unmoved}};
+  if (moves.motions.empty()) return Response::json(200, answer.dump());
+  const std::string id = ex.startMoves(session.scenePtr(), moves, plan_id, speed);
+  log()->info("execution {} ({}) moves {} (speed {})", id, plan_id, moving.dump(), speed);
   answer["execution_id"] = id;
   answer["state"] = "running";
   return Response::json(202, answer.dump());
+}
+
+Response ExecutionRoutes::home(const Request& req) {
+  executions();  // 409 without DDS, before the body is read
+  json body = req.body.empty() ? json::object() : parseBody(req);
+  kBodyReader.checkFields(body, "", {"speed"});
+  const double speed = moveSpeed(body);
+  std::shared_ptr<const Session> session = host_.session();
+  return startMoves(
+      *session, [&](const JointsByRobot& at) { return session->homing(at); }, "home", speed);
+}
+
+Response ExecutionRoutes::move(const Request& req) {
+  executions();
+  json body = parseBody(req);
+  kBodyReader.checkFields(body, "", {"joints", "speed"});
+  const double speed = moveSpeed(body);
+  const json* joints = JsonReader::optional(body, "joints");
+  if (!joints || !joints->is_object() || joints->empty())
+    kBodyReader.fail("joints", "expected an object of joint name -> position, with at least one joint");
+  std::map<std::string, double> target;
+  for (const auto& [name, value] : joints->items()) target[name] = kBodyReader.number(value, "joints." + name);
+  const std::string& robot = req.params.at("robot");
+  std::shared_ptr<const Session> session = host_.session();
+  return startMoves(
+      *session, [&](const JointsByRobot& at) { return session->moveTo(at, robot, target); }, "move", speed);
 }
 
 // --- detections -> scene ------------------------------------------------------

@@ -5,8 +5,9 @@
 //   POST /v1/executions/{id}/cancel          -> {execution_id, cancelled}
 //   POST /v1/sense {execution_id, fluent, value} -> 202 {execution_id, fluent, value}
 //   GET  /v1/robots, GET /v1/knowledge       -> the DDS world model
-//   POST /v1/robots/home {speed?}            -> 202 {execution_id, moving, at_home}, or 200
-//                                               {execution_id: null, ...} when every arm is home
+//   POST /v1/robots/home {speed?}            -> 202 {execution_id, state, moving, unmoved}, or
+//                                               200 {execution_id: null, ...} when every arm is home
+//   POST /v1/robots/{robot}/move {joints, speed?} -> the same, for the robot's arms to `joints`
 // With a DDS domain they run over a DdsBridge and server::Executions; without
 // one (kvp-server --dds-domain off, the default) every route answers 409.
 //
@@ -77,9 +78,17 @@ class ExecutionRoutes {
   Response robots(const Request& request);        // GET /v1/robots
   Response knowledge(const Request& request);     // GET /v1/knowledge
   Response home(const Request& request);          // POST /v1/robots/home
+  Response move(const Request& request);          // POST /v1/robots/{robot}/move
 
  private:
   Executions& executions() const;  // @throws HttpError 409 without DDS
+
+  // Every scene robot's live joint state. @throws HttpError 409 (one not live).
+  JointsByRobot liveJoints(const Session& session) const;
+  // The moves `plan` makes from the live joint states, started as an
+  // execution (202), or 200 when no arm has to move.
+  Response startMoves(const Session& session, const std::function<ArmMoves(const JointsByRobot&)>& plan,
+                      const std::string& plan_id, double speed);
 
   void queueDetection(const ObjectInfo& object);
   void detectionLoop();

@@ -133,6 +133,7 @@ std::vector<Route> Service::routes() {
       {"GET", "/v1/robots", h(execution_.get(), &ExecutionRoutes::robots), false},
       {"GET", "/v1/knowledge", h(execution_.get(), &ExecutionRoutes::knowledge), false},
       {"POST", "/v1/robots/home", h(execution_.get(), &ExecutionRoutes::home), false},
+      {"POST", "/v1/robots/{robot}/move", h(execution_.get(), &ExecutionRoutes::move), false},
   };
 }
 

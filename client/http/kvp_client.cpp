@@ -250,6 +250,17 @@ json Client::home(std::optional<double> speed) {
   return call("POST", "/v1/robots/home", body.dump());
 }
 
+json Client::move(const std::string& robot, const std::map<std::string, double>& joints, std::optional<double> speed) {
+  if (joints.empty()) throw std::invalid_argument("move: no joint to move");
+  json body{{"joints", json::object()}};
+  for (const auto& [name, value] : joints) {
+    if (!std::isfinite(value)) throw std::invalid_argument("move: joint " + name + " is not finite");
+    body["joints"][name] = value;
+  }
+  setSpeed(body, speed);
+  return call("POST", "/v1/robots/" + percentEncode(robot) + "/move", body.dump());
+}
+
 ExecutionReply Client::execution(const std::string& id) {
   return ExecutionReply::fromJson(call("GET", "/v1/executions/" + percentEncode(id)));
 }

@@ -142,9 +142,15 @@ class Client {
   nlohmann::json robots();  // GET /v1/robots
   // POST /v1/robots/home: brings every arm that is not home there (after a
   // failed or cancelled execution an arm may have stopped between places):
-  // {execution_id, moving, at_home}, execution_id null when all are home.
-  // Same @throws as execute().
+  // {execution_id, state, moving, unmoved}, execution_id null when all are
+  // home. Same @throws as execute().
   nlohmann::json home(std::optional<double> speed = std::nullopt);
+  // POST /v1/robots/{robot}/move: the robot's arms to `joints` (joint name ->
+  // position; joints not named stay), planned from its live joint state.
+  // Answers as home(). @throws std::invalid_argument for no joints, a value
+  // that is not finite or a speed out of range (not sent).
+  nlohmann::json move(const std::string& robot, const std::map<std::string, double>& joints,
+                      std::optional<double> speed = std::nullopt);
   nlohmann::json knowledge();  // GET /v1/knowledge
 
   // Any request, for what the typed methods do not cover: returns (status,

@@ -11,10 +11,12 @@
 //   5  the server cannot be reached
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <sstream>
 
@@ -206,9 +208,19 @@ int main(int argc, char** argv) {
   auto* robots = app.add_subcommand("robots", "the robots heard from over DDS (GET /v1/robots)");
   auto* home = app.add_subcommand(
       "home", "bring every arm that is not home there, from its live joint state (POST /v1/robots/home)");
-  auto* home_speed = home->add_option("--speed", speed, "time scale of the trajectories, (0, 1000]");
-  home->add_flag("--wait", wait, "wait until the arms are home; exit 1 if that failed or was cancelled");
-  home->add_option("--wait-timeout", wait_timeout, "seconds --wait waits at most")->check(CLI::Range(0.1, 86400.0));
+  auto* move = app.add_subcommand(
+      "move", "move a robot's arms to joint positions, from its live joint state (POST /v1/robots/{robot}/move)");
+  std::string move_robot;
+  std::vector<std::string> move_joints;
+  move->add_option("robot", move_robot, "a robot of the server's scene")->required();
+  move->add_option("joints", move_joints, "JOINT=POSITION ... (rad or m); joints not named stay")->required();
+  CLI::Option* home_speed = nullptr;
+  CLI::Option* move_speed = nullptr;
+  for (auto [sub, option] : {std::pair{home, &home_speed}, std::pair{move, &move_speed}}) {
+    *option = sub->add_option("--speed", speed, "time scale of the trajectories, (0, 1000]");
+    sub->add_flag("--wait", wait, "wait until the arms are there; exit 1 if that failed or was cancelled");
+    sub->add_option("--wait-timeout", wait_timeout, "seconds --wait waits at most")->check(CLI::Range(0.1, 86400.0));
+  }
   auto* knowledge = app.add_subcommand("knowledge", "the objects vision reports (GET /v1/knowledge)");
 
   try {
@@ -341,16 +353,34 @@ int main(int argc, char** argv) {
       print(c.sense(execution_id, fluent, sensed_value));
     } else if (robots->parsed()) {
       print(c.robots());
-    } else if (home->parsed()) {
+    } else if (home->parsed() || move->parsed()) {
       std::optional<double> given;
-      if (home_speed->count() > 0) given = speed;
-      const json started = c.home(given);
+      if ((home->parsed() ? home_speed : move_speed)->count() > 0) given = speed;
+      json started;
+      if (home->parsed()) {
+        started = c.home(given);
+      } else {
+        std::map<std::string, double> joints;
+        for (const std::string& j : move_joints) {
+          const auto eq = j.find('=');
+          if (eq == std::string::npos || eq == 0) throw UsageError("move: '" + j + "' is not JOINT=POSITION");
+          try {
+            std::size_t used = 0;
+            const double v = std::stod(j.substr(eq + 1), &used);
+            if (used != j.size() - eq - 1 || !std::isfinite(v)) throw std::invalid_argument("not a number");
+            joints[j.substr(0, eq)] = v;
+          } catch (const std::exception&) {
+            throw UsageError("move: '" + j + "': the position is not a finite number");
+          }
+        }
+        started = c.move(move_robot, joints, given);
+      }
       if (!started["execution_id"].is_string()) {
-        std::cout << "every arm is home\n";
+        std::cout << (home->parsed() ? "every arm is home" : "already there") << "\n";
         return kOk;
       }
       const std::string id = started["execution_id"];
-      std::cout << id << ": bringing " << started["moving"].dump() << " home\n";
+      std::cout << id << ": moving " << started["moving"].dump() << (home->parsed() ? " home" : "") << "\n";
       if (!wait) return kOk;
       auto r = c.waitExecution(id, wait_timeout);
       std::cout << executionText(r);

@@ -12,8 +12,8 @@
 #include "core/error.h"
 #include "knowledge/report.h"
 #include "knowledge/solve.h"
+#include "kvp/arm_moves.h"
 #include "kvp/geometer.h"
-#include "kvp/homing.h"
 #include "kvp/motions.h"
 #include "kvp/scene_externs.h"
 #include "kvp/session_geometry.h"
@@ -154,9 +154,13 @@ std::string Session::recheck(const knowledge::Plan& plan, const ScenePlanResult&
   return detail::recheckPlan(plan, result, *impl_->scene, *impl_->geometry);
 }
 
-HomingPlan Session::homing(const std::map<std::string, std::map<std::string, double>>& at,
-                           const HomingOptions& options) const {
-  return detail::planHoming(*impl_->geometry, at, options);
+ArmMoves Session::homing(const JointsByRobot& at, const MoveOptions& options) const {
+  return detail::homeMoves(*impl_->geometry, at, options);
+}
+
+ArmMoves Session::moveTo(const JointsByRobot& at, const std::string& robot, const std::map<std::string, double>& target,
+                         const MoveOptions& options) const {
+  return detail::targetMoves(*impl_->geometry, at, robot, target, options);
 }
 
 // --- plans -------------------------------------------------------------------

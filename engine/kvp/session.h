@@ -117,20 +117,26 @@ struct ScenePlanResult : knowledge::Solution {
 // (api/openapi.yaml, PlanResult).
 nlohmann::ordered_json toJson(const ScenePlanResult& result);
 
-// Bringing arms home from wherever they stand (Session::homing).
-struct HomingOptions {
-  // rad (or m): an arm this close to its home configuration is home already.
+// Moving arms from wherever they stand (Session::homing, Session::moveTo).
+// Where robots stand: robot -> joint name -> position (e.g. the live joint
+// states); other joints of a robot are ignored.
+using JointsByRobot = std::map<std::string, std::map<std::string, double>>;
+
+struct MoveOptions {
+  // rad (or m): an arm this close to a goal is there already; a joint state
+  // this far beyond a limit is taken to be at the limit.
   double tolerance = 1e-3;
   std::string home_location = "home";  // the name the motions give home (SceneProblemOptions::home_location)
 };
 
-// One motion per arm that is not home ("home" actions, from "here" to the
-// home location), in the order they are to run: each is free of the static
-// world and of the other arms — those moved before it at home, the others
-// where they stand. `at_home`: the arms already there.
-struct HomingPlan {
+// One motion per arm to move (action "home" or "move"; `from` and `to` the
+// home location when the arm starts or ends at home, else ""), in the order
+// they are to run: each is free of the static world and of the other arms
+// — those moved before it where it left them, the others where they stand.
+// `unmoved`: the arms already at their goal.
+struct ArmMoves {
   std::vector<ActionMotion> motions;
-  std::vector<std::string> at_home;
+  std::vector<std::string> unmoved;
 };
 
 // Answers of the geometric checks (POST /v1/check, `kvp check`).
@@ -180,15 +186,20 @@ class Session {
   geometry::ConvexSet sweptVolume(const std::string& manipulator, const std::string& location) const;
 
   // The way home of every manipulator not at home, with the robots' joints
-  // where `at` says (robot -> joint name -> position, e.g. the live joint
-  // states); the arms of a robot the map does not name are taken to be home.
+  // where `at` says; the arms of a robot `at` does not name are home.
   // @throws kvp::NotFoundError (a robot the scene has no manipulator of),
   //   kvp::ValidationError (a chain joint missing, not finite, or beyond its
   //   limits by more than the tolerance), kvp::Error kConflict (an arm with
-  //   no free way home: it stands in collision, or no path within the
-  //   path planner's time).
-  HomingPlan homing(const std::map<std::string, std::map<std::string, double>>& at,
-                    const HomingOptions& options = {}) const;
+  //   no free way home: it stands in collision — the reason names with what
+  //   — or no path within the path planner's time).
+  ArmMoves homing(const JointsByRobot& at, const MoveOptions& options = {}) const;
+  // The way of `robot`'s arms to `target` (joint name -> position; joints
+  // not named keep their place; only the arms with a joint named move).
+  // @throws as homing, and kvp::ValidationError for a target joint the
+  //   robot's arms do not have or beyond its limits; kConflict also for a
+  //   target in collision.
+  ArmMoves moveTo(const JointsByRobot& at, const std::string& robot, const std::map<std::string, double>& target,
+                  const MoveOptions& options = {}) const;
 
   struct CacheStats {
     std::int64_t entries = 0;

@@ -374,7 +374,7 @@ TEST(ServerOverDds, AfterACancelMidMotionTheArmsAreBroughtHomeAndTheNextPlanRuns
   Reply home = server.call("POST", "/v1/robots/home", {{"speed", 8}});
   ASSERT_EQ(home.status, 202) << home.body.dump();
   ASSERT_EQ(home.body["moving"].size(), 1u) << home.body.dump();
-  EXPECT_EQ(home.body["at_home"].size(), 1u) << home.body.dump();
+  EXPECT_EQ(home.body["unmoved"].size(), 1u) << home.body.dump();
   json homed = server.waitFor("/v1/executions/" + home.body["execution_id"].get<std::string>(), ended, 60s).body;
   ASSERT_EQ(homed.value("state", ""), "succeeded") << homed.dump(1) << server.log();
   EXPECT_EQ(homed.value("plan_id", ""), "home");
@@ -392,6 +392,44 @@ TEST(ServerOverDds, AfterACancelMidMotionTheArmsAreBroughtHomeAndTheNextPlanRuns
   json done = server.waitFor("/v1/executions/" + third, ended, 120s).body;
   EXPECT_EQ(done.value("state", ""), "succeeded") << done.dump(1) << server.log();
   EXPECT_EQ(placesAfter(done)["bottle1"], "dishwasher") << done.dump(1);
+
+  // A move request: the left arm's first joint 0.2 rad on from where it stands.
+  const json robots = server.call("GET", "/v1/robots").body;
+  json left;
+  for (const json& r : robots["robots"])
+    if (r.value("robot", "") == "arm_left") left = r;
+  ASSERT_TRUE(left.is_object()) << robots.dump();
+  const std::string joint = left["joints"][0]["name"];
+  const double target = left["joints"][0]["position"].get<double>() + 0.2;
+  Reply move = server.call("POST", "/v1/robots/arm_left/move", {{"joints", {{joint, target}}}, {"speed", 8}});
+  ASSERT_EQ(move.status, 202) << move.body.dump();
+  EXPECT_EQ(move.body["moving"], json::array({"robotleft"})) << move.body.dump();
+  json moved = server.waitFor("/v1/executions/" + move.body["execution_id"].get<std::string>(), ended, 60s).body;
+  ASSERT_EQ(moved.value("state", ""), "succeeded") << moved.dump(1) << server.log();
+  EXPECT_EQ(moved.value("plan_id", ""), "move");
+  Reply after = server.waitFor(
+      "/v1/robots",
+      [&](const Reply& r) {
+        for (const json& robot : r.body.value("robots", json::array()))
+          if (robot.value("robot", "") == "arm_left")
+            return std::abs(robot["joints"][0]["position"].get<double>() - target) < 0.01;
+        return false;
+      },
+      5s);
+  EXPECT_EQ(after.status, 200);
+  // Bad moves say what is wrong and where.
+  Reply unknown = server.call("POST", "/v1/robots/arm_left/move", {{"joints", {{"no_such_joint", 0.0}}}});
+  EXPECT_EQ(unknown.status, 400) << unknown.body.dump();
+  EXPECT_NE(unknown.body.dump().find("has no arm joint 'no_such_joint'"), std::string::npos) << unknown.body.dump();
+  EXPECT_EQ(server.call("POST", "/v1/robots/nobody/move", {{"joints", {{joint, 0.0}}}}).status, 404);
+  EXPECT_EQ(server.call("POST", "/v1/robots/arm_left/move", {{"joints", {{joint, 1e6}}}}).status, 400);
+  EXPECT_EQ(server.call("POST", "/v1/robots/arm_left/move", {{"joints", json::object()}}).status, 400);
+  // And home again, from there.
+  Reply back = server.call("POST", "/v1/robots/home", json::object());
+  ASSERT_EQ(back.status, 202) << back.body.dump();
+  EXPECT_EQ(server.waitFor("/v1/executions/" + back.body["execution_id"].get<std::string>(), ended, 60s)
+                .body.value("state", ""),
+            "succeeded");
 }
 
 TEST(ServerOverDds, AnExecutionOfAPlanWithoutMotionsSaysSo) {
@@ -770,12 +808,14 @@ TEST(ServerOverDds, KvpctlExecuteWaitsAndPrintsTheTrace) {
   // brings them there, then has nothing to do.
   auto [home_rc, homed] = kvpctl(server, "home --speed 8 --wait", "home");
   EXPECT_EQ(home_rc, 0) << homed << server.log();
-  EXPECT_NE(homed.find("bringing [\"robot"), std::string::npos) << homed;
+  EXPECT_NE(homed.find(": moving [\"robot"), std::string::npos) << homed;
   EXPECT_NE(homed.find("of plan home: succeeded"), std::string::npos) << homed;
   auto [idle_rc, idle] = kvpctl(server, "home", "home_idle");
   EXPECT_EQ(idle_rc, 0) << idle;
   EXPECT_NE(idle.find("every arm is home"), std::string::npos) << idle;
   EXPECT_EQ(kvpctl(server, "home --speed 0", "home_bad").first, 2);
+  EXPECT_EQ(kvpctl(server, "move arm_left elbow", "move_bad").first, 2);
+  EXPECT_EQ(kvpctl(server, "move arm_left elbow=x", "move_nan").first, 2);
 
   // A slow one: --wait gives up while it runs (exit 1); then cancel it.
   auto [slow_rc, slow] = kvpctl(server, "execute " + plan_id + " --speed 0.05 --wait --wait-timeout 0.5", "slow");

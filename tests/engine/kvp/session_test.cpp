@@ -117,9 +117,9 @@ TEST(Session, AnArmStoppedOnItsWayIsBroughtHomeClearOfTheWorldAndTheOtherArm) {
   const Eigen::VectorXd home = lm.chain.fromModel(left.home_q);
 
   // Both at home: nothing to do.
-  HomingPlan plan = s->homing({{left.name, jointsAt(left, home)}});
+  ArmMoves plan = s->homing({{left.name, jointsAt(left, home)}});
   EXPECT_TRUE(plan.motions.empty());
-  EXPECT_EQ(plan.at_home.size(), 2u);
+  EXPECT_EQ(plan.unmoved.size(), 2u);
 
   // The left arm stopped halfway to the rack-side place it reaches alone.
   const ReachAnswer reach = s->reachable(*r.left_only.begin(), r.left);
@@ -138,7 +138,7 @@ TEST(Session, AnArmStoppedOnItsWayIsBroughtHomeClearOfTheWorldAndTheOtherArm) {
   EXPECT_LT((path.front() - stopped).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_LT((path.back() - home).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_GT(m.seconds, 0.0);
-  EXPECT_EQ(plan.at_home, std::vector<std::string>{r.right});
+  EXPECT_EQ(plan.unmoved, std::vector<std::string>{r.right});
 
   // Bad input says what and where.
   EXPECT_THROW(s->homing({{"nobody", {}}}), NotFoundError);
@@ -166,7 +166,61 @@ TEST(Session, AnArmStoppedOnItsWayIsBroughtHomeClearOfTheWorldAndTheOtherArm) {
     ADD_FAILURE() << "both arms at one grasp pose";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kConflict);
-    EXPECT_NE(std::string(e.what()).find("has no way home: it stands in collision (with arm "), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("has no free way: it stands in collision (with arm "), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Session, AMoveToJointsGoesOnlyWhereItIsFreeAndWithinLimits) {
+  auto s = sessionFor(Scene::fromFile(test::bartenderScene()));
+  const Scene& scene = s->scene();
+  Reach r = reachOf(*s);
+  const RobotDecl& left = scene.robots().front();
+  const kinematics::Manipulator lm = makeManipulator(left, left.manipulators.front());
+  const Eigen::VectorXd home = lm.chain.fromModel(left.home_q);
+  const std::string first = lm.chain.jointNames().front();
+
+  // One joint named: that arm moves, its other joints stay, and it ends at
+  // no place.
+  ArmMoves moves = s->moveTo({}, left.name, {{first, home[0] + 0.3}});
+  ASSERT_EQ(moves.motions.size(), 1u);
+  const ActionMotion& m = moves.motions.front();
+  EXPECT_EQ(m.action, "move");
+  EXPECT_EQ(m.from, "home");
+  EXPECT_EQ(m.to, "");
+  const Eigen::VectorXd& end = m.segments.front().path.back();
+  EXPECT_NEAR(end[0], home[0] + 0.3, 1e-9);
+  EXPECT_LT((end.tail(end.size() - 1) - home.tail(home.size() - 1)).cwiseAbs().maxCoeff(), 1e-9);
+  // Back to the home values: the motion ends home.
+  const ReachAnswer reach = s->reachable(*r.left_only.begin(), r.left);
+  ASSERT_TRUE(reach.reachable);
+  std::map<std::string, double> to_home;
+  for (std::size_t j = 0; j < lm.chain.jointNames().size(); ++j)
+    to_home[lm.chain.jointNames()[j]] = home[static_cast<Eigen::Index>(j)];
+  moves = s->moveTo({{left.name, jointsAt(left, reach.path.back())}}, left.name, to_home);
+  ASSERT_EQ(moves.motions.size(), 1u);
+  EXPECT_EQ(moves.motions.front().to, "home");
+  // Already there.
+  EXPECT_TRUE(s->moveTo({}, left.name, to_home).motions.empty());
+
+  EXPECT_THROW(s->moveTo({}, left.name, {{"no_such_joint", 0.0}}), ValidationError);
+  EXPECT_THROW(s->moveTo({}, left.name, {}), ValidationError);
+  EXPECT_THROW(s->moveTo({}, "nobody", {{first, 0.0}}), NotFoundError);
+  if (std::isfinite(lm.chain.upperLimits()[0])) {
+    EXPECT_THROW(s->moveTo({}, left.name, {{first, lm.chain.upperLimits()[0] + 0.1}}), ValidationError);
+  }
+  // A goal inside the other arm, standing at the grasp pose of a shared place.
+  const ReachAnswer lshared = s->reachable(*r.shared.begin(), r.left);
+  const ReachAnswer rshared = s->reachable(*r.shared.begin(), r.right);
+  ASSERT_TRUE(lshared.reachable && rshared.reachable);
+  const RobotDecl& right = scene.robots().back();
+  std::map<std::string, double> into = jointsAt(left, lshared.path[lshared.path.size() - 2]);
+  try {
+    s->moveTo({{right.name, jointsAt(right, rshared.path[rshared.path.size() - 2])}}, left.name, into);
+    ADD_FAILURE() << "a goal inside the other arm";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kConflict);
+    EXPECT_NE(std::string(e.what()).find("the goal is in collision (with arm " + r.right), std::string::npos)
         << e.what();
   }
 }
