@@ -119,12 +119,7 @@ ArmMoves planMoves(const Geometry& g, std::vector<Eigen::VectorXd> now,
       }
       throw Error(ErrorCode::kConflict, action + ": " + arm.name + " has no free way: " + why);
     }
-    ActionMotion m;
-    m.id = static_cast<int>(out.motions.size());
-    m.action = action;
-    m.manipulator = arm.name;
-    m.robot = arm.robot;
-    m.joint_names = arm.manipulator->chain.jointNames();
+    ActionMotion m = armMotion(arm, static_cast<int>(out.motions.size()), action);
     m.from = near(now[i], arm.home, options.tolerance) ? options.home_location : "";
     m.to = near(goal, arm.home, options.tolerance) ? options.home_location : "";
     m.segments.push_back({MotionSegment::Kind::kMove, planned.path, false});

@@ -154,12 +154,7 @@ void MotionBuilder::action(int node, const knowledge::PlanNode& n, std::vector<i
 
 int MotionBuilder::make(const std::string& action, int r, int from, int to, int gripper) {
   const Arm& arm = *g_.arms[static_cast<std::size_t>(r)];
-  ActionMotion m;
-  m.id = static_cast<int>(out_.motions.size());
-  m.action = action;
-  m.manipulator = arm.name;
-  m.robot = arm.robot;
-  m.joint_names = arm.manipulator->chain.jointNames();
+  ActionMotion m = armMotion(arm, static_cast<int>(out_.motions.size()), action);
   m.from = from == kHome ? o_.home_location : g_.location_names[static_cast<std::size_t>(from)];
   m.to = to == kHome ? o_.home_location : g_.location_names[static_cast<std::size_t>(to)];
   motion::JointPath move;

@@ -128,6 +128,16 @@ std::string staticFingerprint(const Scene& s) {
   return o.str();
 }
 
+ActionMotion armMotion(const Arm& arm, int id, const std::string& action) {
+  ActionMotion m;
+  m.id = id;
+  m.action = action;
+  m.manipulator = arm.name;
+  m.robot = arm.robot;
+  m.joint_names = arm.manipulator->chain.jointNames();
+  return m;
+}
+
 geometry::ConvexSet armVolumeAt(const motion::ArmBody& body, const Eigen::VectorXd& q) {
   std::vector<Pose> poses, frames;
   body.partPoses(q, poses, frames);

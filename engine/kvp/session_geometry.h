@@ -97,6 +97,10 @@ struct Geometry {
 // Everything that makes up the static scene, for Session::update.
 std::string staticFingerprint(const Scene& s);
 
+// A motion of `arm` (id, action, manipulator, robot, joint names; no
+// places, no segments yet).
+ActionMotion armMotion(const Arm& arm, int id, const std::string& action);
+
 // The world-frame volume of an arm at chain configuration q.
 geometry::ConvexSet armVolumeAt(const motion::ArmBody& body, const Eigen::VectorXd& q);
 
