@@ -13,6 +13,22 @@ namespace kvp::server {
 
 using nlohmann::json;
 
+namespace {
+
+// The "speed" of a request body: (0, 1000], default 1.
+double speedOf(const json& body) {
+  double speed = 1.0;
+  if (const json* v = JsonReader::optional(body, "speed")) {
+    speed = kBodyReader.number(*v, "speed");
+    if (!(speed > 0.0 && speed <= 1000.0)) {
+      kBodyReader.fail("speed", "expected a number in (0, 1000], got " + showNumber(speed));
+    }
+  }
+  return speed;
+}
+
+}  // namespace
+
 ExecutionRoutes::ExecutionRoutes(int dds_domain, ExecutionHost host) : dds_domain_(dds_domain), host_(std::move(host)) {
   if (dds_domain_ < 0) return;
   bridge_ = std::make_unique<DdsBridge>(dds_domain_);
@@ -59,13 +75,7 @@ Response ExecutionRoutes::execute(const Request& req) {
   json body = parseBody(req);
   kBodyReader.checkFields(body, "", {"plan_id", "speed"});
   std::string plan_id = kBodyReader.requiredString(body, "plan_id", "");
-  double speed = 1.0;
-  if (const json* v = JsonReader::optional(body, "speed")) {
-    speed = kBodyReader.number(*v, "speed");
-    if (!(speed > 0.0 && speed <= 1000.0)) {
-      kBodyReader.fail("speed", "expected a number in (0, 1000], got " + showNumber(speed));
-    }
-  }
+  const double speed = speedOf(body);
   ExecutionRequest request;
   try {
     request = host_.scenePlan(plan_id);
@@ -131,22 +141,6 @@ Response ExecutionRoutes::robots(const Request&) { return Response::json(200, ex
 
 Response ExecutionRoutes::knowledge(const Request&) { return Response::json(200, executions().knowledgeJson().dump()); }
 
-namespace {
-
-// The speed of a move request body: (0, 1000], default 1.
-double moveSpeed(const json& body) {
-  double speed = 1.0;
-  if (const json* v = JsonReader::optional(body, "speed")) {
-    speed = kBodyReader.number(*v, "speed");
-    if (!(speed > 0.0 && speed <= 1000.0)) {
-      kBodyReader.fail("speed", "expected a number in (0, 1000], got " + showNumber(speed));
-    }
-  }
-  return speed;
-}
-
-}  // namespace
-
 JointsByRobot ExecutionRoutes::liveJoints(const Session& session) const {
   std::map<std::string, RobotInfo> live;
   for (const RobotInfo& r : bridge_->robotInfo()) live.emplace(r.robot, r);
@@ -198,7 +192,7 @@ Response ExecutionRoutes::home(const Request& req) {
   executions();  // 409 without DDS, before the body is read
   json body = req.body.empty() ? json::object() : parseBody(req);
   kBodyReader.checkFields(body, "", {"speed"});
-  const double speed = moveSpeed(body);
+  const double speed = speedOf(body);
   std::shared_ptr<const Session> session = host_.session();
   return startMoves(
       *session, [&](const JointsByRobot& at) { return session->homing(at); }, "home", speed);
@@ -208,7 +202,7 @@ Response ExecutionRoutes::move(const Request& req) {
   executions();
   json body = parseBody(req);
   kBodyReader.checkFields(body, "", {"joints", "speed"});
-  const double speed = moveSpeed(body);
+  const double speed = speedOf(body);
   const json* joints = JsonReader::optional(body, "joints");
   if (!joints || !joints->is_object() || joints->empty())
     kBodyReader.fail("joints", "expected an object of joint name -> position, with at least one joint");
