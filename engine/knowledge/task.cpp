@@ -6,6 +6,7 @@
 #include <chrono>
 #include <deque>
 #include <functional>
+#include <optional>
 #include <set>
 
 namespace kvp::knowledge {
@@ -187,17 +188,32 @@ std::size_t GroundTask::IntsHash::operator()(const std::vector<int>& v) const {
 }
 
 bool GroundTask::callExternOn(int extern_id, const std::vector<int>& args) const {
-  // The key in a buffer: a lookup allocates nothing (the search asks often).
+  // The key: packed into 64 bits where the extern and its (at most three)
+  // constants fit 16 bits each, as the search asks often; else in a buffer
+  // (a lookup allocates nothing).
+  const bool packed = args.size() <= 3 && extern_id < 0xffff &&
+                      std::all_of(args.begin(), args.end(), [](int c) { return c >= 0 && c < 0xffff; });
+  std::uint64_t key = 0;
   thread_local std::vector<int> k;
-  k.assign(1, extern_id);
-  k.insert(k.end(), args.begin(), args.end());
+  if (packed) {
+    key = static_cast<std::uint64_t>(extern_id + 1);
+    for (int c : args) key = (key << 16) | static_cast<std::uint64_t>(c + 1);
+  } else {
+    k.assign(1, extern_id);
+    k.insert(k.end(), args.begin(), args.end());
+  }
   const ExternDecl& decl = m_->domain.externs[extern_id];
   if (decl.cached) {
-    auto it = extern_cache_.find(k);
-    if (it != extern_cache_.end()) {
+    std::optional<bool> known;
+    if (packed) {
+      if (auto it = extern_packed_.find(key); it != extern_packed_.end()) known = it->second;
+    } else if (auto it = extern_cache_.find(k); it != extern_cache_.end()) {
+      known = it->second;
+    }
+    if (known) {
       ++extern_hits_;
       ++extern_counts_[extern_id].second;
-      return it->second;
+      return *known;
     }
   }
   std::vector<std::string> names;
@@ -208,7 +224,13 @@ bool GroundTask::callExternOn(int extern_id, const std::vector<int>& args) const
   if (extern_slots_[extern_id]) extern_slots_[extern_id]->add(std::chrono::steady_clock::now() - start);
   ++extern_calls_;
   ++extern_counts_[extern_id].first;
-  if (decl.cached) extern_cache_.emplace(k, answer);
+  if (decl.cached) {
+    if (packed) {
+      extern_packed_.emplace(key, answer);
+    } else {
+      extern_cache_.emplace(k, answer);
+    }
+  }
   return answer;
 }
 

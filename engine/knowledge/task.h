@@ -451,6 +451,10 @@ class GroundTask {
     std::size_t operator()(const std::vector<int>& v) const;
   };
   mutable std::unordered_map<std::vector<int>, bool, IntsHash> extern_cache_;  // key: extern id, constant args
+  struct PackedHash {
+    std::size_t operator()(std::uint64_t key) const { return static_cast<std::size_t>(key * 0x9e3779b97f4a7c15ULL); }
+  };
+  mutable std::unordered_map<std::uint64_t, bool, PackedHash> extern_packed_;  // the same, packed (callExternOn)
   mutable std::int64_t extern_calls_ = 0, extern_hits_ = 0;
   mutable std::vector<std::pair<std::int64_t, std::int64_t>> extern_counts_;  // per extern: calls, hits
   std::vector<TimingRegistry::Slot*> extern_slots_;

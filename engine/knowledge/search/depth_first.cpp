@@ -12,12 +12,18 @@
 // footprint (task.h), and a later outcome that agrees with it there takes
 // the same plan. Knowledge the rest of the plan never looks at (which door
 // of a wall already passed was open) then no longer multiplies the plan.
+//
+// Every state met gets an id once (one hash lookup), and what the search
+// knows of it (memo, on the current path) is kept by id. Deepening expands
+// the states of each bound again under the next: there the successors of a
+// state are kept from its first expansion as the ids of their states, so a
+// later bound walks them without generating them again (on the paper's
+// bartender scene, 116,287 states expanded 215,350 times).
 
 #include <algorithm>
 #include <chrono>
 #include <limits>
 #include <unordered_map>
-#include <unordered_set>
 
 #include "knowledge/heuristics/evaluator.h"
 #include "knowledge/search/search_common.h"
@@ -37,14 +43,24 @@ class DepthFirst {
   // one, in the static order.
   // With `focus`, the goal's conjuncts are worked on one at a time
   // (SearchLimits::focus_goals).
+  // With `keep_successors` (deepening: each bound expands the states of the
+  // last one again), the successors of an expanded state are kept, as the
+  // ids of their states, and walked again without being generated.
   DepthFirst(const GroundTask& task, const SearchLimits& limits, SearchStats& stats, std::unique_ptr<Evaluator> h,
-             bool focus = false)
-      : task_(task), limits_(limits), stats_(stats), guard_(limits, stats), h_(std::move(h)), focus_(focus) {}
+             bool focus = false, bool keep_successors = false)
+      : task_(task),
+        limits_(limits),
+        stats_(stats),
+        guard_(limits, stats),
+        h_(std::move(h)),
+        focus_(focus),
+        keep_successors_(keep_successors) {}
 
   // A plan of at most `bound` actions per branch from `s`, or -1.
   int run(const KState& s, int bound) {
     bound_ = bound;
-    on_path_.clear();
+    for (Info& i : info_) i.on_path = false;
+    on_path_count_ = 0;
     Why why;
     int root = solve(s, 0, why);
     hit_bound_ = root < 0 && why.depth_cut;
@@ -52,6 +68,7 @@ class DepthFirst {
   }
 
   const SolutionGraph& graph() const { return graph_; }
+
   // After a failed run: whether the depth bound cut the search (a deeper
   // bound might succeed); otherwise the task is unsolvable.
   bool hitDepthBound() const { return hit_bound_; }
@@ -59,9 +76,22 @@ class DepthFirst {
  private:
   static constexpr int kForever = std::numeric_limits<int>::max();
 
-  struct Memo {
-    int solved = -1;       // solution node
-    int failed_with = -1;  // most spare actions with which it was refuted (kForever: a dead end)
+  // What the search knows of a state it has met (by the state's id).
+  struct Info {
+    int solved = -1;        // solution node
+    int failed_with = -1;   // most spare actions with which it was refuted (kForever: a dead end)
+    bool on_path = false;   // on the current path (a cycle back to it fails)
+    std::int8_t goal = -1;  // kept children: whether it is a goal (-1: not asked yet)
+    int edges = -1;         // kept successors: edges_[edges, edges_end), or -1
+    int edges_end = -1;
+  };
+  // A kept connector: an action (one child) or a branch; its children are
+  // kids_[first, first + count) as (label, state id).
+  struct Edge {
+    bool is_branch = false;
+    int action = -1;
+    BranchPoint branch;
+    int first = 0, count = 0;
   };
   // Why a state failed: a cycle on the current path (not recorded), or the
   // depth bound somewhere below (recorded with its spare depth only).
@@ -75,11 +105,20 @@ class DepthFirst {
   SearchStats& stats_;
   LimitGuard guard_;
   SolutionGraph graph_;
-  std::unordered_map<KState, Memo, KStateHash> memo_;
-  std::unordered_set<KState, KStateHash> on_path_;
+  // Every state met, once: its id indexes info_ and states_ (the keys of
+  // ids_, which stay in place as the map grows).
+  std::unordered_map<KState, int, KStateHash> ids_;
+  std::vector<const KState*> states_;
+  std::vector<Info> info_;
+  std::size_t on_path_count_ = 0;
   std::unique_ptr<Evaluator> h_;
   bool focus_ = false;
   std::size_t memo_bytes_ = 0;
+  bool keep_successors_ = false;
+  std::vector<Edge> edges_;
+  std::vector<std::pair<int, int>> kids_;  // (label, state id)
+  std::vector<std::string> labels_{""};    // 0: an action's child
+  std::unordered_map<std::string, int> label_ids_{{"", 0}};
   // Shared subplans, grouped by footprint.
   struct SharedPlan {
     KState state;
@@ -95,14 +134,41 @@ class DepthFirst {
   int bound_ = 0;
   bool hit_bound_ = false;
 
+  // The id of `s` (copied or moved in only when it is new).
+  template <class State>
+  int intern(State&& s) {
+    const std::size_t bytes = s.bytes();
+    auto [it, fresh] = ids_.try_emplace(std::forward<State>(s), static_cast<int>(states_.size()));
+    if (fresh) {
+      states_.push_back(&it->first);
+      info_.emplace_back();
+      memo_bytes_ += bytes + sizeof(Info) + sizeof(void*) + 32;
+    }
+    return it->second;
+  }
+
   // `outcome`: `s` is an outcome of a branch (where subplans are shared).
   int solve(const KState& s, int depth, Why& why, bool outcome = false) {
     why = Why{};
     if (task_.isGoal(s)) return graph_.done();
+    return solveState(intern(s), depth, why, outcome);
+  }
+
+  // A kept child: its goal test (once), then solveState.
+  int solveKept(int id, int depth, Why& why, bool outcome) {
+    why = Why{};
+    Info& info = info_[static_cast<std::size_t>(id)];
+    if (info.goal < 0) info.goal = task_.isGoal(*states_[static_cast<std::size_t>(id)]) ? 1 : 0;
+    if (info.goal == 1) return graph_.done();
+    return solveState(id, depth, why, outcome);
+  }
+
+  // State `id`, not a goal.
+  int solveState(int id, int depth, Why& why, bool outcome) {
+    const KState& s = *states_[static_cast<std::size_t>(id)];
     const int spare = bound_ - depth;
-    auto it = memo_.find(s);
-    if (it != memo_.end()) {
-      const Memo& m = it->second;
+    {
+      const Info& m = info_[static_cast<std::size_t>(id)];
       if (m.solved >= 0 && graph_[m.solved].depth <= spare) return m.solved;
       if (m.failed_with >= spare) {
         why.depth_cut = m.failed_with != kForever;
@@ -113,67 +179,119 @@ class DepthFirst {
       const int found = findShared(s, spare);
       if (found >= 0) {
         ++stats_.shared;
-        record(s, it, found, -1);
+        record(id, found, -1);
         return found;
       }
     }
-    if (on_path_.count(s)) {
+    if (info_[static_cast<std::size_t>(id)].on_path) {
       why.path_dependent = true;
       return -1;
     }
     if (spare <= 0) {
       why.depth_cut = true;
-      record(s, it, -1, 0);
+      record(id, -1, 0);
       return -1;
     }
     ++stats_.expanded;
-    guard_.tick(memo_bytes_ + on_path_.size() * s.bytes());
-    std::vector<Connector> options;
-    detail::connectors(task_, s, options, stats_, limits_.eager_branching, focus_);
-    if (h_) order(s, options);
-    on_path_.insert(s);
+    guard_.tick(memo_bytes_ + on_path_count_ * s.bytes());
+    std::vector<Connector> generated;
+    const bool kept = expand(id, generated);
+    info_[static_cast<std::size_t>(id)].on_path = true;
+    ++on_path_count_;
     Why below;
     int result = -1;
-    for (Connector& c : options) {
-      if (!c.is_branch) {
-        Why w;
-        int sub = solve(c.children[0].second, depth + 1, w);
-        below.path_dependent |= w.path_dependent;
-        below.depth_cut |= w.depth_cut;
-        if (sub >= 0) {
-          result = graph_.action(c.action, sub);
-          break;
-        }
-        continue;
-      }
-      // A branch: every outcome must be solved; branching costs no action.
+    // An action: its child must be solved with one action less.
+    auto tryAction = [&](int action, auto&& solveChild) {
+      Why w;
+      const int sub = solveChild(w);
+      below.path_dependent |= w.path_dependent;
+      below.depth_cut |= w.depth_cut;
+      if (sub >= 0) result = graph_.action(action, sub);
+    };
+    // A branch: every outcome must be solved; branching costs no action.
+    auto tryBranch = [&](const BranchPoint& b, int n, auto&& labelOf, auto&& solveOutcome) {
       std::vector<std::pair<std::string, int>> on;
-      bool ok = true;
-      for (auto& [label, child] : c.children) {
+      for (int k = 0; k < n; ++k) {
         Why w;
-        int sub = solve(child, depth, w, true);
+        const int sub = solveOutcome(k, w);
         below.path_dependent |= w.path_dependent;
         below.depth_cut |= w.depth_cut;
-        if (sub < 0) {
-          ok = false;
-          break;
-        }
-        on.emplace_back(label, sub);
+        if (sub < 0) return;
+        on.emplace_back(labelOf(k), sub);
       }
-      if (ok) {
-        result = graph_.branch(c.branch, std::move(on));
-        break;
+      result = graph_.branch(b, std::move(on));
+    };
+    if (kept) {
+      // By index: expansions below add to edges_ and kids_.
+      const int end = info_[static_cast<std::size_t>(id)].edges_end;
+      for (int e = info_[static_cast<std::size_t>(id)].edges; e < end && result < 0; ++e) {
+        const Edge edge = edges_[static_cast<std::size_t>(e)];
+        auto kid = [&](int k) { return kids_[static_cast<std::size_t>(edge.first + k)]; };
+        if (!edge.is_branch) {
+          tryAction(edge.action, [&](Why& w) { return solveKept(kid(0).second, depth + 1, w, false); });
+        } else {
+          tryBranch(
+              edge.branch, edge.count, [&](int k) { return labels_[static_cast<std::size_t>(kid(k).first)]; },
+              [&](int k, Why& w) { return solveKept(kid(k).second, depth, w, true); });
+        }
+      }
+    } else {
+      for (const Connector& c : generated) {
+        if (result >= 0) break;
+        if (!c.is_branch) {
+          tryAction(c.action, [&](Why& w) { return solve(c.children[0].second, depth + 1, w); });
+        } else {
+          tryBranch(
+              c.branch, static_cast<int>(c.children.size()), [&](int k) { return c.children[k].first; },
+              [&](int k, Why& w) { return solve(c.children[k].second, depth, w, true); });
+        }
       }
     }
-    on_path_.erase(s);
+    info_[static_cast<std::size_t>(id)].on_path = false;
+    --on_path_count_;
     if (result >= 0) {
-      record(s, memo_.find(s), result, -1);
+      record(id, result, -1);
       if (outcome) share(s, result);
       return result;
     }
     why = below;
-    if (!below.path_dependent) record(s, memo_.find(s), -1, below.depth_cut ? spare : kForever);
+    if (!below.path_dependent) record(id, -1, below.depth_cut ? spare : kForever);
     return result;
+  }
+
+  // The ways on from state `id`: kept edges (true), or generated into
+  // `out` (false). With keep_successors, a state expanded for the first
+  // time keeps them while the memory a quarter of the limit allows.
+  bool expand(int id, std::vector<Connector>& out) {
+    if (info_[static_cast<std::size_t>(id)].edges >= 0) return true;
+    const KState& s = *states_[static_cast<std::size_t>(id)];
+    detail::connectors(task_, s, out, stats_, limits_.eager_branching, focus_);
+    if (h_) order(s, out);
+    if (!keep_successors_ || memo_bytes_ > limits_.max_memory_bytes / 4) return false;
+    std::vector<Edge> edges;
+    for (Connector& c : out) {
+      Edge e;
+      e.is_branch = c.is_branch;
+      e.action = c.action;
+      e.branch = c.branch;
+      e.first = static_cast<int>(kids_.size());
+      e.count = static_cast<int>(c.children.size());
+      for (auto& [label, child] : c.children) kids_.emplace_back(labelId(label), intern(std::move(child)));
+      edges.push_back(e);
+    }
+    Info& info = info_[static_cast<std::size_t>(id)];
+    info.edges = static_cast<int>(edges_.size());
+    edges_.insert(edges_.end(), edges.begin(), edges.end());
+    info.edges_end = static_cast<int>(edges_.size());
+    memo_bytes_ += edges.size() * sizeof(Edge);
+    return true;
+  }
+
+  int labelId(const std::string& label) {
+    if (label.empty()) return 0;  // an action's child
+    auto [it, fresh] = label_ids_.emplace(label, static_cast<int>(labels_.size()));
+    if (fresh) labels_.push_back(label);
+    return it->second;
   }
 
   // The relaxed plan of the expanded state: a state it proves dead has no
@@ -267,13 +385,10 @@ class DepthFirst {
     memo_bytes_ += s.bytes() + sizeof(SharedPlan);
   }
 
-  void record(const KState& s, std::unordered_map<KState, Memo, KStateHash>::iterator it, int solved, int failed_with) {
-    if (it == memo_.end()) {
-      it = memo_.emplace(s, Memo{}).first;
-      memo_bytes_ += s.bytes() + sizeof(Memo) + 16;
-    }
-    if (solved >= 0) it->second.solved = solved;
-    if (failed_with >= 0) it->second.failed_with = std::max(it->second.failed_with, failed_with);
+  void record(int id, int solved, int failed_with) {
+    Info& m = info_[static_cast<std::size_t>(id)];
+    if (solved >= 0) m.solved = solved;
+    if (failed_with >= 0) m.failed_with = std::max(m.failed_with, failed_with);
   }
 };
 
@@ -314,7 +429,7 @@ class DepthFirstPlanner : public Planner {
             std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start);
         rest.timeout_ms = std::max<std::int64_t>(1, limits.timeout_ms - used.count());
       }
-      DepthFirst search(task, rest, r.stats, iterative_ ? nullptr : evaluator_(task));
+      DepthFirst search(task, rest, r.stats, iterative_ ? nullptr : evaluator_(task), false, iterative_);
       if (!iterative_) {
         finish(r, task, search, search.run(task.initial(), limits.max_depth));
         return;
