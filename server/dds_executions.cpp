@@ -611,6 +611,11 @@ nlohmann::ordered_json Executions::json(const std::string& id) const {
   throw NotFoundError("no execution '" + id + "'");
 }
 
+std::vector<std::string> Executions::warnings(const std::string& id) const {
+  if (std::shared_ptr<Job> job = findKept(id)) return job->warnings;  // written before start() returns
+  return {};
+}
+
 nlohmann::ordered_json Executions::jsonOf(const Job& job_ref) const {
   const Job* job = &job_ref;
   execution::ExecutionResult result;

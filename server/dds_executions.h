@@ -120,6 +120,9 @@ class Executions {
   //  "leaf", "replans", "duration", "sensed", "trace"} (execution/README.md).
   // @throws kvp::NotFoundError.
   nlohmann::ordered_json json(const std::string& id) const;
+  // What execution `id` warns of (a plan with no motions), set at start;
+  // none for one no longer in memory.
+  std::vector<std::string> warnings(const std::string& id) const;
   execution::ExecutionState state(const std::string& id) const;
   // Asks execution `id` to stop; false when it had already ended (as a
   // plan's cancel). @throws kvp::NotFoundError.

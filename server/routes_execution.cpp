@@ -87,10 +87,9 @@ Response ExecutionRoutes::execute(const Request& req) {
   log()->info("execution {} of plan {} started (speed {})", id, plan_id, speed);
   json answer{{"execution_id", id}, {"plan_id", plan_id}, {"state", "running"}};
   // What the execution warns of (a plan with no motions) is said at once too.
-  nlohmann::ordered_json now = ex.json(id);
-  if (now.contains("warnings")) {
-    answer["warnings"] = now["warnings"];
-    log()->warn("execution {}: {}", id, now["warnings"].dump());
+  if (const std::vector<std::string> warnings = ex.warnings(id); !warnings.empty()) {
+    answer["warnings"] = warnings;
+    log()->warn("execution {}: {}", id, answer["warnings"].dump());
   }
   return Response::json(202, answer.dump());
 }
