@@ -25,10 +25,7 @@ using detail::SolutionGraph;
 
 constexpr int kInf = Evaluator::kDeadEnd;
 
-struct Edge {
-  bool is_branch = false;
-  int action = -1;
-  BranchPoint branch;
+struct Edge : detail::Step {
   std::vector<std::pair<std::string, int>> children;  // label, node
 };
 
@@ -216,9 +213,7 @@ class AoStar {
     std::vector<Edge> edges;
     for (Connector& c : options) {
       Edge e;
-      e.is_branch = c.is_branch;
-      e.action = c.action;
-      e.branch = c.branch;
+      static_cast<detail::Step&>(e) = detail::Step::of(c);
       for (auto& [label, child] : c.children) {
         int cid = node(child);
         e.children.emplace_back(label, cid);

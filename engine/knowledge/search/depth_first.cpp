@@ -87,10 +87,7 @@ class DepthFirst {
   };
   // A kept connector: an action (one child) or a branch; its children are
   // kids_[first, first + count) as (label, state id).
-  struct Edge {
-    bool is_branch = false;
-    int action = -1;
-    BranchPoint branch;
+  struct Edge : detail::Step {
     int first = 0, count = 0;
   };
   // Why a state failed: a cycle on the current path (not recorded), or the
@@ -271,9 +268,7 @@ class DepthFirst {
     std::vector<Edge> edges;
     for (Connector& c : out) {
       Edge e;
-      e.is_branch = c.is_branch;
-      e.action = c.action;
-      e.branch = c.branch;
+      static_cast<detail::Step&>(e) = detail::Step::of(c);
       e.first = static_cast<int>(kids_.size());
       e.count = static_cast<int>(c.children.size());
       for (auto& [label, child] : c.children) kids_.emplace_back(labelId(label), intern(std::move(child)));

@@ -128,6 +128,15 @@ struct Connector {
   std::vector<std::pair<std::string, KState>> children;  // label "" for an action
 };
 
+// What a connector does, without its successors (searches that keep their
+// graph keep this with the successors' ids).
+struct Step {
+  bool is_branch = false;
+  int action = -1;
+  BranchPoint branch;
+  static Step of(const Connector& c) { return {c.is_branch, c.action, c.branch}; }
+};
+
 // The applicable actions and branch points of `s` whose facts are relevant
 // to the goal, each with its successor state(s), ordered by relevance
 // (ties: branches first, then action index). Successors equal to `s` and
