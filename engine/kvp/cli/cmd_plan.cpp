@@ -11,6 +11,7 @@
 #include "core/timing.h"
 #include "knowledge/parser.h"
 #include "knowledge/report.h"
+#include "knowledge/report_html.h"
 #include "knowledge/solve.h"
 #include "knowledge/validate.h"
 #include "knowledge/world.h"
@@ -91,6 +92,10 @@ int runPlan(const PlanOptions& o) {
     std::cout << toJson(solution).dump(2) << "\n";
   } else if (o.search.format == "dot") {
     std::cout << result.plan.toDot();
+  } else if (o.search.format == "html") {
+    HtmlPage page;
+    page.title = "KVP plan: " + o.files.back();
+    std::cout << toHtml(solution, page);
   } else {
     std::cout << summary(solution);
     if (result.status == PlanStatus::kSolved) std::cout << "\n" << result.plan.toText();
@@ -149,7 +154,8 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
                    "--search external: the planner command, found on PATH (default fast-downward.py)");
   plan->add_option("--planner-args", opts->planner_args,
                    "--search external: arguments after domain.pddl problem.pddl (default \"--search astar(lmcut())\")");
-  plan->add_option("--format", opts->search.format, "text | json | dot")->check(CLI::IsMember({"text", "json", "dot"}));
+  plan->add_option("--format", opts->search.format, "text | json | dot | html")
+      ->check(CLI::IsMember({"text", "json", "dot", "html"}));
   plan->add_option("--max-nodes", opts->search.max_nodes, "stop after expanding this many knowledge states");
   plan->add_option("--timeout-ms", opts->search.timeout_ms, "stop after this many milliseconds (0: no limit)");
   plan->add_option("--max-depth", opts->search.max_depth, "most actions on one branch");
@@ -188,8 +194,8 @@ Registrar registrar{"plan", &addPlanCommands};
 }  // namespace
 
 knowledge::SearchLimits SearchOptions::limits() const {
-  if (format != "text" && format != "json" && format != "dot") {
-    throw ValidationError("unknown format '" + format + "' (expected text, json or dot)");
+  if (format != "text" && format != "json" && format != "dot" && format != "html") {
+    throw ValidationError("unknown format '" + format + "' (expected text, json, dot or html)");
   }
   if (max_nodes <= 0) throw ValidationError("--max-nodes must be positive, got " + std::to_string(max_nodes));
   if (timeout_ms < 0) throw ValidationError("--timeout-ms must not be negative");

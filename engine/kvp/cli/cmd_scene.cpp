@@ -6,12 +6,14 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
 #include <string_view>
 
 #include "core/error.h"
 #include "core/number_text.h"
 #include "core/timing.h"
 #include "knowledge/parser.h"
+#include "knowledge/report_html.h"
 #include "knowledge/search/search.h"
 #include "kvp/cli/command.h"
 #include "kvp/cli/scene_plan.h"
@@ -81,6 +83,20 @@ int runScenePlan(const ScenePlanOptions& o) {
     std::cout << toJson(r).dump() << "\n";
   } else if (o.search.format == "dot") {
     std::cout << result.plan.toDot();
+  } else if (o.search.format == "html") {
+    knowledge::HtmlPage page;
+    page.title = "KVP plan on " + scene->name();
+    page.facts.emplace_back("scene", scene->name() + " (" + std::to_string(scene->robots().size()) + " robots, " +
+                                         std::to_string(scene->objects().size()) + " objects, " +
+                                         std::to_string(scene->locations().size()) + " locations), " +
+                                         std::to_string(r.motions.size()) + " distinct motions");
+    if (r.cost) {
+      std::ostringstream cost;
+      cost << std::fixed << std::setprecision(1) << r.cost->worst << " s on the worst branch, " << r.cost->expected
+           << " s expected";
+      page.facts.emplace_back("motion time", cost.str());
+    }
+    std::cout << knowledge::toHtml(r, page);
   } else {
     auto shape = result.plan.shape();
     std::cout << "status: " << knowledge::toString(result.status);
