@@ -589,6 +589,7 @@ paths:
                   invalid_samples: {type: integer, description: DDS samples dropped as malformed}
                   dropped_samples: {type: integer, description: "DDS state samples, detected objects and attributes dropped because the world model is full (at most 64 robots, 1024 objects, 64 attributes per object)"}
                   forgotten_entries: {type: integer, description: "robots (no longer live, never commanded) and objects (unseen for 60 s) forgotten to make room in a full world model"}
+                  reader_renewals: {type: integer, description: "DDS readers renewed because a flood of names took all their instances (docs/dds.md)"}
                   objects:
                     type: array
                     items:

@@ -297,6 +297,11 @@ std::size_t DdsBridge::keptSenseRequests() const {
   return sense_requests_.size();
 }
 
+std::int64_t DdsBridge::readerRenewals() const {
+  return state_reader_->renewals() + status_reader_->renewals() + detections_reader_->renewals() +
+         result_reader_->renewals();
+}
+
 std::vector<RobotInfo> DdsBridge::robotInfo() const {
   std::lock_guard lock(mutex_);
   const auto now = execution::Clock::now();

@@ -109,6 +109,9 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   std::int64_t droppedSamples() const { return dropped_.load(); }
   // Robots and objects forgotten to make room for new ones.
   std::int64_t forgottenEntries() const { return forgotten_.load(); }
+  // DDS readers renewed because their instances were all taken
+  // (dds::Reader::renewals): a flood of names a live participant holds.
+  std::int64_t readerRenewals() const;
   // Commands whose status is kept (all robots), and sense requests whose
   // result is kept: each at most the bound above.
   std::size_t keptCommands() const;

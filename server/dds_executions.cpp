@@ -712,7 +712,8 @@ nlohmann::ordered_json Executions::knowledgeJson() const {
   return nlohmann::ordered_json{{"objects", std::move(objects)},
                                 {"invalid_samples", bridge_.invalidSamples()},
                                 {"dropped_samples", bridge_.droppedSamples()},
-                                {"forgotten_entries", bridge_.forgottenEntries()}};
+                                {"forgotten_entries", bridge_.forgottenEntries()},
+                                {"reader_renewals", bridge_.readerRenewals()}};
 }
 
 }  // namespace kvp::server

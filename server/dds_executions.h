@@ -157,7 +157,7 @@ class Executions {
   nlohmann::ordered_json robotsJson() const;
   // {"objects": [{"object", "type", "sensor", "age", "confidence", "pose": {"position": [...],
   //   "orientation": [...]}, "attributes": {...}}], "invalid_samples": N, "dropped_samples": N,
-  //   "forgotten_entries": N}
+  //   "forgotten_entries": N, "reader_renewals": N}
   nlohmann::ordered_json knowledgeJson() const;
 
  private:

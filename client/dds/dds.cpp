@@ -23,9 +23,11 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdlib>
 #include <map>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include "kvp_idl/kvp.h"
@@ -392,21 +394,90 @@ bool Writer<T>::waitForMatch(int count, std::chrono::milliseconds timeout) const
 
 // --- reader --------------------------------------------------------------------
 
+// A reader whose kMaxInstances instances are all taken rejects every
+// sample of a new one, for as long as the writers of the old ones live (Fast
+// DDS 2.9 neither reuses an instance with no samples left nor reports the
+// rejection): a flood of names from one participant that stays would lock
+// every later robot out. So once a reader has seen kMaxInstances instances
+// (or Fast DDS reports a rejection for the instance limit) it is renewed —
+// a fresh DataReader with no instances, then the old one deleted — at most
+// once per this interval; live writers are heard again at their next sample.
+constexpr std::chrono::milliseconds kRenewInterval{2000};
+
 template <class T>
 struct Reader<T>::Impl : public fdds::DataReaderListener {
   Participant::Impl* participant = nullptr;
-  fdds::DataReader* reader = nullptr;
+  fdds::Topic* topic = nullptr;
   Callback callback;
   std::atomic<int> matched{0};
+  std::atomic<std::int64_t> renewals{0};
+  std::mutex mutex;  // guards reader, renew_due, stopping
+  fdds::DataReader* reader = nullptr;
+  bool renew_due = false, stopping = false;
+  std::set<fdds::InstanceHandle_t> seen;  // instances delivered since the reader was made
+  std::condition_variable wake;
+  std::thread renewer;
+
+  void renewSoon() {
+    {
+      std::lock_guard lock(mutex);
+      renew_due = true;
+    }
+    wake.notify_one();
+  }
 
   void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& info) override {
     matched.store(info.current_count);
+  }
+
+  void on_sample_rejected(fdds::DataReader*, const eprosima::fastrtps::SampleRejectedStatus& status) override {
+    if (status.last_reason == fdds::REJECTED_BY_INSTANCES_LIMIT) renewSoon();
+  }
+
+  void renewLoop() {
+    std::unique_lock lock(mutex);
+    while (true) {
+      wake.wait(lock, [&] { return stopping || renew_due; });
+      if (stopping) return;
+      renew_due = false;
+      fdds::DataReader* fresh =
+          participant->subscriber->create_datareader(topic, readerQos<T>(*participant->subscriber), this);
+      if (fresh) {
+        fdds::DataReader* old = reader;
+        reader = fresh;
+        seen.clear();
+        lock.unlock();  // the old reader's callbacks may want the lock
+        // Both take samples until the fresh one has matched the writers the
+        // old one had (or 2 s have passed), so that no command status is
+        // lost in between.
+        auto writers = [](fdds::DataReader* r) {
+          fdds::SubscriptionMatchedStatus status;
+          r->get_subscription_matched_status(status);
+          return status.current_count;
+        };
+        const int had = writers(old);
+        for (int i = 0; i < 200 && writers(fresh) < had; ++i)
+          std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        old->set_listener(nullptr);
+        participant->subscriber->delete_datareader(old);
+        ++renewals;
+        lock.lock();
+      }
+      if (wake.wait_for(lock, kRenewInterval, [&] { return stopping; })) return;
+    }
   }
 
   void on_data_available(fdds::DataReader* r) override {
     typename Traits<T>::Wire wire;
     fdds::SampleInfo info;
     while (r->take_next_sample(&wire, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      bool full = false;
+      {
+        std::lock_guard lock(mutex);
+        if (r == reader && seen.insert(info.instance_handle).second && seen.size() >= kMaxInstances && !renew_due)
+          full = true;
+      }
+      if (full) renewSoon();
       if (!info.valid_data) continue;
       try {
         callback(fromWire(wire));
@@ -423,16 +494,28 @@ Reader<T>::Reader(Participant& participant, Callback on_sample) : impl_(std::mak
   Participant::Impl& p = participant.impl();
   impl_->participant = &p;
   impl_->callback = std::move(on_sample);
-  fdds::Topic* topic = p.topic<T>();
-  impl_->reader = p.subscriber->create_datareader(topic, readerQos<T>(*p.subscriber), impl_.get());
+  impl_->topic = p.topic<T>();
+  impl_->reader = p.subscriber->create_datareader(impl_->topic, readerQos<T>(*p.subscriber), impl_.get());
   if (!impl_->reader) throw DdsError(std::string("DDS: cannot create a reader on ") + Traits<T>::topic);
+  impl_->renewer = std::thread([impl = impl_.get()] { impl->renewLoop(); });
 }
 
 template <class T>
 Reader<T>::~Reader() {
+  {
+    std::lock_guard lock(impl_->mutex);
+    impl_->stopping = true;
+  }
+  impl_->wake.notify_all();
+  impl_->renewer.join();
   // Detach the listener first so no callback runs into a dying Impl.
   impl_->reader->set_listener(nullptr);
   impl_->participant->subscriber->delete_datareader(impl_->reader);
+}
+
+template <class T>
+std::int64_t Reader<T>::renewals() const {
+  return impl_->renewals.load();
 }
 
 template <class T>

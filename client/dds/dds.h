@@ -128,6 +128,9 @@ class Reader {
 
   int matched() const;
   bool waitForMatch(int count, std::chrono::milliseconds timeout) const;
+  // How often the reader was renewed because a new instance was rejected
+  // for the instance limit (kMaxInstances, docs/dds.md).
+  std::int64_t renewals() const;
 
   struct Impl;
 

@@ -5,8 +5,10 @@
 // same process answers over DDS loopback (domains 221, 222). A flood of robot
 // and object names fills the world model only up to kMaxRobots and
 // kMaxObjects, and the ones known first keep updating; a flood that stops
-// makes room for new names once its own have gone silent (domain 190);
-// absurdly long names are dropped as invalid (domains 231, 232).
+// makes room for new names once its own have gone silent (domain 190), and
+// a flood of more names than a DDS reader keeps instances for does not lock
+// out a later robot (domain 191); absurdly long names are dropped as
+// invalid (domains 231, 232).
 
 #include <gtest/gtest.h>
 
@@ -330,6 +332,47 @@ TEST(DdsBridgeMemory, AFloodThatStopsMakesRoomForNewNames) {
       10s));
   EXPECT_EQ(bridge.objects().size(), server::DdsBridge::kMaxObjects);
   EXPECT_GT(bridge.forgottenEntries(), forgotten);
+}
+
+TEST(DdsBridgeMemory, MoreNamesThanADdsReaderKeepsInstancesForStillLetANewRobotIn) {
+  // Each DDS reader keeps at most dds::kMaxInstances instances, and Fast DDS
+  // rejects a new one while the writer of the old ones lives. A flood of
+  // twice as many names from one participant that stays (and goes silent)
+  // must not lock out a robot that comes afterwards: the reader is renewed
+  // once it has seen its limit of instances.
+  constexpr int kDomainId = 191;
+  driver::Driver flood({kDomainId, "bridge-test-instance-flood", {}}, {});
+  server::DdsBridge bridge(kDomainId, 0.5, 1.0);
+  auto publish = [](driver::Driver& d, const std::string& robot) {
+    try {
+      d.publishState({robot, {"j1"}, {0.0}, {}, 0});
+    } catch (const dds::DdsError&) {
+      std::this_thread::sleep_for(1ms);  // the flood's writer refuses names past its own limit
+    }
+  };
+  auto known = [&](const std::string& robot) {
+    for (const server::RobotInfo& r : bridge.robotInfo())
+      if (r.robot == robot) return true;
+    return false;
+  };
+  ASSERT_TRUE(eventually(
+      [&] {
+        publish(flood, "flood_robot_0");
+        return known("flood_robot_0");
+      },
+      10s));
+  for (int round = 0; round < 3; ++round)
+    for (int i = 0; i < 2 * dds::kMaxInstances; ++i) publish(flood, "flood_robot_" + std::to_string(i));
+  driver::Driver late({kDomainId, "bridge-test-late-robot", {}}, {});
+  EXPECT_TRUE(eventually(
+      [&] {
+        publish(late, "late_arm");
+        return known("late_arm");
+      },
+      15s))
+      << bridge.droppedSamples() << " dropped, " << bridge.forgottenEntries() << " forgotten, "
+      << bridge.readerRenewals() << " reader renewals";
+  EXPECT_GT(bridge.readerRenewals(), 0);
 }
 
 TEST(DdsBridgeMemory, SamplesWithAbsurdNamesAreDroppedAsInvalid) {
