@@ -41,6 +41,22 @@ bool eventually(F ok, std::chrono::milliseconds timeout) {
   return ok();
 }
 
+// Publishes `robot`'s state through `driver`; a writer at its instance
+// limit refuses now and then, which the floods here provoke.
+void publishState(driver::Driver& driver, const std::string& robot) {
+  try {
+    driver.publishState({robot, {"j1"}, {0.0}, {}, 0});
+  } catch (const dds::DdsError&) {
+    std::this_thread::sleep_for(1ms);
+  }
+}
+
+bool knows(const server::DdsBridge& bridge, const std::string& robot) {
+  for (const server::RobotInfo& r : bridge.robotInfo())
+    if (r.robot == robot) return true;
+  return false;
+}
+
 execution::TrajectoryCommand stop(const std::string& robot, const std::string& id) { return {robot, id, {}, {}}; }
 
 TEST(DdsBridgeMemory, ManyCommandsKeepTheStoredStatusesBoundedAndAPendingOneIsDelivered) {
@@ -253,18 +269,8 @@ TEST(DdsBridgeMemory, AFloodThatStopsMakesRoomForNewNames) {
   driver::Driver driver({kDomainId, "bridge-test-silent-flood", {}}, {});
   // Robots not live after 1 s, objects forgettable after 1 s unseen.
   server::DdsBridge bridge(kDomainId, 1.0, 1.0);
-  auto publish = [&](const std::string& robot) {
-    try {
-      driver.publishState({robot, {"j1"}, {0.0}, {}, 0});
-    } catch (const dds::DdsError&) {
-      std::this_thread::sleep_for(1ms);  // a flooded writer refuses now and then
-    }
-  };
-  auto known = [&](const std::string& robot) {
-    for (const server::RobotInfo& r : bridge.robotInfo())
-      if (r.robot == robot) return true;
-    return false;
-  };
+  auto publish = [&](const std::string& robot) { publishState(driver, robot); };
+  auto known = [&](const std::string& robot) { return knows(bridge, robot); };
   ASSERT_TRUE(eventually(
       [&] {
         publish("arm");
@@ -343,18 +349,8 @@ TEST(DdsBridgeMemory, MoreNamesThanADdsReaderKeepsInstancesForStillLetANewRobotI
   constexpr int kDomainId = 191;
   driver::Driver flood({kDomainId, "bridge-test-instance-flood", {}}, {});
   server::DdsBridge bridge(kDomainId, 0.5, 1.0);
-  auto publish = [](driver::Driver& d, const std::string& robot) {
-    try {
-      d.publishState({robot, {"j1"}, {0.0}, {}, 0});
-    } catch (const dds::DdsError&) {
-      std::this_thread::sleep_for(1ms);  // the flood's writer refuses names past its own limit
-    }
-  };
-  auto known = [&](const std::string& robot) {
-    for (const server::RobotInfo& r : bridge.robotInfo())
-      if (r.robot == robot) return true;
-    return false;
-  };
+  auto publish = [](driver::Driver& d, const std::string& robot) { publishState(d, robot); };
+  auto known = [&](const std::string& robot) { return knows(bridge, robot); };
   ASSERT_TRUE(eventually(
       [&] {
         publish(flood, "flood_robot_0");
