@@ -21,6 +21,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -398,11 +399,15 @@ bool Writer<T>::waitForMatch(int count, std::chrono::milliseconds timeout) const
 // sample of a new one, for as long as the writers of the old ones live (Fast
 // DDS 2.9 neither reuses an instance with no samples left nor reports the
 // rejection): a flood of names from one participant that stays would lock
-// every later robot out. So once a reader has seen kMaxInstances instances
-// (or Fast DDS reports a rejection for the instance limit) it is renewed —
-// a fresh DataReader with no instances, then the old one deleted — at most
-// once per this interval; live writers are heard again at their next sample.
+// every later robot out. So a reader that has seen kMaxInstances instances,
+// some of them silent for kSilentAfter (or that Fast DDS reports a
+// rejection for the instance limit), is renewed — a fresh DataReader with
+// no instances, then the old one deleted — at most once per kRenewInterval;
+// live writers are heard again at their next sample. While every instance
+// is busy (a flood that goes on) it is not: the robots it already has keep
+// their places.
 constexpr std::chrono::milliseconds kRenewInterval{2000};
+constexpr std::chrono::milliseconds kSilentAfter{2000};
 
 template <class T>
 struct Reader<T>::Impl : public fdds::DataReaderListener {
@@ -414,9 +419,25 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
   std::mutex mutex;  // guards reader, renew_due, stopping
   fdds::DataReader* reader = nullptr;
   bool renew_due = false, stopping = false;
-  std::set<fdds::InstanceHandle_t> seen;  // instances delivered since the reader was made
+  // Instances delivered since the reader was made, and when last.
+  std::map<fdds::InstanceHandle_t, std::chrono::steady_clock::time_point> seen;
   std::condition_variable wake;
   std::thread renewer;
+
+  // Notes a sample of `instance` from reader `r`.
+  void heard(fdds::DataReader* r, const fdds::InstanceHandle_t& instance) {
+    const auto now = std::chrono::steady_clock::now();
+    std::lock_guard lock(mutex);
+    if (r == reader) seen[instance] = now;
+  }
+
+  // With mutex held: the current reader is full and holds an instance
+  // silent for kSilentAfter.
+  bool fullAndStale() const {
+    if (seen.size() < static_cast<std::size_t>(kMaxInstances)) return false;
+    const auto now = std::chrono::steady_clock::now();
+    return std::any_of(seen.begin(), seen.end(), [&](const auto& e) { return now - e.second > kSilentAfter; });
+  }
 
   void renewSoon() {
     {
@@ -437,8 +458,10 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
   void renewLoop() {
     std::unique_lock lock(mutex);
     while (true) {
-      wake.wait(lock, [&] { return stopping || renew_due; });
+      // A full reader rejects new instances without a word: look every 500 ms.
+      wake.wait_for(lock, std::chrono::milliseconds(500), [&] { return stopping || renew_due; });
       if (stopping) return;
+      if (!renew_due && !fullAndStale()) continue;
       renew_due = false;
       fdds::DataReader* fresh =
           participant->subscriber->create_datareader(topic, readerQos<T>(*participant->subscriber), this);
@@ -471,13 +494,7 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
     typename Traits<T>::Wire wire;
     fdds::SampleInfo info;
     while (r->take_next_sample(&wire, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      bool full = false;
-      {
-        std::lock_guard lock(mutex);
-        if (r == reader && seen.insert(info.instance_handle).second && seen.size() >= kMaxInstances && !renew_due)
-          full = true;
-      }
-      if (full) renewSoon();
+      heard(r, info.instance_handle);
       if (!info.valid_data) continue;
       try {
         callback(fromWire(wire));
