@@ -400,8 +400,7 @@ bool Writer<T>::waitForMatch(int count, std::chrono::milliseconds timeout) const
 // DDS 2.9 neither reuses an instance with no samples left nor reports the
 // rejection): a flood of names from one participant that stays would lock
 // every later robot out. So a reader that has seen kMaxInstances instances,
-// some of them silent for kSilentAfter (or that Fast DDS reports a
-// rejection for the instance limit), is renewed — a fresh DataReader with
+// some of them silent for kSilentAfter, is renewed — a fresh DataReader with
 // no instances, then the old one deleted — at most once per kRenewInterval;
 // live writers are heard again at their next sample. While every instance
 // is busy (a flood that goes on) it is not: the robots it already has keep
@@ -416,9 +415,9 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
   Callback callback;
   std::atomic<int> matched{0};
   std::atomic<std::int64_t> renewals{0};
-  std::mutex mutex;  // guards reader, renew_due, stopping
+  std::mutex mutex;  // guards reader, seen, stopping
   fdds::DataReader* reader = nullptr;
-  bool renew_due = false, stopping = false;
+  bool stopping = false;
   // Instances delivered since the reader was made, and when last.
   std::map<fdds::InstanceHandle_t, std::chrono::steady_clock::time_point> seen;
   std::condition_variable wake;
@@ -439,30 +438,16 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
     return std::any_of(seen.begin(), seen.end(), [&](const auto& e) { return now - e.second > kSilentAfter; });
   }
 
-  void renewSoon() {
-    {
-      std::lock_guard lock(mutex);
-      renew_due = true;
-    }
-    wake.notify_one();
-  }
-
   void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& info) override {
     matched.store(info.current_count);
-  }
-
-  void on_sample_rejected(fdds::DataReader*, const eprosima::fastrtps::SampleRejectedStatus& status) override {
-    if (status.last_reason == fdds::REJECTED_BY_INSTANCES_LIMIT) renewSoon();
   }
 
   void renewLoop() {
     std::unique_lock lock(mutex);
     while (true) {
       // A full reader rejects new instances without a word: look every 500 ms.
-      wake.wait_for(lock, std::chrono::milliseconds(500), [&] { return stopping || renew_due; });
-      if (stopping) return;
-      if (!renew_due && !fullAndStale()) continue;
-      renew_due = false;
+      if (wake.wait_for(lock, std::chrono::milliseconds(500), [&] { return stopping; })) return;
+      if (!fullAndStale()) continue;
       fdds::DataReader* fresh =
           participant->subscriber->create_datareader(topic, readerQos<T>(*participant->subscriber), this);
       if (fresh) {
