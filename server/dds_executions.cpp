@@ -233,7 +233,8 @@ Standing standingAfterFault(const ScenePlanResult& plan, const Scene& scene,
       from = i;
       break;
     }
-    if (result.trace[i].kind == "replan") break;
+    // A replan that switched plans began a new walk (one that found no plan did not).
+    if (result.trace[i].kind == "replan" && result.trace[i].value.rfind("new plan", 0) == 0) break;
   }
   Standing before = standingAt(plan, scene, holding, node, result.sensed);
   const knowledge::PlanNode& n = p.nodes[static_cast<std::size_t>(node)];

@@ -415,19 +415,28 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
   Callback callback;
   std::atomic<int> matched{0};
   std::atomic<std::int64_t> renewals{0};
-  std::mutex mutex;  // guards reader, seen, stopping
+  std::mutex mutex;  // guards reader, seen, stopping, overlap, delivered
   fdds::DataReader* reader = nullptr;
   bool stopping = false;
+  // While a renewal has both readers matched, each sample may come through
+  // both: what was delivered (writer, sequence number) is kept then, and a
+  // sample is delivered once. Callbacks run one at a time (deliver_mutex).
+  bool overlap = false;
+  std::set<std::pair<eprosima::fastrtps::rtps::GUID_t, eprosima::fastrtps::rtps::SequenceNumber_t>> delivered;
+  std::mutex deliver_mutex;
   // Instances delivered since the reader was made, and when last.
   std::map<fdds::InstanceHandle_t, std::chrono::steady_clock::time_point> seen;
   std::condition_variable wake;
   std::thread renewer;
 
-  // Notes a sample of `instance` from reader `r`.
-  void heard(fdds::DataReader* r, const fdds::InstanceHandle_t& instance) {
+  // Notes a sample from reader `r`; false when it was delivered already
+  // (through the other reader, during a renewal).
+  bool heard(fdds::DataReader* r, const fdds::SampleInfo& info) {
     const auto now = std::chrono::steady_clock::now();
     std::lock_guard lock(mutex);
-    if (r == reader) seen[instance] = now;
+    if (r == reader) seen[info.instance_handle] = now;
+    if (!overlap) return true;
+    return delivered.emplace(info.sample_identity.writer_guid(), info.sample_identity.sequence_number()).second;
   }
 
   // With mutex held: the current reader is full and holds an instance
@@ -438,8 +447,9 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
     return std::any_of(seen.begin(), seen.end(), [&](const auto& e) { return now - e.second > kSilentAfter; });
   }
 
-  void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& info) override {
-    matched.store(info.current_count);
+  void on_subscription_matched(fdds::DataReader* r, const fdds::SubscriptionMatchedStatus& info) override {
+    std::lock_guard lock(mutex);
+    if (r == reader) matched.store(info.current_count);
   }
 
   void renewLoop() {
@@ -448,13 +458,24 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
       // A full reader rejects new instances without a word: look every 500 ms.
       if (wake.wait_for(lock, std::chrono::milliseconds(500), [&] { return stopping; })) return;
       if (!fullAndStale()) continue;
+      // Fast DDS calls, with the lock released: callbacks take it.
+      overlap = true;
+      lock.unlock();
       fdds::DataReader* fresh =
           participant->subscriber->create_datareader(topic, readerQos<T>(*participant->subscriber), this);
+      lock.lock();
+      if (fresh && stopping) {
+        overlap = false;
+        lock.unlock();
+        fresh->set_listener(nullptr);
+        participant->subscriber->delete_datareader(fresh);
+        return;
+      }
       if (fresh) {
         fdds::DataReader* old = reader;
         reader = fresh;
         seen.clear();
-        lock.unlock();  // the old reader's callbacks may want the lock
+        lock.unlock();
         // Both take samples until the fresh one has matched the writers the
         // old one had (or 2 s have passed), so that no command status is
         // lost in between.
@@ -468,9 +489,12 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
           std::this_thread::sleep_for(std::chrono::milliseconds(10));
         old->set_listener(nullptr);
         participant->subscriber->delete_datareader(old);
+        matched.store(writers(fresh));
         ++renewals;
         lock.lock();
       }
+      overlap = false;
+      delivered.clear();
       if (wake.wait_for(lock, kRenewInterval, [&] { return stopping; })) return;
     }
   }
@@ -479,9 +503,9 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
     typename Traits<T>::Wire wire;
     fdds::SampleInfo info;
     while (r->take_next_sample(&wire, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      heard(r, info.instance_handle);
-      if (!info.valid_data) continue;
+      if (!heard(r, info) || !info.valid_data) continue;
       try {
+        std::lock_guard one_at_a_time(deliver_mutex);
         callback(fromWire(wire));
       } catch (...) {
         // Documented: a throwing callback loses that sample only.

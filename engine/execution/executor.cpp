@@ -313,7 +313,9 @@ std::optional<Executor::Failure> Executor::checkStarts(const ExecutablePlan& pla
         std::optional<std::vector<int>> indices;
         Eigen::VectorXd current;
         if (std::optional<Failure> f = atStart(m, move->path, &s, &indices, current)) {
-          f->reason += ": the plan starts " + m.manipulator + " at " + m.from + " (bring it there first, e.g. home)";
+          f->reason += ": the plan starts " + m.manipulator + " at " +
+                       (m.from.empty() ? "where it stood when the plan was made" : m.from) +
+                       " (bring it there first, e.g. home)";
           return f;
         }
       }

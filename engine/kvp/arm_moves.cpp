@@ -48,6 +48,10 @@ std::string touching(const collision::CollisionWorld& world, const geometry::Con
   return names.empty() ? " (with itself)" : " (with " + names + ")";
 }
 
+// A live joint state may lie this far (rad or m) beyond a limit, as an arm
+// stopped at speed overshoots a little; it is taken to be at the limit.
+constexpr double kLiveBeyondLimits = 0.05;
+
 bool near(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double tolerance) {
   return (a - b).cwiseAbs().maxCoeff() <= tolerance;
 }
@@ -71,7 +75,7 @@ std::vector<Eigen::VectorXd> armsAt(const Geometry& g, const JointsByRobot& at, 
       if (v == robot->second.end())
         throw ValidationError("the joint state of robot " + arm.robot + " lacks joint " + names[j] + " of " + arm.name);
       const auto index = static_cast<Eigen::Index>(j);
-      now[i][index] = checkedJoint(arm, index, v->second, std::max(tolerance, 1e-9), "joint state");
+      now[i][index] = checkedJoint(arm, index, v->second, std::max(tolerance, kLiveBeyondLimits), "joint state");
     }
   }
   return now;

@@ -323,6 +323,19 @@ TEST_F(FaultStanding, AGripperCountsOnceTheMoveAfterItBegan) {
   EXPECT_FALSE(st.arm_at.count("robotleft"));
 }
 
+TEST_F(FaultStanding, AReplanThatFoundNoPlanDoesNotHideWhatTheActionDid) {
+  // A FAILED command, a replan that found nothing, then the failure.
+  add(pick_, {"action", "move", "moved", "gripper", "move"});
+  execution::TraceEntry replan;
+  replan.kind = "replan";
+  replan.node = pick_;
+  replan.value = "no plan";
+  result_.trace.push_back(replan);
+  const server::Standing st = stoppedIn(pick_, {});
+  EXPECT_EQ(st.holding.at("robotleft"), "bottle0");
+  EXPECT_FALSE(st.arm_at.count("robotleft"));
+}
+
 TEST_F(FaultStanding, AfterAWholeActionTheNextOneStartsFromIt) {
   add(pick_, {"action", "move", "moved", "gripper", "move", "moved"});
   // The putDown stopped on its way out: bottle0 still in hand.

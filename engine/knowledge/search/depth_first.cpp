@@ -266,6 +266,7 @@ class DepthFirst {
     if (h_) order(s, out);
     if (!keep_successors_ || memo_bytes_ > limits_.max_memory_bytes / 4) return false;
     std::vector<Edge> edges;
+    const std::size_t kids_before = kids_.size();
     for (Connector& c : out) {
       Edge e;
       static_cast<detail::Step&>(e) = detail::Step::of(c);
@@ -278,7 +279,7 @@ class DepthFirst {
     info.edges = static_cast<int>(edges_.size());
     edges_.insert(edges_.end(), edges.begin(), edges.end());
     info.edges_end = static_cast<int>(edges_.size());
-    memo_bytes_ += edges.size() * sizeof(Edge);
+    memo_bytes_ += edges.size() * sizeof(Edge) + (kids_.size() - kids_before) * sizeof(kids_[0]);
     return true;
   }
 
