@@ -170,8 +170,6 @@ Response ExecutionRoutes::startMoves(const Session& session, const std::function
     moves = plan(liveJoints(session));
   } catch (const NotFoundError& e) {
     throw HttpError(404, "not_found", e.message(), "robot");
-  } catch (const ValidationError&) {
-    throw;
   } catch (const Error& e) {
     if (e.code() != ErrorCode::kConflict) throw;
     throw HttpError(409, "conflict", e.message());
@@ -203,10 +201,13 @@ Response ExecutionRoutes::move(const Request& req) {
   kBodyReader.checkFields(body, "", {"joints", "speed"});
   const double speed = speedOf(body);
   const json* joints = JsonReader::optional(body, "joints");
-  if (!joints || !joints->is_object() || joints->empty())
-    kBodyReader.fail("joints", "expected an object of joint name -> position, with at least one joint");
+  if (!joints || !joints->is_object() || joints->empty() || joints->size() > 256)
+    kBodyReader.fail("joints", "expected an object of joint name -> position, with 1 to 256 joints");
   std::map<std::string, double> target;
-  for (const auto& [name, value] : joints->items()) target[name] = kBodyReader.number(value, "joints." + name);
+  for (const auto& [name, value] : joints->items()) {
+    if (name.empty() || name.size() > 256) kBodyReader.fail("joints", "a joint name must have 1 to 256 characters");
+    target[name] = kBodyReader.number(value, "joints." + name);
+  }
   const std::string& robot = req.params.at("robot");
   std::shared_ptr<const Session> session = host_.session();
   return startMoves(

@@ -52,12 +52,6 @@ std::string normalise(const std::string& value) {
   return v;
 }
 
-std::string callText(const knowledge::PlanNode& n) {
-  std::string s = n.action + "(";
-  for (std::size_t i = 0; i < n.args.size(); ++i) s += (i ? ", " : "") + n.args[i];
-  return s + ")";
-}
-
 // Largest |a_i - b_i| and its index.
 std::pair<double, int> maxDeviation(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
   double worst = 0.0;
@@ -265,16 +259,15 @@ std::optional<Executor::Failure> Executor::awaitSucceeded(const std::string& rob
 }
 
 std::optional<Executor::Failure> Executor::atStart(const ActionMotion& m, const motion::JointPath& path,
-                                                   std::optional<RobotState>* state,
-                                                   std::optional<std::vector<int>>* indices,
-                                                   Eigen::VectorXd& current) const {
-  std::optional<RobotState>& s = *state;
+                                                   std::vector<int>& indices, Eigen::VectorXd& current) const {
+  const std::optional<RobotState> s = robots_.state(m.robot);
   if (!s) return Failure{"robot " + m.robot + ": no joint state", false};
-  *indices = jointIndices(*s, m.joint_names);
-  if (!*indices) return Failure{"robot " + m.robot + ": its joint state lacks a joint of " + m.manipulator, false};
-  current.resize(static_cast<Eigen::Index>((*indices)->size()));
-  for (std::size_t i = 0; i < (*indices)->size(); ++i)
-    current[static_cast<Eigen::Index>(i)] = s->positions[static_cast<std::size_t>((**indices)[i])];
+  std::optional<std::vector<int>> found = jointIndices(*s, m.joint_names);
+  if (!found) return Failure{"robot " + m.robot + ": its joint state lacks a joint of " + m.manipulator, false};
+  indices = std::move(*found);
+  current.resize(static_cast<Eigen::Index>(indices.size()));
+  for (std::size_t i = 0; i < indices.size(); ++i)
+    current[static_cast<Eigen::Index>(i)] = s->positions[static_cast<std::size_t>(indices[i])];
   if (path.front().size() != current.size())
     return Failure{"motion of " + m.manipulator + ": path has " + std::to_string(path.front().size()) +
                        " joints, the chain " + std::to_string(current.size()),
@@ -309,10 +302,9 @@ std::optional<Executor::Failure> Executor::checkStarts(const ExecutablePlan& pla
         return seg.kind == MotionSegment::Kind::kMove && !seg.path.empty();
       });
       if (move != m.segments.end() && seen.insert(m.manipulator).second) {
-        std::optional<RobotState> s = robots_.state(m.robot);
-        std::optional<std::vector<int>> indices;
+        std::vector<int> indices;
         Eigen::VectorXd current;
-        if (std::optional<Failure> f = atStart(m, move->path, &s, &indices, current)) {
+        if (std::optional<Failure> f = atStart(m, move->path, indices, current)) {
           f->reason += ": the plan starts " + m.manipulator + " at " +
                        (m.from.empty() ? "where it stood when the plan was made" : m.from) +
                        " (bring it there first, e.g. home)";
@@ -329,10 +321,9 @@ std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMot
                                                        int segment) {
   if (path.empty()) return std::nullopt;
   const kinematics::Chain& c = chain(m.manipulator);
-  std::optional<RobotState> s = robots_.state(m.robot);
-  std::optional<std::vector<int>> indices;
+  std::vector<int> indices;
   Eigen::VectorXd current;
-  if (std::optional<Failure> f = atStart(m, path, &s, &indices, current)) return f;
+  if (std::optional<Failure> f = atStart(m, path, indices, current)) return f;
 
   motion::JointPath from_here = path;
   from_here.front() = current;
@@ -372,7 +363,7 @@ std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMot
   if (auto f =
           awaitSucceeded(m.robot, "trajectory", command.command_id, deadline,
                          "no SUCCEEDED for " + command.command_id + " within " + fmt(seconds(deadline - sent)) + " s",
-                         [&] { return monitor(m.robot, &samples, &*indices); }))
+                         [&] { return monitor(m.robot, &samples, &indices); }))
     return f;
   // SUCCEEDED: the state must arrive at the goal (allowing for state lag).
   const Eigen::VectorXd& goal = samples.back().position;
@@ -380,11 +371,11 @@ std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMot
       Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.state_timeout));
   double last = 0.0;
   while (true) {
-    if (auto f = monitor(m.robot, &samples, &*indices)) return f;
+    if (auto f = monitor(m.robot, &samples, &indices)) return f;
     std::optional<RobotState> now = robots_.state(m.robot);
     Eigen::VectorXd q(goal.size());
-    for (std::size_t i = 0; i < indices->size(); ++i)
-      q[static_cast<Eigen::Index>(i)] = now->positions[static_cast<std::size_t>((*indices)[i])];
+    for (std::size_t i = 0; i < indices.size(); ++i)
+      q[static_cast<Eigen::Index>(i)] = now->positions[static_cast<std::size_t>(indices[i])];
     last = maxDeviation(q, goal).first;
     if (last <= options_.path_tolerance) break;
     if (Clock::now() > settle)
@@ -684,7 +675,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
       TraceEntry e;
       e.kind = "action";
       e.node = node;
-      e.text = callText(n);
+      e.text = n.call();
       auto motion = plan.motions.find(node);
       if (motion != plan.motions.end()) e.robot = motion->second.robot;
       record(std::move(e));
@@ -692,18 +683,18 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
         if (std::optional<Failure> f = executeMotion(node, motion->second)) {
           if (f->replannable && options_.replan_on_failure && replanner_) {
             stopAll(f->reason);
-            if (std::optional<ExecutablePlan> next = replan(callText(n) + " failed: " + f->reason, {}, node)) {
+            if (std::optional<ExecutablePlan> next = replan(n.call() + " failed: " + f->reason, {}, node)) {
               if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
               continue;
             }
           }
-          return fail(callText(n) + ": " + f->reason, node);
+          return fail(n.call() + ": " + f->reason, node);
         }
       } else if (n.next >= 0 && n.next < static_cast<int>(plan.plan.nodes.size()) &&
                  plan.plan.nodes[static_cast<std::size_t>(n.next)].kind == knowledge::PlanNode::Kind::kBranch) {
         const std::string& fluent = plan.plan.nodes[static_cast<std::size_t>(n.next)].branch;
         std::string value;
-        if (std::optional<std::string> why = sense(node, fluent, value)) return fail(callText(n) + ": " + *why, node);
+        if (std::optional<std::string> why = sense(node, fluent, value)) return fail(n.call() + ": " + *why, node);
       }
       node = n.next;
       continue;

@@ -132,10 +132,9 @@ class Executor {
     bool replannable = false;  // a FAILED command
   };
   // Whether the arm of `motion` stands at the start of `path` (within
-  // path_tolerance); fills the robot's joint indices of the chain and its
-  // chain configuration.
-  std::optional<Failure> atStart(const ActionMotion& motion, const motion::JointPath& path,
-                                 std::optional<RobotState>* state, std::optional<std::vector<int>>* indices,
+  // path_tolerance), by its robot's latest state; fills where the chain's
+  // joints are in that state and the chain configuration.
+  std::optional<Failure> atStart(const ActionMotion& motion, const motion::JointPath& path, std::vector<int>& indices,
                                  Eigen::VectorXd& current) const;
   // atStart for the first motion of every arm the plan moves.
   std::optional<Failure> checkStarts(const ExecutablePlan& plan) const;

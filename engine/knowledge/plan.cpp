@@ -11,6 +11,36 @@
 
 namespace kvp::knowledge {
 
+std::string PlanNode::call() const {
+  std::string s = action + "(";
+  for (std::size_t i = 0; i < args.size(); ++i) s += (i ? ", " : "") + args[i];
+  return s + ")";
+}
+
+std::vector<int> Plan::uses() const {
+  std::vector<int> out(nodes.size(), 0);
+  if (root < 0 || root >= static_cast<int>(nodes.size())) return out;
+  std::vector<char> reached(nodes.size(), 0);
+  std::vector<int> todo{root};
+  reached[static_cast<std::size_t>(root)] = 1;
+  ++out[static_cast<std::size_t>(root)];
+  auto use = [&](int i) {
+    if (i < 0 || i >= static_cast<int>(nodes.size())) return;
+    ++out[static_cast<std::size_t>(i)];
+    if (!reached[static_cast<std::size_t>(i)]) {
+      reached[static_cast<std::size_t>(i)] = 1;
+      todo.push_back(i);
+    }
+  };
+  while (!todo.empty()) {
+    const PlanNode& n = nodes[static_cast<std::size_t>(todo.back())];
+    todo.pop_back();
+    if (n.kind == PlanNode::Kind::kAction) use(n.next);
+    for (const auto& [label, child] : n.on) use(child);
+  }
+  return out;
+}
+
 int Plan::addDone() {
   nodes.push_back(PlanNode{});
   return static_cast<int>(nodes.size()) - 1;
@@ -189,22 +219,7 @@ std::string Plan::toText() const {
   // A subplan reached from more than one place is printed once, headed
   // "subplan N:", and each later use reads "continue as subplan N": read as
   // a tree, a plan can be exponentially larger than its node table.
-  std::vector<int> uses(nodes.size(), 0);
-  std::vector<char> reached(nodes.size(), 0);
-  std::vector<int> todo{root};
-  reached[static_cast<std::size_t>(root)] = 1;
-  auto use = [&](int i) {
-    if (++uses[static_cast<std::size_t>(i)] == 1 && !reached[static_cast<std::size_t>(i)]) {
-      reached[static_cast<std::size_t>(i)] = 1;
-      todo.push_back(i);
-    }
-  };
-  while (!todo.empty()) {
-    const PlanNode& n = nodes[static_cast<std::size_t>(todo.back())];
-    todo.pop_back();
-    if (n.kind == PlanNode::Kind::kAction) use(n.next);
-    for (const auto& [label, child] : n.on) use(child);
-  }
+  const std::vector<int> uses = this->uses();
   std::vector<char> printed(nodes.size(), 0);
   std::string out;
   std::function<void(int, int)> walk = [&](int i, int depth) {
@@ -224,9 +239,7 @@ std::string Plan::toText() const {
         out += pad + "subplan " + std::to_string(i) + ":\n";
       }
       if (n.kind == PlanNode::Kind::kAction) {
-        std::string args;
-        for (std::size_t k = 0; k < n.args.size(); ++k) args += (k ? ", " : "") + n.args[k];
-        out += pad + n.action + "(" + args + ")\n";
+        out += pad + n.call() + "\n";
         i = n.next;
         continue;
       }
@@ -258,9 +271,7 @@ std::string Plan::toDot() const {
     switch (n.kind) {
       case PlanNode::Kind::kDone: out += "  " + id + " [shape=doublecircle,label=\"done\"];\n"; break;
       case PlanNode::Kind::kAction: {
-        std::string args;
-        for (std::size_t k = 0; k < n.args.size(); ++k) args += (k ? ", " : "") + n.args[k];
-        out += "  " + id + " [shape=box,label=\"" + esc(n.action + "(" + args + ")") + "\"];\n";
+        out += "  " + id + " [shape=box,label=\"" + esc(n.call()) + "\"];\n";
         out += "  " + id + " -> n" + std::to_string(n.next) + ";\n";
         break;
       }

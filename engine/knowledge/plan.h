@@ -24,6 +24,9 @@ struct PlanNode {
   std::string branch;
   bool on_value = false;
   std::vector<std::pair<std::string, int>> on;
+
+  // kAction: "action(arg, arg)".
+  std::string call() const;
 };
 
 struct PlanShape {
@@ -56,6 +59,11 @@ class Plan {
 
   // Counts over the plan read as a tree (shared subplans counted per use).
   PlanShape shape() const;
+
+  // Per node, the edges into it from the nodes reachable from the root
+  // (the root counts one more): a node with more than one heads a subplan
+  // several branches share.
+  std::vector<int> uses() const;
 
   // The cost with `action_cost(node)` per action node (non-negative). An
   // outcome of a branch node has the chance `probability(node, label)`,

@@ -30,12 +30,6 @@ std::string fixed(double v, int digits) {
   return buf;
 }
 
-std::string callOf(const PlanNode& n) {
-  std::string s = n.action + "(";
-  for (std::size_t i = 0; i < n.args.size(); ++i) s += (i ? ", " : "") + n.args[i];
-  return s + ")";
-}
-
 constexpr const char* kStyle = R"(
 body{font:14px/1.45 system-ui,sans-serif;margin:1.5em auto;max-width:70em;padding:0 1em;color:#222}
 h1{font-size:1.4em}h2{font-size:1.1em;margin-top:1.6em;border-bottom:1px solid #ddd}
@@ -58,9 +52,7 @@ document.getElementById('hits').textContent=q===''?'':n+' found';});
 
 class TreeWriter {
  public:
-  explicit TreeWriter(const Plan& plan) : plan_(plan), uses_(plan.nodes.size(), 0), drawn_(plan.nodes.size(), 0) {
-    countUses(plan.root);
-  }
+  explicit TreeWriter(const Plan& plan) : plan_(plan), uses_(plan.uses()), drawn_(plan.nodes.size(), 0) {}
 
   std::string write() {
     std::ostringstream o;
@@ -75,27 +67,6 @@ class TreeWriter {
   std::vector<char> drawn_;
 
   bool valid(int n) const { return n >= 0 && n < static_cast<int>(plan_.nodes.size()); }
-
-  void countUses(int root) {
-    std::vector<int> stack{root};
-    std::vector<char> seen(plan_.nodes.size(), 0);
-    if (valid(root)) ++uses_[static_cast<std::size_t>(root)];
-    while (!stack.empty()) {
-      const int n = stack.back();
-      stack.pop_back();
-      if (!valid(n) || seen[static_cast<std::size_t>(n)]) continue;
-      seen[static_cast<std::size_t>(n)] = 1;
-      const PlanNode& p = plan_.nodes[static_cast<std::size_t>(n)];
-      auto edge = [&](int to) {
-        if (!valid(to)) return;
-        ++uses_[static_cast<std::size_t>(to)];
-        stack.push_back(to);
-      };
-      if (p.kind == PlanNode::Kind::kAction) edge(p.next);
-      if (p.kind == PlanNode::Kind::kBranch)
-        for (const auto& [label, child] : p.on) edge(child);
-    }
-  }
 
   // The actions from `n` on, one list item each, until a branch or a leaf;
   // a node reached before (a shared subplan) is a link to where it is drawn.
@@ -117,7 +88,7 @@ class TreeWriter {
         break;
       }
       if (p.kind == PlanNode::Kind::kAction) {
-        o << "<li" << anchor << "><span class=\"action\">" << escape(callOf(p)) << "</span></li>\n";
+        o << "<li" << anchor << "><span class=\"action\">" << escape(p.call()) << "</span></li>\n";
         n = p.next;
         continue;
       }

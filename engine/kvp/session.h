@@ -123,8 +123,9 @@ nlohmann::ordered_json toJson(const ScenePlanResult& result);
 using JointsByRobot = std::map<std::string, std::map<std::string, double>>;
 
 struct MoveOptions {
-  // rad (or m): an arm this close to a goal is there already; a joint state
-  // this far beyond a limit is taken to be at the limit.
+  // rad (or m): an arm this close to a goal is there already. A joint state
+  // up to this far, and at least 0.05, beyond a limit is taken to be at the
+  // limit (an arm stopped at speed overshoots a little).
   double tolerance = 1e-3;
   std::string home_location = "home";  // the name the motions give home (SceneProblemOptions::home_location)
 };

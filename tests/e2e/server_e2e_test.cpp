@@ -349,12 +349,25 @@ TEST(ServerOverDds, AfterACancelMidMotionTheArmsAreBroughtHomeAndTheNextPlanRuns
     for (const json& e : execution.value("trace", json::array())) n += e.value("kind", "") == "move";
     return n;
   };
+  // Every joint of every robot, as GET /v1/robots has it.
+  auto joints = [](const Reply& r) {
+    std::map<std::string, double> out;
+    for (const json& robot : r.body.value("robots", json::array()))
+      for (const json& j : robot.value("joints", json::array()))
+        out[robot.value("robot", "") + "/" + j.value("name", "")] = j.value("position", 0.0);
+    return out;
+  };
+  const std::map<std::string, double> at_home = joints(server.call("GET", "/v1/robots"));
   const std::string first = start(stage.plan_id, 1);
   ASSERT_FALSE(first.empty());
-  Reply moving = server.waitFor(
-      "/v1/executions/" + first, [&](const Reply& r) { return moves(r.body) > 0; }, 30s);
-  ASSERT_GT(moves(moving.body), 0) << moving.body.dump(1) << server.log();
-  std::this_thread::sleep_for(500ms);
+  // Cancelled once an arm is well on its way: 0.3 rad from where it began,
+  // beyond the executor's start tolerance (0.1 rad).
+  auto on_its_way = [&](const Reply& r) {
+    for (const auto& [joint, position] : joints(r))
+      if (at_home.count(joint) && std::abs(position - at_home.at(joint)) > 0.3) return true;
+    return false;
+  };
+  ASSERT_TRUE(on_its_way(server.waitFor("/v1/robots", on_its_way, 30s))) << server.log();
   ASSERT_EQ(server.call("POST", "/v1/executions/" + first + "/cancel").body.value("cancelled", false), true);
   EXPECT_EQ(server.waitFor("/v1/executions/" + first, ended, 30s).body.value("state", ""), "cancelled");
 
@@ -424,6 +437,7 @@ TEST(ServerOverDds, AfterACancelMidMotionTheArmsAreBroughtHomeAndTheNextPlanRuns
   EXPECT_EQ(server.call("POST", "/v1/robots/nobody/move", {{"joints", {{joint, 0.0}}}}).status, 404);
   EXPECT_EQ(server.call("POST", "/v1/robots/arm_left/move", {{"joints", {{joint, 1e6}}}}).status, 400);
   EXPECT_EQ(server.call("POST", "/v1/robots/arm_left/move", {{"joints", json::object()}}).status, 400);
+  EXPECT_EQ(server.call("POST", "/v1/robots/arm_left/move", {{"joints", {{std::string(300, 'j'), 0.0}}}}).status, 400);
   // And home again, from there.
   Reply back = server.call("POST", "/v1/robots/home", json::object());
   ASSERT_EQ(back.status, 202) << back.body.dump();
