@@ -112,6 +112,9 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   // DDS readers renewed because their instances were all taken
   // (dds::Reader::renewals): a flood of names a live participant holds.
   std::int64_t readerRenewals() const;
+  // Robots the state reader has heard since it was made or renewed
+  // (dds::Reader::instances).
+  std::size_t stateInstances() const { return state_reader_->instances(); }
   // Commands whose status is kept (all robots), and sense requests whose
   // result is kept: each at most the bound above.
   std::size_t keptCommands() const;

@@ -415,7 +415,7 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
   Callback callback;
   std::atomic<int> matched{0};
   std::atomic<std::int64_t> renewals{0};
-  std::mutex mutex;  // guards reader, seen, stopping, overlap, delivered
+  mutable std::mutex mutex;  // guards reader, seen, stopping, overlap, delivered
   fdds::DataReader* reader = nullptr;
   bool stopping = false;
   // While a renewal has both readers matched, each sample may come through
@@ -475,6 +475,7 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
         fdds::DataReader* old = reader;
         reader = fresh;
         seen.clear();
+        ++renewals;
         lock.unlock();
         // Both take samples until the fresh one has matched the writers the
         // old one had (or 2 s have passed), so that no command status is
@@ -490,7 +491,6 @@ struct Reader<T>::Impl : public fdds::DataReaderListener {
         old->set_listener(nullptr);
         participant->subscriber->delete_datareader(old);
         matched.store(writers(fresh));
-        ++renewals;
         lock.lock();
       }
       overlap = false;
@@ -542,6 +542,12 @@ Reader<T>::~Reader() {
 template <class T>
 std::int64_t Reader<T>::renewals() const {
   return impl_->renewals.load();
+}
+
+template <class T>
+std::size_t Reader<T>::instances() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->seen.size();
 }
 
 template <class T>

@@ -131,6 +131,9 @@ class Reader {
   // How often the reader was renewed because a new instance was rejected
   // for the instance limit (kMaxInstances, docs/dds.md).
   std::int64_t renewals() const;
+  // Instances (robots, sensors) heard since the DataReader was made (or
+  // last renewed): at kMaxInstances it takes no new one.
+  std::size_t instances() const;
 
   struct Impl;
 

@@ -357,8 +357,15 @@ TEST(DdsBridgeMemory, MoreNamesThanADdsReaderKeepsInstancesForStillLetANewRobotI
         return known("flood_robot_0");
       },
       10s));
-  for (int round = 0; round < 3; ++round)
-    for (int i = 0; i < 2 * dds::kMaxInstances; ++i) publish(flood, "flood_robot_" + std::to_string(i));
+  // Until the bridge's state reader holds as many instances as it may
+  // (state is best effort: on a loaded machine a round may lose some).
+  ASSERT_TRUE(eventually(
+      [&] {
+        for (int i = 0; i < 2 * dds::kMaxInstances; ++i) publish(flood, "flood_robot_" + std::to_string(i));
+        return bridge.stateInstances() >= static_cast<std::size_t>(dds::kMaxInstances);
+      },
+      30s))
+      << bridge.stateInstances() << " instances";
   driver::Driver late({kDomainId, "bridge-test-late-robot", {}}, {});
   EXPECT_TRUE(eventually(
       [&] {
@@ -368,7 +375,9 @@ TEST(DdsBridgeMemory, MoreNamesThanADdsReaderKeepsInstancesForStillLetANewRobotI
       15s))
       << bridge.droppedSamples() << " dropped, " << bridge.forgottenEntries() << " forgotten, "
       << bridge.readerRenewals() << " reader renewals";
-  EXPECT_GT(bridge.readerRenewals(), 0);
+  // The full reader, its flood silent, is renewed (Fast DDS does not always
+  // keep the late robot out meanwhile, so this may come after it is seen).
+  EXPECT_TRUE(eventually([&] { return bridge.readerRenewals() > 0; }, 10s));
 }
 
 TEST(DdsBridgeMemory, SamplesWithAbsurdNamesAreDroppedAsInvalid) {
