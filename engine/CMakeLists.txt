@@ -4,3 +4,5 @@
 foreach(module core knowledge geometry collision kinematics motion kvp execution vision)
   add_subdirectory(${module})
 endforeach()
+# The `kvp` command line, above every module.
+add_subdirectory(cli)

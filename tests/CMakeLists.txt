@@ -3,7 +3,7 @@ include(GoogleTest)
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
 # Unit tests mirror the engine tree: tests/engine/<module>/.
-foreach(module core knowledge geometry collision kinematics motion kvp execution vision)
+foreach(module core knowledge geometry collision kinematics motion kvp execution vision cli)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/engine/${module}/CMakeLists.txt)
     add_subdirectory(engine/${module})
   endif()

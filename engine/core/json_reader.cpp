@@ -1,6 +1,8 @@
 #include "core/json_reader.h"
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <sstream>
 #include <string_view>
@@ -294,6 +296,16 @@ std::vector<double> JsonReader::numbers(const json& j, std::size_t n, const std:
   std::vector<double> out;
   for (std::size_t i = 0; i < n; ++i) out.push_back(number(j[i], jsonPath(path, i)));
   return out;
+}
+
+std::string readInputFile(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw NotFoundError("no such " + what + " file '" + path + "'");
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  if (in) text << in.rdbuf();
+  if (!in || in.bad()) throw IoError("cannot read " + what + " file '" + path + "'");
+  return text.str();
 }
 
 }  // namespace kvp

@@ -39,6 +39,11 @@ constexpr int kMaxJsonDepth = 100;
 // error ...", "number 1e400 is out of range ..." (beyond double range), or
 // "arrays and objects nested more than 100 levels deep" (kMaxJsonDepth).
 nlohmann::json parseJson(std::string_view text, const std::string& file);
+// The whole of an input file (a scene, a camera, a vision configuration).
+// @throws kvp::NotFoundError "no such <what> file 'path'" when it is not a
+// regular file, kvp::IoError "cannot read <what> file 'path'".
+std::string readInputFile(const std::string& path, const std::string& what);
+
 // The same, keeping the order of object keys as written (plan files, whose
 // branch outcomes keep their order).
 nlohmann::ordered_json parseOrderedJson(std::string_view text, const std::string& file);

@@ -325,7 +325,7 @@ class SceneReader : private SceneJsonReader {
 
   Sensor sensor(const json& j, const std::string& path) const {
     object(j, path);
-    checkFields(j, path, {"name", "pose", "fov", "range"});
+    checkFields(j, path, {"name", "pose", "fov", "range", "intrinsics"});
     Sensor c;
     c.path = path;
     c.name = requiredString(j, "name", path);
@@ -348,6 +348,31 @@ class SceneReader : private SceneJsonReader {
     c.fov_y = fov[1];
     c.near = range[0];
     c.far = range[1];
+    if (const json* i = optional(j, "intrinsics")) c.intrinsics = intrinsics(*i, jsonPath(path, "intrinsics"), c);
+    return c;
+  }
+
+  // A camera's image: its size, focal lengths and principal point (pixels)
+  // must give the sensor's field of view (within 0.02 rad), which is what
+  // the planner's view cone uses.
+  CameraIntrinsics intrinsics(const json& j, const std::string& path, const Sensor& sensor) const {
+    object(j, path);
+    checkFields(j, path, {"width", "height", "fx", "fy", "cx", "cy", "depth_scale"});
+    CameraIntrinsics c;
+    c.width = static_cast<int>(integer(require(j, "width", path), jsonPath(path, "width"), 1, 16384));
+    c.height = static_cast<int>(integer(require(j, "height", path), jsonPath(path, "height"), 1, 16384));
+    c.fx = positive(require(j, "fx", path), jsonPath(path, "fx"));
+    c.fy = positive(require(j, "fy", path), jsonPath(path, "fy"));
+    c.cx = number(require(j, "cx", path), jsonPath(path, "cx"));
+    c.cy = number(require(j, "cy", path), jsonPath(path, "cy"));
+    if (const json* d = optional(j, "depth_scale")) c.depth_scale = positive(*d, jsonPath(path, "depth_scale"));
+    const double fov_x = 2 * std::atan(0.5 * c.width / c.fx), fov_y = 2 * std::atan(0.5 * c.height / c.fy);
+    if (std::abs(fov_x - sensor.fov_x) > 0.02)
+      fail(jsonPath(path, "fx"), "width and fx give a field of view of " + showNumber(fov_x) + " rad, fov[0] says " +
+                                     showNumber(sensor.fov_x));
+    if (std::abs(fov_y - sensor.fov_y) > 0.02)
+      fail(jsonPath(path, "fy"), "height and fy give a field of view of " + showNumber(fov_y) +
+                                     " rad, fov[1] says " + showNumber(sensor.fov_y));
     return c;
   }
 
@@ -413,15 +438,9 @@ Scene Scene::fromJson(const std::string& text, const std::string& file, const st
 }
 
 Scene Scene::fromFile(const std::string& path, const SceneOptions& options) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw NotFoundError("no such scene file '" + path + "'");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("cannot read scene file '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw IoError("cannot read scene file '" + path + "'");
+  const std::string text = readInputFile(path, "scene");
   fs::path dir = fs::absolute(fs::path(path)).parent_path();
-  return fromJson(ss.str(), path, dir.string(), options);
+  return fromJson(text, path, dir.string(), options);
 }
 
 int Scene::findObject(const std::string& n) const {

@@ -135,13 +135,24 @@ struct SceneObject {
   std::string path;
 };
 
+// A camera's image (pixels): its principal point (cx, cy) with pixel centres
+// at integer coordinates; depth images in units of depth_scale metres.
+struct CameraIntrinsics {
+  int width = 640, height = 480;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  double depth_scale = 0.001;
+};
+
 // A camera: it looks along +z of its frame (optical-frame convention, see
 // geometry::viewCone); fov are full opening angles, range near..far.
+// Without intrinsics its image is 640 x 480 with the principal point in the
+// centre and the focal lengths the field of view gives.
 struct Sensor {
   std::string name;
   Pose pose = Pose::Identity();
   double fov_x = 0.0, fov_y = 0.0;  // rad, in (0, pi)
   double near = 0.0, far = 0.0;     // m, 0 <= near < far
+  std::optional<CameraIntrinsics> intrinsics;
   std::string path;
 };
 

@@ -258,10 +258,16 @@ nlohmann::ordered_json sceneToJson(const Scene& scene) {
   root["objects"] = objects;
   json sensors = json::array();
   for (const auto& s : scene.sensors()) {
-    sensors.push_back({{"name", s.name},
-                       {"pose", poseJson(s.pose)},
-                       {"fov", json::array({s.fov_x, s.fov_y})},
-                       {"range", json::array({s.near, s.far})}});
+    json sensor = {{"name", s.name},
+                   {"pose", poseJson(s.pose)},
+                   {"fov", json::array({s.fov_x, s.fov_y})},
+                   {"range", json::array({s.near, s.far})}};
+    if (const auto& i = s.intrinsics) {
+      sensor["intrinsics"] = {{"width", i->width}, {"height", i->height}, {"fx", i->fx},
+                              {"fy", i->fy},       {"cx", i->cx},         {"cy", i->cy},
+                              {"depth_scale", i->depth_scale}};
+    }
+    sensors.push_back(sensor);
   }
   root["sensors"] = sensors;
   return root;

@@ -141,6 +141,21 @@ geometry::ConvexSet Session::sweptVolume(const std::string& manipulator, const s
   return v->ok ? v->swept : geometry::ConvexSet{};
 }
 
+std::vector<Session::SceneVolume> Session::volumes() const {
+  const Geometry& g = *impl_->geometry;
+  const Scene& scene = *impl_->scene;
+  std::vector<SceneVolume> out;
+  for (std::size_t i = 0; i < g.world.size(); ++i)
+    out.push_back({SceneVolume::Kind::kObstacle, g.world.name(i), "", g.world.volume(i).set().transformed(g.world.pose(i))});
+  for (const SceneObject& o : scene.objects()) {
+    const auto type = static_cast<std::size_t>(o.type);
+    out.push_back({SceneVolume::Kind::kObject, o.name, scene.objectTypes()[type].name,
+                   g.type_volumes[type].transformed(o.pose)});
+  }
+  for (const auto& arm : g.arms) out.push_back({SceneVolume::Kind::kArm, arm->name, "", arm->home_volume.set()});
+  return out;
+}
+
 Session::CacheStats Session::cacheStats() const {
   const Geometry& g = *impl_->geometry;
   std::lock_guard<std::mutex> lock(g.mutex);

@@ -202,6 +202,18 @@ class Session {
   ArmMoves moveTo(const JointsByRobot& at, const std::string& robot, const std::map<std::string, double>& target,
                   const MoveOptions& options = {}) const;
 
+  // The scene's volumes in the world frame, as collision sees them: every
+  // obstacle, every object at its pose, every manipulator at home (for a
+  // rendered camera, a viewer).
+  struct SceneVolume {
+    enum class Kind { kObstacle, kObject, kArm };
+    Kind kind = Kind::kObstacle;
+    std::string name;  // the obstacle's, object's or manipulator's
+    std::string type;  // an object's type ("" otherwise)
+    geometry::ConvexSet volume;
+  };
+  std::vector<SceneVolume> volumes() const;
+
   struct CacheStats {
     std::int64_t entries = 0;
     std::map<std::string, std::pair<std::int64_t, std::int64_t>> calls;  // extern -> (calls, cache hits)

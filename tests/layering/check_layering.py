@@ -22,6 +22,7 @@ ARROWS = {
     "kvp": ["knowledge", "motion"],
     "execution": ["kvp"],
     "vision": ["geometry"],
+    "cli": ["kvp", "execution", "vision"],
 }
 
 INCLUDE = re.compile(r'^\s*#\s*include\s*"([^"]+)"')

@@ -17,7 +17,7 @@
 #include "kinematics/ik.h"
 #include "kinematics/link_volume.h"
 #include "kinematics/robot_model.h"
-#include "kvp/cli/command.h"
+#include "cli/command.h"
 
 namespace kvp::cli {
 namespace {

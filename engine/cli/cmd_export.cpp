@@ -8,7 +8,7 @@
 #include "core/error.h"
 #include "knowledge/parser.h"
 #include "knowledge/pddl_export.h"
-#include "kvp/cli/command.h"
+#include "cli/command.h"
 
 namespace kvp::cli {
 namespace {

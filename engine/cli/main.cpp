@@ -5,7 +5,7 @@
 #include <iostream>
 
 #include "core/error.h"
-#include "kvp/cli/command.h"
+#include "cli/command.h"
 #include "kvp/version.h"
 
 namespace kvp::cli {

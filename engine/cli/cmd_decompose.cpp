@@ -10,7 +10,7 @@
 #include "core/error.h"
 #include "geometry/decompose.h"
 #include "geometry/volume_cache.h"
-#include "kvp/cli/command.h"
+#include "cli/command.h"
 
 namespace kvp::cli {
 namespace {

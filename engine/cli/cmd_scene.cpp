@@ -15,8 +15,8 @@
 #include "knowledge/parser.h"
 #include "knowledge/report_html.h"
 #include "knowledge/search/search.h"
-#include "kvp/cli/command.h"
-#include "kvp/cli/scene_plan.h"
+#include "cli/command.h"
+#include "cli/scene_plan.h"
 #include "kvp/scene.h"
 #include "kvp/scene_generate.h"
 #include "kvp/session.h"
@@ -26,14 +26,14 @@ namespace kvp::cli {
 
 namespace fs = std::filesystem;
 
-namespace {
-
 std::string defaultCacheFolder() {
   if (const char* c = std::getenv("KVP_CACHE"); c && *c) return c;
   if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return std::string(x) + "/kvp";
   if (const char* h = std::getenv("HOME"); h && *h) return std::string(h) + "/.cache/kvp";
   return "";
 }
+
+namespace {
 
 std::string readFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

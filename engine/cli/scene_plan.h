@@ -34,6 +34,10 @@ struct ScenePlanOptions {
   std::vector<std::string> prior;  // ATOM=P or PREDICATE=P (ScenePlanRequest::prior)
 };
 
+// The volume cache folder: $KVP_CACHE, else $XDG_CACHE_HOME/kvp, else
+// ~/.cache/kvp ("" if none of them is set).
+std::string defaultCacheFolder();
+
 // Returns the exit code (command.h).
 int runScenePlan(const ScenePlanOptions& options);
 

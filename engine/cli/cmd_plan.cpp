@@ -15,8 +15,8 @@
 #include "knowledge/solve.h"
 #include "knowledge/validate.h"
 #include "knowledge/world.h"
-#include "kvp/cli/command.h"
-#include "kvp/cli/scene_plan.h"
+#include "cli/command.h"
+#include "cli/scene_plan.h"
 
 namespace kvp::cli {
 namespace {
