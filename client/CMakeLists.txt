@@ -33,3 +33,13 @@ find_package(spdlog REQUIRED)
 target_link_libraries(kvp_dds_bridge PUBLIC kvp_dds kvp_execution PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
 set_target_properties(kvp_dds_bridge PROPERTIES POSITION_INDEPENDENT_CODE ON)
 kvp_warnings(kvp_dds_bridge)
+
+# --- Perception --------------------------------------------------------------
+# kvp-vision: the vision node (client/vision), on libkvpdriver and the
+# engine's vision module.
+find_package(OpenCV REQUIRED COMPONENTS videoio)
+find_package(CLI11 REQUIRED)
+add_executable(kvp_vision_node vision/kvp_vision.cpp)
+set_target_properties(kvp_vision_node PROPERTIES OUTPUT_NAME kvp-vision)
+target_link_libraries(kvp_vision_node PRIVATE kvp_driver kvp_scene_camera opencv_videoio CLI11::CLI11)
+kvp_warnings(kvp_vision_node)

@@ -106,6 +106,8 @@ struct RenderCliOptions {
 int runRender(RenderCliOptions o) {
   auto scene = std::make_shared<const Scene>(Scene::fromFile(o.scene));
   if (!o.truth.empty()) o.render.empty = readEmptyTruth(o.truth, *scene, o.render.fluent);
+  for (const std::string& h : o.render.hidden)
+    if (scene->findObject(h) < 0) throw ValidationError("--hide: no object '" + h + "' in scene '" + scene->name() + "'");
   o.render.varied_tints = !o.no_tints;
   SessionOptions so;
   so.cache_folder = defaultCacheFolder();
@@ -169,6 +171,7 @@ void addVisionCommands(CLI::App& app, int& exit_code) {
   render->add_option("--holes", r->render.render.hole_fraction, "fraction of pixels without depth")
       ->check(CLI::Range(0.0, 0.5));
   render->add_flag("--no-tints", r->no_tints, "all glass clear");
+  render->add_option("--hide", r->render.hidden, "an object not drawn (repeatable)");
   render->callback([r, &exit_code] { exit_code = runRender(*r); });
 }
 

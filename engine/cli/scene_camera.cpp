@@ -70,6 +70,7 @@ RenderedScene renderScene(const Session& session, const std::string& sensor, con
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (const Session::SceneVolume& v : session.volumes()) {
+    if (v.kind == Session::SceneVolume::Kind::kObject && options.hidden.count(v.name)) continue;
     vision::RenderBody body;
     body.volume = v.volume;
     if (v.kind == Session::SceneVolume::Kind::kObstacle) body.colour = kCounter;

@@ -8,6 +8,7 @@
 //  - knownObjects: the scene's objects as what detections are matched to.
 #include <cstdint>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,7 @@ struct SceneRenderOptions {
   double fill_min = 0.5, fill_max = 0.9;  // a full bottle's fill, of its height (drawn per bottle)
   bool varied_tints = true;  // glass clear, green, blue or smoke; else all clear
   int clutter = 0;           // boxes and cans (not bottles) placed free of the scene's places
+  std::set<std::string> hidden;  // objects not drawn (out of the camera's sight)
   std::uint64_t seed = 1;
 };
 

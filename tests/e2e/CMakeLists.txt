@@ -54,12 +54,13 @@ kvp_test(scene_detections_test
   LABEL unit)
 
 # The whole bartender (geometric plan, execution over DDS, fake robot and
-# fake vision) for three truth variants.
+# fake vision) for three truth variants (domains 211-213); and with
+# kvp-vision on frames rendered from the scene (domains 103, 104).
 kvp_test(bartender_e2e_test
   SOURCES bartender_e2e_test.cpp
-  LIBS kvp_dds_bridge
+  LIBS kvp_dds_bridge kvp_scene_camera
   LABEL e2e)
-add_dependencies(bartender_e2e_test kvp_fake_robot kvp_fake_vision)
+add_dependencies(bartender_e2e_test kvp_fake_robot kvp_fake_vision kvp_vision_node)
 
 # The DdsBridge's bounded memory (command statuses, sense results) against
 # a driver in the same process, over DDS loopback (domains 221, 222).

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "child_process.h"
+#include "cli/scene_camera.h"
 #include "execution/executor.h"
 #include "knowledge/parser.h"
 #include "kvp/session.h"
@@ -137,6 +138,85 @@ TEST_P(BartenderOverDds, EmptyBottlesEndInTheDishwasherFullOnesStay) {
             << static_cast<double>(latencies[latencies.size() / 2]) / 1e6 << " ms, p99 "
             << static_cast<double>(latencies[latencies.size() * 99 / 100]) / 1e6 << " ms over " << latencies.size()
             << " samples\n";
+}
+
+// The same with perception: kvp-vision reads frames rendered from the scene's
+// camera (bottle0 and bottle2 empty) and answers the sense requests from what
+// it sees in them; no truth file anywhere.
+class BartenderWithVision : public BartenderOverDds {
+ protected:
+  // Renders the frames into their own folder; `hidden` objects are not drawn.
+  static std::string renderFrames(const std::string& name, const std::set<std::string>& hidden) {
+    const std::string dir = kOut + "vision_frames_" + name;
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    cli::SceneRenderOptions o;
+    o.empty = {{"bottle0", true}, {"bottle1", false}, {"bottle2", true}};
+    o.hidden = hidden;
+    o.clutter = 2;
+    const cli::RenderedScene r = cli::renderScene(*session_, "camera", o);
+    vision::writeFrame(r.frame, dir + "/frame0001_rgb.png", dir + "/frame0001_depth.png");
+    std::ofstream(dir + "/camera.json") << r.camera.toJson();
+    return dir;
+  }
+};
+
+TEST_F(BartenderWithVision, WhatTheCameraSeesPicksTheBranches) {
+  ASSERT_EQ(plan_->result.status, knowledge::PlanStatus::kSolved);
+  const int domain = 103;
+  const std::string frames = renderFrames("seen", {});
+  ChildProcess robot(
+      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
+      kOut + "vision_robot.log");
+  ChildProcess vision({kBin + "kvp-vision", "--scene", kScene, "--frames", frames, "--dds-domain", std::to_string(domain)},
+                      kOut + "vision_node.log");
+  server::DdsBridge bridge(domain);
+  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
+  ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
+  execution::ExecutionOptions options;
+  options.state_timeout = 5.0;
+  execution::Executor executor(scene_, bridge, &bridge, options);
+  const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "seen");
+  ASSERT_EQ(r.state, execution::ExecutionState::kSucceeded) << r.reason << "\n" << vision.log();
+  std::map<std::string, std::string> at;
+  static const std::regex put(R"(^putDown\((\w+), (\w+), (\w+)\)$)");
+  for (const execution::TraceEntry& e : r.trace) {
+    std::smatch m;
+    if (e.kind == "action" && std::regex_match(e.text, m, put)) at[m[2]] = m[3];
+    if (e.kind == "sensed") {
+      EXPECT_NE(e.source.find("sense request"), std::string::npos) << e.text << ": " << e.source;
+    }
+  }
+  EXPECT_EQ(at["bottle0"], "dishwasher");
+  EXPECT_EQ(at["bottle2"], "dishwasher");
+  EXPECT_EQ(at.count("bottle1"), 0u) << "the full bottle1 was moved";
+  EXPECT_EQ(r.sensed.at("isEmptyBottle(bottle1)"), "false");
+  EXPECT_NE(vision.log().find("isEmptyBottle(bottle0) -> true"), std::string::npos) << vision.log();
+}
+
+// A bottle the camera cannot see (not in the frames) is not guessed: its
+// sense request is answered "unknown" and the execution fails, saying so.
+TEST_F(BartenderWithVision, ABottleTheCameraCannotSeeIsASensingFailure) {
+  ASSERT_EQ(plan_->result.status, knowledge::PlanStatus::kSolved);
+  const int domain = 104;
+  const std::string frames = renderFrames("hidden", {"bottle1"});
+  ChildProcess robot(
+      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
+      kOut + "vision_hidden_robot.log");
+  ChildProcess vision({kBin + "kvp-vision", "--scene", kScene, "--frames", frames, "--dds-domain", std::to_string(domain)},
+                      kOut + "vision_hidden_node.log");
+  server::DdsBridge bridge(domain);
+  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
+  ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
+  execution::ExecutionOptions options;
+  options.state_timeout = 5.0;
+  execution::Executor executor(scene_, bridge, &bridge, options);
+  const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "hidden");
+  EXPECT_EQ(r.state, execution::ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("isEmptyBottle(bottle1)"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("unknown"), std::string::npos) << r.reason;
+  EXPECT_NE(vision.log().find("isEmptyBottle(bottle1) -> unknown (not in the latest frame)"), std::string::npos)
+      << vision.log();
 }
 
 INSTANTIATE_TEST_SUITE_P(
