@@ -151,7 +151,11 @@ std::string generateBartenderScene(const BartenderSceneOptions& o, const std::st
     sensors.push_back({{"name", "camera" + std::to_string(i)},
                        {"pose", pose(baseX(i), 0.0, 2.4, {1, 0, 0, 0})},
                        {"fov", {1.6, 1.2}},
-                       {"range", {0.3, 2.5}}});
+                       {"range", {0.3, 2.5}},
+                       // 640 x 480 pixels with the field of view above (docs/vision.md).
+                       {"intrinsics",
+                        {{"width", 640}, {"height", 480}, {"fx", 310.79}, {"fy", 350.81}, {"cx", 319.5}, {"cy", 239.5},
+                         {"depth_scale", 0.001}}}});
   }
   s["sensors"] = sensors;
   return s.dump(2) + "\n";

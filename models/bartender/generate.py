@@ -344,7 +344,9 @@ def scene():
             {"name": "bottle3", "type": "bottle", "at": "right", "attributes": {"isEmptyBottle": False}},
         ],
         "sensors": [{"name": "camera", "pose": {"position": [0.0, 0.1, 2.4], "orientation": [1.0, 0.0, 0.0, 0.0]},
-                     "fov": [1.6, 1.2], "range": [0.3, 2.5]}],
+                     "fov": [1.6, 1.2], "range": [0.3, 2.5],
+                     "intrinsics": {"width": 640, "height": 480, "fx": 310.79, "fy": 350.81, "cx": 319.5, "cy": 239.5,
+                                    "depth_scale": 0.001}}],
     }
 
 
