@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The whole bartender demo (README, first command): kvp-server, kvp-fake-robot
-# and kvp-fake-vision as three processes on a private DDS domain; a plan on
-# the server's scene requested over HTTP, executed on the fake robot over DDS
-# (the fake vision answers the sense requests from a truth file); prints the
+# and kvp-vision as three processes on a private DDS domain; a plan on the
+# server's scene requested over HTTP, executed on the fake robot over DDS
+# (kvp-vision answers the sense requests from what it sees in an RGB-D frame
+# rendered from the scene's camera, the bottles full or empty as the truth
+# says: `kvp vision render`, docs/vision.md); prints the
 # plan, the branch taken, the execution trace and the plan's timing (KVP
 # paper, Table II). Exit 0 when the execution succeeded and exactly the empty
 # bottles ended in the dishwasher; 1 otherwise.
@@ -14,6 +16,8 @@
 #   KVP_DEMO_TRUTH=JSON   which bottles are empty, e.g. '{"bottle0": true, "bottle1": false, "bottle2": true}'
 #   KVP_DEMO_SPEED=S      the fake robot plays trajectories S times faster (default 50)
 #   KVP_DEMO_KEEP=1       keep the work folder (logs, plan, trace) after the run
+#   KVP_DEMO_VISION=V     rendered (default: kvp-vision on a rendered frame) or
+#                         truth (kvp-fake-vision answers from the truth file)
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -21,9 +25,15 @@ bin="${KVP_BIN:-$root/build/release/bin}"
 domain="${KVP_DEMO_DOMAIN:-$((120 + RANDOM % 80))}"
 truth="${KVP_DEMO_TRUTH:-{\"bottle0\": true, \"bottle1\": false, \"bottle2\": true\}}"
 speed="${KVP_DEMO_SPEED:-50}"
+vision="${KVP_DEMO_VISION:-rendered}"
 scene="$root/models/bartender/scene.json"
 
-for b in kvp-server kvp-fake-robot kvp-fake-vision; do
+case "$vision" in
+  rendered) vision_bins=(kvp kvp-vision) ;;
+  truth) vision_bins=(kvp-fake-vision) ;;
+  *) echo "demo: KVP_DEMO_VISION is '$vision': expected rendered or truth" >&2; exit 1 ;;
+esac
+for b in kvp-server kvp-fake-robot "${vision_bins[@]}"; do
   if [[ ! -x "$bin/$b" ]]; then
     echo "demo: $bin/$b is missing: build first (cmake --preset release && cmake --build --preset release)" >&2
     exit 1
@@ -55,13 +65,25 @@ python3 -c 'import json, sys; t = json.loads(sys.argv[1]); print(json.dumps({"is
   >"$work/truth.json" 2>/dev/null || { echo "demo: KVP_DEMO_TRUTH is not a JSON object: $truth" >&2; exit 1; }
 
 echo "== kvp demo: the bartender on DDS domain $domain (work folder $work)"
+if [[ "$vision" == rendered ]]; then
+  # What the camera sees: one RGB-D frame of the scene, the bottles as the truth says.
+  KVP_CACHE="$work/volume_cache" "$bin/kvp" vision render --scene "$scene" --truth "$work/truth.json" \
+    --out "$work/frames" --clutter 2 >"$work/render.log" 2>&1 ||
+    { echo "demo: kvp vision render failed:" >&2; cat "$work/render.log" >&2; exit 1; }
+  mv "$work/frames/rgb.png" "$work/frames/frame_rgb.png"
+  mv "$work/frames/depth.png" "$work/frames/frame_depth.png"
+fi
 start=$(date +%s.%N)
 "$bin/kvp-server" --listen 127.0.0.1:0 --port-file "$work/port" --scene "$scene" --model-root "$root/models" \
   --cache-folder "$work/volume_cache" --store "sqlite:$work/kvp.db" --dds-domain "$domain" >"$work/server.log" 2>&1 &
 pids+=($!)
 "$bin/kvp-fake-robot" --scene "$scene" --dds-domain "$domain" --speed "$speed" >"$work/robot.log" 2>&1 &
 pids+=($!)
-"$bin/kvp-fake-vision" --scene "$scene" --truth "$work/truth.json" --dds-domain "$domain" >"$work/vision.log" 2>&1 &
+if [[ "$vision" == rendered ]]; then
+  "$bin/kvp-vision" --scene "$scene" --frames "$work/frames" --dds-domain "$domain" >"$work/vision.log" 2>&1 &
+else
+  "$bin/kvp-fake-vision" --scene "$scene" --truth "$work/truth.json" --dds-domain "$domain" >"$work/vision.log" 2>&1 &
+fi
 pids+=($!)
 
 for _ in $(seq 300); do
@@ -71,7 +93,8 @@ for _ in $(seq 300); do
 done
 [[ -s "$work/port" ]] || { echo "demo: kvp-server did not listen within 30 s" >&2; exit 1; }
 port="$(cat "$work/port")"
-echo "   kvp-server on http://127.0.0.1:$port (pid ${pids[0]}), kvp-fake-robot --speed $speed (pid ${pids[1]}), kvp-fake-vision (pid ${pids[2]})"
+vision_name=$([[ "$vision" == rendered ]] && echo "kvp-vision on $work/frames" || echo kvp-fake-vision)
+echo "   kvp-server on http://127.0.0.1:$port (pid ${pids[0]}), kvp-fake-robot --speed $speed (pid ${pids[1]}), $vision_name (pid ${pids[2]})"
 
 # The client: HTTP and JSON in python3 (standard library only).
 KVP_URL="http://127.0.0.1:$port" KVP_WORK="$work" KVP_START="$start" KVP_SERVER_PID="${pids[0]}" KVP_DEMO_SPEED="$speed" python3 - "$work/truth.json" <<'EOF'
@@ -171,6 +194,9 @@ print(f"\n== result: {execution['state']}{(' (' + execution['reason'] + ')') if 
       f" {moves} motions, {execution['replans']} replans, execution {execution['duration']:.2f} s"
       f" (fake robot speed {os.environ.get('KVP_DEMO_SPEED', '50')}); wall {wall:.2f} s, kvp-server CPU {cpu:.2f} s")
 print("   branch taken (sensed): " + ", ".join(f"{k} = {v}" for k, v in sorted(execution["sensed"].items())))
+seen = [line.strip() for line in open(os.path.join(work, "vision.log")) if line.startswith("frame ")]
+if seen:
+    print("   what kvp-vision saw: " + seen[-1].split(": ", 1)[1])
 ok = execution["state"] == "succeeded"
 for name in sorted(at):
     empty = truth.get(name)
