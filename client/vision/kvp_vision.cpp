@@ -5,7 +5,8 @@
 // publishes them on kvp/vision/detections and answers kvp/sense/request
 // "<empty_fluent>(object)" from the latest frame: "true" when that bottle is
 // empty, "false" when full, "unknown" (confidence 0) when the latest frame
-// does not show it — never a guess.
+// does not show it — never a guess. Before its first frame it does not
+// answer (the server asks again until its sense timeout).
 //
 // Bottles the scene does not know get names of their own (<type>_v<k>), kept
 // for as long as they are seen within VisionConfig::match_tolerance of where
@@ -128,14 +129,18 @@ int main(int argc, char** argv) {
       if (!std::regex_match(r.fluent, m, unary) || m[1] != config.empty_fluent) return std::nullopt;
       dds::SenseResult out{r.request_id, r.fluent, "unknown", 0.0};
       std::lock_guard lock(seen.mutex);
+      if (!seen.any) {
+        // No frame yet: no answer (the server asks again), rather than "unknown".
+        std::cout << "sense " << r.request_id << " " << r.fluent << ": no frame yet, not answered" << std::endl;
+        return std::nullopt;
+      }
       auto it = seen.latest.find(m[2]);
       if (it != seen.latest.end()) {
         out.value = it->second.full ? "false" : "true";
         out.confidence = it->second.confidence;
       }
       std::cout << "sense " << r.request_id << " " << r.fluent << " -> " << out.value
-                << (it == seen.latest.end() ? (seen.any ? " (not in the latest frame)" : " (no frame yet)") : "")
-                << std::endl;
+                << (it == seen.latest.end() ? " (not in the latest frame)" : "") << std::endl;
       return out;
     };
     driver::Driver node({domain, "kvp-vision", {}}, std::move(callbacks));
@@ -161,11 +166,13 @@ int main(int argc, char** argv) {
           if (capture->grab() && capture->retrieve(depth_mm, cv::CAP_OPENNI_DEPTH_MAP) &&
               capture->retrieve(f.rgb, cv::CAP_OPENNI_BGR_IMAGE)) {
             depth_mm.convertTo(f.depth, CV_16UC1);
-            frame = f, source = "device " + std::to_string(device);
+            source = "device " + std::to_string(device);
+            frame = f;
           }
         } else if (auto pair = newestPair(frames_dir); pair && pair->written != last_written) {
           last_written = pair->written;
-          frame = vision::readFrame(pair->rgb, pair->depth), source = pair->rgb;
+          source = pair->rgb;
+          frame = vision::readFrame(pair->rgb, pair->depth);
         }
         if (frame) {
           vision::DetectResult d = vision::detect(*frame, camera, config);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "core/error.h"
 #include "core/json_reader.h"
@@ -10,12 +11,68 @@ namespace kvp::vision {
 
 using nlohmann::json;
 
+namespace {
+
+// A YAML document as the JSON it means: mappings, sequences, and scalars as
+// integers, numbers, booleans or strings (in that order of trying).
+json yamlToJson(const YAML::Node& node, const std::string& file, int depth) {
+  if (depth > kMaxJsonDepth)
+    throw ParseError("mappings and sequences nested more than " + std::to_string(kMaxJsonDepth) + " levels deep",
+                     Location{file, node.Mark().line + 1, node.Mark().column + 1, {}});
+  switch (node.Type()) {
+    case YAML::NodeType::Map: {
+      json out = json::object();
+      for (const auto& entry : node) {
+        const YAML::Node key = entry.first, value = entry.second;
+        out[key.as<std::string>()] = yamlToJson(value, file, depth + 1);
+      }
+      return out;
+    }
+    case YAML::NodeType::Sequence: {
+      json out = json::array();
+      for (const auto& item : node) out.push_back(yamlToJson(item, file, depth + 1));
+      return out;
+    }
+    case YAML::NodeType::Scalar: {
+      long long i = 0;
+      double d = 0;
+      bool b = false;
+      if (YAML::convert<long long>::decode(node, i)) return i;
+      if (YAML::convert<double>::decode(node, d)) return d;
+      if (YAML::convert<bool>::decode(node, b)) return b;
+      return node.Scalar();
+    }
+    default: return nullptr;
+  }
+}
+
+bool isYaml(const std::string& path) {
+  for (const char* ending : {".yaml", ".yml"}) {
+    const std::string end(ending);
+    if (path.size() >= end.size() && path.compare(path.size() - end.size(), end.size(), end) == 0) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 VisionConfig VisionConfig::fromFile(const std::string& path) {
-  return fromJson(readInputFile(path, "vision configuration"), path);
+  const std::string text = readInputFile(path, "vision configuration");
+  if (!isYaml(path)) return fromJson(text, path);
+  json root;
+  try {
+    root = yamlToJson(YAML::Load(text), path, 0);
+  } catch (const YAML::Exception& e) {
+    throw ParseError("not valid YAML: " + e.msg, Location{path, e.mark.line + 1, e.mark.column + 1, {}});
+  }
+  return fromDocument(root, path);
 }
 
 VisionConfig VisionConfig::fromJson(const std::string& text, const std::string& file) {
-  const json root = parseJson(text, file);
+  return fromDocument(parseJson(text, file), file);
+}
+
+VisionConfig VisionConfig::fromDocument(const nlohmann::json& root, const std::string& file) {
   const JsonReader r(file, "(document)");
   r.object(root, "");
   r.checkFields(root, "",

@@ -2,8 +2,10 @@
 // What the detector looks for (docs/vision.md, "The vision configuration").
 // Every key has a default; a file need give only what it changes:
 //   {"liquid_hsv_min": [5, 110, 50], "liquid_hsv_max": [32, 255, 255], "full_fraction": 0.35}
+// or the same in YAML.
 // Hues are OpenCV's (0..180), saturation and value 0..255. Lengths in metres.
 #include <array>
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
 
@@ -45,10 +47,12 @@ struct VisionConfig {
   std::string object_type = "bottle";
   std::string empty_fluent = "isEmptyBottle";
 
-  // Reads a configuration file (JSON). @throws kvp::NotFoundError,
-  // kvp::ParseError, kvp::ValidationError naming the key.
+  // Reads a configuration file: YAML when its name ends in .yaml or .yml,
+  // else JSON. @throws kvp::NotFoundError, kvp::ParseError,
+  // kvp::ValidationError naming the key.
   static VisionConfig fromFile(const std::string& path);
   static VisionConfig fromJson(const std::string& text, const std::string& file);
+  static VisionConfig fromDocument(const nlohmann::json& root, const std::string& file);
 };
 
 }  // namespace kvp::vision

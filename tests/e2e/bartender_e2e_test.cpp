@@ -219,6 +219,56 @@ TEST_F(BartenderWithVision, ABottleTheCameraCannotSeeIsASensingFailure) {
       << vision.log();
 }
 
+// A bottle the scene does not know (drawn at the hand-off place) is
+// published under a name of its own, with the others under theirs; a frame
+// that cannot be read is skipped and the node goes on with the next.
+TEST_F(BartenderWithVision, ANewBottleGetsANameAndABadFrameIsSkipped) {
+  const int domain = 105;
+  const std::string dir = kOut + "vision_frames_new";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  cli::SceneRenderOptions o;
+  cli::RenderedScene r = cli::renderScene(*session_, "camera", o);
+  // bottle3's body again, moved from `right` to `handoff`.
+  const geometry::Pose right = scene_->locations()[static_cast<std::size_t>(scene_->findLocation("right"))].pose;
+  const geometry::Pose handoff = scene_->locations()[static_cast<std::size_t>(scene_->findLocation("handoff"))].pose;
+  vision::RenderBody extra;
+  for (const vision::RenderBody& b : r.bodies)
+    if (b.liquid_top && (b.volume.aabb().min.head<2>() - right.translation().head<2>()).norm() < 0.1) extra = b;
+  ASSERT_FALSE(extra.volume.bodies.empty());
+  extra.volume = extra.volume.transformed(handoff * right.inverse());
+  r.bodies.push_back(extra);
+  vision::writeFrame(vision::render(r.camera, r.bodies), dir + "/a_rgb.png", dir + "/a_depth.png");
+  std::ofstream(dir + "/camera.json") << r.camera.toJson();
+
+  server::DdsBridge bridge(domain);
+  ChildProcess vision({kBin + "kvp-vision", "--scene", kScene, "--frames", dir, "--dds-domain", std::to_string(domain),
+                       "--rate", "10"},
+                      kOut + "vision_new_node.log");
+  auto seen = [&](const std::string& name) {
+    for (int i = 0; i < 100; ++i) {
+      for (const server::ObjectInfo& info : bridge.objectInfo())
+        if (info.object == name) return info;
+      std::this_thread::sleep_for(100ms);
+    }
+    return server::ObjectInfo{};
+  };
+  const server::ObjectInfo fresh = seen("bottle_v1");
+  ASSERT_EQ(fresh.object, "bottle_v1") << vision.log();
+  EXPECT_EQ(fresh.type, "bottle");
+  EXPECT_NEAR(fresh.pose.x, handoff.translation().x(), 0.03);
+  EXPECT_NEAR(fresh.pose.y, handoff.translation().y(), 0.03);
+  EXPECT_EQ(seen("bottle3").object, "bottle3");
+
+  // A newer pair that is not an image: skipped, said, and the node lives on.
+  std::this_thread::sleep_for(200ms);
+  std::ofstream(dir + "/b_rgb.png") << "not a png";
+  std::ofstream(dir + "/b_depth.png") << "not a png";
+  for (int i = 0; i < 50 && vision.log().find("skipped") == std::string::npos; ++i) std::this_thread::sleep_for(100ms);
+  EXPECT_NE(vision.log().find("frame " + dir + "/b_rgb.png skipped"), std::string::npos) << vision.log();
+  EXPECT_TRUE(vision.running()) << vision.log();
+}
+
 INSTANTIATE_TEST_SUITE_P(
     TruthVariants, BartenderOverDds,
     ::testing::Values(std::map<std::string, bool>{{"bottle0", true}, {"bottle1", true}, {"bottle2", true}},

@@ -101,6 +101,23 @@ TEST(VisionConfig, DefaultsAndMistakes) {
   expectInvalid(read(R"({"colour": 1})"), "colour", "unknown field");
 }
 
+TEST(VisionConfig, ReadsYamlAsWellAsJson) {
+  const fs::path dir = fs::temp_directory_path() / "kvp_vision_test_config";
+  fs::create_directories(dir);
+  std::ofstream(dir / "vision.yaml") << "# amber liquid, stricter\nliquid_hsv_min: [8, 120, 60]\nfull_fraction: 0.5\n"
+                                        "object_type: bottle\n";
+  const VisionConfig c = VisionConfig::fromFile((dir / "vision.yaml").string());
+  EXPECT_EQ(c.liquid_hsv_min[0], 8);
+  EXPECT_DOUBLE_EQ(c.full_fraction, 0.5);
+  EXPECT_EQ(c.object_type, "bottle");
+  std::ofstream(dir / "bad.yaml") << "full_fraction: 2\n";
+  expectInvalid([&] { VisionConfig::fromFile((dir / "bad.yaml").string()); }, "full_fraction", "outside");
+  std::ofstream(dir / "broken.yml") << "liquid_hsv_min: [1, 2\n";
+  EXPECT_THROW(VisionConfig::fromFile((dir / "broken.yml").string()), ParseError);
+  std::ofstream(dir / "deep.yaml") << std::string(500, '[') << std::string(500, ']') << "\n";
+  EXPECT_THROW(VisionConfig::fromFile((dir / "deep.yaml").string()), Error);
+}
+
 class FrameFiles : public ::testing::Test {
  protected:
   void SetUp() override {
