@@ -365,7 +365,15 @@ class SceneReader : private SceneJsonReader {
     c.fy = positive(require(j, "fy", path), jsonPath(path, "fy"));
     c.cx = number(require(j, "cx", path), jsonPath(path, "cx"));
     c.cy = number(require(j, "cy", path), jsonPath(path, "cy"));
-    if (const json* d = optional(j, "depth_scale")) c.depth_scale = positive(*d, jsonPath(path, "depth_scale"));
+    if (const json* d = optional(j, "depth_scale")) {
+      c.depth_scale = positive(*d, jsonPath(path, "depth_scale"));
+      if (c.depth_scale > 1)
+        fail(jsonPath(path, "depth_scale"), showNumber(c.depth_scale) + " m per depth unit is more than 1");
+    }
+    for (const char* k : {"cx", "cy"}) {
+      const double v = std::string(k) == "cx" ? c.cx : c.cy;
+      if (std::abs(v) > 1e6) fail(jsonPath(path, k), "principal point " + showNumber(v) + " is beyond 1e6 pixels");
+    }
     const double fov_x = 2 * std::atan(0.5 * c.width / c.fx), fov_y = 2 * std::atan(0.5 * c.height / c.fy);
     if (std::abs(fov_x - sensor.fov_x) > 0.02)
       fail(jsonPath(path, "fx"), "width and fx give a field of view of " + showNumber(fov_x) + " rad, fov[0] says " +

@@ -33,11 +33,11 @@ Camera Camera::fromJson(const std::string& text, const std::string& file) {
   Camera c;
   c.width = static_cast<int>(r.integer(r.require(root, "width", ""), "width", 1, kMaxSide));
   c.height = static_cast<int>(r.integer(r.require(root, "height", ""), "height", 1, kMaxSide));
-  c.fx = r.positive(r.require(root, "fx", ""), "fx");
-  c.fy = r.positive(r.require(root, "fy", ""), "fy");
+  c.fx = r.number(r.require(root, "fx", ""), "fx");
+  c.fy = r.number(r.require(root, "fy", ""), "fy");
   c.cx = r.number(r.require(root, "cx", ""), "cx");
   c.cy = r.number(r.require(root, "cy", ""), "cy");
-  if (const json* s = JsonReader::optional(root, "depth_scale")) c.depth_scale = r.positive(*s, "depth_scale");
+  if (const json* s = JsonReader::optional(root, "depth_scale")) c.depth_scale = r.number(*s, "depth_scale");
   const json& pose = r.object(r.require(root, "pose", ""), "pose");
   r.checkFields(pose, "pose", {"position", "orientation"});
   const auto p = r.numbers(r.require(pose, "position", "pose"), 3, "pose.position");
@@ -80,12 +80,17 @@ void Camera::check(const std::string& file, const std::string& path) const {
   if (width < 1 || width > kMaxSide) fail("width", "width " + std::to_string(width) + " is outside 1.." + std::to_string(kMaxSide));
   if (height < 1 || height > kMaxSide)
     fail("height", "height " + std::to_string(height) + " is outside 1.." + std::to_string(kMaxSide));
-  if (!(std::isfinite(fx) && fx > 0)) fail("fx", "focal length fx " + showNumber(fx) + " is not a positive number");
-  if (!(std::isfinite(fy) && fy > 0)) fail("fy", "focal length fy " + showNumber(fy) + " is not a positive number");
-  if (!std::isfinite(cx)) fail("cx", "principal point cx is not finite");
-  if (!std::isfinite(cy)) fail("cy", "principal point cy is not finite");
-  if (!(std::isfinite(depth_scale) && depth_scale > 0))
-    fail("depth_scale", "depth scale " + showNumber(depth_scale) + " is not a positive number");
+  auto focal = [&](const char* field, double f) {
+    if (!(f >= kMinFocal && f <= kMaxFocal))
+      fail(field, std::string("focal length ") + field + " " + showNumber(f) + " is outside " + showNumber(kMinFocal) +
+                      ".." + showNumber(kMaxFocal) + " pixels");
+  };
+  focal("fx", fx);
+  focal("fy", fy);
+  if (!(std::abs(cx) <= kMaxPrincipal)) fail("cx", "principal point cx " + showNumber(cx) + " is beyond 1e6 pixels");
+  if (!(std::abs(cy) <= kMaxPrincipal)) fail("cy", "principal point cy " + showNumber(cy) + " is beyond 1e6 pixels");
+  if (!(depth_scale > 0 && depth_scale <= kMaxDepthScale))
+    fail("depth_scale", "depth scale " + showNumber(depth_scale) + " is outside (0, 1] m per unit");
   if (!pose.matrix().allFinite()) fail("pose", "the pose is not finite");
   if (pose.translation().cwiseAbs().maxCoeff() > geometry::kMaxAbsCoordinate)
     fail("pose.position", "the position lies beyond " + showNumber(geometry::kMaxAbsCoordinate) + " m");

@@ -24,6 +24,12 @@ struct Camera {
   // Largest width and height (pixels) a camera may have: 16k covers every
   // RGB-D sensor sold and bounds what a hostile file can make KVP allocate.
   static constexpr int kMaxSide = 16384;
+  // Bounds that keep every back-projected point finite: focal lengths in
+  // pixels, the principal point within 1e6 pixels, at most 1 m per depth
+  // unit (65 km of range; sensors use 0.001 or less).
+  static constexpr double kMinFocal = 0.01, kMaxFocal = 1e7;
+  static constexpr double kMaxPrincipal = 1e6;
+  static constexpr double kMaxDepthScale = 1.0;
 
   int width = 0, height = 0;        // pixels
   double fx = 0, fy = 0;            // focal lengths, pixels
@@ -62,8 +68,8 @@ struct Camera {
   std::optional<Projection> project(const Vec3& world) const;
 
   // Throws kvp::ValidationError (at `path` in `file`) unless the camera is
-  // usable: sizes in 1..kMaxSide, positive finite focal lengths and depth
-  // scale, a finite principal point and pose.
+  // usable: sizes in 1..kMaxSide, focal lengths, principal point and depth
+  // scale within the bounds above, a finite pose.
   void check(const std::string& file = {}, const std::string& path = {}) const;
 };
 

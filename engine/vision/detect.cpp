@@ -143,9 +143,9 @@ DetectResult detect(const Frame& frame, const Camera& camera, const VisionConfig
   out.stages.emplace_back("segmentation", msSince(t));
   if (above.empty()) return out;
 
-  // Cells: config.cell, coarser if the view would make more than 4M of them.
+  // Cells: config.cell, coarser if the view would make more than 2048 a side.
   double cell = config.cell;
-  while ((x1 - x0) / cell * (y1 - y0) / cell > 4e6) cell *= 2;
+  while ((x1 - x0) / cell > 2048 || (y1 - y0) / cell > 2048) cell *= 2;
   const int gw = static_cast<int>((x1 - x0) / cell) + 3, gh = static_cast<int>((y1 - y0) / cell) + 3;
   auto cellOf = [&](const Vec3& p) {
     return std::pair<int, int>{static_cast<int>((p.x() - x0) / cell) + 1, static_cast<int>((p.y() - y0) / cell) + 1};

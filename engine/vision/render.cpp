@@ -110,8 +110,10 @@ Frame render(const Camera& camera, const std::vector<RenderBody>& bodies, const 
     }
     if (!behind) {
       if (pu1 < 0 || pv1 < 0 || pu0 > w - 1 || pv0 > h - 1) continue;
-      u0 = std::max(0, static_cast<int>(std::floor(pu0))), u1 = std::min(w - 1, static_cast<int>(std::ceil(pu1)));
-      v0 = std::max(0, static_cast<int>(std::floor(pv0))), v1 = std::min(h - 1, static_cast<int>(std::ceil(pv1)));
+      // Clamped as doubles: a corner near the camera's plane projects far out.
+      auto pixel = [](double x, int last) { return static_cast<int>(std::clamp(x, 0.0, static_cast<double>(last))); };
+      u0 = pixel(std::floor(pu0), w - 1), u1 = pixel(std::ceil(pu1), w - 1);
+      v0 = pixel(std::floor(pv0), h - 1), v1 = pixel(std::ceil(pv1), h - 1);
     }
     for (int v = v0; v <= v1; ++v) {
       for (int u = u0; u <= u1; ++u) {

@@ -159,25 +159,38 @@ class BartenderWithVision : public BartenderOverDds {
     std::ofstream(dir + "/camera.json") << r.camera.toJson();
     return dir;
   }
+
+  // The bartender's plan executed on DDS domain `domain` with kvp-fake-robot
+  // and kvp-vision on `frames`; the node's log in `vision_log`.
+  static execution::ExecutionResult execute(int domain, const std::string& frames, const std::string& name,
+                                            std::string& vision_log) {
+    ChildProcess robot(
+        {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
+        kOut + "vision_" + name + "_robot.log");
+    ChildProcess vision(
+        {kBin + "kvp-vision", "--scene", kScene, "--frames", frames, "--dds-domain", std::to_string(domain)},
+        kOut + "vision_" + name + "_node.log");
+    server::DdsBridge bridge(domain);
+    execution::ExecutionResult r;
+    if (!bridge.waitForDrivers(1, 10s) || !bridge.waitForVision(1, 10s)) {
+      r.reason = "no robot or no vision on DDS within 10 s:\n" + robot.log() + vision.log();
+      vision_log = vision.log();
+      return r;
+    }
+    execution::ExecutionOptions options;
+    options.state_timeout = 5.0;
+    execution::Executor executor(scene_, bridge, &bridge, options);
+    r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), name);
+    vision_log = vision.log();
+    return r;
+  }
 };
 
 TEST_F(BartenderWithVision, WhatTheCameraSeesPicksTheBranches) {
   ASSERT_EQ(plan_->result.status, knowledge::PlanStatus::kSolved);
-  const int domain = 103;
-  const std::string frames = renderFrames("seen", {});
-  ChildProcess robot(
-      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
-      kOut + "vision_robot.log");
-  ChildProcess vision({kBin + "kvp-vision", "--scene", kScene, "--frames", frames, "--dds-domain", std::to_string(domain)},
-                      kOut + "vision_node.log");
-  server::DdsBridge bridge(domain);
-  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
-  ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
-  execution::ExecutionOptions options;
-  options.state_timeout = 5.0;
-  execution::Executor executor(scene_, bridge, &bridge, options);
-  const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "seen");
-  ASSERT_EQ(r.state, execution::ExecutionState::kSucceeded) << r.reason << "\n" << vision.log();
+  std::string log;
+  const execution::ExecutionResult r = execute(103, renderFrames("seen", {}), "seen", log);
+  ASSERT_EQ(r.state, execution::ExecutionState::kSucceeded) << r.reason << "\n" << log;
   std::map<std::string, std::string> at;
   static const std::regex put(R"(^putDown\((\w+), (\w+), (\w+)\)$)");
   for (const execution::TraceEntry& e : r.trace) {
@@ -191,32 +204,19 @@ TEST_F(BartenderWithVision, WhatTheCameraSeesPicksTheBranches) {
   EXPECT_EQ(at["bottle2"], "dishwasher");
   EXPECT_EQ(at.count("bottle1"), 0u) << "the full bottle1 was moved";
   EXPECT_EQ(r.sensed.at("isEmptyBottle(bottle1)"), "false");
-  EXPECT_NE(vision.log().find("isEmptyBottle(bottle0) -> true"), std::string::npos) << vision.log();
+  EXPECT_NE(log.find("isEmptyBottle(bottle0) -> true"), std::string::npos) << log;
 }
 
 // A bottle the camera cannot see (not in the frames) is not guessed: its
 // sense request is answered "unknown" and the execution fails, saying so.
 TEST_F(BartenderWithVision, ABottleTheCameraCannotSeeIsASensingFailure) {
   ASSERT_EQ(plan_->result.status, knowledge::PlanStatus::kSolved);
-  const int domain = 104;
-  const std::string frames = renderFrames("hidden", {"bottle1"});
-  ChildProcess robot(
-      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
-      kOut + "vision_hidden_robot.log");
-  ChildProcess vision({kBin + "kvp-vision", "--scene", kScene, "--frames", frames, "--dds-domain", std::to_string(domain)},
-                      kOut + "vision_hidden_node.log");
-  server::DdsBridge bridge(domain);
-  ASSERT_TRUE(bridge.waitForDrivers(1, 10s)) << robot.log();
-  ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
-  execution::ExecutionOptions options;
-  options.state_timeout = 5.0;
-  execution::Executor executor(scene_, bridge, &bridge, options);
-  const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "hidden");
+  std::string log;
+  const execution::ExecutionResult r = execute(104, renderFrames("hidden", {"bottle1"}), "hidden", log);
   EXPECT_EQ(r.state, execution::ExecutionState::kFailed);
   EXPECT_NE(r.reason.find("isEmptyBottle(bottle1)"), std::string::npos) << r.reason;
   EXPECT_NE(r.reason.find("unknown"), std::string::npos) << r.reason;
-  EXPECT_NE(vision.log().find("isEmptyBottle(bottle1) -> unknown (not in the latest frame)"), std::string::npos)
-      << vision.log();
+  EXPECT_NE(log.find("isEmptyBottle(bottle1) -> unknown (not in the latest frame)"), std::string::npos) << log;
 }
 
 // A bottle the scene does not know (drawn at the hand-off place) is

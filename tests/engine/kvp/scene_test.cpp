@@ -200,6 +200,23 @@ TEST(Scene, EveryMistakeNamesItsPathAndValue) {
          j["sensors"][0]["range"] = {1.0, 0.5};
        },
        "sensors[0].range[1]", "far distance 0.5"},
+      {"intrinsics that disagree with the field of view",
+       [](json& j) {
+         j["sensors"][0]["intrinsics"] = {{"width", 640}, {"height", 480}, {"fx", 100.0},
+                                          {"fy", 350.0}, {"cx", 319.5},    {"cy", 239.5}};
+       },
+       "sensors[0].intrinsics.fx", "field of view"},
+      {"depth units of more than a metre",
+       [](json& j) {
+         j["sensors"][0]["intrinsics"] = {{"width", 640}, {"height", 480}, {"fx", 300.0}, {"fy", 300.0},
+                                          {"cx", 319.5},  {"cy", 239.5},   {"depth_scale", 5.0}};
+       },
+       "sensors[0].intrinsics.depth_scale", "more than 1"},
+      {"intrinsics without a width",
+       [](json& j) {
+         j["sensors"][0]["intrinsics"] = {{"height", 480}, {"fx", 300.0}, {"fy", 300.0}, {"cx", 319.5}, {"cy", 239.5}};
+       },
+       "sensors[0].intrinsics", "width"},
       {"urdf missing", [](json& j) { j["robots"][1]["urdf"] = "robots/none.urdf"; }, "robots[1].urdf",
        "no such file 'robots/none.urdf'"},
       {"unknown base link", [](json& j) { j["robots"][0]["manipulators"][0]["base_link"] = "torso"; },

@@ -63,12 +63,15 @@ TEST(Camera, ReadsAFileAndProjectsWhatItBackProjects) {
 
 TEST(Camera, EveryMistakeNamesItsField) {
   auto read = [](const std::string& text) { return [text] { Camera::fromJson(text, "camera.json"); }; };
-  expectInvalid(read(withField("fx", "0")), "fx", "");
+  expectInvalid(read(withField("fx", "0")), "fx", "outside");
   expectInvalid(read(withField("fx", "\"310\"")), "fx", "expected a number");
   expectInvalid(read(withField("width", "0")), "width", "");
   expectInvalid(read(withField("width", "1000000000")), "width", "");
   expectInvalid(read(withField("height", "1.5")), "height", "integer");
-  expectInvalid(read(withField("depth_scale", "-1")), "depth_scale", "");
+  expectInvalid(read(withField("depth_scale", "-1")), "depth_scale", "outside");
+  expectInvalid(read(withField("depth_scale", "1e300")), "depth_scale", "outside");
+  expectInvalid(read(withField("fx", "1e-300")), "fx", "outside");
+  expectInvalid(read(withField("cy", "1e200")), "cy", "beyond");
   expectInvalid(read(withField("lens", "1")), "lens", "unknown field");
   expectInvalid(read(withField("pose", R"({"position": [0, 0, 1], "orientation": [1, 1, 0, 0]})")),
                 "pose.orientation", "unit quaternion");
