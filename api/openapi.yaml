@@ -760,6 +760,49 @@ components:
           type: boolean
           default: true
           description: replay the plan found before answering
+    Schedule:
+      type: object
+      description: |
+        scene plans with timed motions: the actions with the arms at once
+        (docs/schedule.md). Per branch (root to leaf, its sensed outcomes),
+        each action's start and end in seconds from the branch's start, the
+        actions it waits for, the makespan and the sequential duration.
+      required: [branch_count, worst_makespan_s, worst_sequential_s, branches]
+      properties:
+        branch_count: {type: integer, description: branches of the plan (more than listed when capped)}
+        worst_makespan_s: {type: number, description: the longest makespan of a branch}
+        worst_sequential_s: {type: number, description: that branch's duration one action at a time}
+        overlapping_pairs: {type: integer}
+        volumes_met: {type: integer, description: pairs of different arms' actions whose swept volumes meet}
+        time_separated: {type: integer, description: "of those, the pairs that overlap in time, kept apart by their timing"}
+        volume_waits: {type: integer, description: times an action waited for another arm's volume}
+        branches:
+          type: array
+          items:
+            type: object
+            required: [outcomes, makespan_s, sequential_s, actions]
+            properties:
+              outcomes:
+                type: array
+                items:
+                  type: object
+                  properties:
+                    fact: {type: string}
+                    outcome: {type: string}
+              makespan_s: {type: number}
+              sequential_s: {type: number}
+              actions:
+                type: array
+                items:
+                  type: object
+                  required: [node, call, arm, start_s, end_s, after]
+                  properties:
+                    node: {type: integer, description: the plan node}
+                    call: {type: string}
+                    arm: {type: string, description: the manipulator; empty for an action without motion}
+                    start_s: {type: number}
+                    end_s: {type: number}
+                    after: {type: array, items: {type: integer}, description: the nodes whose end it waits for}
     PlanReply:
       type: object
       required: [plan_id, state]
@@ -791,6 +834,8 @@ components:
           type: array
           description: scene plans only; the motion of each physical action (its time in seconds)
           items: {type: object}
+        schedule:
+          $ref: '#/components/schemas/Schedule'
         warnings:
           type: array
           description: what to know of the plan (e.g. a domain whose actions carry no motions on a scene)

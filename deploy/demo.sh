@@ -218,11 +218,16 @@ rows = [("total domain definition", ms("domain definition")),
         ("  of which motion planning and inverse kinematics", ms("planning/motion planning and inverse kinematics")),
         ("  of which robot volume computations", ms("planning/robot volume computations")),
         ("  of which swept volume simplification", ms("planning/swept volume simplification")),
-        ("  of which collision checking", ms("planning/collision checking"))]
+        ("  of which collision checking", ms("planning/collision checking")),
+        ("  of which scheduling the arms at once", ms("planning/schedule"))]
 print("\n== timing of plan %s (KVP paper, Table II)" % plan_id)
 for label, value in rows:
     print(f"  {label:<46s} {value:12.3f} ms")
 print(f"  {'calls to path generation':<46s} {count('planning/path generation calls'):12d}")
+schedule = plan.get("schedule")
+if schedule:
+    print(f"  arms at once: slowest branch {schedule['worst_makespan_s']:.1f} s, one at a time "
+          f"{schedule['worst_sequential_s']:.1f} s; {schedule['overlapping_pairs']} overlapping pairs")
 print(f"  {'collision checks':<46s} {count('planning/collision check calls'):12d}")
 print(f"\n== demo {'passed' if ok else 'FAILED'}: wall {time.time() - float(os.environ['KVP_START']):.1f} s from start")
 sys.exit(0 if ok else 1)

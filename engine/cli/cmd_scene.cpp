@@ -112,6 +112,7 @@ int runScenePlan(const ScenePlanOptions& o) {
                   << (request.prior.empty() ? "outcomes equally likely" : "--prior") << ")\n"
                   << std::defaultfloat;
       }
+      if (r.schedule) std::cout << toText(*r.schedule);
     }
     for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
     std::cout << "search: " << knowledge::toString(request.search) << ", " << result.stats.expanded << " expanded, "

@@ -48,21 +48,6 @@ ActionKinematics readAction(const knowledge::Domain& d, const knowledge::ActionD
   return k;
 }
 
-int placeOf(const Geometry& g, const std::string& name) {
-  auto it = g.location_index.find(name);
-  return it == g.location_index.end() ? kHome : it->second;
-}
-
-// Per arm: its place at the start of a plan (home unless `start` says).
-std::vector<int> startPlaces(const Geometry& g, const std::map<std::string, std::string>& start) {
-  std::vector<int> at(g.arms.size(), kHome);
-  for (const auto& [arm, place] : start) {
-    auto it = g.arm_index.find(arm);
-    if (it != g.arm_index.end()) at[static_cast<std::size_t>(it->second)] = placeOf(g, place);
-  }
-  return at;
-}
-
 // Dense re-check of one motion: each configuration along it, at the path
 // resolution, against the static world and the other arms where they are
 // parked (`at`), touching counts. Returns "" or what failed.
@@ -92,6 +77,21 @@ std::string recheckMotion(const ActionMotion& m, const std::vector<int>& at, con
 }
 
 }  // namespace
+
+int placeOf(const Geometry& g, const std::string& name) {
+  auto it = g.location_index.find(name);
+  return it == g.location_index.end() ? kHome : it->second;
+}
+
+// Per arm: its place at the start of a plan (home unless `start` says).
+std::vector<int> startPlaces(const Geometry& g, const std::map<std::string, std::string>& start) {
+  std::vector<int> at(g.arms.size(), kHome);
+  for (const auto& [arm, place] : start) {
+    auto it = g.arm_index.find(arm);
+    if (it != g.arm_index.end()) at[static_cast<std::size_t>(it->second)] = placeOf(g, place);
+  }
+  return at;
+}
 
 MotionBuilder::MotionBuilder(const knowledge::Domain& domain, const Geometry& g, Geometer& geo,
                              const SceneProblemOptions& o, const motion::TrajectoryOptions& trajectory,

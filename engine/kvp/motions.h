@@ -49,6 +49,11 @@ class MotionBuilder {
   std::map<std::tuple<int, int, int, int, std::string>, int> ids_;
 };
 
+// The place index of a location name, kHome for any other name (home).
+int placeOf(const Geometry& g, const std::string& name);
+// Per arm: its place at the start of a plan (home unless `start` says).
+std::vector<int> startPlaces(const Geometry& g, const std::map<std::string, std::string>& start);
+
 // Session::recheck: every motion of `plan` (result.node_motion), along every
 // root-to-leaf path with the arms where the plan has them, densely against
 // the static world and the parked arms. Returns "" or the first failure.

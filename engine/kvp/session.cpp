@@ -7,6 +7,7 @@
 #include "kvp/session.h"
 
 #include <chrono>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -15,6 +16,7 @@
 #include "kvp/arm_moves.h"
 #include "kvp/geometer.h"
 #include "kvp/motions.h"
+#include "kvp/scheduler.h"
 #include "kvp/scene_externs.h"
 #include "kvp/session_geometry.h"
 #include "kvp/timing_table.h"
@@ -169,6 +171,11 @@ std::string Session::recheck(const knowledge::Plan& plan, const ScenePlanResult&
   return detail::recheckPlan(plan, result, *impl_->scene, *impl_->geometry);
 }
 
+std::string Session::recheckSchedule(const ScenePlanResult& result, const BranchSchedule& branch,
+                                     const ScheduleOptions& options) const {
+  return detail::recheckSchedule(branch, result, *impl_->scene, *impl_->geometry, options);
+}
+
 ArmMoves Session::homing(const JointsByRobot& at, const MoveOptions& options) const {
   return detail::homeMoves(*impl_->geometry, at, options);
 }
@@ -208,6 +215,32 @@ knowledge::PlanCost motionCost(const ScenePlanResult& r, const std::map<std::str
     return label == "true" ? it->second : 1.0 - it->second;
   };
   return plan.cost(seconds, chance);
+}
+
+nlohmann::ordered_json scheduleJson(const Schedule& s) {
+  using nlohmann::ordered_json;
+  auto ms = [](double seconds) { return std::round(seconds * 1000) / 1000; };
+  ordered_json branches = ordered_json::array();
+  for (const BranchSchedule& b : s.branches) {
+    ordered_json outcomes = ordered_json::array();
+    for (const auto& [fact, value] : b.outcomes) outcomes.push_back({{"fact", fact}, {"outcome", value}});
+    ordered_json actions = ordered_json::array();
+    for (const ScheduledAction& a : b.actions)
+      actions.push_back({{"node", a.node}, {"call", a.call}, {"arm", a.arm}, {"start_s", ms(a.start)},
+                         {"end_s", ms(a.end)}, {"after", a.after}});
+    branches.push_back({{"outcomes", outcomes},
+                        {"makespan_s", ms(b.makespan)},
+                        {"sequential_s", ms(b.sequential)},
+                        {"actions", actions}});
+  }
+  return {{"branch_count", s.branch_count},
+          {"worst_makespan_s", ms(s.worst_makespan)},
+          {"worst_sequential_s", ms(s.worst_sequential)},
+          {"overlapping_pairs", s.overlapping_pairs},
+          {"volumes_met", s.volumes_met},
+          {"time_separated", s.time_separated},
+          {"volume_waits", s.volume_waits},
+          {"branches", branches}};
 }
 
 }  // namespace
@@ -258,6 +291,14 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
     }
     timing->add(timing::kPlanning, std::chrono::steady_clock::now() - start, 0);
   }
+  if (request.schedule && out.cost) {
+    const auto start = std::chrono::steady_clock::now();
+    {
+      ScopedTimer s(*timing, timing::kSchedule);
+      out.schedule = detail::schedulePlan(out, *impl_->scene, *impl_->geometry, request.schedule_options);
+    }
+    timing->add(timing::kPlanning, std::chrono::steady_clock::now() - start, 0);
+  }
   if (request.validate) {
     std::string motion = recheck(out.result.plan, out);
     if (!motion.empty()) throw Error(ErrorCode::kInternal, "a planned motion fails its re-check: " + motion);
@@ -294,6 +335,7 @@ nlohmann::ordered_json toJson(const ScenePlanResult& r) {
   if (r.cost) j["cost"] = {{"worst_s", r.cost->worst}, {"expected_s", r.cost->expected}};
   j["motions"] = std::move(motions);
   j["node_motions"] = std::move(nodes);
+  if (r.schedule) j["schedule"] = scheduleJson(*r.schedule);
   j["scene"] = {{"name", r.scene_name}, {"version", r.scene_version}};
   return j;
 }

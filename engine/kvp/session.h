@@ -33,6 +33,7 @@
 #include "knowledge/search/search.h"
 #include "knowledge/solve.h"
 #include "kvp/scene.h"
+#include "kvp/schedule.h"
 #include "kvp/scene_problem.h"
 #include "motion/path.h"
 #include "motion/trajectory.h"
@@ -88,6 +89,9 @@ struct ScenePlanRequest {
   // re-check every motion densely against the static world and the other
   // arms; a failure is an internal error (kvp::Error with code kInternal).
   bool validate = true;
+  // Schedule the plan's actions with the arms at once (ScenePlanResult::schedule).
+  bool schedule = true;
+  ScheduleOptions schedule_options;
   // The chance that a sensed atom is true, for the expected cost: by the
   // atom ("isEmptyBottle(bottle0)") or its predicate ("isEmptyBottle");
   // outcomes of other branches are equally likely. A value outside [0, 1]
@@ -109,6 +113,9 @@ struct ScenePlanResult : knowledge::Solution {
   // outcomes (ScenePlanRequest::prior); absent without motions or where an
   // arm's joints have no velocity limit (then a warning says so).
   std::optional<knowledge::PlanCost> cost;
+  // The actions with the arms at once (kvp/schedule.h); absent when the
+  // motions have no time or ScenePlanRequest::schedule is off.
+  std::optional<Schedule> schedule;
 };
 
 // {"status", "plan", "stats": {..., "externs": {...}, "timing": {...}},
@@ -172,6 +179,10 @@ class Session {
   // parked; touching counts. Returns "" or the first failure. Plans with
   // ScenePlanRequest::validate are re-checked this way.
   std::string recheck(const knowledge::Plan& plan, const ScenePlanResult& result) const;
+  // One branch of result.schedule re-checked densely on its clock: "" or
+  // what fails (kvp/scheduler.h).
+  std::string recheckSchedule(const ScenePlanResult& result, const BranchSchedule& branch,
+                              const ScheduleOptions& options = {}) const;
 
   // The externs this session answers, as an ExternRegistry for a GroundTask
   // (isReachable, handsClear, inView; docs/scenes.md).

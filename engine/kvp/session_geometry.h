@@ -84,6 +84,8 @@ struct Geometry {
   mutable std::map<std::pair<int, int>, std::shared_ptr<const Visit>> visits;  // (arm, location)
   mutable std::map<std::tuple<int, int, int, int>, bool> hands;
   mutable std::map<std::string, bool> views;  // "<x>|<sensor>|<pose>"
+  // SV(arm, location) prepared for queries against other swept volumes (schedules).
+  mutable std::map<std::pair<int, int>, std::shared_ptr<const collision::CollisionVolume>> swept_volumes;
   mutable std::map<std::string, std::pair<std::int64_t, std::int64_t>> calls;
 
   void count(const std::string& name, bool hit) const {

@@ -34,6 +34,7 @@ std::string tableII(const TimingRegistry& timing) {
   row("  of which robot volume computations", ms(kRobotVolumes));
   row("  of which swept volume simplification", ms(kSweptVolumes));
   row("  of which collision checking", ms(kCollisionChecking));
+  row("  of which scheduling the arms at once", ms(kSchedule));
   calls("calls to path generation", count(kPathCalls));
   calls("collision checks", count(kCollisionCalls));
   return out;

@@ -22,6 +22,7 @@ inline constexpr const char* kCollisionChecking = "planning/collision checking";
 inline constexpr const char* kPathCalls = "planning/path generation calls";
 inline constexpr const char* kCollisionCalls = "planning/collision check calls";
 inline constexpr const char* kMotions = "planning/motions";
+inline constexpr const char* kSchedule = "planning/schedule";
 
 // Table II as text: the two totals with what they contain, times in ms, and
 // the call counts of path generation and collision checks.

@@ -1,7 +1,7 @@
 find_package(nlohmann_json REQUIRED)
 
 kvp_test(kvp_test
-  SOURCES scene_test.cpp scene_problem_test.cpp bartender_test.cpp session_test.cpp
+  SOURCES scene_test.cpp scene_problem_test.cpp bartender_test.cpp session_test.cpp schedule_test.cpp
   LIBS kvp_kvp nlohmann_json::nlohmann_json
   LABEL unit)
 

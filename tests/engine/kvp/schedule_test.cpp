@@ -1,0 +1,118 @@
+// Schedules with the arms at once (kvp/schedule.h) on the bartender plan:
+// every branch re-checked densely on its clock; overlaps where swept
+// volumes meet only when their timing keeps the arms apart; and a wrong
+// schedule (an arm reaching the hand-off while the other still stands there)
+// caught by the re-check.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "knowledge/parser.h"
+#include "kvp/session.h"
+#include "test_util.h"
+
+namespace kvp {
+namespace {
+
+std::shared_ptr<const Session> bartender() {
+  SessionOptions o;
+  o.cache_folder = (std::filesystem::temp_directory_path() / "kvp_kvp_test_volumes").string();
+  std::filesystem::create_directories(o.cache_folder);
+  return Session::create(std::make_shared<const Scene>(Scene::fromFile(test::bartenderScene())), o);
+}
+
+knowledge::Domain domain() {
+  knowledge::Domain d;
+  knowledge::parseInto(d, test::readFile(test::bartenderDir() + "/domain.kvp"), "domain.kvp");
+  return d;
+}
+
+const ScheduledAction* find(const BranchSchedule& b, const std::string& call) {
+  for (const ScheduledAction& a : b.actions)
+    if (a.call == call) return &a;
+  return nullptr;
+}
+
+TEST(Schedule, EveryBranchKeepsTheArmsApartAndOverlapsWhereItCan) {
+  const auto s = bartender();
+  const ScenePlanResult r = s->plan(domain());
+  ASSERT_EQ(r.result.status, knowledge::PlanStatus::kSolved);
+  ASSERT_TRUE(r.schedule);
+  const Schedule& schedule = *r.schedule;
+  EXPECT_EQ(schedule.branch_count, r.result.plan.shape().leaves);
+  ASSERT_EQ(static_cast<std::int64_t>(schedule.branches.size()), schedule.branch_count);
+  bool overlapped = false;
+  for (const BranchSchedule& b : schedule.branches) {
+    EXPECT_EQ(s->recheckSchedule(r, b), "");
+    EXPECT_LE(b.makespan, b.sequential + 1e-9);
+    double sum = 0;
+    for (const ScheduledAction& a : b.actions) {
+      EXPECT_GE(a.end, a.start);
+      sum += a.end - a.start;
+    }
+    EXPECT_NEAR(sum, b.sequential, 1e-6);
+    overlapped |= b.makespan < b.sequential - 1.0;
+    // The hand-off: the right arm picks the bottle up only after the left
+    // one has put it down.
+    for (const char* bottle : {"bottle0", "bottle1"}) {
+      const ScheduledAction* put = find(b, std::string("putDown(robotleft, ") + bottle + ", handoff)");
+      const ScheduledAction* pick = find(b, std::string("pickUp(robotright, ") + bottle + ", handoff)");
+      if (put && pick) {
+        EXPECT_GE(pick->start, put->end - 1e-9) << bottle;
+      }
+    }
+  }
+  EXPECT_TRUE(overlapped) << "no branch runs the arms at once";
+  // Swept volumes meet somewhere (the arms share the hand-off), and some
+  // overlaps stand only because their timing keeps the arms apart: those
+  // branches passed the dense re-check above.
+  EXPECT_GT(schedule.volumes_met, 0);
+  EXPECT_GT(schedule.time_separated, 0);
+  EXPECT_GT(schedule.volume_waits, 0);
+  // In the plan JSON.
+  const auto j = toJson(r);
+  ASSERT_TRUE(j.contains("schedule"));
+  EXPECT_EQ(j["schedule"]["branches"].size(), schedule.branches.size());
+  EXPECT_TRUE(j["schedule"]["branches"][0]["actions"][0].contains("start_s"));
+}
+
+TEST(Schedule, TheReCheckCatchesAnArmReachingTheHandOffWhileTheOtherStandsThere) {
+  const auto s = bartender();
+  ScenePlanResult r = s->plan(domain());
+  ASSERT_TRUE(r.schedule);
+  const BranchSchedule* full = nullptr;
+  for (const BranchSchedule& b : r.schedule->branches)
+    if (find(b, "putDown(robotleft, bottle0, handoff)") && find(b, "pickUp(robotright, bottle0, handoff)")) full = &b;
+  ASSERT_TRUE(full);
+  const ScheduledAction put = *find(*full, "putDown(robotleft, bottle0, handoff)");
+  ScheduledAction pick = *find(*full, "pickUp(robotright, bottle0, handoff)");
+  // The right arm goes for the hand-off the moment the left one has put the
+  // bottle there, without the left arm's park in between. So that only the
+  // geometry can catch it, the pick names neither the bottle nor the place.
+  knowledge::PlanNode& node = r.result.plan.nodes[static_cast<std::size_t>(pick.node)];
+  node.args = {"robotright", "somebottle", "someplace"};
+  pick.start = put.end;
+  pick.end = pick.start + (find(*full, "pickUp(robotright, bottle0, handoff)")->end -
+                           find(*full, "pickUp(robotright, bottle0, handoff)")->start);
+  BranchSchedule wrong;
+  wrong.actions = {put, pick};
+  wrong.makespan = pick.end;
+  const std::string failure = s->recheckSchedule(r, wrong);
+  EXPECT_NE(failure.find("robotleft"), std::string::npos) << failure;
+  EXPECT_NE(failure.find("robotright"), std::string::npos) << failure;
+  // The same two, as the schedule has them (the park in between), pass.
+  BranchSchedule right;
+  right.actions = {put, *find(*full, "park(robotleft)"), *find(*full, "pickUp(robotright, bottle0, handoff)")};
+  right.makespan = right.actions.back().end;
+  EXPECT_EQ(s->recheckSchedule(r, right), "");
+  // One arm doing two things at once is caught too.
+  BranchSchedule doubled;
+  ScheduledAction again = *find(*full, "park(robotleft)");
+  again.start = put.start, again.end = put.start + (again.end - again.start);
+  doubled.actions = {put, again};
+  doubled.makespan = std::max(put.end, again.end);
+  EXPECT_NE(s->recheckSchedule(r, doubled).find("same arm"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace kvp
