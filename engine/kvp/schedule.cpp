@@ -23,6 +23,7 @@ namespace {
 
 using collision::CollisionVolume;
 constexpr double kForever = std::numeric_limits<double>::infinity();
+constexpr std::size_t kMaxApartAnswers = 100000;  // Geometry::apart_in_time, about 10 MB
 
 // A plan's motions as functions of time, and the volumes a schedule compares
 // (cached: a plan has few distinct motions and places).
@@ -93,10 +94,23 @@ class MotionClock {
     bool meet = false;
     for (int pi : {from(mi), to(mi)})
       for (int pj : {from(mj), to(mj)})
-        if (!meet && pi != kHome && pj != kHome)
-          meet = collision::collides(*visitSwept(arm(mi), pi), Pose::Identity(), *visitSwept(arm(mj), pj), Pose::Identity(),
-                                     tolerance());
+        if (!meet && pi != kHome && pj != kHome) meet = visitsMeet(arm(mi), pi, arm(mj), pj);
     return swept_meet_.emplace(key, meet).first->second;
+  }
+
+  // SV(a, x) against SV(b, y): a fact of the static scene, kept with its geometry.
+  bool visitsMeet(int a, int x, int b, int y) {
+    if (std::make_pair(a, x) > std::make_pair(b, y)) std::swap(a, b), std::swap(x, y);
+    const auto key = std::make_tuple(a, x, b, y, std::lround(o_.margin * 1e6));
+    {
+      std::lock_guard<std::mutex> lock(g_.mutex);
+      auto it = g_.swept_pairs.find(key);
+      if (it != g_.swept_pairs.end()) return it->second;
+    }
+    const bool meet =
+        collision::collides(*visitSwept(a, x), Pose::Identity(), *visitSwept(b, y), Pose::Identity(), tolerance());
+    std::lock_guard<std::mutex> lock(g_.mutex);
+    return g_.swept_pairs.emplace(key, meet).first->second;
   }
 
   // Does motion m come near arm `a` standing at `place`?
@@ -131,9 +145,17 @@ class MotionClock {
   // o_.slack either way (execution does not keep a schedule to the millisecond)?
   bool apartInTime(int mi, double si, int mj, double sj) {
     const double offset = si - sj;
-    const auto key = std::make_tuple(mi, mj, std::llround(offset * 1000));
-    auto it = apart_.find(key);
-    if (it != apart_.end()) return it->second;
+    // A motion is its arm and its two places: the answer is a fact of the
+    // static scene, kept with its geometry for the next plan.
+    const std::string key = std::to_string(arm(mi)) + ":" + std::to_string(from(mi)) + ">" + std::to_string(to(mi)) +
+                            "|" + std::to_string(arm(mj)) + ":" + std::to_string(from(mj)) + ">" +
+                            std::to_string(to(mj)) + "|" + std::to_string(std::llround(offset * 1000)) + "|" +
+                            std::to_string(o_.margin) + "," + std::to_string(o_.step) + "," + std::to_string(o_.slack);
+    {
+      std::lock_guard<std::mutex> lock(g_.mutex);
+      auto it = g_.apart_in_time.find(key);
+      if (it != g_.apart_in_time.end()) return it->second;
+    }
     // On mj's sample grid; mi's time rounded to its own grid (off by at most
     // step / 2, well inside the slack).
     bool apart = true;
@@ -147,7 +169,10 @@ class MotionClock {
       }
       if (!apart) break;
     }
-    return apart_.emplace(key, apart).first->second;
+    std::lock_guard<std::mutex> lock(g_.mutex);
+    // Offsets vary from plan to plan: the cache is bounded, not kept forever.
+    if (g_.apart_in_time.size() >= kMaxApartAnswers) g_.apart_in_time.clear();
+    return g_.apart_in_time.emplace(key, apart).first->second;
   }
 
  private:
@@ -226,7 +251,6 @@ class MotionClock {
   std::map<std::pair<int, int>, bool> swept_meet_;
   std::map<std::tuple<int, int, int>, bool> parked_meet_;
   std::map<std::tuple<int, int, int, int>, bool> parked_parked_;
-  std::map<std::tuple<int, int, long long>, bool> apart_;
   std::map<std::pair<int, long>, std::vector<Pose>> samples_;
   std::map<int, std::vector<Part>> parts_;
 };

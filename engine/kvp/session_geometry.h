@@ -86,6 +86,12 @@ struct Geometry {
   mutable std::map<std::string, bool> views;  // "<x>|<sensor>|<pose>"
   // SV(arm, location) prepared for queries against other swept volumes (schedules).
   mutable std::map<std::pair<int, int>, std::shared_ptr<const collision::CollisionVolume>> swept_volumes;
+  // Do SV(a, x) and SV(b, y) meet (within the clearance and a schedule's
+  // margin)? Keyed (a, x, b, y, margin in micrometres).
+  mutable std::map<std::tuple<int, int, int, int, long>, bool> swept_pairs;
+  // Are two motions (arm:from>to each) apart on a common clock at a start
+  // offset (ms), for the schedule options? (ScheduleOptions)
+  mutable std::map<std::string, bool> apart_in_time;
   mutable std::map<std::string, std::pair<std::int64_t, std::int64_t>> calls;
 
   void count(const std::string& name, bool hit) const {

@@ -45,7 +45,7 @@ struct Row {
 
 const char* kRows[] = {timing::kDomainDefinition, timing::kVolumeSimplification, timing::kPlanning,
                        timing::kMotionPlanning,   timing::kRobotVolumes,         timing::kSweptVolumes,
-                       timing::kCollisionChecking};
+                       timing::kCollisionChecking, timing::kSchedule};
 
 void record(Row& row, const TimingRegistry& t) {
   std::map<std::string, TimingRegistry::Entry> by;
@@ -91,7 +91,8 @@ void printTable(const std::string& title, const std::vector<std::pair<std::strin
                           "  of which motion planning and IK",
                           "  of which robot volume computations",
                           "  of which swept volume simplification",
-                          "  of which collision checking"};
+                          "  of which collision checking",
+                          "  of which scheduling the arms at once"};
   for (std::size_t i = 0; i < std::size(kRows); ++i) {
     std::printf("%-46s", labels[i]);
     for (const auto& [name, row] : rows) std::printf(" %14.3f", median(row.ms.at(kRows[i])));
@@ -104,6 +105,47 @@ void printTable(const std::string& title, const std::vector<std::pair<std::strin
   std::printf("\n");
   for (const auto& [name, row] : rows)
     std::printf("  %-12s %s; %s\n", name.c_str(), row.status.c_str(), row.shape.c_str());
+}
+
+// The schedules with the arms at once (kvp/schedule.h): per scene, the
+// slowest branch's makespan against its sequential time, the branch that
+// gains most, and what scheduling costs against the whole of planning — in a
+// fresh session (the swept volumes prepared for it) and in a second plan on
+// the same session (warm, as in kvp-server).
+void armsAtOnce(const std::vector<std::pair<std::string, std::pair<std::string, std::string>>>& cases,
+                const knowledge::Domain& domain, const std::string& cache) {
+  std::printf("\nArms at once (schedules; depth-first plans, warm volume cache)\n");
+  std::printf("%-12s %8s %10s %10s %7s %9s %11s %11s %11s %11s\n", "scene", "branches", "makespan s", "one-by-one",
+              "ratio", "best", "sched ms", "plan ms", "warm sched", "warm plan");
+  for (const auto& [name, scene] : cases) {
+    SessionOptions so;
+    so.cache_folder = cache;
+    auto session = Session::create(std::make_shared<const Scene>(Scene::fromJson(scene.first, "bench.json", scene.second)), so);
+    ScenePlanRequest request;
+    request.search = knowledge::SearchKind::kDepthFirst;
+    request.limits.timeout_ms = 60'000;
+    request.validate = false;
+    double ms[2][2] = {{0, 0}, {0, 0}};
+    ScenePlanResult r;
+    for (int pass = 0; pass < 2; ++pass) {
+      r = session->plan(domain, request);
+      for (const auto& e : r.timing->entries()) {
+        if (e.name == timing::kSchedule) ms[pass][0] = e.millis();
+        if (e.name == timing::kPlanning) ms[pass][1] = e.millis();
+      }
+    }
+    if (!r.schedule) {
+      std::printf("%-12s %s\n", name.c_str(), knowledge::toString(r.result.status));
+      continue;
+    }
+    double best = 1.0;
+    for (const BranchSchedule& b : r.schedule->branches)
+      if (b.sequential > 0) best = std::min(best, b.makespan / b.sequential);
+    const double ratio = r.schedule->worst_sequential > 0 ? r.schedule->worst_makespan / r.schedule->worst_sequential : 1;
+    std::printf("%-12s %8lld %10.1f %10.1f %7.2f %9.2f %11.3f %11.3f %11.3f %11.3f\n", name.c_str(),
+                static_cast<long long>(r.schedule->branch_count), r.schedule->worst_makespan,
+                r.schedule->worst_sequential, ratio, best, ms[0][0], ms[0][1], ms[1][0], ms[1][1]);
+  }
 }
 
 std::string generated(const std::string& models, const fs::path& work, int bottles, int arms, int known_full,
@@ -306,6 +348,11 @@ int main(int argc, char** argv) {
       rows.emplace_back(c.name, row);
     }
     printTable(std::string("Table II, ") + knowledge::toString(search) + ", warm volume cache", rows);
+  }
+  {
+    std::vector<std::pair<std::string, std::pair<std::string, std::string>>> scenes;
+    for (const auto& c : cases) scenes.push_back({c.name, {c.text, c.base}});
+    armsAtOnce(scenes, domain, warm_cache);
   }
   barsAtScale(domain, models, work, warm_cache, quick);
   againstTheShortest(domain, models, work, warm_cache, quick);
