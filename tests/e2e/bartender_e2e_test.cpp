@@ -39,6 +39,11 @@ std::string readFile(const std::string& path) {
   return s.str();
 }
 
+// kvp-fake-robot on the bartender scene, 50 times faster than real time.
+std::vector<std::string> fakeRobot(int domain) {
+  return {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"};
+}
+
 double cpuSeconds() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -83,9 +88,7 @@ TEST_P(BartenderOverDds, EmptyBottlesEndInTheDishwasherFullOnesStay) {
   const std::string truth_file = kOut + "bartender_truth_" + variant + ".json";
   std::ofstream(truth_file) << truth_json.str();
 
-  ChildProcess robot(
-      {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
-      kOut + "bartender_robot_" + variant + ".log");
+  ChildProcess robot(fakeRobot(domain), kOut + "bartender_robot_" + variant + ".log");
   ChildProcess vision(
       {kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truth_file, "--dds-domain", std::to_string(domain)},
       kOut + "bartender_vision_" + variant + ".log");
@@ -164,9 +167,7 @@ class BartenderWithVision : public BartenderOverDds {
   // and kvp-vision on `frames`; the node's log in `vision_log`.
   static execution::ExecutionResult execute(int domain, const std::string& frames, const std::string& name,
                                             std::string& vision_log) {
-    ChildProcess robot(
-        {kBin + "kvp-fake-robot", "--scene", kScene, "--dds-domain", std::to_string(domain), "--speed", "50"},
-        kOut + "vision_" + name + "_robot.log");
+    ChildProcess robot(fakeRobot(domain), kOut + "vision_" + name + "_robot.log");
     ChildProcess vision(
         {kBin + "kvp-vision", "--scene", kScene, "--frames", frames, "--dds-domain", std::to_string(domain)},
         kOut + "vision_" + name + "_node.log");
