@@ -60,12 +60,26 @@ class MotionClock {
     return poses;
   }
 
-  // Motion m's arm at its k-th sample (time k * step): its parts' poses (cached).
-  const std::vector<Pose>& sample(int m, long k) {
-    auto key = std::make_pair(m, k);
+  // Motion m's arm t seconds into it: its parts' poses (cached to 0.1 ms;
+  // the reference holds until apartInTime next starts).
+  const std::vector<Pose>& sample(int m, double t) {
+    auto key = std::make_pair(m, std::llround(t * 1e4));
     auto it = samples_.find(key);
-    if (it == samples_.end()) it = samples_.emplace(key, partPoses(arm(m), at(m, static_cast<double>(k) * o_.step))).first;
+    if (it == samples_.end()) it = samples_.emplace(key, partPoses(arm(m), at(m, t))).first;
     return it->second;
+  }
+
+  // An upper bound (m/s) on how fast any point of motion m's arm moves: the
+  // arm's largest reach times the largest sum of joint speeds along the
+  // motion (sampled every 5 ms, with 10 % for the peaks in between).
+  double speedBound(int m) {
+    auto it = speed_.find(m);
+    if (it != speed_.end()) return it->second;
+    double fastest = 0;
+    for (const auto& [start, leg] : timedLegs(m))
+      for (const motion::TrajectorySample& x : leg.sample(0.005)) fastest = std::max(fastest, x.velocity.lpNorm<1>());
+    const double reach = g_.arms[static_cast<std::size_t>(arm(m))]->body->maxReach();
+    return speed_.emplace(m, 1.1 * fastest * reach).first->second;
   }
 
   // Arms a and b with their parts at these poses: nothing within `tolerance`?
@@ -141,7 +155,7 @@ class MotionClock {
   }
 
   // Motion mi started at si and mj at sj: apart at every moment of their
-  // overlap, sampled every o_.step, and so for start offsets up to
+  // overlap, sampled on a step the arms' speeds allow, and so for start offsets up to
   // o_.slack either way (execution does not keep a schedule to the millisecond)?
   bool apartInTime(int mi, double si, int mj, double sj) {
     const double offset = si - sj;
@@ -156,16 +170,19 @@ class MotionClock {
       auto it = g_.apart_in_time.find(key);
       if (it != g_.apart_in_time.end()) return it->second;
     }
-    // On mj's sample grid; mi's time rounded to its own grid (off by at most
-    // step / 2, well inside the slack).
+    // Sampled often enough that, between two samples, the arms cannot close
+    // in by more than the margin: (speed bound of one + of the other) * step
+    // <= margin. Apart at every sample by clearance + margin, they stay
+    // apart by the clearance in between.
+    const double step = std::min(o_.step, o_.margin / std::max(1e-9, speedBound(mi) + speedBound(mj)));
+    if (samples_.size() > kMaxSamples) samples_.clear();  // not below: sample() hands out references
     bool apart = true;
     for (double shift : {0.0, -o_.slack, o_.slack}) {
       const double s = offset + shift;  // mi's start on mj's clock
-      const long k0 = std::lround(std::ceil(std::max(0.0, s) / o_.step));
-      const long k1 = std::lround(std::floor(std::min(seconds(mj), s + seconds(mi)) / o_.step));
-      for (long k = k0; apart && k <= k1; ++k) {
-        const long ki = std::lround((static_cast<double>(k) * o_.step - s) / o_.step);
-        apart = armsApart(arm(mi), sample(mi, ki), arm(mj), sample(mj, k), tolerance());
+      const double t0 = std::max(0.0, s), t1 = std::min(seconds(mj), s + seconds(mi));
+      for (double t = t0; apart && t < t1 + step; t += step) {
+        const double tj = std::min(t, t1);
+        apart = armsApart(arm(mi), sample(mi, tj - s), arm(mj), sample(mj, tj), tolerance());
       }
       if (!apart) break;
     }
@@ -251,7 +268,9 @@ class MotionClock {
   std::map<std::pair<int, int>, bool> swept_meet_;
   std::map<std::tuple<int, int, int>, bool> parked_meet_;
   std::map<std::tuple<int, int, int, int>, bool> parked_parked_;
-  std::map<std::pair<int, long>, std::vector<Pose>> samples_;
+  static constexpr std::size_t kMaxSamples = 20000;
+  std::map<std::pair<int, long long>, std::vector<Pose>> samples_;
+  std::map<int, double> speed_;
   std::map<int, std::vector<Part>> parts_;
 };
 

@@ -27,9 +27,10 @@ namespace kvp {
 
 struct ScheduleOptions {
   // m: concurrent arms keep this far apart beyond the scene's clearance; it
-  // also covers what an arm moves between two samples of the clock.
+  // is also what the arms may close in between two samples of the
+  // time-parameterised check, whose step is made small enough for that.
   double margin = 0.03;
-  double step = 0.05;     // s: the common clock's step of the time-parameterised check
+  double step = 0.05;     // s: the longest step of the common clock (of the re-check too)
   double slack = 0.25;    // s: a time-separated overlap must also hold with either start this much later
   int max_branches = 64;  // branches scheduled (a plan with more lists the first ones)
 };
