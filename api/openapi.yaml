@@ -169,6 +169,25 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
         '413': {$ref: '#/components/responses/Error'}
+  /v1/scene/volumes:
+    get:
+      tags: [scene]
+      operationId: getSceneVolumes
+      summary: The convex volumes the planner uses
+      description: |
+        Every obstacle, every object at its pose and every manipulator at
+        home, as the convex hulls collision checking uses (meshes decomposed,
+        primitives exact), in the world frame: each hull's vertices (metres,
+        to 0.1 mm) and its outward triangles (counter-clockwise seen from
+        outside). For viewers.
+      responses:
+        '200':
+          description: the volumes of the current scene snapshot
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SceneVolumes'}
+        '401': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /v1/scene/objects:
     post:
       tags: [scene]
@@ -760,6 +779,32 @@ components:
           type: boolean
           default: true
           description: replay the plan found before answering
+    SceneVolumes:
+      type: object
+      required: [version, volumes]
+      properties:
+        version: {type: integer, description: the scene snapshot}
+        volumes:
+          type: array
+          items:
+            type: object
+            required: [kind, name, hulls]
+            properties:
+              kind: {type: string, enum: [obstacle, object, arm]}
+              name: {type: string, description: "the obstacle's, object's or manipulator's"}
+              type: {type: string, description: an object's type}
+              hulls:
+                type: array
+                items:
+                  type: object
+                  required: [vertices, triangles]
+                  properties:
+                    vertices:
+                      type: array
+                      items: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+                    triangles:
+                      type: array
+                      items: {type: array, items: {type: integer, minimum: 0}, minItems: 3, maxItems: 3}
     Schedule:
       type: object
       description: |

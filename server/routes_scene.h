@@ -5,6 +5,7 @@
 //   POST   /v1/scene/objects          {name, type, at?, pose?, attributes?} -> 201 {version, object}
 //   PATCH  /v1/scene/objects/{id}     {at?, pose?, attributes?} -> {version, object}
 //   DELETE /v1/scene/objects/{id}     -> {version}
+//   GET    /v1/scene/volumes          -> {version, volumes: [{kind, name, type?, hulls}]}
 // Each change is a new snapshot in the SceneStore (kvp/scene_edit.h); every
 // file a scene document names must lie inside the model roots, checked
 // before anything is read.
@@ -24,6 +25,9 @@ class SceneRoutes {
   Response addObject(const Request& request);
   Response patchObject(const Request& request);
   Response deleteObject(const Request& request);
+  // The convex volumes the planner uses, world frame, arms at home: each
+  // hull's vertices and outward triangles (for a viewer).
+  Response volumes(const Request& request);
 
  private:
   const ModelRoots& roots_;

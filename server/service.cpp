@@ -115,6 +115,7 @@ std::vector<Route> Service::routes() {
       {"GET", "/metrics", h(this, &Service::metrics), false},
       // server/routes_scene.cpp
       {"GET", "/v1/scene", h(&scene_routes_, &SceneRoutes::get), false},
+      {"GET", "/v1/scene/volumes", h(&scene_routes_, &SceneRoutes::volumes), false},
       {"PUT", "/v1/scene", h(&scene_routes_, &SceneRoutes::put), false},
       {"POST", "/v1/scene/objects", h(&scene_routes_, &SceneRoutes::addObject), false},
       {"PATCH", "/v1/scene/objects/{id}", h(&scene_routes_, &SceneRoutes::patchObject), false},

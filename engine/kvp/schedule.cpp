@@ -95,6 +95,20 @@ class MotionClock {
     }
     return true;
   }
+  // A lower bound on the distance between arms a and b with their parts at
+  // these poses, from the parts' bounding spheres (cheap; 0 where they touch).
+  double spheresGap(int a, const std::vector<Pose>& pa, int b, const std::vector<Pose>& pb) {
+    const auto& va = parts(a);
+    const auto& vb = parts(b);
+    double gap = kForever;
+    for (std::size_t i = 0; i < va.size(); ++i) {
+      const Vec3 ca = pa[i] * va[i].centre;
+      for (std::size_t j = 0; j < vb.size(); ++j)
+        gap = std::min(gap, (ca - pb[j] * vb[j].centre).norm() - va[i].radius - vb[j].radius);
+    }
+    return std::max(0.0, gap);
+  }
+
   bool armsApart(int a, const Eigen::VectorXd& qa, int b, const Eigen::VectorXd& qb, double tolerance) {
     return armsApart(a, partPoses(a, qa), b, partPoses(b, qb), tolerance);
   }
@@ -170,19 +184,29 @@ class MotionClock {
       auto it = g_.apart_in_time.find(key);
       if (it != g_.apart_in_time.end()) return it->second;
     }
-    // Sampled often enough that, between two samples, the arms cannot close
-    // in by more than the margin: (speed bound of one + of the other) * step
-    // <= margin. Apart at every sample by clearance + margin, they stay
-    // apart by the clearance in between.
-    const double step = std::min(o_.step, o_.margin / std::max(1e-9, speedBound(mi) + speedBound(mj)));
+    // Conservative advancement on a common clock. Arms d apart cannot come
+    // within the clearance for (d - clearance) / (speed bound of one + of
+    // the other) seconds: where their bounding spheres are that far apart,
+    // the next look is then; where they are near, the parts are checked
+    // against clearance + margin and the next look is margin / speeds later.
+    const double speeds = std::max(1e-9, speedBound(mi) + speedBound(mj));
+    const double clearance = g_.options.clearance;
     if (samples_.size() > kMaxSamples) samples_.clear();  // not below: sample() hands out references
     bool apart = true;
     for (double shift : {0.0, -o_.slack, o_.slack}) {
       const double s = offset + shift;  // mi's start on mj's clock
       const double t0 = std::max(0.0, s), t1 = std::min(seconds(mj), s + seconds(mi));
-      for (double t = t0; apart && t < t1 + step; t += step) {
-        const double tj = std::min(t, t1);
-        apart = armsApart(arm(mi), sample(mi, tj - s), arm(mj), sample(mj, tj), tolerance());
+      for (double t = t0; apart && t <= t1;) {
+        const std::vector<Pose>& pi = sample(mi, t - s);
+        const std::vector<Pose>& pj = sample(mj, t);
+        const double far = spheresGap(arm(mi), pi, arm(mj), pj);
+        double ahead = o_.margin / speeds;
+        if (far > tolerance())
+          ahead = std::max(ahead, (far - clearance) / speeds);
+        else
+          apart = armsApart(arm(mi), pi, arm(mj), pj, tolerance());
+        if (t >= t1) break;
+        t = std::min(t1, t + ahead);
       }
       if (!apart) break;
     }
@@ -315,9 +339,7 @@ class BranchScheduler {
     for (int node : nodes) {
       const knowledge::PlanNode& n = plan.nodes.at(static_cast<std::size_t>(node));
       if (n.kind == knowledge::PlanNode::Kind::kBranch) {
-        const auto [t, waits] = after(touched(factArgs(n.branch), scene_, g_), -1, barrier);
-        (void)waits;
-        barrier = t;
+        barrier = after(touched(factArgs(n.branch), scene_, g_), -1, barrier).first;
         continue;
       }
       ScheduledAction a;
@@ -336,13 +358,16 @@ class BranchScheduler {
         int last = -1;
         for (const Placed& p : placed_)
           if (p.end > all) all = p.end, last = p.node;
+        bool waited = false;
         while (start < all) {
           const std::optional<Conflict> c = conflict(m, arm, start, duration);
           if (!c) break;
           start = std::min(c->next, all);
-          waits = {start >= all ? last : c->node};
-          ++totals_.volume_waits;
+          const int in_the_way = start >= all ? last : c->node;
+          waits = in_the_way >= 0 ? std::vector<int>{in_the_way} : std::vector<int>{};
+          waited = true;
         }
+        totals_.volume_waits += waited;
       }
       a.start = start;
       a.end = start + duration;

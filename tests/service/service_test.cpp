@@ -874,6 +874,46 @@ TEST_F(ColdSceneServiceTest, APutOfASceneHoldsOnlyItsOwnRequest) {
   EXPECT_GE(plans_during, 1) << "in " << put_s << " s of PUT";
 }
 
+TEST_F(SceneServiceTest, TheSceneVolumesAreTheHullsOfEveryObstacleObjectAndArm) {
+  waitReady();
+  auto c = client();
+  auto [status, body] = c.raw("GET", "/v1/scene/volumes");
+  ASSERT_EQ(status, 200) << body.substr(0, 500);
+  const json reply = json::parse(body);
+  std::map<std::string, std::string> kinds;
+  for (const json& v : reply["volumes"]) {
+    kinds[v["name"]] = v["kind"];
+    ASSERT_FALSE(v["hulls"].empty()) << v["name"];
+    for (const json& h : v["hulls"]) {
+      const std::size_t n = h["vertices"].size();
+      EXPECT_GE(n, 4u) << v["name"];
+      EXPECT_GE(h["triangles"].size(), 4u) << v["name"];
+      for (const json& t : h["triangles"])
+        for (const json& i : t) EXPECT_LT(i.get<std::size_t>(), n) << v["name"];
+    }
+    // World frame: bottle0 stands at far_left (-1.2, 0.35) on the counter (z 0.9).
+    if (v["name"] == "bottle0") {
+      for (const json& h : v["hulls"])
+        for (const json& p : h["vertices"]) {
+          EXPECT_NEAR(p[0].get<double>(), -1.2, 0.05);
+          EXPECT_NEAR(p[1].get<double>(), 0.35, 0.05);
+          EXPECT_GE(p[2].get<double>(), 0.9 - 1e-3);
+          EXPECT_LE(p[2].get<double>(), 0.9 + 0.31);
+        }
+    }
+  }
+  EXPECT_EQ(kinds["counter"], "obstacle");
+  EXPECT_EQ(kinds["rack"], "obstacle");
+  for (const char* b : {"bottle0", "bottle1", "bottle2", "bottle3"}) EXPECT_EQ(kinds[b], "object") << b;
+  EXPECT_EQ(kinds["robotleft"], "arm");
+  EXPECT_EQ(kinds["robotright"], "arm");
+  // A deleted object is gone from the next answer.
+  c.deleteObject("bottle3");
+  const json after = json::parse(c.raw("GET", "/v1/scene/volumes").second);
+  for (const json& v : after["volumes"]) EXPECT_NE(v["name"], "bottle3");
+  EXPECT_GT(after["version"].get<int>(), reply["version"].get<int>());
+}
+
 TEST_F(SceneServiceTest, PlanOnTheSceneAndCheck) {
   waitReady();
   auto c = client();
