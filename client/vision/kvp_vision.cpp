@@ -8,24 +8,30 @@
 // does not show it — never a guess. Before its first frame it does not
 // answer (the server asks again until its sense timeout).
 //
-// Bottles the scene does not know get names of their own (<type>_v<k>), kept
-// for as long as they are seen within VisionConfig::match_tolerance of where
-// they were: kvp-server adds them as new objects.
+// Bottles the scene does not know get names of their own (<type>_v<k>),
+// followed from frame to frame within VisionConfig::match_tolerance and
+// forgotten after 10 s unseen (at most 64 kept): kvp-server adds them as new
+// objects.
 //
 // Exit codes: 0 on SIGINT/SIGTERM or after --exit-after; 2 on bad input.
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <mutex>
-#include <optional>
 #include <opencv2/videoio.hpp>
-#include <regex>
+#include <optional>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "cli/scene_camera.h"
 #include "core/error.h"
@@ -50,7 +56,9 @@ struct FramePair {
 std::optional<FramePair> newestPair(const fs::path& dir) {
   std::optional<FramePair> best;
   std::error_code ec;
-  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+  fs::directory_iterator it(dir, ec), end;
+  for (; !ec && it != end; it.increment(ec)) {
+    const fs::directory_entry& e = *it;
     const std::string name = e.path().filename().string();
     for (const char* ending : {"rgb.png", "rgb.jpg"}) {
       const std::string end(ending);
@@ -63,6 +71,43 @@ std::optional<FramePair> newestPair(const fs::path& dir) {
   }
   return best;
 }
+
+// "pred(object)" as (pred, object), names [A-Za-z_][A-Za-z0-9_]*, spaces
+// allowed around them; nullopt otherwise. By hand: the text comes from the
+// network, and std::regex recurses per character.
+std::optional<std::pair<std::string, std::string>> unaryFluent(const std::string& text) {
+  std::size_t i = 0;
+  auto spaces = [&] {
+    while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
+  };
+  auto name = [&]() -> std::optional<std::string> {
+    const std::size_t start = i;
+    if (i >= text.size() || !(std::isalpha(static_cast<unsigned char>(text[i])) || text[i] == '_')) return std::nullopt;
+    while (i < text.size() && (std::isalnum(static_cast<unsigned char>(text[i])) || text[i] == '_')) ++i;
+    return text.substr(start, i - start);
+  };
+  spaces();
+  auto pred = name();
+  spaces();
+  if (!pred || i >= text.size() || text[i++] != '(') return std::nullopt;
+  spaces();
+  auto object = name();
+  spaces();
+  if (!object || i >= text.size() || text[i++] != ')') return std::nullopt;
+  spaces();
+  if (i != text.size()) return std::nullopt;
+  return std::make_pair(*pred, *object);
+}
+
+// A bottle the scene does not know, under the name the node gave it.
+struct NewBottle {
+  vision::KnownObject at;
+  Clock::time_point seen;
+};
+// Names of new bottles are kept while they are seen: one unseen this long
+// is forgotten, and at most this many are kept (the oldest seen goes).
+constexpr double kForgetNewAfter = 10.0;  // s
+constexpr std::size_t kMaxNewBottles = 64;
 
 // What the node saw last: object -> detection.
 struct Seen {
@@ -116,17 +161,19 @@ int main(int argc, char** argv) {
       throw NotFoundError("--frames: no such folder '" + frames_dir + "'");
     std::optional<cv::VideoCapture> capture;
     if (device >= 0) {
+      if (std::abs(camera.depth_scale - 0.001) > 1e-9)
+        throw ValidationError("--device: OpenNI2 depth is in millimetres; the camera's depth_scale is " +
+                              std::to_string(camera.depth_scale) + ", not 0.001");
       capture.emplace(device, cv::CAP_OPENNI2);
       if (!capture->isOpened())
         throw NotFoundError("--device " + std::to_string(device) + ": no OpenNI2 RGB-D device there (or OpenCV without OpenNI2)");
     }
 
     Seen seen;
-    const std::regex unary(R"(^\s*([A-Za-z_][A-Za-z0-9_]*)\s*\(\s*([A-Za-z_][A-Za-z0-9_]*)\s*\)\s*$)");
     driver::DriverCallbacks callbacks;
     callbacks.on_sense_request = [&](const dds::SenseRequest& r) -> std::optional<dds::SenseResult> {
-      std::smatch m;
-      if (!std::regex_match(r.fluent, m, unary) || m[1] != config.empty_fluent) return std::nullopt;
+      const std::optional<std::pair<std::string, std::string>> m = unaryFluent(r.fluent);
+      if (!m || m->first != config.empty_fluent) return std::nullopt;
       dds::SenseResult out{r.request_id, r.fluent, "unknown", 0.0};
       std::lock_guard lock(seen.mutex);
       if (!seen.any) {
@@ -134,7 +181,7 @@ int main(int argc, char** argv) {
         std::cout << "sense " << r.request_id << " " << r.fluent << ": no frame yet, not answered" << std::endl;
         return std::nullopt;
       }
-      auto it = seen.latest.find(m[2]);
+      auto it = seen.latest.find(m->second);
       if (it != seen.latest.end()) {
         out.value = it->second.full ? "false" : "true";
         out.confidence = it->second.confidence;
@@ -147,8 +194,9 @@ int main(int argc, char** argv) {
     std::cout << "kvp-vision: ready on DDS domain " << domain << ", sensor " << sensor << ", camera " << camera.width
               << "x" << camera.height << std::endl;
 
-    std::vector<vision::KnownObject> known = cli::knownObjects(scene, config.object_type);
-    const std::size_t scene_objects = known.size();
+    const std::vector<vision::KnownObject> scene_bottles = cli::knownObjects(scene, config.object_type);
+    std::vector<NewBottle> new_bottles;
+    int named = 0;  // new bottles named so far
     std::map<std::string, Eigen::Quaterniond> orientation;
     for (const SceneObject& o : scene.objects()) orientation[o.name] = Eigen::Quaterniond(o.pose.rotation());
     std::optional<fs::file_time_type> last_written;
@@ -176,12 +224,25 @@ int main(int argc, char** argv) {
         }
         if (frame) {
           vision::DetectResult d = vision::detect(*frame, camera, config);
+          const Clock::time_point now = Clock::now();
+          std::erase_if(new_bottles, [&](const NewBottle& b) {
+            return std::chrono::duration<double>(now - b.seen).count() > kForgetNewAfter;
+          });
+          std::vector<vision::KnownObject> known = scene_bottles;
+          for (const NewBottle& b : new_bottles) known.push_back(b.at);
           vision::associate(d.detections, known, config);
           std::map<std::string, vision::Detection> latest;
           for (vision::Detection& det : d.detections) {
-            if (det.object.empty()) {
-              det.object = config.object_type + "_v" + std::to_string(known.size() - scene_objects + 1);
-              known.push_back({det.object, det.position});
+            auto mine = std::find_if(new_bottles.begin(), new_bottles.end(),
+                                     [&](const NewBottle& b) { return b.at.name == det.object; });
+            if (mine != new_bottles.end()) {
+              mine->at.position = det.position, mine->seen = now;
+            } else if (det.object.empty()) {
+              if (new_bottles.size() >= kMaxNewBottles)
+                new_bottles.erase(std::min_element(new_bottles.begin(), new_bottles.end(),
+                                                   [](const NewBottle& a, const NewBottle& b) { return a.seen < b.seen; }));
+              det.object = config.object_type + "_v" + std::to_string(++named);
+              new_bottles.push_back({{det.object, det.position}, now});
             }
             latest[det.object] = det;
           }
@@ -204,9 +265,12 @@ int main(int argc, char** argv) {
       } catch (const kvp::Error& e) {
         // A bad frame is skipped (and said); the node goes on with the next.
         std::cerr << "kvp-vision: frame " << source << " skipped: " << e.what() << std::endl;
+      } catch (const std::exception& e) {  // OpenCV, the file system, memory
+        std::cerr << "kvp-vision: frame " << source << " skipped: " << e.what() << std::endl;
       }
       if (seen.any) node.publishDetections(published);
       next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
+      if (next < Clock::now()) next = Clock::now();  // behind (a slow frame): no burst to catch up
       std::this_thread::sleep_until(next);
     }
   } catch (const kvp::Error& e) {

@@ -23,12 +23,12 @@ vision::Camera sceneCamera(const Scene& scene, const std::string& name) {
     throw NotFoundError("scene '" + scene.name() + "' has no sensor" + (name.empty() ? "" : " '" + name + "'") +
                         (there.empty() ? "" : " (sensors: " + there + ")"));
   }
-  if (!it->intrinsics) return vision::Camera::fromFov(640, 480, it->fov_x, it->fov_y, it->pose);
-  const CameraIntrinsics& i = *it->intrinsics;
-  vision::Camera c;
-  c.width = i.width, c.height = i.height, c.fx = i.fx, c.fy = i.fy, c.cx = i.cx, c.cy = i.cy;
-  c.depth_scale = i.depth_scale;
-  c.pose = it->pose;
+  vision::Camera c = vision::Camera::fromFov(640, 480, it->fov_x, it->fov_y, it->pose);
+  if (const auto& i = it->intrinsics) {
+    c.width = i->width, c.height = i->height, c.fx = i->fx, c.fy = i->fy, c.cx = i->cx, c.cy = i->cy;
+    c.depth_scale = i->depth_scale;
+  }
+  c.check(scene.file(), it->path + (it->intrinsics ? ".intrinsics" : ""));
   return c;
 }
 

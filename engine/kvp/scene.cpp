@@ -361,6 +361,9 @@ class SceneReader : private SceneJsonReader {
     CameraIntrinsics c;
     c.width = static_cast<int>(integer(require(j, "width", path), jsonPath(path, "width"), 1, 16384));
     c.height = static_cast<int>(integer(require(j, "height", path), jsonPath(path, "height"), 1, 16384));
+    if (static_cast<long long>(c.width) * c.height > 16LL * 1024 * 1024)
+      fail(jsonPath(path, "height"), std::to_string(c.width) + "x" + std::to_string(c.height) +
+                                         " pixels are more than 16 Mpixel");
     c.fx = positive(require(j, "fx", path), jsonPath(path, "fx"));
     c.fy = positive(require(j, "fy", path), jsonPath(path, "fy"));
     c.cx = number(require(j, "cx", path), jsonPath(path, "cx"));

@@ -25,6 +25,13 @@ using collision::CollisionVolume;
 constexpr double kForever = std::numeric_limits<double>::infinity();
 constexpr std::size_t kMaxApartAnswers = 100000;  // Geometry::apart_in_time, about 10 MB
 
+// A number in a cache key, all its digits.
+std::string exact(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.17g", v);
+  return text;
+}
+
 // A plan's motions as functions of time, and the volumes a schedule compares
 // (cached: a plan has few distinct motions and places).
 class MotionClock {
@@ -70,16 +77,21 @@ class MotionClock {
   }
 
   // An upper bound (m/s) on how fast any point of motion m's arm moves: the
-  // arm's largest reach times the largest sum of joint speeds along the
-  // motion (sampled every 5 ms, with 10 % for the peaks in between).
+  // arm's largest reach (at least 1 m, for prismatic joints) times the
+  // largest sum of joint speeds along the motion (sampled 200 times a leg,
+  // at most every 5 ms, with 25 % for the peaks in between).
   double speedBound(int m) {
     auto it = speed_.find(m);
     if (it != speed_.end()) return it->second;
     double fastest = 0;
-    for (const auto& [start, leg] : timedLegs(m))
-      for (const motion::TrajectorySample& x : leg.sample(0.005)) fastest = std::max(fastest, x.velocity.lpNorm<1>());
-    const double reach = g_.arms[static_cast<std::size_t>(arm(m))]->body->maxReach();
-    return speed_.emplace(m, 1.1 * fastest * reach).first->second;
+    for (const auto& [start, leg] : timedLegs(m)) {
+      const double dt = std::clamp(leg.duration() / 200, 1e-4, 0.005);
+      for (const motion::TrajectorySample& x : leg.sample(dt)) fastest = std::max(fastest, x.velocity.lpNorm<1>());
+    }
+    // A revolute joint moves a point at most reach * its speed, a prismatic
+    // one at its speed: max(reach, 1) bounds both.
+    const double reach = std::max(1.0, g_.arms[static_cast<std::size_t>(arm(m))]->body->maxReach());
+    return speed_.emplace(m, 1.25 * fastest * reach).first->second;
   }
 
   // Arms a and b with their parts at these poses: nothing within `tolerance`?
@@ -178,7 +190,7 @@ class MotionClock {
     const std::string key = std::to_string(arm(mi)) + ":" + std::to_string(from(mi)) + ">" + std::to_string(to(mi)) +
                             "|" + std::to_string(arm(mj)) + ":" + std::to_string(from(mj)) + ">" +
                             std::to_string(to(mj)) + "|" + std::to_string(std::llround(offset * 1000)) + "|" +
-                            std::to_string(o_.margin) + "," + std::to_string(o_.step) + "," + std::to_string(o_.slack);
+                            exact(o_.margin) + "," + exact(o_.slack);
     {
       std::lock_guard<std::mutex> lock(g_.mutex);
       auto it = g_.apart_in_time.find(key);
@@ -190,7 +202,10 @@ class MotionClock {
     // the next look is then; where they are near, the parts are checked
     // against clearance + margin and the next look is margin / speeds later.
     const double speeds = std::max(1e-9, speedBound(mi) + speedBound(mj));
-    const double clearance = g_.options.clearance;
+    // The answer stands for offsets within 0.5 ms of this one (the key) and
+    // poses are kept per 0.1 ms: what the arms close in that time is added.
+    const double clearance = g_.options.clearance + 0.0006 * speeds;
+    const double near = tolerance() + 0.0006 * speeds;
     if (samples_.size() > kMaxSamples) samples_.clear();  // not below: sample() hands out references
     bool apart = true;
     for (double shift : {0.0, -o_.slack, o_.slack}) {
@@ -200,11 +215,11 @@ class MotionClock {
         const std::vector<Pose>& pi = sample(mi, t - s);
         const std::vector<Pose>& pj = sample(mj, t);
         const double far = spheresGap(arm(mi), pi, arm(mj), pj);
-        double ahead = o_.margin / speeds;
-        if (far > tolerance())
+        double ahead = std::max(1e-4, (near - clearance) / speeds);
+        if (far > near)
           ahead = std::max(ahead, (far - clearance) / speeds);
         else
-          apart = armsApart(arm(mi), pi, arm(mj), pj, tolerance());
+          apart = armsApart(arm(mi), pi, arm(mj), pj, near);
         if (t >= t1) break;
         t = std::min(t1, t + ahead);
       }
@@ -328,9 +343,10 @@ bool overlap(double a0, double a1, double b0, double b1) { return a0 < b1 - 1e-9
 // One branch: its nodes (actions and branch points, root to leaf), placed in order.
 class BranchScheduler {
  public:
-  BranchScheduler(const ScenePlanResult& r, const Scene& scene, const Geometry& g, MotionClock& clock, Schedule& totals)
+  BranchScheduler(const ScenePlanResult& r, const Scene& scene, const Geometry& g, MotionClock& clock, Schedule& totals,
+                  double slack)
       : r_(r), scene_(scene), g_(g), clock_(clock), totals_(totals), by_arm_(g.arms.size()),
-        start_place_(startPlaces(g, r.start_at)) {}
+        start_place_(startPlaces(g, r.start_at)), slack_(slack) {}
 
   BranchSchedule run(const std::vector<int>& nodes) {
     const knowledge::Plan& plan = r_.result.plan;
@@ -425,9 +441,12 @@ class BranchScheduler {
       for (std::size_t k : by_arm_[q]) {
         const Placed& p = placed_[k];
         if (auto c = standing(p.start, p.node)) return c;
-        if (overlap(p.start, p.end, s, e) && clock_.sweptMeet(m, p.motion) &&
+        // Within the slack of each other (back to back included): their
+        // timing must keep them apart at the planned offset and shifted by
+        // the slack either way.
+        if (overlap(p.start - slack_, p.end + slack_, s, e) && clock_.sweptMeet(m, p.motion) &&
             !clock_.apartInTime(m, s, p.motion, p.start))
-          return Conflict{p.end, p.node};
+          return Conflict{p.end + slack_, p.node};
         if (p.end > e && clock_.sweptMeetsParked(p.motion, arm, rest)) return Conflict{p.end, p.node};
         place = clock_.to(p.motion);
         free_from = p.end;
@@ -460,6 +479,7 @@ class BranchScheduler {
   std::vector<Placed> placed_;
   std::vector<std::vector<std::size_t>> by_arm_;  // indices into placed_
   std::vector<int> start_place_;
+  double slack_ = 0;
 };
 
 // Root-to-leaf paths of a plan: the nodes along each and the outcomes taken.
@@ -488,24 +508,47 @@ void forEachBranch(const knowledge::Plan& plan, int node, std::vector<int>& node
   nodes.resize(depth), outcomes.resize(chosen);
 }
 
-// Leaves below each node (saturating: a plan of shared subplans may have more than 2^62).
+// Leaves below each node, saturating at 2^62 (a plan of shared subplans may
+// have more). Along `next` it walks, it does not recurse.
 std::int64_t leaves(const knowledge::Plan& plan, int node, std::map<int, std::int64_t>& memo) {
-  if (node < 0) return 1;
-  if (auto it = memo.find(node); it != memo.end()) return it->second;
-  const knowledge::PlanNode& n = plan.nodes.at(static_cast<std::size_t>(node));
+  constexpr std::int64_t kCap = std::int64_t{1} << 62;
+  std::vector<int> path;  // action nodes on the way to a branch or a leaf
   std::int64_t out = 1;
-  if (n.kind == knowledge::PlanNode::Kind::kAction) out = leaves(plan, n.next, memo);
-  if (n.kind == knowledge::PlanNode::Kind::kBranch) {
-    out = 0;
-    for (const auto& [label, child] : n.on) out = std::min<std::int64_t>(out + leaves(plan, child, memo), std::int64_t{1} << 62);
+  while (node >= 0) {
+    if (auto it = memo.find(node); it != memo.end()) {
+      out = it->second;
+      break;
+    }
+    const knowledge::PlanNode& n = plan.nodes.at(static_cast<std::size_t>(node));
+    if (n.kind == knowledge::PlanNode::Kind::kAction) {
+      path.push_back(node);
+      node = n.next;
+      continue;
+    }
+    out = n.kind == knowledge::PlanNode::Kind::kBranch ? 0 : 1;
+    for (const auto& [label, child] : n.on) {
+      const std::int64_t x = leaves(plan, child, memo);
+      out = x >= kCap - out ? kCap : out + x;
+    }
+    memo[node] = out;
+    break;
   }
-  return memo[node] = out;
+  for (int a : path) memo[a] = out;
+  return out;
+}
+
+void checkOptions(const ScheduleOptions& o) {
+  if (!(o.margin > 0 && o.margin < 1)) throw ValidationError("schedule: margin must be in (0, 1) m");
+  if (!(o.step > 0 && o.step <= 1)) throw ValidationError("schedule: step must be in (0, 1] s");
+  if (!(o.slack >= 0 && o.slack <= 10)) throw ValidationError("schedule: slack must be in [0, 10] s");
+  if (o.max_branches < 1) throw ValidationError("schedule: max_branches must be at least 1");
 }
 
 }  // namespace
 
 Schedule schedulePlan(const ScenePlanResult& result, const Scene& scene, const Geometry& g,
                       const ScheduleOptions& options) {
+  checkOptions(options);
   Schedule out;
   const knowledge::Plan& plan = result.result.plan;
   if (plan.root < 0) return out;
@@ -517,7 +560,7 @@ Schedule schedulePlan(const ScenePlanResult& result, const Scene& scene, const G
   bool go_on = true;
   forEachBranch(plan, plan.root, nodes, outcomes,
                 [&](const std::vector<int>& path, const std::vector<std::pair<std::string, std::string>>& taken) {
-                  BranchSchedule b = BranchScheduler(result, scene, g, clock, out).run(path);
+                  BranchSchedule b = BranchScheduler(result, scene, g, clock, out, options.slack).run(path);
                   b.outcomes = taken;
                   if (b.makespan >= out.worst_makespan)
                     out.worst_makespan = b.makespan, out.worst_sequential = b.sequential;
@@ -530,6 +573,7 @@ Schedule schedulePlan(const ScenePlanResult& result, const Scene& scene, const G
 
 std::string recheckSchedule(const BranchSchedule& branch, const ScenePlanResult& result, const Scene& scene,
                             const Geometry& g, const ScheduleOptions& options) {
+  checkOptions(options);
   ScheduleOptions exact = options;
   exact.margin = 0;
   MotionClock clock(result, scene, g, exact);
@@ -571,7 +615,13 @@ std::string recheckSchedule(const BranchSchedule& branch, const ScenePlanResult&
     }
     return std::make_pair(clock.parked(static_cast<int>(arm), place), static_cast<const ScheduledAction*>(nullptr));
   };
-  for (double t = 0; t <= branch.makespan + 1e-9; t += options.step) {
+  // Each look at most options.step apart, and close enough that no two
+  // arms close in by more than 1 cm between looks.
+  double fastest = 1e-9;
+  for (const auto& runs : by_arm)
+    for (const Run& r : runs) fastest = std::max(fastest, clock.speedBound(r.motion));
+  const double step = std::min(options.step, 0.01 / (2 * fastest));
+  for (double t = 0; t <= branch.makespan + 1e-9; t += step) {
     for (std::size_t a = 0; a < g.arms.size(); ++a) {
       const auto [qa, doing_a] = configuration(a, t);
       for (std::size_t b = a + 1; b < g.arms.size(); ++b) {

@@ -154,7 +154,19 @@ std::vector<Session::SceneVolume> Session::volumes() const {
     out.push_back({SceneVolume::Kind::kObject, o.name, scene.objectTypes()[type].name,
                    g.type_volumes[type].transformed(o.pose)});
   }
-  for (const auto& arm : g.arms) out.push_back({SceneVolume::Kind::kArm, arm->name, "", arm->home_volume.set()});
+  for (const auto& arm : g.arms) {
+    // The arm's links at home; not the envelope of a held object that the
+    // planner's arm volumes carry in the gripper.
+    std::vector<Pose> poses, frames;
+    arm->body->partPoses(arm->home, poses, frames);
+    geometry::ConvexSet links;
+    for (std::size_t p = 0; p < arm->body->parts().size(); ++p) {
+      const auto& part = arm->body->parts()[p];
+      if (part.link < 0) continue;
+      for (const auto& b : part.volume.bodies) links.bodies.push_back(b.transformed(poses[p]));
+    }
+    out.push_back({SceneVolume::Kind::kArm, arm->name, "", std::move(links)});
+  }
   return out;
 }
 

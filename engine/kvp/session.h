@@ -214,8 +214,9 @@ class Session {
                   const MoveOptions& options = {}) const;
 
   // The scene's volumes in the world frame, as collision sees them: every
-  // obstacle, every object at its pose, every manipulator at home (for a
-  // rendered camera, a viewer).
+  // obstacle, every object at its pose, every manipulator's links at home
+  // (without the held-object envelope its planning volume carries), for a
+  // rendered camera or a viewer.
   struct SceneVolume {
     enum class Kind { kObstacle, kObject, kArm };
     Kind kind = Kind::kObstacle;

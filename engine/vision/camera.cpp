@@ -80,6 +80,9 @@ void Camera::check(const std::string& file, const std::string& path) const {
   if (width < 1 || width > kMaxSide) fail("width", "width " + std::to_string(width) + " is outside 1.." + std::to_string(kMaxSide));
   if (height < 1 || height > kMaxSide)
     fail("height", "height " + std::to_string(height) + " is outside 1.." + std::to_string(kMaxSide));
+  if (static_cast<long long>(width) * height > kMaxPixels)
+    fail("height", std::to_string(width) + "x" + std::to_string(height) + " pixels are more than " +
+                       std::to_string(kMaxPixels));
   auto focal = [&](const char* field, double f) {
     if (!(f >= kMinFocal && f <= kMaxFocal))
       fail(field, std::string("focal length ") + field + " " + showNumber(f) + " is outside " + showNumber(kMinFocal) +

@@ -21,9 +21,11 @@ using geometry::Pose;
 using geometry::Vec3;
 
 struct Camera {
-  // Largest width and height (pixels) a camera may have: 16k covers every
-  // RGB-D sensor sold and bounds what a hostile file can make KVP allocate.
+  // Largest width and height (pixels) a camera may have, and largest number
+  // of pixels (16 Mpixel: 4096 x 4096): every RGB-D sensor sold fits, and
+  // detecting or rendering a frame stays under about 600 MB.
   static constexpr int kMaxSide = 16384;
+  static constexpr long long kMaxPixels = 16LL * 1024 * 1024;
   // Bounds that keep every back-projected point finite: focal lengths in
   // pixels, the principal point within 1e6 pixels, at most 1 m per depth
   // unit (65 km of range; sensors use 0.001 or less).

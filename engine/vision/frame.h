@@ -15,12 +15,16 @@ struct Frame {
   cv::Mat depth;  // CV_16UC1
 };
 
-// Largest number of pixels an image file may decode to (64 Mpixel): a
-// 16-byte PNG header may claim 2^31 x 2^31 pixels.
-constexpr long long kMaxImagePixels = 64LL * 1024 * 1024;
+// Largest number of pixels an image file may decode to (16 Mpixel, what
+// Camera::kMaxPixels allows): a 16-byte PNG header may claim 2^31 x 2^31
+// pixels. The size is read from the file's header before OpenCV decodes it.
+constexpr long long kMaxImagePixels = 16LL * 1024 * 1024;
+// Largest image file read (256 MB).
+constexpr long long kMaxImageBytes = 256LL * 1024 * 1024;
 
-// @throws kvp::NotFoundError (no file), kvp::ValidationError (unreadable,
-// not 16-bit single-channel depth, larger than kMaxImagePixels), naming the file.
+// @throws kvp::NotFoundError (no file), kvp::ValidationError (not a PNG or
+// JPEG, unreadable, not 16-bit single-channel depth, more than
+// kMaxImagePixels or kMaxImageBytes), naming the file.
 Frame readFrame(const std::string& rgb_path, const std::string& depth_path);
 // @throws kvp::IoError naming the file it could not write.
 void writeFrame(const Frame& frame, const std::string& rgb_path, const std::string& depth_path);

@@ -91,7 +91,11 @@ Frame render(const Camera& camera, const std::vector<RenderBody>& bodies, const 
   for (std::size_t k = 0; k < bodies.size(); ++k) {
     const RenderBody& object = bodies[k];
     std::vector<Planes> parts;
-    for (const auto& b : object.volume.bodies) parts.push_back(planesOf(b));
+    for (const auto& b : object.volume.bodies) {
+      Planes planes = planesOf(b);
+      // A body without faces (flat, or fewer than four points) has no inside.
+      if (planes.normals.size() >= 4) parts.push_back(std::move(planes));
+    }
     // The pixels its box covers (all of them if the box reaches behind the camera).
     const geometry::Aabb box = object.volume.aabb();
     if (box.empty()) continue;

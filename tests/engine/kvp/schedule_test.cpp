@@ -112,6 +112,13 @@ TEST(Schedule, TheReCheckCatchesAnArmReachingTheHandOffWhileTheOtherStandsThere)
   doubled.actions = {put, again};
   doubled.makespan = std::max(put.end, again.end);
   EXPECT_NE(s->recheckSchedule(r, doubled).find("same arm"), std::string::npos);
+  // Options that would never end a check are refused.
+  ScheduleOptions never;
+  never.step = 0;
+  EXPECT_THROW(s->recheckSchedule(r, right, never), ValidationError);
+  ScenePlanRequest request;
+  request.schedule_options.margin = 0;
+  EXPECT_THROW(s->plan(domain(), request), ValidationError);
 }
 
 }  // namespace

@@ -75,7 +75,7 @@ def main(kvp, source, work):
         (["--camera", work / "frame/camera.json", "--rgb", work / "none.png", "--depth", work / "frame/depth.png"],
          "no such colour image"),
         (["--camera", work / "frame/camera.json", "--rgb", work / "junk.png", "--depth", work / "frame/depth.png"],
-         "not a readable image"),
+         "not a PNG or JPEG"),
         (["--camera", work / "frame/camera.json", "--rgb", work / "frame/depth.png", "--depth", work / "frame/rgb.png"],
          "16-bit"),
     ]

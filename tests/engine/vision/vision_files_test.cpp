@@ -67,6 +67,11 @@ TEST(Camera, EveryMistakeNamesItsField) {
   expectInvalid(read(withField("fx", "\"310\"")), "fx", "expected a number");
   expectInvalid(read(withField("width", "0")), "width", "");
   expectInvalid(read(withField("width", "1000000000")), "width", "");
+  {
+    auto big = nlohmann::json::parse(kCamera);
+    big["width"] = 8192, big["height"] = 8192, big["fx"] = 4000.0, big["fy"] = 4000.0;
+    expectInvalid(read(big.dump()), "height", "more than");
+  }
   expectInvalid(read(withField("height", "1.5")), "height", "integer");
   expectInvalid(read(withField("depth_scale", "-1")), "depth_scale", "outside");
   expectInvalid(read(withField("depth_scale", "1e300")), "depth_scale", "outside");
@@ -159,6 +164,31 @@ TEST_F(FrameFiles, BadFilesAreClearErrors) {
   } catch (const ValidationError& e) {
     EXPECT_NE(std::string(e.what()).find("16-bit"), std::string::npos) << e.what();
   }
+  // A header that claims 100000 x 100000 pixels is refused before anything is decoded.
+  {
+    std::ifstream in(path("rgb.png"), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const unsigned char big[8] = {0x00, 0x01, 0x86, 0xA0, 0x00, 0x01, 0x86, 0xA0};
+    for (int k = 0; k < 8; ++k) bytes[static_cast<std::size_t>(16 + k)] = static_cast<char>(big[k]);
+    std::ofstream(path("huge.png"), std::ios::binary) << bytes;
+  }
+  try {
+    readFrame(path("huge.png"), path("depth.png"));
+    ADD_FAILURE() << "a 10-gigapixel header was decoded";
+  } catch (const ValidationError& e) {
+    EXPECT_NE(std::string(e.what()).find("100000x100000 pixels, more than"), std::string::npos) << e.what();
+  }
+  // Other formats are not frames.
+  cv::imwrite(path("rgb.bmp"), good.rgb);
+  try {
+    readFrame(path("rgb.bmp"), path("depth.png"));
+    ADD_FAILURE() << "a BMP was read";
+  } catch (const ValidationError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a PNG or JPEG"), std::string::npos) << e.what();
+  }
+  // JPEG colour images are (their size comes from the SOF marker).
+  cv::imwrite(path("rgb.jpg"), good.rgb);
+  EXPECT_NO_THROW(checkFrame(readFrame(path("rgb.jpg"), path("depth.png")), c));
   // Sizes that are not the camera's, and a depth image without a reading.
   Frame small{cv::Mat(240, 320, CV_8UC3), cv::Mat(240, 320, CV_16UC1, cv::Scalar(1))};
   EXPECT_THROW(checkFrame(small, c), ValidationError);
