@@ -96,6 +96,13 @@ int runScenePlan(const ScenePlanOptions& o) {
            << " s expected";
       page.facts.emplace_back("motion time", cost.str());
     }
+    if (r.schedule && !r.schedule->branches.empty()) {
+      std::ostringstream arms;
+      const Schedule& sc = *r.schedule;
+      arms << std::fixed << std::setprecision(1) << sc.worst_makespan << " s on the slowest branch, "
+           << sc.worst_sequential << " s one action at a time; " << sc.overlapping_pairs << " overlapping pairs";
+      page.facts.emplace_back("arms at once", arms.str());
+    }
     std::cout << knowledge::toHtml(r, page);
   } else {
     auto shape = result.plan.shape();

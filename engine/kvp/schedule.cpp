@@ -537,18 +537,18 @@ std::int64_t leaves(const knowledge::Plan& plan, int node, std::map<int, std::in
   return out;
 }
 
-void checkOptions(const ScheduleOptions& o) {
+}  // namespace
+
+void checkScheduleOptions(const ScheduleOptions& o) {
   if (!(o.margin > 0 && o.margin < 1)) throw ValidationError("schedule: margin must be in (0, 1) m");
   if (!(o.step > 0 && o.step <= 1)) throw ValidationError("schedule: step must be in (0, 1] s");
   if (!(o.slack >= 0 && o.slack <= 10)) throw ValidationError("schedule: slack must be in [0, 10] s");
   if (o.max_branches < 1) throw ValidationError("schedule: max_branches must be at least 1");
 }
 
-}  // namespace
-
 Schedule schedulePlan(const ScenePlanResult& result, const Scene& scene, const Geometry& g,
                       const ScheduleOptions& options) {
-  checkOptions(options);
+  checkScheduleOptions(options);
   Schedule out;
   const knowledge::Plan& plan = result.result.plan;
   if (plan.root < 0) return out;
@@ -573,7 +573,7 @@ Schedule schedulePlan(const ScenePlanResult& result, const Scene& scene, const G
 
 std::string recheckSchedule(const BranchSchedule& branch, const ScenePlanResult& result, const Scene& scene,
                             const Geometry& g, const ScheduleOptions& options) {
-  checkOptions(options);
+  checkScheduleOptions(options);
   ScheduleOptions exact = options;
   exact.margin = 0;
   MotionClock clock(result, scene, g, exact);

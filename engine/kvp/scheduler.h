@@ -11,6 +11,10 @@
 
 namespace kvp::detail {
 
+// @throws kvp::ValidationError unless margin in (0, 1) m, step in (0, 1] s,
+// slack in [0, 10] s and max_branches >= 1 (a check that could not end).
+void checkScheduleOptions(const ScheduleOptions& options);
+
 // The schedule of every branch of `result`'s plan (up to options.max_branches).
 Schedule schedulePlan(const ScenePlanResult& result, const Scene& scene, const Geometry& g,
                       const ScheduleOptions& options);

@@ -263,6 +263,7 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
       throw ValidationError("prior of '" + atom + "': a chance is in [0, 1], got " + std::to_string(chance));
     }
   }
+  if (request.schedule) detail::checkScheduleOptions(request.schedule_options);  // before the search, not after
   auto timing = std::make_shared<TimingRegistry>();
   for (const auto& e : impl_->definition) timing->add(e.name, std::chrono::nanoseconds(e.nanos), e.count);
   ScenePlanResult out;
