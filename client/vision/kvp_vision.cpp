@@ -130,7 +130,8 @@ int main(int argc, char** argv) {
   app.add_option("--sensor", sensor, "the scene's sensor this camera is (default: the first)");
   app.add_option("--camera", camera_file, "camera file (default: <frames>/camera.json, else the sensor's)");
   app.add_option("--config", config_file, "vision configuration (JSON)");
-  auto* frames = app.add_option("--frames", frames_dir, "folder of frames: the newest <prefix>rgb.png + <prefix>depth.png");
+  auto* frames =
+      app.add_option("--frames", frames_dir, "folder of frames: the newest <prefix>rgb.png + <prefix>depth.png");
   auto* dev = app.add_option("--device", device, "an OpenNI2 RGB-D device (OpenCV VideoCapture index)");
   frames->excludes(dev);
   app.add_option("--dds-domain", domain, "DDS domain id")->required()->check(CLI::Range(0, 232));
@@ -166,7 +167,8 @@ int main(int argc, char** argv) {
                               std::to_string(camera.depth_scale) + ", not 0.001");
       capture.emplace(device, cv::CAP_OPENNI2);
       if (!capture->isOpened())
-        throw NotFoundError("--device " + std::to_string(device) + ": no OpenNI2 RGB-D device there (or OpenCV without OpenNI2)");
+        throw NotFoundError("--device " + std::to_string(device) +
+                            ": no OpenNI2 RGB-D device there (or OpenCV without OpenNI2)");
     }
 
     Seen seen;
@@ -239,8 +241,9 @@ int main(int argc, char** argv) {
               mine->at.position = det.position, mine->seen = now;
             } else if (det.object.empty()) {
               if (new_bottles.size() >= kMaxNewBottles)
-                new_bottles.erase(std::min_element(new_bottles.begin(), new_bottles.end(),
-                                                   [](const NewBottle& a, const NewBottle& b) { return a.seen < b.seen; }));
+                new_bottles.erase(
+                    std::min_element(new_bottles.begin(), new_bottles.end(),
+                                     [](const NewBottle& a, const NewBottle& b) { return a.seen < b.seen; }));
               det.object = config.object_type + "_v" + std::to_string(++named);
               new_bottles.push_back({{det.object, det.position}, now});
             }
@@ -249,9 +252,11 @@ int main(int argc, char** argv) {
           published.objects.clear();
           for (const auto& [name, det] : latest) {
             auto q = orientation.count(name) ? orientation[name] : Eigen::Quaterniond::Identity();
-            dds::Detection out{name, config.object_type,
+            dds::Detection out{name,
+                               config.object_type,
                                {det.position.x(), det.position.y(), det.position.z(), q.x(), q.y(), q.z(), q.w()},
-                               {}, det.confidence};
+                               {},
+                               det.confidence};
             if (with_attributes) out.attributes.push_back({config.empty_fluent, det.full ? "false" : "true"});
             published.objects.push_back(out);
           }

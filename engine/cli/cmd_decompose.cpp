@@ -7,10 +7,10 @@
 #include <iostream>
 #include <string>
 
+#include "cli/command.h"
 #include "core/error.h"
 #include "geometry/decompose.h"
 #include "geometry/volume_cache.h"
-#include "cli/command.h"
 
 namespace kvp::cli {
 namespace {

@@ -5,10 +5,10 @@
 #include <fstream>
 #include <iostream>
 
+#include "cli/command.h"
 #include "core/error.h"
 #include "knowledge/parser.h"
 #include "knowledge/pddl_export.h"
-#include "cli/command.h"
 
 namespace kvp::cli {
 namespace {

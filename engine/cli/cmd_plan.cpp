@@ -7,6 +7,8 @@
 #include <optional>
 #include <sstream>
 
+#include "cli/command.h"
+#include "cli/scene_plan.h"
 #include "core/error.h"
 #include "core/timing.h"
 #include "knowledge/parser.h"
@@ -15,8 +17,6 @@
 #include "knowledge/solve.h"
 #include "knowledge/validate.h"
 #include "knowledge/world.h"
-#include "cli/command.h"
-#include "cli/scene_plan.h"
 
 namespace kvp::cli {
 namespace {

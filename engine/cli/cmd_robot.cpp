@@ -12,12 +12,12 @@
 #include <string>
 #include <vector>
 
+#include "cli/command.h"
 #include "core/error.h"
 #include "kinematics/chain.h"
 #include "kinematics/ik.h"
 #include "kinematics/link_volume.h"
 #include "kinematics/robot_model.h"
-#include "cli/command.h"
 
 namespace kvp::cli {
 namespace {

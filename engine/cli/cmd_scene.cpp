@@ -9,14 +9,15 @@
 #include <sstream>
 #include <string_view>
 
+#include "cli/command.h"
+#include "cli/scene_plan.h"
 #include "core/error.h"
+#include "core/json_reader.h"
 #include "core/number_text.h"
 #include "core/timing.h"
 #include "knowledge/parser.h"
 #include "knowledge/report_html.h"
 #include "knowledge/search/search.h"
-#include "cli/command.h"
-#include "cli/scene_plan.h"
 #include "kvp/scene.h"
 #include "kvp/scene_generate.h"
 #include "kvp/session.h"
@@ -32,16 +33,6 @@ std::string defaultCacheFolder() {
   if (const char* h = std::getenv("HOME"); h && *h) return std::string(h) + "/.cache/kvp";
   return "";
 }
-
-namespace {
-
-std::string readFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("cannot read '" + path + "'");
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
-}  // namespace
 
 int runScenePlan(const ScenePlanOptions& o) {
   ScenePlanRequest request;
@@ -67,7 +58,7 @@ int runScenePlan(const ScenePlanOptions& o) {
     }
   }
   knowledge::Domain domain;
-  knowledge::parseInto(domain, readFile(domain_file), domain_file);
+  knowledge::parseInto(domain, readInputFile(domain_file, "domain"), domain_file);
 
   TimingRegistry definition;
   auto scene = std::make_shared<const Scene>(Scene::fromFile(o.scene));

@@ -44,8 +44,11 @@ ordered_json detectionsJson(const vision::DetectResult& r, const vision::VisionC
   }
   ordered_json clutter = ordered_json::array();
   for (const vision::Clutter& c : r.clutter)
-    clutter.push_back({{"position", vec(c.position)}, {"height", rounded(c.height)}, {"radius", rounded(c.radius)},
-                       {"pixels", c.pixels}, {"why", c.why}});
+    clutter.push_back({{"position", vec(c.position)},
+                       {"height", rounded(c.height)},
+                       {"radius", rounded(c.radius)},
+                       {"pixels", c.pixels},
+                       {"why", c.why}});
   ordered_json stages = ordered_json::object();
   for (const auto& [name, ms] : r.stages) stages[name] = rounded(ms, 1e-3);
   return {{"detections", detections},
@@ -56,13 +59,13 @@ ordered_json detectionsJson(const vision::DetectResult& r, const vision::VisionC
 }
 
 void printText(const vision::DetectResult& r) {
-  std::cout << std::fixed << std::setprecision(3) << "surface at z = " << r.surface_z << " m; "
-            << r.detections.size() << " bottle(s), " << r.clutter.size() << " other object(s)\n";
+  std::cout << std::fixed << std::setprecision(3) << "surface at z = " << r.surface_z << " m; " << r.detections.size()
+            << " bottle(s), " << r.clutter.size() << " other object(s)\n";
   for (const vision::Detection& d : r.detections) {
     std::cout << "  bottle at (" << d.position.x() << ", " << d.position.y() << ", " << d.position.z() << ") "
               << d.content() << " (liquid " << std::setprecision(2) << d.liquid_fraction << ", confidence "
-              << d.confidence << std::setprecision(3) << "), height " << d.height << " m, radius " << d.radius
-              << " m" << (d.partial ? ", partly seen" : "") << (d.object.empty() ? "" : ": " + d.object) << "\n";
+              << d.confidence << std::setprecision(3) << "), height " << d.height << " m, radius " << d.radius << " m"
+              << (d.partial ? ", partly seen" : "") << (d.object.empty() ? "" : ": " + d.object) << "\n";
   }
   for (const vision::Clutter& c : r.clutter)
     std::cout << "  not a bottle at (" << c.position.x() << ", " << c.position.y() << "): " << c.why << "\n";
@@ -77,7 +80,8 @@ struct DetectOptions {
 
 int runDetect(const DetectOptions& o) {
   const vision::Camera camera = vision::Camera::fromFile(o.camera);
-  const vision::VisionConfig config = o.config.empty() ? vision::VisionConfig{} : vision::VisionConfig::fromFile(o.config);
+  const vision::VisionConfig config =
+      o.config.empty() ? vision::VisionConfig{} : vision::VisionConfig::fromFile(o.config);
   const vision::Frame frame = vision::readFrame(o.rgb, o.depth);
   vision::DetectResult r = vision::detect(frame, camera, config);
   if (!o.scene.empty()) {
@@ -107,7 +111,8 @@ int runRender(RenderCliOptions o) {
   auto scene = std::make_shared<const Scene>(Scene::fromFile(o.scene));
   if (!o.truth.empty()) o.render.empty = readEmptyTruth(o.truth, *scene, o.render.fluent);
   for (const std::string& h : o.render.hidden)
-    if (scene->findObject(h) < 0) throw ValidationError("--hide: no object '" + h + "' in scene '" + scene->name() + "'");
+    if (scene->findObject(h) < 0)
+      throw ValidationError("--hide: no object '" + h + "' in scene '" + scene->name() + "'");
   o.render.varied_tints = !o.no_tints;
   SessionOptions so;
   so.cache_folder = defaultCacheFolder();
@@ -136,9 +141,11 @@ int runRender(RenderCliOptions o) {
     objects.push_back(j);
   }
   write(dir / "truth.json", ordered_json{{"scene", scene->name()}, {"objects", objects}}.dump(2) + "\n");
-  std::cout << "kvp vision render: " << dir / "rgb.png" << ", " << dir / "depth.png" << ", " << dir / "camera.json"
-            << ", " << dir / "truth.json" << " (" << r.camera.width << "x" << r.camera.height << ", "
-            << r.objects.size() << " objects)\n";
+  std::cout << "kvp vision render: " << dir / "rgb.png"
+            << ", " << dir / "depth.png"
+            << ", " << dir / "camera.json"
+            << ", " << dir / "truth.json"
+            << " (" << r.camera.width << "x" << r.camera.height << ", " << r.objects.size() << " objects)\n";
   return kExitOk;
 }
 

@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <iostream>
 
-#include "core/error.h"
 #include "cli/command.h"
+#include "core/error.h"
 #include "kvp/version.h"
 
 namespace kvp::cli {

@@ -15,8 +15,9 @@ using vision::Vec3;
 
 vision::Camera sceneCamera(const Scene& scene, const std::string& name) {
   const auto& sensors = scene.sensors();
-  auto it = name.empty() ? sensors.begin()
-                         : std::find_if(sensors.begin(), sensors.end(), [&](const Sensor& s) { return s.name == name; });
+  auto it = name.empty()
+                ? sensors.begin()
+                : std::find_if(sensors.begin(), sensors.end(), [&](const Sensor& s) { return s.name == name; });
   if (it == sensors.end()) {
     std::string there;
     for (const Sensor& s : sensors) there += (there.empty() ? "" : ", ") + s.name;
@@ -54,8 +55,8 @@ struct Tint {
   const char* name;
   Rgb colour;
 };
-constexpr Tint kTints[] = {{"clear", {205, 215, 220}}, {"green", {50, 140, 70}}, {"blue", {60, 110, 190}},
-                           {"smoke", {105, 105, 112}}};
+constexpr Tint kTints[] = {
+    {"clear", {205, 215, 220}}, {"green", {50, 140, 70}}, {"blue", {60, 110, 190}}, {"smoke", {105, 105, 112}}};
 constexpr Rgb kLiquid{225, 120, 20};  // amber: inside VisionConfig's default liquid range through every tint
 constexpr Rgb kCounter{120, 95, 85};
 constexpr Rgb kArm{170, 175, 185};

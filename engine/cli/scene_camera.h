@@ -37,23 +37,23 @@ struct SceneRenderOptions {
   // is (its `fluent` attribute), else full.
   std::map<std::string, bool> empty;
   std::string fluent = "isEmptyBottle";
-  std::string bottle_type = "bottle";  // the object type that holds liquid
+  std::string bottle_type = "bottle";     // the object type that holds liquid
   double fill_min = 0.5, fill_max = 0.9;  // a full bottle's fill, of its height (drawn per bottle)
-  bool varied_tints = true;  // glass clear, green, blue or smoke; else all clear
-  int clutter = 0;           // boxes and cans (not bottles) placed free of the scene's places
-  std::set<std::string> hidden;  // objects not drawn (out of the camera's sight)
+  bool varied_tints = true;               // glass clear, green, blue or smoke; else all clear
+  int clutter = 0;                        // boxes and cans (not bottles) placed free of the scene's places
+  std::set<std::string> hidden;           // objects not drawn (out of the camera's sight)
   std::uint64_t seed = 1;
 };
 
 // What a rendered frame shows, for scoring a detector.
 struct RenderedObject {
-  std::string name;  // a scene object, or "clutter<k>"
+  std::string name;                              // a scene object, or "clutter<k>"
   vision::Vec3 position = vision::Vec3::Zero();  // its axis on the surface
   bool bottle = false;
-  bool empty = false;     // bottles
-  double fill = 0;        // bottles: of the height
-  std::string tint;       // bottles
-  std::string shape;      // clutter: "can", "box", "post"
+  bool empty = false;  // bottles
+  double fill = 0;     // bottles: of the height
+  std::string tint;    // bottles
+  std::string shape;   // clutter: "can", "box", "post"
 };
 
 struct RenderedScene {

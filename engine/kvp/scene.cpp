@@ -4,10 +4,8 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 
 #include "core/error.h"
 #include "kinematics/chain.h"
@@ -362,8 +360,8 @@ class SceneReader : private SceneJsonReader {
     c.width = static_cast<int>(integer(require(j, "width", path), jsonPath(path, "width"), 1, 16384));
     c.height = static_cast<int>(integer(require(j, "height", path), jsonPath(path, "height"), 1, 16384));
     if (static_cast<long long>(c.width) * c.height > 16LL * 1024 * 1024)
-      fail(jsonPath(path, "height"), std::to_string(c.width) + "x" + std::to_string(c.height) +
-                                         " pixels are more than 16 Mpixel");
+      fail(jsonPath(path, "height"),
+           std::to_string(c.width) + "x" + std::to_string(c.height) + " pixels are more than 16 Mpixel");
     c.fx = positive(require(j, "fx", path), jsonPath(path, "fx"));
     c.fy = positive(require(j, "fy", path), jsonPath(path, "fy"));
     c.cx = number(require(j, "cx", path), jsonPath(path, "cx"));
@@ -382,8 +380,8 @@ class SceneReader : private SceneJsonReader {
       fail(jsonPath(path, "fx"), "width and fx give a field of view of " + showNumber(fov_x) + " rad, fov[0] says " +
                                      showNumber(sensor.fov_x));
     if (std::abs(fov_y - sensor.fov_y) > 0.02)
-      fail(jsonPath(path, "fy"), "height and fy give a field of view of " + showNumber(fov_y) +
-                                     " rad, fov[1] says " + showNumber(sensor.fov_y));
+      fail(jsonPath(path, "fy"), "height and fy give a field of view of " + showNumber(fov_y) + " rad, fov[1] says " +
+                                     showNumber(sensor.fov_y));
     return c;
   }
 

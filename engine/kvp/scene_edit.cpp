@@ -263,9 +263,9 @@ nlohmann::ordered_json sceneToJson(const Scene& scene) {
                    {"fov", json::array({s.fov_x, s.fov_y})},
                    {"range", json::array({s.near, s.far})}};
     if (const auto& i = s.intrinsics) {
-      sensor["intrinsics"] = {{"width", i->width}, {"height", i->height}, {"fx", i->fx},
-                              {"fy", i->fy},       {"cx", i->cx},         {"cy", i->cy},
-                              {"depth_scale", i->depth_scale}};
+      sensor["intrinsics"] = {
+          {"width", i->width}, {"height", i->height},          {"fx", i->fx}, {"fy", i->fy}, {"cx", i->cx},
+          {"cy", i->cy},       {"depth_scale", i->depth_scale}};
     }
     sensors.push_back(sensor);
   }

@@ -154,7 +154,12 @@ std::string generateBartenderScene(const BartenderSceneOptions& o, const std::st
                        {"range", {0.3, 2.5}},
                        // 640 x 480 pixels with the field of view above (docs/vision.md).
                        {"intrinsics",
-                        {{"width", 640}, {"height", 480}, {"fx", 310.79}, {"fy", 350.81}, {"cx", 319.5}, {"cy", 239.5},
+                        {{"width", 640},
+                         {"height", 480},
+                         {"fx", 310.79},
+                         {"fy", 350.81},
+                         {"cx", 319.5},
+                         {"cy", 239.5},
                          {"depth_scale", 0.001}}}});
   }
   s["sensors"] = sensors;

@@ -175,8 +175,8 @@ class MotionClock {
     if (a > b) key = std::make_tuple(b, pb, a, pa);
     auto it = parked_parked_.find(key);
     if (it != parked_parked_.end()) return it->second;
-    const bool meet = collision::collides(*parkedVolume(a, pa), Pose::Identity(), *parkedVolume(b, pb), Pose::Identity(),
-                                          tolerance());
+    const bool meet = collision::collides(*parkedVolume(a, pa), Pose::Identity(), *parkedVolume(b, pb),
+                                          Pose::Identity(), tolerance());
     return parked_parked_.emplace(key, meet).first->second;
   }
 
@@ -253,8 +253,8 @@ class MotionClock {
     for (const auto& p : g_.arms[static_cast<std::size_t>(a)]->body->parts()) {
       const geometry::Aabb box = p.volume.aabb();
       if (box.empty()) continue;
-      out.push_back({CollisionVolume(p.volume, collision::kAutoId, CollisionVolume::Faces::kLazy), 0.5 * (box.min + box.max),
-                     0.5 * (box.max - box.min).norm()});
+      out.push_back({CollisionVolume(p.volume, collision::kAutoId, CollisionVolume::Faces::kLazy),
+                     0.5 * (box.min + box.max), 0.5 * (box.max - box.min).norm()});
     }
     return out;
   }
@@ -345,8 +345,14 @@ class BranchScheduler {
  public:
   BranchScheduler(const ScenePlanResult& r, const Scene& scene, const Geometry& g, MotionClock& clock, Schedule& totals,
                   double slack)
-      : r_(r), scene_(scene), g_(g), clock_(clock), totals_(totals), by_arm_(g.arms.size()),
-        start_place_(startPlaces(g, r.start_at)), slack_(slack) {}
+      : r_(r),
+        scene_(scene),
+        g_(g),
+        clock_(clock),
+        totals_(totals),
+        by_arm_(g.arms.size()),
+        start_place_(startPlaces(g, r.start_at)),
+        slack_(slack) {}
 
   BranchSchedule run(const std::vector<int>& nodes) {
     const knowledge::Plan& plan = r_.result.plan;
@@ -415,7 +421,8 @@ class BranchScheduler {
     double t = barrier;
     int node = -1;
     for (const Placed& p : placed_) {
-      const bool shares = std::any_of(p.touches.begin(), p.touches.end(), [&](const std::string& x) { return touches.count(x) > 0; });
+      const bool shares =
+          std::any_of(p.touches.begin(), p.touches.end(), [&](const std::string& x) { return touches.count(x) > 0; });
       if ((shares || (arm >= 0 && p.arm == arm)) && p.end >= t) t = p.end, node = p.node;
     }
     return {t, node < 0 ? std::vector<int>{} : std::vector<int>{node}};
@@ -433,7 +440,8 @@ class BranchScheduler {
       int place = start_place_[q];
       double free_from = 0;  // the other arm stands at `place` from here
       auto standing = [&](double until, int leaves_node) -> std::optional<Conflict> {
-        if (overlap(free_from, until, s, e) && clock_.sweptMeetsParked(m, other, place)) return Conflict{until, leaves_node};
+        if (overlap(free_from, until, s, e) && clock_.sweptMeetsParked(m, other, place))
+          return Conflict{until, leaves_node};
         if (std::max(free_from, e) < until && clock_.parkedMeet(arm, rest, other, place))
           return Conflict{until, leaves_node};
         return std::nullopt;
@@ -483,10 +491,11 @@ class BranchScheduler {
 };
 
 // Root-to-leaf paths of a plan: the nodes along each and the outcomes taken.
-void forEachBranch(const knowledge::Plan& plan, int node, std::vector<int>& nodes,
-                   std::vector<std::pair<std::string, std::string>>& outcomes,
-                   const std::function<bool(const std::vector<int>&, const std::vector<std::pair<std::string, std::string>>&)>& f,
-                   bool& go_on) {
+void forEachBranch(
+    const knowledge::Plan& plan, int node, std::vector<int>& nodes,
+    std::vector<std::pair<std::string, std::string>>& outcomes,
+    const std::function<bool(const std::vector<int>&, const std::vector<std::pair<std::string, std::string>>&)>& f,
+    bool& go_on) {
   const std::size_t depth = nodes.size(), chosen = outcomes.size();
   while (go_on && node >= 0) {
     const knowledge::PlanNode& n = plan.nodes.at(static_cast<std::size_t>(node));
@@ -558,16 +567,16 @@ Schedule schedulePlan(const ScenePlanResult& result, const Scene& scene, const G
   std::vector<int> nodes;
   std::vector<std::pair<std::string, std::string>> outcomes;
   bool go_on = true;
-  forEachBranch(plan, plan.root, nodes, outcomes,
-                [&](const std::vector<int>& path, const std::vector<std::pair<std::string, std::string>>& taken) {
-                  BranchSchedule b = BranchScheduler(result, scene, g, clock, out, options.slack).run(path);
-                  b.outcomes = taken;
-                  if (b.makespan >= out.worst_makespan)
-                    out.worst_makespan = b.makespan, out.worst_sequential = b.sequential;
-                  out.branches.push_back(std::move(b));
-                  return static_cast<int>(out.branches.size()) < options.max_branches;
-                },
-                go_on);
+  forEachBranch(
+      plan, plan.root, nodes, outcomes,
+      [&](const std::vector<int>& path, const std::vector<std::pair<std::string, std::string>>& taken) {
+        BranchSchedule b = BranchScheduler(result, scene, g, clock, out, options.slack).run(path);
+        b.outcomes = taken;
+        if (b.makespan >= out.worst_makespan) out.worst_makespan = b.makespan, out.worst_sequential = b.sequential;
+        out.branches.push_back(std::move(b));
+        return static_cast<int>(out.branches.size()) < options.max_branches;
+      },
+      go_on);
   return out;
 }
 
@@ -662,8 +671,8 @@ std::string toText(const Schedule& s) {
   for (const auto& [fact, value] : worst->outcomes) branch += (branch.empty() ? "" : ", ") + fact + " = " + value;
   out += "  the slowest branch" + (branch.empty() ? std::string() : " (" + branch + ")") + ":\n";
   for (const ScheduledAction& a : worst->actions) {
-    std::snprintf(line, sizeof line, "  %7.3f - %7.3f s  %-12s %s\n", a.start, a.end, a.arm.empty() ? "-" : a.arm.c_str(),
-                  a.call.c_str());
+    std::snprintf(line, sizeof line, "  %7.3f - %7.3f s  %-12s %s\n", a.start, a.end,
+                  a.arm.empty() ? "-" : a.arm.c_str(), a.call.c_str());
     out += line;
   }
   return out;

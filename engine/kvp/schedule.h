@@ -19,8 +19,8 @@
 // sequential plan, which the planner checked), so every action has a place.
 #include <cstdint>
 #include <map>
-#include <utility>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace kvp {
@@ -36,18 +36,18 @@ struct ScheduleOptions {
 };
 
 struct ScheduledAction {
-  int node = -1;           // plan node
-  std::string call;        // "pickUp(robotleft, bottle0, far_left)"
-  std::string arm;         // its manipulator; "" for an action without motion (sensing)
+  int node = -1;              // plan node
+  std::string call;           // "pickUp(robotleft, bottle0, far_left)"
+  std::string arm;            // its manipulator; "" for an action without motion (sensing)
   double start = 0, end = 0;  // s from the start of the branch
-  std::vector<int> after;  // the nodes whose end it waits for (the binding ones)
+  std::vector<int> after;     // the nodes whose end it waits for (the binding ones)
 };
 
 struct BranchSchedule {
   std::vector<std::pair<std::string, std::string>> outcomes;  // (sensed fact, outcome), in plan order
   std::vector<ScheduledAction> actions;                       // in plan order
-  double makespan = 0;    // s: the last end
-  double sequential = 0;  // s: the sum of the actions' durations (one at a time)
+  double makespan = 0;                                        // s: the last end
+  double sequential = 0;                                      // s: the sum of the actions' durations (one at a time)
 };
 
 struct Schedule {

@@ -4,8 +4,8 @@
 #include <string>
 
 #include "knowledge/plan.h"
-#include "kvp/schedule.h"
 #include "kvp/scene.h"
+#include "kvp/schedule.h"
 #include "kvp/session.h"
 #include "kvp/session_geometry.h"
 

@@ -16,8 +16,8 @@
 #include "kvp/arm_moves.h"
 #include "kvp/geometer.h"
 #include "kvp/motions.h"
-#include "kvp/scheduler.h"
 #include "kvp/scene_externs.h"
+#include "kvp/scheduler.h"
 #include "kvp/session_geometry.h"
 #include "kvp/timing_table.h"
 
@@ -148,25 +148,17 @@ std::vector<Session::SceneVolume> Session::volumes() const {
   const Scene& scene = *impl_->scene;
   std::vector<SceneVolume> out;
   for (std::size_t i = 0; i < g.world.size(); ++i)
-    out.push_back({SceneVolume::Kind::kObstacle, g.world.name(i), "", g.world.volume(i).set().transformed(g.world.pose(i))});
+    out.push_back(
+        {SceneVolume::Kind::kObstacle, g.world.name(i), "", g.world.volume(i).set().transformed(g.world.pose(i))});
   for (const SceneObject& o : scene.objects()) {
     const auto type = static_cast<std::size_t>(o.type);
-    out.push_back({SceneVolume::Kind::kObject, o.name, scene.objectTypes()[type].name,
-                   g.type_volumes[type].transformed(o.pose)});
+    out.push_back(
+        {SceneVolume::Kind::kObject, o.name, scene.objectTypes()[type].name, g.type_volumes[type].transformed(o.pose)});
   }
-  for (const auto& arm : g.arms) {
-    // The arm's links at home; not the envelope of a held object that the
-    // planner's arm volumes carry in the gripper.
-    std::vector<Pose> poses, frames;
-    arm->body->partPoses(arm->home, poses, frames);
-    geometry::ConvexSet links;
-    for (std::size_t p = 0; p < arm->body->parts().size(); ++p) {
-      const auto& part = arm->body->parts()[p];
-      if (part.link < 0) continue;
-      for (const auto& b : part.volume.bodies) links.bodies.push_back(b.transformed(poses[p]));
-    }
-    out.push_back({SceneVolume::Kind::kArm, arm->name, "", std::move(links)});
-  }
+  // The arms' links at home; not the envelope of a held object that the
+  // planner's arm volumes carry in the gripper.
+  for (const auto& arm : g.arms)
+    out.push_back({SceneVolume::Kind::kArm, arm->name, "", detail::armVolumeAt(*arm->body, arm->home, false)});
   return out;
 }
 
@@ -238,8 +230,12 @@ nlohmann::ordered_json scheduleJson(const Schedule& s) {
     for (const auto& [fact, value] : b.outcomes) outcomes.push_back({{"fact", fact}, {"outcome", value}});
     ordered_json actions = ordered_json::array();
     for (const ScheduledAction& a : b.actions)
-      actions.push_back({{"node", a.node}, {"call", a.call}, {"arm", a.arm}, {"start_s", ms(a.start)},
-                         {"end_s", ms(a.end)}, {"after", a.after}});
+      actions.push_back({{"node", a.node},
+                         {"call", a.call},
+                         {"arm", a.arm},
+                         {"start_s", ms(a.start)},
+                         {"end_s", ms(a.end)},
+                         {"after", a.after}});
     branches.push_back({{"outcomes", outcomes},
                         {"makespan_s", ms(b.makespan)},
                         {"sequential_s", ms(b.sequential)},

@@ -33,8 +33,8 @@
 #include "knowledge/search/search.h"
 #include "knowledge/solve.h"
 #include "kvp/scene.h"
-#include "kvp/schedule.h"
 #include "kvp/scene_problem.h"
+#include "kvp/schedule.h"
 #include "motion/path.h"
 #include "motion/trajectory.h"
 

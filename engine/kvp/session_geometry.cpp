@@ -138,11 +138,12 @@ ActionMotion armMotion(const Arm& arm, int id, const std::string& action) {
   return m;
 }
 
-geometry::ConvexSet armVolumeAt(const motion::ArmBody& body, const Eigen::VectorXd& q) {
+geometry::ConvexSet armVolumeAt(const motion::ArmBody& body, const Eigen::VectorXd& q, bool held) {
   std::vector<Pose> poses, frames;
   body.partPoses(q, poses, frames);
   geometry::ConvexSet out;
   for (std::size_t p = 0; p < body.parts().size(); ++p) {
+    if (!held && body.parts()[p].link < 0) continue;
     for (const auto& b : body.parts()[p].volume.bodies) out.bodies.push_back(b.transformed(poses[p]));
   }
   return out;

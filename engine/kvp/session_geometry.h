@@ -110,7 +110,9 @@ std::string staticFingerprint(const Scene& s);
 ActionMotion armMotion(const Arm& arm, int id, const std::string& action);
 
 // The world-frame volume of an arm at chain configuration q.
-geometry::ConvexSet armVolumeAt(const motion::ArmBody& body, const Eigen::VectorXd& q);
+// `held`: with the envelope of a held object in the gripper (the planner's
+// volume); without it, the links alone.
+geometry::ConvexSet armVolumeAt(const motion::ArmBody& body, const Eigen::VectorXd& q, bool held = true);
 
 // Prepares the static part of `scene` (loaded with load_robots): meshes
 // decomposed (through options.cache_folder), robots with link volumes, the

@@ -45,8 +45,8 @@ Camera Camera::fromJson(const std::string& text, const std::string& file) {
   if (const json* o = JsonReader::optional(pose, "orientation")) q = r.numbers(*o, 4, "pose.orientation");
   Eigen::Quaterniond quaternion(q[3], q[0], q[1], q[2]);
   if (std::abs(quaternion.norm() - 1.0) > 1e-3)
-    r.fail("pose.orientation", "expected a unit quaternion [qx, qy, qz, qw], its norm is " +
-                                   showNumber(quaternion.norm()));
+    r.fail("pose.orientation",
+           "expected a unit quaternion [qx, qy, qz, qw], its norm is " + showNumber(quaternion.norm()));
   c.pose = Pose::Identity();
   c.pose.linear() = quaternion.normalized().toRotationMatrix();
   c.pose.translation() = Vec3(p[0], p[1], p[2]);
@@ -57,8 +57,12 @@ Camera Camera::fromJson(const std::string& text, const std::string& file) {
 std::string Camera::toJson() const {
   const Eigen::Quaterniond q(pose.linear());
   const Vec3& t = pose.translation();
-  json j = {{"width", width}, {"height", height}, {"fx", fx},
-            {"fy", fy},       {"cx", cx},         {"cy", cy},
+  json j = {{"width", width},
+            {"height", height},
+            {"fx", fx},
+            {"fy", fy},
+            {"cx", cx},
+            {"cy", cy},
             {"depth_scale", depth_scale},
             {"pose", {{"position", {t.x(), t.y(), t.z()}}, {"orientation", {q.x(), q.y(), q.z(), q.w()}}}}};
   return j.dump(2) + "\n";
@@ -77,12 +81,13 @@ void Camera::check(const std::string& file, const std::string& path) const {
   auto fail = [&](const std::string& field, const std::string& message) {
     throw ValidationError(message, Location{file, 0, 0, path.empty() ? field : path + "." + field});
   };
-  if (width < 1 || width > kMaxSide) fail("width", "width " + std::to_string(width) + " is outside 1.." + std::to_string(kMaxSide));
+  if (width < 1 || width > kMaxSide)
+    fail("width", "width " + std::to_string(width) + " is outside 1.." + std::to_string(kMaxSide));
   if (height < 1 || height > kMaxSide)
     fail("height", "height " + std::to_string(height) + " is outside 1.." + std::to_string(kMaxSide));
   if (static_cast<long long>(width) * height > kMaxPixels)
-    fail("height", std::to_string(width) + "x" + std::to_string(height) + " pixels are more than " +
-                       std::to_string(kMaxPixels));
+    fail("height",
+         std::to_string(width) + "x" + std::to_string(height) + " pixels are more than " + std::to_string(kMaxPixels));
   auto focal = [&](const char* field, double f) {
     if (!(f >= kMinFocal && f <= kMaxFocal))
       fail(field, std::string("focal length ") + field + " " + showNumber(f) + " is outside " + showNumber(kMinFocal) +

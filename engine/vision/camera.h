@@ -33,11 +33,11 @@ struct Camera {
   static constexpr double kMaxPrincipal = 1e6;
   static constexpr double kMaxDepthScale = 1.0;
 
-  int width = 0, height = 0;        // pixels
-  double fx = 0, fy = 0;            // focal lengths, pixels
-  double cx = 0, cy = 0;            // principal point, pixels
-  double depth_scale = 0.001;       // metres per unit of the 16-bit depth image
-  Pose pose = Pose::Identity();     // optical frame -> world
+  int width = 0, height = 0;     // pixels
+  double fx = 0, fy = 0;         // focal lengths, pixels
+  double cx = 0, cy = 0;         // principal point, pixels
+  double depth_scale = 0.001;    // metres per unit of the 16-bit depth image
+  Pose pose = Pose::Identity();  // optical frame -> world
 
   // A camera of `width` x `height` pixels whose full opening angles are
   // fov_x, fov_y (rad), principal point in the centre: what a scene sensor
@@ -55,9 +55,7 @@ struct Camera {
   double fovY() const;
 
   // The world point seen at pixel (u, v) at depth z (m, along the optical axis).
-  Vec3 worldPoint(double u, double v, double z) const {
-    return pose * Vec3((u - cx) / fx * z, (v - cy) / fy * z, z);
-  }
+  Vec3 worldPoint(double u, double v, double z) const { return pose * Vec3((u - cx) / fx * z, (v - cy) / fy * z, z); }
   // The world direction through pixel (u, v), scaled so that a step of 1
   // along it is 1 m along the optical axis (so a ray parameter is a depth).
   Vec3 rayDirection(double u, double v) const { return pose.linear() * Vec3((u - cx) / fx, (v - cy) / fy, 1.0); }

@@ -1,8 +1,8 @@
 #include "vision/config.h"
 
+#include <yaml-cpp/yaml.h>
 #include <cmath>
 #include <nlohmann/json.hpp>
-#include <yaml-cpp/yaml.h>
 
 #include "core/error.h"
 #include "core/json_reader.h"

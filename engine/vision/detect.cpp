@@ -57,7 +57,9 @@ bool refit(const std::vector<Vec3>& world, const std::vector<int>& points, doubl
 Plane fitSurface(const std::vector<Vec3>& world, const std::vector<int>& points, const VisionConfig& config) {
   if (config.surface_z) return {0, 0, *config.surface_z};
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (int i : points) lo = std::min(lo, world[static_cast<std::size_t>(i)].z()), hi = std::max(hi, world[static_cast<std::size_t>(i)].z());
+  for (int i : points)
+    lo = std::min(lo, world[static_cast<std::size_t>(i)].z()),
+    hi = std::max(hi, world[static_cast<std::size_t>(i)].z());
   const double bin = std::max(0.005, (hi - lo) / 20000.0);
   std::vector<int> counts(static_cast<std::size_t>((hi - lo) / bin) + 1, 0);
   for (int i : points) ++counts[static_cast<std::size_t>((world[static_cast<std::size_t>(i)].z() - lo) / bin)];
@@ -101,7 +103,8 @@ DetectResult detect(const Frame& frame, const Camera& camera, const VisionConfig
   const Eigen::Matrix3d& rot = camera.pose.linear();
   std::vector<Vec3> along(static_cast<std::size_t>(w)), down(static_cast<std::size_t>(h));
   for (int u = 0; u < w; ++u) along[static_cast<std::size_t>(u)] = rot.col(0) * ((u - camera.cx) / camera.fx);
-  for (int v = 0; v < h; ++v) down[static_cast<std::size_t>(v)] = rot.col(1) * ((v - camera.cy) / camera.fy) + rot.col(2);
+  for (int v = 0; v < h; ++v)
+    down[static_cast<std::size_t>(v)] = rot.col(1) * ((v - camera.cy) / camera.fy) + rot.col(2);
   const Vec3 eye3 = camera.origin();
   std::vector<Vec3> world(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));  // set where measured
   std::vector<int> measured;  // indices of the pixels with depth
@@ -112,7 +115,8 @@ DetectResult detect(const Frame& frame, const Camera& camera, const VisionConfig
     for (int u = 0; u < w; ++u) {
       if (row[u] == 0) continue;
       const int i = v * w + u;
-      world[static_cast<std::size_t>(i)] = eye3 + (row[u] * camera.depth_scale) * (along[static_cast<std::size_t>(u)] + dv);
+      world[static_cast<std::size_t>(i)] =
+          eye3 + (row[u] * camera.depth_scale) * (along[static_cast<std::size_t>(u)] + dv);
       measured.push_back(i);
     }
   }
@@ -217,8 +221,10 @@ DetectResult detect(const Frame& frame, const Camera& camera, const VisionConfig
     if (cap_points >= 6) {
       cap /= cap_points;
       // A top far from the body's middle lost part of itself to something in front.
-      if ((cap - body).norm() <= radius) axis = cap;
-      else partial = true;
+      if ((cap - body).norm() <= radius)
+        axis = cap;
+      else
+        partial = true;
     }
 
     const Vec3 position(axis.x(), axis.y(), plane.at(axis.x(), axis.y()));
@@ -226,10 +232,22 @@ DetectResult detect(const Frame& frame, const Camera& camera, const VisionConfig
       out.clutter.push_back({position, height, radius, static_cast<int>(px.size()), why});
     };
     auto m = [](double v) { return std::to_string(static_cast<int>(std::lround(v * 1000))) + " mm"; };
-    if (height < config.min_height) { reject("too short (" + m(height) + ")"); continue; }
-    if (height > config.max_height) { reject("too tall (" + m(height) + ")"); continue; }
-    if (radius < config.min_radius) { reject("too thin (radius " + m(radius) + ")"); continue; }
-    if (radius > config.max_radius) { reject("too wide (radius " + m(radius) + ")"); continue; }
+    if (height < config.min_height) {
+      reject("too short (" + m(height) + ")");
+      continue;
+    }
+    if (height > config.max_height) {
+      reject("too tall (" + m(height) + ")");
+      continue;
+    }
+    if (radius < config.min_radius) {
+      reject("too thin (radius " + m(radius) + ")");
+      continue;
+    }
+    if (radius > config.max_radius) {
+      reject("too wide (radius " + m(radius) + ")");
+      continue;
+    }
     if (top_radius > config.max_neck_ratio * radius) {
       reject("no neck (top radius " + m(top_radius) + ", body " + m(radius) + ")");
       continue;

@@ -27,9 +27,9 @@ namespace kvp::vision {
 struct Detection {
   Vec3 position = Vec3::Zero();  // the axis on the surface (world frame, m)
   bool full = false;
-  double liquid_fraction = 0;    // of its pixels
-  double confidence = 0;         // of the content, 0.5 (at the threshold) .. 1
-  double height = 0, radius = 0; // m
+  double liquid_fraction = 0;     // of its pixels
+  double confidence = 0;          // of the content, 0.5 (at the threshold) .. 1
+  double height = 0, radius = 0;  // m
   int pixels = 0;
   // Touches the image's border or lost its top to something in front:
   // partly seen, its position less certain.
@@ -49,8 +49,8 @@ struct Clutter {
 struct DetectResult {
   std::vector<Detection> detections;
   std::vector<Clutter> clutter;
-  double surface_z = 0;  // the plane's height under the camera (m)
-  int depth_pixels = 0;  // pixels with a depth reading
+  double surface_z = 0;                                // the plane's height under the camera (m)
+  int depth_pixels = 0;                                // pixels with a depth reading
   std::vector<std::pair<std::string, double>> stages;  // (stage, ms), in order
   // The masks it used (CV_8UC1, the camera's size): pixels above the
   // surface, of bottles, inside the liquid's colour range.
@@ -68,7 +68,6 @@ struct KnownObject {
 };
 // Sets Detection::object: pairs nearest first (horizontal distance within
 // config.match_tolerance), each object and each detection at most once.
-void associate(std::vector<Detection>& detections, const std::vector<KnownObject>& objects,
-               const VisionConfig& config);
+void associate(std::vector<Detection>& detections, const std::vector<KnownObject>& objects, const VisionConfig& config);
 
 }  // namespace kvp::vision

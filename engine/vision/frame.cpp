@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <utility>
 #include <vector>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 
@@ -27,8 +27,8 @@ std::optional<std::pair<long long, long long>> headerSize(const std::string& pat
     return v;
   };
   static const unsigned char png[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (head.size() >= 24 && std::equal(png, png + 8, head.begin()) && std::equal(head.begin() + 12, head.begin() + 16,
-                                                                               reinterpret_cast<const unsigned char*>("IHDR")))
+  if (head.size() >= 24 && std::equal(png, png + 8, head.begin()) &&
+      std::equal(head.begin() + 12, head.begin() + 16, reinterpret_cast<const unsigned char*>("IHDR")))
     return std::make_pair(be(16, 4), be(20, 4));
   if (head.size() >= 4 && head[0] == 0xFF && head[1] == 0xD8) {
     for (std::size_t at = 2; at + 9 < head.size();) {
@@ -48,7 +48,8 @@ std::optional<std::pair<long long, long long>> headerSize(const std::string& pat
 
 cv::Mat readImage(const std::string& path, int flags, const char* what) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw NotFoundError(std::string("no such ") + what + " image '" + path + "'");
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw NotFoundError(std::string("no such ") + what + " image '" + path + "'");
   const auto bytes = std::filesystem::file_size(path, ec);
   if (ec || static_cast<long long>(bytes) > kMaxImageBytes)
     throw ValidationError(std::string(what) + " image '" + path + "': larger than " + std::to_string(kMaxImageBytes) +

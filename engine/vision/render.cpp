@@ -192,8 +192,7 @@ Frame render(const Camera& camera, const std::vector<RenderBody>& bodies, const 
     for (int v = 0; v < h; ++v)
       for (int u = 0; u < w; ++u) {
         const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
-        if ((u + 1 < w && jump(i, i + 1)) || (v + 1 < h && jump(i, i + static_cast<std::size_t>(w))))
-          edges.data[i] = 1;
+        if ((u + 1 < w && jump(i, i + 1)) || (v + 1 < h && jump(i, i + static_cast<std::size_t>(w)))) edges.data[i] = 1;
       }
     auto* dep = reinterpret_cast<std::uint16_t*>(frame.depth.data);  // a new Mat: continuous
     for (std::size_t i = 0; i < n; ++i)

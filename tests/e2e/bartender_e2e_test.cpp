@@ -243,11 +243,11 @@ TEST_F(BartenderWithVision, ANewBottleGetsANameAndABadFrameIsSkipped) {
   std::ofstream(dir + "/camera.json") << r.camera.toJson();
 
   server::DdsBridge bridge(domain);
-  ChildProcess vision({kBin + "kvp-vision", "--scene", kScene, "--frames", dir, "--dds-domain", std::to_string(domain),
-                       "--rate", "10"},
-                      kOut + "vision_new_node.log");
+  ChildProcess vision(
+      {kBin + "kvp-vision", "--scene", kScene, "--frames", dir, "--dds-domain", std::to_string(domain), "--rate", "10"},
+      kOut + "vision_new_node.log");
   auto seen = [&](const std::string& name) {
-    for (int i = 0; i < 100; ++i) {
+    for (int i = 0; i < 300; ++i) {  // up to 30 s on a loaded machine; it ends when seen
       for (const server::ObjectInfo& info : bridge.objectInfo())
         if (info.object == name) return info;
       std::this_thread::sleep_for(100ms);
@@ -262,10 +262,13 @@ TEST_F(BartenderWithVision, ANewBottleGetsANameAndABadFrameIsSkipped) {
   EXPECT_EQ(seen("bottle3").object, "bottle3");
 
   // A newer pair that is not an image: skipped, said, and the node lives on.
-  std::this_thread::sleep_for(200ms);
+  // Newer by its file times, set a second past the good pair's.
   std::ofstream(dir + "/b_rgb.png") << "not a png";
   std::ofstream(dir + "/b_depth.png") << "not a png";
-  for (int i = 0; i < 50 && vision.log().find("skipped") == std::string::npos; ++i) std::this_thread::sleep_for(100ms);
+  const auto newer = std::filesystem::last_write_time(dir + "/a_rgb.png") + std::chrono::seconds(1);
+  std::filesystem::last_write_time(dir + "/b_rgb.png", newer);
+  std::filesystem::last_write_time(dir + "/b_depth.png", newer);
+  for (int i = 0; i < 300 && vision.log().find("skipped") == std::string::npos; ++i) std::this_thread::sleep_for(100ms);
   EXPECT_NE(vision.log().find("frame " + dir + "/b_rgb.png skipped"), std::string::npos) << vision.log();
   EXPECT_TRUE(vision.running()) << vision.log();
 }

@@ -43,9 +43,9 @@ struct Row {
   std::string shape;
 };
 
-const char* kRows[] = {timing::kDomainDefinition, timing::kVolumeSimplification, timing::kPlanning,
-                       timing::kMotionPlanning,   timing::kRobotVolumes,         timing::kSweptVolumes,
-                       timing::kCollisionChecking, timing::kSchedule};
+const char* kRows[] = {
+    timing::kDomainDefinition, timing::kVolumeSimplification, timing::kPlanning,          timing::kMotionPlanning,
+    timing::kRobotVolumes,     timing::kSweptVolumes,         timing::kCollisionChecking, timing::kSchedule};
 
 void record(Row& row, const TimingRegistry& t) {
   std::map<std::string, TimingRegistry::Entry> by;
@@ -120,7 +120,8 @@ void armsAtOnce(const std::vector<std::pair<std::string, std::pair<std::string, 
   for (const auto& [name, scene] : cases) {
     SessionOptions so;
     so.cache_folder = cache;
-    auto session = Session::create(std::make_shared<const Scene>(Scene::fromJson(scene.first, "bench.json", scene.second)), so);
+    auto session =
+        Session::create(std::make_shared<const Scene>(Scene::fromJson(scene.first, "bench.json", scene.second)), so);
     ScenePlanRequest request;
     request.search = knowledge::SearchKind::kDepthFirst;
     request.limits.timeout_ms = 60'000;
@@ -141,7 +142,8 @@ void armsAtOnce(const std::vector<std::pair<std::string, std::pair<std::string, 
     double best = 1.0;
     for (const BranchSchedule& b : r.schedule->branches)
       if (b.sequential > 0) best = std::min(best, b.makespan / b.sequential);
-    const double ratio = r.schedule->worst_sequential > 0 ? r.schedule->worst_makespan / r.schedule->worst_sequential : 1;
+    const double ratio =
+        r.schedule->worst_sequential > 0 ? r.schedule->worst_makespan / r.schedule->worst_sequential : 1;
     std::printf("%-12s %8lld %10.1f %10.1f %7.2f %9.2f %11.3f %11.3f %11.3f %11.3f\n", name.c_str(),
                 static_cast<long long>(r.schedule->branch_count), r.schedule->worst_makespan,
                 r.schedule->worst_sequential, ratio, best, ms[0][0], ms[0][1], ms[1][0], ms[1][1]);

@@ -24,7 +24,8 @@ const cli::RenderedScene& frame(int clutter) {
     o.cache_folder = (fs::temp_directory_path() / "kvp_vision_bench_volumes").string();
     fs::create_directories(o.cache_folder);
     return Session::create(
-        std::make_shared<const Scene>(Scene::fromFile(std::string(KVP_SOURCE_DIR) + "/models/bartender/scene.json")), o);
+        std::make_shared<const Scene>(Scene::fromFile(std::string(KVP_SOURCE_DIR) + "/models/bartender/scene.json")),
+        o);
   }();
   cli::SceneRenderOptions o;
   o.clutter = clutter;

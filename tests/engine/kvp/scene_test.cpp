@@ -203,12 +203,12 @@ TEST(Scene, EveryMistakeNamesItsPathAndValue) {
       {"intrinsics that disagree with the field of view",
        [](json& j) {
          j["sensors"][0]["intrinsics"] = {{"width", 640}, {"height", 480}, {"fx", 100.0},
-                                          {"fy", 350.0}, {"cx", 319.5},    {"cy", 239.5}};
+                                          {"fy", 350.0},  {"cx", 319.5},   {"cy", 239.5}};
        },
        "sensors[0].intrinsics.fx", "field of view"},
       {"depth units of more than a metre",
        [](json& j) {
-         j["sensors"][0]["intrinsics"] = {{"width", 640}, {"height", 480}, {"fx", 300.0}, {"fy", 300.0},
+         j["sensors"][0]["intrinsics"] = {{"width", 640}, {"height", 480}, {"fx", 300.0},       {"fy", 300.0},
                                           {"cx", 319.5},  {"cy", 239.5},   {"depth_scale", 5.0}};
        },
        "sensors[0].intrinsics.depth_scale", "more than 1"},

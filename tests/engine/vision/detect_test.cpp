@@ -97,7 +97,8 @@ TEST(Detect, FindsBottlesAndTellsFullFromEmptyOnRenderedBars) {
     o.render.depth_noise = 0.001 * static_cast<double>(1 + seed % 3);
     o.render.hole_fraction = 0.02;
     // Half the bottles empty, by seed.
-    for (const SceneObject& obj : session.scene().objects()) o.empty[obj.name] = (std::hash<std::string>{}(obj.name) + seed) % 2 == 0;
+    for (const SceneObject& obj : session.scene().objects())
+      o.empty[obj.name] = (std::hash<std::string>{}(obj.name) + seed) % 2 == 0;
     const RenderedScene r = renderScene(session, sensor, o);
     const vision::DetectResult d = vision::detect(r.frame, r.camera, vision::VisionConfig{});
     score.add(r, d);
@@ -118,9 +119,10 @@ TEST(Detect, FindsBottlesAndTellsFullFromEmptyOnRenderedBars) {
   const double content = static_cast<double>(score.content_right) / std::max(1, score.content_scored);
   const double median = score.median();
   const double worst = score.errors.empty() ? 1e9 : score.errors.back();
-  std::printf("vision: %d frames, %d bottles in full view: recall %.3f, precision %.3f, content %.3f, "
-              "position error median %.1f mm, max %.1f mm\n",
-              frames, score.expected, recall, precision, content, median * 1000, worst * 1000);
+  std::printf(
+      "vision: %d frames, %d bottles in full view: recall %.3f, precision %.3f, content %.3f, "
+      "position error median %.1f mm, max %.1f mm\n",
+      frames, score.expected, recall, precision, content, median * 1000, worst * 1000);
   EXPECT_GE(recall, 0.95);
   EXPECT_GE(precision, 0.95);
   EXPECT_GE(content, 0.95);
@@ -179,13 +181,15 @@ TEST(Detect, NoBottlesNoDetectionsAndNoSurfaceAnError) {
   RenderedScene r = renderScene(*bartender(), "camera", o);
   // Only the counter and the rack (the obstacles come first): nothing is a bottle.
   std::vector<vision::RenderBody> bare(r.bodies.begin(), r.bodies.begin() + 2);
-  const vision::DetectResult d = vision::detect(vision::render(r.camera, bare, o.render), r.camera, vision::VisionConfig{});
+  const vision::DetectResult d =
+      vision::detect(vision::render(r.camera, bare, o.render), r.camera, vision::VisionConfig{});
   EXPECT_TRUE(d.detections.empty());
   EXPECT_NEAR(d.surface_z, 0.9, 0.005);
   // Depth that is all one wall seen edge-on: readings, no surface.
   vision::Frame wall = vision::render(r.camera, bare, o.render);
   for (int v = 0; v < wall.depth.rows; ++v)
-    for (int u = 0; u < wall.depth.cols; ++u) wall.depth.at<std::uint16_t>(v, u) = static_cast<std::uint16_t>(300 + 4 * u + 3 * v);
+    for (int u = 0; u < wall.depth.cols; ++u)
+      wall.depth.at<std::uint16_t>(v, u) = static_cast<std::uint16_t>(300 + 4 * u + 3 * v);
   vision::VisionConfig strict;
   strict.surface_tolerance = 0.001;
   EXPECT_THROW(vision::detect(wall, r.camera, strict), ValidationError);
@@ -200,7 +204,7 @@ TEST(Associate, NearestFirstEachOnceWithinTheTolerance) {
   vision::associate(d, known, vision::VisionConfig{});
   EXPECT_EQ(d[1].object, "a");  // 5 mm: the nearest pair goes first
   EXPECT_EQ(d[0].object, "b");
-  EXPECT_EQ(d[2].object, "");   // 1 m from everything: a new bottle
+  EXPECT_EQ(d[2].object, "");  // 1 m from everything: a new bottle
 }
 
 }  // namespace

@@ -78,8 +78,8 @@ TEST(Camera, EveryMistakeNamesItsField) {
   expectInvalid(read(withField("fx", "1e-300")), "fx", "outside");
   expectInvalid(read(withField("cy", "1e200")), "cy", "beyond");
   expectInvalid(read(withField("lens", "1")), "lens", "unknown field");
-  expectInvalid(read(withField("pose", R"({"position": [0, 0, 1], "orientation": [1, 1, 0, 0]})")),
-                "pose.orientation", "unit quaternion");
+  expectInvalid(read(withField("pose", R"({"position": [0, 0, 1], "orientation": [1, 1, 0, 0]})")), "pose.orientation",
+                "unit quaternion");
   expectInvalid(read(withField("pose", R"({"position": [0, 0]})")), "pose.position", "");
   auto j = nlohmann::json::parse(kCamera);
   j.erase("cy");
@@ -92,9 +92,8 @@ TEST(VisionConfig, DefaultsAndMistakes) {
   const VisionConfig d = VisionConfig::fromJson("{}", "vision.json");
   EXPECT_EQ(d.liquid_hsv_min[0], 5);
   EXPECT_DOUBLE_EQ(d.full_fraction, 0.35);
-  const VisionConfig c =
-      VisionConfig::fromJson(R"({"liquid_hsv_min": [0, 50, 50], "liquid_hsv_max": [10, 255, 255], "full_fraction": 0.5})",
-                             "vision.json");
+  const VisionConfig c = VisionConfig::fromJson(
+      R"({"liquid_hsv_min": [0, 50, 50], "liquid_hsv_max": [10, 255, 255], "full_fraction": 0.5})", "vision.json");
   EXPECT_EQ(c.liquid_hsv_max[0], 10);
   EXPECT_DOUBLE_EQ(c.full_fraction, 0.5);
   auto read = [](const std::string& text) { return [text] { VisionConfig::fromJson(text, "vision.json"); }; };
