@@ -821,6 +821,7 @@ components:
         volumes_met: {type: integer, description: pairs of different arms' actions whose swept volumes meet}
         time_separated: {type: integer, description: "of those, the pairs that overlap in time, kept apart by their timing"}
         volume_waits: {type: integer, description: times an action waited for another arm's volume}
+        slack_s: {type: number, description: "how far a timed overlap may drift from its planned offset, either way"}
         branches:
           type: array
           items:
@@ -848,6 +849,12 @@ components:
                     start_s: {type: number}
                     end_s: {type: number}
                     after: {type: array, items: {type: integer}, description: the nodes whose end it waits for}
+                    timed_with:
+                      type: array
+                      items: {type: integer}
+                      description: |
+                        earlier-starting actions of other arms whose swept volumes meet this one's: it
+                        overlaps them only at its planned offset (start_s difference, within slack_s)
     PlanReply:
       type: object
       required: [plan_id, state]
@@ -972,6 +979,12 @@ components:
         leaf: {type: integer}
         replans: {type: integer}
         duration: {type: number, description: s}
+        makespan:
+          type: number
+          description: s from the first action's start to the last action's end (arms at once, docs/schedule.md)
+        sequential_duration:
+          type: number
+          description: s, the sum of the actions' durations (what one action at a time would take)
         sensed:
           type: object
           additionalProperties: {type: string}
@@ -982,7 +995,7 @@ components:
             properties:
               t: {type: number, description: s since the execution started}
               stamp_ns: {type: integer}
-              kind: {type: string}
+              kind: {type: string, description: 'action (it starts), ended, move, moved, gripper, sensed, branch, ...'}
               node: {type: integer}
               text: {type: string}
               robot: {type: string}

@@ -170,10 +170,16 @@ execution = wait_for("the execution's end (GET /v1/executions/%s)" % xid, 300,
 wall, cpu = time.monotonic() - t0, server_cpu() - cpu0
 json.dump(execution, open(os.path.join(work, "execution.json"), "w"), indent=1)
 
+ends = {}  # node -> end of its latest run, for the timeline
+for e in execution["trace"]:
+    if e["kind"] == "ended":
+        ends[e["node"]] = e["t"]
 for e in execution["trace"]:
     kind = e["kind"]
     if kind == "action":
-        print(f"   {e['t']:7.3f} s  {e['text']}")
+        end = ends.get(e.get("node"))
+        until = f"-{end:7.3f} s" if end is not None else " (did not end)"
+        print(f"   {e['t']:7.3f}{until}  {e['text']}")
     elif kind == "sensed":
         print(f"   {e['t']:7.3f} s    sensed {e['text']} = {e['value']}  ({e.get('source', '')})")
     elif kind == "branch":
@@ -186,7 +192,7 @@ scene = call("GET", "/v1/scene")[1]["scene"]
 at = {o["name"]: o.get("at", "?") for o in scene["objects"]}
 stood = dict(at)
 for e in execution["trace"]:
-    if e["kind"] == "action" and e["text"].startswith("putDown("):
+    if e["kind"] == "ended" and e["text"].startswith("putDown("):
         _, obj, place = [s.strip() for s in e["text"][len("putDown("):-1].split(",")]
         at[obj] = place
 moves = sum(1 for e in execution["trace"] if e["kind"] == "moved")
@@ -194,6 +200,18 @@ print(f"\n== result: {execution['state']}{(' (' + execution['reason'] + ')') if 
       f" {moves} motions, {execution['replans']} replans, execution {execution['duration']:.2f} s"
       f" (fake robot speed {os.environ.get('KVP_DEMO_SPEED', '50')}); wall {wall:.2f} s, kvp-server CPU {cpu:.2f} s")
 print("   branch taken (sensed): " + ", ".join(f"{k} = {v}" for k, v in sorted(execution["sensed"].items())))
+# Both arms at once: the actions' makespan against one action at a time, as
+# executed (the trace) and as the plan's schedule has that branch.
+planned = ""
+for b in (plan.get("schedule") or {}).get("branches", []):
+    if all(execution["sensed"].get(o["fact"]) == o["outcome"] for o in b["outcomes"]):
+        planned = (f"; planned {b['makespan_s']:.1f} s of {b['sequential_s']:.1f} s"
+                   f" ({b['makespan_s'] / max(b['sequential_s'], 1e-9):.2f})")
+        break
+if execution.get("sequential_duration"):
+    print(f"   arms at once: makespan {execution['makespan']:.2f} s, one action at a time "
+          f"{execution['sequential_duration']:.2f} s ({execution['makespan'] / execution['sequential_duration']:.2f})"
+          f" at fake robot speed {os.environ.get('KVP_DEMO_SPEED', '50')}{planned}")
 seen = [line.strip() for line in open(os.path.join(work, "vision.log")) if line.startswith("frame ")]
 if seen:
     print("   what kvp-vision saw: " + seen[-1].split(": ", 1)[1])

@@ -158,8 +158,21 @@ Executions::~Executions() {
   }
 }
 
-Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::map<std::string, std::string>& holding,
-                    int node, const std::map<std::string, std::string>& sensed) {
+namespace {
+
+// What a walk carried out of an action node: its gripper commands (what it
+// took or put down) and whether its arm arrived at the motion's goal.
+struct Carried {
+  bool objects = true, arrived = true;
+};
+using CarriedOut = std::function<std::optional<Carried>(int node)>;  // nullopt: not carried out
+
+// The walk of `plan` from its root along the sensed outcomes, up to `stop`
+// (a leaf, or a branch not sensed yet), each action node applied as
+// `carried` says.
+Standing walkStanding(const ScenePlanResult& plan, const Scene& scene,
+                      const std::map<std::string, std::string>& holding, int stop,
+                      const std::map<std::string, std::string>& sensed, const CarriedOut& carried) {
   Standing st;
   st.arm_at = plan.start_at;
   st.holding = holding;
@@ -173,7 +186,7 @@ Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::
   }
   const knowledge::Plan& p = plan.result.plan;
   int n = p.root;
-  for (std::size_t steps = 0; n >= 0 && n != node && steps <= p.nodes.size(); ++steps) {
+  for (std::size_t steps = 0; n >= 0 && n != stop && steps <= p.nodes.size(); ++steps) {
     const knowledge::PlanNode& pn = p.nodes.at(static_cast<std::size_t>(n));
     if (pn.kind == knowledge::PlanNode::Kind::kDone) break;
     if (pn.kind == knowledge::PlanNode::Kind::kBranch) {
@@ -186,10 +199,12 @@ Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::
       n = next;
       continue;
     }
-    if (auto m = plan.node_motion.find(n); m != plan.node_motion.end()) {
+    const std::optional<Carried> c = carried(n);
+    auto m = plan.node_motion.find(n);
+    if (c && m != plan.node_motion.end()) {
       const ActionMotion& motion = plan.motions.at(static_cast<std::size_t>(m->second));
       for (const auto& seg : motion.segments) {
-        if (seg.kind != MotionSegment::Kind::kGripper) continue;
+        if (seg.kind != MotionSegment::Kind::kGripper || !c->objects) continue;
         if (seg.close) {
           auto there = at_place.find(motion.to);
           if (there != at_place.end()) {
@@ -203,8 +218,8 @@ Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::
           st.holding.erase(h);
         }
       }
-      if (motion.to.empty()) {
-        st.arm_at.erase(motion.manipulator);  // moved to no place (a move request)
+      if (motion.to.empty() || !c->arrived) {
+        st.arm_at.erase(motion.manipulator);  // moved to no place (a move request), or stopped on its way
       } else {
         st.arm_at[motion.manipulator] = motion.to;
       }
@@ -214,56 +229,63 @@ Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::
   return st;
 }
 
+}  // namespace
+
+Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::map<std::string, std::string>& holding,
+                    int node, const std::map<std::string, std::string>& sensed) {
+  return walkStanding(plan, scene, holding, node, sensed, [](int) { return Carried{}; });
+}
+
+Standing standingAfter(const ScenePlanResult& plan, const Scene& scene,
+                       const std::map<std::string, std::string>& holding, const std::set<int>& done,
+                       const std::map<std::string, std::string>& sensed) {
+  return walkStanding(plan, scene, holding, -1, sensed,
+                      [&](int node) { return done.count(node) ? std::optional<Carried>(Carried{}) : std::nullopt; });
+}
+
 Standing standingAfterFault(const ScenePlanResult& plan, const Scene& scene,
                             const std::map<std::string, std::string>& holding,
                             const execution::ExecutionResult& result) {
-  const knowledge::Plan& p = plan.result.plan;
-  // The node it stopped in, and the entries of the trace since its action began.
-  int node = -1;
-  std::size_t from = result.trace.size();
+  // The trace of the last walk: a replan that switched plans began a new
+  // one (one that found no plan did not).
+  std::size_t from = 0;
   for (std::size_t i = result.trace.size(); i-- > 0;) {
-    if (result.trace[i].kind == "failure") {
-      node = result.trace[i].node;
+    const execution::TraceEntry& e = result.trace[i];
+    if (e.kind == "replan" && e.value.rfind("new plan", 0) == 0) {
+      from = i + 1;
       break;
     }
   }
-  if (node < 0 || node >= static_cast<int>(p.nodes.size())) return standingAt(plan, scene, holding, p.root, {});
-  for (std::size_t i = result.trace.size(); i-- > 0;) {
-    if (result.trace[i].kind == "action" && result.trace[i].node == node) {
-      from = i;
-      break;
-    }
-    // A replan that switched plans began a new walk (one that found no plan did not).
-    if (result.trace[i].kind == "replan" && result.trace[i].value.rfind("new plan", 0) == 0) break;
-  }
-  Standing before = standingAt(plan, scene, holding, node, result.sensed);
-  const knowledge::PlanNode& n = p.nodes[static_cast<std::size_t>(node)];
-  auto m = plan.node_motion.find(node);
-  if (n.kind != knowledge::PlanNode::Kind::kAction || m == plan.node_motion.end() || from == result.trace.size())
-    return before;  // stopped before its motion began
-  const ActionMotion& motion = plan.motions.at(static_cast<std::size_t>(m->second));
-  int moves = 0, moved = 0;
-  bool gripped = false, gripping = false;
-  for (const MotionSegment& seg : motion.segments) moves += seg.kind == MotionSegment::Kind::kMove;
+  // Per action node: ended, or how far it got (a gripper command counts
+  // once a later move of the node has begun: it succeeded).
+  struct Progress {
+    bool ended = false, gripping = false, gripped = false;
+    int moved = 0;
+  };
+  std::map<int, Progress> started;
   for (std::size_t i = from; i < result.trace.size(); ++i) {
     const execution::TraceEntry& e = result.trace[i];
-    if (e.node != node) continue;
-    if (e.kind == "gripper") gripping = true;
-    if (e.kind == "move" && gripping) gripped = true;
-    if (e.kind == "moved") ++moved;
+    if (e.node < 0) continue;
+    if (e.kind == "action") started[e.node] = Progress{};
+    auto it = started.find(e.node);
+    if (it == started.end()) continue;
+    Progress& p = it->second;
+    if (e.kind == "ended") p.ended = true;
+    if (e.kind == "gripper") p.gripping = true;
+    if (e.kind == "move" && p.gripping) p.gripped = true;
+    if (e.kind == "moved") ++p.moved;
   }
-  Standing out = before;
-  if (gripped && n.next >= 0) {
-    const Standing after = standingAt(plan, scene, holding, n.next, result.sensed);
-    out.holding = after.holding;
-    out.placed = after.placed;
-  }
-  if (moved >= moves && !motion.to.empty()) {
-    out.arm_at[motion.manipulator] = motion.to;
-  } else {
-    out.arm_at.erase(motion.manipulator);
-  }
-  return out;
+  return walkStanding(plan, scene, holding, -1, result.sensed, [&](int node) -> std::optional<Carried> {
+    auto it = started.find(node);
+    if (it == started.end()) return std::nullopt;
+    if (it->second.ended) return Carried{};
+    auto m = plan.node_motion.find(node);
+    if (m == plan.node_motion.end()) return std::nullopt;
+    int moves = 0;
+    for (const MotionSegment& seg : plan.motions.at(static_cast<std::size_t>(m->second)).segments)
+      moves += seg.kind == MotionSegment::Kind::kMove;
+    return Carried{it->second.gripped, it->second.moved >= moves};
+  });
 }
 
 Scene sceneStanding(const Scene& scene, const Standing& standing, const std::map<std::string, std::string>& sensed) {
@@ -362,7 +384,7 @@ std::string Executions::start(const ExecutionRequest& request) {
         walked_scene = current->scene;
         walked_holding = current->holding;
       }
-      Standing st = standingAt(*walked, *walked_scene, walked_holding, r.node, r.sensed);
+      Standing st = standingAfter(*walked, *walked_scene, walked_holding, r.done, r.sensed);
       // Vision saw these since the plan last put them down: the scene has
       // them where they now are.
       for (const std::string& o : r.moved_objects) st.placed.erase(o);

@@ -63,12 +63,20 @@ struct Standing {
 Standing standingAt(const ScenePlanResult& plan, const Scene& scene, const std::map<std::string, std::string>& holding,
                     int node, const std::map<std::string, std::string>& sensed);
 
+// Where an execution stands once the action nodes `done` have ended (with
+// the arms at once, not always every node before some node); the others
+// are not carried out.
+Standing standingAfter(const ScenePlanResult& plan, const Scene& scene,
+                       const std::map<std::string, std::string>& holding, const std::set<int>& done,
+                       const std::map<std::string, std::string>& sensed);
+
 // Where an execution of `plan` that failed or was cancelled left things,
-// read from its trace: the walk up to the node it stopped in (its last
-// "failure" entry; none: nothing moved); of that node's motion, a gripper
-// command counts once a later move of the node has begun (it succeeded),
-// and its arm stands at the motion's goal only if every move of the motion
-// ended ("moved"), else at no place (not in arm_at).
+// read from the trace of its last walk: every action that ended ("ended")
+// is carried out; of an action that began ("action") and did not end
+// (every arm at once is stopped on a fault), a gripper command counts once
+// a later move of the node has begun (it succeeded), and its arm stands at
+// the motion's goal only if every move of the motion ended ("moved"), else
+// at no place (not in arm_at).
 Standing standingAfterFault(const ScenePlanResult& plan, const Scene& scene,
                             const std::map<std::string, std::string>& holding,
                             const execution::ExecutionResult& result);

@@ -1,6 +1,6 @@
 find_package(nlohmann_json REQUIRED)
 
 kvp_module(execution
-  SOURCES executor.cpp result.cpp ports.cpp
+  SOURCES executor.cpp result.cpp ports.cpp start_waits.cpp
   DEPS kvp_kvp
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

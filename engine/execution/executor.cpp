@@ -17,8 +17,10 @@
 #include <regex>
 #include <sstream>
 #include <thread>
+#include <utility>
 
 #include "core/error.h"
+#include "execution/start_waits.h"
 
 namespace kvp::execution {
 
@@ -90,6 +92,7 @@ ExecutablePlan fromScenePlanImpl(const Result& result) {
       out.motions.emplace(m.node, m);
     }
   }
+  if constexpr (requires { result.schedule; }) out.schedule = result.schedule;
   return out;
 }
 
@@ -195,7 +198,25 @@ std::optional<std::vector<int>> Executor::jointIndices(const RobotState& state,
   return out;
 }
 
+bool Executor::send(const TrajectoryCommand& command) {
+  std::lock_guard lock(command_mutex_);
+  if (halt_.load()) return false;
+  robots_.sendTrajectory(command);
+  return true;
+}
+
+bool Executor::send(const GripperCommand& command) {
+  std::lock_guard lock(command_mutex_);
+  if (halt_.load()) return false;
+  robots_.sendGripper(command);
+  return true;
+}
+
 void Executor::stopAll(const std::string& reason) {
+  {
+    std::lock_guard lock(command_mutex_);  // no action's thread sends after this
+    halt_.store(true);
+  }
   std::set<std::string> all = plan_robots_;
   for (const std::string& r : robots_.robots()) all.insert(r);
   for (const std::string& r : all) {
@@ -214,6 +235,7 @@ std::optional<Executor::Failure> Executor::monitor(const std::string& moving,
                                                    const std::vector<motion::TrajectorySample>* path,
                                                    const std::vector<int>* indices) {
   if (cancelled_.load()) return Failure{"cancelled", false};
+  if (halt_.load()) return Failure{"stopped with every arm", false};
   const Clock::time_point now = Clock::now();
   for (const std::string& r : plan_robots_) {
     std::optional<RobotState> s = robots_.state(r);
@@ -355,7 +377,7 @@ std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMot
   e.text = m.manipulator + " segment " + std::to_string(segment);
   e.duration = duration;
   record(e);
-  robots_.sendTrajectory(command);
+  if (!send(command)) return Failure{"stopped with every arm", false};
 
   const Clock::time_point sent = Clock::now();
   const auto deadline = sent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
@@ -406,7 +428,7 @@ std::optional<Executor::Failure> Executor::executeGripper(int node, const Action
   e.command_id = command.command_id;
   e.text = close ? "close" : "open";
   record(std::move(e));
-  robots_.sendGripper(command);
+  if (!send(command)) return Failure{"stopped with every arm", false};
   const Clock::time_point sent = Clock::now();
   const auto deadline =
       sent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.gripper_timeout));
@@ -533,6 +555,7 @@ std::optional<ExecutablePlan> Executor::replan(const std::string& reason, const 
   request.new_objects = new_objects;
   request.moved_objects = moved_objects;
   request.node = node;
+  request.done = walk_done_;
   {
     std::lock_guard lock(mutex_);
     request.sensed = result_.sensed;
@@ -553,6 +576,52 @@ std::optional<ExecutablePlan> Executor::replan(const std::string& reason, const 
   last_replan_ = e.value;
   record(std::move(e));
   return plan;
+}
+
+struct Executor::Task {
+  int node = -1;
+  Clock::time_point started;
+  std::optional<Failure> failure;  // written by the thread before `ended`
+  std::atomic<bool> ended{false};
+  std::thread thread;
+};
+
+void Executor::runAction(Task& task, const ExecutablePlan& plan, int node) {
+  const knowledge::PlanNode& n = plan.plan.nodes[static_cast<std::size_t>(node)];
+  const auto motion = plan.motions.find(node);
+  TraceEntry e;
+  e.kind = "action";
+  e.node = node;
+  e.text = n.call();
+  if (motion != plan.motions.end()) e.robot = motion->second.robot;
+  record(e);
+  std::optional<Failure> failure;
+  try {
+    if (motion != plan.motions.end()) {
+      failure = executeMotion(node, motion->second);
+    } else if (n.next >= 0 && n.next < static_cast<int>(plan.plan.nodes.size()) &&
+               plan.plan.nodes[static_cast<std::size_t>(n.next)].kind == knowledge::PlanNode::Kind::kBranch) {
+      std::string value;
+      if (std::optional<std::string> why = sense(node, plan.plan.nodes[static_cast<std::size_t>(n.next)].branch, value))
+        failure = Failure{*why, false};
+    }
+  } catch (const std::exception& ex) {
+    failure = Failure{ex.what(), false};
+  }
+  if (!failure) {
+    const Clock::time_point now = Clock::now();
+    TraceEntry end = e;
+    end.kind = "ended";
+    end.duration = seconds(now - task.started);
+    record(end);
+    std::lock_guard lock(mutex_);
+    const double from = seconds(task.started - started_), to = seconds(now - started_);
+    first_start_ = std::min(first_start_, from);
+    result_.makespan = std::max(0.0, to - first_start_);
+    result_.sequential_duration += end.duration;
+  }
+  task.failure = std::move(failure);
+  task.ended.store(true);
 }
 
 ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& execution_id) {
@@ -577,6 +646,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
   prepare(first);
   execution_id_ = execution_id;
   started_ = Clock::now();
+  halt_.store(false);
   known_objects_.clear();
   for (const SceneObject& o : scene_->objects()) known_objects_.insert(o.name);
   {
@@ -584,7 +654,34 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
     moved_.clear();
     result_ = ExecutionResult{};
     result_.state = ExecutionState::kRunning;
+    first_start_ = std::numeric_limits<double>::infinity();
   }
+
+  // The walk of the current plan: its actions as reached (start_waits.h),
+  // their tasks once started, and the next node to reach.
+  ExecutablePlan plan = first;
+  std::vector<int> walk;
+  std::vector<std::unique_ptr<Task>> tasks;
+  std::vector<StartWaits> waits;
+  int frontier = plan.plan.root;
+  std::size_t steps = 0;
+  walk_done_.clear();
+  // Every task's thread ends before run() returns, whatever it returns.
+  struct Joiner {
+    std::vector<std::unique_ptr<Task>>& tasks;
+    std::atomic<bool>& halt;
+    void join() {
+      for (auto& t : tasks)
+        if (t && t->thread.joinable()) t->thread.join();
+    }
+    ~Joiner() {
+      halt.store(true);
+      join();
+    }
+  } joiner{tasks, halt_};
+  auto running = [&] {
+    return std::any_of(tasks.begin(), tasks.end(), [](const auto& t) { return t && !t->ended.load(); });
+  };
 
   auto finish = [this](ExecutionState state, std::string reason, int leaf) {
     std::lock_guard lock(mutex_);
@@ -601,6 +698,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
     e.text = reason;
     record(std::move(e));
     stopAll(reason);
+    joiner.join();
     if (cancelled_.load()) return finish(ExecutionState::kCancelled, "cancelled", -1);
     return finish(ExecutionState::kFailed, reason, -1);
   };
@@ -617,110 +715,178 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
   // Every arm where the plan starts it, before anything moves.
   if (std::optional<Failure> f = checkStarts(first)) return fail(f->reason, -1);
 
-  ExecutablePlan plan = first;
-  int node = plan.plan.root;
-  std::size_t steps = 0;
-  // A replanned plan, from its root; or why it cannot run.
+  // The first action not started: where a replan finds the walk.
+  auto nextNode = [&] {
+    for (std::size_t i = 0; i < walk.size(); ++i)
+      if (!tasks[i]) return walk[i];
+    return frontier;
+  };
+  // A replanned plan, from its root (every task has ended); or why it cannot run.
   auto switchTo = [&](ExecutablePlan&& next) -> std::optional<std::string> {
     try {
       prepare(next);
     } catch (const Error& e) {
       return "replanned plan: " + e.message();
     }
+    joiner.join();
     plan = std::move(next);
-    node = plan.plan.root;
+    walk.clear(), tasks.clear(), waits.clear(), walk_done_.clear();
+    frontier = plan.plan.root;
     steps = 0;
+    halt_.store(false);
     return std::nullopt;
   };
+  std::vector<std::string> fresh;  // new objects, replanned for once what runs has ended
 
   while (true) {
-    if (cancelled_.load()) return fail("cancelled", node);
-    if (node < 0 || node >= static_cast<int>(plan.plan.nodes.size()))
-      return fail("plan refers to node " + std::to_string(node) + ", but has " +
-                      std::to_string(plan.plan.nodes.size()) + " nodes",
-                  node);
-    if (++steps > plan.plan.nodes.size() + 1)
-      return fail("plan has a cycle through node " + std::to_string(node), node);
-    setNode(node);
+    if (cancelled_.load()) return fail("cancelled", nextNode());
 
-    if (std::vector<std::string> fresh = newObjects(); !fresh.empty()) {
-      std::string reason = "new object";
-      for (const std::string& o : fresh) reason += " " + o;
-      // Moves seen meanwhile are in the scene this replan reads.
-      if (std::optional<ExecutablePlan> next = replan(reason, fresh, node, takeMoved())) {
-        if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
-        continue;
-      }
-      if (replanner_) return fail("cannot replan for " + reason.substr(4) + " (" + last_replan_ + ")", node);
-    }
-    if (std::vector<std::string> moved = takeMoved(); !moved.empty() && replanner_) {
-      std::string reason = "object moved";
-      for (const std::string& o : moved) reason += " " + o;
-      if (std::optional<ExecutablePlan> next = replan(reason, {}, node, moved)) {
-        if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
-        continue;
-      }
-      return fail("cannot replan for moved object" + reason.substr(12) + " (" + last_replan_ + ")", node);
-    }
-
-    const knowledge::PlanNode& n = plan.plan.nodes[static_cast<std::size_t>(node)];
-    if (n.kind == knowledge::PlanNode::Kind::kDone) {
-      TraceEntry e;
-      e.kind = "done";
-      e.node = node;
-      record(std::move(e));
-      return finish(ExecutionState::kSucceeded, "", node);
-    }
-    if (n.kind == knowledge::PlanNode::Kind::kAction) {
-      TraceEntry e;
-      e.kind = "action";
-      e.node = node;
-      e.text = n.call();
-      auto motion = plan.motions.find(node);
-      if (motion != plan.motions.end()) e.robot = motion->second.robot;
-      record(std::move(e));
-      if (motion != plan.motions.end()) {
-        if (std::optional<Failure> f = executeMotion(node, motion->second)) {
-          if (f->replannable && options_.replan_on_failure && replanner_) {
-            stopAll(f->reason);
-            if (std::optional<ExecutablePlan> next = replan(n.call() + " failed: " + f->reason, {}, node)) {
-              if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
-              continue;
-            }
-          }
-          return fail(n.call() + ": " + f->reason, node);
+    // An action that failed stops every arm; a FAILED command may be replanned.
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      if (!tasks[i] || !tasks[i]->ended.load() || !tasks[i]->failure) continue;
+      const Failure f = *tasks[i]->failure;
+      const int node = walk[i];
+      const std::string call = plan.plan.nodes[static_cast<std::size_t>(node)].call();
+      if (f.replannable && options_.replan_on_failure && replanner_) {
+        stopAll(f.reason);
+        joiner.join();
+        if (std::optional<ExecutablePlan> next = replan(call + " failed: " + f.reason, {}, node)) {
+          if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
+          break;
         }
-      } else if (n.next >= 0 && n.next < static_cast<int>(plan.plan.nodes.size()) &&
-                 plan.plan.nodes[static_cast<std::size_t>(n.next)].kind == knowledge::PlanNode::Kind::kBranch) {
-        const std::string& fluent = plan.plan.nodes[static_cast<std::size_t>(n.next)].branch;
-        std::string value;
-        if (std::optional<std::string> why = sense(node, fluent, value)) return fail(n.call() + ": " + *why, node);
       }
-      node = n.next;
-      continue;
+      return fail(call + ": " + f.reason, node);
     }
-    // A branch: the value sensed by the action before it, or sense it now.
-    std::string value;
+    for (std::size_t i = 0; i < tasks.size(); ++i)
+      if (tasks[i] && tasks[i]->ended.load() && !tasks[i]->failure) walk_done_.insert(walk[i]);
+
+    // New or moved objects: a replan, once the actions under way have ended.
+    for (std::string& o : newObjects()) fresh.push_back(std::move(o));
+    bool moved_due;
     {
       std::lock_guard lock(mutex_);
-      if (auto it = result_.sensed.find(n.branch); it != result_.sensed.end()) value = it->second;
+      moved_due = !moved_.empty() && replanner_;
     }
-    if (value.empty())
-      if (std::optional<std::string> why = sense(node, n.branch, value)) return fail(*why, node);
-    auto next = std::find_if(n.on.begin(), n.on.end(), [&](const auto& kv) { return kv.first == value; });
-    if (next == n.on.end()) {
-      std::string expected;
-      for (const auto& kv : n.on) expected += (expected.empty() ? "" : ", ") + kv.first;
-      return fail("sensed value '" + value + "' for " + n.branch + " matches no branch (expected " + expected + ")",
-                  node);
+    if (!fresh.empty() || moved_due) {
+      if (running()) {
+        std::this_thread::sleep_for(kPoll);
+        continue;
+      }
+      const int node = nextNode();
+      if (!fresh.empty()) {
+        std::string reason = "new object";
+        for (const std::string& o : fresh) reason += " " + o;
+        const std::vector<std::string> objects = std::exchange(fresh, {});
+        // Moves seen meanwhile are in the scene this replan reads.
+        if (std::optional<ExecutablePlan> next = replan(reason, objects, node, takeMoved())) {
+          if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
+          continue;
+        }
+        if (replanner_) return fail("cannot replan for " + reason.substr(4) + " (" + last_replan_ + ")", node);
+      }
+      if (std::vector<std::string> moved = takeMoved(); !moved.empty() && replanner_) {
+        std::string reason = "object moved";
+        for (const std::string& o : moved) reason += " " + o;
+        if (std::optional<ExecutablePlan> next = replan(reason, {}, node, moved)) {
+          if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
+          continue;
+        }
+        return fail("cannot replan for moved object" + reason.substr(12) + " (" + last_replan_ + ")", node);
+      }
     }
-    TraceEntry e;
-    e.kind = "branch";
-    e.node = node;
-    e.text = n.branch;
-    e.value = value;
-    record(std::move(e));
-    node = next->second;
+
+    // Reach on along the plan: actions, and branches whose value is known.
+    bool reached = false;
+    auto all_ended = [&] {  // and none failed
+      return std::all_of(tasks.begin(), tasks.end(), [](const auto& t) { return t && t->ended.load() && !t->failure; });
+    };
+    while (true) {
+      if (frontier < 0 || frontier >= static_cast<int>(plan.plan.nodes.size()))
+        return fail("plan refers to node " + std::to_string(frontier) + ", but has " +
+                        std::to_string(plan.plan.nodes.size()) + " nodes",
+                    frontier);
+      const knowledge::PlanNode& n = plan.plan.nodes[static_cast<std::size_t>(frontier)];
+      if (n.kind == knowledge::PlanNode::Kind::kDone) break;
+      if (++steps > plan.plan.nodes.size() + 1)  // counted as the walk passes a node
+        return fail("plan has a cycle through node " + std::to_string(frontier), frontier);
+      if (n.kind == knowledge::PlanNode::Kind::kAction) {
+        walk.push_back(frontier);
+        tasks.emplace_back();
+        reached = true;
+        frontier = n.next;
+        continue;
+      }
+      std::string value;
+      {
+        std::lock_guard lock(mutex_);
+        if (auto it = result_.sensed.find(n.branch); it != result_.sensed.end()) value = it->second;
+      }
+      if (value.empty()) {
+        // Its sensing action has not answered yet; without one, the branch
+        // senses for itself once the actions before it have ended.
+        --steps;
+        if (!all_ended()) break;
+        setNode(frontier);
+        if (std::optional<std::string> why = sense(frontier, n.branch, value)) return fail(*why, frontier);
+      }
+      auto next = std::find_if(n.on.begin(), n.on.end(), [&](const auto& kv) { return kv.first == value; });
+      if (next == n.on.end()) {
+        std::string expected;
+        for (const auto& kv : n.on) expected += (expected.empty() ? "" : ", ") + kv.first;
+        return fail("sensed value '" + value + "' for " + n.branch + " matches no branch (expected " + expected + ")",
+                    frontier);
+      }
+      TraceEntry e;
+      e.kind = "branch";
+      e.node = frontier;
+      e.text = n.branch;
+      e.value = value;
+      record(std::move(e));
+      frontier = next->second;
+    }
+    if (reached) waits = startWaits(plan.schedule ? &*plan.schedule : nullptr, walk);
+
+    // Start what may start.
+    const Clock::time_point now = Clock::now();
+    const double plan_time = 1.0 / options_.speed;  // s of execution per s of plan time
+    const double slack = plan.schedule ? plan.schedule->slack : 0.0;
+    auto ended = [&](std::size_t i) { return tasks[i] && tasks[i]->ended.load(); };
+    for (std::size_t k = 0; k < walk.size(); ++k) {
+      if (tasks[k]) continue;
+      const StartWaits& w = waits[k];
+      bool ready = std::all_of(w.ended.begin(), w.ended.end(), ended);
+      // A timed partner: at the planned offset from its start, within half
+      // the slack; later than that, only once it has ended.
+      for (const StartWaits::Timed& t : w.timed) {
+        if (!ready) break;
+        if (!tasks[t.position])
+          ready = false;
+        else if (!ended(t.position)) {
+          const double since = seconds(now - tasks[t.position]->started);
+          ready = since >= t.offset * plan_time && since <= (t.offset + 0.5 * slack) * plan_time;
+        }
+      }
+      if (!ready) continue;
+      auto task = std::make_unique<Task>();
+      task->node = walk[k];
+      task->started = Clock::now();
+      setNode(walk[k]);
+      Task& t = *task;
+      tasks[k] = std::move(task);
+      t.thread = std::thread([this, &t, &plan, node = walk[k]] { runAction(t, plan, node); });
+    }
+
+    // The end: a leaf reached and every action ended.
+    if (plan.plan.nodes[static_cast<std::size_t>(frontier)].kind == knowledge::PlanNode::Kind::kDone && all_ended()) {
+      joiner.join();
+      TraceEntry e;
+      e.kind = "done";
+      e.node = frontier;
+      record(std::move(e));
+      setNode(frontier);
+      return finish(ExecutionState::kSucceeded, "", frontier);
+    }
+    std::this_thread::sleep_for(kPoll);
   }
 }
 

@@ -1,7 +1,13 @@
 #pragma once
-// Executor: walks a plan tree on robots, one action at a time (the KVP paper,
-// Section III-D).
+// Executor: walks a plan tree on robots (the KVP paper, Section III-D), with
+// the arms at once where the plan's schedule allows it (kvp/schedule.h).
 //
+// - Each action runs on its own thread once what it waits for has ended
+//   (start_waits.h): where a scheduled branch runs through the walk, the
+//   actions the schedule has ending before it starts, and its timed partners
+//   at their planned offset; elsewhere every earlier action, one at a time.
+//   The walk reaches past a branch once its value is known, so only what
+//   follows a sensing action waits for it.
 // - A physical action (a node with a motion): each move segment becomes a
 //   quintic trajectory (motion::quinticTrajectory) from the robot's *current*
 //   joint state along the plan-time path, sampled every sample_period and
@@ -13,15 +19,18 @@
 //   injected value (injectSense, e.g. POST /v1/sense), else the latest
 //   detection attribute (fluents of the form pred(object)), else a sense
 //   request to the VisionPort; the branch follows it.
-// - Monitoring while a robot moves or grips: every robot of the plan must
+// - Monitoring while a robot moves or grips (on each action's thread): every robot of the plan must
 //   keep sending state (state_timeout), the moving robot must stay within
 //   path_tolerance of the commanded path, and FAILED, REJECTED or a timeout
 //   end the command. Then every robot is stopped (a zero-point trajectory)
 //   and the execution fails with the reason — unless the command FAILED,
-//   replanning is on and the replanner returns a plan.
-// - Before each node, objects that vision reports and the plan does not know,
-//   and known objects reported moved (replanFor), trigger a replan. Every
-//   replan is in the trace.
+//   replanning is on and the replanner returns a plan. A fault of one arm
+//   stops every arm (the other actions end unfinished: "action" without
+//   "ended" in the trace).
+// - Objects that vision reports and the plan does not know, and known
+//   objects reported moved (replanFor), trigger a replan once the actions
+//   under way have ended (nothing new starts meanwhile). Every replan is in
+//   the trace.
 //
 // Thread safety: run() blocks its caller; cancel(), injectSense() and
 // snapshot() may be called from any thread meanwhile.
@@ -40,6 +49,7 @@
 #include "execution/result.h"
 #include "knowledge/plan.h"
 #include "kvp/scene.h"
+#include "kvp/schedule.h"
 #include "kvp/session.h"
 
 namespace kvp::execution {
@@ -48,6 +58,8 @@ namespace kvp::execution {
 struct ExecutablePlan {
   knowledge::Plan plan;
   std::map<int, ActionMotion> motions;  // action node -> its motion
+  // The arms at once; without it (or off its branches) actions run one at a time.
+  std::optional<Schedule> schedule;
 
   // @throws kvp::ValidationError if a motion refers to a node that is not an action.
   static ExecutablePlan fromScenePlan(const ScenePlanResult& result);
@@ -79,7 +91,9 @@ struct ReplanRequest {
   std::vector<std::string> new_objects;       // objects vision reported that the plan did not know
   std::vector<std::string> moved_objects;     // known objects seen away from where the plan has them (replanFor)
   std::map<std::string, std::string> sensed;  // fluent -> value, so far
-  int node = -1;                              // where the walk stood (in the old plan)
+  int node = -1;                              // where the walk stood (in the old plan): its next action
+  std::set<int> done;                         // the old plan's action nodes that have ended (arms at once:
+                                              // not always every node before `node`)
   std::map<std::string, RobotState> robots;   // latest states
 };
 using Replanner = std::function<std::optional<ExecutablePlan>(const ReplanRequest&)>;
@@ -131,6 +145,12 @@ class Executor {
     std::string reason;
     bool replannable = false;  // a FAILED command
   };
+  struct Task;  // one action of the walk on its thread (executor.cpp)
+  // Runs action `node` of `plan` (its motion, or its sensing) on task's thread.
+  void runAction(Task& task, const ExecutablePlan& plan, int node);
+  // Sends unless the walk is stopping (then false): nothing new moves after stopAll.
+  bool send(const TrajectoryCommand& command);
+  bool send(const GripperCommand& command);
   // Whether the arm of `motion` stands at the start of `path` (within
   // path_tolerance), by its robot's latest state; fills where the chain's
   // joints are in that state and the chain configuration.
@@ -171,7 +191,9 @@ class Executor {
   std::set<std::string> plan_robots_;
   std::set<std::string> known_objects_;
   std::string execution_id_;
-  int command_seq_ = 0;
+  std::atomic<int> command_seq_{0};
+  std::atomic<bool> halt_{false};  // stopAll was called: every action's thread ends
+  std::mutex command_mutex_;       // a command is sent, or halt_ set, under it
   Clock::time_point started_;
 
   std::atomic<bool> cancelled_{false};
@@ -181,6 +203,8 @@ class Executor {
   std::map<std::string, std::string> injected_;
   std::set<std::string> moved_;  // replanFor since the last replan
   std::string last_replan_;      // the outcome of the latest replan ("no plan", "replanner failed: ...")
+  std::set<int> walk_done_;      // the current plan's action nodes that have ended (ReplanRequest::done)
+  double first_start_ = 0;       // s: the first action's start (ExecutionResult::makespan); under mutex_
 };
 
 }  // namespace kvp::execution

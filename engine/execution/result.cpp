@@ -25,6 +25,8 @@ nlohmann::ordered_json toJson(const ExecutionResult& r, int current_node) {
   j["leaf"] = r.leaf;
   j["replans"] = r.replans;
   j["duration"] = r.duration;
+  j["makespan"] = r.makespan;
+  j["sequential_duration"] = r.sequential_duration;
   j["sensed"] = nlohmann::ordered_json::object();
   for (const auto& [f, v] : r.sensed) j["sensed"][f] = v;
   j["trace"] = nlohmann::ordered_json::array();

@@ -34,9 +34,14 @@ struct ExecutionResult {
   std::map<std::string, std::string> sensed;  // fluent -> value
   std::vector<TraceEntry> trace;
   double duration = 0.0;  // s
+  // The actions' time, arms at once (docs/schedule.md): from the first
+  // action's start to the last one's end, and the sum of their durations
+  // (what one action at a time would take).
+  double makespan = 0.0, sequential_duration = 0.0;  // s
 };
 
-// {"state", "reason", "current_node", "replans", "sensed": {...}, "trace": [...]}
+// {"state", "reason", "current_node", "leaf", "replans", "duration", "makespan",
+//  "sequential_duration", "sensed": {...}, "trace": [...]}
 nlohmann::ordered_json toJson(const ExecutionResult& result, int current_node = -1);
 
 }  // namespace kvp::execution

@@ -41,7 +41,12 @@ class MotionClock {
 
   const ActionMotion& motion(int m) const { return r_.motions.at(static_cast<std::size_t>(m)); }
   int arm(int m) const { return g_.arm_index.at(motion(m).manipulator); }
-  double seconds(int m) const { return std::max(0.0, motion(m).seconds); }
+  // Its moves' time and its gripper commands' (ScheduleOptions::gripper_seconds).
+  double seconds(int m) const {
+    double grippers = 0;
+    for (const MotionSegment& s : motion(m).segments) grippers += s.kind == MotionSegment::Kind::kGripper;
+    return std::max(0.0, motion(m).seconds) + grippers * o_.gripper_seconds;
+  }
   int from(int m) const { return placeOf(g_, motion(m).from); }
   int to(int m) const { return placeOf(g_, motion(m).to); }
 
@@ -288,6 +293,7 @@ class MotionClock {
     const Arm& a = *g_.arms[static_cast<std::size_t>(arm(m))];
     double start = 0;
     for (const MotionSegment& s : motion(m).segments) {
+      if (s.kind == MotionSegment::Kind::kGripper) start += o_.gripper_seconds;  // standing while it grips
       if (s.kind != MotionSegment::Kind::kMove || s.path.empty()) continue;
       motion::JointPath path = s.path;
       if (path.size() == 1) path.push_back(path.front());
@@ -400,7 +406,7 @@ class BranchScheduler {
       out.makespan = std::max(out.makespan, a.end);
       out.actions.push_back(std::move(a));
     }
-    count();
+    count(out);
     return out;
   }
 
@@ -452,8 +458,10 @@ class BranchScheduler {
         // Within the slack of each other (back to back included): their
         // timing must keep them apart at the planned offset and shifted by
         // the slack either way.
+        // An executor that cannot keep the offset runs the two one after
+        // the other instead: that must be free too.
         if (overlap(p.start - slack_, p.end + slack_, s, e) && clock_.sweptMeet(m, p.motion) &&
-            !clock_.apartInTime(m, s, p.motion, p.start))
+            (!clock_.apartInTime(m, s, p.motion, p.start) || !orderable(m, arm, s, p)))
           return Conflict{p.end + slack_, p.node};
         if (p.end > e && clock_.sweptMeetsParked(p.motion, arm, rest)) return Conflict{p.end, p.node};
         place = clock_.to(p.motion);
@@ -464,8 +472,21 @@ class BranchScheduler {
     return std::nullopt;
   }
 
-  // Pairs of different arms' actions: overlapping in time, and whose swept volumes meet.
-  void count() {
+  // Motion m of `arm` starting at s and the placed action p of another arm,
+  // run one after the other, the earlier-starting one first: the later one's
+  // motion free of the other arm standing where the first one ends, and the
+  // first one's motion free of the other arm standing where it starts.
+  bool orderable(int m, int arm, double s, const Placed& p) {
+    const bool m_first = s < p.start;
+    const int first = m_first ? m : p.motion, second = m_first ? p.motion : m;
+    const int first_arm = m_first ? arm : p.arm, second_arm = m_first ? p.arm : arm;
+    return !clock_.sweptMeetsParked(second, first_arm, clock_.to(first)) &&
+           !clock_.sweptMeetsParked(first, second_arm, clock_.from(second));
+  }
+
+  // Pairs of different arms' actions: overlapping in time, and whose swept
+  // volumes meet (then the later-starting one is timed with the other).
+  void count(BranchSchedule& out) {
     for (std::size_t i = 0; i < placed_.size(); ++i) {
       for (std::size_t j = i + 1; j < placed_.size(); ++j) {
         const Placed &a = placed_[i], &b = placed_[j];
@@ -475,6 +496,10 @@ class BranchScheduler {
         totals_.volumes_met += meet;
         totals_.overlapping_pairs += together;
         totals_.time_separated += meet && together;
+        if (meet && together) {
+          const bool a_first = a.start < b.start || (a.start == b.start && i < j);
+          out.actions[a_first ? j : i].timed_with.push_back(a_first ? a.node : b.node);
+        }
       }
     }
   }
@@ -553,12 +578,15 @@ void checkScheduleOptions(const ScheduleOptions& o) {
   if (!(o.step > 0 && o.step <= 1)) throw ValidationError("schedule: step must be in (0, 1] s");
   if (!(o.slack >= 0 && o.slack <= 10)) throw ValidationError("schedule: slack must be in [0, 10] s");
   if (o.max_branches < 1) throw ValidationError("schedule: max_branches must be at least 1");
+  if (!(o.gripper_seconds >= 0 && o.gripper_seconds <= 60))
+    throw ValidationError("schedule: gripper_seconds must be in [0, 60] s");
 }
 
 Schedule schedulePlan(const ScenePlanResult& result, const Scene& scene, const Geometry& g,
                       const ScheduleOptions& options) {
   checkScheduleOptions(options);
   Schedule out;
+  out.slack = options.slack;
   const knowledge::Plan& plan = result.result.plan;
   if (plan.root < 0) return out;
   std::map<int, std::int64_t> memo;

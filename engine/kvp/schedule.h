@@ -30,8 +30,11 @@ struct ScheduleOptions {
   // is also what the arms may close in between two samples of the
   // time-parameterised check, whose step is made small enough for that.
   double margin = 0.03;
-  double step = 0.05;     // s: the longest step of the common clock (of the re-check too)
-  double slack = 0.25;    // s: a time-separated overlap must also hold with either start this much later
+  double step = 0.05;   // s: the longest step of the common clock (of the re-check too)
+  double slack = 0.25;  // s: a time-separated overlap must also hold with either start this much later
+  // s: a gripper command's time (open or close), counted in each action's
+  // duration and on the common clock; the fake robot takes 0.2 s.
+  double gripper_seconds = 0.2;
   int max_branches = 64;  // branches scheduled (a plan with more lists the first ones)
 };
 
@@ -41,6 +44,11 @@ struct ScheduledAction {
   std::string arm;            // its manipulator; "" for an action without motion (sensing)
   double start = 0, end = 0;  // s from the start of the branch
   std::vector<int> after;     // the nodes whose end it waits for (the binding ones)
+  // Earlier-starting actions of other arms it overlaps only because their
+  // timing keeps them apart (their swept volumes meet): an executor starts
+  // it at its planned offset from theirs (Schedule::slack), or after they
+  // have ended, which the schedule has also checked.
+  std::vector<int> timed_with;
 };
 
 struct BranchSchedule {
@@ -62,6 +70,7 @@ struct Schedule {
   std::int64_t time_separated = 0;
   std::int64_t volume_waits = 0;
   double worst_makespan = 0, worst_sequential = 0;  // of the branch with the longest makespan
+  double slack = 0;                                 // s: ScheduleOptions::slack it was made with
 };
 
 // A summary line, then the branch with the longest makespan as a timeline:

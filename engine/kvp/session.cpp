@@ -235,7 +235,8 @@ nlohmann::ordered_json scheduleJson(const Schedule& s) {
                          {"arm", a.arm},
                          {"start_s", ms(a.start)},
                          {"end_s", ms(a.end)},
-                         {"after", a.after}});
+                         {"after", a.after},
+                         {"timed_with", a.timed_with}});
     branches.push_back({{"outcomes", outcomes},
                         {"makespan_s", ms(b.makespan)},
                         {"sequential_s", ms(b.sequential)},
@@ -248,6 +249,7 @@ nlohmann::ordered_json scheduleJson(const Schedule& s) {
           {"volumes_met", s.volumes_met},
           {"time_separated", s.time_separated},
           {"volume_waits", s.volume_waits},
+          {"slack_s", ms(s.slack)},
           {"branches", branches}};
 }
 

@@ -54,11 +54,12 @@ kvp_test(scene_detections_test
   LABEL unit)
 
 # The whole bartender (geometric plan, execution over DDS, fake robot and
-# fake vision) for three truth variants (domains 211-213); and with
-# kvp-vision on frames rendered from the scene (domains 103, 104).
+# fake vision) for three truth variants (domains 211-213); with kvp-vision
+# on frames rendered from the scene (domains 103, 104); and both arms at
+# once, an arm per fake robot (domains 107, 108).
 kvp_test(bartender_e2e_test
   SOURCES bartender_e2e_test.cpp
-  LIBS kvp_dds_bridge kvp_scene_camera
+  LIBS kvp_dds_bridge kvp_scene_camera nlohmann_json::nlohmann_json
   LABEL e2e)
 add_dependencies(bartender_e2e_test kvp_fake_robot kvp_fake_vision kvp_vision_node)
 

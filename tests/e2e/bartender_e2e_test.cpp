@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
 
@@ -141,6 +142,179 @@ TEST_P(BartenderOverDds, EmptyBottlesEndInTheDishwasherFullOnesStay) {
             << static_cast<double>(latencies[latencies.size() / 2]) / 1e6 << " ms, p99 "
             << static_cast<double>(latencies[latencies.size() * 99 / 100]) / 1e6 << " ms over " << latencies.size()
             << " samples\n";
+}
+
+// Both arms at once, an arm per process (kvp-fake-robot --robot): the
+// branch of the plan's schedule that overlaps most, executed; the two driver
+// logs show the arms' trajectories overlapping in time, the bottles end as
+// one action at a time has them, and a fault on one arm stops both.
+class BartenderArmsAtOnce : public BartenderOverDds {
+ protected:
+  // The scheduled branch with the lowest makespan / sequential ratio.
+  static const BranchSchedule& mostOverlapping() {
+    const BranchSchedule* best = &plan_->schedule->branches.front();
+    for (const BranchSchedule& b : plan_->schedule->branches)
+      if (b.makespan / b.sequential < best->makespan / best->sequential) best = &b;
+    return *best;
+  }
+  // That branch's outcomes as kvp-fake-vision's truth file.
+  static std::string truthFile(const BranchSchedule& b, const std::string& name) {
+    nlohmann::json truth = nlohmann::json::object();
+    static const std::regex empty(R"(^isEmptyBottle\((\w+)\)$)");
+    for (const auto& [fact, outcome] : b.outcomes) {
+      std::smatch m;
+      if (std::regex_match(fact, m, empty)) truth["isEmptyBottle"][m[1].str()] = outcome == "true";
+    }
+    const std::string file = kOut + "arms_at_once_truth_" + name + ".json";
+    std::ofstream(file) << truth.dump();
+    return file;
+  }
+  // One arm's kvp-fake-robot, `speed` times faster than real time.
+  static std::vector<std::string> armProcess(int domain, const std::string& robot,
+                                             const std::vector<std::string>& faults = {}, int speed = 50) {
+    std::vector<std::string> args = fakeRobot(domain);
+    args.back() = std::to_string(speed);
+    args.insert(args.end(), {"--robot", robot});
+    args.insert(args.end(), faults.begin(), faults.end());
+    return args;
+  }
+  // A trajectory in a driver log: from "trajectory ROBOT ID ... at T" to
+  // "succeeded ROBOT ID at T" (or to its robot's next stop).
+  struct Played {
+    std::string id;
+    double begin = 0, end = 0;
+  };
+  static std::vector<Played> played(const std::string& log, const std::string& robot) {
+    static const std::regex line(R"(^(trajectory|succeeded|stop) (\w+) (\S+).* at ([0-9.]+)$)");
+    std::vector<Played> out;
+    std::map<std::string, std::size_t> open;
+    std::istringstream in(log);
+    for (std::string text; std::getline(in, text);) {
+      std::smatch m;
+      if (!std::regex_match(text, m, line) || m[2] != robot) continue;
+      const double t = std::stod(m[4]);
+      if (m[1] == "trajectory") {
+        open[m[3]] = out.size();
+        out.push_back({m[3], t, -1});
+      } else if (m[1] == "succeeded") {
+        if (auto it = open.find(m[3]); it != open.end()) out[it->second].end = t, open.erase(it);
+      } else {
+        for (const auto& [id, k] : open) out[k].end = t;
+        open.clear();
+      }
+    }
+    return out;
+  }
+};
+
+TEST_F(BartenderArmsAtOnce, TwoRobotsOverlapAndEndAsOneAtATime) {
+  ASSERT_EQ(plan_->result.status, knowledge::PlanStatus::kSolved);
+  ASSERT_TRUE(plan_->schedule);
+  const BranchSchedule& branch = mostOverlapping();
+  ASSERT_LT(branch.makespan, branch.sequential) << "no branch of the bartender's schedule overlaps";
+  // Ten times real time: slow enough that the commands' latency stays small
+  // against the motions (at 50, a 1 s motion takes 20 ms).
+  const int domain = 107;
+  ChildProcess left(armProcess(domain, "arm_left", {}, 10), kOut + "arms_at_once_left.log");
+  ChildProcess right(armProcess(domain, "arm_right", {}, 10), kOut + "arms_at_once_right.log");
+  ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile(branch, "overlap"),
+                       "--dds-domain", std::to_string(domain)},
+                      kOut + "arms_at_once_vision.log");
+  server::DdsBridge bridge(domain);
+  ASSERT_TRUE(bridge.waitForDrivers(2, 10s)) << left.log() << right.log();
+  ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
+  execution::ExecutionOptions options;
+  options.state_timeout = 5.0;
+  execution::Executor executor(scene_, bridge, &bridge, options);
+  const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "ao");
+  ASSERT_EQ(r.state, execution::ExecutionState::kSucceeded) << r.reason << "\n" << left.log() << right.log();
+
+  // The driver logs: some trajectory of each arm runs while one of the other's does.
+  const std::vector<Played> l = played(left.log(), "arm_left"), rr = played(right.log(), "arm_right");
+  ASSERT_FALSE(l.empty()) << left.log();
+  ASSERT_FALSE(rr.empty()) << right.log();
+  double together = 0;
+  for (const Played& a : l)
+    for (const Played& b : rr)
+      if (a.end > 0 && b.end > 0) together += std::max(0.0, std::min(a.end, b.end) - std::max(a.begin, b.begin));
+  EXPECT_GT(together, 0.0) << "no two trajectories of the arms overlap in time\n" << left.log() << right.log();
+
+  // Every action on the branch ran, and ended: as one at a time would.
+  std::vector<int> ran;
+  for (const execution::TraceEntry& e : r.trace)
+    if (e.kind == "ended") ran.push_back(e.node);
+  std::vector<int> planned;
+  for (const ScheduledAction& a : branch.actions) planned.push_back(a.node);
+  std::sort(ran.begin(), ran.end());
+  std::sort(planned.begin(), planned.end());
+  EXPECT_EQ(ran, planned);
+  // Where each bottle ends: the last putDown of it, else where it stood.
+  std::map<std::string, std::string> at;
+  for (const SceneObject& o : scene_->objects())
+    at[o.name] = scene_->locations()[static_cast<std::size_t>(o.location)].name;
+  static const std::regex put(R"(^putDown\((\w+), (\w+), (\w+)\)$)");
+  for (const execution::TraceEntry& e : r.trace) {
+    std::smatch m;
+    if (e.kind == "ended" && std::regex_match(e.text, m, put)) at[m[2]] = m[3];
+  }
+  for (const SceneObject& o : scene_->objects()) {
+    auto s = r.sensed.find("isEmptyBottle(" + o.name + ")");
+    const bool empty = s != r.sensed.end() ? s->second == "true" : o.attributes.at("isEmptyBottle");
+    EXPECT_EQ(at[o.name], empty ? "dishwasher" : scene_->locations()[static_cast<std::size_t>(o.location)].name)
+        << o.name;
+  }
+  EXPECT_LT(r.makespan, r.sequential_duration);
+  std::cout << "[figure] arms at once, bartender branch";
+  for (const auto& [fact, outcome] : branch.outcomes) std::cout << " " << fact << "=" << outcome;
+  std::cout << ": planned makespan " << branch.makespan << " s of " << branch.sequential
+            << " s one at a time; executed (fake robots --speed 10) makespan " << r.makespan << " s of "
+            << r.sequential_duration << " s (" << r.makespan / r.sequential_duration << "), trajectories together "
+            << together << " s\n";
+}
+
+TEST_F(BartenderArmsAtOnce, AFaultOnOneArmStopsBoth) {
+  ASSERT_TRUE(plan_->schedule);
+  const BranchSchedule& branch = mostOverlapping();
+  // The left arm's trajectory that begins while the right arm is in an
+  // action, by the schedule: the left process rejects it.
+  int nth = 0, reject = 0;
+  for (const ScheduledAction& a : branch.actions) {
+    if (a.arm != "robotleft") continue;
+    const ActionMotion& m = plan_->motions.at(static_cast<std::size_t>(plan_->node_motion.at(a.node)));
+    bool during = false;
+    for (const ScheduledAction& b : branch.actions)
+      during |= b.arm == "robotright" && b.start < a.start && a.start < b.end;
+    for (const MotionSegment& seg : m.segments) {
+      if (seg.kind != MotionSegment::Kind::kMove) continue;
+      ++nth;
+      if (during && !reject) reject = nth;
+    }
+  }
+  ASSERT_GT(reject, 0) << "no left action starts while the right arm works";
+  const int domain = 108;
+  ChildProcess left(armProcess(domain, "arm_left", {"--reject", std::to_string(reject)}),
+                    kOut + "arms_at_once_fault_left.log");
+  ChildProcess right(armProcess(domain, "arm_right"), kOut + "arms_at_once_fault_right.log");
+  ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile(branch, "fault"),
+                       "--dds-domain", std::to_string(domain)},
+                      kOut + "arms_at_once_fault_vision.log");
+  server::DdsBridge bridge(domain);
+  ASSERT_TRUE(bridge.waitForDrivers(2, 10s)) << left.log() << right.log();
+  ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
+  execution::ExecutionOptions options;
+  options.state_timeout = 5.0;
+  execution::Executor executor(scene_, bridge, &bridge, options);
+  const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "af");
+  ASSERT_EQ(r.state, execution::ExecutionState::kFailed) << left.log() << right.log();
+  EXPECT_NE(r.reason.find("REJECTED"), std::string::npos) << r.reason;
+  EXPECT_TRUE(left.waitForLog("stop arm_left af/stop/", 5s)) << left.log();
+  EXPECT_TRUE(right.waitForLog("stop arm_right af/stop/", 5s)) << right.log();
+  // Nothing is commanded after the stop.
+  for (const auto& [log, robot] : {std::pair{left.log(), "arm_left"}, std::pair{right.log(), "arm_right"}}) {
+    const std::size_t stop = log.find(std::string("stop ") + robot);
+    ASSERT_NE(stop, std::string::npos);
+    EXPECT_EQ(log.find(std::string("trajectory ") + robot, stop), std::string::npos) << log;
+  }
 }
 
 // The same with perception: kvp-vision reads frames rendered from the scene's

@@ -337,14 +337,14 @@ TEST_F(FaultStanding, AReplanThatFoundNoPlanDoesNotHideWhatTheActionDid) {
 }
 
 TEST_F(FaultStanding, AfterAWholeActionTheNextOneStartsFromIt) {
-  add(pick_, {"action", "move", "moved", "gripper", "move", "moved"});
+  add(pick_, {"action", "move", "moved", "gripper", "move", "moved", "ended"});
   // The putDown stopped on its way out: bottle0 still in hand.
   server::Standing st = stoppedIn(put_, {"action", "move"});
   EXPECT_EQ(st.holding.at("robotleft"), "bottle0");
   EXPECT_FALSE(st.arm_at.count("robotleft"));
   // Stopped after every move of the putDown ended: put down, at the handoff.
   result_.trace.clear();
-  add(pick_, {"action", "move", "moved", "gripper", "move", "moved"});
+  add(pick_, {"action", "move", "moved", "gripper", "move", "moved", "ended"});
   st = stoppedIn(put_, {"action", "move", "moved", "gripper", "move", "moved"});
   EXPECT_TRUE(st.holding.empty());
   EXPECT_EQ(st.placed.at("bottle0"), "handoff");

@@ -4,6 +4,11 @@
 // --rate Hz and CommandStatus (ACCEPTED, EXECUTING with progress, SUCCEEDED,
 // FAILED when stopped or superseded, REJECTED with the reason).
 //
+// --robot NAME (repeatable) simulates only those robots of the scene, so that
+// each arm can have its own process. Every command line of the log ends with
+// "at T", T the system clock in seconds (one clock for every process), and a
+// trajectory that ends says "succeeded ROBOT ID at T".
+//
 // Faults (on every robot, or only on --fault-robot):
 //   --drop-after S   S s after the first trajectory: publish nothing more, ignore commands
 //   --reject N       answer the N-th trajectory (1-based, all robots counted) with REJECTED
@@ -12,9 +17,11 @@
 // Exit codes: 0 on SIGINT/SIGTERM or after --exit-after; 2 on bad flags or scene.
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -33,6 +40,14 @@ void onSignal(int) { g_stop.store(true); }
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// " at T": the system clock, seconds since the Unix epoch, to the microsecond.
+std::string at() {
+  const double t = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  char text[40];
+  std::snprintf(text, sizeof text, " at %.6f", t);
+  return text;
+}
 
 struct Robot {
   std::string name;
@@ -58,6 +73,7 @@ struct Options {
   double drop_after = -1, stall_after = -1, exit_after = -1;
   int reject = 0;
   std::string fault_robot;
+  std::vector<std::string> only;  // --robot: simulate these (all when empty)
   double start_tolerance = 0.1;
 };
 
@@ -65,6 +81,7 @@ class FakeRobot {
  public:
   FakeRobot(const kvp::Scene& scene, const Options& o) : o_(o) {
     for (const kvp::RobotDecl& r : scene.robots()) {
+      if (!o.only.empty() && std::find(o.only.begin(), o.only.end(), r.name) == o.only.end()) continue;
       Robot robot;
       robot.name = r.name;
       for (int i = 0; i < r.model->variableCount(); ++i) {
@@ -116,14 +133,14 @@ class FakeRobot {
       if (r.active) status(r, r.active->command_id, kvp::dds::CommandState::kFailed, 0.0, "stopped by " + t.command_id);
       r.active.reset();
       r.v.assign(r.v.size(), 0.0);
-      std::cout << "stop " << r.name << " " << t.command_id << std::endl;
+      std::cout << "stop " << r.name << " " << t.command_id << at() << std::endl;
       status(r, t.command_id, kvp::dds::CommandState::kSucceeded, 1.0);
       return;
     }
     ++trajectories_;
     if (!first_) first_ = Clock::now();
     std::cout << "trajectory " << r.name << " " << t.command_id << " " << t.points.size() << " points "
-              << t.points.back().time_from_start << " s" << std::endl;
+              << t.points.back().time_from_start << " s" << at() << std::endl;
     if (r.fault && trajectories_ == o_.reject) {
       status(r, t.command_id, kvp::dds::CommandState::kRejected, 0.0,
              "fault injection: --reject " + std::to_string(o_.reject));
@@ -160,7 +177,7 @@ class FakeRobot {
     std::lock_guard lock(mutex_);
     Robot& r = robots_.at(g.robot);
     if (dropped(r)) return;
-    std::cout << "gripper " << r.name << " " << g.command_id << (g.close ? " close" : " open") << std::endl;
+    std::cout << "gripper " << r.name << " " << g.command_id << (g.close ? " close" : " open") << at() << std::endl;
     status(r, g.command_id, kvp::dds::CommandState::kAccepted, 0.0);
     r.grips.push_back({g.command_id, Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                         std::chrono::duration<double>(0.2 / o_.speed))});
@@ -188,6 +205,7 @@ class FakeRobot {
         r.v[r.active_index[j]] = stalled ? 0.0 : s.velocities[j] * o_.speed;
       }
       if (time >= total) {
+        std::cout << "succeeded " << r.name << " " << t.command_id << at() << std::endl;
         status(r, t.command_id, kvp::dds::CommandState::kSucceeded, 1.0);
         r.active.reset();
         r.v.assign(r.v.size(), 0.0);
@@ -222,6 +240,7 @@ int main(int argc, char** argv) {
   app.add_option("--reject", o.reject, "reject the N-th trajectory (1-based)")->check(CLI::PositiveNumber);
   app.add_option("--stall-after", o.stall_after, "s into each motion: stop moving")->check(CLI::NonNegativeNumber);
   app.add_option("--fault-robot", o.fault_robot, "apply the faults to this robot only");
+  app.add_option("--robot", o.only, "simulate only this robot of the scene (repeatable)");
   app.add_option("--start-tolerance", o.start_tolerance, "reject trajectories starting farther (rad) from the state")
       ->check(CLI::PositiveNumber);
   app.add_option("--exit-after", o.exit_after, "exit after S s (tests)")->check(CLI::PositiveNumber);
@@ -235,6 +254,11 @@ int main(int argc, char** argv) {
   try {
     const kvp::Scene scene = kvp::Scene::fromFile(o.scene);
     if (scene.robots().empty()) throw kvp::ValidationError(o.scene + ": no robots to simulate");
+    for (const std::string& name : o.only) {
+      bool found = false;
+      for (const kvp::RobotDecl& r : scene.robots()) found |= r.name == name;
+      if (!found) throw kvp::ValidationError("--robot " + name + ": no such robot in " + o.scene);
+    }
     if (!o.fault_robot.empty()) {
       bool found = false;
       for (const kvp::RobotDecl& r : scene.robots()) found |= r.name == o.fault_robot;
@@ -242,7 +266,8 @@ int main(int argc, char** argv) {
     }
     FakeRobot robot(scene, o);
     std::cout << "kvp-fake-robot: ready on DDS domain " << o.domain << ":";
-    for (const kvp::RobotDecl& r : scene.robots()) std::cout << " " << r.name;
+    for (const kvp::RobotDecl& r : scene.robots())
+      if (o.only.empty() || std::find(o.only.begin(), o.only.end(), r.name) != o.only.end()) std::cout << " " << r.name;
     std::cout << std::endl;
     robot.run();
   } catch (const kvp::Error& e) {

@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "execution/executor.h"
+#include "execution/start_waits.h"
 #include "fake_ports.h"
 
 namespace kvp::execution {
@@ -482,6 +483,155 @@ void addMotion(Result& s, int node, Motion m) {
     m.node = node;
     s.motions.push_back(m);
   }
+}
+
+// Arms at once: two independent pickUps, one per arm, and a schedule of
+// them given by hand (kvp/schedule.h; the scheduler's own tests are in
+// tests/engine/kvp).
+class ArmsAtOnce : public ExecutorTest {
+ protected:
+  void SetUp() override {
+    ExecutorTest::SetUp();
+    const int done = plan_.plan.addDone();
+    right_ = plan_.plan.addAction("pickUp", {"robotright", "bottle1", "r0"}, done);
+    left_ = plan_.plan.addAction("pickUp", {"robotleft", "bottle0", "l0"}, right_);
+    plan_.plan.root = left_;
+    plan_.motions[left_] = motion("robotleft");
+    plan_.motions[right_] = motion("robotright", -0.2);
+  }
+  // One branch: (node, arm, start, end, timed_with) in plan order.
+  struct Placed {
+    int node;
+    std::string arm;
+    double start, end;
+    std::vector<int> timed_with;
+  };
+  void schedule(const std::vector<Placed>& actions, double slack = 0.25) {
+    Schedule s;
+    s.slack = slack;
+    BranchSchedule b;
+    for (const Placed& p : actions) {
+      ScheduledAction a;
+      a.node = p.node, a.arm = p.arm, a.start = p.start, a.end = p.end, a.timed_with = p.timed_with;
+      b.actions.push_back(a);
+      b.makespan = std::max(b.makespan, p.end);
+      b.sequential += p.end - p.start;
+    }
+    s.branches.push_back(b);
+    s.branch_count = 1;
+    plan_.schedule = s;
+  }
+  // The trace time of `kind` ("action": it started, "ended") of `node`.
+  static double at(const ExecutionResult& r, const std::string& kind, int node) {
+    for (const TraceEntry& e : r.trace)
+      if (e.kind == kind && e.node == node) return e.t;
+    ADD_FAILURE() << "no " << kind << " of node " << node;
+    return -1;
+  }
+  ExecutablePlan plan_;
+  int left_ = -1, right_ = -1;
+};
+
+TEST_F(ArmsAtOnce, OverlapWhereTheScheduleHasThemTogether) {
+  schedule({{left_, "robotleft", 0, 1, {}}, {right_, "robotright", 0, 1, {}}});
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(plan_);
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  EXPECT_LT(at(r, "action", right_), at(r, "ended", left_)) << "the right arm started while the left one worked";
+  EXPECT_LT(at(r, "action", left_), at(r, "ended", right_));
+  EXPECT_GT(r.sequential_duration, 0.0);
+  EXPECT_LT(r.makespan, 0.75 * r.sequential_duration) << r.makespan << " vs " << r.sequential_duration;
+  const auto j = toJson(r);
+  EXPECT_DOUBLE_EQ(j["makespan"].get<double>(), r.makespan);
+  EXPECT_DOUBLE_EQ(j["sequential_duration"].get<double>(), r.sequential_duration);
+  EXPECT_EQ(count(r, "ended"), 2);
+}
+
+TEST_F(ArmsAtOnce, WithoutAScheduleOneActionAtATime) {
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(plan_);
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  EXPECT_GE(at(r, "action", right_), at(r, "ended", left_));
+  EXPECT_GT(r.makespan, 0.95 * r.sequential_duration);
+  EXPECT_LE(r.makespan, r.sequential_duration + 0.05);
+}
+
+TEST_F(ArmsAtOnce, AnOrderOfTheScheduleHoldsAgainstPlanOrder) {
+  // The right arm's action, later in plan order, goes first; the left one waits for its end.
+  schedule({{left_, "robotleft", 1, 2, {}}, {right_, "robotright", 0, 1, {}}});
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(plan_);
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  EXPECT_GE(at(r, "action", left_), at(r, "ended", right_));
+  EXPECT_LT(at(r, "action", right_), at(r, "action", left_));
+}
+
+TEST_F(ArmsAtOnce, ATimedPairStartsAtItsPlannedOffset) {
+  // 0.6 s of plan time at speed 4: 0.15 s after the left arm's start.
+  schedule({{left_, "robotleft", 0, 1, {}}, {right_, "robotright", 0.6, 1.6, {left_}}});
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(plan_);
+  ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
+  const double offset = at(r, "action", right_) - at(r, "action", left_);
+  EXPECT_GE(offset, 0.6 / options_.speed - 1e-3);
+  // Started at the offset (within half the slack), or after the left arm ended.
+  EXPECT_TRUE(offset <= (0.6 + 0.125) / options_.speed + 1e-3 || at(r, "action", right_) >= at(r, "ended", left_))
+      << offset;
+}
+
+TEST_F(ArmsAtOnce, AFaultOnOneArmStopsTheOtherInTheMiddleOfItsAction) {
+  schedule({{left_, "robotleft", 0, 1, {}}, {right_, "robotright", 0, 1, {}}});
+  robots_.faults.stall_after = 0.05;  // both freeze; the first to time out fails the execution
+  robots_.faults.drop_after = 0.05;
+  robots_.faults.drop_robot = "arm_left";
+  options_.replan_on_failure = false;
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(plan_);
+  ASSERT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("arm_left"), std::string::npos) << r.reason;
+  EXPECT_EQ(robots_.stops("arm_left"), 1);
+  EXPECT_EQ(robots_.stops("arm_right"), 1);
+  EXPECT_EQ(robots_.motions("arm_right"), 1) << "the right arm was under way, and nothing moved after the stop";
+  EXPECT_EQ(count(r, "ended"), 0);
+  EXPECT_GE(at(r, "action", right_), 0.0);
+}
+
+TEST(StartWaits, FromTheScheduleWhereItRunsThroughTheWalkElseOneAtATime) {
+  // Nodes 5, 6, 7 on the walk; the schedule's branch knows 5 and 6 only.
+  Schedule s;
+  BranchSchedule b;
+  ScheduledAction a5, a6;
+  a5.node = 5, a5.start = 1, a5.end = 2;
+  a6.node = 6, a6.start = 0, a6.end = 1;
+  b.actions = {a5, a6};
+  s.branches.push_back(b);
+  const std::vector<StartWaits> w = startWaits(&s, {5, 6, 7});
+  ASSERT_EQ(w.size(), 3u);
+  EXPECT_TRUE(w[0].scheduled);
+  EXPECT_EQ(w[0].ended, (std::vector<std::size_t>{1})) << "5 waits for 6, which ends when 5 starts";
+  EXPECT_TRUE(w[1].ended.empty());
+  EXPECT_FALSE(w[2].scheduled);
+  EXPECT_EQ(w[2].ended, (std::vector<std::size_t>{0, 1}));
+  // No schedule, or one of another walk: every earlier action.
+  for (const Schedule* none : {static_cast<const Schedule*>(nullptr), static_cast<const Schedule*>(&s)}) {
+    const std::vector<StartWaits> seq = startWaits(none, {9, 5});
+    EXPECT_FALSE(seq[1].scheduled);
+    EXPECT_EQ(seq[1].ended, (std::vector<std::size_t>{0}));
+  }
+  // Two instants at once (sensing): the earlier in plan order first, no cycle.
+  a5.end = a5.start = a6.end = a6.start = 3;
+  s.branches[0].actions = {a5, a6};
+  const std::vector<StartWaits> tie = startWaits(&s, {5, 6});
+  EXPECT_TRUE(tie[0].ended.empty());
+  EXPECT_EQ(tie[1].ended, (std::vector<std::size_t>{0}));
+  // A timed partner and its offset.
+  a5.start = 0, a5.end = 2, a6.start = 0.5, a6.end = 1.5, a6.timed_with = {5};
+  s.branches[0].actions = {a5, a6};
+  const std::vector<StartWaits> timed = startWaits(&s, {5, 6});
+  ASSERT_EQ(timed[1].timed.size(), 1u);
+  EXPECT_EQ(timed[1].timed[0].position, 0u);
+  EXPECT_DOUBLE_EQ(timed[1].timed[0].offset, 0.5);
+  EXPECT_TRUE(timed[1].ended.empty());
 }
 
 TEST_F(ExecutorTest, FromScenePlanGivesEachActionNodeItsMotion) {
