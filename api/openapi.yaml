@@ -779,6 +779,12 @@ components:
           type: boolean
           default: true
           description: replay the plan found before answering
+        arrange:
+          type: boolean
+          default: true
+          description: |
+            scene plans: arrange the plan for the arms at once (sensing first, an arm's episodes
+            reordered where that shortens a branch; docs/schedule.md); false keeps the order found
     SceneVolumes:
       type: object
       required: [version, volumes]
@@ -822,6 +828,9 @@ components:
         time_separated: {type: integer, description: "of those, the pairs that overlap in time, kept apart by their timing"}
         volume_waits: {type: integer, description: times an action waited for another arm's volume}
         slack_s: {type: number, description: "how far a timed overlap may drift from its planned offset, either way"}
+        episode_swaps: {type: integer, description: "the plan arranged for the arms at once: one arm's episodes swapped"}
+        plan_order_makespan_s: {type: number, description: the slowest branch's makespan in the plan's own order}
+        kept_in_plan_order: {type: string, description: "why the plan was not arranged (empty when it was, or not tried)"}
         branches:
           type: array
           items:

@@ -39,6 +39,7 @@ struct PlanRequest {
   knowledge::SearchLimits limits;
   bool wait = true;
   bool validate = true;
+  bool arrange = true;  // scene plans: ScenePlanRequest::arrange
 };
 
 namespace {
@@ -92,7 +93,8 @@ Response answer(const nlohmann::ordered_json& body, int status = 200) { return R
 PlanRequest PlanRoutes::read(const Request& req) const {
   json body = parseBody(req);
   kBodyReader.checkFields(
-      body, "", {"domain", "problem", "goal", "stay_unless", "prior", "search", "limits", "wait", "validate"});
+      body, "",
+      {"domain", "problem", "goal", "stay_unless", "prior", "search", "limits", "wait", "validate", "arrange"});
   PlanRequest pr;
   std::string domain = kBodyReader.requiredString(body, "domain", "");
   std::tie(pr.domain_text, pr.domain_name) = roots_.resolveText(domain, "domain", false);
@@ -144,6 +146,7 @@ PlanRequest PlanRoutes::read(const Request& req) const {
   }
   if (const json* v = JsonReader::optional(body, "wait")) pr.wait = kBodyReader.boolean(*v, "wait");
   if (const json* v = JsonReader::optional(body, "validate")) pr.validate = kBodyReader.boolean(*v, "validate");
+  if (const json* v = JsonReader::optional(body, "arrange")) pr.arrange = kBodyReader.boolean(*v, "arrange");
   return pr;
 }
 
@@ -168,6 +171,7 @@ PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr) const {
   spr.problem.stay_unless = pr.stay_unless;
   spr.prior = pr.prior;
   spr.validate = pr.validate;
+  spr.arrange = pr.arrange;
   if (start_hook_) start_hook_(spr);
   return [state, domain, spr](PlanJob& j) mutable {
     spr.limits.cancel = &j.cancel;

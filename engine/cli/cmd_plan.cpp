@@ -160,13 +160,15 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
   plan->add_option("--timeout-ms", opts->search.timeout_ms, "stop after this many milliseconds (0: no limit)");
   plan->add_option("--max-depth", opts->search.max_depth, "most actions on one branch");
   plan->add_flag("--no-validate", opts->search.no_validate, "skip re-checking the plan found");
+  plan->add_flag("--plan-order", scene->plan_order,
+                 "with --scene: keep the plan as the search found it, not arranged for the arms at once");
   plan->add_flag("--worlds", opts->worlds, "PDDL: also run the plan found in every initial world the :init allows");
   plan->add_option("--max-worlds", opts->max_worlds, "most initial worlds --worlds enumerates (default 65536)");
   plan->callback([opts, scene, &exit_code] {
     if (scene->scene.empty()) {
       if (opts->files.empty()) throw ValidationError("kvp plan: give DOMAIN [PROBLEM], or --scene FILE");
-      if (!scene->goal.empty() || !scene->stay_unless.empty() || !scene->prior.empty()) {
-        throw ValidationError("kvp plan: --goal, --stay-unless and --prior need --scene");
+      if (!scene->goal.empty() || !scene->stay_unless.empty() || !scene->prior.empty() || scene->plan_order) {
+        throw ValidationError("kvp plan: --goal, --stay-unless, --prior and --plan-order need --scene");
       }
       exit_code = runPlan(*opts);
       return;

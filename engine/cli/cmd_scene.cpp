@@ -39,6 +39,7 @@ int runScenePlan(const ScenePlanOptions& o) {
   request.search = knowledge::parseSearchKind(o.search.search);
   request.limits = o.search.limits();
   request.validate = !o.search.no_validate;
+  request.arrange = !o.plan_order;
   request.problem.goal = o.goal;
   request.problem.stay_unless = o.stay_unless;
   for (const auto& p : o.prior) {

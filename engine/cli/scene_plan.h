@@ -32,6 +32,7 @@ struct ScenePlanOptions {
   std::string goal;                // a goal in KVP notation instead of the domain's
   std::string stay_unless;         // SceneProblemOptions::stay_unless
   std::vector<std::string> prior;  // ATOM=P or PREDICATE=P (ScenePlanRequest::prior)
+  bool plan_order = false;         // --plan-order: not arranged for the arms at once (ScenePlanRequest::arrange)
 };
 
 // The volume cache folder: $KVP_CACHE, else $XDG_CACHE_HOME/kvp, else

@@ -71,6 +71,12 @@ struct Schedule {
   std::int64_t volume_waits = 0;
   double worst_makespan = 0, worst_sequential = 0;  // of the branch with the longest makespan
   double slack = 0;                                 // s: ScheduleOptions::slack it was made with
+  // The plan arranged for the arms at once (ScenePlanRequest::arrange):
+  // episodes swapped, and the slowest branch's makespan in the plan's own
+  // order; or why it was left in its order ("" when not tried).
+  int episode_swaps = 0;
+  double plan_order_makespan = 0;
+  std::string kept_in_plan_order;
 };
 
 // A summary line, then the branch with the longest makespan as a timeline:

@@ -8,12 +8,14 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "knowledge/report.h"
 #include "knowledge/solve.h"
 #include "kvp/arm_moves.h"
+#include "kvp/arrange.h"
 #include "kvp/geometer.h"
 #include "kvp/motions.h"
 #include "kvp/scene_externs.h"
@@ -250,6 +252,9 @@ nlohmann::ordered_json scheduleJson(const Schedule& s) {
           {"time_separated", s.time_separated},
           {"volume_waits", s.volume_waits},
           {"slack_s", ms(s.slack)},
+          {"episode_swaps", s.episode_swaps},
+          {"plan_order_makespan_s", ms(s.plan_order_makespan)},
+          {"kept_in_plan_order", s.kept_in_plan_order},
           {"branches", branches}};
 }
 
@@ -286,19 +291,24 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   out.scene_name = impl_->scene->name();
   out.scene_version = impl_->scene->version();
   if (out.result.status != knowledge::PlanStatus::kSolved) return out;
+  // The motions of out's plan (and its motion cost).
+  auto buildMotions = [&](ScenePlanResult& r, bool report) {
+    r.motions.clear(), r.node_motion.clear(), r.cost.reset();
+    MotionBuilder motions(task.domain, *impl_->geometry, externs.geometer(), request.problem,
+                          impl_->geometry->options.trajectory, r);
+    motions.build(r.result.plan);
+    if (!motions.untimed().empty()) {
+      if (report) r.warnings.push_back("the plan has no motion time: " + motions.untimed());
+    } else if (!r.motions.empty()) {
+      r.cost = motionCost(r, request.prior);
+    }
+  };
   {
     // The motions are part of planning (Table II), after the search.
     const auto start = std::chrono::steady_clock::now();
     {
       ScopedTimer m(*timing, timing::kMotions);
-      MotionBuilder motions(task.domain, *impl_->geometry, externs.geometer(), request.problem,
-                            impl_->geometry->options.trajectory, out);
-      motions.build(out.result.plan);
-      if (!motions.untimed().empty()) {
-        out.warnings.push_back("the plan has no motion time: " + motions.untimed());
-      } else if (!out.motions.empty()) {
-        out.cost = motionCost(out, request.prior);
-      }
+      buildMotions(out, true);
     }
     timing->add(timing::kPlanning, std::chrono::steady_clock::now() - start, 0);
   }
@@ -306,7 +316,37 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
     const auto start = std::chrono::steady_clock::now();
     {
       ScopedTimer s(*timing, timing::kSchedule);
-      out.schedule = detail::schedulePlan(out, *impl_->scene, *impl_->geometry, request.schedule_options);
+      detail::ArrangeStats arranged;
+      if (request.arrange) {
+        // A run of actions with the arms at once, for the arrangement to compare.
+        auto makespan = [&](const knowledge::Plan& linear) {
+          ScenePlanResult run;
+          run.result.plan = linear;
+          run.start_at = out.start_at;
+          try {
+            buildMotions(run, false);
+          } catch (const Error&) {
+            return std::numeric_limits<double>::infinity();
+          }
+          if (!run.cost) return run.motions.empty() ? 0.0 : std::numeric_limits<double>::infinity();
+          ScheduleOptions one = request.schedule_options;
+          one.max_branches = 1;
+          return detail::schedulePlan(run, *impl_->scene, *impl_->geometry, one).worst_makespan;
+        };
+        const knowledge::GroundTask ground(task.domain, task.problem, &externs);
+        if (std::optional<knowledge::Plan> plan =
+                detail::arrangePlan(ground, out, makespan, detail::ArrangeOptions{}, arranged)) {
+          out.result.plan = std::move(*plan);
+          out.check = knowledge::validatePlan(ground, out.result.plan);
+          buildMotions(out, true);
+        }
+      }
+      if (out.cost) {
+        out.schedule = detail::schedulePlan(out, *impl_->scene, *impl_->geometry, request.schedule_options);
+        out.schedule->episode_swaps = arranged.swaps;
+        out.schedule->plan_order_makespan = arranged.worst_before;
+        out.schedule->kept_in_plan_order = request.arrange ? arranged.kept_as_is : "";
+      }
     }
     timing->add(timing::kPlanning, std::chrono::steady_clock::now() - start, 0);
   }

@@ -91,6 +91,10 @@ struct ScenePlanRequest {
   bool validate = true;
   // Schedule the plan's actions with the arms at once (ScenePlanResult::schedule).
   bool schedule = true;
+  // With schedule: first arrange the plan for the arms at once (sensing
+  // first, one arm's episodes reordered where that shortens a branch;
+  // docs/schedule.md), kept only where it is faster and valid.
+  bool arrange = true;
   ScheduleOptions schedule_options;
   // The chance that a sensed atom is true, for the expected cost: by the
   // atom ("isEmptyBottle(bottle0)") or its predicate ("isEmptyBottle");

@@ -183,11 +183,12 @@ struct Stage {
     return args;
   }
   // "" once all is set (plan_id: a solved plan on the scene, by `search` if
-  // given), else what is not.
-  std::string prepare(const std::string& search = "") {
+  // given, with the `extra` fields of the plan request), else what is not.
+  std::string prepare(const std::string& search = "", const json& extra = json::object()) {
     if (server.waitFor("/v1/ready", ready, 30s).status != 200) return "kvp-server not ready: " + server.log();
     if (!robotsLive(server)) return "robots not live: " + server.log() + robot.log();
     json request{{"domain", "bartender/domain.kvp"}, {"problem", "scene"}};
+    request.update(extra);
     if (!search.empty()) request["search"] = search;
     Reply plan = server.call("POST", "/v1/plan", request);
     if (plan.status != 200 || plan.body.value("status", "") != "solved") return "no plan: " + plan.body.dump();
@@ -383,11 +384,17 @@ TEST(ServerOverDds, AfterACancelMidMotionTheArmsAreBroughtHomeAndTheNextPlanRuns
   EXPECT_NE(second.value("reason", "").find("bring it there first"), std::string::npos) << second.dump(1);
   EXPECT_EQ(moves(second), 0) << second.dump(1);
 
-  // Home: one motion for the arm that stopped on its way.
+  // Home: one motion for each arm that stopped on its way (with the arms at
+  // once, both may have been moving), none for an arm at home.
+  std::set<std::string> away;
+  for (const auto& [joint, position] : joints(server.call("GET", "/v1/robots")))
+    if (at_home.count(joint) && std::abs(position - at_home.at(joint)) > 1e-3)
+      away.insert(joint.substr(0, joint.find('/')));
+  ASSERT_FALSE(away.empty());
   Reply home = server.call("POST", "/v1/robots/home", {{"speed", 8}});
   ASSERT_EQ(home.status, 202) << home.body.dump();
-  ASSERT_EQ(home.body["moving"].size(), 1u) << home.body.dump();
-  EXPECT_EQ(home.body["unmoved"].size(), 1u) << home.body.dump();
+  ASSERT_EQ(home.body["moving"].size(), away.size()) << home.body.dump();
+  EXPECT_EQ(home.body["unmoved"].size(), 2 - away.size()) << home.body.dump();
   json homed = server.waitFor("/v1/executions/" + home.body["execution_id"].get<std::string>(), ended, 60s).body;
   ASSERT_EQ(homed.value("state", ""), "succeeded") << homed.dump(1) << server.log();
   EXPECT_EQ(homed.value("plan_id", ""), "home");
@@ -635,10 +642,10 @@ struct MovedRun {
   std::string logs;
 };
 MovedRun runWithAMove(const std::string& name, int domain, const std::string& search, const std::string& moved,
-                      const std::string& location) {
+                      const std::string& location, const json& plan_extra = json::object()) {
   MovedRun out;
   Stage stage(name, domain, "2");
-  if (std::string why = stage.prepare(search); !why.empty()) {
+  if (std::string why = stage.prepare(search, plan_extra); !why.empty()) {
     out.logs = why;
     return out;
   }
@@ -687,8 +694,10 @@ TEST(ServerOverDds, AnEmptyBottleMovedDuringAnExecutionIsReplannedForAndCleared)
   // bottle2 (empty, not yet touched) is seen at "left" while the left arm
   // picks up bottle0: the replan starts with bottle0 in the left hand and
   // bottle2 at left, and both end in the dishwasher.
-  // The default search (auto) replans.
-  const MovedRun run = runWithAMove("move_empty", 229, "", "bottle2", "left");
+  // The default search (auto) replans. The plan keeps its own order
+  // ("arrange": false): arranged for the arms at once, the right arm would
+  // fetch bottle2 while the left one picks up bottle0.
+  const MovedRun run = runWithAMove("move_empty", 229, "", "bottle2", "left", {{"arrange", false}});
   ASSERT_TRUE(replannedFor(run, "bottle2"));
   const json& done = run.done;
   // The old plan picked bottle2 up at far_right; the new one where it is now.

@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <map>
+#include <set>
 
 #include "knowledge/parser.h"
 #include "kvp/session.h"
@@ -74,6 +76,59 @@ TEST(Schedule, EveryBranchKeepsTheArmsApartAndOverlapsWhereItCan) {
   ASSERT_TRUE(j.contains("schedule"));
   EXPECT_EQ(j["schedule"]["branches"].size(), schedule.branches.size());
   EXPECT_TRUE(j["schedule"]["branches"][0]["actions"][0].contains("start_s"));
+}
+
+// The branch with these outcomes ("t"/"f" per bottle0..2), or null.
+const BranchSchedule* branchOf(const Schedule& s, const std::string& outcomes) {
+  for (const BranchSchedule& b : s.branches) {
+    std::map<std::string, std::string> o(b.outcomes.begin(), b.outcomes.end());
+    std::string key;
+    for (const char* bottle : {"bottle0", "bottle1", "bottle2"})
+      key += o[std::string("isEmptyBottle(") + bottle + ")"] == "true" ? "t" : "f";
+    if (key == outcomes) return &b;
+  }
+  return nullptr;
+}
+
+std::multiset<std::string> calls(const BranchSchedule& b) {
+  std::multiset<std::string> out;
+  for (const ScheduledAction& a : b.actions) out.insert(a.call);
+  return out;
+}
+
+TEST(Schedule, ArrangedForTheArmsAtOnceTheRightArmServesAnotherBottleWhileTheHandOffWaits) {
+  const auto s = bartender();
+  ScenePlanRequest in_order;
+  in_order.arrange = false;
+  const ScenePlanResult plain = s->plan(domain(), in_order);
+  const ScenePlanResult arranged = s->plan(domain());
+  ASSERT_TRUE(plain.schedule && arranged.schedule);
+  EXPECT_EQ(plain.schedule->episode_swaps, 0);
+  EXPECT_GT(arranged.schedule->episode_swaps, 0) << arranged.schedule->kept_in_plan_order;
+  EXPECT_EQ(arranged.schedule->kept_in_plan_order, "");
+  ASSERT_TRUE(arranged.check);
+  EXPECT_TRUE(arranged.check->valid) << arranged.check->str();
+  EXPECT_NEAR(arranged.schedule->plan_order_makespan, plain.schedule->worst_makespan, 1e-6);
+  EXPECT_LT(arranged.schedule->worst_makespan, plain.schedule->worst_makespan - 5.0);
+  // The demo's branch (bottle0 and bottle2 empty): in the plan's order the
+  // right arm does the hand-off of bottle0 first and nothing overlaps;
+  // arranged, it clears bottle2 while the left arm brings bottle0.
+  const BranchSchedule* before = branchOf(*plain.schedule, "tft");
+  const BranchSchedule* after = branchOf(*arranged.schedule, "tft");
+  ASSERT_TRUE(before && after);
+  EXPECT_GT(before->makespan / before->sequential, 0.9);
+  EXPECT_LE(after->makespan / after->sequential, 0.65) << toText(*arranged.schedule);
+  // Every branch does the same work as in the plan's order, re-checked.
+  for (const BranchSchedule& b : arranged.schedule->branches) {
+    std::string key;
+    for (const auto& [fact, outcome] : b.outcomes) key += outcome == "true" ? "t" : "f";
+    const BranchSchedule* same = branchOf(*plain.schedule, key);
+    ASSERT_TRUE(same) << key;
+    EXPECT_EQ(calls(b), calls(*same)) << key;
+    EXPECT_LE(b.makespan, same->makespan + 1e-6) << key;
+    EXPECT_EQ(s->recheckSchedule(arranged, b), "") << key;
+  }
+  EXPECT_EQ(s->recheck(arranged.result.plan, arranged), "");
 }
 
 TEST(Schedule, TheReCheckCatchesAnArmReachingTheHandOffWhileTheOtherStandsThere) {
