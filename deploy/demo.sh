@@ -14,7 +14,9 @@
 #   KVP_BIN=DIR           binaries (default: build/release/bin of this clone)
 #   KVP_DEMO_DOMAIN=N     DDS domain id (default: random in 120..199)
 #   KVP_DEMO_TRUTH=JSON   which bottles are empty, e.g. '{"bottle0": true, "bottle1": false, "bottle2": true}'
-#   KVP_DEMO_SPEED=S      the fake robot plays trajectories S times faster (default 50)
+#   KVP_DEMO_SPEED=S      the execution runs S times faster than real time (default 50): the
+#                         trajectories are commanded S times faster (POST /v1/execute speed) and
+#                         the fake robot's gripper takes 0.2 / S s, so the arms-at-once timing holds
 #   KVP_DEMO_KEEP=1       keep the work folder (logs, plan, trace) after the run
 #   KVP_DEMO_VISION=V     rendered (default: kvp-vision on a rendered frame) or
 #                         truth (kvp-fake-vision answers from the truth file)
@@ -25,6 +27,8 @@ bin="${KVP_BIN:-$root/build/release/bin}"
 domain="${KVP_DEMO_DOMAIN:-$((120 + RANDOM % 80))}"
 truth="${KVP_DEMO_TRUTH:-{\"bottle0\": true, \"bottle1\": false, \"bottle2\": true\}}"
 speed="${KVP_DEMO_SPEED:-50}"
+gripper_time=$(python3 -c "import sys; s = float(sys.argv[1]); assert 0 < s <= 1000; print(0.2 / s)" "$speed" 2>/dev/null) ||
+  { echo "demo: KVP_DEMO_SPEED must be a number in (0, 1000], not '$speed'" >&2; exit 1; }
 vision="${KVP_DEMO_VISION:-rendered}"
 scene="$root/models/bartender/scene.json"
 
@@ -77,7 +81,8 @@ start=$(date +%s.%N)
 "$bin/kvp-server" --listen 127.0.0.1:0 --port-file "$work/port" --scene "$scene" --model-root "$root/models" \
   --cache-folder "$work/volume_cache" --store "sqlite:$work/kvp.db" --dds-domain "$domain" >"$work/server.log" 2>&1 &
 pids+=($!)
-"$bin/kvp-fake-robot" --scene "$scene" --dds-domain "$domain" --speed "$speed" >"$work/robot.log" 2>&1 &
+"$bin/kvp-fake-robot" --scene "$scene" --dds-domain "$domain" --rate 500 --gripper-time "$gripper_time" \
+  >"$work/robot.log" 2>&1 &
 pids+=($!)
 if [[ "$vision" == rendered ]]; then
   "$bin/kvp-vision" --scene "$scene" --frames "$work/frames" --dds-domain "$domain" >"$work/vision.log" 2>&1 &
@@ -94,7 +99,7 @@ done
 [[ -s "$work/port" ]] || { echo "demo: kvp-server did not listen within 30 s" >&2; exit 1; }
 port="$(cat "$work/port")"
 vision_name=$([[ "$vision" == rendered ]] && echo "kvp-vision on $work/frames" || echo kvp-fake-vision)
-echo "   kvp-server on http://127.0.0.1:$port (pid ${pids[0]}), kvp-fake-robot --speed $speed (pid ${pids[1]}), $vision_name (pid ${pids[2]})"
+echo "   kvp-server on http://127.0.0.1:$port (pid ${pids[0]}), kvp-fake-robot (pid ${pids[1]}), $vision_name (pid ${pids[2]})"
 
 # The client: HTTP and JSON in python3 (standard library only).
 KVP_URL="http://127.0.0.1:$port" KVP_WORK="$work" KVP_START="$start" KVP_SERVER_PID="${pids[0]}" KVP_DEMO_SPEED="$speed" python3 - "$work/truth.json" <<'EOF'
@@ -158,7 +163,7 @@ _, text = call("GET", f"/v1/plans/{plan_id}?format=text")
 print(f"\n== plan {plan_id} (POST /v1/plan, problem \"scene\"; {plan_ms:.1f} ms over HTTP)")
 print("   " + text.rstrip().replace("\n", "\n   "))
 
-status, started = call("POST", "/v1/execute", {"plan_id": plan_id})
+status, started = call("POST", "/v1/execute", {"plan_id": plan_id, "speed": float(os.environ["KVP_DEMO_SPEED"])})
 if status != 202:
     fail(f"POST /v1/execute: HTTP {status}: {started}")
 xid = started["execution_id"]
@@ -198,7 +203,7 @@ for e in execution["trace"]:
 moves = sum(1 for e in execution["trace"] if e["kind"] == "moved")
 print(f"\n== result: {execution['state']}{(' (' + execution['reason'] + ')') if execution.get('reason') else ''};"
       f" {moves} motions, {execution['replans']} replans, execution {execution['duration']:.2f} s"
-      f" (fake robot speed {os.environ.get('KVP_DEMO_SPEED', '50')}); wall {wall:.2f} s, kvp-server CPU {cpu:.2f} s")
+      f" (speed {os.environ.get('KVP_DEMO_SPEED', '50')}); wall {wall:.2f} s, kvp-server CPU {cpu:.2f} s")
 print("   branch taken (sensed): " + ", ".join(f"{k} = {v}" for k, v in sorted(execution["sensed"].items())))
 # Both arms at once: the actions' makespan against one action at a time, as
 # executed (the trace) and as the plan's schedule has that branch.
@@ -211,7 +216,7 @@ for b in (plan.get("schedule") or {}).get("branches", []):
 if execution.get("sequential_duration"):
     print(f"   arms at once: makespan {execution['makespan']:.2f} s, one action at a time "
           f"{execution['sequential_duration']:.2f} s ({execution['makespan'] / execution['sequential_duration']:.2f})"
-          f" at fake robot speed {os.environ.get('KVP_DEMO_SPEED', '50')}{planned}")
+          f" at speed {os.environ.get('KVP_DEMO_SPEED', '50')}{planned}")
 seen = [line.strip() for line in open(os.path.join(work, "vision.log")) if line.startswith("frame ")]
 if seen:
     print("   what kvp-vision saw: " + seen[-1].split(": ", 1)[1])

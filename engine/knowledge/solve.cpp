@@ -46,6 +46,7 @@ Solution solveTask(const Task& task, ExternRegistry* externs, const SolveOptions
   {
     ScopedTimer planning(t, "planning");
     ground.emplace(task.domain, task.problem, externs, &t, options.grounding);
+    if (options.keep_ground) out.ground = ground->model();
     ScopedTimer search(t, "planning/search");
     out.result = planner->solve(*ground, options.limits);
   }

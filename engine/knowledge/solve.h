@@ -47,6 +47,9 @@ struct SolveOptions {
   // auto search's knowledge-level plans only.
   std::optional<bool> improve;
   std::int64_t improve_ms = 1000;
+  // Keep the ground model in Solution::ground, for later replays of plans
+  // on the same task (a GroundTask over it) without grounding again.
+  bool keep_ground = false;
 };
 
 // Calls of one extern during a plan request.
@@ -62,13 +65,14 @@ struct ExternCount {
 struct Solution {
   PlanResult result;  // status, plan, search stats
   SearchKind search = SearchKind::kDepthFirst;
-  std::vector<ExternCount> externs;        // in the domain's order
-  std::vector<std::string> notes;          // what a front end approximated (Problem::notes)
-  std::vector<std::string> warnings;       // what the caller should know of a plan that still solved
-  std::optional<PlanCheck> check;          // the knowledge-level replay, when it ran
-  std::optional<WorldCheck> world_check;   // the check in every world, when it ran
-  std::optional<ImproveStats> improved;    // what the improvement pass took out, when it ran
-  std::shared_ptr<TimingRegistry> timing;  // "planning", "planning/grounding", "planning/search", ...
+  std::vector<ExternCount> externs;           // in the domain's order
+  std::vector<std::string> notes;             // what a front end approximated (Problem::notes)
+  std::vector<std::string> warnings;          // what the caller should know of a plan that still solved
+  std::optional<PlanCheck> check;             // the knowledge-level replay, when it ran
+  std::optional<WorldCheck> world_check;      // the check in every world, when it ran
+  std::optional<ImproveStats> improved;       // what the improvement pass took out, when it ran
+  std::shared_ptr<TimingRegistry> timing;     // "planning", "planning/grounding", "planning/search", ...
+  std::shared_ptr<const GroundModel> ground;  // SolveOptions::keep_ground
 };
 
 // Plans `task` (which must outlive the call) with externs answered by

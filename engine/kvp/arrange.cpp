@@ -5,11 +5,15 @@
 #include <algorithm>
 #include <limits>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <set>
 #include <utility>
 #include <vector>
 
+#include "core/error.h"
 #include "knowledge/validate.h"
+#include "kvp/scheduler.h"
 
 namespace kvp::detail {
 namespace {
@@ -240,6 +244,99 @@ std::optional<knowledge::Plan> arrangePlan(const knowledge::GroundTask& task, co
                                            ArrangeStats& stats) {
   stats = ArrangeStats{};
   return Arranger(task, result, makespan, options, stats).run();
+}
+
+namespace {
+
+constexpr std::size_t kMaxRuns = 100000;   // Geometry::run_makespans
+constexpr std::size_t kMaxArranged = 256;  // Geometry::arranged_plans
+
+// What a schedule of `r` depends on besides the scene: the options and where the arms start.
+std::string optionsKey(const ScenePlanResult& r, const ScheduleOptions& o) {
+  std::string key = std::to_string(o.margin) + "," + std::to_string(o.step) + "," + std::to_string(o.slack) + "," +
+                    std::to_string(o.gripper_seconds);
+  for (const auto& [arm, place] : r.start_at) key += ";" + arm + "@" + place;
+  return key;
+}
+
+std::string planKey(const Plan& plan) {
+  std::string key = std::to_string(plan.root);
+  for (const PlanNode& n : plan.nodes) {
+    key += n.kind == PlanNode::Kind::kAction   ? "|a" + n.call() + ">" + std::to_string(n.next)
+           : n.kind == PlanNode::Kind::kBranch ? "|b" + n.branch
+                                               : "|d";
+    for (const auto& [label, child] : n.on) key += "," + label + ">" + std::to_string(child);
+  }
+  return key;
+}
+
+}  // namespace
+
+ArrangeStats arrangeScenePlan(ScenePlanResult& out, const knowledge::GroundTask& task, const Scene& scene,
+                              const Geometry& g, const ScheduleOptions& options,
+                              const std::function<void(ScenePlanResult&)>& build_motions) {
+  ScheduleOptions one = options;
+  one.max_branches = 1;
+  const std::string options_key = optionsKey(out, options);
+  // A run's makespan: its actions, their motions (arm:from>to and segments), the options.
+  auto makespan = [&](const Plan& linear) {
+    ScenePlanResult run;
+    run.result.plan = linear;
+    run.start_at = out.start_at;
+    try {
+      build_motions(run);
+    } catch (const Error&) {
+      return std::numeric_limits<double>::infinity();
+    }
+    if (!run.cost) return run.motions.empty() ? 0.0 : std::numeric_limits<double>::infinity();
+    std::string key = options_key;
+    for (const PlanNode& n : linear.nodes)
+      if (n.kind == PlanNode::Kind::kAction) key += ";" + n.call();
+    for (const ActionMotion& m : run.motions) {
+      key += ";" + m.manipulator + ":" + m.from + ">" + m.to + ":";
+      for (const MotionSegment& seg : m.segments)
+        key += seg.kind == MotionSegment::Kind::kMove ? 'm' : seg.close ? 'c' : 'o';
+    }
+    {
+      std::lock_guard<std::mutex> lock(g.mutex);
+      if (auto it = g.run_makespans.find(key); it != g.run_makespans.end()) return it->second;
+    }
+    const double m = schedulePlan(run, scene, g, one).worst_makespan;
+    std::lock_guard<std::mutex> lock(g.mutex);
+    if (g.run_makespans.size() >= kMaxRuns) g.run_makespans.clear();
+    return g.run_makespans.emplace(std::move(key), m).first->second;
+  };
+
+  const std::string key = options_key + "#" + planKey(out.result.plan);
+  std::shared_ptr<const Geometry::Arranged> arranged;
+  {
+    std::lock_guard<std::mutex> lock(g.mutex);
+    if (auto it = g.arranged_plans.find(key); it != g.arranged_plans.end()) arranged = it->second;
+  }
+  // Remembered for another domain with the same plan: replayed on this one before it is taken.
+  if (arranged && arranged->plan && !knowledge::validatePlan(task, *arranged->plan).valid) arranged.reset();
+  if (!arranged) {
+    ArrangeStats stats;
+    auto fresh = std::make_shared<Geometry::Arranged>();
+    fresh->plan = arrangePlan(task, out, makespan, ArrangeOptions{}, stats);
+    fresh->swaps = stats.swaps;
+    fresh->worst_before = stats.worst_before;
+    fresh->worst_after = stats.worst_after;
+    fresh->kept_as_is = stats.kept_as_is;
+    std::lock_guard<std::mutex> lock(g.mutex);
+    if (g.arranged_plans.size() >= kMaxArranged) g.arranged_plans.clear();
+    arranged = g.arranged_plans.emplace(key, std::move(fresh)).first->second;
+  }
+  ArrangeStats stats;
+  stats.swaps = arranged->swaps;
+  stats.worst_before = arranged->worst_before;
+  stats.worst_after = arranged->worst_after;
+  stats.kept_as_is = arranged->kept_as_is;
+  if (arranged->plan) {
+    out.result.plan = *arranged->plan;
+    out.check = knowledge::validatePlan(task, out.result.plan);
+  }
+  return stats;
 }
 
 }  // namespace kvp::detail

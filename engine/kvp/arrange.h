@@ -24,6 +24,7 @@
 #include "knowledge/plan.h"
 #include "knowledge/task.h"
 #include "kvp/session.h"
+#include "kvp/session_geometry.h"
 
 namespace kvp::detail {
 
@@ -53,5 +54,17 @@ using MakespanOf = std::function<double(const knowledge::Plan& linear)>;
 std::optional<knowledge::Plan> arrangePlan(const knowledge::GroundTask& task, const ScenePlanResult& result,
                                            const MakespanOf& makespan, const ArrangeOptions& options,
                                            ArrangeStats& stats);
+
+// Session::plan's arrangement: `out` (solved, with its motions; `task` the
+// ground task it was found on) takes the arranged plan when there is one
+// (out.check replayed again; its motions then to be rebuilt by the caller),
+// runs measured with `build_motions` (motions of a ScenePlanResult from its
+// plan and start_at) and schedulePlan. The makespan of each run and each
+// whole arrangement are kept with the scene's geometry (Geometry::
+// run_makespans, arranged_plans), so that the same plan on the same scene
+// is arranged once. Returns the stats (kept_as_is: why out is unchanged).
+ArrangeStats arrangeScenePlan(ScenePlanResult& out, const knowledge::GroundTask& task, const Scene& scene,
+                              const Geometry& g, const ScheduleOptions& options,
+                              const std::function<void(ScenePlanResult&)>& build_motions);
 
 }  // namespace kvp::detail

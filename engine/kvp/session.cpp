@@ -280,6 +280,7 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   options.search = request.search;
   options.limits = request.limits;
   options.validate = request.validate;
+  options.keep_ground = request.schedule && request.arrange;  // arrangePlan replays on it
   static_cast<knowledge::Solution&>(out) = knowledge::solveTask(task, &externs, options, timing);
   if (task.domain.findFunction(request.problem.arm_location) < 0) {
     // The motions are read from the arm-location function's assignments.
@@ -290,7 +291,10 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   out.start_at = request.problem.arm_at;
   out.scene_name = impl_->scene->name();
   out.scene_version = impl_->scene->version();
-  if (out.result.status != knowledge::PlanStatus::kSolved) return out;
+  if (out.result.status != knowledge::PlanStatus::kSolved) {
+    out.ground.reset();
+    return out;
+  }
   // The motions of out's plan (and its motion cost).
   auto buildMotions = [&](ScenePlanResult& r, bool report) {
     r.motions.clear(), r.node_motion.clear(), r.cost.reset();
@@ -318,28 +322,10 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
       ScopedTimer s(*timing, timing::kSchedule);
       detail::ArrangeStats arranged;
       if (request.arrange) {
-        // A run of actions with the arms at once, for the arrangement to compare.
-        auto makespan = [&](const knowledge::Plan& linear) {
-          ScenePlanResult run;
-          run.result.plan = linear;
-          run.start_at = out.start_at;
-          try {
-            buildMotions(run, false);
-          } catch (const Error&) {
-            return std::numeric_limits<double>::infinity();
-          }
-          if (!run.cost) return run.motions.empty() ? 0.0 : std::numeric_limits<double>::infinity();
-          ScheduleOptions one = request.schedule_options;
-          one.max_branches = 1;
-          return detail::schedulePlan(run, *impl_->scene, *impl_->geometry, one).worst_makespan;
-        };
-        const knowledge::GroundTask ground(task.domain, task.problem, &externs);
-        if (std::optional<knowledge::Plan> plan =
-                detail::arrangePlan(ground, out, makespan, detail::ArrangeOptions{}, arranged)) {
-          out.result.plan = std::move(*plan);
-          out.check = knowledge::validatePlan(ground, out.result.plan);
-          buildMotions(out, true);
-        }
+        const knowledge::GroundTask ground(out.ground, &externs);
+        arranged = detail::arrangeScenePlan(out, ground, *impl_->scene, *impl_->geometry, request.schedule_options,
+                                            [&](ScenePlanResult& r) { buildMotions(r, false); });
+        if (arranged.kept_as_is.empty()) buildMotions(out, true);
       }
       if (out.cost) {
         out.schedule = detail::schedulePlan(out, *impl_->scene, *impl_->geometry, request.schedule_options);
@@ -350,6 +336,7 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
     }
     timing->add(timing::kPlanning, std::chrono::steady_clock::now() - start, 0);
   }
+  out.ground.reset();  // not kept with the plan
   if (request.validate) {
     std::string motion = recheck(out.result.plan, out);
     if (!motion.empty()) throw Error(ErrorCode::kInternal, "a planned motion fails its re-check: " + motion);

@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -92,6 +93,20 @@ struct Geometry {
   // Are two motions (arm:from>to each) apart on a common clock at a start
   // offset (ms), for the schedule options? (ScheduleOptions)
   mutable std::map<std::string, bool> apart_in_time;
+  // The makespan of a run of actions with the arms at once (plan
+  // arrangement, kvp/arrange.h), keyed by its actions and their motions
+  // (arm:from>to), where the arms start and the schedule options. Bounded.
+  mutable std::map<std::string, double> run_makespans;
+  // Whole plans arranged (kvp/arrange.h), keyed by the plan, where the arms
+  // start and the schedule options: the arranged plan (none: kept as it
+  // is) and what arranging it found. Bounded.
+  struct Arranged {
+    std::optional<knowledge::Plan> plan;
+    int swaps = 0;
+    double worst_before = 0, worst_after = 0;
+    std::string kept_as_is;
+  };
+  mutable std::map<std::string, std::shared_ptr<const Arranged>> arranged_plans;
   mutable std::map<std::string, std::pair<std::int64_t, std::int64_t>> calls;
 
   void count(const std::string& name, bool hit) const {

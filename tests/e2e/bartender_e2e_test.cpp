@@ -169,13 +169,14 @@ class BartenderArmsAtOnce : public BartenderOverDds {
     std::ofstream(file) << truth.dump();
     return file;
   }
-  // One arm's kvp-fake-robot, `speed` times faster than real time.
+  // One arm's kvp-fake-robot, playing `speed` times faster than real time, with `flags`.
   static std::vector<std::string> armProcess(int domain, const std::string& robot,
-                                             const std::vector<std::string>& faults = {}, int speed = 50) {
+                                             const std::vector<std::string>& flags = {},
+                                             const std::string& speed = "50") {
     std::vector<std::string> args = fakeRobot(domain);
-    args.back() = std::to_string(speed);
+    args.back() = speed;
     args.insert(args.end(), {"--robot", robot});
-    args.insert(args.end(), faults.begin(), faults.end());
+    args.insert(args.end(), flags.begin(), flags.end());
     return args;
   }
   // A trajectory in a driver log: from "trajectory ROBOT ID ... at T" to
@@ -212,11 +213,15 @@ TEST_F(BartenderArmsAtOnce, TwoRobotsOverlapAndEndAsOneAtATime) {
   ASSERT_TRUE(plan_->schedule);
   const BranchSchedule& branch = mostOverlapping();
   ASSERT_LT(branch.makespan, branch.sequential) << "no branch of the bartender's schedule overlaps";
-  // Ten times real time: slow enough that the commands' latency stays small
-  // against the motions (at 50, a 1 s motion takes 20 ms).
+  // Ten times real time, all of it on the executor's clock: trajectories
+  // commanded ten times faster (ExecutionOptions::speed), played as they
+  // come, grippers a tenth of their 0.2 s, so that the timed overlaps keep
+  // their planned offsets; states at 500 Hz, so that the commands' latency
+  // stays small against the motions.
   const int domain = 107;
-  ChildProcess left(armProcess(domain, "arm_left", {}, 10), kOut + "arms_at_once_left.log");
-  ChildProcess right(armProcess(domain, "arm_right", {}, 10), kOut + "arms_at_once_right.log");
+  const std::vector<std::string> tenfold{"--gripper-time", "0.02", "--rate", "500"};
+  ChildProcess left(armProcess(domain, "arm_left", tenfold, "1"), kOut + "arms_at_once_left.log");
+  ChildProcess right(armProcess(domain, "arm_right", tenfold, "1"), kOut + "arms_at_once_right.log");
   ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile(branch, "overlap"),
                        "--dds-domain", std::to_string(domain)},
                       kOut + "arms_at_once_vision.log");
@@ -225,6 +230,7 @@ TEST_F(BartenderArmsAtOnce, TwoRobotsOverlapAndEndAsOneAtATime) {
   ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
   execution::ExecutionOptions options;
   options.state_timeout = 5.0;
+  options.speed = 10;
   execution::Executor executor(scene_, bridge, &bridge, options);
   const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "ao");
   ASSERT_EQ(r.state, execution::ExecutionState::kSucceeded) << r.reason << "\n" << left.log() << right.log();
@@ -267,9 +273,8 @@ TEST_F(BartenderArmsAtOnce, TwoRobotsOverlapAndEndAsOneAtATime) {
   std::cout << "[figure] arms at once, bartender branch";
   for (const auto& [fact, outcome] : branch.outcomes) std::cout << " " << fact << "=" << outcome;
   std::cout << ": planned makespan " << branch.makespan << " s of " << branch.sequential
-            << " s one at a time; executed (fake robots --speed 10) makespan " << r.makespan << " s of "
-            << r.sequential_duration << " s (" << r.makespan / r.sequential_duration << "), trajectories together "
-            << together << " s\n";
+            << " s one at a time; executed at speed 10 makespan " << r.makespan << " s of " << r.sequential_duration
+            << " s (" << r.makespan / r.sequential_duration << "), trajectories together " << together << " s\n";
 }
 
 TEST_F(BartenderArmsAtOnce, AFaultOnOneArmStopsBoth) {

@@ -70,6 +70,7 @@ struct Options {
   int domain = 0;
   double speed = 1.0;
   double rate = 100.0;
+  double gripper_time = 0.2;  // s (before --speed) a gripper command takes
   double drop_after = -1, stall_after = -1, exit_after = -1;
   int reject = 0;
   std::string fault_robot;
@@ -180,7 +181,7 @@ class FakeRobot {
     std::cout << "gripper " << r.name << " " << g.command_id << (g.close ? " close" : " open") << at() << std::endl;
     status(r, g.command_id, kvp::dds::CommandState::kAccepted, 0.0);
     r.grips.push_back({g.command_id, Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                                        std::chrono::duration<double>(0.2 / o_.speed))});
+                                                        std::chrono::duration<double>(o_.gripper_time / o_.speed))});
   }
 
   void step(Robot& r) {
@@ -235,6 +236,8 @@ int main(int argc, char** argv) {
   app.add_option("--dds-domain", o.domain, "DDS domain id")->required()->check(CLI::Range(0, 232));
   app.add_option("--speed", o.speed, "time scale: 2 plays trajectories twice as fast")->check(CLI::Range(1e-3, 1000.0));
   app.add_option("--rate", o.rate, "JointState rate (Hz)")->check(CLI::Range(1.0, 1000.0));
+  app.add_option("--gripper-time", o.gripper_time, "s a gripper command takes (before --speed; default 0.2)")
+      ->check(CLI::Range(0.0, 60.0));
   app.add_option("--drop-after", o.drop_after, "s after the first trajectory: stop publishing")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--reject", o.reject, "reject the N-th trajectory (1-based)")->check(CLI::PositiveNumber);

@@ -108,15 +108,18 @@ void printTable(const std::string& title, const std::vector<std::pair<std::strin
 }
 
 // The schedules with the arms at once (kvp/schedule.h): per scene, the
-// slowest branch's makespan against its sequential time, the branch that
-// gains most, and what scheduling costs against the whole of planning — in a
-// fresh session (the swept volumes prepared for it) and in a second plan on
-// the same session (warm, as in kvp-server).
+// slowest branch's makespan against its sequential time in the plan's own
+// order and arranged for the arms at once (side by side, one session), the
+// branch that gains most, the episodes swapped, and what scheduling
+// (arranging included) costs against the whole of planning — in a fresh
+// session (the swept volumes prepared for it) and in a second plan on the
+// same session (warm, as in kvp-server).
 void armsAtOnce(const std::vector<std::pair<std::string, std::pair<std::string, std::string>>>& cases,
                 const knowledge::Domain& domain, const std::string& cache) {
-  std::printf("\nArms at once (schedules; depth-first plans, warm volume cache)\n");
-  std::printf("%-12s %8s %10s %10s %7s %9s %11s %11s %11s %11s\n", "scene", "branches", "makespan s", "one-by-one",
-              "ratio", "best", "sched ms", "plan ms", "warm sched", "warm plan");
+  std::printf("\nArms at once (schedules; depth-first plans, warm volume cache; makespan / one at a time)\n");
+  std::printf("%-12s %8s %10s %10s %10s %7s %7s %6s %6s %9s %9s %10s %10s\n", "scene", "branches", "one-by-one",
+              "in order", "arranged", "ratio", "arr.", "best", "swaps", "sched ms", "plan ms", "warm sched",
+              "warm plan");
   for (const auto& [name, scene] : cases) {
     SessionOptions so;
     so.cache_folder = cache;
@@ -135,18 +138,22 @@ void armsAtOnce(const std::vector<std::pair<std::string, std::pair<std::string, 
         if (e.name == timing::kPlanning) ms[pass][1] = e.millis();
       }
     }
-    if (!r.schedule) {
+    request.arrange = false;
+    const ScenePlanResult in_order = session->plan(domain, request);
+    if (!r.schedule || !in_order.schedule) {
       std::printf("%-12s %s\n", name.c_str(), knowledge::toString(r.result.status));
       continue;
     }
     double best = 1.0;
     for (const BranchSchedule& b : r.schedule->branches)
       if (b.sequential > 0) best = std::min(best, b.makespan / b.sequential);
-    const double ratio =
-        r.schedule->worst_sequential > 0 ? r.schedule->worst_makespan / r.schedule->worst_sequential : 1;
-    std::printf("%-12s %8lld %10.1f %10.1f %7.2f %9.2f %11.3f %11.3f %11.3f %11.3f\n", name.c_str(),
-                static_cast<long long>(r.schedule->branch_count), r.schedule->worst_makespan,
-                r.schedule->worst_sequential, ratio, best, ms[0][0], ms[0][1], ms[1][0], ms[1][1]);
+    auto ratio = [](const Schedule& x) { return x.worst_sequential > 0 ? x.worst_makespan / x.worst_sequential : 1; };
+    std::printf("%-12s %8lld %10.1f %10.1f %10.1f %7.2f %7.2f %6.2f %6d %9.3f %9.3f %10.3f %10.3f\n", name.c_str(),
+                static_cast<long long>(r.schedule->branch_count), r.schedule->worst_sequential,
+                in_order.schedule->worst_makespan, r.schedule->worst_makespan, ratio(*in_order.schedule),
+                ratio(*r.schedule), best, r.schedule->episode_swaps, ms[0][0], ms[0][1], ms[1][0], ms[1][1]);
+    if (!r.schedule->kept_in_plan_order.empty())
+      std::printf("  %-10s kept in plan order: %s\n", "", r.schedule->kept_in_plan_order.c_str());
   }
 }
 
