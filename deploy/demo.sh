@@ -14,7 +14,7 @@
 #   KVP_BIN=DIR           binaries (default: build/release/bin of this clone)
 #   KVP_DEMO_DOMAIN=N     DDS domain id (default: random in 120..199)
 #   KVP_DEMO_TRUTH=JSON   which bottles are empty, e.g. '{"bottle0": true, "bottle1": false, "bottle2": true}'
-#   KVP_DEMO_SPEED=S      the execution runs S times faster than real time (default 50): the
+#   KVP_DEMO_SPEED=S      the execution runs S times faster than real time (default 10): the
 #                         trajectories are commanded S times faster (POST /v1/execute speed) and
 #                         the fake robot's gripper takes 0.2 / S s, so the arms-at-once timing holds
 #   KVP_DEMO_KEEP=1       keep the work folder (logs, plan, trace) after the run
@@ -26,7 +26,7 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${KVP_BIN:-$root/build/release/bin}"
 domain="${KVP_DEMO_DOMAIN:-$((120 + RANDOM % 80))}"
 truth="${KVP_DEMO_TRUTH:-{\"bottle0\": true, \"bottle1\": false, \"bottle2\": true\}}"
-speed="${KVP_DEMO_SPEED:-50}"
+speed="${KVP_DEMO_SPEED:-10}"
 gripper_time=$(python3 -c "import sys; s = float(sys.argv[1]); assert 0 < s <= 1000; print(0.2 / s)" "$speed" 2>/dev/null) ||
   { echo "demo: KVP_DEMO_SPEED must be a number in (0, 1000], not '$speed'" >&2; exit 1; }
 vision="${KVP_DEMO_VISION:-rendered}"
@@ -203,7 +203,7 @@ for e in execution["trace"]:
 moves = sum(1 for e in execution["trace"] if e["kind"] == "moved")
 print(f"\n== result: {execution['state']}{(' (' + execution['reason'] + ')') if execution.get('reason') else ''};"
       f" {moves} motions, {execution['replans']} replans, execution {execution['duration']:.2f} s"
-      f" (speed {os.environ.get('KVP_DEMO_SPEED', '50')}); wall {wall:.2f} s, kvp-server CPU {cpu:.2f} s")
+      f" (speed {os.environ.get('KVP_DEMO_SPEED', '10')}); wall {wall:.2f} s, kvp-server CPU {cpu:.2f} s")
 print("   branch taken (sensed): " + ", ".join(f"{k} = {v}" for k, v in sorted(execution["sensed"].items())))
 # Both arms at once: the actions' makespan against one action at a time, as
 # executed (the trace) and as the plan's schedule has that branch.
@@ -216,7 +216,7 @@ for b in (plan.get("schedule") or {}).get("branches", []):
 if execution.get("sequential_duration"):
     print(f"   arms at once: makespan {execution['makespan']:.2f} s, one action at a time "
           f"{execution['sequential_duration']:.2f} s ({execution['makespan'] / execution['sequential_duration']:.2f})"
-          f" at speed {os.environ.get('KVP_DEMO_SPEED', '50')}{planned}")
+          f" at speed {os.environ.get('KVP_DEMO_SPEED', '10')}{planned}")
 seen = [line.strip() for line in open(os.path.join(work, "vision.log")) if line.startswith("frame ")]
 if seen:
     print("   what kvp-vision saw: " + seen[-1].split(": ", 1)[1])

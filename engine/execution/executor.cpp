@@ -16,6 +16,7 @@
 #include <cmath>
 #include <regex>
 #include <sstream>
+#include <system_error>
 #include <thread>
 #include <utility>
 
@@ -141,8 +142,10 @@ Executor::Snapshot Executor::snapshot() const {
   return {result_, current_node_};
 }
 
-void Executor::record(TraceEntry entry) {
-  entry.t = seconds(Clock::now() - started_);
+void Executor::record(TraceEntry entry) { recordAt(std::move(entry), Clock::now()); }
+
+void Executor::recordAt(TraceEntry entry, Clock::time_point at) {
+  entry.t = seconds(at - started_);
   entry.stamp_ns = wallNs();
   std::lock_guard lock(mutex_);
   result_.trace.push_back(std::move(entry));
@@ -235,7 +238,7 @@ std::optional<Executor::Failure> Executor::monitor(const std::string& moving,
                                                    const std::vector<motion::TrajectorySample>* path,
                                                    const std::vector<int>* indices) {
   if (cancelled_.load()) return Failure{"cancelled", false};
-  if (halt_.load()) return Failure{"stopped with every arm", false};
+  if (halt_.load()) return Failure{"stopped with every arm", false, true};
   const Clock::time_point now = Clock::now();
   for (const std::string& r : plan_robots_) {
     std::optional<RobotState> s = robots_.state(r);
@@ -339,8 +342,8 @@ std::optional<Executor::Failure> Executor::checkStarts(const ExecutablePlan& pla
   return std::nullopt;
 }
 
-std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMotion& m, const motion::JointPath& path,
-                                                       int segment) {
+std::optional<Executor::Failure> Executor::executeMove(Task& task, int node, const ActionMotion& m,
+                                                       const motion::JointPath& path, int segment) {
   if (path.empty()) return std::nullopt;
   const kinematics::Chain& c = chain(m.manipulator);
   std::vector<int> indices;
@@ -377,15 +380,18 @@ std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMot
   e.text = m.manipulator + " segment " + std::to_string(segment);
   e.duration = duration;
   record(e);
-  if (!send(command)) return Failure{"stopped with every arm", false};
+  if (auto f = keepTime(task, segment)) return f;
+  if (!send(command)) return Failure{"stopped with every arm", false, true};
 
   const Clock::time_point sent = Clock::now();
   const auto deadline = sent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
                                    duration * options_.timeout_factor + options_.timeout_margin));
-  if (auto f =
-          awaitSucceeded(m.robot, "trajectory", command.command_id, deadline,
-                         "no SUCCEEDED for " + command.command_id + " within " + fmt(seconds(deadline - sent)) + " s",
-                         [&] { return monitor(m.robot, &samples, &indices); }))
+  if (auto f = awaitSucceeded(
+          m.robot, "trajectory", command.command_id, deadline,
+          "no SUCCEEDED for " + command.command_id + " within " + fmt(seconds(deadline - sent)) + " s", [&] {
+            if (auto f = monitor(m.robot, &samples, &indices)) return f;
+            return keptTime(task);
+          }))
     return f;
   // SUCCEEDED: the state must arrive at the goal (allowing for state lag).
   const Eigen::VectorXd& goal = samples.back().position;
@@ -416,7 +422,8 @@ std::optional<Executor::Failure> Executor::executeMove(int node, const ActionMot
   return std::nullopt;
 }
 
-std::optional<Executor::Failure> Executor::executeGripper(int node, const ActionMotion& m, bool close, int segment) {
+std::optional<Executor::Failure> Executor::executeGripper(Task& task, int node, const ActionMotion& m, bool close,
+                                                          int segment) {
   GripperCommand command{m.robot,
                          execution_id_ + "/n" + std::to_string(node) + "/s" + std::to_string(segment) + "/" +
                              std::to_string(++command_seq_),
@@ -428,21 +435,24 @@ std::optional<Executor::Failure> Executor::executeGripper(int node, const Action
   e.command_id = command.command_id;
   e.text = close ? "close" : "open";
   record(std::move(e));
-  if (!send(command)) return Failure{"stopped with every arm", false};
+  if (auto f = keepTime(task, segment)) return f;
+  if (!send(command)) return Failure{"stopped with every arm", false, true};
   const Clock::time_point sent = Clock::now();
   const auto deadline =
       sent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.gripper_timeout));
   return awaitSucceeded(
       m.robot, "gripper", command.command_id, deadline,
-      "no SUCCEEDED for gripper " + command.command_id + " within " + fmt(options_.gripper_timeout) + " s",
-      [&] { return monitor("", nullptr, nullptr); });
+      "no SUCCEEDED for gripper " + command.command_id + " within " + fmt(options_.gripper_timeout) + " s", [&] {
+        if (auto f = monitor("", nullptr, nullptr)) return f;
+        return keptTime(task);
+      });
 }
 
-std::optional<Executor::Failure> Executor::executeMotion(int node, const ActionMotion& m) {
+std::optional<Executor::Failure> Executor::executeMotion(Task& task, int node, const ActionMotion& m) {
   int segment = 0;
   for (const MotionSegment& s : m.segments) {
-    std::optional<Failure> f = s.kind == MotionSegment::Kind::kMove ? executeMove(node, m, s.path, segment)
-                                                                    : executeGripper(node, m, s.close, segment);
+    std::optional<Failure> f = s.kind == MotionSegment::Kind::kMove ? executeMove(task, node, m, s.path, segment)
+                                                                    : executeGripper(task, node, m, s.close, segment);
     if (f) return f;
     ++segment;
   }
@@ -584,7 +594,63 @@ struct Executor::Task {
   std::optional<Failure> failure;  // written by the thread before `ended`
   std::atomic<bool> ended{false};
   std::thread thread;
+  // Timed overlaps: its place on the branch's clock (plan time), its phases
+  // (a segment each: start from the action's start, duration), and, under
+  // timing_mutex_, when each phase began and its timed partners.
+  struct Phase {
+    double start = 0, duration = 0;
+  };
+  double scheduled = 0;
+  std::vector<Phase> phases;
+  int current = -1;         // the phase under way (a move already where it goes has none)
+  Clock::time_point begun;  // when it began
+  std::vector<const Task*> partners;
 };
+
+double Executor::position(const Task& t, Clock::time_point now) const {
+  if (t.ended.load()) return std::numeric_limits<double>::infinity();
+  if (t.current < 0 || t.current >= static_cast<int>(t.phases.size())) return t.scheduled;
+  const Task::Phase& p = t.phases[static_cast<std::size_t>(t.current)];
+  const double into = seconds(now - t.begun) * options_.speed;
+  return t.scheduled + p.start + std::min(p.duration, into);
+}
+
+std::optional<Executor::Failure> Executor::keepTime(Task& task, int phase) {
+  while (true) {
+    {
+      std::lock_guard lock(timing_mutex_);
+      const bool planned = phase >= 0 && phase < static_cast<int>(task.phases.size());
+      const double here = planned ? task.scheduled + task.phases[static_cast<std::size_t>(phase)].start : 0.0;
+      bool behind = false;  // a partner lags behind where this phase begins
+      const Clock::time_point now = Clock::now();
+      for (const Task* p : task.partners)
+        if (planned && here - position(*p, now) > 0.5 * slack_) behind = true;
+      if (!behind) {
+        task.current = phase;
+        task.begun = Clock::now();
+        return std::nullopt;
+      }
+    }
+    if (auto f = monitor("", nullptr, nullptr)) return f;
+    std::this_thread::sleep_for(kPoll);
+  }
+}
+
+std::optional<Executor::Failure> Executor::keptTime(const Task& task) {
+  std::lock_guard lock(timing_mutex_);
+  if (task.partners.empty()) return std::nullopt;
+  const Clock::time_point now = Clock::now();
+  const double here = position(task, now);
+  for (const Task* p : task.partners) {
+    const double there = position(*p, now);
+    if (std::isfinite(there) && std::abs(here - there) > slack_ + 1e-9)
+      return Failure{"a timed overlap with node " + std::to_string(p->node) + " lost its timing (" +
+                         fmt(std::abs(here - there)) + " s of plan time apart: at " + fmt(here, 4) + " s and " +
+                         fmt(there, 4) + " s of the branch's clock; slack " + fmt(slack_) + " s)",
+                     false};
+  }
+  return std::nullopt;
+}
 
 void Executor::runAction(Task& task, const ExecutablePlan& plan, int node) {
   const knowledge::PlanNode& n = plan.plan.nodes[static_cast<std::size_t>(node)];
@@ -594,11 +660,11 @@ void Executor::runAction(Task& task, const ExecutablePlan& plan, int node) {
   e.node = node;
   e.text = n.call();
   if (motion != plan.motions.end()) e.robot = motion->second.robot;
-  record(e);
+  recordAt(e, task.started);  // when the walk started it (its thread may start later)
   std::optional<Failure> failure;
   try {
     if (motion != plan.motions.end()) {
-      failure = executeMotion(node, motion->second);
+      failure = executeMotion(task, node, motion->second);
     } else if (n.next >= 0 && n.next < static_cast<int>(plan.plan.nodes.size()) &&
                plan.plan.nodes[static_cast<std::size_t>(n.next)].kind == knowledge::PlanNode::Kind::kBranch) {
       std::string value;
@@ -619,6 +685,10 @@ void Executor::runAction(Task& task, const ExecutablePlan& plan, int node) {
     first_start_ = std::min(first_start_, from);
     result_.makespan = std::max(0.0, to - first_start_);
     result_.sequential_duration += end.duration;
+  }
+  if (failure) {
+    std::lock_guard lock(command_mutex_);  // no other action sends a command before the walk stops them all
+    halt_.store(true);
   }
   task.failure = std::move(failure);
   task.ended.store(true);
@@ -723,12 +793,12 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
   };
   // A replanned plan, from its root (every task has ended); or why it cannot run.
   auto switchTo = [&](ExecutablePlan&& next) -> std::optional<std::string> {
+    joiner.join();
     try {
       prepare(next);
     } catch (const Error& e) {
       return "replanned plan: " + e.message();
     }
-    joiner.join();
     plan = std::move(next);
     walk.clear(), tasks.clear(), waits.clear(), walk_done_.clear();
     frontier = plan.plan.root;
@@ -737,19 +807,33 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
     return std::nullopt;
   };
   std::vector<std::string> fresh;  // new objects, replanned for once what runs has ended
+  // The actions that ended (ReplanRequest::done), read just before a replan.
+  auto refreshDone = [&] {
+    for (std::size_t i = 0; i < tasks.size(); ++i)
+      if (tasks[i] && tasks[i]->ended.load() && !tasks[i]->failure) walk_done_.insert(walk[i]);
+  };
 
   while (true) {
     if (cancelled_.load()) return fail("cancelled", nextNode());
 
-    // An action that failed stops every arm; a FAILED command may be replanned.
-    for (std::size_t i = 0; i < tasks.size(); ++i) {
-      if (!tasks[i] || !tasks[i]->ended.load() || !tasks[i]->failure) continue;
+    // An action that failed stops every arm; a FAILED command may be
+    // replanned. The failure that stopped the others is the one told.
+    std::vector<std::size_t> failed;
+    for (std::size_t i = 0; i < tasks.size(); ++i)
+      if (tasks[i] && tasks[i]->ended.load() && tasks[i]->failure) failed.push_back(i);
+    std::stable_partition(failed.begin(), failed.end(), [&](std::size_t i) { return !tasks[i]->failure->halted; });
+    if (!failed.empty() && tasks[failed.front()]->failure->halted && running()) {
+      std::this_thread::sleep_for(kPoll);  // the action that stopped them is about to tell why
+      continue;
+    }
+    for (std::size_t i : failed) {
       const Failure f = *tasks[i]->failure;
       const int node = walk[i];
       const std::string call = plan.plan.nodes[static_cast<std::size_t>(node)].call();
       if (f.replannable && options_.replan_on_failure && replanner_) {
         stopAll(f.reason);
         joiner.join();
+        refreshDone();
         if (std::optional<ExecutablePlan> next = replan(call + " failed: " + f.reason, {}, node)) {
           if (std::optional<std::string> why = switchTo(std::move(*next))) return fail(*why, node);
           break;
@@ -757,8 +841,6 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
       }
       return fail(call + ": " + f.reason, node);
     }
-    for (std::size_t i = 0; i < tasks.size(); ++i)
-      if (tasks[i] && tasks[i]->ended.load() && !tasks[i]->failure) walk_done_.insert(walk[i]);
 
     // New or moved objects: a replan, once the actions under way have ended.
     for (std::string& o : newObjects()) fresh.push_back(std::move(o));
@@ -773,6 +855,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
         continue;
       }
       const int node = nextNode();
+      refreshDone();
       if (!fresh.empty()) {
         std::string reason = "new object";
         for (const std::string& o : fresh) reason += " " + o;
@@ -797,6 +880,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
 
     // Reach on along the plan: actions, and branches whose value is known.
     bool reached = false;
+    int unsensed = -1;      // a branch whose value is not known yet
     auto all_ended = [&] {  // and none failed
       return std::all_of(tasks.begin(), tasks.end(), [](const auto& t) { return t && t->ended.load() && !t->failure; });
     };
@@ -821,13 +905,10 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
         std::lock_guard lock(mutex_);
         if (auto it = result_.sensed.find(n.branch); it != result_.sensed.end()) value = it->second;
       }
-      if (value.empty()) {
-        // Its sensing action has not answered yet; without one, the branch
-        // senses for itself once the actions before it have ended.
+      if (value.empty()) {  // its sensing action has not answered yet
         --steps;
-        if (!all_ended()) break;
-        setNode(frontier);
-        if (std::optional<std::string> why = sense(frontier, n.branch, value)) return fail(*why, frontier);
+        unsensed = frontier;
+        break;
       }
       auto next = std::find_if(n.on.begin(), n.on.end(), [&](const auto& kv) { return kv.first == value; });
       if (next == n.on.end()) {
@@ -847,14 +928,57 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
     if (reached) waits = startWaits(plan.schedule ? &*plan.schedule : nullptr, walk);
 
     // Start what may start.
+    slack_ = plan.schedule ? plan.schedule->slack : 0.0;
+    // A scheduled action's phases on the branch's clock: its moves as the
+    // executor times them, scaled to the scheduled duration with its
+    // gripper commands at Schedule::gripper_seconds.
+    auto plan_phases = [&](Task& t, const StartWaits& w) {
+      t.scheduled = w.start;
+      auto motion = plan.motions.find(t.node);
+      if (motion == plan.motions.end()) return;
+      const double grip = plan.schedule->gripper_seconds;
+      double moves = 0;
+      std::vector<double> seconds_of;
+      for (const MotionSegment& seg : motion->second.segments) {
+        double d = grip;
+        if (seg.kind == MotionSegment::Kind::kMove) {
+          d = 0;
+          if (seg.path.size() >= 2) {
+            try {
+              d = motion::quinticTrajectory(chain(motion->second.manipulator), seg.path, options_.trajectory)
+                      .duration();
+            } catch (const Error&) {
+              d = 0;
+            }
+          }
+          moves += d;
+        }
+        seconds_of.push_back(d);
+      }
+      double scale = 1.0;
+      if (moves > 0) {
+        double planned_moves = w.end - w.start;
+        for (std::size_t i = 0; i < seconds_of.size(); ++i)
+          if (motion->second.segments[i].kind == MotionSegment::Kind::kGripper) planned_moves -= grip;
+        scale = planned_moves > 0 ? planned_moves / moves : 1.0;
+      }
+      double at = 0;
+      for (std::size_t i = 0; i < seconds_of.size(); ++i) {
+        const bool move = motion->second.segments[i].kind == MotionSegment::Kind::kMove;
+        const double d = move ? seconds_of[i] * scale : seconds_of[i];
+        t.phases.push_back({at, d});
+        at += d;
+      }
+    };
     const Clock::time_point now = Clock::now();
     const double plan_time = 1.0 / options_.speed;  // s of execution per s of plan time
     const double slack = plan.schedule ? plan.schedule->slack : 0.0;
-    auto ended = [&](std::size_t i) { return tasks[i] && tasks[i]->ended.load(); };
+    auto ended = [&](std::size_t i) { return tasks[i] && tasks[i]->ended.load() && !tasks[i]->failure; };
+    int started_now = 0;
     for (std::size_t k = 0; k < walk.size(); ++k) {
       if (tasks[k]) continue;
       const StartWaits& w = waits[k];
-      bool ready = std::all_of(w.ended.begin(), w.ended.end(), ended);
+      bool ready = !w.hold && std::all_of(w.ended.begin(), w.ended.end(), ended);
       // A timed partner: at the planned offset from its start, within half
       // the slack; later than that, only once it has ended.
       for (const StartWaits::Timed& t : w.timed) {
@@ -869,11 +993,37 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
       if (!ready) continue;
       auto task = std::make_unique<Task>();
       task->node = walk[k];
+      if (w.scheduled) plan_phases(*task, w);
+      {
+        std::lock_guard lock(timing_mutex_);
+        for (const StartWaits::Timed& p : w.timed) {
+          Task& partner = *tasks[p.position];
+          task->partners.push_back(&partner);
+          partner.partners.push_back(task.get());
+        }
+      }
       task->started = Clock::now();
       setNode(walk[k]);
       Task& t = *task;
       tasks[k] = std::move(task);
-      t.thread = std::thread([this, &t, &plan, node = walk[k]] { runAction(t, plan, node); });
+      try {
+        t.thread = std::thread([this, &t, &plan, node = walk[k]] { runAction(t, plan, node); });
+      } catch (const std::system_error& e) {
+        const std::string call = plan.plan.nodes[static_cast<std::size_t>(walk[k])].call();
+        tasks[k].reset();
+        return fail("cannot start a thread for " + call + ": " + e.what(), walk[k]);
+      }
+      ++started_now;
+    }
+
+    // A branch without a sensing action before it senses for itself, once
+    // nothing runs and nothing else can start.
+    if (unsensed >= 0 && started_now == 0 && !running()) {
+      const knowledge::PlanNode& b = plan.plan.nodes[static_cast<std::size_t>(unsensed)];
+      setNode(unsensed);
+      std::string value;
+      if (std::optional<std::string> why = sense(unsensed, b.branch, value)) return fail(*why, unsensed);
+      continue;  // reached past it next
     }
 
     // The end: a leaf reached and every action ended.

@@ -144,6 +144,7 @@ class Executor {
   struct Failure {
     std::string reason;
     bool replannable = false;  // a FAILED command
+    bool halted = false;       // stopped because another action failed
   };
   struct Task;  // one action of the walk on its thread (executor.cpp)
   // Runs action `node` of `plan` (its motion, or its sensing) on task's thread.
@@ -158,9 +159,21 @@ class Executor {
                                  Eigen::VectorXd& current) const;
   // atStart for the first motion of every arm the plan moves.
   std::optional<Failure> checkStarts(const ExecutablePlan& plan) const;
-  std::optional<Failure> executeMotion(int node, const ActionMotion& motion);
-  std::optional<Failure> executeMove(int node, const ActionMotion& motion, const motion::JointPath& path, int segment);
-  std::optional<Failure> executeGripper(int node, const ActionMotion& motion, bool close, int segment);
+  std::optional<Failure> executeMotion(Task& task, int node, const ActionMotion& motion);
+  std::optional<Failure> executeMove(Task& task, int node, const ActionMotion& motion, const motion::JointPath& path,
+                                     int segment);
+  std::optional<Failure> executeGripper(Task& task, int node, const ActionMotion& motion, bool close, int segment);
+  // Timed overlaps (kvp/schedule.h timed_with) keep their timing: before
+  // phase `phase` (a segment) of `task` it waits until no timed partner
+  // lags its plan by more than half the slack behind it, then marks the
+  // phase begun; during a phase, keptTime fails once a partner is more than
+  // the slack apart from it (every arm is then stopped).
+  std::optional<Failure> keepTime(Task& task, int phase);
+  std::optional<Failure> keptTime(const Task& task);
+  // Where `task` is on the branch's clock (s of plan time), from when its
+  // phase under way began (the commands' timing); +inf once it has ended.
+  // Under timing_mutex_.
+  double position(const Task& task, Clock::time_point now) const;
   std::optional<Failure> monitor(const std::string& moving, const std::vector<motion::TrajectorySample>* path,
                                  const std::vector<int>* indices);
   // Polls command `command_id` (a `what`: "trajectory", "gripper") sent to
@@ -177,6 +190,7 @@ class Executor {
   std::vector<std::string> takeMoved();
   void stopAll(const std::string& reason);
   void record(TraceEntry entry);
+  void recordAt(TraceEntry entry, Clock::time_point at);  // with `t` from `at`
   void setNode(int node);
   std::optional<std::vector<int>> jointIndices(const RobotState& state, const std::vector<std::string>& names) const;
   const kinematics::Chain& chain(const std::string& manipulator);
@@ -192,8 +206,10 @@ class Executor {
   std::set<std::string> known_objects_;
   std::string execution_id_;
   std::atomic<int> command_seq_{0};
-  std::atomic<bool> halt_{false};  // stopAll was called: every action's thread ends
-  std::mutex command_mutex_;       // a command is sent, or halt_ set, under it
+  std::atomic<bool> halt_{false};    // stopAll was called: every action's thread ends
+  std::mutex command_mutex_;         // a command is sent, or halt_ set, under it
+  mutable std::mutex timing_mutex_;  // guards the tasks' partners and phases begun
+  double slack_ = 0;                 // s of plan time: the running plan's Schedule::slack
   Clock::time_point started_;
 
   std::atomic<bool> cancelled_{false};

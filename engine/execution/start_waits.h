@@ -24,10 +24,16 @@ struct StartWaits {
     double offset;         // s of plan time after its start
   };
   std::vector<Timed> timed;
-  bool scheduled = false;  // from the schedule (false: one at a time)
+  bool scheduled = false;     // from the schedule (false: one at a time)
+  double start = 0, end = 0;  // s on the branch's clock, when scheduled
+  // A branch of the schedule that agrees with the walk has an action past
+  // the walk (beyond a branch not sensed yet) that ends before this one
+  // starts, or is its timed partner: it waits until the walk gets there.
+  bool hold = false;
 };
 
-// Per position of `walk`; `schedule` may be null.
+// Per position of `walk`; `schedule` may be null. Where several scheduled
+// branches agree with the walk (its outcomes so far), each one's waits count.
 std::vector<StartWaits> startWaits(const Schedule* schedule, const std::vector<int>& walk);
 
 }  // namespace kvp::execution

@@ -251,12 +251,14 @@ namespace {
 constexpr std::size_t kMaxRuns = 100000;   // Geometry::run_makespans
 constexpr std::size_t kMaxArranged = 256;  // Geometry::arranged_plans
 
-// What a schedule of `r` depends on besides the scene: the options and where the arms start.
+// What an arrangement of `r` depends on besides the scene's geometry: the
+// schedule options, where the arms start, and the problem (what stands
+// where, what is known, what a hand holds).
 std::string optionsKey(const ScenePlanResult& r, const ScheduleOptions& o) {
   std::string key = std::to_string(o.margin) + "," + std::to_string(o.step) + "," + std::to_string(o.slack) + "," +
                     std::to_string(o.gripper_seconds);
   for (const auto& [arm, place] : r.start_at) key += ";" + arm + "@" + place;
-  return key;
+  return key + "\n" + r.problem_text;
 }
 
 std::string planKey(const Plan& plan) {
@@ -313,8 +315,12 @@ ArrangeStats arrangeScenePlan(ScenePlanResult& out, const knowledge::GroundTask&
     std::lock_guard<std::mutex> lock(g.mutex);
     if (auto it = g.arranged_plans.find(key); it != g.arranged_plans.end()) arranged = it->second;
   }
-  // Remembered for another domain with the same plan: replayed on this one before it is taken.
-  if (arranged && arranged->plan && !knowledge::validatePlan(task, *arranged->plan).valid) arranged.reset();
+  // Remembered, perhaps for another domain with the same plan: replayed on this one before it is taken.
+  std::optional<knowledge::PlanCheck> check;
+  if (arranged && arranged->plan) {
+    check = knowledge::validatePlan(task, *arranged->plan);
+    if (!check->valid) arranged.reset(), check.reset();
+  }
   if (!arranged) {
     ArrangeStats stats;
     auto fresh = std::make_shared<Geometry::Arranged>();
@@ -325,7 +331,8 @@ ArrangeStats arrangeScenePlan(ScenePlanResult& out, const knowledge::GroundTask&
     fresh->kept_as_is = stats.kept_as_is;
     std::lock_guard<std::mutex> lock(g.mutex);
     if (g.arranged_plans.size() >= kMaxArranged) g.arranged_plans.clear();
-    arranged = g.arranged_plans.emplace(key, std::move(fresh)).first->second;
+    g.arranged_plans[key] = fresh;
+    arranged = std::move(fresh);
   }
   ArrangeStats stats;
   stats.swaps = arranged->swaps;
@@ -333,8 +340,13 @@ ArrangeStats arrangeScenePlan(ScenePlanResult& out, const knowledge::GroundTask&
   stats.worst_after = arranged->worst_after;
   stats.kept_as_is = arranged->kept_as_is;
   if (arranged->plan) {
-    out.result.plan = *arranged->plan;
-    out.check = knowledge::validatePlan(task, out.result.plan);
+    if (!check) check = knowledge::validatePlan(task, *arranged->plan);  // arrangePlan replayed it: valid
+    if (check->valid) {
+      out.result.plan = *arranged->plan;
+      out.check = std::move(check);
+    } else {
+      stats.kept_as_is = "the arranged plan fails its replay: " + check->str();
+    }
   }
   return stats;
 }

@@ -587,6 +587,7 @@ Schedule schedulePlan(const ScenePlanResult& result, const Scene& scene, const G
   checkScheduleOptions(options);
   Schedule out;
   out.slack = options.slack;
+  out.gripper_seconds = options.gripper_seconds;
   const knowledge::Plan& plan = result.result.plan;
   if (plan.root < 0) return out;
   std::map<int, std::int64_t> memo;

@@ -71,6 +71,7 @@ struct Schedule {
   std::int64_t volume_waits = 0;
   double worst_makespan = 0, worst_sequential = 0;  // of the branch with the longest makespan
   double slack = 0;                                 // s: ScheduleOptions::slack it was made with
+  double gripper_seconds = 0;                       // s: ScheduleOptions::gripper_seconds it was made with
   // The plan arranged for the arms at once (ScenePlanRequest::arrange):
   // episodes swapped, and the slowest branch's makespan in the plan's own
   // order; or why it was left in its order ("" when not tried).

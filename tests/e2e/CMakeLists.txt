@@ -103,10 +103,11 @@ add_dependencies(fault_test kvp_server kvp_fake_robot)
 # The demo itself (deploy/demo.sh, the README's first command) on the built
 # binaries: kvp-server over HTTP, kvp-fake-robot, and kvp-vision on a frame
 # rendered from the scene's camera with bottle0 and bottle2 empty; it exits 0
-# only when exactly those end in the dishwasher. Domain 106.
+# only when exactly those end in the dishwasher. Domain 106. Five times real
+# time: the timed overlaps' slack (0.25 s of plan time) is 50 ms of it.
 add_test(NAME demo.rendered_vision COMMAND ${PROJECT_SOURCE_DIR}/deploy/demo.sh)
 set_tests_properties(demo.rendered_vision PROPERTIES
   LABELS e2e
   TIMEOUT 300
-  ENVIRONMENT "KVP_BIN=${PROJECT_BINARY_DIR}/bin;KVP_DEMO_DOMAIN=106;KVP_DEMO_TRUTH={\"bottle0\": true, \"bottle1\": false, \"bottle2\": true}"
+  ENVIRONMENT "KVP_BIN=${PROJECT_BINARY_DIR}/bin;KVP_DEMO_DOMAIN=106;KVP_DEMO_SPEED=5;KVP_DEMO_TRUTH={\"bottle0\": true, \"bottle1\": false, \"bottle2\": true}"
   PASS_REGULAR_EXPRESSION "what kvp-vision saw: 4 bottle\\(s\\): bottle0=empty bottle1=full bottle2=empty bottle3=full.*demo passed")

@@ -280,26 +280,38 @@ TEST_F(BartenderArmsAtOnce, TwoRobotsOverlapAndEndAsOneAtATime) {
 TEST_F(BartenderArmsAtOnce, AFaultOnOneArmStopsBoth) {
   ASSERT_TRUE(plan_->schedule);
   const BranchSchedule& branch = mostOverlapping();
-  // The left arm's trajectory that begins while the right arm is in an
-  // action, by the schedule: the left process rejects it.
-  int nth = 0, reject = 0;
+  // The left arm's action that begins deepest inside an action of the right
+  // arm, by the schedule: the left process rejects its first trajectory,
+  // while the right arm is in the middle of that action.
+  const ScheduledAction* chosen = nullptr;
+  const ScheduledAction* during = nullptr;
+  double margin = 0;
   for (const ScheduledAction& a : branch.actions) {
     if (a.arm != "robotleft") continue;
-    const ActionMotion& m = plan_->motions.at(static_cast<std::size_t>(plan_->node_motion.at(a.node)));
-    bool during = false;
-    for (const ScheduledAction& b : branch.actions)
-      during |= b.arm == "robotright" && b.start < a.start && a.start < b.end;
-    for (const MotionSegment& seg : m.segments) {
-      if (seg.kind != MotionSegment::Kind::kMove) continue;
-      ++nth;
-      if (during && !reject) reject = nth;
+    for (const ScheduledAction& b : branch.actions) {
+      const double m = std::min(a.start - b.start, b.end - a.start);
+      if (b.arm == "robotright" && m > margin) margin = m, chosen = &a, during = &b;
     }
   }
-  ASSERT_GT(reject, 0) << "no left action starts while the right arm works";
+  ASSERT_TRUE(chosen && margin >= 1.0) << "no left action starts well inside a right one";
+  int reject = 0;  // the left process's trajectories up to it, moves that go somewhere only
+  for (const ScheduledAction& a : branch.actions) {
+    if (a.arm != "robotleft" || a.start > chosen->start) continue;
+    const ActionMotion& m = plan_->motions.at(static_cast<std::size_t>(plan_->node_motion.at(a.node)));
+    for (const MotionSegment& seg : m.segments) {
+      if (seg.kind != MotionSegment::Kind::kMove || seg.path.size() < 2) continue;
+      if ((seg.path.front() - seg.path.back()).cwiseAbs().maxCoeff() < 1e-9) continue;
+      ++reject;
+      if (&a == chosen) break;
+    }
+  }
+  // Five times real time on the executor's clock (as in the test above).
   const int domain = 108;
-  ChildProcess left(armProcess(domain, "arm_left", {"--reject", std::to_string(reject)}),
-                    kOut + "arms_at_once_fault_left.log");
-  ChildProcess right(armProcess(domain, "arm_right"), kOut + "arms_at_once_fault_right.log");
+  const std::vector<std::string> fivefold{"--gripper-time", "0.04", "--rate", "500"};
+  std::vector<std::string> left_flags = fivefold;
+  left_flags.insert(left_flags.end(), {"--reject", std::to_string(reject)});
+  ChildProcess left(armProcess(domain, "arm_left", left_flags, "1"), kOut + "arms_at_once_fault_left.log");
+  ChildProcess right(armProcess(domain, "arm_right", fivefold, "1"), kOut + "arms_at_once_fault_right.log");
   ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile(branch, "fault"),
                        "--dds-domain", std::to_string(domain)},
                       kOut + "arms_at_once_fault_vision.log");
@@ -308,12 +320,21 @@ TEST_F(BartenderArmsAtOnce, AFaultOnOneArmStopsBoth) {
   ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
   execution::ExecutionOptions options;
   options.state_timeout = 5.0;
+  options.speed = 5;
   execution::Executor executor(scene_, bridge, &bridge, options);
   const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "af");
   ASSERT_EQ(r.state, execution::ExecutionState::kFailed) << left.log() << right.log();
   EXPECT_NE(r.reason.find("REJECTED"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find(chosen->call), std::string::npos) << r.reason;
   EXPECT_TRUE(left.waitForLog("stop arm_left af/stop/", 5s)) << left.log();
   EXPECT_TRUE(right.waitForLog("stop arm_right af/stop/", 5s)) << right.log();
+  // The right arm was stopped in the middle of its action: begun, never ended.
+  bool begun = false, ended = false;
+  for (const execution::TraceEntry& e : r.trace) {
+    begun |= e.kind == "action" && e.node == during->node;
+    ended |= e.kind == "ended" && e.node == during->node;
+  }
+  EXPECT_TRUE(begun && !ended) << during->call << " begun " << begun << ", ended " << ended;
   // Nothing is commanded after the stop.
   for (const auto& [log, robot] : {std::pair{left.log(), "arm_left"}, std::pair{right.log(), "arm_right"}}) {
     const std::size_t stop = log.find(std::string("stop ") + robot);

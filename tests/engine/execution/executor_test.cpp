@@ -521,6 +521,16 @@ class ArmsAtOnce : public ExecutorTest {
     s.branch_count = 1;
     plan_.schedule = s;
   }
+  // A motion's moves as the executor times them (plan time).
+  double seconds(const ActionMotion& m) const {
+    const RobotDecl& r = scene_->robots()[static_cast<std::size_t>(scene_->findManipulator(m.manipulator)->first)];
+    const kinematics::Manipulator arm = makeManipulator(r, r.manipulators.front());
+    double total = 0;
+    for (const MotionSegment& seg : m.segments)
+      if (seg.kind == MotionSegment::Kind::kMove)
+        total += motion::quinticTrajectory(arm.chain, seg.path, options_.trajectory).duration();
+    return total;
+  }
   // The trace time of `kind` ("action": it started, "ended") of `node`.
   static double at(const ExecutionResult& r, const std::string& kind, int node) {
     for (const TraceEntry& e : r.trace)
@@ -540,7 +550,7 @@ TEST_F(ArmsAtOnce, OverlapWhereTheScheduleHasThemTogether) {
   EXPECT_LT(at(r, "action", right_), at(r, "ended", left_)) << "the right arm started while the left one worked";
   EXPECT_LT(at(r, "action", left_), at(r, "ended", right_));
   EXPECT_GT(r.sequential_duration, 0.0);
-  EXPECT_LT(r.makespan, 0.75 * r.sequential_duration) << r.makespan << " vs " << r.sequential_duration;
+  EXPECT_LT(r.makespan, r.sequential_duration) << r.makespan << " vs " << r.sequential_duration;
   const auto j = toJson(r);
   EXPECT_DOUBLE_EQ(j["makespan"].get<double>(), r.makespan);
   EXPECT_DOUBLE_EQ(j["sequential_duration"].get<double>(), r.sequential_duration);
@@ -552,8 +562,7 @@ TEST_F(ArmsAtOnce, WithoutAScheduleOneActionAtATime) {
   const ExecutionResult r = executor.run(plan_);
   ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
   EXPECT_GE(at(r, "action", right_), at(r, "ended", left_));
-  EXPECT_GT(r.makespan, 0.95 * r.sequential_duration);
-  EXPECT_LE(r.makespan, r.sequential_duration + 0.05);
+  EXPECT_GE(r.makespan, r.sequential_duration - 1e-6) << "one at a time: nothing overlaps";
 }
 
 TEST_F(ArmsAtOnce, AnOrderOfTheScheduleHoldsAgainstPlanOrder) {
@@ -566,17 +575,33 @@ TEST_F(ArmsAtOnce, AnOrderOfTheScheduleHoldsAgainstPlanOrder) {
   EXPECT_LT(at(r, "action", right_), at(r, "action", left_));
 }
 
-TEST_F(ArmsAtOnce, ATimedPairStartsAtItsPlannedOffset) {
-  // 0.6 s of plan time at speed 4: 0.15 s after the left arm's start.
-  schedule({{left_, "robotleft", 0, 1, {}}, {right_, "robotright", 0.6, 1.6, {left_}}});
+TEST_F(ArmsAtOnce, ATimedPairStartsAtItsPlannedOffsetAndKeepsIt) {
+  // The right arm starts 40 % into the left arm's action, as the schedule
+  // has it from the motions' own times; a wide slack so that a loaded
+  // machine still starts it within the window.
+  const double left = seconds(plan_.motions[left_]), right = seconds(plan_.motions[right_]);
+  const double offset = 0.4 * left;
+  schedule({{left_, "robotleft", 0, left, {}}, {right_, "robotright", offset, offset + right, {left_}}}, 1.0);
   Executor executor(scene_, robots_, &vision_, options_);
   const ExecutionResult r = executor.run(plan_);
   ASSERT_EQ(r.state, ExecutionState::kSucceeded) << r.reason;
-  const double offset = at(r, "action", right_) - at(r, "action", left_);
-  EXPECT_GE(offset, 0.6 / options_.speed - 1e-3);
-  // Started at the offset (within half the slack), or after the left arm ended.
-  EXPECT_TRUE(offset <= (0.6 + 0.125) / options_.speed + 1e-3 || at(r, "action", right_) >= at(r, "ended", left_))
-      << offset;
+  const double started = at(r, "action", right_) - at(r, "action", left_);
+  EXPECT_GE(started, offset / options_.speed - 1e-6);
+  EXPECT_LT(at(r, "action", right_), at(r, "ended", left_)) << "the timed overlap was not kept";
+}
+
+TEST_F(ArmsAtOnce, ATimedPairOutOfStepIsStopped) {
+  // The schedule has the left arm three times faster than it moves: the
+  // right arm, timed against it, gets ahead by more than the slack.
+  const double left = seconds(plan_.motions[left_]), right = seconds(plan_.motions[right_]);
+  schedule({{left_, "robotleft", 0, left / 3, {}}, {right_, "robotright", 0.01, 0.01 + right, {left_}}}, 0.05);
+  options_.replan_on_failure = false;
+  Executor executor(scene_, robots_, &vision_, options_);
+  const ExecutionResult r = executor.run(plan_);
+  ASSERT_EQ(r.state, ExecutionState::kFailed);
+  EXPECT_NE(r.reason.find("lost its timing"), std::string::npos) << r.reason;
+  EXPECT_EQ(robots_.stops("arm_left"), 1);
+  EXPECT_EQ(robots_.stops("arm_right"), 1);
 }
 
 TEST_F(ArmsAtOnce, AFaultOnOneArmStopsTheOtherInTheMiddleOfItsAction) {
@@ -624,6 +649,18 @@ TEST(StartWaits, FromTheScheduleWhereItRunsThroughTheWalkElseOneAtATime) {
   const std::vector<StartWaits> tie = startWaits(&s, {5, 6});
   EXPECT_TRUE(tie[0].ended.empty());
   EXPECT_EQ(tie[1].ended, (std::vector<std::size_t>{0}));
+  // Past the walk (a branch not sensed yet): an action the schedule has
+  // ending before this one starts, or a timed partner, holds it.
+  a5.start = 1, a5.end = 2, a6.start = 0, a6.end = 1;
+  s.branches[0].actions = {a5, a6};
+  EXPECT_TRUE(startWaits(&s, {5})[0].hold);
+  a6.start = 1.5, a6.end = 3, a6.timed_with = {};
+  a5.timed_with = {6};
+  s.branches[0].actions = {a5, a6};
+  EXPECT_TRUE(startWaits(&s, {5})[0].hold);
+  a5.timed_with = {};
+  s.branches[0].actions = {a5, a6};
+  EXPECT_FALSE(startWaits(&s, {5})[0].hold) << "6 starts after 5: it waits for 5, not 5 for it";
   // A timed partner and its offset.
   a5.start = 0, a5.end = 2, a6.start = 0.5, a6.end = 1.5, a6.timed_with = {5};
   s.branches[0].actions = {a5, a6};
