@@ -730,6 +730,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
   // The walk of the current plan: its actions as reached (start_waits.h),
   // their tasks once started, and the next node to reach.
   ExecutablePlan plan = first;
+  slack_ = plan.schedule ? plan.schedule->slack : 0.0;  // before any action's thread
   std::vector<int> walk;
   std::vector<std::unique_ptr<Task>> tasks;
   std::vector<StartWaits> waits;
@@ -800,6 +801,7 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
       return "replanned plan: " + e.message();
     }
     plan = std::move(next);
+    slack_ = plan.schedule ? plan.schedule->slack : 0.0;  // no action runs now
     walk.clear(), tasks.clear(), waits.clear(), walk_done_.clear();
     frontier = plan.plan.root;
     steps = 0;
@@ -928,7 +930,6 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
     if (reached) waits = startWaits(plan.schedule ? &*plan.schedule : nullptr, walk);
 
     // Start what may start.
-    slack_ = plan.schedule ? plan.schedule->slack : 0.0;
     // A scheduled action's phases on the branch's clock: its moves as the
     // executor times them, scaled to the scheduled duration with its
     // gripper commands at Schedule::gripper_seconds.
