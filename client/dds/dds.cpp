@@ -521,8 +521,18 @@ Reader<T>::Reader(Participant& participant, Callback on_sample) : impl_(std::mak
   impl_->participant = &p;
   impl_->callback = std::move(on_sample);
   impl_->topic = p.topic<T>();
-  impl_->reader = p.subscriber->create_datareader(impl_->topic, readerQos<T>(*p.subscriber), impl_.get());
-  if (!impl_->reader) throw DdsError(std::string("DDS: cannot create a reader on ") + Traits<T>::topic);
+  // The listener may hear of a match before create_datareader returns: the
+  // reader is set under the mutex its callbacks read it under, and the
+  // match count read once it is.
+  fdds::DataReader* made = p.subscriber->create_datareader(impl_->topic, readerQos<T>(*p.subscriber), impl_.get());
+  if (!made) throw DdsError(std::string("DDS: cannot create a reader on ") + Traits<T>::topic);
+  {
+    std::lock_guard lock(impl_->mutex);
+    impl_->reader = made;
+  }
+  fdds::SubscriptionMatchedStatus status;
+  made->get_subscription_matched_status(status);
+  impl_->matched.store(status.current_count);
   impl_->renewer = std::thread([impl = impl_.get()] { impl->renewLoop(); });
 }
 

@@ -696,6 +696,14 @@ std::string toText(const Schedule& s) {
                 static_cast<long long>(s.volumes_met), static_cast<long long>(s.time_separated),
                 static_cast<long long>(s.volume_waits));
   out += line;
+  if (s.episode_swaps > 0) {
+    std::snprintf(line, sizeof line,
+                  "  arranged for the arms at once: %d episode swaps (%.1f s in the plan's own order)\n",
+                  s.episode_swaps, s.plan_order_makespan);
+    out += line;
+  } else if (!s.kept_in_plan_order.empty()) {
+    out += "  kept in the plan's own order: " + s.kept_in_plan_order + "\n";
+  }
   std::string branch;
   for (const auto& [fact, value] : worst->outcomes) branch += (branch.empty() ? "" : ", ") + fact + " = " + value;
   out += "  the slowest branch" + (branch.empty() ? std::string() : " (" + branch + ")") + ":\n";

@@ -118,6 +118,8 @@ TEST(Schedule, ArrangedForTheArmsAtOnceTheRightArmServesAnotherBottleWhileTheHan
   ASSERT_TRUE(before && after);
   EXPECT_GT(before->makespan / before->sequential, 0.9);
   EXPECT_LE(after->makespan / after->sequential, 0.65) << toText(*arranged.schedule);
+  EXPECT_NE(toText(*arranged.schedule).find("episode swaps"), std::string::npos) << toText(*arranged.schedule);
+  EXPECT_EQ(toText(*plain.schedule).find("arranged"), std::string::npos);
   // Every branch does the same work as in the plan's order, re-checked.
   for (const BranchSchedule& b : arranged.schedule->branches) {
     std::string key;
