@@ -607,6 +607,39 @@ struct Executor::Task {
   std::vector<const Task*> partners;
 };
 
+void Executor::planPhases(Task& t, const StartWaits& w, const ExecutablePlan& plan) {
+  t.scheduled = w.start;
+  auto motion = plan.motions.find(t.node);
+  if (motion == plan.motions.end() || !plan.schedule) return;
+  const double grip = plan.schedule->gripper_seconds;
+  std::vector<double> moves;  // per segment: a move's time as the executor would command it, 0 for a gripper
+  double moving = 0, grips = 0;
+  for (const MotionSegment& seg : motion->second.segments) {
+    double d = 0;
+    if (seg.kind == MotionSegment::Kind::kGripper) {
+      grips += grip;
+    } else if (seg.path.size() >= 2) {
+      try {
+        d = motion::quinticTrajectory(chain(motion->second.manipulator), seg.path, options_.trajectory).duration();
+      } catch (const Error&) {
+        d = 0;  // executeMove says why when it gets there
+      }
+    }
+    moves.push_back(d);
+    moving += d;
+  }
+  // The moves scaled to the scheduled duration (the planner may time them with other limits).
+  const double scheduled_moves = (w.end - w.start) - grips;
+  const double scale = moving > 0 && scheduled_moves > 0 ? scheduled_moves / moving : 1.0;
+  double at = 0;
+  for (std::size_t i = 0; i < moves.size(); ++i) {
+    const bool gripper = motion->second.segments[i].kind == MotionSegment::Kind::kGripper;
+    const double d = gripper ? grip : moves[i] * scale;
+    t.phases.push_back({at, d});
+    at += d;
+  }
+}
+
 double Executor::position(const Task& t, Clock::time_point now) const {
   if (t.ended.load()) return std::numeric_limits<double>::infinity();
   if (t.current < 0 || t.current >= static_cast<int>(t.phases.size())) return t.scheduled;
@@ -930,50 +963,8 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
     if (reached) waits = startWaits(plan.schedule ? &*plan.schedule : nullptr, walk);
 
     // Start what may start.
-    // A scheduled action's phases on the branch's clock: its moves as the
-    // executor times them, scaled to the scheduled duration with its
-    // gripper commands at Schedule::gripper_seconds.
-    auto plan_phases = [&](Task& t, const StartWaits& w) {
-      t.scheduled = w.start;
-      auto motion = plan.motions.find(t.node);
-      if (motion == plan.motions.end()) return;
-      const double grip = plan.schedule->gripper_seconds;
-      double moves = 0;
-      std::vector<double> seconds_of;
-      for (const MotionSegment& seg : motion->second.segments) {
-        double d = grip;
-        if (seg.kind == MotionSegment::Kind::kMove) {
-          d = 0;
-          if (seg.path.size() >= 2) {
-            try {
-              d = motion::quinticTrajectory(chain(motion->second.manipulator), seg.path, options_.trajectory)
-                      .duration();
-            } catch (const Error&) {
-              d = 0;
-            }
-          }
-          moves += d;
-        }
-        seconds_of.push_back(d);
-      }
-      double scale = 1.0;
-      if (moves > 0) {
-        double planned_moves = w.end - w.start;
-        for (std::size_t i = 0; i < seconds_of.size(); ++i)
-          if (motion->second.segments[i].kind == MotionSegment::Kind::kGripper) planned_moves -= grip;
-        scale = planned_moves > 0 ? planned_moves / moves : 1.0;
-      }
-      double at = 0;
-      for (std::size_t i = 0; i < seconds_of.size(); ++i) {
-        const bool move = motion->second.segments[i].kind == MotionSegment::Kind::kMove;
-        const double d = move ? seconds_of[i] * scale : seconds_of[i];
-        t.phases.push_back({at, d});
-        at += d;
-      }
-    };
     const Clock::time_point now = Clock::now();
     const double plan_time = 1.0 / options_.speed;  // s of execution per s of plan time
-    const double slack = plan.schedule ? plan.schedule->slack : 0.0;
     auto ended = [&](std::size_t i) { return tasks[i] && tasks[i]->ended.load() && !tasks[i]->failure; };
     int started_now = 0;
     for (std::size_t k = 0; k < walk.size(); ++k) {
@@ -988,13 +979,13 @@ ExecutionResult Executor::run(const ExecutablePlan& first, const std::string& ex
           ready = false;
         else if (!ended(t.position)) {
           const double since = seconds(now - tasks[t.position]->started);
-          ready = since >= t.offset * plan_time && since <= (t.offset + 0.5 * slack) * plan_time;
+          ready = since >= t.offset * plan_time && since <= (t.offset + 0.5 * slack_) * plan_time;
         }
       }
       if (!ready) continue;
       auto task = std::make_unique<Task>();
       task->node = walk[k];
-      if (w.scheduled) plan_phases(*task, w);
+      if (w.scheduled) planPhases(*task, w, plan);
       {
         std::lock_guard lock(timing_mutex_);
         for (const StartWaits::Timed& p : w.timed) {

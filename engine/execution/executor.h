@@ -47,6 +47,7 @@
 
 #include "execution/ports.h"
 #include "execution/result.h"
+#include "execution/start_waits.h"
 #include "knowledge/plan.h"
 #include "kvp/scene.h"
 #include "kvp/schedule.h"
@@ -168,6 +169,10 @@ class Executor {
   // lags its plan by more than half the slack behind it, then marks the
   // phase begun; during a phase, keptTime fails once a partner is more than
   // the slack apart from it (every arm is then stopped).
+  // A scheduled action's phases on the branch's clock (`w`: where the
+  // schedule has it): its moves as the executor times them, scaled to the
+  // scheduled duration, its gripper commands at Schedule::gripper_seconds.
+  void planPhases(Task& task, const StartWaits& w, const ExecutablePlan& plan);
   std::optional<Failure> keepTime(Task& task, int phase);
   std::optional<Failure> keptTime(const Task& task);
   // Where `task` is on the branch's clock (s of plan time), from when its

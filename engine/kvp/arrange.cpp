@@ -310,7 +310,7 @@ ArrangeStats arrangeScenePlan(ScenePlanResult& out, const knowledge::GroundTask&
   };
 
   const std::string key = options_key + "#" + planKey(out.result.plan);
-  std::shared_ptr<const Geometry::Arranged> arranged;
+  std::shared_ptr<const ArrangedPlan> arranged;
   {
     std::lock_guard<std::mutex> lock(g.mutex);
     if (auto it = g.arranged_plans.find(key); it != g.arranged_plans.end()) arranged = it->second;
@@ -322,23 +322,14 @@ ArrangeStats arrangeScenePlan(ScenePlanResult& out, const knowledge::GroundTask&
     if (!check->valid) arranged.reset(), check.reset();
   }
   if (!arranged) {
-    ArrangeStats stats;
-    auto fresh = std::make_shared<Geometry::Arranged>();
-    fresh->plan = arrangePlan(task, out, makespan, ArrangeOptions{}, stats);
-    fresh->swaps = stats.swaps;
-    fresh->worst_before = stats.worst_before;
-    fresh->worst_after = stats.worst_after;
-    fresh->kept_as_is = stats.kept_as_is;
+    auto fresh = std::make_shared<ArrangedPlan>();
+    fresh->plan = arrangePlan(task, out, makespan, ArrangeOptions{}, fresh->stats);
     std::lock_guard<std::mutex> lock(g.mutex);
     if (g.arranged_plans.size() >= kMaxArranged) g.arranged_plans.clear();
     g.arranged_plans[key] = fresh;
     arranged = std::move(fresh);
   }
-  ArrangeStats stats;
-  stats.swaps = arranged->swaps;
-  stats.worst_before = arranged->worst_before;
-  stats.worst_after = arranged->worst_after;
-  stats.kept_as_is = arranged->kept_as_is;
+  ArrangeStats stats = arranged->stats;
   if (arranged->plan) {
     if (!check) check = knowledge::validatePlan(task, *arranged->plan);  // arrangePlan replayed it: valid
     if (check->valid) {

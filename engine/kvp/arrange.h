@@ -44,6 +44,13 @@ struct ArrangeStats {
   std::string kept_as_is;   // why the plan was not arranged ("" if it was)
 };
 
+// A plan arranged (none: kept as it is) and what arranging it found, as
+// Geometry::arranged_plans keeps it.
+struct ArrangedPlan {
+  std::optional<knowledge::Plan> plan;
+  ArrangeStats stats;
+};
+
 // The makespan (s) of a linear plan with the arms at once, or +inf if it
 // cannot be scheduled (its motions cannot be built or timed).
 using MakespanOf = std::function<double(const knowledge::Plan& linear)>;

@@ -10,7 +10,6 @@
 #include <map>
 #include <memory>
 #include <mutex>
-#include <optional>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -32,6 +31,8 @@
 #include "motion/path.h"
 
 namespace kvp::detail {
+
+struct ArrangedPlan;  // kvp/arrange.h
 
 inline constexpr int kHome = -1;  // a location index meaning "at home"
 
@@ -95,18 +96,12 @@ struct Geometry {
   mutable std::map<std::string, bool> apart_in_time;
   // The makespan of a run of actions with the arms at once (plan
   // arrangement, kvp/arrange.h), keyed by its actions and their motions
-  // (arm:from>to), where the arms start and the schedule options. Bounded.
+  // (arm:from>to), where the arms start, the schedule options and the
+  // problem. Bounded.
   mutable std::map<std::string, double> run_makespans;
   // Whole plans arranged (kvp/arrange.h), keyed by the plan, where the arms
-  // start and the schedule options: the arranged plan (none: kept as it
-  // is) and what arranging it found. Bounded.
-  struct Arranged {
-    std::optional<knowledge::Plan> plan;
-    int swaps = 0;
-    double worst_before = 0, worst_after = 0;
-    std::string kept_as_is;
-  };
-  mutable std::map<std::string, std::shared_ptr<const Arranged>> arranged_plans;
+  // start, the schedule options and the problem. Bounded.
+  mutable std::map<std::string, std::shared_ptr<const ArrangedPlan>> arranged_plans;
   mutable std::map<std::string, std::pair<std::int64_t, std::int64_t>> calls;
 
   void count(const std::string& name, bool hit) const {

@@ -169,16 +169,48 @@ class BartenderArmsAtOnce : public BartenderOverDds {
     std::ofstream(file) << truth.dump();
     return file;
   }
-  // One arm's kvp-fake-robot, playing `speed` times faster than real time, with `flags`.
-  static std::vector<std::string> armProcess(int domain, const std::string& robot,
-                                             const std::vector<std::string>& flags = {},
-                                             const std::string& speed = "50") {
+  // One arm's kvp-fake-robot at real time: the executor commands `speed`
+  // times faster, so the gripper takes 0.2 / speed s; states at 500 Hz, so
+  // that the commands' latency stays small against the motions. `faults`
+  // are its own flags.
+  static std::vector<std::string> armProcess(int domain, const std::string& robot, int speed,
+                                             const std::vector<std::string>& faults = {}) {
     std::vector<std::string> args = fakeRobot(domain);
-    args.back() = speed;
-    args.insert(args.end(), {"--robot", robot});
-    args.insert(args.end(), flags.begin(), flags.end());
+    args.back() = "1";  // --speed
+    args.insert(args.end(), {"--robot", robot, "--gripper-time", std::to_string(0.2 / speed), "--rate", "500"});
+    args.insert(args.end(), faults.begin(), faults.end());
     return args;
   }
+  // The bartender on `domain`: an arm per process, kvp-fake-vision with the
+  // branch's outcomes, and the executor at `speed` times real time (logs
+  // named after `name`).
+  struct Bar {
+    Bar(int domain, const BranchSchedule& branch, const std::string& name, int speed,
+        const std::vector<std::string>& left_faults = {})
+        : left(armProcess(domain, "arm_left", speed, left_faults), kOut + "arms_at_once_" + name + "_left.log"),
+          right(armProcess(domain, "arm_right", speed), kOut + "arms_at_once_" + name + "_right.log"),
+          vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile(branch, name), "--dds-domain",
+                  std::to_string(domain)},
+                 kOut + "arms_at_once_" + name + "_vision.log"),
+          bridge(domain),
+          speed(speed) {}
+    // The plan run to its end, or why the processes were not there.
+    execution::ExecutionResult run(const std::string& id) {
+      execution::ExecutionResult r;
+      if (!bridge.waitForDrivers(2, 10s) || !bridge.waitForVision(1, 10s)) {
+        r.reason = "no robots or no vision on DDS within 10 s:\n" + left.log() + right.log() + vision.log();
+        return r;
+      }
+      execution::ExecutionOptions options;
+      options.state_timeout = 5.0;
+      options.speed = speed;
+      execution::Executor executor(scene_, bridge, &bridge, options);
+      return executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), id);
+    }
+    ChildProcess left, right, vision;
+    server::DdsBridge bridge;
+    int speed;
+  };
   // A trajectory in a driver log: from "trajectory ROBOT ID ... at T" to
   // "succeeded ROBOT ID at T" (or to its robot's next stop).
   struct Played {
@@ -213,26 +245,11 @@ TEST_F(BartenderArmsAtOnce, TwoRobotsOverlapAndEndAsOneAtATime) {
   ASSERT_TRUE(plan_->schedule);
   const BranchSchedule& branch = mostOverlapping();
   ASSERT_LT(branch.makespan, branch.sequential) << "no branch of the bartender's schedule overlaps";
-  // Ten times real time, all of it on the executor's clock: trajectories
-  // commanded ten times faster (ExecutionOptions::speed), played as they
-  // come, grippers a tenth of their 0.2 s, so that the timed overlaps keep
-  // their planned offsets; states at 500 Hz, so that the commands' latency
-  // stays small against the motions.
-  const int domain = 107;
-  const std::vector<std::string> tenfold{"--gripper-time", "0.02", "--rate", "500"};
-  ChildProcess left(armProcess(domain, "arm_left", tenfold, "1"), kOut + "arms_at_once_left.log");
-  ChildProcess right(armProcess(domain, "arm_right", tenfold, "1"), kOut + "arms_at_once_right.log");
-  ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile(branch, "overlap"),
-                       "--dds-domain", std::to_string(domain)},
-                      kOut + "arms_at_once_vision.log");
-  server::DdsBridge bridge(domain);
-  ASSERT_TRUE(bridge.waitForDrivers(2, 10s)) << left.log() << right.log();
-  ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
-  execution::ExecutionOptions options;
-  options.state_timeout = 5.0;
-  options.speed = 10;
-  execution::Executor executor(scene_, bridge, &bridge, options);
-  const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "ao");
+  // Ten times real time, all of it on the executor's clock, so that the
+  // timed overlaps keep their planned offsets.
+  Bar bar(107, branch, "overlap", 10);
+  const execution::ExecutionResult r = bar.run("ao");
+  ChildProcess &left = bar.left, &right = bar.right;
   ASSERT_EQ(r.state, execution::ExecutionState::kSucceeded) << r.reason << "\n" << left.log() << right.log();
 
   // The driver logs: some trajectory of each arm runs while one of the other's does.
@@ -305,25 +322,11 @@ TEST_F(BartenderArmsAtOnce, AFaultOnOneArmStopsBoth) {
       if (&a == chosen) break;
     }
   }
-  // Five times real time on the executor's clock (as in the test above).
-  const int domain = 108;
-  const std::vector<std::string> fivefold{"--gripper-time", "0.04", "--rate", "500"};
-  std::vector<std::string> left_flags = fivefold;
-  left_flags.insert(left_flags.end(), {"--reject", std::to_string(reject)});
-  ChildProcess left(armProcess(domain, "arm_left", left_flags, "1"), kOut + "arms_at_once_fault_left.log");
-  ChildProcess right(armProcess(domain, "arm_right", fivefold, "1"), kOut + "arms_at_once_fault_right.log");
-  ChildProcess vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile(branch, "fault"),
-                       "--dds-domain", std::to_string(domain)},
-                      kOut + "arms_at_once_fault_vision.log");
-  server::DdsBridge bridge(domain);
-  ASSERT_TRUE(bridge.waitForDrivers(2, 10s)) << left.log() << right.log();
-  ASSERT_TRUE(bridge.waitForVision(1, 10s)) << vision.log();
-  execution::ExecutionOptions options;
-  options.state_timeout = 5.0;
-  options.speed = 5;
-  execution::Executor executor(scene_, bridge, &bridge, options);
-  const execution::ExecutionResult r = executor.run(execution::ExecutablePlan::fromScenePlan(*plan_), "af");
-  ASSERT_EQ(r.state, execution::ExecutionState::kFailed) << left.log() << right.log();
+  // Five times real time on the executor's clock.
+  Bar bar(108, branch, "fault", 5, {"--reject", std::to_string(reject)});
+  const execution::ExecutionResult r = bar.run("af");
+  ChildProcess &left = bar.left, &right = bar.right;
+  ASSERT_EQ(r.state, execution::ExecutionState::kFailed) << r.reason << "\n" << left.log() << right.log();
   EXPECT_NE(r.reason.find("REJECTED"), std::string::npos) << r.reason;
   EXPECT_NE(r.reason.find(chosen->call), std::string::npos) << r.reason;
   EXPECT_TRUE(left.waitForLog("stop arm_left af/stop/", 5s)) << left.log();
