@@ -24,3 +24,25 @@ add_library(kvp_dds_types STATIC ${kvp_idl_sources})
 target_include_directories(kvp_dds_types SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(kvp_dds_types PUBLIC fastrtps fastcdr)
 set_target_properties(kvp_dds_types PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# The ROS 2 wire types (ros2.idl) for the ros2 DDS profile (docs/ros2.md):
+# -typeros2 registers them under ROS 2's DDS type names. Consumers include
+# "kvp_ros2_idl/ros2.h" and "kvp_ros2_idl/ros2PubSubTypes.h" (library
+# kvp_ros2_types).
+set(ros2_idl ${CMAKE_CURRENT_SOURCE_DIR}/ros2.idl)
+set(ros2_idl_out ${CMAKE_CURRENT_BINARY_DIR}/generated/kvp_ros2_idl)
+set(ros2_idl_sources
+  ${ros2_idl_out}/ros2.h ${ros2_idl_out}/ros2.cxx
+  ${ros2_idl_out}/ros2PubSubTypes.h ${ros2_idl_out}/ros2PubSubTypes.cxx)
+add_custom_command(
+  OUTPUT ${ros2_idl_sources}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${ros2_idl_out}
+  COMMAND ${KVP_FASTDDSGEN} -typeros2 -cs -replace -d ${ros2_idl_out} ${ros2_idl}
+  DEPENDS ${ros2_idl}
+  COMMENT "fastddsgen: api/ros2.idl -> C++ ROS 2 wire types"
+  VERBATIM)
+
+add_library(kvp_ros2_types STATIC ${ros2_idl_sources})
+target_include_directories(kvp_ros2_types SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(kvp_ros2_types PUBLIC fastrtps fastcdr)
+set_target_properties(kvp_ros2_types PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -17,6 +17,20 @@ target_include_directories(kvp_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(kvp_driver PUBLIC kvp_dds)
 kvp_warnings(kvp_driver)
 
+# kvp_ros2: ROS 2 robots over plain DDS (client/ros2/ros2.h, docs/ros2.md):
+# ROS 2's topic, service and action conventions on a kvp_dds participant,
+# with the wire types of api/ros2.idl.
+add_library(kvp_ros2 STATIC ros2/ros2.cpp ros2/wire.cpp)
+target_include_directories(kvp_ros2 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(kvp_ros2 PUBLIC kvp_dds PRIVATE kvp_ros2_types)
+set_target_properties(kvp_ros2 PROPERTIES POSITION_INDEPENDENT_CODE ON)
+kvp_warnings(kvp_ros2)
+# The ROS 2 endpoints of a scene's robots (client/ros2/scene_endpoints.h).
+add_library(kvp_ros2_scene STATIC ros2/scene_endpoints.cpp)
+target_link_libraries(kvp_ros2_scene PUBLIC kvp_ros2 kvp_kvp)
+set_target_properties(kvp_ros2_scene PROPERTIES POSITION_INDEPENDENT_CODE ON)
+kvp_warnings(kvp_ros2_scene)
+
 # --- HTTP (issue 7) ----------------------------------------------------------
 # libkvpclient and kvpctl (client/http).
 add_subdirectory(http)
@@ -30,7 +44,7 @@ add_library(kvp_dds_bridge STATIC ${PROJECT_SOURCE_DIR}/server/dds_bridge.cpp
                                   ${PROJECT_SOURCE_DIR}/server/scene_detections.cpp)
 target_include_directories(kvp_dds_bridge PUBLIC ${PROJECT_SOURCE_DIR})
 find_package(spdlog REQUIRED)
-target_link_libraries(kvp_dds_bridge PUBLIC kvp_dds kvp_execution PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
+target_link_libraries(kvp_dds_bridge PUBLIC kvp_dds kvp_ros2_scene kvp_execution PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
 set_target_properties(kvp_dds_bridge PROPERTIES POSITION_INDEPENDENT_CODE ON)
 kvp_warnings(kvp_dds_bridge)
 

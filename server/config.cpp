@@ -130,6 +130,15 @@ const std::vector<ConfigKey>& configKeys() {
                    c.dds_domain = static_cast<int>(d);
                  },
                  false});
+    k.push_back({"dds_profile",
+                 "how robots are spoken to on DDS: kvp (KVP's topics, api/kvp.idl) or ros2 (ROS 2's joint states, "
+                 "trajectory and gripper controllers, docs/ros2.md); vision stays on KVP's topics",
+                 [](Config& c, const std::string& v) {
+                   if (v != "kvp" && v != "ros2")
+                     throw ValidationError("dds_profile: expected kvp or ros2, got '" + v + "'");
+                   c.dds_profile = v;
+                 },
+                 false});
     return k;
   }();
   return keys;

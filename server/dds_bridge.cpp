@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <thread>
 
 #include "core/error.h"
 #include "core/log.h"
@@ -59,58 +60,70 @@ bool DdsBridge::makeRoom(Table& table, std::size_t bound, Stamp stamp, double si
   return true;
 }
 
-DdsBridge::DdsBridge(int domain_id, double live_timeout, double forget_objects_after)
+void DdsBridge::onState(const dds::JointState& s) {
+  if (!valid(s, invalid_)) return;
+  std::optional<std::string> warning;
+  {
+    std::lock_guard lock(mutex_);
+    auto found = robots_.find(s.robot);
+    const auto arrived = [](const Robot& r) { return r.arrived; };
+    const auto never_commanded = [this](const std::string& robot) { return !commands_.count(robot); };
+    if (found == robots_.end() && !makeRoom(robots_, kMaxRobots, arrived, live_timeout_, never_commanded)) {
+      warning = dropped("state of robot '" + s.robot.substr(0, 64) + "': already " + std::to_string(kMaxRobots) +
+                        " robots (DdsBridge::kMaxRobots)");
+    } else {
+      if (found == robots_.end()) found = robots_.emplace(s.robot, Robot{}).first;
+      Robot& r = found->second;
+      r.info.robot = s.robot;
+      r.info.names = s.names;
+      r.info.positions = s.positions;
+      r.info.velocities = s.velocities;
+      r.info.stamp_ns = s.stamp_ns;
+      ++r.info.samples;
+      r.arrived = execution::Clock::now();
+      const auto latency = static_cast<std::int64_t>(dds::nowNs() - s.stamp_ns);
+      if (s.stamp_ns == 0) {
+        // unstamped (a ROS 2 JointState with a zero header stamp): no latency
+      } else if (latencies_.size() < kLatencyWindow) {
+        latencies_.push_back(latency);
+      } else {
+        latencies_[latency_next_++ % kLatencyWindow] = latency;
+      }
+    }
+  }
+  if (warning) log()->warn("DDS: {}", *warning);
+}
+
+void DdsBridge::onStatus(const dds::CommandStatus& s) {
+  if (!valid(s, invalid_)) return;
+  std::lock_guard lock(mutex_);
+  auto robot = commands_.find(s.robot);
+  if (robot == commands_.end()) return;  // not a command of ours
+  auto it = std::find_if(robot->second.begin(), robot->second.end(),
+                         [&](const Sent& c) { return c.command_id == s.command_id; });
+  if (it == robot->second.end()) return;
+  // A terminal state is final: a late EXECUTING or a second answer to the
+  // same command id does not undo it.
+  if (it->status && terminal(it->status->state)) return;
+  it->status = execution::CommandStatus{toExecution(s.state), s.progress, s.message};
+}
+
+DdsBridge::DdsBridge(int domain_id, double live_timeout, double forget_objects_after, DdsProfile profile)
     : live_timeout_(live_timeout),
       forget_objects_after_(forget_objects_after),
+      profile_(profile),
       participant_(domain_id, "kvp-server"),
-      trajectory_(participant_),
-      gripper_(participant_),
       sense_request_(participant_) {
   if (!(live_timeout > 0.0)) throw ValidationError("DDS bridge: live timeout must be > 0 s");
   if (!(forget_objects_after > 0.0)) throw ValidationError("DDS bridge: the object memory must be > 0 s");
-  state_reader_ = std::make_unique<dds::Reader<dds::JointState>>(participant_, [this](const dds::JointState& s) {
-    if (!valid(s, invalid_)) return;
-    std::optional<std::string> warning;
-    {
-      std::lock_guard lock(mutex_);
-      auto found = robots_.find(s.robot);
-      const auto arrived = [](const Robot& r) { return r.arrived; };
-      const auto never_commanded = [this](const std::string& robot) { return !commands_.count(robot); };
-      if (found == robots_.end() && !makeRoom(robots_, kMaxRobots, arrived, live_timeout_, never_commanded)) {
-        warning = dropped("state of robot '" + s.robot.substr(0, 64) + "': already " + std::to_string(kMaxRobots) +
-                          " robots (DdsBridge::kMaxRobots)");
-      } else {
-        if (found == robots_.end()) found = robots_.emplace(s.robot, Robot{}).first;
-        Robot& r = found->second;
-        r.info.robot = s.robot;
-        r.info.names = s.names;
-        r.info.positions = s.positions;
-        r.info.velocities = s.velocities;
-        r.info.stamp_ns = s.stamp_ns;
-        ++r.info.samples;
-        r.arrived = execution::Clock::now();
-        const auto latency = static_cast<std::int64_t>(dds::nowNs() - s.stamp_ns);
-        if (latencies_.size() < kLatencyWindow)
-          latencies_.push_back(latency);
-        else
-          latencies_[latency_next_++ % kLatencyWindow] = latency;
-      }
-    }
-    if (warning) log()->warn("DDS: {}", *warning);
-  });
-  status_reader_ = std::make_unique<dds::Reader<dds::CommandStatus>>(participant_, [this](const dds::CommandStatus& s) {
-    if (!valid(s, invalid_)) return;
-    std::lock_guard lock(mutex_);
-    auto robot = commands_.find(s.robot);
-    if (robot == commands_.end()) return;  // not a command of ours
-    auto it = std::find_if(robot->second.begin(), robot->second.end(),
-                           [&](const Sent& c) { return c.command_id == s.command_id; });
-    if (it == robot->second.end()) return;
-    // A terminal state is final: a late EXECUTING or a second answer to the
-    // same command id does not undo it.
-    if (it->status && terminal(it->status->state)) return;
-    it->status = execution::CommandStatus{toExecution(s.state), s.progress, s.message};
-  });
+  if (profile_ == DdsProfile::kKvp) {
+    trajectory_ = std::make_unique<dds::Writer<dds::JointTrajectory>>(participant_);
+    gripper_ = std::make_unique<dds::Writer<dds::GripperCommand>>(participant_);
+    state_reader_ =
+        std::make_unique<dds::Reader<dds::JointState>>(participant_, [this](const dds::JointState& s) { onState(s); });
+    status_reader_ = std::make_unique<dds::Reader<dds::CommandStatus>>(
+        participant_, [this](const dds::CommandStatus& s) { onStatus(s); });
+  }
   detections_reader_ = std::make_unique<dds::Reader<dds::Detections>>(participant_, [this](const dds::Detections& d) {
     if (!valid(d, invalid_)) return;
     std::vector<std::pair<ObjectInfo, bool>> seen;
@@ -168,6 +181,10 @@ DdsBridge::DdsBridge(int domain_id, double live_timeout, double forget_objects_a
 
 DdsBridge::~DdsBridge() {
   // Readers first: their callbacks use the maps above.
+  {
+    std::lock_guard lock(ros2_mutex_);
+    ros2_robots_.clear();
+  }
   result_reader_.reset();
   detections_reader_.reset();
   status_reader_.reset();
@@ -205,13 +222,68 @@ void DdsBridge::sendTrajectory(const execution::TrajectoryCommand& c) {
     t.points.push_back(std::move(out));
   }
   rememberCommand(c.robot, c.command_id);
-  trajectory_.write(t);
+  if (profile_ == DdsProfile::kKvp) return trajectory_->write(t);
+  if (std::shared_ptr<ros2::RobotClient> robot = ros2Robot(c.robot)) return robot->sendTrajectory(t);
+  onStatus({c.robot, c.command_id, dds::CommandState::kRejected, 0.0,
+            "robot " + c.robot + " is not a ROS 2 robot of the scene", dds::nowNs()});
 }
 
 void DdsBridge::sendGripper(const execution::GripperCommand& c) {
   rememberCommand(c.robot, c.command_id);
-  gripper_.write({c.robot, c.command_id, c.close});
+  const dds::GripperCommand g{c.robot, c.command_id, c.close};
+  if (profile_ == DdsProfile::kKvp) return gripper_->write(g);
+  if (std::shared_ptr<ros2::RobotClient> robot = ros2Robot(c.robot)) return robot->sendGripper(g);
+  onStatus({c.robot, c.command_id, dds::CommandState::kRejected, 0.0,
+            "robot " + c.robot + " is not a ROS 2 robot of the scene", dds::nowNs()});
 }
+
+std::shared_ptr<ros2::RobotClient> DdsBridge::ros2Robot(const std::string& robot) const {
+  std::lock_guard lock(ros2_mutex_);
+  auto it = ros2_robots_.find(robot);
+  return it == ros2_robots_.end() ? nullptr : it->second;
+}
+
+namespace {
+bool sameEndpoints(const ros2::RobotEndpoints& a, const ros2::RobotEndpoints& b) {
+  return a.robot == b.robot && a.joint_states == b.joint_states && a.trajectory_controller == b.trajectory_controller &&
+         a.gripper_action == b.gripper_action && a.gripper_topic == b.gripper_topic &&
+         a.gripper_open == b.gripper_open && a.gripper_closed == b.gripper_closed &&
+         a.gripper_max_effort == b.gripper_max_effort && a.goal_tolerance == b.goal_tolerance &&
+         a.goal_time_tolerance == b.goal_time_tolerance && a.gripper_settle == b.gripper_settle;
+}
+}  // namespace
+
+void DdsBridge::setRos2Robots(const std::vector<ros2::RobotEndpoints>& robots) {
+  if (profile_ != DdsProfile::kRos2) return;
+  std::map<std::string, std::shared_ptr<ros2::RobotClient>> next, gone;
+  {
+    std::lock_guard lock(ros2_mutex_);
+    for (const ros2::RobotEndpoints& e : robots) {
+      auto it = ros2_robots_.find(e.robot);
+      if (it != ros2_robots_.end() && sameEndpoints(it->second->endpoints(), e)) {
+        next.emplace(e.robot, it->second);
+        continue;
+      }
+      ros2::RobotClient::Callbacks callbacks;
+      callbacks.on_state = [this](const dds::JointState& s) { onState(s); };
+      callbacks.on_status = [this](const dds::CommandStatus& s) { onStatus(s); };
+      next.emplace(e.robot, std::make_shared<ros2::RobotClient>(participant_, e, std::move(callbacks)));
+      log()->info("DDS (ros2): robot {} at {}, {}", e.robot, e.joint_states, e.trajectory_controller);
+    }
+    for (auto& [name, client] : ros2_robots_)
+      if (!next.count(name) || next.at(name) != client) gone.emplace(name, client);
+    ros2_robots_ = std::move(next);
+  }
+  // Dropped outside the lock: a client's destructor waits for its callbacks.
+  gone.clear();
+}
+
+DdsProfile ddsProfile(const std::string& name) {
+  if (name == "kvp") return DdsProfile::kKvp;
+  if (name == "ros2") return DdsProfile::kRos2;
+  throw ValidationError("DDS profile '" + name + "': expected kvp or ros2");
+}
+
 
 std::optional<std::string> DdsBridge::dropped(const std::string& what) {
   ++dropped_;
@@ -298,8 +370,15 @@ std::size_t DdsBridge::keptSenseRequests() const {
 }
 
 std::int64_t DdsBridge::readerRenewals() const {
-  return state_reader_->renewals() + status_reader_->renewals() + detections_reader_->renewals() +
-         result_reader_->renewals();
+  std::int64_t n = detections_reader_->renewals() + result_reader_->renewals();
+  if (state_reader_) n += state_reader_->renewals() + status_reader_->renewals();
+  return n;
+}
+
+std::size_t DdsBridge::stateInstances() const {
+  if (state_reader_) return state_reader_->instances();
+  std::lock_guard lock(mutex_);
+  return robots_.size();
 }
 
 std::vector<RobotInfo> DdsBridge::robotInfo() const {
@@ -328,7 +407,19 @@ std::vector<ObjectInfo> DdsBridge::objectInfo() const {
 }
 
 bool DdsBridge::waitForDrivers(int count, std::chrono::milliseconds timeout) const {
-  return trajectory_.waitForMatch(count, timeout) && gripper_.waitForMatch(count, timeout);
+  if (profile_ == DdsProfile::kKvp)
+    return trajectory_->waitForMatch(count, timeout) && gripper_->waitForMatch(count, timeout);
+  const auto until = execution::Clock::now() + timeout;
+  while (true) {
+    int reachable = 0;
+    {
+      std::lock_guard lock(ros2_mutex_);
+      for (const auto& [name, client] : ros2_robots_) reachable += client->waitForController(std::chrono::milliseconds(0));
+    }
+    if (reachable >= count) return true;
+    if (execution::Clock::now() >= until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
 }
 
 bool DdsBridge::waitForVision(int count, std::chrono::milliseconds timeout) const {

@@ -27,6 +27,15 @@
 // this bridge), an object not seen for `forget_objects_after`. A flood of
 // names that stops thus locks no new robot or object out for longer than
 // that (forgottenEntries() counts them); one that goes on is dropped.
+//
+// Profiles (kvp-server --dds-profile): with kKvp, robots speak KVP's topics
+// (kvp/robot/*); with kRos2, each robot of the scene (setRos2Robots with
+// ros2::sceneEndpoints) is a ROS
+// 2 robot reached through kvp_ros2 (client/ros2/ros2.h, docs/ros2.md): its
+// joint states, its trajectory controller's FollowJointTrajectory action (or
+// topic) and its gripper. Their samples go into the same world model and
+// command statuses, so the executor sees no difference. Vision stays on
+// KVP's topics in both.
 
 #include <atomic>
 #include <deque>
@@ -41,8 +50,13 @@
 
 #include "dds/dds.h"
 #include "execution/ports.h"
+#include "ros2/ros2.h"
 
 namespace kvp::server {
+
+enum class DdsProfile { kKvp, kRos2 };
+// "kvp" / "ros2". @throws kvp::ValidationError for another name.
+DdsProfile ddsProfile(const std::string& name);
 
 struct RobotInfo {
   std::string robot;
@@ -74,8 +88,16 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   // `live_timeout`: s without state after which a robot is not live (robots()).
   // `forget_objects_after`: s unseen after which an object may make room.
   // @throws kvp::ValidationError (domain id, timeouts), kvp::dds::DdsError.
-  explicit DdsBridge(int domain_id, double live_timeout = 0.5, double forget_objects_after = 60.0);
+  explicit DdsBridge(int domain_id, double live_timeout = 0.5, double forget_objects_after = 60.0,
+                     DdsProfile profile = DdsProfile::kKvp);
   ~DdsBridge() override;
+
+  DdsProfile profile() const { return profile_; }
+  // With kRos2: the robots to reach, each with its endpoints; a robot whose
+  // endpoints are unchanged keeps its connection, one no longer named is
+  // dropped. Ignored with kKvp. @throws kvp::ValidationError (a bad name),
+  // kvp::dds::DdsError.
+  void setRos2Robots(const std::vector<ros2::RobotEndpoints>& robots);
 
   // Called (on a DDS thread, outside the bridge's lock) for every valid
   // detection; `first` when the object had not been seen before.
@@ -98,7 +120,8 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   std::vector<RobotInfo> robotInfo() const;
   std::vector<ObjectInfo> objectInfo() const;
 
-  // True once the trajectory and gripper writers have `count` matched readers.
+  // True once the trajectory and gripper writers have `count` matched
+  // readers (kRos2: once `count` robots' controllers can be reached).
   bool waitForDrivers(int count, std::chrono::milliseconds timeout) const;
   // True once the sense request writer has `count` matched readers.
   bool waitForVision(int count, std::chrono::milliseconds timeout) const;
@@ -114,7 +137,8 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   std::int64_t readerRenewals() const;
   // Robots the state reader has heard since it was made or renewed
   // (dds::Reader::instances).
-  std::size_t stateInstances() const { return state_reader_->instances(); }
+  // (kRos2: the robots heard.)
+  std::size_t stateInstances() const;
   // Commands whose status is kept (all robots), and sense requests whose
   // result is kept: each at most the bound above.
   std::size_t keptCommands() const;
@@ -141,6 +165,11 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
     std::optional<execution::SensedValue> result;  // the first answer
   };
   void rememberCommand(const std::string& robot, const std::string& command_id);
+  // A robot's state and a command's status, from either profile.
+  void onState(const dds::JointState& s);
+  void onStatus(const dds::CommandStatus& s);
+  // The ROS 2 robot `robot`, or null (kRos2).
+  std::shared_ptr<ros2::RobotClient> ros2Robot(const std::string& robot) const;
   // Counts a dropped sample (with mutex_ held); the warning to log, if one
   // is due.
   std::optional<std::string> dropped(const std::string& what);
@@ -166,12 +195,15 @@ class DdsBridge : public execution::RobotPort, public execution::VisionPort {
   std::optional<execution::Clock::time_point> drop_logged_;
   std::function<void(const ObjectInfo&, bool)> detection_handler_;
 
+  DdsProfile profile_;
   dds::Participant participant_;
-  dds::Writer<dds::JointTrajectory> trajectory_;
-  dds::Writer<dds::GripperCommand> gripper_;
+  std::unique_ptr<dds::Writer<dds::JointTrajectory>> trajectory_;  // kKvp
+  std::unique_ptr<dds::Writer<dds::GripperCommand>> gripper_;      // kKvp
   dds::Writer<dds::SenseRequest> sense_request_;
-  std::unique_ptr<dds::Reader<dds::JointState>> state_reader_;
-  std::unique_ptr<dds::Reader<dds::CommandStatus>> status_reader_;
+  mutable std::mutex ros2_mutex_;  // guards ros2_robots_ (kRos2)
+  std::map<std::string, std::shared_ptr<ros2::RobotClient>> ros2_robots_;
+  std::unique_ptr<dds::Reader<dds::JointState>> state_reader_;      // kKvp
+  std::unique_ptr<dds::Reader<dds::CommandStatus>> status_reader_;  // kKvp
   std::unique_ptr<dds::Reader<dds::Detections>> detections_reader_;
   std::unique_ptr<dds::Reader<dds::SenseResult>> result_reader_;
 };

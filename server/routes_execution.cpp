@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/log.h"
+#include "ros2/scene_endpoints.h"
 #include "server/request_body.h"
 #include "server/scene_detections.h"
 
@@ -29,9 +30,10 @@ double speedOf(const json& body) {
 
 }  // namespace
 
-ExecutionRoutes::ExecutionRoutes(int dds_domain, ExecutionHost host) : dds_domain_(dds_domain), host_(std::move(host)) {
+ExecutionRoutes::ExecutionRoutes(int dds_domain, ExecutionHost host, DdsProfile profile)
+    : dds_domain_(dds_domain), host_(std::move(host)) {
   if (dds_domain_ < 0) return;
-  bridge_ = std::make_unique<DdsBridge>(dds_domain_);
+  bridge_ = std::make_unique<DdsBridge>(dds_domain_, 0.5, 60.0, profile);
   execution::ExecutionOptions options;
   options.state_timeout = 1.0;  // s: a loaded host may delay a 100 Hz state stream by a few hundred ms
   executions_ = std::make_unique<Executions>(*bridge_, options, 100, host_.store);
@@ -53,6 +55,10 @@ ExecutionRoutes::~ExecutionRoutes() {
   if (detection_thread_.joinable()) detection_thread_.join();  // it asks executions_
   executions_.reset();                                         // cancels and joins a running execution
   bridge_.reset();                                             // no more detection callbacks after this
+}
+
+void ExecutionRoutes::sceneChanged(const Scene& scene) {
+  if (bridge_) bridge_->setRos2Robots(ros2::sceneEndpoints(scene));
 }
 
 void ExecutionRoutes::startFromLastExecution(ScenePlanRequest& request) const {

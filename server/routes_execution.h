@@ -56,14 +56,20 @@ struct ExecutionHost {
 
 class ExecutionRoutes {
  public:
-  // `dds_domain` < 0: no DDS. @throws kvp::ValidationError (domain id),
-  // kvp::dds::DdsError (the DDS participant cannot be created).
-  ExecutionRoutes(int dds_domain, ExecutionHost host);
+  // `dds_domain` < 0: no DDS. `profile`: how robots are spoken to (the
+  // ros2 profile reaches the robots of each scene, sceneChanged).
+  // @throws kvp::ValidationError (domain id), kvp::dds::DdsError (the DDS
+  // participant cannot be created).
+  ExecutionRoutes(int dds_domain, ExecutionHost host, DdsProfile profile = DdsProfile::kKvp);
   ~ExecutionRoutes();  // cancels a running execution and waits for it
   ExecutionRoutes(const ExecutionRoutes&) = delete;
   ExecutionRoutes& operator=(const ExecutionRoutes&) = delete;
 
   bool enabled() const { return executions_ != nullptr; }
+
+  // A new current scene: with the ros2 profile, its robots are the ones
+  // reached (DdsBridge::setRos2Robots). @throws as setRos2Robots.
+  void sceneChanged(const Scene& scene);
 
   // Where a scene plan starts: where the last execution left the arms and
   // what they hold (Executions::lastStanding); nothing changed when none

@@ -64,11 +64,31 @@ void SceneStore::startLoading(const std::string& file) {
         log()->error("cannot load scene {}: {}", file, e.what());
       }
     }
-    std::lock_guard<std::mutex> lock(mutex_);
-    state_ = state;
-    loading_ = false;
-    load_error_ = state ? "" : error;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      state_ = state;
+      loading_ = false;
+      load_error_ = state ? "" : error;
+    }
+    if (state) changed(*state->scene);
   });
+}
+
+void SceneStore::onChange(std::function<void(const Scene&)> handler) {
+  std::lock_guard<std::mutex> lock(change_mutex_);
+  on_change_ = std::move(handler);
+}
+
+void SceneStore::changed(const Scene& scene) const {
+  // Held while the handler runs, so that onChange(nullptr) returns only
+  // once no call is in progress.
+  std::lock_guard<std::mutex> lock(change_mutex_);
+  if (!on_change_) return;
+  try {
+    on_change_(scene);
+  } catch (const std::exception& e) {
+    log()->error("scene version {}: {}", scene.version(), e.what());
+  }
 }
 
 std::shared_ptr<const SceneState> SceneStore::current() const {
@@ -88,9 +108,12 @@ SceneStore::Status SceneStore::status() const {
 
 void SceneStore::publish(std::shared_ptr<const SceneState> next) {
   store_.putScene(static_cast<std::int64_t>(next->scene->version()), sceneToJson(*next->scene).dump());
-  std::lock_guard<std::mutex> lock(mutex_);
-  state_ = std::move(next);
-  load_error_.clear();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    state_ = next;
+    load_error_.clear();
+  }
+  changed(*next->scene);
 }
 
 std::shared_ptr<const SceneState> SceneStore::replace(const Scene& scene) {

@@ -38,6 +38,12 @@ class SceneStore {
   SceneStore(const SceneStore&) = delete;
   SceneStore& operator=(const SceneStore&) = delete;
 
+  // Called with each new current scene once it is published (loaded,
+  // replaced or edited), on the thread that made it, outside the store's
+  // locks but with changes serialised. onChange(nullptr) waits for a call
+  // in progress.
+  void onChange(std::function<void(const Scene&)> handler);
+
   // Loads the newest scene version in the store, or else scene file `file`
   // ("" for none), and prepares its session, on a background thread; a
   // failure is logged and kept as the load error. Nothing to load: no scene.
@@ -70,8 +76,13 @@ class SceneStore {
   // Stores, then publishes. @throws StoreError.
   void publish(std::shared_ptr<const SceneState> next);
 
+  // Tells the onChange handler, if any.
+  void changed(const Scene& scene) const;
+
   std::string cache_folder_;
   Store& store_;
+  mutable std::mutex change_mutex_;               // guards on_change_ and its calls
+  std::function<void(const Scene&)> on_change_;
   mutable std::mutex mutex_;  // guards state_, loading_, load_error_
   std::mutex edit_mutex_;     // serialises changes (read, change, publish)
   std::shared_ptr<const SceneState> state_;

@@ -34,7 +34,9 @@ Service::~Service() {
   // Members go in reverse order; the execution routes first, explicitly: they
   // stop a running execution and the DDS bridge while the plans and the scene
   // they use are still there. Then the plan workers stop (cancelling what
-  // runs), then a scene load is waited for.
+  // runs), then a scene load is waited for. The scene store stops telling
+  // the execution routes of new scenes first.
+  scenes_.onChange(nullptr);
   execution_.reset();
 }
 
@@ -172,7 +174,9 @@ std::unique_ptr<ExecutionRoutes> Service::makeExecutionRoutes() {
   host.editScene = [this](const std::function<std::optional<Scene>(const Scene&)>& edit) { scenes_.edit(edit); };
   host.store = store_.get();
   host.session = [this]() { return scenes_.current()->session; };
-  return std::make_unique<ExecutionRoutes>(config_.dds_domain, std::move(host));
+  auto routes = std::make_unique<ExecutionRoutes>(config_.dds_domain, std::move(host), ddsProfile(config_.dds_profile));
+  scenes_.onChange([routes = routes.get()](const Scene& scene) { routes->sceneChanged(scene); });
+  return routes;
 }
 
 }  // namespace kvp::server

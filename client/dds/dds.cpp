@@ -31,6 +31,7 @@
 #include <set>
 #include <thread>
 
+#include "dds/participant_impl.h"
 #include "kvp_idl/kvp.h"
 #include "kvp_idl/kvpPubSubTypes.h"
 
@@ -284,28 +285,6 @@ bool topicReliable() {
 
 // --- participant -------------------------------------------------------------
 
-struct Participant::Impl {
-  fdds::DomainParticipant* participant = nullptr;
-  fdds::Publisher* publisher = nullptr;
-  fdds::Subscriber* subscriber = nullptr;
-  std::mutex mutex;
-  std::map<std::string, fdds::Topic*> topics;
-
-  template <class T>
-  fdds::Topic* topic() {
-    std::lock_guard lock(mutex);
-    auto it = topics.find(Traits<T>::topic);
-    if (it != topics.end()) return it->second;
-    fdds::TypeSupport type(new typename Traits<T>::Support());
-    if (type.register_type(participant) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
-      throw DdsError(std::string("DDS: cannot register type ") + type.get_type_name());
-    fdds::Topic* t = participant->create_topic(Traits<T>::topic, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
-    if (!t) throw DdsError(std::string("DDS: cannot create topic ") + Traits<T>::topic);
-    topics.emplace(Traits<T>::topic, t);
-    return t;
-  }
-};
-
 Transport ddsTransport() {
   const char* given = std::getenv("KVP_DDS_TRANSPORT");
   const std::string t = given ? given : "";
@@ -314,6 +293,20 @@ Transport ddsTransport() {
   if (t == "shm") return Transport::kShm;
   if (t == "profile") return Transport::kProfile;
   throw ValidationError("KVP_DDS_TRANSPORT is '" + t + "': expected udp, shm or profile");
+}
+
+fdds::Topic* Participant::Impl::topic(const std::string& name, fdds::TopicDataType* support) {
+  fdds::TypeSupport type(support);
+  std::lock_guard lock(mutex);
+  auto it = topics.find(name);
+  if (it != topics.end()) return it->second;
+  if (!participant->find_type(type.get_type_name()).get() &&
+      type.register_type(participant) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+    throw DdsError(std::string("DDS: cannot register type ") + type.get_type_name());
+  fdds::Topic* t = participant->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (!t) throw DdsError("DDS: cannot create topic " + name);
+  topics.emplace(name, t);
+  return t;
 }
 
 Participant::Participant(int domain_id, const std::string& name) : domain_id_(domain_id) {
@@ -366,7 +359,7 @@ template <class T>
 Writer<T>::Writer(Participant& participant) : impl_(std::make_unique<Impl>()) {
   Participant::Impl& p = participant.impl();
   impl_->participant = &p;
-  fdds::Topic* topic = p.topic<T>();
+  fdds::Topic* topic = p.topic(Traits<T>::topic, new typename Traits<T>::Support());
   impl_->writer = p.publisher->create_datawriter(topic, writerQos<T>(*p.publisher), impl_.get());
   if (!impl_->writer) throw DdsError(std::string("DDS: cannot create a writer on ") + Traits<T>::topic);
 }
@@ -520,7 +513,7 @@ Reader<T>::Reader(Participant& participant, Callback on_sample) : impl_(std::mak
   Participant::Impl& p = participant.impl();
   impl_->participant = &p;
   impl_->callback = std::move(on_sample);
-  impl_->topic = p.topic<T>();
+  impl_->topic = p.topic(Traits<T>::topic, new typename Traits<T>::Support());
   // The listener may hear of a match before create_datareader returns: the
   // reader is set under the mutex its callbacks read it under, and the
   // match count read once it is.

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/ros2_name.h"
 #include "kinematics/chain.h"
 #include "kinematics/forward.h"
 #include "kvp/json_reader.h"
@@ -145,7 +146,7 @@ class SceneReader : private SceneJsonReader {
 
   RobotDecl robot(const json& j, const std::string& path) const {
     object(j, path);
-    checkFields(j, path, {"name", "urdf", "package_paths", "base_pose", "home", "manipulators"});
+    checkFields(j, path, {"name", "urdf", "package_paths", "base_pose", "home", "manipulators", "ros2"});
     RobotDecl r;
     r.path = path;
     r.name = planningName(require(j, "name", path), jsonPath(path, "name"));
@@ -177,8 +178,59 @@ class SceneReader : private SceneJsonReader {
       d.gripper = gripper(require(m, "gripper", p), jsonPath(p, "gripper"));
       r.manipulators.push_back(std::move(d));
     }
+    r.ros2 = ros2(optional(j, "ros2"), jsonPath(path, "ros2"), r.name);
     if (options_.load_robots) loadRobot(r);
     return r;
+  }
+
+  // A ROS 2 name at `path`: valid, and absolute if `absolute`.
+  std::string ros2Name(const json& j, const std::string& path, bool absolute) const {
+    std::string name = string(j, path);
+    if (std::optional<std::string> problem = ros2NameProblem(name, absolute))
+      fail(path, "'" + name + "' is not a ROS 2 name: " + *problem);
+    return name;
+  }
+
+  Ros2Names ros2(const json* j, const std::string& path, const std::string& robot) const {
+    Ros2Names n;
+    n.ns = "/" + robot;
+    std::string joint_states = "joint_states", controller = "joint_trajectory_controller";
+    std::string gripper_action = "gripper_controller/gripper_cmd", gripper_topic;
+    if (j) {
+      object(*j, path);
+      checkFields(*j, path, {"namespace", "joint_states", "trajectory_controller", "gripper"});
+      n.written = true;
+      if (const json* v = optional(*j, "namespace")) n.ns = ros2Name(*v, jsonPath(path, "namespace"), true);
+      if (const json* v = optional(*j, "joint_states"))
+        joint_states = ros2Name(*v, jsonPath(path, "joint_states"), false);
+      if (const json* v = optional(*j, "trajectory_controller"))
+        controller = ros2Name(*v, jsonPath(path, "trajectory_controller"), false);
+      if (const json* g = optional(*j, "gripper")) {
+        const std::string gp = jsonPath(path, "gripper");
+        object(*g, gp);
+        checkFields(*g, gp, {"action", "topic", "open", "closed", "max_effort"});
+        const json* action = optional(*g, "action");
+        const json* topic = optional(*g, "topic");
+        if (action && topic) fail(gp, "name an action or a topic for the gripper, not both");
+        if (topic) {
+          gripper_topic = ros2Name(*topic, jsonPath(gp, "topic"), false);
+          gripper_action.clear();
+        }
+        if (action) gripper_action = ros2Name(*action, jsonPath(gp, "action"), false);
+        if (const json* v = optional(*g, "open")) n.gripper_open = number(*v, jsonPath(gp, "open"));
+        if (const json* v = optional(*g, "closed")) n.gripper_closed = number(*v, jsonPath(gp, "closed"));
+        if (const json* v = optional(*g, "max_effort")) n.gripper_max_effort = number(*v, jsonPath(gp, "max_effort"));
+        if (!(n.gripper_max_effort >= 0.0))
+          fail(jsonPath(gp, "max_effort"), "expected a number >= 0, got " + showNumber(n.gripper_max_effort));
+      }
+    } else if (ros2NameProblem(n.ns, true)) {
+      return n;  // a robot name ROS 2 cannot take: it must be named in "ros2" to be reached there
+    }
+    n.joint_states = ros2Resolve(n.ns, joint_states);
+    n.trajectory_controller = ros2Resolve(n.ns, controller);
+    if (!gripper_action.empty()) n.gripper_action = ros2Resolve(n.ns, gripper_action);
+    if (!gripper_topic.empty()) n.gripper_topic = ros2Resolve(n.ns, gripper_topic);
+    return n;
   }
 
   // Parses the URDF (kinematics only) and checks the links and the home

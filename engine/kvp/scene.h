@@ -71,6 +71,28 @@ struct ManipulatorDecl {
   std::string path;  // JSON path, e.g. "robots[0].manipulators[1]"
 };
 
+// How a robot is reached in kvp-server's ros2 DDS profile (docs/ros2.md):
+// its ROS 2 names, resolved (absolute). Written in the scene as
+//   "ros2": {"namespace": "/<robot>", "joint_states": "joint_states",
+//            "trajectory_controller": "joint_trajectory_controller",
+//            "gripper": {"action": "gripper_controller/gripper_cmd" | "topic": "...",
+//                        "open": 0.04, "closed": 0.0, "max_effort": 10.0}}
+// every field optional (those are the defaults); relative names are in the
+// namespace.
+struct Ros2Names {
+  std::string ns;                     // "/<robot>"
+  std::string joint_states;           // sensor_msgs/msg/JointState topic
+  std::string trajectory_controller;  // its joint_trajectory topic and follow_joint_trajectory action
+  // The gripper: a control_msgs/action/GripperCommand action, or else a
+  // std_msgs/msg/Float64MultiArray topic of a forward-command controller.
+  std::string gripper_action;
+  std::string gripper_topic;
+  double gripper_open = 0.04;   // m (or rad): the position commanded to open
+  double gripper_closed = 0.0;  // and to close
+  double gripper_max_effort = 10.0;
+  bool written = false;  // the scene file has "ros2" (sceneToJson writes it back)
+};
+
 struct RobotDecl {
   std::string name;
   std::string urdf;                        // absolute path
@@ -86,6 +108,7 @@ struct RobotDecl {
   // scene was loaded without load_robots. Shared, read-only.
   std::shared_ptr<const kinematics::RobotModel> model;
   std::vector<ManipulatorDecl> manipulators;
+  Ros2Names ros2;
   std::string path;
 };
 

@@ -227,6 +227,19 @@ nlohmann::ordered_json sceneToJson(const Scene& scene) {
                       {"closing_axis", vec(m.gripper.closing_axis)}}}});
     }
     jr["manipulators"] = ms;
+    if (r.ros2.written) {
+      json gripper{{"open", r.ros2.gripper_open},
+                   {"closed", r.ros2.gripper_closed},
+                   {"max_effort", r.ros2.gripper_max_effort}};
+      if (!r.ros2.gripper_topic.empty())
+        gripper["topic"] = r.ros2.gripper_topic;
+      else
+        gripper["action"] = r.ros2.gripper_action;
+      jr["ros2"] = {{"namespace", r.ros2.ns},
+                    {"joint_states", r.ros2.joint_states},
+                    {"trajectory_controller", r.ros2.trajectory_controller},
+                    {"gripper", gripper}};
+    }
     robots.push_back(jr);
   }
   root["robots"] = robots;

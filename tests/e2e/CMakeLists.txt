@@ -111,3 +111,11 @@ set_tests_properties(demo.rendered_vision PROPERTIES
   TIMEOUT 300
   ENVIRONMENT "KVP_BIN=${PROJECT_BINARY_DIR}/bin;KVP_DEMO_DOMAIN=106;KVP_DEMO_SPEED=5;KVP_DEMO_TRUTH={\"bottle0\": true, \"bottle1\": false, \"bottle2\": true}"
   PASS_REGULAR_EXPRESSION "what kvp-vision saw: 4 bottle\\(s\\): bottle0=empty bottle1=full bottle2=empty bottle3=full.*demo passed")
+
+# The ros2 DDS profile in one process: the DdsBridge against kvp_ros2's
+# ControllerServer (FollowJointTrajectory and GripperCommand goals, stops,
+# rejections; domains 109, 110, 112..116).
+kvp_test(ros2_test
+  SOURCES ros2_test.cpp
+  LIBS kvp_dds_bridge
+  LABEL e2e)

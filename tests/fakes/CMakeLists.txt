@@ -5,7 +5,7 @@ find_package(nlohmann_json REQUIRED)
 
 add_executable(kvp_fake_robot fake_robot.cpp)
 set_target_properties(kvp_fake_robot PROPERTIES OUTPUT_NAME kvp-fake-robot)
-target_link_libraries(kvp_fake_robot PRIVATE kvp_driver kvp_kvp CLI11::CLI11)
+target_link_libraries(kvp_fake_robot PRIVATE kvp_driver kvp_ros2_scene kvp_kvp CLI11::CLI11)
 kvp_warnings(kvp_fake_robot)
 
 add_executable(kvp_fake_vision fake_vision.cpp)

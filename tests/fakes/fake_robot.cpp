@@ -4,6 +4,14 @@
 // --rate Hz and CommandStatus (ACCEPTED, EXECUTING with progress, SUCCEEDED,
 // FAILED when stopped or superseded, REJECTED with the reason).
 //
+// --dds-profile ros2 speaks ROS 2 instead of KVP's topics (docs/ros2.md):
+// each robot serves, on its scene ROS 2 names, what ros2_control's
+// joint_state_broadcaster, joint_trajectory_controller and a gripper action
+// controller offer (JointState, the FollowJointTrajectory action and the
+// joint_trajectory topic, the GripperCommand action or topic), through
+// kvp_ros2's ControllerServer with rmw_fastrtps's request/reply pairing.
+// A goal's command id is its goal id in hex; a cancel is a stop.
+//
 // --robot NAME (repeatable) simulates only those robots of the scene, so that
 // each arm can have its own process. Every command line of the log ends with
 // "at T", T the system clock in seconds (one clock for every process), and a
@@ -31,6 +39,7 @@
 #include "core/error.h"
 #include "driver/driver.h"
 #include "kvp/scene.h"
+#include "ros2/scene_endpoints.h"
 #include "trajectory_player.h"
 
 namespace {
@@ -75,6 +84,7 @@ struct Options {
   int reject = 0;
   std::string fault_robot;
   std::vector<std::string> only;  // --robot: simulate these (all when empty)
+  std::string profile = "kvp";    // kvp | ros2
   double start_tolerance = 0.1;
 };
 
@@ -93,6 +103,21 @@ class FakeRobot {
       robot.fault = o.fault_robot.empty() || o.fault_robot == r.name;
       names_.push_back(r.name);
       robots_.emplace(r.name, std::move(robot));
+    }
+    if (o.profile == "ros2") {
+      participant_ = std::make_unique<kvp::dds::Participant>(o.domain, "kvp-fake-robot");
+      for (const kvp::ros2::RobotEndpoints& e : kvp::ros2::sceneEndpoints(scene)) {
+        if (!robots_.count(e.robot)) continue;
+        kvp::ros2::ControllerServer::Callbacks callbacks;
+        callbacks.on_trajectory = [this](const kvp::dds::JointTrajectory& t) { onTrajectory(t); };
+        callbacks.on_gripper = [this](const kvp::dds::GripperCommand& g) { onGripper(g); };
+        controllers_.emplace(e.robot, std::make_unique<kvp::ros2::ControllerServer>(*participant_, e, callbacks));
+      }
+      for (const std::string& name : names_)
+        if (!controllers_.count(name))
+          throw kvp::ValidationError("robot " + name + " has no ROS 2 names (its name is not a ROS 2 name: "
+                                     "give robots[].ros2.namespace in the scene)");
+      return;
     }
     kvp::driver::DriverCallbacks callbacks;
     callbacks.on_trajectory = [this](const kvp::dds::JointTrajectory& t) { onTrajectory(t); };
@@ -123,7 +148,10 @@ class FakeRobot {
   void status(const Robot& r, const std::string& id, kvp::dds::CommandState s, double progress,
               const std::string& message = "") {
     if (dropped(r)) return;
-    driver_->reportStatus(r.name, id, s, progress, message);
+    if (driver_)
+      driver_->reportStatus(r.name, id, s, progress, message);
+    else
+      controllers_.at(r.name)->reportStatus(id, s, progress, message);
   }
 
   void onTrajectory(const kvp::dds::JointTrajectory& t) {
@@ -215,14 +243,20 @@ class FakeRobot {
         status(r, t.command_id, kvp::dds::CommandState::kExecuting, total > 0 ? time / total : 1.0);
       }
     }
-    driver_->publishState({r.name, r.joints, r.q, r.v, 0});
+    const kvp::dds::JointState state{r.name, r.joints, r.q, r.v, 0};
+    if (driver_)
+      driver_->publishState(state);
+    else
+      controllers_.at(r.name)->publishState(state);
   }
 
   Options o_;
   std::mutex mutex_;
   std::vector<std::string> names_;
   std::map<std::string, Robot> robots_;
-  std::unique_ptr<kvp::driver::Driver> driver_;
+  std::unique_ptr<kvp::driver::Driver> driver_;                    // --dds-profile kvp
+  std::unique_ptr<kvp::dds::Participant> participant_;             // --dds-profile ros2
+  std::map<std::string, std::unique_ptr<kvp::ros2::ControllerServer>> controllers_;  // robot -> its controllers
   int trajectories_ = 0;
   std::optional<Clock::time_point> first_;
 };
@@ -244,6 +278,8 @@ int main(int argc, char** argv) {
   app.add_option("--stall-after", o.stall_after, "s into each motion: stop moving")->check(CLI::NonNegativeNumber);
   app.add_option("--fault-robot", o.fault_robot, "apply the faults to this robot only");
   app.add_option("--robot", o.only, "simulate only this robot of the scene (repeatable)");
+  app.add_option("--dds-profile", o.profile, "kvp (KVP's topics) or ros2 (ROS 2's topics and actions)")
+      ->check(CLI::IsMember({"kvp", "ros2"}));
   app.add_option("--start-tolerance", o.start_tolerance, "reject trajectories starting farther (rad) from the state")
       ->check(CLI::PositiveNumber);
   app.add_option("--exit-after", o.exit_after, "exit after S s (tests)")->check(CLI::PositiveNumber);
@@ -268,7 +304,7 @@ int main(int argc, char** argv) {
       if (!found) throw kvp::ValidationError("--fault-robot " + o.fault_robot + ": no such robot in " + o.scene);
     }
     FakeRobot robot(scene, o);
-    std::cout << "kvp-fake-robot: ready on DDS domain " << o.domain << ":";
+    std::cout << "kvp-fake-robot: ready on DDS domain " << o.domain << " (" << o.profile << "):";
     for (const kvp::RobotDecl& r : scene.robots())
       if (o.only.empty() || std::find(o.only.begin(), o.only.end(), r.name) != o.only.end()) std::cout << " " << r.name;
     std::cout << std::endl;
