@@ -284,7 +284,6 @@ DdsProfile ddsProfile(const std::string& name) {
   throw ValidationError("DDS profile '" + name + "': expected kvp or ros2");
 }
 
-
 std::optional<std::string> DdsBridge::dropped(const std::string& what) {
   ++dropped_;
   ++dropped_unlogged_;
@@ -414,7 +413,8 @@ bool DdsBridge::waitForDrivers(int count, std::chrono::milliseconds timeout) con
     int reachable = 0;
     {
       std::lock_guard lock(ros2_mutex_);
-      for (const auto& [name, client] : ros2_robots_) reachable += client->waitForController(std::chrono::milliseconds(0));
+      for (const auto& [name, client] : ros2_robots_)
+        reachable += client->waitForController(std::chrono::milliseconds(0));
     }
     if (reachable >= count) return true;
     if (execution::Clock::now() >= until) return false;

@@ -81,7 +81,7 @@ class SceneStore {
 
   std::string cache_folder_;
   Store& store_;
-  mutable std::mutex change_mutex_;               // guards on_change_ and its calls
+  mutable std::mutex change_mutex_;  // guards on_change_ and its calls
   std::function<void(const Scene&)> on_change_;
   mutable std::mutex mutex_;  // guards state_, loading_, load_error_
   std::mutex edit_mutex_;     // serialises changes (read, change, publish)

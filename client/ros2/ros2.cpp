@@ -35,8 +35,8 @@ void checkEndpoints(const RobotEndpoints& e) {
   if (e.robot.empty()) throw ValidationError("ROS 2 robot: no robot name");
   auto check = [&](const char* what, const std::string& name) {
     if (std::optional<std::string> problem = ros2NameProblem(name, /*absolute=*/true))
-      throw ValidationError("ROS 2 robot " + e.robot + ": " + what + " '" + name + "' is not an absolute ROS 2 name: " +
-                            *problem);
+      throw ValidationError("ROS 2 robot " + e.robot + ": " + what + " '" + name +
+                            "' is not an absolute ROS 2 name: " + *problem);
   };
   check("joint states topic", e.joint_states);
   check("trajectory controller", e.trajectory_controller);
@@ -94,8 +94,7 @@ struct RobotClient::Impl {
       : e(std::move(endpoints)), cb(std::move(callbacks)) {
     trajectory_topic = std::make_unique<Writer<msg::JointTrajectory>>(p, topicName(trajectoryTopic(e)), Qos::kCommand);
     fjt = std::make_unique<ActionClientEndpoints<FollowJointTrajectory>>(
-        p, trajectoryAction(e),
-        [this](const auto& r, const auto& info) { onSendReply(r.accepted(), info, false); },
+        p, trajectoryAction(e), [this](const auto& r, const auto& info) { onSendReply(r.accepted(), info, false); },
         [this](const auto& r, const auto& info) {
           const std::int32_t code = r.result().error_code();
           std::string text = code == 0 ? "" : "error_code " + std::to_string(code);
@@ -103,7 +102,9 @@ struct RobotClient::Impl {
           onResult(r.status(), code == 0, text, info);
         },
         [](const auto&, const auto&) {},
-        [this](const auto& f, const auto&) { onFeedback(uuidOf(f.goal_id()), secondsOf(f.feedback().desired().time_from_start())); },
+        [this](const auto& f, const auto&) {
+          onFeedback(uuidOf(f.goal_id()), secondsOf(f.feedback().desired().time_from_start()));
+        },
         [this](const auto& s, const auto&) { onGoalStatus(s); });
     if (!e.gripper_action.empty()) {
       gripper = std::make_unique<ActionClientEndpoints<wire::GripperCommand>>(
@@ -185,8 +186,8 @@ struct RobotClient::Impl {
   std::optional<Uuid> sendReplied(Sent& s, bool accepted, Reports& out) {
     if (s.ended) return std::nullopt;
     if (!accepted) {
-      end(s, dds::CommandState::kRejected,
-          "goal rejected by " + (s.gripper ? e.gripper_action : trajectoryAction(e)), out);
+      end(s, dds::CommandState::kRejected, "goal rejected by " + (s.gripper ? e.gripper_action : trajectoryAction(e)),
+          out);
       return std::nullopt;
     }
     out.push_back(status(s, dds::CommandState::kAccepted));
@@ -229,7 +230,8 @@ struct RobotClient::Impl {
     Reports out;
     {
       std::lock_guard lock(mutex);
-      Sent* s = find([&](const Sent& c) { return !c.topic && sameSample(c.result_request, info.related_sample_identity); });
+      Sent* s =
+          find([&](const Sent& c) { return !c.topic && sameSample(c.result_request, info.related_sample_identity); });
       if (!s) return keepEarly({info.related_sample_identity, true, false, goal_status, done, text});
       resulted(*s, goal_status, done, text, out);
     }
@@ -442,7 +444,8 @@ struct RobotClient::Impl {
       req.goal_id(wireUuid(s.uuid));
       req.goal().command().position(position);
       req.goal().command().max_effort(e.gripper_max_effort);
-      return sendGoal(std::move(s), [&] { return gripper->send_goal.write(req, nullptr, gripper->send_goal_reply.guid()); });
+      return sendGoal(std::move(s),
+                      [&] { return gripper->send_goal.write(req, nullptr, gripper->send_goal_reply.guid()); });
     }
     Reports out;
     if (gripper_topic && gripper_topic->matched() > 0) {
@@ -457,7 +460,7 @@ struct RobotClient::Impl {
       w.data({position});
       gripper_topic->write(w);
     } else {
-      const std::string refused = gripper        ? "no action server of " + e.gripper_action + " on DDS"
+      const std::string refused = gripper         ? "no action server of " + e.gripper_action + " on DDS"
                                   : gripper_topic ? "no subscriber of " + e.gripper_topic + " on DDS"
                                                   : "its ROS 2 names name no gripper (scene: robots[].ros2.gripper)";
       out.push_back(status(s, dds::CommandState::kRejected, "robot " + e.robot + ": " + refused));
@@ -559,12 +562,14 @@ struct ControllerServer::Impl {
           [this](const auto& req, const auto& info) { onCancel(req, info, true); });
     }
     trajectory_topic = std::make_unique<Reader<msg::JointTrajectory>>(
-        p, topicName(trajectoryTopic(e)), Qos::kCommand, [this](const msg::JointTrajectory& w, const fdds::SampleInfo&) {
+        p, topicName(trajectoryTopic(e)), Qos::kCommand,
+        [this](const msg::JointTrajectory& w, const fdds::SampleInfo&) {
           if (cb.on_trajectory) cb.on_trajectory(fromWire(w, e.robot, "topic/" + std::to_string(++topic_samples)));
         });
     if (!e.gripper_topic.empty()) {
       gripper_topic = std::make_unique<Reader<msg::Float64MultiArray>>(
-          p, topicName(e.gripper_topic), Qos::kCommand, [this](const msg::Float64MultiArray& w, const fdds::SampleInfo&) {
+          p, topicName(e.gripper_topic), Qos::kCommand,
+          [this](const msg::Float64MultiArray& w, const fdds::SampleInfo&) {
             if (w.data().empty() || !cb.on_gripper) return;
             const double position = w.data().front();
             const bool close = std::abs(position - e.gripper_closed) < std::abs(position - e.gripper_open);

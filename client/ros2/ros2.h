@@ -66,7 +66,7 @@ struct RobotEndpoints {
 };
 
 // The action and topic names of a robot's controllers.
-std::string trajectoryTopic(const RobotEndpoints& e);  // <controller>/joint_trajectory
+std::string trajectoryTopic(const RobotEndpoints& e);   // <controller>/joint_trajectory
 std::string trajectoryAction(const RobotEndpoints& e);  // <controller>/follow_joint_trajectory
 
 class RobotClient {

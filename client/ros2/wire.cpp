@@ -117,12 +117,13 @@ void In<W, S>::on_data_available(fdds::DataReader* reader) {
 }
 
 template <class A>
-ActionClientEndpoints<A>::ActionClientEndpoints(dds::Participant::Impl& p, const std::string& action,
-                                                typename Reader<typename A::SendGoalResponse>::Callback on_send_reply,
-                                                typename Reader<typename A::GetResultResponse>::Callback on_result_reply,
-                                                typename Reader<msg::CancelResponse>::Callback on_cancel_reply,
-                                                typename Reader<typename A::FeedbackMessage>::Callback on_feedback,
-                                                typename Reader<msg::GoalStatusArray>::Callback on_status)
+ActionClientEndpoints<A>::ActionClientEndpoints(
+    dds::Participant::Impl& p, const std::string& action,
+    typename Reader<typename A::SendGoalResponse>::Callback on_send_reply,
+    typename Reader<typename A::GetResultResponse>::Callback on_result_reply,
+    typename Reader<msg::CancelResponse>::Callback on_cancel_reply,
+    typename Reader<typename A::FeedbackMessage>::Callback on_feedback,
+    typename Reader<msg::GoalStatusArray>::Callback on_status)
     : send_goal(p, requestTopic(action + "/_action/send_goal"), Qos::kCommand),
       send_goal_reply(p, replyTopic(action + "/_action/send_goal"), Qos::kCommand, std::move(on_send_reply)),
       get_result(p, requestTopic(action + "/_action/get_result"), Qos::kCommand),
@@ -207,7 +208,9 @@ msg::Duration durationOf(double seconds) {
   return d;
 }
 
-double secondsOf(const msg::Duration& d) { return static_cast<double>(d.sec()) + static_cast<double>(d.nanosec()) * 1e-9; }
+double secondsOf(const msg::Duration& d) {
+  return static_cast<double>(d.sec()) + static_cast<double>(d.nanosec()) * 1e-9;
+}
 
 msg::JointTrajectory toWire(const dds::JointTrajectory& t) {
   msg::JointTrajectory w;
@@ -254,7 +257,7 @@ bool sameSample(const SampleIdentity& a, const SampleIdentity& b) {
 
 // --- instantiations ----------------------------------------------------------------
 
-#define KVP_ROS2_ENDPOINTS(W) \
+#define KVP_ROS2_ENDPOINTS(W)              \
   template class Out<W, Support<W>::Type>; \
   template class In<W, Support<W>::Type>;
 KVP_ROS2_ENDPOINTS(sensor_msgs::msg::JointState)

@@ -4,6 +4,7 @@
 // sample identities that pair service requests and replies, and the
 // conversions to and from KVP's samples. Internal to client/ros2.
 
+#include <fastdds/rtps/common/WriteParams.h>
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -13,7 +14,6 @@
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
-#include <fastdds/rtps/common/WriteParams.h>
 
 #include <array>
 #include <atomic>
@@ -120,9 +120,9 @@ using CancelResponse = action_msgs::srv::CancelGoal_Response;
 
 template <class W>
 struct Support;
-#define KVP_ROS2_SUPPORT(W) \
-  template <>               \
-  struct Support<W> {       \
+#define KVP_ROS2_SUPPORT(W)     \
+  template <>                   \
+  struct Support<W> {           \
     using Type = W##PubSubType; \
   };
 KVP_ROS2_SUPPORT(sensor_msgs::msg::JointState)
@@ -157,17 +157,15 @@ struct ActionTypes {
   using GetResultResponse = ResultRes;
   using FeedbackMessage = Feedback;
 };
-using FollowJointTrajectory =
-    ActionTypes<control_msgs::action::FollowJointTrajectory_SendGoal_Request,
-                control_msgs::action::FollowJointTrajectory_SendGoal_Response,
-                control_msgs::action::FollowJointTrajectory_GetResult_Request,
-                control_msgs::action::FollowJointTrajectory_GetResult_Response,
-                control_msgs::action::FollowJointTrajectory_FeedbackMessage>;
-using GripperCommand = ActionTypes<control_msgs::action::GripperCommand_SendGoal_Request,
-                                   control_msgs::action::GripperCommand_SendGoal_Response,
-                                   control_msgs::action::GripperCommand_GetResult_Request,
-                                   control_msgs::action::GripperCommand_GetResult_Response,
-                                   control_msgs::action::GripperCommand_FeedbackMessage>;
+using FollowJointTrajectory = ActionTypes<control_msgs::action::FollowJointTrajectory_SendGoal_Request,
+                                          control_msgs::action::FollowJointTrajectory_SendGoal_Response,
+                                          control_msgs::action::FollowJointTrajectory_GetResult_Request,
+                                          control_msgs::action::FollowJointTrajectory_GetResult_Response,
+                                          control_msgs::action::FollowJointTrajectory_FeedbackMessage>;
+using GripperCommand = ActionTypes<
+    control_msgs::action::GripperCommand_SendGoal_Request, control_msgs::action::GripperCommand_SendGoal_Response,
+    control_msgs::action::GripperCommand_GetResult_Request, control_msgs::action::GripperCommand_GetResult_Response,
+    control_msgs::action::GripperCommand_FeedbackMessage>;
 
 // action_msgs/GoalStatus values.
 enum GoalState : std::int8_t {

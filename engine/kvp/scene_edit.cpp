@@ -228,9 +228,8 @@ nlohmann::ordered_json sceneToJson(const Scene& scene) {
     }
     jr["manipulators"] = ms;
     if (r.ros2.written) {
-      json gripper{{"open", r.ros2.gripper_open},
-                   {"closed", r.ros2.gripper_closed},
-                   {"max_effort", r.ros2.gripper_max_effort}};
+      json gripper{
+          {"open", r.ros2.gripper_open}, {"closed", r.ros2.gripper_closed}, {"max_effort", r.ros2.gripper_max_effort}};
       if (!r.ros2.gripper_topic.empty())
         gripper["topic"] = r.ros2.gripper_topic;
       else

@@ -1,6 +1,8 @@
 # End-to-end tests over DDS (label e2e). Each test uses its own DDS domain id
 # so that the suite can run in parallel.
 find_package(nlohmann_json REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../fakes ${CMAKE_CURRENT_BINARY_DIR}/../fakes)
 
 # The DDS loopback tests need the fakes built first.
@@ -37,6 +39,25 @@ if(KVP_IDLC AND KVP_DDSC AND KVP_DDSC_INCLUDE)
     LIBS kvp_dds
     LABEL e2e)
   add_dependencies(cyclone_interop_test kvp_cyclone_driver)
+
+  # The ros2 profile against a ROS 2 robot on Cyclone DDS (types of its own,
+  # cyclone_ros2.idl, in ROS 2's DDS names), through kvp-server: domain 117.
+  add_custom_command(
+    OUTPUT ${cyclone_out}/cyclone_ros2.c ${cyclone_out}/cyclone_ros2.h
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${cyclone_out}
+    COMMAND ${KVP_IDLC} -o ${cyclone_out} ${CMAKE_CURRENT_SOURCE_DIR}/cyclone_ros2.idl
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cyclone_ros2.idl
+    COMMENT "idlc: tests/e2e/cyclone_ros2.idl -> C ROS 2 types for Cyclone DDS"
+    VERBATIM)
+  add_executable(kvp_cyclone_ros2_robot cyclone_ros2_robot.c ${cyclone_out}/cyclone_ros2.c)
+  set_target_properties(kvp_cyclone_ros2_robot PROPERTIES OUTPUT_NAME kvp-cyclone-ros2-robot C_STANDARD 11)
+  target_include_directories(kvp_cyclone_ros2_robot PRIVATE ${cyclone_out} ${KVP_DDSC_INCLUDE})
+  target_link_libraries(kvp_cyclone_ros2_robot PRIVATE ${KVP_DDSC})
+  kvp_test(ros2_interop_test
+    SOURCES ros2_interop_test.cpp
+    LIBS kvp_kvp PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+    LABEL e2e)
+  add_dependencies(ros2_interop_test kvp_cyclone_ros2_robot kvp_server)
 else()
   message(STATUS "Cyclone DDS (idlc, libddsc) not found: the DDS interoperability test is left out")
 endif()
@@ -56,10 +77,11 @@ kvp_test(scene_detections_test
 # The whole bartender (geometric plan, execution over DDS, fake robot and
 # fake vision) for three truth variants (domains 211-213); with kvp-vision
 # on frames rendered from the scene (domains 103, 104); and both arms at
-# once, an arm per fake robot (domains 107, 108).
+# once, an arm per fake robot (domains 107, 108), and as ROS 2 robots
+# (kvp-fake-robot --dds-profile ros2, domain 118).
 kvp_test(bartender_e2e_test
   SOURCES bartender_e2e_test.cpp
-  LIBS kvp_dds_bridge kvp_scene_camera nlohmann_json::nlohmann_json
+  LIBS kvp_dds_bridge kvp_ros2_scene kvp_scene_camera nlohmann_json::nlohmann_json
   LABEL e2e)
 add_dependencies(bartender_e2e_test kvp_fake_robot kvp_fake_vision kvp_vision_node)
 
@@ -80,8 +102,6 @@ add_dependencies(executions_test kvp_fake_robot)
 # The demo path through the real kvp-server binary over HTTP (deploy/demo.sh):
 # plan on the scene, execute over DDS on the fake robot, POST /v1/sense,
 # detections into the scene, kvpctl's execution commands, 409 without DDS.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 kvp_test(server_e2e_test
   SOURCES server_e2e_test.cpp
   LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json

@@ -21,6 +21,7 @@
 #include "execution/executor.h"
 #include "knowledge/parser.h"
 #include "kvp/session.h"
+#include "ros2/scene_endpoints.h"
 #include "server/dds_bridge.h"
 
 namespace kvp::e2e {
@@ -174,26 +175,36 @@ class BartenderArmsAtOnce : public BartenderOverDds {
   // that the commands' latency stays small against the motions. `faults`
   // are its own flags.
   static std::vector<std::string> armProcess(int domain, const std::string& robot, int speed,
-                                             const std::vector<std::string>& faults = {}) {
+                                             const std::vector<std::string>& flags = {}) {
     std::vector<std::string> args = fakeRobot(domain);
     args.back() = "1";  // --speed
     args.insert(args.end(), {"--robot", robot, "--gripper-time", std::to_string(0.2 / speed), "--rate", "500"});
-    args.insert(args.end(), faults.begin(), faults.end());
+    args.insert(args.end(), flags.begin(), flags.end());
     return args;
   }
   // The bartender on `domain`: an arm per process, kvp-fake-vision with the
   // branch's outcomes, and the executor at `speed` times real time (logs
-  // named after `name`).
+  // named after `name`); with `profile` kRos2 the arms are ROS 2 robots
+  // (kvp-fake-robot --dds-profile ros2: FollowJointTrajectory and
+  // GripperCommand on their scene ROS 2 names).
   struct Bar {
     Bar(int domain, const BranchSchedule& branch, const std::string& name, int speed,
-        const std::vector<std::string>& left_faults = {})
-        : left(armProcess(domain, "arm_left", speed, left_faults), kOut + "arms_at_once_" + name + "_left.log"),
-          right(armProcess(domain, "arm_right", speed), kOut + "arms_at_once_" + name + "_right.log"),
+        const std::vector<std::string>& left_faults = {}, server::DdsProfile profile = server::DdsProfile::kKvp)
+        : left(armProcess(domain, "arm_left", speed, withProfile(left_faults, profile)),
+               kOut + "arms_at_once_" + name + "_left.log"),
+          right(armProcess(domain, "arm_right", speed, withProfile({}, profile)),
+                kOut + "arms_at_once_" + name + "_right.log"),
           vision({kBin + "kvp-fake-vision", "--scene", kScene, "--truth", truthFile(branch, name), "--dds-domain",
                   std::to_string(domain)},
                  kOut + "arms_at_once_" + name + "_vision.log"),
-          bridge(domain),
-          speed(speed) {}
+          bridge(domain, 0.5, 60.0, profile),
+          speed(speed) {
+      bridge.setRos2Robots(ros2::sceneEndpoints(*scene_));
+    }
+    static std::vector<std::string> withProfile(std::vector<std::string> flags, server::DdsProfile profile) {
+      if (profile == server::DdsProfile::kRos2) flags.insert(flags.end(), {"--dds-profile", "ros2"});
+      return flags;
+    }
     // The plan run to its end, or why the processes were not there.
     execution::ExecutionResult run(const std::string& id) {
       execution::ExecutionResult r;
@@ -211,6 +222,25 @@ class BartenderArmsAtOnce : public BartenderOverDds {
     server::DdsBridge bridge;
     int speed;
   };
+  // Each bottle ends where the sensed values (or the scene) say: the empty
+  // ones in the dishwasher, the others where they stood (the last ended
+  // putDown of each, else its place).
+  static void expectBottlesWhereTheyBelong(const execution::ExecutionResult& r) {
+    std::map<std::string, std::string> at;
+    for (const SceneObject& o : scene_->objects())
+      at[o.name] = scene_->locations()[static_cast<std::size_t>(o.location)].name;
+    static const std::regex put(R"(^putDown\((\w+), (\w+), (\w+)\)$)");
+    for (const execution::TraceEntry& e : r.trace) {
+      std::smatch m;
+      if (e.kind == "ended" && std::regex_match(e.text, m, put)) at[m[2]] = m[3];
+    }
+    for (const SceneObject& o : scene_->objects()) {
+      auto s = r.sensed.find("isEmptyBottle(" + o.name + ")");
+      const bool empty = s != r.sensed.end() ? s->second == "true" : o.attributes.at("isEmptyBottle");
+      EXPECT_EQ(at[o.name], empty ? "dishwasher" : scene_->locations()[static_cast<std::size_t>(o.location)].name)
+          << o.name;
+    }
+  }
   // A trajectory in a driver log: from "trajectory ROBOT ID ... at T" to
   // "succeeded ROBOT ID at T" (or to its robot's next stop).
   struct Played {
@@ -271,27 +301,47 @@ TEST_F(BartenderArmsAtOnce, TwoRobotsOverlapAndEndAsOneAtATime) {
   std::sort(ran.begin(), ran.end());
   std::sort(planned.begin(), planned.end());
   EXPECT_EQ(ran, planned);
-  // Where each bottle ends: the last putDown of it, else where it stood.
-  std::map<std::string, std::string> at;
-  for (const SceneObject& o : scene_->objects())
-    at[o.name] = scene_->locations()[static_cast<std::size_t>(o.location)].name;
-  static const std::regex put(R"(^putDown\((\w+), (\w+), (\w+)\)$)");
-  for (const execution::TraceEntry& e : r.trace) {
-    std::smatch m;
-    if (e.kind == "ended" && std::regex_match(e.text, m, put)) at[m[2]] = m[3];
-  }
-  for (const SceneObject& o : scene_->objects()) {
-    auto s = r.sensed.find("isEmptyBottle(" + o.name + ")");
-    const bool empty = s != r.sensed.end() ? s->second == "true" : o.attributes.at("isEmptyBottle");
-    EXPECT_EQ(at[o.name], empty ? "dishwasher" : scene_->locations()[static_cast<std::size_t>(o.location)].name)
-        << o.name;
-  }
+  expectBottlesWhereTheyBelong(r);
   EXPECT_LT(r.makespan, r.sequential_duration);
   std::cout << "[figure] arms at once, bartender branch";
   for (const auto& [fact, outcome] : branch.outcomes) std::cout << " " << fact << "=" << outcome;
   std::cout << ": planned makespan " << branch.makespan << " s of " << branch.sequential
             << " s one at a time; executed at speed 10 makespan " << r.makespan << " s of " << r.sequential_duration
             << " s (" << r.makespan / r.sequential_duration << "), trajectories together " << together << " s\n";
+}
+
+// The same two arms as ROS 2 robots: kvp-server's ros2 profile sends each
+// motion as a FollowJointTrajectory goal and each gripper command as a
+// GripperCommand goal to kvp-fake-robot --dds-profile ros2 (rmw_fastrtps's
+// request/reply pairing), reads the arms' sensor_msgs JointState, and the
+// bartender ends as over KVP's topics.
+TEST_F(BartenderArmsAtOnce, TwoRos2RobotsRunTheBartender) {
+  ASSERT_EQ(plan_->result.status, knowledge::PlanStatus::kSolved);
+  ASSERT_TRUE(plan_->schedule);
+  const BranchSchedule& branch = mostOverlapping();
+  Bar bar(118, branch, "ros2", 10, {}, server::DdsProfile::kRos2);
+  const execution::ExecutionResult r = bar.run("r2");
+  ASSERT_EQ(r.state, execution::ExecutionState::kSucceeded) << r.reason << "\n" << bar.left.log() << bar.right.log();
+  // Every motion went as a goal: its command id on the robot is the goal id (32 hex digits).
+  static const std::regex goal(R"(^trajectory arm_(left|right) [0-9a-f]{32} \d+ points)");
+  int goals = 0;
+  for (const std::string& log : {bar.left.log(), bar.right.log()}) {
+    std::istringstream in(log);
+    for (std::string line; std::getline(in, line);) goals += std::regex_search(line, goal);
+  }
+  int moves = 0;
+  for (const execution::TraceEntry& e : r.trace) moves += e.kind == "move";
+  EXPECT_GT(goals, 0) << bar.left.log();
+  EXPECT_EQ(goals, moves) << bar.left.log() << bar.right.log();
+  expectBottlesWhereTheyBelong(r);
+  std::vector<std::int64_t> latencies = bar.bridge.stateLatencies();
+  ASSERT_FALSE(latencies.empty());
+  std::sort(latencies.begin(), latencies.end());
+  std::cout << "[figure] bartender on two ROS 2 robots (ros2 profile), speed 10: " << goals
+            << " FollowJointTrajectory goals, makespan " << r.makespan << " s of " << r.sequential_duration
+            << " s; JointState stamped -> world model: median "
+            << static_cast<double>(latencies[latencies.size() / 2]) / 1e6 << " ms, p99 "
+            << static_cast<double>(latencies[latencies.size() * 99 / 100]) / 1e6 << " ms\n";
 }
 
 TEST_F(BartenderArmsAtOnce, AFaultOnOneArmStopsBoth) {

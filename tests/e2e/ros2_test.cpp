@@ -150,18 +150,18 @@ TEST(Ros2Profile, JointStatesReachTheWorldModelAndAGoalSucceeds) {
   EXPECT_NEAR(goal->points.back().time_from_start, 1.0, 1e-9);
 
   robot.controller->reportStatus(goal->command_id, dds::CommandState::kAccepted);
-  EXPECT_TRUE(isState(statusWhen(b.bridge, "arm", "c1",
-                                 [](auto& st) { return st.state == execution::CommandState::kAccepted; }),
-                      execution::CommandState::kAccepted));
+  EXPECT_TRUE(isState(
+      statusWhen(b.bridge, "arm", "c1", [](auto& st) { return st.state == execution::CommandState::kAccepted; }),
+      execution::CommandState::kAccepted));
   robot.controller->reportStatus(goal->command_id, dds::CommandState::kExecuting, 0.5);
   std::optional<execution::CommandStatus> s =
       statusWhen(b.bridge, "arm", "c1", [](auto& st) { return st.state == execution::CommandState::kExecuting; });
   ASSERT_TRUE(isState(s, execution::CommandState::kExecuting));
   EXPECT_NEAR(s->progress, 0.5, 1e-6);  // from the feedback's desired time
   robot.controller->reportStatus(goal->command_id, dds::CommandState::kSucceeded, 1.0);
-  EXPECT_TRUE(isState(statusWhen(b.bridge, "arm", "c1",
-                                 [](auto& st) { return st.state == execution::CommandState::kSucceeded; }),
-                      execution::CommandState::kSucceeded));
+  EXPECT_TRUE(isState(
+      statusWhen(b.bridge, "arm", "c1", [](auto& st) { return st.state == execution::CommandState::kSucceeded; }),
+      execution::CommandState::kSucceeded));
 }
 
 TEST(Ros2Profile, ARejectedGoalIsRejected) {
@@ -203,18 +203,18 @@ TEST(Ros2Profile, AStopCancelsTheGoal) {
   std::optional<dds::JointTrajectory> goal = robot.trajectory(0);
   ASSERT_TRUE(goal);
   robot.controller->reportStatus(goal->command_id, dds::CommandState::kExecuting, 0.2);
-  ASSERT_TRUE(isState(statusWhen(b.bridge, "arm", "c4",
-                                 [](auto& st) { return st.state == execution::CommandState::kExecuting; }),
-                      execution::CommandState::kExecuting));
+  ASSERT_TRUE(isState(
+      statusWhen(b.bridge, "arm", "c4", [](auto& st) { return st.state == execution::CommandState::kExecuting; }),
+      execution::CommandState::kExecuting));
   b.bridge.sendTrajectory({"arm", "stop1", {}, {}});
   // The cancel reaches the robot as a stop (zero points) ...
   std::optional<dds::JointTrajectory> stop = robot.trajectory(1);
   ASSERT_TRUE(stop);
   EXPECT_TRUE(stop->points.empty());
   EXPECT_EQ(stop->command_id.rfind("cancel/", 0), 0u) << stop->command_id;
-  EXPECT_TRUE(isState(statusWhen(b.bridge, "arm", "stop1",
-                                 [](auto& st) { return st.state == execution::CommandState::kSucceeded; }),
-                      execution::CommandState::kSucceeded));
+  EXPECT_TRUE(isState(
+      statusWhen(b.bridge, "arm", "stop1", [](auto& st) { return st.state == execution::CommandState::kSucceeded; }),
+      execution::CommandState::kSucceeded));
   // ... and the goal the robot then ends is reported canceled.
   robot.controller->reportStatus(goal->command_id, dds::CommandState::kFailed, 0.2, "stopped");
   std::optional<execution::CommandStatus> s =
@@ -233,9 +233,9 @@ TEST(Ros2Profile, AGripperCommandIsAGripperCommandGoal) {
   EXPECT_TRUE(g->close);  // position 0 (closed), not 0.04 (open)
   robot.controller->reportStatus(g->command_id, dds::CommandState::kAccepted);
   robot.controller->reportStatus(g->command_id, dds::CommandState::kSucceeded, 1.0);
-  EXPECT_TRUE(isState(statusWhen(b.bridge, "arm", "g1",
-                                 [](auto& st) { return st.state == execution::CommandState::kSucceeded; }),
-                      execution::CommandState::kSucceeded));
+  EXPECT_TRUE(isState(
+      statusWhen(b.bridge, "arm", "g1", [](auto& st) { return st.state == execution::CommandState::kSucceeded; }),
+      execution::CommandState::kSucceeded));
   b.bridge.sendGripper({"arm", "g2", false});
   g = robot.gripper(1);
   ASSERT_TRUE(g);

@@ -115,7 +115,8 @@ class FakeRobot {
       }
       for (const std::string& name : names_)
         if (!controllers_.count(name))
-          throw kvp::ValidationError("robot " + name + " has no ROS 2 names (its name is not a ROS 2 name: "
+          throw kvp::ValidationError("robot " + name +
+                                     " has no ROS 2 names (its name is not a ROS 2 name: "
                                      "give robots[].ros2.namespace in the scene)");
       return;
     }
@@ -254,8 +255,8 @@ class FakeRobot {
   std::mutex mutex_;
   std::vector<std::string> names_;
   std::map<std::string, Robot> robots_;
-  std::unique_ptr<kvp::driver::Driver> driver_;                    // --dds-profile kvp
-  std::unique_ptr<kvp::dds::Participant> participant_;             // --dds-profile ros2
+  std::unique_ptr<kvp::driver::Driver> driver_;                                      // --dds-profile kvp
+  std::unique_ptr<kvp::dds::Participant> participant_;                               // --dds-profile ros2
   std::map<std::string, std::unique_ptr<kvp::ros2::ControllerServer>> controllers_;  // robot -> its controllers
   int trajectories_ = 0;
   std::optional<Clock::time_point> first_;

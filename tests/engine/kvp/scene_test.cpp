@@ -447,5 +447,55 @@ TEST(Scene, ManipulatorsAndGraspsForTheExternLibrary) {
   EXPECT_THROW(makeManipulator(bare.robots()[0], bare.robots()[0].manipulators[0]), ValidationError);
 }
 
+// How a robot is reached in the ros2 DDS profile: defaults from its name,
+// relative names in the namespace, absolute ones kept, written back by
+// sceneToJson, and bad names refused with their path.
+TEST(Scene, Ros2NamesDefaultResolveAndRoundTrip) {
+  SceneOptions no_robots;
+  no_robots.load_robots = false;
+  Scene plain = load(bartenderJson(), no_robots);
+  const Ros2Names& d = plain.robots()[0].ros2;
+  EXPECT_FALSE(d.written);
+  EXPECT_EQ(d.ns, "/arm_left");
+  EXPECT_EQ(d.joint_states, "/arm_left/joint_states");
+  EXPECT_EQ(d.trajectory_controller, "/arm_left/joint_trajectory_controller");
+  EXPECT_EQ(d.gripper_action, "/arm_left/gripper_controller/gripper_cmd");
+  EXPECT_TRUE(d.gripper_topic.empty());
+  EXPECT_FALSE(sceneToJson(plain)["robots"][0].contains("ros2"));
+
+  json j = bartenderJson();
+  j["robots"][0]["ros2"] = {{"namespace", "/cell1/left"},
+                            {"joint_states", "/joint_states"},
+                            {"trajectory_controller", "arm_controller"},
+                            {"gripper", {{"topic", "hand/commands"}, {"open", 0.08}, {"closed", 0.01}}}};
+  Scene s = load(j, no_robots);
+  const Ros2Names& n = s.robots()[0].ros2;
+  EXPECT_TRUE(n.written);
+  EXPECT_EQ(n.joint_states, "/joint_states");  // absolute: kept
+  EXPECT_EQ(n.trajectory_controller, "/cell1/left/arm_controller");
+  EXPECT_TRUE(n.gripper_action.empty());
+  EXPECT_EQ(n.gripper_topic, "/cell1/left/hand/commands");
+  EXPECT_DOUBLE_EQ(n.gripper_open, 0.08);
+  EXPECT_DOUBLE_EQ(n.gripper_closed, 0.01);
+  // Written back, read again: the same names.
+  Scene again = Scene::fromJson(sceneToJson(s).dump(), "scene.json", bartenderDir(), no_robots);
+  EXPECT_EQ(again.robots()[0].ros2.trajectory_controller, n.trajectory_controller);
+  EXPECT_EQ(again.robots()[0].ros2.gripper_topic, n.gripper_topic);
+  EXPECT_DOUBLE_EQ(again.robots()[0].ros2.gripper_open, 0.08);
+
+  auto bad = [&](const json& ros2, const std::string& path, const std::string& needle) {
+    json b = bartenderJson();
+    b["robots"][1]["ros2"] = ros2;
+    expectValidation([&] { load(b, no_robots); }, path, needle);
+  };
+  bad({{"namespace", "cell1"}}, "robots[1].ros2.namespace", "not absolute");
+  bad({{"joint_states", "joint-states"}}, "robots[1].ros2.joint_states", "has '-' at 5");
+  bad({{"trajectory_controller", "arm//controller"}}, "robots[1].ros2.trajectory_controller", "empty token");
+  bad({{"trajectory_controller", "1arm"}}, "robots[1].ros2.trajectory_controller", "starting with a digit");
+  bad({{"gripper", {{"action", "a"}, {"topic", "b"}}}}, "robots[1].ros2.gripper", "not both");
+  bad({{"gripper", {{"max_effort", -1}}}}, "robots[1].ros2.gripper.max_effort", "expected a number >= 0");
+  bad({{"nickname", "x"}}, "robots[1].ros2.nickname", "unknown field");
+}
+
 }  // namespace
 }  // namespace kvp
