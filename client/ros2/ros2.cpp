@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/ros2_name.h"
+#include "dds/validate.h"
 #include "ros2/wire.h"
 
 namespace kvp::ros2 {
@@ -63,6 +64,23 @@ Clock::time_point after(double seconds) {
   return Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
 }
 
+// A received trajectory that kvp_dds's checks accept (dds/validate.h).
+bool valid(const dds::JointTrajectory& t) {
+  try {
+    dds::validate(t);
+    return true;
+  } catch (const ValidationError&) {
+    return false;
+  }
+}
+
+// A controller's error text, cut to what a command status may carry.
+std::string bounded(std::string text) {
+  constexpr std::size_t kMax = 1024;
+  if (text.size() > kMax) text = text.substr(0, kMax) + "...";
+  return text;
+}
+
 std::string number(double v) {
   char text[32];
   std::snprintf(text, sizeof text, "%.4g", v);
@@ -98,7 +116,8 @@ struct RobotClient::Impl {
         [this](const auto& r, const auto& info) {
           const std::int32_t code = r.result().error_code();
           std::string text = code == 0 ? "" : "error_code " + std::to_string(code);
-          if (!r.result().error_string().empty()) text += (text.empty() ? "" : ": ") + r.result().error_string();
+          if (!r.result().error_string().empty())
+            text += (text.empty() ? "" : ": ") + bounded(r.result().error_string());
           onResult(r.status(), code == 0, text, info);
         },
         [](const auto&, const auto&) {},
@@ -545,6 +564,9 @@ struct ControllerServer::Impl {
         [this](const auto& req, const auto& info) {
           const dds::JointTrajectory t = fromWire(req.goal().trajectory(), e.robot, hex(uuidOf(req.goal_id())));
           onGoal(uuidOf(req.goal_id()), false, false, duration(t), t.names, info);
+          // A malformed goal (or one of no points) never reaches the robot:
+          // it is rejected.
+          if (t.points.empty() || !valid(t)) return report(t.command_id, dds::CommandState::kRejected, 0.0, "");
           if (cb.on_trajectory) cb.on_trajectory(t);
         },
         [this](const auto& req, const auto& info) { onGetResult(uuidOf(req.goal_id()), false, info); },
@@ -556,6 +578,8 @@ struct ControllerServer::Impl {
             const double position = req.goal().command().position();
             const bool close = std::abs(position - e.gripper_closed) < std::abs(position - e.gripper_open);
             onGoal(uuidOf(req.goal_id()), true, close, 0.0, {}, info);
+            if (!std::isfinite(position))
+              return report(hex(uuidOf(req.goal_id())), dds::CommandState::kRejected, 0.0, "");
             if (cb.on_gripper) cb.on_gripper({e.robot, hex(uuidOf(req.goal_id())), close});
           },
           [this](const auto& req, const auto& info) { onGetResult(uuidOf(req.goal_id()), true, info); },
@@ -564,13 +588,14 @@ struct ControllerServer::Impl {
     trajectory_topic = std::make_unique<Reader<msg::JointTrajectory>>(
         p, topicName(trajectoryTopic(e)), Qos::kCommand,
         [this](const msg::JointTrajectory& w, const fdds::SampleInfo&) {
-          if (cb.on_trajectory) cb.on_trajectory(fromWire(w, e.robot, "topic/" + std::to_string(++topic_samples)));
+          const dds::JointTrajectory t = fromWire(w, e.robot, "topic/" + std::to_string(++topic_samples));
+          if (valid(t) && cb.on_trajectory) cb.on_trajectory(t);  // a malformed sample is dropped
         });
     if (!e.gripper_topic.empty()) {
       gripper_topic = std::make_unique<Reader<msg::Float64MultiArray>>(
           p, topicName(e.gripper_topic), Qos::kCommand,
           [this](const msg::Float64MultiArray& w, const fdds::SampleInfo&) {
-            if (w.data().empty() || !cb.on_gripper) return;
+            if (w.data().empty() || !std::isfinite(w.data().front()) || !cb.on_gripper) return;
             const double position = w.data().front();
             const bool close = std::abs(position - e.gripper_closed) < std::abs(position - e.gripper_open);
             cb.on_gripper({e.robot, "topic/" + std::to_string(++topic_samples), close});

@@ -134,7 +134,7 @@ set_tests_properties(demo.rendered_vision PROPERTIES
 
 # The ros2 DDS profile in one process: the DdsBridge against kvp_ros2's
 # ControllerServer (FollowJointTrajectory and GripperCommand goals, stops,
-# rejections; domains 109, 110, 112..116).
+# rejections; domains 109, 110, 112..116, 124).
 kvp_test(ros2_test
   SOURCES ros2_test.cpp
   LIBS kvp_dds_bridge

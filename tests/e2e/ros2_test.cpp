@@ -2,7 +2,7 @@
 // DdsBridge (DdsProfile::kRos2) against kvp_ros2's ControllerServer, the
 // robot's side of ROS 2's joint_state_broadcaster, joint_trajectory_controller
 // and gripper action controller, with rmw_fastrtps's request/reply pairing.
-// Each test has its own DDS domain id (109, 110, 112..116).
+// Each test has its own DDS domain id (109, 110, 112..116, 124).
 //
 // What is exchanged: JointState on rt/<ns>/joint_states into the world
 // model; a trajectory as a FollowJointTrajectory goal (send_goal request and
@@ -240,6 +240,24 @@ TEST(Ros2Profile, AGripperCommandIsAGripperCommandGoal) {
   g = robot.gripper(1);
   ASSERT_TRUE(g);
   EXPECT_FALSE(g->close);
+}
+
+TEST(Ros2Profile, AMalformedGoalIsRejectedBeforeTheRobot) {
+  Robot robot(124, "arm");
+  Bridge b(124);
+  ASSERT_TRUE(b.bridge.waitForDrivers(1, 10s));
+  execution::TrajectoryCommand bad = move("arm", "c6");
+  bad.points[1].position = Eigen::VectorXd::Constant(1, 0.2);  // one value for two joints
+  b.bridge.sendTrajectory(bad);
+  EXPECT_TRUE(isState(statusWhen(b.bridge, "arm", "c6",
+                                 [](auto& st) { return st.state == execution::CommandState::kRejected; }),
+                      execution::CommandState::kRejected));
+  // The robot never saw it; a good one after it goes through.
+  b.bridge.sendTrajectory(move("arm", "c7"));
+  std::optional<dds::JointTrajectory> goal = robot.trajectory(0);
+  ASSERT_TRUE(goal);
+  EXPECT_EQ(goal->points.size(), 3u);
+  EXPECT_EQ(goal->points[1].positions.size(), 2u);
 }
 
 TEST(Ros2Profile, CommandsForRobotsThatAreNotThereAreRejected) {
