@@ -78,10 +78,13 @@ class Robot {
     return grippers_[n];
   }
 
+ private:
+  dds::Participant participant_;  // outlives the controller's endpoints
+
+ public:
   std::unique_ptr<ros2::ControllerServer> controller;
 
  private:
-  dds::Participant participant_;
   std::string name_;
   std::mutex mutex_;
   std::condition_variable cv_;
@@ -249,9 +252,9 @@ TEST(Ros2Profile, AMalformedGoalIsRejectedBeforeTheRobot) {
   execution::TrajectoryCommand bad = move("arm", "c6");
   bad.points[1].position = Eigen::VectorXd::Constant(1, 0.2);  // one value for two joints
   b.bridge.sendTrajectory(bad);
-  EXPECT_TRUE(isState(statusWhen(b.bridge, "arm", "c6",
-                                 [](auto& st) { return st.state == execution::CommandState::kRejected; }),
-                      execution::CommandState::kRejected));
+  EXPECT_TRUE(isState(
+      statusWhen(b.bridge, "arm", "c6", [](auto& st) { return st.state == execution::CommandState::kRejected; }),
+      execution::CommandState::kRejected));
   // The robot never saw it; a good one after it goes through.
   b.bridge.sendTrajectory(move("arm", "c7"));
   std::optional<dds::JointTrajectory> goal = robot.trajectory(0);
