@@ -117,6 +117,8 @@ const std::vector<ConfigKey>& configKeys() {
     k.push_back(text("log_level", "trace | debug | info | warn | error | off", &Config::log_level));
     k.push_back(number("drain_timeout_ms", "on SIGTERM, wait this long for running plans before cancelling them",
                        &Config::drain_timeout_ms, 0));
+    k.push_back(text("ui_dir", "the viewer's files served at /ui/ (default: share/kvp/ui beside the binary's bin/)",
+                     &Config::ui_dir));
     k.push_back(text("port_file", "write the bound port to this file once listening", &Config::port_file));
     k.push_back({"dds_domain",
                  "DDS domain id (0..232) of the robots and vision; off: no DDS (the execution routes answer 409)",

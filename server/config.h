@@ -40,6 +40,7 @@ struct Config {
   std::int64_t drain_timeout_ms = 10'000;  // SIGTERM: wait this long for running plans, then cancel them
   std::string port_file;                   // write the bound port here once listening (tests)
   int dds_domain = -1;                     // DDS domain id 0..232 for robots and vision; -1 ("off"): no DDS
+  std::string ui_dir;                      // the viewer's files (empty: share/kvp/ui beside bin/)
   std::string dds_profile = "kvp";         // kvp (api/kvp.idl) | ros2 (ROS 2's topics and actions, docs/ros2.md)
 
   std::string host() const;       // of listen

@@ -615,6 +615,13 @@ std::string Executions::running() const {
   return runningLocked();
 }
 
+std::string Executions::latest() const {
+  std::lock_guard lock(mutex_);
+  std::string id = runningLocked();
+  if (id.empty() && !order_.empty()) id = order_.back();
+  return id;
+}
+
 std::string Executions::runningLocked() const {
   for (const auto& [id, job] : jobs_) {
     std::lock_guard lock(job->mutex);

@@ -141,6 +141,8 @@ class Executions {
   bool wait(const std::string& id, std::chrono::milliseconds timeout) const;
   // The id of the running execution, or "".
   std::string running() const;
+  // The running execution's id, else the newest one kept, else "".
+  std::string latest() const;
 
   // The objects the running execution holds, or picks up or puts down in
   // its current action (as standingAt reads them from the plan's motions);

@@ -34,6 +34,12 @@ struct Response {
   std::string body;
   std::string content_type = "application/json";
   std::map<std::string, std::string> headers;
+  // A streamed body (Server-Sent Events) instead of `body`: called once on
+  // the HTTP thread with `send`, which writes a piece to the client and
+  // returns false once the client is gone; it returns when it is done (or
+  // `send` failed). The response goes out chunked.
+  using Send = std::function<bool(const std::string& piece)>;
+  std::function<void(const Send& send)> stream;
 
   static Response json(int status, std::string body);
   static Response text(int status, std::string body, std::string content_type = "text/plain; charset=utf-8");

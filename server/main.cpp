@@ -155,6 +155,7 @@ int run(int argc, char** argv) {
     int sig = 0;
     sigwait(&signals, &sig);
     kvp::log()->info("signal {}: draining ({} plans in flight)", sig, service.plansInFlight());
+    service.stopEvents();
     http.stop();
     if (!service.waitForPlans(config.drain_timeout_ms)) {
       kvp::log()->warn("drain timeout ({} ms): cancelling {} plans", config.drain_timeout_ms, service.plansInFlight());

@@ -163,6 +163,11 @@ std::shared_ptr<PlanJob> PlanQueue::findKept(const std::string& id) const {
   return nullptr;
 }
 
+std::vector<std::shared_ptr<PlanJob>> PlanQueue::kept() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return {jobs_.rbegin(), jobs_.rend()};
+}
+
 std::shared_ptr<PlanJob> PlanQueue::find(const std::string& id) const {
   if (auto job = findKept(id)) return job;
   throw HttpError(404, "not_found", "no plan '" + id + "' (unknown, or forgotten)", "id");

@@ -103,6 +103,8 @@ class PlanQueue {
   std::shared_ptr<PlanJob> find(const std::string& id) const;
   // The same, or nullptr when it is not kept in memory.
   std::shared_ptr<PlanJob> findKept(const std::string& id) const;
+  // Every job kept in memory, newest first.
+  std::vector<std::shared_ptr<PlanJob>> kept() const;
   // What the store keeps of plan `id` (made by an earlier server, or
   // forgotten here), or nullopt. @throws StoreError.
   std::optional<StoredRecord> stored(const std::string& id) const { return store_.plan(id); }

@@ -9,6 +9,7 @@
 #include "ros2/scene_endpoints.h"
 #include "server/request_body.h"
 #include "server/scene_detections.h"
+#include "server/volume_json.h"
 
 namespace kvp::server {
 
@@ -140,6 +141,41 @@ Response ExecutionRoutes::sense(const Request& req) {
     throw HttpError(404, "not_found", e.message(), "execution_id");
   }
   return Response::json(202, json{{"execution_id", id}, {"fluent", fluent}, {"value", value}}.dump());
+}
+
+nlohmann::ordered_json ExecutionRoutes::robotsEvent() const {
+  if (!executions_) return {{"robots", nlohmann::ordered_json::array()}, {"dds", false}};
+  return executions_->robotsJson();
+}
+
+nlohmann::ordered_json ExecutionRoutes::executionEvent() const {
+  if (!executions_) return nullptr;
+  const std::string id = executions_->latest();
+  if (id.empty()) return nullptr;
+  nlohmann::ordered_json e = executions_->json(id);
+  if (e.contains("trace")) {
+    e["trace_length"] = e["trace"].size();
+    e.erase("trace");
+  }
+  return e;
+}
+
+nlohmann::ordered_json ExecutionRoutes::armsEvent() const {
+  if (!bridge_) return nullptr;
+  std::shared_ptr<const Session> session = host_.session();
+  JointsByRobot at;
+  for (const RobotInfo& r : bridge_->robotInfo()) {
+    if (!r.live) continue;
+    const bool in_scene = std::any_of(session->scene().robots().begin(), session->scene().robots().end(),
+                                      [&](const RobotDecl& d) { return d.name == r.robot && !d.manipulators.empty(); });
+    if (!in_scene) continue;
+    for (std::size_t j = 0; j < r.names.size() && j < r.positions.size(); ++j) at[r.robot][r.names[j]] = r.positions[j];
+  }
+  if (at.empty()) return nullptr;
+  nlohmann::ordered_json arms = nlohmann::ordered_json::array();
+  for (const Session::SceneVolume& v : session->armVolumes(at))
+    arms.push_back({{"name", v.name}, {"hulls", hullsJson(v.volume)}});
+  return {{"arms", std::move(arms)}};
 }
 
 Response ExecutionRoutes::robots(const Request&) { return Response::json(200, executions().robotsJson().dump()); }

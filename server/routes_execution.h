@@ -76,6 +76,17 @@ class ExecutionRoutes {
   // is known (no DDS, no execution yet, the last one did not succeed).
   void startFromLastExecution(ScenePlanRequest& request) const;
 
+  // For GET /v1/events: the robots as GET /v1/robots answers them, or
+  // {"robots": [], "dds": false} without DDS.
+  nlohmann::ordered_json robotsEvent() const;
+  // The running execution, else the latest: its GET answer without the
+  // trace ("trace_length" instead); null when there is none.
+  nlohmann::ordered_json executionEvent() const;
+  // The arms' links where the live joint states have them (Session::
+  // armVolumes): {"arms": [{"name", "hulls"}]}; null without DDS, a scene
+  // or a live robot.
+  nlohmann::ordered_json armsEvent() const;
+
   // The handlers (the Service's route table lists them).
   Response execute(const Request& request);       // POST /v1/execute
   Response getExecution(const Request& request);  // GET /v1/executions/{id}

@@ -11,7 +11,9 @@
 #include "knowledge/report.h"
 #include "knowledge/solve.h"
 #include "knowledge/world.h"
+#include "core/number_text.h"
 #include "server/request_body.h"
+#include "server/volume_json.h"
 
 namespace kvp::server {
 
@@ -278,6 +280,70 @@ Response PlanRoutes::get(const Request& req) {
   const knowledge::Plan& plan = job->solution->result.plan;
   if (format == "dot") return Response::text(200, plan.toDot(), "text/vnd.graphviz; charset=utf-8");
   return Response::text(200, plan.toText());
+}
+
+Response PlanRoutes::list(const Request&) {
+  json out = json::array();
+  for (const std::shared_ptr<PlanJob>& job : plans_.kept()) {
+    const PlanJob::State state = plans_.state(*job);
+    out.push_back({{"plan_id", job->id},
+                   {"state", stateName(state)},
+                   {"status", state == PlanJob::State::kDone ? json(job->status) : json(nullptr)},
+                   {"scene", state == PlanJob::State::kDone && job->scene_plan != nullptr}});
+  }
+  return ok(json{{"plans", std::move(out)}});
+}
+
+nlohmann::ordered_json PlanRoutes::newest() const {
+  std::vector<std::shared_ptr<PlanJob>> jobs = plans_.kept();
+  if (jobs.empty()) return nullptr;
+  const PlanJob& job = *jobs.front();
+  const PlanJob::State state = plans_.state(job);
+  return {{"plan_id", job.id},
+          {"state", stateName(state)},
+          {"status", state == PlanJob::State::kDone ? nlohmann::ordered_json(job.status) : nullptr}};
+}
+
+Response PlanRoutes::motion(const Request& req) {
+  std::shared_ptr<PlanJob> job = plans_.find(req.params.at("id"));
+  if (plans_.state(*job) != PlanJob::State::kDone || !job->scene_plan)
+    throw HttpError(409, "conflict", "plan '" + job->id + "' is not a finished plan on the scene");
+  const ScenePlanResult& plan = *job->scene_plan;
+  const std::string& text = req.params.at("motion");
+  const std::optional<std::int64_t> index_of = integerFromText(text);
+  if (!index_of || *index_of < 0 || *index_of >= static_cast<std::int64_t>(plan.motions.size())) {
+    throw HttpError(404, "not_found",
+                    "plan '" + job->id + "' has no motion '" + text.substr(0, 32) + "' (it has " +
+                        std::to_string(plan.motions.size()) + ")",
+                    "motion");
+  }
+  const int index = static_cast<int>(*index_of);
+  const ActionMotion& m = plan.motions[static_cast<std::size_t>(index)];
+  using nlohmann::ordered_json;
+  ordered_json moves = ordered_json::array();
+  for (const MotionSegment& seg : m.segments) {
+    if (seg.kind != MotionSegment::Kind::kMove) continue;
+    ordered_json path = ordered_json::array();
+    for (const Eigen::VectorXd& q : seg.path) path.push_back(std::vector<double>(q.data(), q.data() + q.size()));
+    moves.push_back(std::move(path));
+  }
+  // The swept volume out to the motion's place and back (Session::sweptVolume),
+  // in the session of the scene as it is now.
+  ordered_json swept = ordered_json::array();
+  const std::string& place = m.to != job->scene_request.problem.home_location ? m.to : m.from;
+  std::shared_ptr<const SceneState> state = scenes_.current();
+  if (state->session && place != job->scene_request.problem.home_location) {
+    try {
+      swept = hullsJson(state->session->sweptVolume(m.manipulator, place));
+    } catch (const NotFoundError&) {
+      // the manipulator or place is no longer in the scene: no volume
+    }
+  }
+  ordered_json out{{"motion", index},       {"action", m.action},         {"manipulator", m.manipulator},
+                   {"robot", m.robot},      {"from", m.from},             {"to", m.to},
+                   {"seconds", m.seconds},  {"joint_names", m.joint_names}, {"moves", std::move(moves)},
+                   {"swept", {{"hulls", std::move(swept)}}}};
+  return Response::json(200, out.dump());
 }
 
 Response PlanRoutes::cancel(const Request& req) {

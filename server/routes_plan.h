@@ -34,6 +34,17 @@ class PlanRoutes {
   Response post(const Request& request);    // POST /v1/plan
   Response get(const Request& request);     // GET /v1/plans/{id}
   Response cancel(const Request& request);  // DELETE /v1/plans/{id}
+  // GET /v1/plans: the plans kept in memory, newest first: {"plans": [{"plan_id",
+  // "state", "status", "scene"}]} ("scene": a plan on the scene).
+  Response list(const Request& request);
+  // GET /v1/plans/{id}/motions/{motion}: motion `motion` (ScenePlanResult::motions
+  // index) of a solved scene plan, with its swept volume for a viewer:
+  // {"motion", "action", "manipulator", "robot", "from", "to", "seconds",
+  //  "joint_names", "moves": [[[q...], ...]], "swept": {"hulls": [...]}}.
+  // @throws HttpError 404 (no plan, no such motion), 409 (not a solved scene plan).
+  Response motion(const Request& request);
+  // The newest plan's {"plan_id", "state", "status"}, or null (events).
+  nlohmann::ordered_json newest() const;
 
  private:
   // What a job does on the worker.

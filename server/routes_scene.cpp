@@ -11,6 +11,7 @@
 #include "core/log.h"
 #include "kvp/scene_edit.h"
 #include "server/request_body.h"
+#include "server/volume_json.h"
 
 namespace kvp::server {
 
@@ -75,18 +76,9 @@ Response SceneRoutes::volumes(const Request&) {
   auto state = scenes_.current();
   if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
   using nlohmann::ordered_json;
-  // Tenths of a millimetre: what a viewer can show, a third of the digits.
-  auto coordinate = [](double v) { return std::round(v * 1e4) / 1e4; };
   ordered_json out = ordered_json::array();
   for (const Session::SceneVolume& v : state->session->volumes()) {
-    ordered_json hulls = ordered_json::array();
-    for (const geometry::ConvexBody& b : v.volume.bodies) {
-      ordered_json vertices = ordered_json::array(), triangles = ordered_json::array();
-      for (const geometry::Vec3& p : b.points())
-        vertices.push_back({coordinate(p.x()), coordinate(p.y()), coordinate(p.z())});
-      for (const geometry::Triangle& t : b.faces()) triangles.push_back({t[0], t[1], t[2]});
-      hulls.push_back({{"vertices", std::move(vertices)}, {"triangles", std::move(triangles)}});
-    }
+    ordered_json hulls = hullsJson(v.volume);
     const char* kind = v.kind == Session::SceneVolume::Kind::kObstacle ? "obstacle"
                        : v.kind == Session::SceneVolume::Kind::kObject ? "object"
                                                                        : "arm";

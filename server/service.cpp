@@ -26,8 +26,15 @@ Service::Service(Config config)
       plan_routes_(config_, roots_, scenes_, plans_),
       scene_routes_(roots_, scenes_),
       check_routes_(scenes_),
-      execution_(makeExecutionRoutes()) {
+      execution_(makeExecutionRoutes()),
+      ui_routes_(config_.ui_dir.empty() ? defaultUiFolder() : config_.ui_dir) {
   plan_routes_.setStartHook([this](ScenePlanRequest& r) { execution_->startFromLastExecution(r); });
+  EventSources sources;
+  sources.robots = [this] { return execution_->robotsEvent(); };
+  sources.execution = [this] { return execution_->executionEvent(); };
+  sources.plan = [this] { return plan_routes_.newest(); };
+  sources.arms = [this] { return execution_->armsEvent(); };
+  events_ = std::make_unique<EventRoutes>(std::move(sources));
 }
 
 Service::~Service() {
@@ -37,6 +44,7 @@ Service::~Service() {
   // runs), then a scene load is waited for. The scene store stops telling
   // the execution routes of new scenes first.
   scenes_.onChange(nullptr);
+  events_.reset();  // its streams ask the execution routes
   execution_.reset();
 }
 
@@ -126,6 +134,14 @@ std::vector<Route> Service::routes() {
       {"POST", "/v1/plan", h(&plan_routes_, &PlanRoutes::post), false},
       {"GET", "/v1/plans/{id}", h(&plan_routes_, &PlanRoutes::get), false},
       {"DELETE", "/v1/plans/{id}", h(&plan_routes_, &PlanRoutes::cancel), false},
+      {"GET", "/v1/plans", h(&plan_routes_, &PlanRoutes::list), false},
+      {"GET", "/v1/plans/{id}/motions/{motion}", h(&plan_routes_, &PlanRoutes::motion), false},
+      // server/routes_events.cpp
+      {"GET", "/v1/events", h(events_.get(), &EventRoutes::events), false},
+      // server/routes_ui.cpp: the viewer's files (public: they hold no data)
+      {"GET", "/ui", h(&ui_routes_, &UiRoutes::index), true},  // and /ui/ (the router ignores the slash)
+      {"GET", "/ui/{file}", h(&ui_routes_, &UiRoutes::file), true},
+      {"GET", "/ui/vendor/{file}", h(&ui_routes_, &UiRoutes::file), true},
       // server/routes_check.cpp
       {"POST", "/v1/check", h(&check_routes_, &CheckRoutes::check), false},
       // server/routes_execution.cpp (409 without --dds-domain)

@@ -18,8 +18,10 @@
 #include "server/model_roots.h"
 #include "server/plan_queue.h"
 #include "server/routes_check.h"
+#include "server/routes_events.h"
 #include "server/routes_plan.h"
 #include "server/routes_scene.h"
+#include "server/routes_ui.h"
 #include "server/scene_store.h"
 
 namespace kvp::server {
@@ -50,6 +52,10 @@ class Service {
 
   const Config& config() const { return config_; }
 
+  // Ends every GET /v1/events stream (before the HTTP server stops: each
+  // holds a thread).
+  void stopEvents() { events_->stop(); }
+
  private:
   Response health(const Request&);
   Response ready(const Request&);
@@ -71,6 +77,8 @@ class Service {
   SceneRoutes scene_routes_;
   CheckRoutes check_routes_;
   std::unique_ptr<ExecutionRoutes> execution_;
+  UiRoutes ui_routes_;
+  std::unique_ptr<EventRoutes> events_;
 };
 
 }  // namespace kvp::server

@@ -164,6 +164,15 @@ std::vector<Session::SceneVolume> Session::volumes() const {
   return out;
 }
 
+std::vector<Session::SceneVolume> Session::armVolumes(const JointsByRobot& at) const {
+  const Geometry& g = *impl_->geometry;
+  const std::vector<Eigen::VectorXd> q = detail::armsAt(g, at, 0.0);
+  std::vector<SceneVolume> out;
+  for (std::size_t i = 0; i < g.arms.size(); ++i)
+    out.push_back({SceneVolume::Kind::kArm, g.arms[i]->name, "", detail::armVolumeAt(*g.arms[i]->body, q[i], false)});
+  return out;
+}
+
 Session::CacheStats Session::cacheStats() const {
   const Geometry& g = *impl_->geometry;
   std::lock_guard<std::mutex> lock(g.mutex);

@@ -229,6 +229,10 @@ class Session {
     geometry::ConvexSet volume;
   };
   std::vector<SceneVolume> volumes() const;
+  // The manipulators' links (kArm volumes) where `at` has the robots'
+  // joints (the arms of a robot it does not name at home), for a viewer of
+  // the live robots. @throws as homing (an unknown robot, a joint missing).
+  std::vector<SceneVolume> armVolumes(const JointsByRobot& at) const;
 
   struct CacheStats {
     std::int64_t entries = 0;
