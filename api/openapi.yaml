@@ -37,6 +37,8 @@ tags:
     description: geometric queries for integration and debugging
   - name: execution
     description: plan execution on robots and sensing over DDS (kvp-server --dds-domain N)
+  - name: viewer
+    description: the web viewer (/ui) and the events it listens to (docs/viewer.md)
 paths:
   /v1/health:
     get:
@@ -280,6 +282,130 @@ paths:
         '422': {$ref: '#/components/responses/Error'}
         '429': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
+  /v1/plans:
+    get:
+      tags: [plans]
+      operationId: listPlans
+      summary: The plans kept in memory, newest first
+      responses:
+        '200':
+          description: the plans
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [plans]
+                properties:
+                  plans:
+                    type: array
+                    items:
+                      type: object
+                      required: [plan_id, state, status, scene]
+                      properties:
+                        plan_id: {type: string}
+                        state: {type: string, enum: [queued, running, done]}
+                        status: {type: string, nullable: true, description: 'once done: solved, unsolvable, ...'}
+                        scene: {type: boolean, description: a finished plan on the scene (with motions)}
+        '401': {$ref: '#/components/responses/Error'}
+  /v1/plans/{id}/motions/{motion}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        schema: {type: string}
+      - name: motion
+        in: path
+        required: true
+        description: the motion's index (node_motions of the plan maps action nodes to it)
+        schema: {type: integer, minimum: 0}
+    get:
+      tags: [plans, viewer]
+      operationId: getPlanMotion
+      summary: One motion of a scene plan, with its swept volume
+      responses:
+        '200':
+          description: the motion
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/PlanMotion'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+  /v1/events:
+    get:
+      tags: [viewer]
+      operationId: getEvents
+      summary: What changes, pushed as Server-Sent Events
+      description: |
+        A text/event-stream that stays open. Events, each `data:` one JSON
+        line: `robots` (as GET /v1/robots; `{"robots": [], "dds": false}`
+        without DDS), at most 10 a second; `execution` (the running, else the
+        latest execution as GET /v1/executions/{id} answers it, with
+        `trace_length` instead of `trace`) whenever it changes; `plan`
+        (`{plan_id, state, status}` of the newest plan) when it changes;
+        `arms` (`{"arms": [{name, hulls}]}`: the arms' links where the live
+        joint states have them) when they move, at most 5 a second. A comment
+        line every 10 s keeps an idle stream open. At most 16 streams at once.
+      responses:
+        '200':
+          description: the event stream
+          content:
+            text/event-stream:
+              schema: {type: string}
+        '401': {$ref: '#/components/responses/Error'}
+        '429': {$ref: '#/components/responses/Error'}
+  /ui:
+    get:
+      tags: [viewer]
+      operationId: getViewer
+      summary: The web viewer (also at /ui/; its files under /ui/{file})
+      security: []
+      description: |
+        The viewer's page (docs/viewer.md): the scene's volumes in 3D, a
+        plan (`?plan=ID`, else the newest), its timing and extern calls, the
+        live execution and robots. 404 with a page saying how to build it
+        when the viewer's files are not installed.
+      responses:
+        '200':
+          description: the page
+          content:
+            text/html:
+              schema: {type: string}
+        '404':
+          description: the viewer is not installed here (a page that says so)
+          content:
+            text/html:
+              schema: {type: string}
+  /ui/{file}:
+    parameters:
+      - {name: file, in: path, required: true, schema: {type: string, pattern: '^[A-Za-z0-9_-][A-Za-z0-9._-]*$'}}
+    get:
+      tags: [viewer]
+      operationId: getViewerFile
+      summary: One of the viewer's files (viewer.js, viewer.css)
+      security: []
+      responses:
+        '200':
+          description: the file
+          content:
+            text/javascript: {schema: {type: string}}
+            text/css: {schema: {type: string}}
+        '404': {$ref: '#/components/responses/Error'}
+  /ui/vendor/{file}:
+    parameters:
+      - {name: file, in: path, required: true, schema: {type: string, pattern: '^[A-Za-z0-9_-][A-Za-z0-9._-]*$'}}
+    get:
+      tags: [viewer]
+      operationId: getViewerVendorFile
+      summary: A library the viewer loads (three.js, from npm at build time)
+      security: []
+      responses:
+        '200':
+          description: the file
+          content:
+            text/javascript: {schema: {type: string}}
+        '404': {$ref: '#/components/responses/Error'}
   /v1/plans/{id}:
     parameters:
       - name: id
@@ -801,16 +927,45 @@ components:
               type: {type: string, description: an object's type}
               hulls:
                 type: array
-                items:
-                  type: object
-                  required: [vertices, triangles]
-                  properties:
-                    vertices:
-                      type: array
-                      items: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
-                    triangles:
-                      type: array
-                      items: {type: array, items: {type: integer, minimum: 0}, minItems: 3, maxItems: 3}
+                items: {$ref: '#/components/schemas/Hull'}
+    Hull:
+      type: object
+      description: one convex hull, in the world frame (metres, to 0.1 mm)
+      required: [vertices, triangles]
+      properties:
+        vertices:
+          type: array
+          items: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+        triangles:
+          type: array
+          description: indices into vertices, counter-clockwise seen from outside
+          items: {type: array, items: {type: integer, minimum: 0}, minItems: 3, maxItems: 3}
+    PlanMotion:
+      type: object
+      description: one motion of a scene plan, for a viewer
+      required: [motion, action, manipulator, robot, from, to, seconds, joint_names, moves, swept]
+      properties:
+        motion: {type: integer, description: its index in the plan's motions}
+        action: {type: string}
+        manipulator: {type: string}
+        robot: {type: string}
+        from: {type: string, description: 'a location, or the home constant'}
+        to: {type: string}
+        seconds: {type: number, description: the moves as quintic trajectories}
+        joint_names: {type: array, items: {type: string}}
+        moves:
+          type: array
+          description: each move's path, chain configurations in joint_names order
+          items: {type: array, items: {type: array, items: {type: number}}}
+        swept:
+          type: object
+          description: |
+            the arm's swept volume out from home to the motion's place and
+            back (the volume the planner checks against the other arm's),
+            in the scene as it is now; no hulls when that place is home
+          required: [hulls]
+          properties:
+            hulls: {type: array, items: {$ref: '#/components/schemas/Hull'}}
     Schedule:
       type: object
       description: |

@@ -18,28 +18,39 @@ packages=(
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev libccd-dev
   cyclonedds-dev cyclonedds-tools wrk python3-jsonschema
-  # the OpenAPI validator of the service tests (installed below with npm)
-  npm
+  # the npm tools below (OpenAPI validator, three.js, puppeteer-core), and
+  # the browser of the viewer's tests
+  npm chromium
 )
 # --fuzz: also clang and libFuzzer, for the fuzz preset (tests/fuzz/README.md).
 if [ "${1:-}" = "--fuzz" ]; then packages+=(clang libclang-rt-14-dev); fi
 
-# The OpenAPI validator (tests/service: service.openapi_lint), from the npm
-# registry into build/tools/npm (project-local, never global). 1.34 runs on
-# Debian 12's Node 18; the 2.x line needs Node 20.19 or later.
-redocly_version=1.34.5
+# Tools from the npm registry, into build/tools/npm (project-local, never
+# global), pinned to versions that run on Debian 12's Node 18:
+#   @redocly/cli     the OpenAPI validator (tests/service: service.openapi_lint);
+#                    the 2.x line needs Node 20.19 or later
+#   three            the viewer's 3D view (ui/, copied into share/kvp/ui/vendor)
+#   puppeteer-core   the viewer's browser tests (tests/ui), driving Debian's
+#                    chromium; 25 and later need Node 22
+npm_tools=("@redocly/cli@1.34.5" "three@0.187.0" "puppeteer-core@24.43.1")
 install_npm_tools() {
-  local root prefix
+  local root prefix tool name version wanted=()
   root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
   prefix="$root/build/tools/npm"
-  if [ -x "$prefix/node_modules/.bin/redocly" ] &&
-    grep -q "\"version\": \"$redocly_version\"" "$prefix/node_modules/@redocly/cli/package.json" 2>/dev/null; then
-    echo "setup: @redocly/cli $redocly_version already in $prefix"
+  for tool in "${npm_tools[@]}"; do
+    name="${tool%@*}"
+    version="${tool##*@}"
+    if ! grep -q "\"version\": \"$version\"" "$prefix/node_modules/$name/package.json" 2>/dev/null; then
+      wanted+=("$tool")
+    fi
+  done
+  if [ ${#wanted[@]} -eq 0 ]; then
+    echo "setup: ${npm_tools[*]} already in $prefix"
     return
   fi
-  echo "setup: installing @redocly/cli $redocly_version into $prefix"
+  echo "setup: installing ${wanted[*]} into $prefix"
   mkdir -p "$prefix"
-  npm install --prefix "$prefix" --no-audit --no-fund --loglevel=error "@redocly/cli@$redocly_version" >/dev/null
+  npm install --prefix "$prefix" --no-audit --no-fund --loglevel=error "${npm_tools[@]}" >/dev/null
 }
 
 missing=()

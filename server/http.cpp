@@ -310,7 +310,8 @@ struct HttpServer::Impl {
     for (const auto& [k, v] : res.headers) hres.set_header(k, v);
     if (!res.stream) return hres.set_content(res.body, res.content_type);
     hres.set_chunked_content_provider(res.content_type, [stream = res.stream](std::size_t, httplib::DataSink& sink) {
-      stream([&sink](const std::string& piece) { return sink.is_writable() && sink.write(piece.data(), piece.size()); });
+      stream(
+          [&sink](const std::string& piece) { return sink.is_writable() && sink.write(piece.data(), piece.size()); });
       sink.done();
       return true;
     });

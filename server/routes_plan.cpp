@@ -7,11 +7,11 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/number_text.h"
 #include "knowledge/parser.h"
 #include "knowledge/report.h"
 #include "knowledge/solve.h"
 #include "knowledge/world.h"
-#include "core/number_text.h"
 #include "server/request_body.h"
 #include "server/volume_json.h"
 
@@ -339,9 +339,15 @@ Response PlanRoutes::motion(const Request& req) {
       // the manipulator or place is no longer in the scene: no volume
     }
   }
-  ordered_json out{{"motion", index},       {"action", m.action},         {"manipulator", m.manipulator},
-                   {"robot", m.robot},      {"from", m.from},             {"to", m.to},
-                   {"seconds", m.seconds},  {"joint_names", m.joint_names}, {"moves", std::move(moves)},
+  ordered_json out{{"motion", index},
+                   {"action", m.action},
+                   {"manipulator", m.manipulator},
+                   {"robot", m.robot},
+                   {"from", m.from},
+                   {"to", m.to},
+                   {"seconds", m.seconds},
+                   {"joint_names", m.joint_names},
+                   {"moves", std::move(moves)},
                    {"swept", {{"hulls", std::move(swept)}}}};
   return Response::json(200, out.dump());
 }

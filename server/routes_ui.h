@@ -21,7 +21,7 @@ class UiRoutes {
   explicit UiRoutes(std::string folder) : folder_(std::move(folder)) {}
 
   Response index(const Request& request);  // GET /ui
-  Response file(const Request& request);      // GET /ui/{file}, /ui/vendor/{file}
+  Response file(const Request& request);   // GET /ui/{file}, /ui/vendor/{file}
 
   const std::string& folder() const { return folder_; }
 

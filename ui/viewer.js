@@ -9,7 +9,7 @@
 //
 // window.kvpViewer says what the page holds, for tests and for a curious
 // reader of the console: {ready, errors, frames, actionNodes, sweptMeshes,
-// armUpdates, currentNode, robots}.
+// armUpdates, currentNode, robots, armCentre(name)}.
 
 const params = new URLSearchParams(location.search);
 const token = params.get('token') || '';
@@ -116,6 +116,11 @@ async function loadThree() {
       });
     }
     groups.edges.visible = false;
+    state.armCentre = (name) => {
+      const box = new THREE.Box3();
+      for (const m of groups.arm.children) if (m.userData.name === name) box.expandByObject(m);
+      return box.isEmpty() ? null : box.getCenter(new THREE.Vector3()).toArray();
+    };
   } catch (e) {
     THREE = null;
     three = null;
@@ -437,23 +442,53 @@ function showExecution(e) {
   }
 }
 
-function listen() {
-  const events = new EventSource('/v1/events');
-  events.addEventListener('open', () => status('live: events from kvp-server'));
-  events.addEventListener('error', () => status('events: reconnecting…'));
-  const on = (name, f) => events.addEventListener(name, (ev) => {
+// The event stream, read with fetch (unlike EventSource it can send the
+// bearer token), parsed as Server-Sent Events; reconnects after a second.
+async function listen() {
+  const handlers = {
+    robots: showRobots,
+    execution: showExecution,
+    arms: showArms,
+    plan: (p) => {
+      if (state.followNewest && p.state === 'done' && p.plan_id !== state.planId) loadPlan(p.plan_id);
+    },
+  };
+  const dispatch = (block) => {
+    let name = 'message', data = '';
+    for (const line of block.split('\n')) {
+      if (line.startsWith('event:')) name = line.slice(6).trim();
+      else if (line.startsWith('data:')) data += line.slice(5).trim();
+    }
+    if (!data || !handlers[name]) return;
     try {
-      f(JSON.parse(ev.data));
+      handlers[name](JSON.parse(data));
     } catch (e) {
       state.errors.push(`${name}: ${e.message}`);
     }
-  });
-  on('robots', showRobots);
-  on('execution', showExecution);
-  on('arms', showArms);
-  on('plan', (p) => {
-    if (state.followNewest && p.state === 'done' && p.plan_id !== state.planId) loadPlan(p.plan_id);
-  });
+  };
+  for (;;) {
+    try {
+      const r = await fetch('/v1/events', {headers: token ? {Authorization: 'Bearer ' + token} : {}});
+      if (!r.ok) throw new Error(`${r.status} ${r.statusText}`);
+      status('live: events from kvp-server');
+      const reader = r.body.pipeThrough(new TextDecoderStream()).getReader();
+      let buffer = '';
+      for (;;) {
+        const {value, done} = await reader.read();
+        if (done) break;
+        buffer += value;
+        let end;
+        while ((end = buffer.indexOf('\n\n')) >= 0) {
+          dispatch(buffer.slice(0, end));
+          buffer = buffer.slice(end + 2);
+        }
+      }
+      status('events: the stream ended; reconnecting…');
+    } catch (e) {
+      status(`events: ${e.message}; reconnecting…`);
+    }
+    await new Promise((resolve) => setTimeout(resolve, 1000));
+  }
 }
 
 window.addEventListener('error', (ev) => state.errors.push(ev.message));
@@ -461,6 +496,6 @@ window.addEventListener('error', (ev) => state.errors.push(ev.message));
 (async () => {
   await loadThree();
   await Promise.all([loadScene(), loadPlan(state.planId)]);
-  listen();
+  listen();  // runs for as long as the page
   state.ready = true;
 })();

@@ -14,7 +14,7 @@ kvp_test(service_test
 target_compile_definitions(service_test PRIVATE
   KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>"
   KVPCTL_BIN="$<TARGET_FILE:kvpctl>")
-add_dependencies(service_test kvp_server kvpctl)
+add_dependencies(service_test kvp_server kvpctl kvp_ui)
 
 kvp_test(restart_test SOURCES restart_test.cpp LIBS kvp_client kvp_server_lib SQLite::SQLite3 LABEL service)
 target_compile_definitions(restart_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")

@@ -780,6 +780,90 @@ class SceneServiceTest : public ServiceTest {
   }
 };
 
+// The viewer's routes: the plans list, a motion with its swept volume, bad
+// motion ids, the page (missing files said so in a page), no walking out of
+// its folder, and the event stream's first events.
+TEST_F(SceneServiceTest, ViewerRoutes) {
+  waitReady();
+  httplib::Client c = raw();
+  httplib::Result planned =
+      c.Post("/v1/plan", R"({"domain": "bartender/domain.kvp", "problem": "scene", "wait": true})", "application/json");
+  ASSERT_TRUE(planned && planned->status == 200) << (planned ? planned->body : "no answer");
+  const json plan = json::parse(planned->body);
+  const std::string id = plan["plan_id"];
+
+  httplib::Result list = c.Get("/v1/plans");
+  ASSERT_TRUE(list && list->status == 200);
+  const json plans = json::parse(list->body)["plans"];
+  ASSERT_FALSE(plans.empty());
+  EXPECT_EQ(plans[0]["plan_id"], id);
+  EXPECT_EQ(plans[0]["status"], "solved");
+  EXPECT_EQ(plans[0]["scene"], true);
+
+  // The motion of a putDown: its path and a swept volume of closed hulls.
+  int motion = -1;
+  for (const auto& [node, m] : plan["node_motions"].items())
+    if (plan["plan"]["nodes"][std::stoi(node)].value("action", "") == "putDown") motion = m.get<int>();
+  ASSERT_GE(motion, 0);
+  httplib::Result got = c.Get("/v1/plans/" + id + "/motions/" + std::to_string(motion));
+  ASSERT_TRUE(got && got->status == 200) << (got ? got->body : "");
+  const json m = json::parse(got->body);
+  EXPECT_EQ(m["action"], "putDown");
+  EXPECT_FALSE(m["moves"].empty());
+  EXPECT_EQ(m["moves"][0][0].size(), m["joint_names"].size());
+  ASSERT_FALSE(m["swept"]["hulls"].empty());
+  for (const json& h : m["swept"]["hulls"]) {
+    EXPECT_GE(h["vertices"].size(), 4u);
+    for (const json& t : h["triangles"])
+      for (const json& i : t) EXPECT_LT(i.get<std::size_t>(), h["vertices"].size());
+  }
+  for (const std::string bad : {"99999", "-1", "x", "1e3"}) {
+    httplib::Result r = c.Get("/v1/plans/" + id + "/motions/" + bad);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 404) << bad;
+    EXPECT_EQ(json::parse(r->body)["error"]["where"]["path"], "motion") << r->body;
+  }
+  EXPECT_EQ(c.Get("/v1/plans/nope/motions/0")->status, 404);
+
+  // The page (the build's share/kvp/ui), public, and nothing outside its folder.
+  httplib::Client anyone("127.0.0.1", server_->port());
+  httplib::Result page = anyone.Get("/ui/");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  EXPECT_NE(page->body.find("<title>KVP viewer</title>"), std::string::npos) << page->body;
+  EXPECT_EQ(page->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_EQ(anyone.Get("/ui/viewer.js")->get_header_value("Content-Type"), "text/javascript; charset=utf-8");
+  for (const char* walk : {"/ui/..%2Fkvp.db", "/ui/.hidden", "/ui/vendor/..", "/ui/a%20b"})
+    EXPECT_EQ(c.Get(walk)->status, 404) << walk;
+
+  // The events: an SSE stream whose first events are the robots (no DDS
+  // here) and the newest plan.
+  std::string events;
+  httplib::Client stream = raw();
+  stream.Get("/v1/events", [&](const char* data, std::size_t n) {
+    events.append(data, n);
+    return events.find("event: plan") == std::string::npos;  // stop once the plan came
+  });
+  EXPECT_NE(events.find("event: robots\ndata: {\"robots\":[],\"dds\":false}"), std::string::npos) << events;
+  EXPECT_NE(events.find("event: plan\ndata: {\"plan_id\":\"" + id + "\""), std::string::npos) << events;
+}
+
+// A server whose viewer files are not where it looks: /ui says so, in a page.
+class NoViewerServiceTest : public ServiceTest {
+  std::vector<std::string> extraArgs() const override { return {"--ui-dir", "/nonexistent/kvp/ui"}; }
+};
+
+TEST_F(NoViewerServiceTest, TheViewerPageSaysItIsNotInstalled) {
+  httplib::Client c("127.0.0.1", server_->port());
+  httplib::Result page = c.Get("/ui");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 404);
+  EXPECT_EQ(page->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_NE(page->body.find("The KVP viewer is not installed here"), std::string::npos) << page->body;
+  EXPECT_NE(page->body.find("/nonexistent/kvp/ui"), std::string::npos) << page->body;
+  EXPECT_EQ(c.Get("/ui/viewer.js")->status, 404);
+}
+
 TEST_F(SceneServiceTest, EditsBumpTheVersion) {
   waitReady();
   auto c = client();
