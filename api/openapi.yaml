@@ -322,6 +322,12 @@ paths:
       tags: [plans, viewer]
       operationId: getPlanMotion
       summary: One motion of a scene plan, with its swept volume
+      parameters:
+        - name: frames
+          in: query
+          required: false
+          description: the arm's links at this many configurations along its moves (for playing it back)
+          schema: {type: integer, minimum: 0, maximum: 60, default: 0}
       responses:
         '200':
           description: the motion
@@ -957,6 +963,10 @@ components:
           type: array
           description: each move's path, chain configurations in joint_names order
           items: {type: array, items: {type: array, items: {type: number}}}
+        frames:
+          type: array
+          description: with ?frames=N, the arm's hulls at N configurations evenly along its moves
+          items: {type: array, items: {$ref: '#/components/schemas/Hull'}}
         swept:
           type: object
           description: |

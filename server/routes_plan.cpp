@@ -1,5 +1,6 @@
 #include "server/routes_plan.h"
 
+#include <cmath>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -304,6 +305,10 @@ nlohmann::ordered_json PlanRoutes::newest() const {
           {"status", state == PlanJob::State::kDone ? nlohmann::ordered_json(job.status) : nullptr}};
 }
 
+namespace {
+constexpr std::int64_t kMaxMotionFrames = 60;
+}  // namespace
+
 Response PlanRoutes::motion(const Request& req) {
   std::shared_ptr<PlanJob> job = plans_.find(req.params.at("id"));
   if (plans_.state(*job) != PlanJob::State::kDone || !job->scene_plan)
@@ -339,6 +344,38 @@ Response PlanRoutes::motion(const Request& req) {
       // the manipulator or place is no longer in the scene: no volume
     }
   }
+  // With ?frames=N: the arm's links at N configurations evenly along its
+  // moves, for playing the motion back.
+  ordered_json frames = ordered_json::array();
+  const std::optional<std::int64_t> wanted = integerFromText(req.queryValue("frames", "0"));
+  if (!wanted || *wanted < 0 || *wanted > kMaxMotionFrames)
+    kBodyReader.fail("frames", "expected an integer in [0, " + std::to_string(kMaxMotionFrames) + "], got '" +
+                                   req.queryValue("frames").substr(0, 32) + "'");
+  std::vector<const Eigen::VectorXd*> points;
+  for (const MotionSegment& seg : m.segments)
+    if (seg.kind == MotionSegment::Kind::kMove)
+      for (const Eigen::VectorXd& q : seg.path) points.push_back(&q);
+  if (*wanted > 0 && !points.empty() && state->session) {
+    const std::int64_t n = *wanted;
+    const double last = static_cast<double>(points.size() - 1);
+    for (std::int64_t k = 0; k < n; ++k) {
+      // Evenly along the path points, straight between them (the paths are
+      // piecewise linear in joint space).
+      const double s = n == 1 ? 0.0 : last * static_cast<double>(k) / static_cast<double>(n - 1);
+      const auto a = static_cast<std::size_t>(std::floor(s));
+      const std::size_t b = std::min(a + 1, points.size() - 1);
+      const Eigen::VectorXd q = *points[a] + (s - static_cast<double>(a)) * (*points[b] - *points[a]);
+      JointsByRobot joints;
+      for (std::size_t j = 0; j < m.joint_names.size(); ++j)
+        joints[m.robot][m.joint_names[j]] = q[static_cast<Eigen::Index>(j)];
+      try {
+        for (const Session::SceneVolume& v : state->session->armVolumes(joints))
+          if (v.name == m.manipulator) frames.push_back(hullsJson(v.volume));
+      } catch (const Error&) {
+        break;  // the robot's joints are no longer the scene's: no frames
+      }
+    }
+  }
   ordered_json out{{"motion", index},
                    {"action", m.action},
                    {"manipulator", m.manipulator},
@@ -348,7 +385,8 @@ Response PlanRoutes::motion(const Request& req) {
                    {"seconds", m.seconds},
                    {"joint_names", m.joint_names},
                    {"moves", std::move(moves)},
-                   {"swept", {{"hulls", std::move(swept)}}}};
+                   {"swept", {{"hulls", std::move(swept)}}},
+                   {"frames", std::move(frames)}};
   return Response::json(200, out.dump());
 }
 

@@ -37,11 +37,14 @@ class PlanRoutes {
   // GET /v1/plans: the plans kept in memory, newest first: {"plans": [{"plan_id",
   // "state", "status", "scene"}]} ("scene": a plan on the scene).
   Response list(const Request& request);
-  // GET /v1/plans/{id}/motions/{motion}: motion `motion` (ScenePlanResult::motions
-  // index) of a solved scene plan, with its swept volume for a viewer:
-  // {"motion", "action", "manipulator", "robot", "from", "to", "seconds",
-  //  "joint_names", "moves": [[[q...], ...]], "swept": {"hulls": [...]}}.
-  // @throws HttpError 404 (no plan, no such motion), 409 (not a solved scene plan).
+  // GET /v1/plans/{id}/motions/{motion}[?frames=N]: motion `motion`
+  // (ScenePlanResult::motions index) of a solved scene plan, with its swept
+  // volume for a viewer: {"motion", "action", "manipulator", "robot", "from",
+  // "to", "seconds", "joint_names", "moves": [[[q...], ...]], "swept":
+  // {"hulls": [...]}, "frames": [hulls, ...]} (frames: the arm's links at N
+  // configurations along its moves, N <= 60; none by default).
+  // @throws HttpError 404 (no plan, no such motion), 409 (not a solved scene
+  //   plan), 400 (bad frames).
   Response motion(const Request& request);
   // The newest plan's {"plan_id", "state", "status"}, or null (events).
   nlohmann::ordered_json newest() const;

@@ -9,7 +9,7 @@
 //
 // window.kvpViewer says what the page holds, for tests and for a curious
 // reader of the console: {ready, errors, frames, actionNodes, sweptMeshes,
-// armUpdates, currentNode, robots, armCentre(name)}.
+// armUpdates, playedFrames, currentNode, robots, armCentre(name)}.
 
 const params = new URLSearchParams(location.search);
 const token = params.get('token') || '';
@@ -20,6 +20,7 @@ const state = {
   actionNodes: 0,
   sweptMeshes: 0,
   armUpdates: 0,
+  playedFrames: 0,
   currentNode: null,
   robots: {},
   plan: null,
@@ -385,10 +386,13 @@ async function selectAction(node) {
     return;
   }
   try {
-    const m = await api(`/v1/plans/${encodeURIComponent(state.planId)}/motions/${motion}`);
+    const m = await api(`/v1/plans/${encodeURIComponent(state.planId)}/motions/${motion}?frames=${PLAY_FRAMES}`);
+    const play = el('button', {type: 'button', id: 'play', text: '▶ play the motion'});
+    play.addEventListener('click', () => playMotion(m));
     info.replaceChildren(
         el('p', {text: `${actionText(n)}: ${m.manipulator} (robot ${m.robot}) from ${m.from} to ${m.to}, ` +
-                       `${m.seconds.toFixed(2)} s, ${m.moves.length} move(s), ${m.swept.hulls.length} swept hulls`}));
+                       `${m.seconds.toFixed(2)} s, ${m.moves.length} move(s), ${m.swept.hulls.length} swept hulls`}),
+        play);
     if (three) {
       clear(three.groups.swept);
       for (const mesh of hullMeshes(m.swept.hulls, COLORS.swept, 0.45).meshes) three.groups.swept.add(mesh);
@@ -397,6 +401,36 @@ async function selectAction(node) {
   } catch (e) {
     info.replaceChildren(empty(`Motion of n${node}: ${e.message}`));
   }
+}
+
+// Plays a motion back: the arm's links at each frame (from the motion
+// route), in the motion's own time, drawn over the scene; the live arms
+// stay where they are.
+const PLAY_FRAMES = 24;
+let playing = null;
+function playMotion(m) {
+  if (!three || !m.frames.length) return;
+  if (playing) clearInterval(playing);
+  if (!three.groups.play) {
+    three.groups.play = new THREE.Group();
+    three.scene.add(three.groups.play);
+  }
+  const group = three.groups.play;
+  let k = 0;
+  const step = Math.max(30, (1000 * m.seconds) / m.frames.length);
+  const show = () => {
+    clear(group);
+    if (k >= m.frames.length) {
+      clearInterval(playing);
+      playing = null;
+      return;
+    }
+    for (const mesh of hullMeshes(m.frames[k], 0xf2c14e, 0.85).meshes) group.add(mesh);
+    state.playedFrames = ++k;
+  };
+  state.playedFrames = 0;
+  show();
+  playing = setInterval(show, step);
 }
 
 $('plan-search').addEventListener('input', (ev) => {

@@ -824,6 +824,17 @@ TEST_F(SceneServiceTest, ViewerRoutes) {
     EXPECT_EQ(json::parse(r->body)["error"]["where"]["path"], "motion") << r->body;
   }
   EXPECT_EQ(c.Get("/v1/plans/nope/motions/0")->status, 404);
+  // Frames for playing it back: as many as asked, each the arm's hulls.
+  httplib::Result framed = c.Get("/v1/plans/" + id + "/motions/" + std::to_string(motion) + "?frames=3");
+  ASSERT_TRUE(framed && framed->status == 200);
+  const json frames = json::parse(framed->body)["frames"];
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_FALSE(frames[0].empty());
+  EXPECT_NE(frames[0], frames[2]);  // the arm moved between the first and the last
+  httplib::Result too_many = c.Get("/v1/plans/" + id + "/motions/" + std::to_string(motion) + "?frames=61");
+  ASSERT_TRUE(too_many);
+  EXPECT_EQ(too_many->status, 400);
+  EXPECT_EQ(json::parse(too_many->body)["error"]["where"]["path"], "frames");
 
   // The page (the build's share/kvp/ui), public, and nothing outside its folder.
   httplib::Client anyone("127.0.0.1", server_->port());

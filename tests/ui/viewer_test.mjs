@@ -4,7 +4,7 @@
 //   - the page loads with no console error and its 3D canvas is not blank
 //     (pixels read back from the canvas);
 //   - the tree shows as many action nodes as the plan JSON has;
-//   - selecting an action draws its swept volume;
+//   - selecting an action draws its swept volume, and its motion plays back;
 //   - during an execution the highlighted node advances, and the rendered
 //     arms follow the published joint states;
 //   - a server with no scene and no plan says so, never a blank page.
@@ -137,6 +137,10 @@ try {
   const swept = await page.evaluate(() => window.kvpViewer.sweptMeshes);
   check(swept > 0, 'selecting an action draws its swept volume', `${swept} hulls for node ${node}`);
   if (process.env.KVP_UI_SCREENSHOTS) await page.screenshot({path: path.join(process.env.KVP_UI_SCREENSHOTS, 'viewer_plan.png')});
+  // And its motion played back: the arm's frames drawn one after the other.
+  await page.click('#play');
+  await waitFor('the motion played back', () => page.evaluate(() => window.kvpViewer.playedFrames >= 24), 30000);
+  check(true, 'the selected motion plays back', '24 frames');
 
   const f0 = await page.evaluate(() => window.kvpViewer.frames);
   await sleep(3000);
