@@ -14,10 +14,12 @@ packages=(
   libopencv-dev libassimp-dev libspdlog-dev libcli11-dev libyaml-cpp-dev
   nlohmann-json3-dev
   # service and DDS
-  libcpp-httplib-dev libssl-dev libfastrtps-dev libfastcdr-dev fastddsgen libsqlite3-dev
+  libcpp-httplib-dev libssl-dev libfastrtps-dev libfastcdr-dev fastddsgen libsqlite3-dev libpqxx-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev libccd-dev
   cyclonedds-dev cyclonedds-tools wrk python3-jsonschema
+  # the PostgreSQL store's tests start their own server (initdb, pg_ctl)
+  postgresql
   # the npm tools below (OpenAPI validator, three.js, puppeteer-core), and
   # the browser of the viewer's tests
   npm chromium

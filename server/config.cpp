@@ -93,7 +93,7 @@ const std::vector<ConfigKey>& configKeys() {
     k.push_back(number("max_stored_plan_bytes", "finished plans kept in memory: their JSON bytes in all",
                        &Config::max_stored_plan_bytes, 1));
     k.push_back(text("store",
-                     "where plans, executions and scene versions are kept: sqlite:PATH or memory "
+                     "where plans, executions and scene versions are kept: sqlite:PATH, postgres://USER@HOST:PORT/DB or memory "
                      "(default: sqlite:STATE_DIR/kvp.db)",
                      &Config::store));
     k.push_back(text("state_dir",

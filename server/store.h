@@ -8,6 +8,11 @@
 //                 mode, one writer, a transaction per write, a versioned
 //                 schema with migrations (store_sqlite.cpp)
 //   memory        nothing survives the process (tests, demos)
+//   postgres://USER@HOST:PORT/DB (or postgresql://, any libpq connection URI)
+//                 PostgreSQL, a versioned schema with migrations; a lost
+//                 connection is made again at the next call
+//                 (store_postgres.cpp). One kvp-server per database (an
+//                 advisory lock), as per SQLite file.
 //
 // Records are JSON documents as text with a few indexed fields; the store
 // does not read the documents. Thread-safe. Errors: StoreError (HTTP 503)
@@ -66,7 +71,7 @@ class Store {
   std::size_t keep_scenes = 100;
 };
 
-// "memory", "sqlite:PATH" (PATH's folder is made if missing).
+// "memory", "sqlite:PATH" (PATH's folder is made if missing), "postgres://...".
 // @throws kvp::ValidationError (an unknown kind), StoreError (cannot open,
 //   a schema newer than this server knows).
 std::unique_ptr<Store> openStore(const std::string& spec);
@@ -74,5 +79,8 @@ std::unique_ptr<Store> openStore(const std::string& spec);
 std::unique_ptr<Store> makeMemoryStore();
 // @throws StoreError.
 std::unique_ptr<Store> openSqliteStore(const std::string& path);
+// `uri`: a libpq connection URI. @throws StoreError (cannot connect, in use
+//   by another kvp-server, a schema newer than this server knows).
+std::unique_ptr<Store> openPostgresStore(const std::string& uri);
 
 }  // namespace kvp::server

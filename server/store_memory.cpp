@@ -110,7 +110,11 @@ std::unique_ptr<Store> openStore(const std::string& spec) {
   if (spec == "memory") return makeMemoryStore();
   const std::string sqlite = "sqlite:";
   if (spec.rfind(sqlite, 0) == 0 && spec.size() > sqlite.size()) return openSqliteStore(spec.substr(sqlite.size()));
-  throw ValidationError("store: expected 'memory' or 'sqlite:PATH', got '" + spec + "'");
+  for (const char* postgres : {"postgres://", "postgresql://"}) {
+    const std::string prefix = postgres;
+    if (spec.rfind(prefix, 0) == 0 && spec.size() > prefix.size()) return openPostgresStore(spec);
+  }
+  throw ValidationError("store: expected 'memory', 'sqlite:PATH' or 'postgres://...', got '" + spec + "'");
 }
 
 }  // namespace kvp::server

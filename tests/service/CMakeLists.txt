@@ -30,6 +30,17 @@ kvp_test(soak_test SOURCES soak_test.cpp LIBS kvp_client kvp_core LABEL soak)
 target_compile_definitions(soak_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")
 add_dependencies(soak_test kvp_server)
 
+# The PostgreSQL store against a PostgreSQL server each test starts for
+# itself (initdb, pg_ctl on a free loopback port), and kvp-server on it.
+pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
+find_package(nlohmann_json REQUIRED)
+kvp_test(postgres_store_test
+  SOURCES postgres_store_test.cpp
+  LIBS kvp_server_lib PkgConfig::PQXX PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+  LABEL service)
+target_compile_definitions(postgres_store_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")
+add_dependencies(postgres_store_test kvp_server)
+
 # The validator is looked up when the test runs, so a build configured before
 # setup.sh installed it still finds it.
 add_test(NAME service.openapi_lint

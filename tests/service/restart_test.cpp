@@ -17,6 +17,7 @@
 #include "server/store.h"
 #include "server_process.h"
 #include "slow_plan.h"
+#include "store_contract.h"
 
 namespace kvp::test {
 namespace {
@@ -131,14 +132,7 @@ TEST(SqliteStore, CountsAndRecordsSurviveReopening) {
   const std::string path = (dir / "kvp.db").string();
   {
     auto store = server::openStore("sqlite:" + path);
-    EXPECT_EQ(store->next("plan"), 1u);
-    EXPECT_EQ(store->next("plan"), 2u);
-    EXPECT_EQ(store->next("execution"), 1u);
-    store->putPlan({"p1", "queued", R"({"plan_id":"p1","state":"queued"})"});
-    store->putPlan({"p1", "done", R"({"plan_id":"p1","state":"done"})"});  // replaced in place
-    store->putPlan({"p2", "queued", "{}"});
-    store->putScene(1, "{\"a\":1}");
-    store->putScene(2, "{\"a\":2}");
+    test::writeRecords(*store);
     // A second server on the same file is refused while this one has it.
     try {
       server::openStore("sqlite:" + path);
@@ -148,15 +142,7 @@ TEST(SqliteStore, CountsAndRecordsSurviveReopening) {
     }
   }
   auto store = server::openStore("sqlite:" + path);
-  EXPECT_EQ(store->next("plan"), 3u);
-  ASSERT_TRUE(store->plan("p1"));
-  EXPECT_EQ(store->plan("p1")->state, "done");
-  EXPECT_EQ(store->plansIn("queued").size(), 1u);
-  EXPECT_FALSE(store->plan("p9"));
-  auto scene = store->latestScene();
-  ASSERT_TRUE(scene);
-  EXPECT_EQ(scene->first, 2);
-  EXPECT_EQ(scene->second, "{\"a\":2}");
+  test::expectRecords(*store);
   store.reset();
   fs::remove_all(dir);
 }
@@ -204,7 +190,7 @@ TEST(SqliteStore, AWriteThatCannotBeMadeIsAStoreError) {
 }
 
 TEST(Store, AnUnknownKindIsAValidationError) {
-  EXPECT_THROW(server::openStore("postgres://x"), kvp::ValidationError);
+  EXPECT_THROW(server::openStore("postgres://"), kvp::ValidationError);
   EXPECT_THROW(server::openStore("sqlite:"), kvp::ValidationError);
   EXPECT_NO_THROW(server::openStore("memory"));
 }
