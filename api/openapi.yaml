@@ -348,7 +348,8 @@ paths:
         line: `robots` (as GET /v1/robots; `{"robots": [], "dds": false}`
         without DDS), at most 10 a second; `execution` (the running, else the
         latest execution as GET /v1/executions/{id} answers it, with
-        `trace_length` instead of `trace`) whenever it changes; `plan`
+        `trace_length` instead of `trace` and `running_nodes`, the action
+        nodes begun and not ended) whenever it changes; `plan`
         (`{plan_id, state, status}` of the newest plan) when it changes;
         `arms` (`{"arms": [{name, hulls}]}`: the arms' links where the live
         joint states have them) when they move, at most 5 a second. A comment

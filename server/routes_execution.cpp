@@ -154,6 +154,17 @@ nlohmann::ordered_json ExecutionRoutes::executionEvent() const {
   if (id.empty()) return nullptr;
   nlohmann::ordered_json e = executions_->json(id);
   if (e.contains("trace")) {
+    // The action nodes begun and not ended since the walk last started
+    // (with the arms at once, one per moving arm).
+    std::set<int> running;
+    for (const auto& entry : e["trace"]) {
+      const std::string kind = entry.value("kind", "");
+      if (kind == "replan") running.clear();
+      if (!entry.contains("node") || !entry["node"].is_number_integer()) continue;
+      if (kind == "action") running.insert(entry["node"].get<int>());
+      if (kind == "ended") running.erase(entry["node"].get<int>());
+    }
+    e["running_nodes"] = running;
     e["trace_length"] = e["trace"].size();
     e.erase("trace");
   }

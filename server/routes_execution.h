@@ -80,7 +80,8 @@ class ExecutionRoutes {
   // {"robots": [], "dds": false} without DDS.
   nlohmann::ordered_json robotsEvent() const;
   // The running execution, else the latest: its GET answer without the
-  // trace ("trace_length" instead); null when there is none.
+  // trace ("trace_length" instead, and "running_nodes": the action nodes
+  // begun and not ended, one per moving arm); null when there is none.
   nlohmann::ordered_json executionEvent() const;
   // The arms' links where the live joint states have them (Session::
   // armVolumes): {"arms": [{"name", "hulls"}]}; null without DDS, a scene

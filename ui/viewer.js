@@ -465,11 +465,15 @@ function showExecution(e) {
   if (sensed.length) rows.push(el('p', {text: 'sensed: ' + sensed.map(([f, v]) => `${f} = ${v}`).join(', ')}));
   box.replaceChildren(...rows);
   if (e.plan_id !== state.planId && e.state === 'running') loadPlan(e.plan_id);
-  // The node running now, and the branches taken so far.
+  // The nodes running now (one per moving arm), and the branches taken so far.
   for (const li of document.querySelectorAll('#plan-tree .action.current')) li.classList.remove('current');
-  const current = document.querySelector(`#plan-tree .action[data-node="${e.current_node}"]`);
-  if (current && e.state === 'running') current.classList.add('current');
+  const running = e.state === 'running' ? (e.running_nodes || [e.current_node]) : [];
+  for (const node of running) {
+    const li = document.querySelector(`#plan-tree .action[data-node="${node}"]`);
+    if (li) li.classList.add('current');
+  }
   state.currentNode = e.current_node;
+  state.runningNodes = running;
   for (const d of document.querySelectorAll('#plan-tree details')) {
     const v = (e.sensed || {})[d.dataset.fact];
     d.classList.toggle('taken', v === d.dataset.value);

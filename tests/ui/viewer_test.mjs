@@ -5,8 +5,8 @@
 //     (pixels read back from the canvas);
 //   - the tree shows as many action nodes as the plan JSON has;
 //   - selecting an action draws its swept volume, and its motion plays back;
-//   - during an execution the highlighted node advances, and the rendered
-//     arms follow the published joint states;
+//   - during an execution the highlighted nodes advance (two at once: the
+//     arms at once), and the rendered arms follow the published joint states;
 //   - a server with no scene and no plan says so, never a blank page.
 // Prints the page load time and the frame rate (figures), and with
 // KVP_UI_SCREENSHOTS=DIR writes the scene and plan views there as PNG.
@@ -151,13 +151,14 @@ try {
   const run = await call(base, 'POST', '/v1/execute', {plan_id: id, speed: 5});
   check(run.status === 202, 'the plan starts executing', JSON.stringify(run.body));
   const seen = [];
-  let moved = 0;
+  let moved = 0, together = 0;
   const until = Date.now() + 120000;
   let last = null;
   while (Date.now() < until) {
-    const s = await page.evaluate(() => ({node: window.kvpViewer.currentNode,
-                                          highlighted: document.querySelectorAll('#plan-tree .action.current').length}));
-    if (s.highlighted === 1 && s.node !== null && seen[seen.length - 1] !== s.node) seen.push(s.node);
+    const s = await page.evaluate(() => ({nodes: [...document.querySelectorAll('#plan-tree .action.current')]
+                                                     .map((li) => Number(li.dataset.node))}));
+    for (const node of s.nodes) if (!seen.includes(node)) seen.push(node);
+    together = Math.max(together, s.nodes.length);
     const c = await page.evaluate(armCentre);
     if (before && c) moved = Math.max(moved, Math.hypot(c[0] - before[0], c[1] - before[1], c[2] - before[2]));
     last = (await call(base, 'GET', '/v1/executions/' + run.body.execution_id)).body;
@@ -165,7 +166,8 @@ try {
     await sleep(100);
   }
   check(last && last.state === 'succeeded', 'the execution succeeds', last && `${last.state} ${last.reason || ''}`);
-  check(new Set(seen).size >= 5, 'the highlighted node advances', `nodes ${seen.join(' ')}`);
+  check(seen.length >= 5, 'the highlighted nodes advance', `nodes ${seen.join(' ')}`);
+  check(together === 2, 'both arms at once: two nodes highlighted together', `at most ${together}`);
   check(moved > 0.05, 'the rendered left arm moved with the published state', `${moved.toFixed(3)} m at most`);
   // At rest, the page's joints are the published ones.
   await sleep(1000);
