@@ -118,7 +118,7 @@ struct RobotClient::Impl {
           std::string text = code == 0 ? "" : "error_code " + std::to_string(code);
           if (!r.result().error_string().empty())
             text += (text.empty() ? "" : ": ") + bounded(r.result().error_string());
-          onResult(r.status(), code == 0, text, info);
+          onResult(r.status(), code == 0, text, info, false);
         },
         [](const auto&, const auto&) {},
         [this](const auto& f, const auto&) {
@@ -130,7 +130,7 @@ struct RobotClient::Impl {
           p, e.gripper_action, [this](const auto& r, const auto& info) { onSendReply(r.accepted(), info, true); },
           [this](const auto& r, const auto& info) {
             const bool done = r.result().reached_goal() || r.result().stalled();
-            onResult(r.status(), done, done ? "" : "the gripper neither reached its goal nor stalled", info);
+            onResult(r.status(), done, done ? "" : "the gripper neither reached its goal nor stalled", info, true);
           },
           [](const auto&, const auto&) {}, [](const auto&, const auto&) {},
           [this](const auto& s, const auto&) { onGoalStatus(s); });
@@ -144,7 +144,22 @@ struct RobotClient::Impl {
   }
 
   ~Impl() {
-    state.reset();  // no more callbacks into what follows
+    // No callback from here on (any running one is waited for), so that no
+    // reply meets an endpoint already gone.
+    state->close();
+    fjt->close();
+    if (gripper) gripper->close();
+    // What was still in flight ends here: nothing will report it now.
+    Reports out;
+    {
+      std::lock_guard lock(mutex);
+      for (Sent& s : sent)
+        end(s, dds::CommandState::kFailed,
+            "robot " + e.robot + ": its ROS 2 connection closed (the scene changed its names, or the server stops)",
+            out);
+    }
+    emit(out);
+    state.reset();
     gripper.reset();
     fjt.reset();
   }
@@ -190,8 +205,9 @@ struct RobotClient::Impl {
     std::optional<Uuid> ask;
     {
       std::lock_guard lock(mutex);
+      const auto reader = is_gripper ? gripper->send_goal_reply.guid() : fjt->send_goal_reply.guid();
       Sent* s = find([&](const Sent& c) {
-        return !c.topic && c.gripper == is_gripper && sameSample(c.send_request, info.related_sample_identity);
+        return !c.topic && c.gripper == is_gripper && answers(c.send_request, reader, info.related_sample_identity);
       });
       if (!s) return keepEarly({info.related_sample_identity, false, accepted, 0, false, ""});
       ask = sendReplied(*s, accepted, out);
@@ -240,17 +256,20 @@ struct RobotClient::Impl {
       Sent* s = find([&](const Sent& c) { return !c.topic && c.uuid == uuid; });
       if (!s) return;
       s->result_request = id;
-      if (std::optional<Early> r = takeEarly(id, true)) resulted(*s, r->goal_status, r->done, r->text, out);
+      const auto reader = is_gripper ? gripper->get_result_reply.guid() : fjt->get_result_reply.guid();
+      if (std::optional<Early> r = takeEarly(id, reader, true)) resulted(*s, r->goal_status, r->done, r->text, out);
     }
     emit(out);
   }
 
-  void onResult(int goal_status, bool done, const std::string& text, const fdds::SampleInfo& info) {
+  void onResult(int goal_status, bool done, const std::string& text, const fdds::SampleInfo& info, bool is_gripper) {
     Reports out;
     {
       std::lock_guard lock(mutex);
-      Sent* s =
-          find([&](const Sent& c) { return !c.topic && sameSample(c.result_request, info.related_sample_identity); });
+      const auto reader = is_gripper ? gripper->get_result_reply.guid() : fjt->get_result_reply.guid();
+      Sent* s = find([&](const Sent& c) {
+        return !c.topic && c.gripper == is_gripper && answers(c.result_request, reader, info.related_sample_identity);
+      });
       if (!s) return keepEarly({info.related_sample_identity, true, false, goal_status, done, text});
       resulted(*s, goal_status, done, text, out);
     }
@@ -276,9 +295,10 @@ struct RobotClient::Impl {
     early.push_back(std::move(reply));
     if (early.size() > kKept) early.pop_front();
   }
-  std::optional<Early> takeEarly(const SampleIdentity& request, bool result) {
+  std::optional<Early> takeEarly(const SampleIdentity& request, const eprosima::fastrtps::rtps::GUID_t& reader,
+                                 bool result) {
     for (auto it = early.begin(); it != early.end(); ++it) {
-      if (it->result == result && sameSample(it->request, request)) {
+      if (it->result == result && answers(request, reader, it->request)) {
         Early r = std::move(*it);
         early.erase(it);
         return r;
@@ -322,7 +342,6 @@ struct RobotClient::Impl {
     Reports out;
     {
       std::lock_guard lock(mutex);
-      last_names = js.names;
       const Clock::time_point now = Clock::now();
       for (Sent& s : sent) {
         if (!s.topic || s.ended) continue;
@@ -374,7 +393,10 @@ struct RobotClient::Impl {
     Reports out;
     {
       std::lock_guard lock(mutex);
-      names = last_names;
+      // The joints of the last trajectory sent: the joint states may name
+      // joints of other controllers, which the controller would refuse.
+      for (auto it = sent.rbegin(); it != sent.rend() && names.empty(); ++it)
+        if (!it->gripper && !it->names.empty()) names = it->names;
       for (Sent& s : sent)
         if (s.topic && !s.gripper) end(s, dds::CommandState::kFailed, "stopped by " + t.command_id, out);
     }
@@ -412,7 +434,8 @@ struct RobotClient::Impl {
       Sent* sent_goal = find([&](const Sent& c) { return !c.topic && c.uuid == uuid; });
       if (!sent_goal) return;
       sent_goal->send_request = id;
-      if (std::optional<Early> r = takeEarly(id, false)) ask = sendReplied(*sent_goal, r->accepted, out);
+      const auto reader = is_gripper ? gripper->send_goal_reply.guid() : fjt->send_goal_reply.guid();
+      if (std::optional<Early> r = takeEarly(id, reader, false)) ask = sendReplied(*sent_goal, r->accepted, out);
     }
     emit(out);
     if (ask) askResult(*ask, is_gripper);
@@ -489,10 +512,9 @@ struct RobotClient::Impl {
 
   RobotEndpoints e;
   Callbacks cb;
-  std::mutex mutex;  // guards sent, early, last_names (never held across a write)
+  std::mutex mutex;  // guards sent, early (never held across a write)
   std::deque<Sent> sent;
   std::deque<Early> early;
-  std::vector<std::string> last_names;
   std::unique_ptr<Writer<msg::JointTrajectory>> trajectory_topic;
   std::unique_ptr<ActionClientEndpoints<FollowJointTrajectory>> fjt;
   std::unique_ptr<ActionClientEndpoints<wire::GripperCommand>> gripper;
@@ -533,6 +555,8 @@ struct ControllerServer::Impl {
   struct Request {
     SampleIdentity id;
     eprosima::fastrtps::rtps::GUID_t reply_reader;
+    // The reply's related identity, as rmw_fastrtps servers set it.
+    SampleIdentity replyTo() const { return replyIdentity(id, reply_reader); }
   };
   static Request requestOf(const fdds::SampleInfo& info) {
     return {info.sample_identity, info.related_sample_identity.writer_guid()};
@@ -604,6 +628,11 @@ struct ControllerServer::Impl {
   }
 
   ~Impl() {
+    // No callback from here on (any running one is waited for).
+    if (gripper_topic) gripper_topic->close();
+    trajectory_topic->close();
+    if (gripper) gripper->close();
+    fjt->close();
     gripper_topic.reset();
     trajectory_topic.reset();
     gripper.reset();
@@ -661,16 +690,18 @@ struct ControllerServer::Impl {
         control_msgs::action::GripperCommand_SendGoal_Response r;
         r.accepted(accepted);
         r.stamp(stamp);
+        const SampleIdentity related = request.replyTo();
         gripper->send_goal_reply.waitForReader(replyReader(request), kReplyMatch);
-        gripper->send_goal_reply.write(r, &request.id);
+        gripper->send_goal_reply.write(r, &related);
       });
     } else {
       out.push_back([this, accepted, stamp, request] {
         control_msgs::action::FollowJointTrajectory_SendGoal_Response r;
         r.accepted(accepted);
         r.stamp(stamp);
+        const SampleIdentity related = request.replyTo();
         fjt->send_goal_reply.waitForReader(replyReader(request), kReplyMatch);
-        fjt->send_goal_reply.write(r, &request.id);
+        fjt->send_goal_reply.write(r, &related);
       });
     }
   }
@@ -683,8 +714,9 @@ struct ControllerServer::Impl {
       r.result().position(g.close ? e.gripper_closed : e.gripper_open);
       r.result().reached_goal(g.status == kGoalSucceeded);
       out.push_back([this, r, request]() mutable {
+        const SampleIdentity related = request.replyTo();
         gripper->get_result_reply.waitForReader(replyReader(request), kReplyMatch);
-        gripper->get_result_reply.write(r, &request.id);
+        gripper->get_result_reply.write(r, &related);
       });
     } else {
       control_msgs::action::FollowJointTrajectory_GetResult_Response r;
@@ -692,8 +724,9 @@ struct ControllerServer::Impl {
       r.result().error_code(g.error_code);
       r.result().error_string(g.error_string);
       out.push_back([this, r, request]() mutable {
+        const SampleIdentity related = request.replyTo();
         fjt->get_result_reply.waitForReader(replyReader(request), kReplyMatch);
-        fjt->get_result_reply.write(r, &request.id);
+        fjt->get_result_reply.write(r, &related);
       });
     }
   }
@@ -805,8 +838,9 @@ struct ControllerServer::Impl {
       const Request request = requestOf(info);
       out.push_back([this, r, request, is_gripper]() mutable {
         auto& writer = is_gripper ? gripper->cancel_reply : fjt->cancel_reply;
+        const SampleIdentity related = request.replyTo();
         writer.waitForReader(replyReader(request), kReplyMatch);
-        writer.write(r, &request.id);
+        writer.write(r, &related);
       });
       if (!r.goals_canceling().empty()) publishStatus(is_gripper, out);
       stop = !r.goals_canceling().empty() && !is_gripper;

@@ -98,12 +98,21 @@ In<W, S>::In(dds::Participant::Impl& participant, const std::string& topic, Qos 
 
 template <class W, class S>
 In<W, S>::~In() {
+  close();
   reader_->set_listener(nullptr);
   participant_.subscriber->delete_datareader(reader_);
 }
 
 template <class W, class S>
+void In<W, S>::close() {
+  std::lock_guard lock(callback_mutex_);
+  closed_ = true;
+}
+
+template <class W, class S>
 void In<W, S>::on_data_available(fdds::DataReader* reader) {
+  std::lock_guard lock(callback_mutex_);
+  if (closed_) return;
   W sample;
   fdds::SampleInfo info;
   while (reader->take_next_sample(&sample, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
@@ -151,7 +160,11 @@ ActionServerEndpoints<A>::ActionServerEndpoints(dds::Participant::Impl& p, const
 
 Uuid randomUuid() {
   static std::mutex mutex;
-  static std::mt19937_64 random{std::random_device{}()};
+  static std::mt19937_64 random = [] {
+    std::random_device device;
+    std::seed_seq seed{device(), device(), device(), device(), device(), device(), device(), device()};
+    return std::mt19937_64(seed);
+  }();
   std::lock_guard lock(mutex);
   Uuid u;
   for (std::size_t i = 0; i < u.size(); i += 8) {
@@ -251,8 +264,16 @@ dds::JointState fromWire(const msg::JointState& w, const std::string& robot) {
   return {robot, w.name(), w.position(), w.velocity(), nsOf(w.header().stamp())};
 }
 
-bool sameSample(const SampleIdentity& a, const SampleIdentity& b) {
-  return a.writer_guid() == b.writer_guid() && a.sequence_number() == b.sequence_number();
+bool answers(const SampleIdentity& request, const eprosima::fastrtps::rtps::GUID_t& reply_reader,
+             const SampleIdentity& related) {
+  return related.sequence_number() == request.sequence_number() &&
+         (related.writer_guid() == request.writer_guid() || related.writer_guid() == reply_reader);
+}
+
+SampleIdentity replyIdentity(const SampleIdentity& request, const eprosima::fastrtps::rtps::GUID_t& reply_reader) {
+  SampleIdentity out = request;
+  if (reply_reader != eprosima::fastrtps::rtps::GUID_t::unknown()) out.writer_guid(reply_reader);
+  return out;
 }
 
 // --- instantiations ----------------------------------------------------------------

@@ -90,6 +90,9 @@ class In : public fdds::DataReaderListener {
 
   int matched() const { return matched_.load(); }
   eprosima::fastrtps::rtps::GUID_t guid() const { return reader_->guid(); }
+  // No callback after this returns (one running is waited for): call it on
+  // every reader of an owner before the owner's parts go.
+  void close();
   void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& info) override {
     matched_.store(info.current_count);
   }
@@ -100,6 +103,10 @@ class In : public fdds::DataReaderListener {
   Callback callback_;
   fdds::DataReader* reader_ = nullptr;
   std::atomic<int> matched_{0};
+  // Held while a callback runs (recursive: a callback's own write may be
+  // delivered back within the process, in its thread).
+  std::recursive_mutex callback_mutex_;
+  bool closed_ = false;
 };
 
 // --- the wire types, by ROS 2 package ----------------------------------------
@@ -197,6 +204,13 @@ struct ActionClientEndpoints {
   Reader<msg::CancelResponse> cancel_reply;
   Reader<typename A::FeedbackMessage> feedback;
   Reader<msg::GoalStatusArray> status;
+  void close() {
+    send_goal_reply.close();
+    get_result_reply.close();
+    cancel_reply.close();
+    feedback.close();
+    status.close();
+  }
   // Requests reach the server: its three request readers are matched.
   bool reachable() const {
     return send_goal.matched() > 0 && get_result.matched() > 0 && cancel.matched() > 0 &&
@@ -220,6 +234,11 @@ struct ActionServerEndpoints {
   Writer<msg::CancelResponse> cancel_reply;
   Writer<typename A::FeedbackMessage> feedback;
   Writer<msg::GoalStatusArray> status;
+  void close() {
+    send_goal.close();
+    get_result.close();
+    cancel.close();
+  }
 };
 
 // --- conversions ---------------------------------------------------------------
@@ -240,6 +259,16 @@ dds::JointTrajectory fromWire(const msg::JointTrajectory& t, const std::string& 
 msg::JointState toWire(const dds::JointState& s);
 dds::JointState fromWire(const msg::JointState& s, const std::string& robot);
 
-bool sameSample(const SampleIdentity& a, const SampleIdentity& b);
+// Whether a reply with related identity `related` answers the request
+// written with identity `request` by a client whose reply reader is
+// `reply_reader`: the same sequence number, and the related writer GUID the
+// request writer's or, as rmw_fastrtps servers answer when a request names
+// it, the reply reader's.
+bool answers(const SampleIdentity& request, const eprosima::fastrtps::rtps::GUID_t& reply_reader,
+             const SampleIdentity& related);
+// The related identity of a reply to request `request` whose client names
+// its reply reader `reply_reader` (unknown when it names none), as
+// rmw_fastrtps servers set it.
+SampleIdentity replyIdentity(const SampleIdentity& request, const eprosima::fastrtps::rtps::GUID_t& reply_reader);
 
 }  // namespace kvp::ros2::wire
