@@ -49,8 +49,12 @@ Response EventRoutes::events(const Request&) {
     while (!stopping_.load()) {
       bool said = false;
       const auto say = [&](const char* name, const nlohmann::ordered_json& data, std::string& last) {
+        if (data.is_null()) {
+          last.clear();  // nothing now: the same value later is news again
+          return true;
+        }
         std::string text = data.dump();
-        if (data.is_null() || text == last) return true;
+        if (text == last) return true;
         last = std::move(text);
         said = true;
         return send(event(name, data));

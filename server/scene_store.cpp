@@ -121,6 +121,10 @@ std::shared_ptr<const SceneState> SceneStore::replace(const Scene& scene) {
   std::uint64_t version = 1;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    // The load would overwrite it (and its version would clash with the
+    // stored ones): wait for the load first.
+    if (loading_)
+      throw HttpError(503, "unavailable", "the scene is still loading: put it again once /v1/ready says so");
     if (state_) version = state_->scene->version() + 1;
   }
   auto state = withSession(SceneEditor::withVersion(scene, version));

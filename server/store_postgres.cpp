@@ -53,14 +53,24 @@ std::int64_t nowMs() {
       .count();
 }
 
-// The URI without its password, for messages and describe().
-std::string withoutPassword(const std::string& uri) {
+// The URI without its password (user:PASSWORD@, or ?password= among the
+// parameters), for messages and describe().
+std::string withoutPassword(std::string uri) {
   const std::size_t scheme = uri.find("://");
+  const std::size_t query = uri.find('?');
   const std::size_t at = uri.find('@', scheme == std::string::npos ? 0 : scheme + 3);
-  if (scheme == std::string::npos || at == std::string::npos) return uri;
-  const std::size_t colon = uri.find(':', scheme + 3);
-  if (colon == std::string::npos || colon > at) return uri;
-  return uri.substr(0, colon) + ":***" + uri.substr(at);
+  if (scheme != std::string::npos && at != std::string::npos && (query == std::string::npos || at < query)) {
+    const std::size_t colon = uri.find(':', scheme + 3);
+    if (colon != std::string::npos && colon < at) uri = uri.substr(0, colon) + ":***" + uri.substr(at);
+  }
+  const std::size_t params = uri.find('?');
+  if (params == std::string::npos) return uri;
+  for (std::size_t p = uri.find("password=", params); p != std::string::npos; p = uri.find("password=", p + 1)) {
+    if (uri[p - 1] != '?' && uri[p - 1] != '&') continue;
+    const std::size_t value = p + 9, end = uri.find('&', value);
+    uri = uri.substr(0, value) + "***" + (end == std::string::npos ? "" : uri.substr(end));
+  }
+  return uri;
 }
 
 class PostgresStore final : public Store {
@@ -158,6 +168,13 @@ class PostgresStore final : public Store {
     std::unique_ptr<pqxx::connection> c;
     try {
       c = std::make_unique<pqxx::connection>(uri_);
+      // libpqxx would reconnect by itself inside a transaction, as a new
+      // session without the one-server lock: the store does it instead.
+      // (Deprecated in libpqxx 6, where reactivation is still the default.)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wdeprecated-declarations"
+      c->inhibit_reactivation(true);
+#pragma GCC diagnostic pop
     } catch (const std::exception& e) {
       throw StoreError("cannot connect to " + shown_ + ": " + firstLine(e.what()));
     }

@@ -29,6 +29,11 @@ namespace {
 
 // Commands whose progress each side keeps (the newest).
 constexpr std::size_t kKept = 64;
+// How long after the status list shows a goal ended its result may take
+// before the status list's word is taken (a lost get_result reply).
+constexpr std::chrono::seconds kResultGrace{2};
+// get_result requests kept per goal until it ends.
+constexpr std::size_t kMaxWaiting = 8;
 // How long a reply waits for its client's reader to be matched.
 constexpr std::chrono::milliseconds kReplyMatch{1000};
 
@@ -104,6 +109,11 @@ struct RobotClient::Impl {
     Clock::time_point due;     // topic: when it should be done
     double progress = 0.0;
     bool executing = false;
+    bool accepted = false;  // the send_goal reply said so (or the status list did)
+    // A terminal state in the status list, and when it was first seen: if
+    // no result comes within kResultGrace, it ends the command.
+    int terminal = 0;
+    Clock::time_point terminal_seen;
     bool ended = false;
   };
   using Reports = std::vector<dds::CommandStatus>;
@@ -219,12 +229,13 @@ struct RobotClient::Impl {
   // With mutex held: `s`'s send_goal answered; the goal to ask the result
   // of, if accepted.
   std::optional<Uuid> sendReplied(Sent& s, bool accepted, Reports& out) {
-    if (s.ended) return std::nullopt;
+    if (s.ended || s.accepted) return std::nullopt;
     if (!accepted) {
       end(s, dds::CommandState::kRejected, "goal rejected by " + (s.gripper ? e.gripper_action : trajectoryAction(e)),
           out);
       return std::nullopt;
     }
+    s.accepted = true;
     out.push_back(status(s, dds::CommandState::kAccepted));
     return s.uuid;
   }
@@ -320,20 +331,33 @@ struct RobotClient::Impl {
     emit(out);
   }
 
+  // The status list: EXECUTING; a goal the list shows that no send_goal
+  // reply was heard for (the reply was lost) is taken as accepted; a
+  // terminal state is kept, for when no result comes (onState).
   void onGoalStatus(const msg::GoalStatusArray& array) {
     Reports out;
+    std::vector<std::pair<Uuid, bool>> ask;
     {
       std::lock_guard lock(mutex);
       for (const msg::GoalStatus& g : array.status_list()) {
-        if (g.status() != kGoalExecuting) continue;
         const Uuid uuid = uuidOf(g.goal_info().goal_id());
         Sent* s = find([&](const Sent& c) { return !c.topic && c.uuid == uuid; });
-        if (!s || s->ended || s->executing) continue;
-        s->executing = true;
-        out.push_back(status(*s, dds::CommandState::kExecuting));
+        if (!s || s->ended) continue;
+        if (!s->accepted && g.status() >= kGoalAccepted) {
+          if (sendReplied(*s, true, out)) ask.emplace_back(s->uuid, s->gripper);
+        }
+        if (g.status() == kGoalExecuting && !s->executing) {
+          s->executing = true;
+          out.push_back(status(*s, dds::CommandState::kExecuting));
+        }
+        if (goalTerminal(g.status()) && !s->terminal) {
+          s->terminal = g.status();
+          s->terminal_seen = Clock::now();
+        }
       }
     }
     emit(out);
+    for (const auto& [uuid, is_gripper] : ask) askResult(uuid, is_gripper);
   }
 
   // Judges the commands sent on topics from the joint state.
@@ -344,6 +368,11 @@ struct RobotClient::Impl {
       std::lock_guard lock(mutex);
       const Clock::time_point now = Clock::now();
       for (Sent& s : sent) {
+        if (!s.topic && !s.ended && s.terminal && now - s.terminal_seen > kResultGrace) {
+          // The status list ended the goal and no result came: lost.
+          resulted(s, s.terminal, true, "no result came; the action's status list says so", out);
+          continue;
+        }
         if (!s.topic || s.ended) continue;
         if (s.gripper) {
           if (now >= s.due) end(s, dds::CommandState::kSucceeded, "", out);
@@ -587,7 +616,7 @@ struct ControllerServer::Impl {
         p, trajectoryAction(e),
         [this](const auto& req, const auto& info) {
           const dds::JointTrajectory t = fromWire(req.goal().trajectory(), e.robot, hex(uuidOf(req.goal_id())));
-          onGoal(uuidOf(req.goal_id()), false, false, duration(t), t.names, info);
+          if (!onGoal(uuidOf(req.goal_id()), false, false, duration(t), t.names, info)) return;
           // A malformed goal (or one of no points) never reaches the robot:
           // it is rejected.
           if (t.points.empty() || !valid(t)) return report(t.command_id, dds::CommandState::kRejected, 0.0, "");
@@ -601,7 +630,7 @@ struct ControllerServer::Impl {
           [this](const auto& req, const auto& info) {
             const double position = req.goal().command().position();
             const bool close = std::abs(position - e.gripper_closed) < std::abs(position - e.gripper_open);
-            onGoal(uuidOf(req.goal_id()), true, close, 0.0, {}, info);
+            if (!onGoal(uuidOf(req.goal_id()), true, close, 0.0, {}, info)) return;
             if (!std::isfinite(position))
               return report(hex(uuidOf(req.goal_id())), dds::CommandState::kRejected, 0.0, "");
             if (cb.on_gripper) cb.on_gripper({e.robot, hex(uuidOf(req.goal_id())), close});
@@ -650,10 +679,30 @@ struct ControllerServer::Impl {
     return nullptr;
   }
 
-  void onGoal(const Uuid& uuid, bool is_gripper, bool close, double seconds, std::vector<std::string> names,
+  // A new goal; false (and that request answered "not accepted") when its
+  // id is already a goal's: the first stands.
+  bool onGoal(const Uuid& uuid, bool is_gripper, bool close, double seconds, std::vector<std::string> names,
               const fdds::SampleInfo& info) {
-    std::lock_guard lock(mutex);
-    if (find(uuid, is_gripper)) return;  // a repeated goal id: the first stands
+    Writes out;
+    {
+      std::lock_guard lock(mutex);
+      if (find(uuid, is_gripper)) {
+        Goal repeated;
+        repeated.gripper = is_gripper;
+        repeated.send_request = requestOf(info);
+        answer(repeated, false, out);
+      } else {
+        addGoal(uuid, is_gripper, close, seconds, std::move(names), info);
+        return true;
+      }
+    }
+    run(out);
+    return false;
+  }
+
+  // With mutex held.
+  void addGoal(const Uuid& uuid, bool is_gripper, bool close, double seconds, std::vector<std::string> names,
+               const fdds::SampleInfo& info) {
     Goal g;
     g.uuid = uuid;
     g.id = hex(uuid);
@@ -802,6 +851,9 @@ struct ControllerServer::Impl {
       } else if (goalTerminal(g->status)) {
         reply(*g, requestOf(info), out);
       } else {
+        // A client asks once; a few more are answered too, beyond that the
+        // oldest waiting request is dropped (bounded memory).
+        if (g->waiting.size() >= kMaxWaiting) g->waiting.erase(g->waiting.begin());
         g->waiting.push_back(requestOf(info));
       }
     }

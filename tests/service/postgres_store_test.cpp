@@ -165,6 +165,8 @@ TEST_F(PostgresStoreTest, TheDatabaseGoingAwayIsAStoreErrorUntilItIsBack) {
   EXPECT_EQ(store->next("plan"), 2u);
   store->putPlan({"p1", "queued", "{}"});
   EXPECT_TRUE(store->plan("p1"));
+  // ... with the one-server lock: a second server is still refused.
+  EXPECT_THROW(server::openStore(pg_->uri()), server::StoreError);
 }
 
 TEST_F(PostgresStoreTest, NoDatabaseThereIsAStoreErrorThatSaysWhere) {
@@ -182,6 +184,13 @@ TEST_F(PostgresStoreTest, NoDatabaseThereIsAStoreErrorThatSaysWhere) {
   } catch (const server::StoreError& e) {
     EXPECT_EQ(std::string(e.what()).find("secret"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("kvp:***@127.0.0.1"), std::string::npos) << e.what();
+  }
+  try {
+    server::openStore("postgresql://kvp@127.0.0.1:1/none?sslmode=disable&password=secret");
+    FAIL();
+  } catch (const server::StoreError& e) {
+    EXPECT_EQ(std::string(e.what()).find("secret"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("&password=***"), std::string::npos) << e.what();
   }
 }
 
