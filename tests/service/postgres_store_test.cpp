@@ -177,20 +177,17 @@ TEST_F(PostgresStoreTest, NoDatabaseThereIsAStoreErrorThatSaysWhere) {
   } catch (const server::StoreError& e) {
     EXPECT_NE(std::string(e.what()).find("cannot connect to " + uri), std::string::npos) << e.what();
   }
-  // A password in the URI never shows.
-  try {
-    server::openStore("postgresql://kvp:secret@127.0.0.1:1/none");
-    FAIL();
-  } catch (const server::StoreError& e) {
-    EXPECT_EQ(std::string(e.what()).find("secret"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("kvp:***@127.0.0.1"), std::string::npos) << e.what();
-  }
-  try {
-    server::openStore("postgresql://kvp@127.0.0.1:1/none?sslmode=disable&password=secret");
-    FAIL();
-  } catch (const server::StoreError& e) {
-    EXPECT_EQ(std::string(e.what()).find("secret"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("&password=***"), std::string::npos) << e.what();
+  // A password in the URI never shows, as user:PASSWORD@ or ?password=.
+  for (const auto& [given, shown] :
+       {std::pair<std::string, std::string>{"postgresql://kvp:secret@127.0.0.1:1/none", "kvp:***@127.0.0.1"},
+        {"postgresql://kvp@127.0.0.1:1/none?sslmode=disable&password=secret", "&password=***"}}) {
+    try {
+      server::openStore(given);
+      ADD_FAILURE() << given;
+    } catch (const server::StoreError& e) {
+      EXPECT_EQ(std::string(e.what()).find("secret"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(shown), std::string::npos) << e.what();
+    }
   }
 }
 
