@@ -329,17 +329,29 @@ TEST_F(BartenderArmsAtOnce, TwoRos2RobotsRunTheBartender) {
     std::istringstream in(log);
     for (std::string line; std::getline(in, line);) goals += std::regex_search(line, goal);
   }
-  int moves = 0;
-  for (const execution::TraceEntry& e : r.trace) moves += e.kind == "move";
+  int moves = 0, grips = 0;
+  for (const execution::TraceEntry& e : r.trace) {
+    moves += e.kind == "move";
+    grips += e.kind == "gripper";
+  }
   EXPECT_GT(goals, 0) << bar.left.log();
   EXPECT_EQ(goals, moves) << bar.left.log() << bar.right.log();
+  // And every gripper command a GripperCommand goal: "gripper ROBOT GOAL_ID close|open".
+  static const std::regex grip(R"(^gripper arm_(left|right) [0-9a-f]{32} (close|open) at )");
+  int grip_goals = 0;
+  for (const std::string& log : {bar.left.log(), bar.right.log()}) {
+    std::istringstream in(log);
+    for (std::string line; std::getline(in, line);) grip_goals += std::regex_search(line, grip);
+  }
+  EXPECT_GT(grips, 0);
+  EXPECT_EQ(grip_goals, grips) << bar.left.log() << bar.right.log();
   expectBottlesWhereTheyBelong(r);
   std::vector<std::int64_t> latencies = bar.bridge.stateLatencies();
   ASSERT_FALSE(latencies.empty());
   std::sort(latencies.begin(), latencies.end());
   std::cout << "[figure] bartender on two ROS 2 robots (ros2 profile), speed 10: " << goals
-            << " FollowJointTrajectory goals, makespan " << r.makespan << " s of " << r.sequential_duration
-            << " s; JointState stamped -> world model: median "
+            << " FollowJointTrajectory goals, " << grip_goals << " GripperCommand goals, makespan " << r.makespan
+            << " s of " << r.sequential_duration << " s; JointState stamped -> world model: median "
             << static_cast<double>(latencies[latencies.size() / 2]) / 1e6 << " ms, p99 "
             << static_cast<double>(latencies[latencies.size() * 99 / 100]) / 1e6 << " ms\n";
 }
