@@ -92,10 +92,11 @@ const std::vector<ConfigKey>& configKeys() {
     k.push_back(number("max_stored_plans", "finished plans kept for GET /v1/plans/{id}", &Config::max_stored_plans, 1));
     k.push_back(number("max_stored_plan_bytes", "finished plans kept in memory: their JSON bytes in all",
                        &Config::max_stored_plan_bytes, 1));
-    k.push_back(text("store",
-                     "where plans, executions and scene versions are kept: sqlite:PATH, postgres://USER@HOST:PORT/DB or memory "
-                     "(default: sqlite:STATE_DIR/kvp.db)",
-                     &Config::store));
+    k.push_back(
+        text("store",
+             "where plans, executions and scene versions are kept: sqlite:PATH, postgres://USER@HOST:PORT/DB or memory "
+             "(default: sqlite:STATE_DIR/kvp.db)",
+             &Config::store));
     k.push_back(text("state_dir",
                      "the state folder (default: $STATE_DIRECTORY, $XDG_STATE_HOME/kvp or ~/.local/state/kvp)",
                      &Config::state_dir));

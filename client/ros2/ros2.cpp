@@ -69,6 +69,12 @@ Clock::time_point after(double seconds) {
   return Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
 }
 
+// Whether a commanded gripper position means "close": nearer the closed
+// position than the open one.
+bool closes(const RobotEndpoints& e, double position) {
+  return std::abs(position - e.gripper_closed) < std::abs(position - e.gripper_open);
+}
+
 // A received trajectory that kvp_dds's checks accept (dds/validate.h).
 bool valid(const dds::JointTrajectory& t) {
   try {
@@ -629,7 +635,7 @@ struct ControllerServer::Impl {
           p, e.gripper_action,
           [this](const auto& req, const auto& info) {
             const double position = req.goal().command().position();
-            const bool close = std::abs(position - e.gripper_closed) < std::abs(position - e.gripper_open);
+            const bool close = closes(e, position);
             if (!onGoal(uuidOf(req.goal_id()), true, close, 0.0, {}, info)) return;
             if (!std::isfinite(position))
               return report(hex(uuidOf(req.goal_id())), dds::CommandState::kRejected, 0.0, "");
@@ -650,7 +656,7 @@ struct ControllerServer::Impl {
           [this](const msg::Float64MultiArray& w, const fdds::SampleInfo&) {
             if (w.data().empty() || !std::isfinite(w.data().front()) || !cb.on_gripper) return;
             const double position = w.data().front();
-            const bool close = std::abs(position - e.gripper_closed) < std::abs(position - e.gripper_open);
+            const bool close = closes(e, position);
             cb.on_gripper({e.robot, "topic/" + std::to_string(++topic_samples), close});
           });
     }
