@@ -1,5 +1,7 @@
 #include "server/config.h"
 
+#include <unistd.h>
+
 #include <cstdlib>
 
 #include <yaml-cpp/yaml.h>
@@ -45,6 +47,8 @@ int Config::port() const {
   auto colon = listen.rfind(':');
   return colon == std::string::npos ? 8080 : static_cast<int>(integer("listen", listen.substr(colon + 1), 0));
 }
+
+std::string Config::advertised() const { return advertise.empty() ? listen : advertise; }
 
 std::string Config::storeSpec() const {
   if (!store.empty()) return store;
@@ -142,6 +146,15 @@ const std::vector<ConfigKey>& configKeys() {
                    c.dds_profile = v;
                  },
                  false});
+    k.push_back(text("replica_id",
+                     "this server's id among the replicas sharing a PostgreSQL store (default: the host name)",
+                     &Config::replica_id));
+    k.push_back(text("advertise", "the HOST:PORT other replicas and operators reach this one at (default: listen)",
+                     &Config::advertise));
+    k.push_back(number("lease_ms",
+                       "replicas on PostgreSQL: how long a plan job's lease and a replica's heartbeat last (ms); a dead "
+                       "replica's plans and executions are taken over after it",
+                       &Config::lease_ms, 500));
     return k;
   }();
   return keys;
@@ -210,6 +223,15 @@ void finishConfig(Config& config) {
       throw ValidationError("model_roots: '" + r + "' is not a folder");
     }
     r = canon.string();
+  }
+  if (config.replica_id.empty()) {
+    char host[256] = {};
+    config.replica_id = ::gethostname(host, sizeof host - 1) == 0 && host[0] ? host : "kvp";
+  }
+  if (config.replica_id.size() > 200 ||
+      config.replica_id.find_first_of(" \t\r\n") != std::string::npos) {
+    throw ValidationError("replica_id: expected at most 200 characters without spaces, got '" +
+                          config.replica_id.substr(0, 64) + "'");
   }
   if (config.max_timeout_ms < config.timeout_ms) {
     throw ValidationError("timeout_ms (" + std::to_string(config.timeout_ms) + ") is above max_timeout_ms (" +

@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "kvp/scene_edit.h"
+#include "server/cluster.h"
 
 namespace kvp::server {
 
@@ -64,38 +65,70 @@ Executions::Executions(DdsBridge& bridge, execution::ExecutionOptions defaults, 
   defaults_.validate();
   if (max_kept_ < 1) throw ValidationError("executions: max_kept must be >= 1");
   if (store_) {
-    for (const StoredRecord& r : store_->executionsIn("running")) {
-      auto body = nlohmann::ordered_json::parse(r.body, nullptr, false);
-      if (!body.is_object()) body = nlohmann::ordered_json{{"execution_id", r.id}};
-      body["state"] = "interrupted";
-      body["reason"] = "kvp-server stopped during this execution; its robots are sent a stop when they are heard";
-      body["current_node"] = -1;
-      if (const auto it = body.find("robots"); it != body.end() && it->is_array()) {
-        for (const auto& robot : *it) {
-          if (robot.is_string()) to_stop_.insert(robot.get<std::string>());
-        }
-      }
-      store_->putExecution({r.id, "interrupted", body.dump()});
-      log()->warn("execution {} was running when kvp-server stopped: recorded as interrupted", r.id);
-    }
+    // In a cluster, only this replica's own (from before it restarted) and
+    // those of replicas no longer heard from; alone, every running one.
+    Cluster* cluster = store_->cluster();
+    interrupt(cluster ? cluster->adoptOrphanExecutions(true) : store_->executionsIn("running"),
+              "kvp-server stopped during this execution; its robots are sent a stop when they are heard");
   }
   keeper_ = std::thread([this] { keep(); });
 }
 
+void Executions::interrupt(const std::vector<StoredRecord>& records, const std::string& reason) {
+  for (const StoredRecord& r : records) {
+    auto body = nlohmann::ordered_json::parse(r.body, nullptr, false);
+    if (!body.is_object()) body = nlohmann::ordered_json{{"execution_id", r.id}};
+    body["state"] = "interrupted";
+    body["reason"] = reason;
+    body["current_node"] = -1;
+    if (const auto it = body.find("robots"); it != body.end() && it->is_array()) {
+      for (const auto& robot : *it) {
+        if (robot.is_string()) to_stop_.insert(robot.get<std::string>());
+      }
+    }
+    store_->putExecution({r.id, "interrupted", body.dump()});
+    log()->warn("execution {} recorded as interrupted: {}", r.id, reason);
+  }
+}
+
 void Executions::keep() {
   using Clock = std::chrono::steady_clock;
-  const auto stop_until = Clock::now() + std::chrono::minutes(5);
+  auto stop_until = Clock::now() + std::chrono::minutes(5);
+  Cluster* cluster = store_ ? store_->cluster() : nullptr;
   std::map<std::string, std::size_t> written;  // execution -> trace entries at its last checkpoint
+  auto next_adoption = Clock::now();
   std::unique_lock lock(mutex_);
   while (!stopping_) {
     // Every second while there is something to do; asleep otherwise, until
     // an execution starts.
-    if ((to_stop_.empty() || Clock::now() >= stop_until) && runningLocked().empty()) {
+    // In a cluster, each lease at least: another replica's executions may
+    // be orphaned.
+    if ((to_stop_.empty() || Clock::now() >= stop_until) && runningLocked().empty() && !cluster) {
       keeper_cv_.wait(lock, [this] { return stopping_ || !runningLocked().empty(); });
     } else {
       keeper_cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; });
     }
     if (stopping_) break;
+    if (cluster && Clock::now() >= next_adoption) {
+      next_adoption = Clock::now() + std::chrono::milliseconds(cluster->leaseMs());
+      lock.unlock();
+      std::vector<StoredRecord> orphans;
+      try {
+        orphans = cluster->adoptOrphanExecutions(false);
+      } catch (const std::exception& e) {
+        log()->warn("cluster: cannot look for orphaned executions: {}", e.what());
+      }
+      lock.lock();
+      if (!orphans.empty()) {
+        try {
+          interrupt(orphans, "the replica running this execution stopped; replica " + cluster->replica() +
+                                 " took its robots over and sent them a stop");
+        } catch (const std::exception& e) {
+          log()->error("cluster: adopting executions: {}", e.what());
+        }
+        stop_until = Clock::now() + std::chrono::minutes(5);
+      }
+    }
     // Stops for the robots of interrupted executions, once each is heard.
     if (!to_stop_.empty() && Clock::now() < stop_until) {
       for (const std::string& robot : bridge_.robots()) {

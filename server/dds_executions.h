@@ -203,6 +203,10 @@ class Executions {
   Succeeded on_succeeded_;
   std::optional<Standing> last_standing_;
   std::set<std::string> to_stop_;  // robots of interrupted executions not yet stopped
+  // Records `records` (running executions nobody runs any more) as
+  // interrupted with `reason`, and their robots as to be stopped; with
+  // mutex_ held, or in the constructor. @throws StoreError.
+  void interrupt(const std::vector<StoredRecord>& records, const std::string& reason);
   bool stopping_ = false;
   std::condition_variable keeper_cv_;
   std::thread keeper_;

@@ -141,7 +141,7 @@ int run(int argc, char** argv) {
     std::cerr << "kvp-server: " << e.what() << "\n";
     return 3;
   }
-  service.startLoading();
+  service.startLoading(ho.host + ":" + std::to_string(http.port()));
   kvp::log()->info("kvp-server {} listening on {}://{}:{} ({} HTTP threads, {} plan workers{})", kvp::versionString(),
                    config.tls_cert.empty() ? "http" : "https", ho.host, http.port(), config.threads,
                    config.plan_threads, config.token.empty() ? "" : ", bearer token required");

@@ -24,7 +24,10 @@ const char* stateName(PlanJob::State s) {
 }
 
 PlanQueue::PlanQueue(const Config& config, Metrics& metrics, Store& store)
-    : config_(config), metrics_(metrics), store_(store) {
+    : config_(config), metrics_(metrics), store_(store), cluster_(store.cluster()) {
+  // In a cluster, what a replica that stopped did not finish is taken over
+  // once its lease runs out (Cluster::claimPlan); startCluster starts the workers.
+  if (cluster_) return;
   // Plans the last server queued or ran but did not finish.
   for (const char* state : {"queued", "running"}) {
     for (const StoredRecord& r : store_.plansIn(state)) {
@@ -47,6 +50,20 @@ PlanQueue::~PlanQueue() {
   }
   cv_.notify_all();
   for (auto& w : workers_) w.join();
+  if (heartbeat_.joinable()) heartbeat_.join();
+}
+
+void PlanQueue::startCluster(const std::string& advertised_address) {
+  if (!cluster_ || !workers_.empty()) return;
+  try {
+    cluster_->heartbeat(advertised_address);
+  } catch (const std::exception& e) {
+    log()->error("cluster: {}", e.what());
+  }
+  heartbeat_ = std::thread([this, advertised_address] { heartbeatLoop(advertised_address); });
+  for (int i = 0; i < config_.plan_threads; ++i) workers_.emplace_back([this] { clusterWorkerLoop(); });
+  log()->info("replica '{}' ({}) plans jobs of the cluster in {} ({} workers, lease {} ms)", cluster_->replica(),
+              advertised_address, store_.describe(), config_.plan_threads, cluster_->leaseMs());
 }
 
 std::shared_ptr<PlanJob> PlanQueue::newJob() {
@@ -80,8 +97,23 @@ void PlanQueue::forgetOldLocked() {
 }
 
 void PlanQueue::submit(const std::shared_ptr<PlanJob>& job) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  std::unique_lock<std::mutex> lock(mutex_);
   if (stopping_) throw HttpError(503, "unavailable", "the server is shutting down");
+  if (cluster_) {
+    // Kept before it is queued, so that a worker here that claims it at
+    // once finds its work made.
+    jobs_.push_back(job);
+    lock.unlock();
+    try {
+      StoredRecord r{job->id, "queued", recorder_ ? recorder_(*job, PlanJob::State::kQueued) : "{}"};
+      cluster_->enqueuePlan(r, job->request, config_.max_concurrent_plans);
+    } catch (...) {
+      lock.lock();
+      jobs_.erase(std::remove(jobs_.begin(), jobs_.end(), job), jobs_.end());
+      throw;
+    }
+    return;
+  }
   if (in_flight_.load() >= config_.max_concurrent_plans) {
     throw HttpError(429, "too_many_requests",
                     "already " + std::to_string(in_flight_.load()) + " plans queued or running (the limit is " +
@@ -105,9 +137,81 @@ std::unique_ptr<PlanQueue::WaitSlot> PlanQueue::reserveWait() {
   return std::make_unique<WaitSlot>(waiting_);
 }
 
-void PlanQueue::wait(const PlanJob& job) {
+void PlanQueue::wait(PlanJob& job) {
   std::unique_lock<std::mutex> lock(mutex_);
-  cv_.wait(lock, [&] { return job.state == PlanJob::State::kDone; });
+  if (!cluster_) {
+    cv_.wait(lock, [&] { return job.state == PlanJob::State::kDone; });
+    return;
+  }
+  // Planned here, or elsewhere: the store has the answer once an event says
+  // so (or, should the event be lost, at the next look, each second).
+  for (bool look = false;; look = true) {
+    if (job.state == PlanJob::State::kDone || job.elsewhere) return;
+    if (look || done_elsewhere_.count(job.id)) {
+      done_elsewhere_.erase(job.id);
+      lock.unlock();
+      std::optional<FinishedPlan> done;
+      try {
+        done = cluster_->finishedPlan(job.id);
+      } catch (const std::exception& e) {
+        log()->warn("plan {}: {}", job.id, e.what());  // the store is away: look again
+      }
+      lock.lock();
+      // Unless it finished here meanwhile (then its own results answer).
+      if (done && job.state != PlanJob::State::kDone) {
+        job.elsewhere = std::move(done);
+        return;
+      }
+    }
+    cv_.wait_for(lock, std::chrono::seconds(1), [&] {
+      return job.state == PlanJob::State::kDone || done_elsewhere_.count(job.id) > 0 || stopping_;
+    });
+    if (stopping_ && job.state != PlanJob::State::kDone) {
+      throw HttpError(503, "unavailable", "the server is shutting down; GET /v1/plans/" + job.id + " answers later");
+    }
+  }
+}
+
+void PlanQueue::runJob(const std::shared_ptr<PlanJob>& job) {
+  auto start = Clock::now();
+  if (job->cancel) {
+    job->status = "cancelled";  // before it started: no solution
+  } else {
+    try {
+      job->work(*job);
+    } catch (...) {
+      Response r = responseForCurrentException();
+      job->status = "error";
+      job->error_status = r.status;
+      job->error = json::parse(r.body);
+    }
+  }
+  metrics_.plan(job->status, millisSince(start));
+  std::size_t bytes = 0;
+  try {
+    if (cluster_) {
+      StoredRecord r{job->id, "done", recorder_ ? recorder_(*job, PlanJob::State::kDone) : "{}"};
+      bytes = r.body.size();
+      if (!cluster_->finishPlan(r, job->error_status != 0 ? job->error_status : 200)) {
+        log()->warn("plan {}: another replica finished it first (this one's lease had run out)", job->id);
+      }
+    } else {
+      record(*job, PlanJob::State::kDone, &bytes);
+    }
+  } catch (const std::exception& e) {
+    // Still answered from memory; only a restart loses it.
+    log()->error("plan {}: {}", job->id, e.what());
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    job->state = PlanJob::State::kDone;
+    job->work = nullptr;  // drops the task and its scene snapshot
+    job->bytes = bytes;
+    done_bytes_ += bytes;
+    --in_flight_;
+    forgetOldLocked();
+  }
+  cv_.notify_all();
 }
 
 void PlanQueue::workerLoop() {
@@ -121,38 +225,124 @@ void PlanQueue::workerLoop() {
       queue_.pop_front();
       job->state = PlanJob::State::kRunning;
     }
-    auto start = Clock::now();
-    if (job->cancel) {
-      job->status = "cancelled";  // before it started: no solution
-    } else {
-      try {
-        job->work(*job);
-      } catch (...) {
-        Response r = responseForCurrentException();
-        job->status = "error";
-        job->error_status = r.status;
-        job->error = json::parse(r.body);
-      }
-    }
-    metrics_.plan(job->status, millisSince(start));
-    std::size_t bytes = 0;
-    try {
-      record(*job, PlanJob::State::kDone, &bytes);
-    } catch (const std::exception& e) {
-      // Still answered from memory; only a restart loses it.
-      log()->error("plan {}: {}", job->id, e.what());
-    }
+    runJob(job);
+  }
+}
+
+void PlanQueue::clusterWorkerLoop() {
+  // How long an idle worker waits for an event before it looks again: jobs
+  // whose replica died are found this way (their lease ran out: no event).
+  const auto idle = std::chrono::milliseconds(std::clamp<std::int64_t>(cluster_->leaseMs() / 4, 100, 1000));
+  std::uint64_t seen = 0;
+  for (;;) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      job->state = PlanJob::State::kDone;
-      job->work = nullptr;  // drops the task and its scene snapshot
-      job->bytes = bytes;
-      done_bytes_ += bytes;
-      --in_flight_;
-      forgetOldLocked();
+      if (stopping_) return;
+      seen = wakeups_;
     }
-    cv_.notify_all();
+    std::optional<ClaimedPlan> claimed;
+    try {
+      claimed = cluster_->claimPlan();
+    } catch (const std::exception& e) {
+      log()->warn("cluster: cannot claim a plan: {}", e.what());
+    }
+    if (!claimed) {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait_for(lock, idle, [&] { return stopping_ || wakeups_ != seen; });
+      continue;
+    }
+    std::shared_ptr<PlanJob> job;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (const auto& p : jobs_) {
+        if (p->id == claimed->id && p->work && p->state == PlanJob::State::kQueued) job = p;
+      }
+      if (!job) {
+        job = std::make_shared<PlanJob>();
+        job->id = claimed->id;
+        job->request = claimed->request;
+        jobs_.erase(std::remove_if(jobs_.begin(), jobs_.end(), [&](const auto& p) { return p->id == claimed->id; }),
+                    jobs_.end());
+        jobs_.push_back(job);
+      }
+      job->state = PlanJob::State::kRunning;
+      job->replica = cluster_->replica();
+      ++in_flight_;
+    }
+    if (!job->work) {
+      // Another replica's job (or this one's from before a restart).
+      try {
+        if (!rebuilder_) throw HttpError(503, "unavailable", "this replica cannot plan yet");
+        rebuilder_(*job, claimed->request);
+      } catch (...) {
+        Response r = responseForCurrentException();
+        job->work = [r](PlanJob& j) {
+          j.status = "error";
+          j.error_status = r.status;
+          j.error = json::parse(r.body);
+        };
+      }
+    }
+    if (claimed->attempt > 1) log()->warn("plan {}: taken over (attempt {})", job->id, claimed->attempt);
+    runJob(job);
   }
+}
+
+void PlanQueue::heartbeatLoop(const std::string& address) {
+  const auto every = std::chrono::milliseconds(std::max<std::int64_t>(cluster_->leaseMs() / 3, 50));
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stopping_) {
+    cv_.wait_for(lock, every, [this] { return stopping_; });
+    if (stopping_) return;
+    std::vector<std::string> running;
+    for (const auto& p : jobs_) {
+      if (p->state == PlanJob::State::kRunning) running.push_back(p->id);
+    }
+    lock.unlock();
+    try {
+      cluster_->heartbeat(address);
+      const std::vector<std::string> stop = cluster_->renewPlans(running);
+      lock.lock();
+      for (const auto& p : jobs_) {
+        if (std::find(stop.begin(), stop.end(), p->id) != stop.end()) p->cancel = true;
+      }
+      lock.unlock();
+      if (tick_) tick_();
+    } catch (const std::exception& e) {
+      log()->warn("cluster heartbeat: {}", e.what());
+    }
+    lock.lock();
+  }
+}
+
+void PlanQueue::clusterEvent(const ClusterEvent& e) {
+  if (!cluster_) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    switch (e.kind) {
+      case ClusterEvent::Kind::kPlanQueued: ++wakeups_; break;
+      case ClusterEvent::Kind::kPlanClaimed:
+        // Claimed elsewhere: this replica's copy will not run; its work
+        // (and the scene snapshot it holds) goes.
+        if (e.replica == cluster_->replica()) return;
+        for (const auto& p : jobs_) {
+          if (p->id == e.id && p->state == PlanJob::State::kQueued) p->work = nullptr;
+        }
+        return;
+      case ClusterEvent::Kind::kPlanDone: {
+        ++wakeups_;  // a worker freed somewhere: perhaps more to claim
+        auto it = std::find_if(jobs_.begin(), jobs_.end(), [&](const auto& p) { return p->id == e.id; });
+        if (it == jobs_.end() || (*it)->state != PlanJob::State::kQueued) break;
+        // Finished elsewhere: its waiter (if any) reads the store; GET does too.
+        if (done_elsewhere_.size() > 4096) done_elsewhere_.clear();  // unwaited jobs' ids; waiters look each second
+        done_elsewhere_.insert(e.id);
+        jobs_.erase(it);
+        break;
+      }
+      case ClusterEvent::Kind::kScene: return;
+    }
+  }
+  cv_.notify_all();
 }
 
 std::shared_ptr<PlanJob> PlanQueue::findKept(const std::string& id) const {

@@ -13,6 +13,14 @@
 // (its GET answer, made by the recorder), so that GET answers for it after a
 // restart; plans the last server did not finish are recorded as errors
 // ("interrupted") at start, and ids go on from the stored count.
+//
+// On a store that replicas share (Store::cluster(), server/cluster.h) the
+// queue is the database's: submit() queues the job there, and the workers
+// of every replica claim jobs from it, this one's own (their work already
+// made) or another's (their work made again from the request, by the
+// Rebuilder). A heartbeat renews the leases of the jobs running here; a
+// job claimed or finished elsewhere is answered from the store. The 429
+// limit counts the whole cluster's queue.
 // Thread-safe.
 
 #include <atomic>
@@ -23,6 +31,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -31,6 +40,7 @@
 
 #include "knowledge/solve.h"
 #include "kvp/session.h"
+#include "server/cluster.h"
 #include "server/config.h"
 #include "server/metrics.h"
 #include "server/store.h"
@@ -54,6 +64,10 @@ struct PlanJob {
   std::shared_ptr<const knowledge::Domain> domain;  // the domain
   ScenePlanRequest scene_request;                   // the request
   std::size_t bytes = 0;                            // its JSON answer when done (guarded by the PlanQueue's lock)
+  // In a cluster:
+  std::string request;                   // what another replica needs to plan it (JSON text, PlanRoutes)
+  std::string replica;                   // who planned it
+  std::optional<FinishedPlan> elsewhere;  // its answer, when another replica planned it (guarded by the lock)
 };
 
 // "queued", "running", "done".
@@ -71,6 +85,18 @@ class PlanQueue {
   // the store keeps. Set once, before the first submit.
   using Recorder = std::function<std::string(const PlanJob& job, PlanJob::State state)>;
   void setRecorder(Recorder recorder) { recorder_ = std::move(recorder); }
+  // In a cluster: makes `job`'s work from `request` (PlanJob::request of
+  // another replica's job). @throws HttpError (the job ends as that error).
+  using Rebuilder = std::function<void(PlanJob& job, const std::string& request)>;
+  void setRebuilder(Rebuilder rebuilder) { rebuilder_ = std::move(rebuilder); }
+  // In a cluster: called on every heartbeat (the scene catches up there).
+  void onHeartbeat(std::function<void()> tick) { tick_ = std::move(tick); }
+  // In a cluster: starts the workers and the heartbeat, which would
+  // otherwise claim jobs before the rebuilder is set. (Alone: no-op, the
+  // workers are started by the constructor.)
+  void startCluster(const std::string& advertised_address);
+  // A cluster event (Service passes them on).
+  void clusterEvent(const ClusterEvent& event);
 
   // A new job with the next id ("p1", "p2", ...; the count is the store's),
   // not yet submitted.
@@ -96,8 +122,10 @@ class PlanQueue {
   // them, 1 to 4) already wait, so that health, metrics and cancels are
   // still answered.
   std::unique_ptr<WaitSlot> reserveWait();
-  // Blocks until `job` is done.
-  void wait(const PlanJob& job);
+  // Blocks until `job` is done: here, or (in a cluster) elsewhere, when
+  // PlanJob::elsewhere holds its answer. @throws HttpError 503 (in a
+  // cluster, shutting down before it is done).
+  void wait(PlanJob& job);
 
   // The job with id `id`. @throws HttpError 404 (where.path "id").
   std::shared_ptr<PlanJob> find(const std::string& id) const;
@@ -115,13 +143,25 @@ class PlanQueue {
   // Asks every queued and running job to stop.
   void cancelAll();
 
-  // Jobs queued or running.
+  // True on a store that replicas share.
+  bool clustered() const { return cluster_ != nullptr; }
+  // In a cluster: asks plan `id` to stop wherever it is queued or runs;
+  // false when it is unknown or done. @throws StoreError.
+  bool cancelInCluster(const std::string& id) { return cluster_ && cluster_->cancelPlan(id); }
+
+  // Jobs queued or running (in a cluster: running here).
   int inFlight() const { return in_flight_.load(); }
   // Waits until no job is queued or running, at most `timeout_ms`; true if none is.
   bool waitForAll(std::int64_t timeout_ms);
 
  private:
   void workerLoop();
+  // A worker in a cluster: claims jobs from the store.
+  void clusterWorkerLoop();
+  // Runs `job` (state kRunning) to its end and records it.
+  void runJob(const std::shared_ptr<PlanJob>& job);
+  // Renews the replica and the leases of the jobs running here.
+  void heartbeatLoop(const std::string& address);
 
   // Writes `job` to the store; `bytes`, if given: the size of its JSON
   // (set before the write, which may throw).
@@ -132,7 +172,10 @@ class PlanQueue {
   const Config& config_;
   Metrics& metrics_;
   Store& store_;
+  Cluster* cluster_;  // nullptr: a single server
   Recorder recorder_;
+  Rebuilder rebuilder_;
+  std::function<void()> tick_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;  // queue changes, job completion
   std::deque<std::shared_ptr<PlanJob>> queue_;
@@ -142,6 +185,10 @@ class PlanQueue {
   bool stopping_ = false;
   std::atomic<int> in_flight_{0};
   std::atomic<int> waiting_{0};  // HTTP threads blocked in wait()
+  // In a cluster (guarded by mutex_):
+  std::uint64_t wakeups_ = 0;         // events that may have queued a job
+  std::set<std::string> done_elsewhere_;  // kept jobs another replica finished, not yet seen by their waiters
+  std::thread heartbeat_;
 };
 
 }  // namespace kvp::server

@@ -68,6 +68,7 @@ Error pointedAt(const Error& e, const PlanRequest& pr) {
 // {"plan_id", "state", ...the result}: the result as a JSON value, once done.
 nlohmann::ordered_json planBody(const PlanJob& job, PlanJob::State state) {
   nlohmann::ordered_json out{{"plan_id", job.id}, {"state", stateName(state)}};
+  if (!job.replica.empty()) out["replica"] = job.replica;
   if (state != PlanJob::State::kDone) return out;
   nlohmann::ordered_json result;
   if (job.scene_plan) {
@@ -84,7 +85,11 @@ nlohmann::ordered_json planBody(const PlanJob& job, PlanJob::State state) {
 // What GET /v1/plans/{id} answers as JSON, and what the store keeps.
 nlohmann::ordered_json planRecord(const PlanJob& job, PlanJob::State state) {
   if (state == PlanJob::State::kDone && job.error_status != 0) {
-    return {{"plan_id", job.id}, {"state", "done"}, {"status", "error"}, {"error", job.error["error"]}};
+    nlohmann::ordered_json out{{"plan_id", job.id}, {"state", "done"}};
+    if (!job.replica.empty()) out["replica"] = job.replica;
+    out["status"] = "error";
+    out["error"] = job.error["error"];
+    return out;
   }
   return planBody(job, state);
 }
@@ -93,8 +98,7 @@ Response answer(const nlohmann::ordered_json& body, int status = 200) { return R
 
 }  // namespace
 
-PlanRequest PlanRoutes::read(const Request& req) const {
-  json body = parseBody(req);
+PlanRequest PlanRoutes::read(const json& body) const {
   kBodyReader.checkFields(
       body, "",
       {"domain", "problem", "goal", "stay_unless", "prior", "search", "limits", "wait", "validate", "arrange"});
@@ -153,20 +157,13 @@ PlanRequest PlanRoutes::read(const Request& req) const {
   return pr;
 }
 
-PlanRoutes::PlanRoutes(const Config& config, const ModelRoots& roots, const SceneStore& scenes, PlanQueue& plans)
+PlanRoutes::PlanRoutes(const Config& config, const ModelRoots& roots, SceneStore& scenes, PlanQueue& plans)
     : config_(config), roots_(roots), scenes_(scenes), plans_(plans) {
   plans_.setRecorder([](const PlanJob& job, PlanJob::State state) { return planRecord(job, state).dump(); });
+  plans_.setRebuilder([this](PlanJob& job, const std::string& request) { rebuild(job, request); });
 }
 
-PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr) const {
-  auto state = scenes_.current();
-  if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
-  auto domain = std::make_shared<knowledge::Domain>();
-  try {
-    knowledge::parseInto(*domain, pr.domain_text, pr.domain_name);
-  } catch (const Error& e) {
-    throw pointedAt(e, pr);
-  }
+ScenePlanRequest PlanRoutes::sceneRequest(const PlanRequest& pr) const {
   ScenePlanRequest spr;
   spr.search = pr.search;
   spr.limits = pr.limits;
@@ -175,7 +172,18 @@ PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr) const {
   spr.prior = pr.prior;
   spr.validate = pr.validate;
   spr.arrange = pr.arrange;
-  if (start_hook_) start_hook_(spr);
+  return spr;
+}
+
+PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr, std::shared_ptr<const SceneState> state,
+                                       ScenePlanRequest spr) const {
+  if (!state->session) throw HttpError(503, "unavailable", "the scene's session is not prepared");
+  auto domain = std::make_shared<knowledge::Domain>();
+  try {
+    knowledge::parseInto(*domain, pr.domain_text, pr.domain_name);
+  } catch (const Error& e) {
+    throw pointedAt(e, pr);
+  }
   return [state, domain, spr](PlanJob& j) mutable {
     spr.limits.cancel = &j.cancel;
     auto result = std::make_shared<const ScenePlanResult>(state->session->plan(*domain, spr));
@@ -238,26 +246,80 @@ PlanRoutes::Work PlanRoutes::textPlan(const PlanRequest& pr) const {
 }
 
 Response PlanRoutes::post(const Request& req) {
-  const PlanRequest pr = read(req);
+  json body = parseBody(req);
+  const PlanRequest pr = read(body);
   if (pr.scene && pr.search == knowledge::SearchKind::kWorld) {
     kBodyReader.fail("search", "the world search plans on PDDL problems only, not on the scene");
   }
   auto job = plans_.newJob();
-  job->work = pr.scene ? scenePlan(pr) : textPlan(pr);
+  if (pr.scene) {
+    ScenePlanRequest spr = sceneRequest(pr);
+    if (start_hook_) start_hook_(spr);
+    scenes_.catchUp();  // in a cluster: the newest version, whoever wrote it
+    std::shared_ptr<const SceneState> state = scenes_.current();
+    job->work = scenePlan(pr, state, spr);
+    if (plans_.clustered()) job->request = clusterRequest(body, pr, state->scene->version(), spr).dump();
+  } else {
+    job->work = textPlan(pr);
+    if (plans_.clustered()) job->request = clusterRequest(body, pr, 0, {}).dump();
+  }
   // A waiting request holds an HTTP thread (PlanQueue::reserveWait).
   std::unique_ptr<PlanQueue::WaitSlot> waiting;
   if (pr.wait) waiting = plans_.reserveWait();
   plans_.submit(job);
   if (!pr.wait) return answer(planBody(*job, PlanJob::State::kQueued), 202);
   plans_.wait(*job);
+  if (job->elsewhere) return Response::json(job->elsewhere->http_status, job->elsewhere->body);
   if (job->error_status != 0) return Response::json(job->error_status, job->error.dump());
   return answer(planBody(*job, PlanJob::State::kDone));
+}
+
+json PlanRoutes::clusterRequest(json body, const PlanRequest& pr, std::uint64_t scene_version,
+                                const ScenePlanRequest& spr) const {
+  // The texts themselves, not the names or paths they came from: another
+  // replica's model roots need not hold the same files.
+  body["domain"] = pr.domain_text;
+  if (pr.problem_text) body["problem"] = *pr.problem_text;
+  return json{{"body", std::move(body)},
+              {"domain_name", pr.domain_name},
+              {"problem_name", pr.problem_name},
+              {"scene_version", scene_version},
+              {"arm_at", spr.problem.arm_at},
+              {"holding", spr.problem.holding}};
+}
+
+void PlanRoutes::rebuild(PlanJob& job, const std::string& request) const {
+  const json r = json::parse(request, nullptr, false);
+  if (!r.is_object() || !r.contains("body") || !r["body"].is_object()) {
+    throw HttpError(500, "internal", "plan '" + job.id + "' was queued without a readable request");
+  }
+  PlanRequest pr = read(r["body"]);
+  pr.domain_name = r.value("domain_name", pr.domain_name);
+  if (pr.problem_text) pr.problem_name = r.value("problem_name", pr.problem_name);
+  if (!pr.scene) {
+    job.work = textPlan(pr);
+    return;
+  }
+  scenes_.catchUp();
+  std::shared_ptr<const SceneState> state = scenes_.current();
+  const auto wanted = r.value("scene_version", std::uint64_t{0});
+  if (state->scene->version() != wanted) {
+    throw HttpError(409, "conflict",
+                    "the scene changed from version " + std::to_string(wanted) + " to " +
+                        std::to_string(state->scene->version()) + " before the plan started; plan again");
+  }
+  ScenePlanRequest spr = sceneRequest(pr);
+  spr.problem.arm_at = r.value("arm_at", std::map<std::string, std::string>{});
+  spr.problem.holding = r.value("holding", std::map<std::string, std::string>{});
+  job.work = scenePlan(pr, state, spr);
 }
 
 Response PlanRoutes::get(const Request& req) {
   const std::string& id = req.params.at("id");
   std::string format = req.queryValue("format", "json");
   auto job = plans_.findKept(id);
+  // In a cluster, a job queued here may run elsewhere: the store knows.
+  if (job && plans_.clustered() && plans_.state(*job) == PlanJob::State::kQueued) job = nullptr;
   // Made by an earlier server, or no longer in memory: the store's copy.
   std::optional<StoredRecord> kept = job ? std::nullopt : plans_.stored(id);
   if (!job && !kept) plans_.find(id);  // 404
@@ -393,6 +455,13 @@ Response PlanRoutes::motion(const Request& req) {
 Response PlanRoutes::cancel(const Request& req) {
   const std::string& id = req.params.at("id");
   auto job = plans_.findKept(id);
+  if (plans_.clustered()) {
+    // Wherever it runs (this replica's heartbeat or another's passes it on).
+    bool asked = plans_.cancelInCluster(id);
+    if (job) asked = plans_.cancel(*job) || asked;
+    if (!asked && !job && !plans_.stored(id)) plans_.find(id);  // 404
+    return ok(json{{"plan_id", id}, {"cancelled", asked}});
+  }
   if (!job && plans_.stored(id)) return ok(json{{"plan_id", id}, {"cancelled", false}});  // long done
   job = plans_.find(id);
   bool was_running = plans_.cancel(*job);

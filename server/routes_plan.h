@@ -22,8 +22,9 @@ struct PlanRequest;
 
 class PlanRoutes {
  public:
-  // Sets the plans' recorder (what the store keeps of a plan).
-  PlanRoutes(const Config& config, const ModelRoots& roots, const SceneStore& scenes, PlanQueue& plans);
+  // Sets the plans' recorder (what the store keeps of a plan) and, for a
+  // cluster, their rebuilder (another replica's job planned here).
+  PlanRoutes(const Config& config, const ModelRoots& roots, SceneStore& scenes, PlanQueue& plans);
 
   // Fills in where a scene plan starts (ScenePlanRequest::problem.arm_at and
   // holding) when the robots are not at home: where the last execution
@@ -52,17 +53,27 @@ class PlanRoutes {
  private:
   // What a job does on the worker.
   using Work = std::function<void(PlanJob&)>;
-  // The request read and checked; its texts resolved.
-  PlanRequest read(const Request& request) const;
-  // A plan on the current scene (its snapshot and session are the job's).
-  Work scenePlan(const PlanRequest& request) const;
+  // The request body read and checked; its texts resolved.
+  PlanRequest read(const nlohmann::json& body) const;
+  // The ScenePlanRequest of `request` (starting at home).
+  ScenePlanRequest sceneRequest(const PlanRequest& request) const;
+  // A plan on scene snapshot `state` (its snapshot and session are the job's).
+  Work scenePlan(const PlanRequest& request, std::shared_ptr<const SceneState> state, ScenePlanRequest spr) const;
+  // In a cluster: what another replica needs to plan it (PlanJob::request):
+  // {"body" (its texts inline), "domain_name", "problem_name",
+  // "scene_version", "arm_at", "holding"}.
+  nlohmann::json clusterRequest(nlohmann::json body, const PlanRequest& request, std::uint64_t scene_version,
+                                const ScenePlanRequest& spr) const;
+  // Makes `job`'s work from a clusterRequest (PlanQueue::Rebuilder); a scene
+  // plan needs the same scene version. @throws HttpError (409: the scene changed).
+  void rebuild(PlanJob& job, const std::string& request) const;
   // A plan on domain and problem texts, parsed here (a mistake is a 4xx at once).
   Work textPlan(const PlanRequest& request) const;
 
   StartHook start_hook_;
   const Config& config_;
   const ModelRoots& roots_;
-  const SceneStore& scenes_;
+  SceneStore& scenes_;
   PlanQueue& plans_;
 };
 

@@ -7,6 +7,7 @@
 #include "core/log.h"
 #include "core/timing.h"
 #include "kvp/scene_edit.h"
+#include "server/cluster.h"
 #include "server/http.h"
 
 namespace kvp::server {
@@ -26,6 +27,11 @@ std::shared_ptr<const SceneState> SceneStore::withSession(Scene scene) const {
   return state;
 }
 
+std::shared_ptr<const SceneState> SceneStore::restored(const std::pair<std::int64_t, std::string>& kept) const {
+  Scene scene = Scene::fromJson(kept.second, store_.describe(), "");
+  return withSession(SceneEditor::withVersion(scene, static_cast<std::uint64_t>(kept.first)));
+}
+
 void SceneStore::startLoading(const std::string& file) {
   std::optional<std::pair<std::int64_t, std::string>> kept;
   try {
@@ -38,30 +44,41 @@ void SceneStore::startLoading(const std::string& file) {
     std::lock_guard<std::mutex> lock(mutex_);
     loading_ = true;
   }
-  loader_ = std::thread([this, file, kept] {
+  loader_ = std::thread([this, file, kept]() mutable {
     auto start = Clock::now();
     std::shared_ptr<const SceneState> state;
     std::string error;
-    if (kept) {
-      try {
-        Scene scene = Scene::fromJson(kept->second, store_.describe(), "");
-        state = withSession(SceneEditor::withVersion(scene, static_cast<std::uint64_t>(kept->first)));
-        log()->info("scene '{}' version {} restored from {} in {:.1f} ms", state->scene->name(), kept->first,
-                    store_.describe(), millisSince(start));
-      } catch (const std::exception& e) {
-        error = e.what();
-        log()->error("cannot restore scene version {} from {}: {}{}", kept->first, store_.describe(), e.what(),
-                     file.empty() ? "" : "; loading " + file);
+    for (int attempt = 0; attempt < 2 && !state; ++attempt) {
+      if (kept) {
+        try {
+          state = restored(*kept);
+          log()->info("scene '{}' version {} restored from {} in {:.1f} ms", state->scene->name(), kept->first,
+                      store_.describe(), millisSince(start));
+        } catch (const std::exception& e) {
+          error = e.what();
+          log()->error("cannot restore scene version {} from {}: {}{}", kept->first, store_.describe(), e.what(),
+                       file.empty() ? "" : "; loading " + file);
+        }
       }
-    }
-    if (!state && !file.empty()) {
+      if (state || file.empty()) break;
       try {
         state = withSession(Scene::fromFile(file));
         store_.putScene(static_cast<std::int64_t>(state->scene->version()), sceneToJson(*state->scene).dump());
         log()->info("scene '{}' loaded from {} in {:.1f} ms", state->scene->name(), file, millisSince(start));
+      } catch (const SceneVersionTaken&) {
+        // A replica starting at the same time stored it first: take its.
+        state = nullptr;
+        log()->info("scene file {}: another replica stored the scene first; restoring its", file);
+        try {
+          kept = store_.latestScene();
+        } catch (const std::exception& e) {
+          error = e.what();
+          break;
+        }
       } catch (const std::exception& e) {
         if (!state) error = e.what();
         log()->error("cannot load scene {}: {}", file, e.what());
+        break;
       }
     }
     {
@@ -72,6 +89,40 @@ void SceneStore::startLoading(const std::string& file) {
     }
     if (state) changed(*state->scene);
   });
+}
+
+void SceneStore::catchUp() {
+  if (!store_.cluster()) return;
+  std::lock_guard<std::mutex> edit(edit_mutex_);
+  catchUpLocked();
+}
+
+void SceneStore::catchUpLocked() {
+  Cluster* cluster = store_.cluster();
+  if (!cluster) return;
+  std::int64_t have = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (loading_) return;
+    if (state_) have = static_cast<std::int64_t>(state_->scene->version());
+  }
+  try {
+    if (cluster->latestSceneVersion() <= have) return;
+    std::optional<std::pair<std::int64_t, std::string>> kept = store_.latestScene();
+    if (!kept || kept->first <= have) return;
+    auto start = Clock::now();
+    std::shared_ptr<const SceneState> next = restored(*kept);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      state_ = next;
+      load_error_.clear();
+    }
+    log()->info("scene '{}' version {} taken from the cluster in {:.1f} ms", next->scene->name(), kept->first,
+                millisSince(start));
+    changed(*next->scene);
+  } catch (const std::exception& e) {
+    log()->error("cannot catch up with the cluster's scene: {}", e.what());
+  }
 }
 
 void SceneStore::onChange(std::function<void(const Scene&)> handler) {
@@ -118,6 +169,7 @@ void SceneStore::publish(std::shared_ptr<const SceneState> next) {
 
 std::shared_ptr<const SceneState> SceneStore::replace(const Scene& scene) {
   std::lock_guard<std::mutex> edit(edit_mutex_);
+  catchUpLocked();
   std::uint64_t version = 1;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -134,6 +186,7 @@ std::shared_ptr<const SceneState> SceneStore::replace(const Scene& scene) {
 
 std::shared_ptr<const SceneState> SceneStore::edit(const std::function<std::optional<Scene>(const Scene&)>& change) {
   std::lock_guard<std::mutex> edit(edit_mutex_);
+  catchUpLocked();
   auto from = current();
   std::optional<Scene> next = change(*from->scene);
   if (!next) return nullptr;

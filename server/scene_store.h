@@ -8,6 +8,12 @@
 // new version is written to the Store before it is published (a write that
 // fails refuses the change with 503), and at start the newest stored version
 // comes back in place of the scene file.
+//
+// On a store that replicas share (Store::cluster()), another replica may
+// write a newer version: catchUp() takes it (on every cluster heartbeat,
+// on a scene event, before a change and before a scene plan), and a change
+// made on an older version than the newest is refused (409,
+// SceneVersionTaken) rather than lost.
 // Thread-safe.
 
 #include <functional>
@@ -71,6 +77,11 @@ class SceneStore {
   // for no change). @throws what current() and `change` throw.
   std::shared_ptr<const SceneState> edit(const std::function<std::optional<Scene>(const Scene&)>& change);
 
+  // In a cluster: takes the store's newest version if it is newer than the
+  // current one (a new session for it); a failure is logged. No-op on a
+  // store of one server, and while loading.
+  void catchUp();
+
  private:
   std::shared_ptr<const SceneState> withSession(Scene scene) const;  // a new session
   // Stores, then publishes. @throws StoreError.
@@ -78,6 +89,10 @@ class SceneStore {
 
   // Tells the onChange handler, if any.
   void changed(const Scene& scene) const;
+  // catchUp with edit_mutex_ held.
+  void catchUpLocked();
+  // The stored version `kept` as a state. @throws what Scene::fromJson and Session::create throw.
+  std::shared_ptr<const SceneState> restored(const std::pair<std::int64_t, std::string>& kept) const;
 
   std::string cache_folder_;
   Store& store_;

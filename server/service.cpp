@@ -9,6 +9,7 @@
 
 #include "core/log.h"
 #include "kvp/version.h"
+#include "server/cluster.h"
 #include "server/request_body.h"
 #include "server/routes_execution.h"
 
@@ -19,7 +20,8 @@ using nlohmann::json;
 
 Service::Service(Config config)
     : config_(std::move(config)),
-      store_(openStore(config_.storeSpec())),
+      store_(openStore(config_.storeSpec(), StoreOptions{config_.replica_id.empty() ? "kvp" : config_.replica_id,
+                                                         config_.lease_ms})),
       roots_(config_.model_roots),
       scenes_(config_.cache_folder, *store_),
       plans_(config_, metrics_, *store_),
@@ -35,9 +37,22 @@ Service::Service(Config config)
   sources.plan = [this] { return plan_routes_.newest(); };
   sources.arms = [this] { return execution_->armsEvent(); };
   events_ = std::make_unique<EventRoutes>(std::move(sources));
+  if (Cluster* cluster = store_->cluster()) {
+    plans_.onHeartbeat([this] { scenes_.catchUp(); });
+    cluster->onEvent([this](const ClusterEvent& e) {
+      if (e.kind == ClusterEvent::Kind::kScene) {
+        // Not on the listener's thread: a new session can take seconds.
+        // The heartbeat catches up within a third of a lease; a plan or a
+        // change catches up first anyway.
+        return;
+      }
+      plans_.clusterEvent(e);
+    });
+  }
 }
 
 Service::~Service() {
+  if (Cluster* cluster = store_->cluster()) cluster->onEvent(nullptr);  // its thread calls the plans
   // Members go in reverse order; the execution routes first, explicitly: they
   // stop a running execution and the DDS bridge while the plans and the scene
   // they use are still there. Then the plan workers stop (cancelling what
@@ -48,7 +63,10 @@ Service::~Service() {
   execution_.reset();
 }
 
-void Service::startLoading() { scenes_.startLoading(config_.scene); }
+void Service::startLoading(const std::string& address) {
+  scenes_.startLoading(config_.scene);
+  plans_.startCluster(config_.advertise.empty() ? address : config_.advertise);
+}
 
 Response Service::health(const Request&) { return ok(json{{"status", "ok"}}); }
 
@@ -56,9 +74,21 @@ Response Service::ready(const Request&) {
   SceneStore::Status s = scenes_.status();
   if (s.loading) return Response::json(503, errorJson("unavailable", "the scene is still loading"));
   if (!s.load_error.empty()) return Response::json(503, errorJson("unavailable", "no scene: " + s.load_error));
-  json out{{"ready", true}, {"scene", nullptr}};
+  json out{{"ready", true}, {"replica", config_.replica_id}, {"scene", nullptr}};
   if (s.state) out["scene"] = {{"name", s.state->scene->name()}, {"version", s.state->scene->version()}};
   return ok(out);
+}
+
+Response Service::replicas(const Request&) {
+  json out = json::array();
+  Cluster* cluster = store_->cluster();
+  if (!cluster) {
+    out.push_back({{"id", config_.replica_id}, {"address", config_.advertised()}, {"alive", true}, {"seen_ms", nullptr}});
+    return ok(json{{"replicas", std::move(out)}, {"cluster", false}});
+  }
+  for (const ReplicaInfo& r : cluster->replicas())
+    out.push_back({{"id", r.id}, {"address", r.address}, {"alive", r.alive}, {"seen_ms", r.seen_ms}});
+  return ok(json{{"replicas", std::move(out)}, {"cluster", true}, {"plans_in_flight", cluster->plansInFlight()}});
 }
 
 Response Service::version(const Request&) {
@@ -123,6 +153,7 @@ std::vector<Route> Service::routes() {
       {"GET", "/v1/ready", h(this, &Service::ready), true},
       {"GET", "/v1/version", h(this, &Service::version), false},
       {"GET", "/metrics", h(this, &Service::metrics), false},
+      {"GET", "/v1/replicas", h(this, &Service::replicas), false},
       // server/routes_scene.cpp
       {"GET", "/v1/scene", h(&scene_routes_, &SceneRoutes::get), false},
       {"GET", "/v1/scene/volumes", h(&scene_routes_, &SceneRoutes::volumes), false},

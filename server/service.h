@@ -34,8 +34,10 @@ class Service {
   ~Service();  // stops an execution, then the plan workers (cancelling what still runs), then a scene load
 
   // Loads Config::scene (if any) on a background thread; /v1/health answers
-  // meanwhile and /v1/ready says 503 until it is done.
-  void startLoading();
+  // meanwhile and /v1/ready says 503 until it is done. In a cluster, also
+  // joins it: heartbeat and plan workers, telling the others `address`
+  // (Config::advertise, else the address it listens at).
+  void startLoading(const std::string& address);
 
   // The route table: every method and path the server answers.
   std::vector<Route> routes();
@@ -61,6 +63,8 @@ class Service {
   Response ready(const Request&);
   Response version(const Request&);
   Response metrics(const Request&);
+  // GET /v1/replicas: the cluster's replicas (a single server: itself).
+  Response replicas(const Request&);
 
   // The execution routes (server/routes_execution.h), over DDS when
   // config_.dds_domain >= 0, with what they need of the plans and the scene.

@@ -11,8 +11,8 @@
 //   postgres://USER@HOST:PORT/DB (or postgresql://, any libpq connection URI)
 //                 PostgreSQL, a versioned schema with migrations; a lost
 //                 connection is made again at the next call
-//                 (store_postgres.cpp). One kvp-server per database (an
-//                 advisory lock), as per SQLite file.
+//                 (store_postgres.cpp). Many kvp-servers (replicas) share
+//                 one database: its cluster() (server/cluster.h).
 //
 // Records are JSON documents as text with a few indexed fields; the store
 // does not read the documents. Thread-safe. Errors: StoreError (HTTP 503)
@@ -31,6 +31,29 @@ namespace kvp::server {
 class StoreError : public HttpError {
  public:
   explicit StoreError(const std::string& message) : HttpError(503, "unavailable", "the store: " + message) {}
+};
+
+// A scene version that another replica wrote first (a cluster's store
+// never replaces a version): the change must be made again on the newest.
+class SceneVersionTaken : public HttpError {
+ public:
+  explicit SceneVersionTaken(std::int64_t version)
+      : HttpError(409, "conflict",
+                  "scene version " + std::to_string(version) +
+                      " was written by another replica meanwhile: read the scene again and send the change again"),
+        version_(version) {}
+  std::int64_t version() const { return version_; }
+
+ private:
+  std::int64_t version_;
+};
+
+class Cluster;
+
+// What a store shared by replicas needs to know of this one (PostgreSQL).
+struct StoreOptions {
+  std::string replica_id = "kvp";  // unique among the replicas of one database
+  std::int64_t lease_ms = 10'000;  // plan job and heartbeat lease
 };
 
 // One plan or execution.
@@ -67,20 +90,25 @@ class Store {
   // The newest version and its document, or nullopt.
   virtual std::optional<std::pair<std::int64_t, std::string>> latestScene() const = 0;
 
+  // What replicas sharing this store coordinate through it (server/cluster.h);
+  // nullptr for a store of one server (SQLite, memory).
+  virtual Cluster* cluster() { return nullptr; }
+
   std::size_t keep_plans = 100'000;
   std::size_t keep_scenes = 100;
 };
 
 // "memory", "sqlite:PATH" (PATH's folder is made if missing), "postgres://...".
 // @throws kvp::ValidationError (an unknown kind), StoreError (cannot open,
-//   a schema newer than this server knows).
-std::unique_ptr<Store> openStore(const std::string& spec);
+//   a schema newer than this server knows, the replica id in use).
+std::unique_ptr<Store> openStore(const std::string& spec, const StoreOptions& options = {});
 
 std::unique_ptr<Store> makeMemoryStore();
 // @throws StoreError.
 std::unique_ptr<Store> openSqliteStore(const std::string& path);
-// `uri`: a libpq connection URI. @throws StoreError (cannot connect, in use
-//   by another kvp-server, a schema newer than this server knows).
-std::unique_ptr<Store> openPostgresStore(const std::string& uri);
+// `uri`: a libpq connection URI. Replicas share it (its cluster()).
+// @throws StoreError (cannot connect, another running kvp-server has
+//   `options.replica_id`, a schema newer than this server knows).
+std::unique_ptr<Store> openPostgresStore(const std::string& uri, const StoreOptions& options = {});
 
 }  // namespace kvp::server

@@ -106,13 +106,13 @@ std::unique_ptr<Store> makeMemoryStore() {
   return store;
 }
 
-std::unique_ptr<Store> openStore(const std::string& spec) {
+std::unique_ptr<Store> openStore(const std::string& spec, const StoreOptions& options) {
   if (spec == "memory") return makeMemoryStore();
   const std::string sqlite = "sqlite:";
   if (spec.rfind(sqlite, 0) == 0 && spec.size() > sqlite.size()) return openSqliteStore(spec.substr(sqlite.size()));
   for (const char* postgres : {"postgres://", "postgresql://"}) {
     const std::string prefix = postgres;
-    if (spec.rfind(prefix, 0) == 0 && spec.size() > prefix.size()) return openPostgresStore(spec);
+    if (spec.rfind(prefix, 0) == 0 && spec.size() > prefix.size()) return openPostgresStore(spec, options);
   }
   throw ValidationError("store: expected 'memory', 'sqlite:PATH' or 'postgres://...', got '" + spec + "'");
 }

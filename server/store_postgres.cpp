@@ -1,28 +1,33 @@
 // The PostgreSQL store (postgres://... or postgresql://..., a libpq
 // connection URI): the same records as the SQLite store, in a database that
-// outlives any one machine. One connection, one statement at a time (the
-// lock below), each write its own transaction. The schema version is the
-// row of kvp_schema; kMigrations[i] takes version i to i + 1, under a
-// transaction-level advisory lock so that servers starting together migrate
-// once.
+// outlives any one machine and that replicas share (server/cluster.h). One
+// connection for the calls, one statement at a time (the lock below), each
+// write its own transaction; a second connection LISTENs for the cluster's
+// events. The schema version is the row of kvp_schema; kMigrations[i] takes
+// version i to i + 1, under a transaction-level advisory lock so that
+// servers starting together migrate once.
 //
-// One kvp-server per database for now: a session-level advisory lock is
-// taken at open, and a second server is refused, as the SQLite store refuses
-// a second server on its file (it would mark the first one's running
-// executions interrupted). Replicas sharing a database need the leases of
-// the scale-out work first.
+// Each replica holds a session-level advisory lock on its id: a second
+// server with the same id is refused (it would adopt the first one's
+// executions). Leases are timed by the database's clock, never by a
+// replica's, so clocks that differ between machines do not matter.
 //
 // A lost connection (the database restarted, the network dropped) is made
 // again on the next call; a call that fails is a StoreError (HTTP 503),
-// never a crash, and the advisory lock is taken again with the connection.
+// never a crash, and the replica lock is taken again with the connection.
 
 #include <pqxx/pqxx>
+#include <spdlog/spdlog.h>
 
+#include <atomic>
 #include <chrono>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <thread>
 #include <type_traits>
 
+#include "core/log.h"
+#include "server/cluster.h"
 #include "server/store.h"
 
 namespace kvp::server {
@@ -40,13 +45,28 @@ const char* const kMigrations[] = {
     "CREATE INDEX plans_by_state ON plans (state);"
     "CREATE INDEX plans_by_seq ON plans (seq);"
     "CREATE TABLE scenes (version BIGINT PRIMARY KEY, document TEXT NOT NULL, saved_ms BIGINT NOT NULL);",
+    // 1 -> 2: replicas; plans as jobs (request, lease, attempts, cancel,
+    // the HTTP status of an error); executions owned by a replica.
+    "ALTER TABLE plans ADD COLUMN request TEXT, ADD COLUMN owner TEXT, ADD COLUMN lease_until_ms BIGINT,"
+    "  ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0, ADD COLUMN cancel BOOLEAN NOT NULL DEFAULT false,"
+    "  ADD COLUMN http_status INTEGER NOT NULL DEFAULT 200;"
+    "ALTER TABLE executions ADD COLUMN owner TEXT;"
+    "CREATE TABLE replicas (id TEXT PRIMARY KEY, address TEXT NOT NULL, started_ms BIGINT NOT NULL,"
+    "  seen_ms BIGINT NOT NULL);",
 };
 constexpr int kSchemaVersion = static_cast<int>(sizeof(kMigrations) / sizeof(kMigrations[0]));
-// pg_advisory locks: the migration (per transaction) and the one server
-// (per session). Arbitrary, fixed keys ("KVP" in ASCII, then 1 and 2).
+// pg_advisory locks: the migration (per transaction), a replica id (per
+// session, with the id's hash as second key), the plan queue's count (per
+// transaction). Arbitrary, fixed keys ("KVP" in ASCII, then 1, 2, 3).
 constexpr std::int64_t kMigrationLock = 0x4b5650'01;
-constexpr std::int64_t kServerLock = 0x4b5650'02;
+constexpr int kReplicaLock = 0x4b5650'02;
+constexpr std::int64_t kQueueLock = 0x4b5650'03;
 constexpr std::chrono::seconds kLockWait{3};
+// The channel of the cluster's events. Payloads: "queued ID", "claimed ID
+// REPLICA", "done ID", "scene VERSION".
+constexpr const char* kChannel = "kvp_events";
+// The database's clock in ms since the epoch (leases are timed by it).
+constexpr const char* kNow = "(extract(epoch from clock_timestamp()) * 1000)::bigint";
 
 std::int64_t nowMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
@@ -73,10 +93,101 @@ std::string withoutPassword(std::string uri) {
   return uri;
 }
 
-class PostgresStore final : public Store {
+std::string firstLine(const std::string& text) {
+  const std::size_t end = text.find('\n');
+  return end == std::string::npos ? text : text.substr(0, end);
+}
+
+// The record of a plan that did not get planned: {"plan_id", "state":
+// "done", "status", "error"?, "plan": null}.
+std::string unplannedBody(const std::string& id, const std::string& status, const std::string& code = "",
+                          const std::string& message = "") {
+  nlohmann::ordered_json out{{"plan_id", id}, {"state", "done"}, {"status", status}};
+  if (!code.empty()) out["error"] = {{"code", code}, {"message", message}, {"where", nullptr}};
+  out["plan"] = nullptr;
+  return out.dump();
+}
+
+// LISTENs on kChannel on a connection of its own and hands each event to
+// the handler; made again after the database went away.
+class EventListener {
+ public:
+  EventListener(std::string uri, std::function<void(const ClusterEvent&)> handler)
+      : uri_(std::move(uri)), handler_(std::move(handler)), thread_([this] { loop(); }) {}
+  ~EventListener() {
+    stop_ = true;
+    thread_.join();
+  }
+  EventListener(const EventListener&) = delete;
+  EventListener& operator=(const EventListener&) = delete;
+
+ private:
+  class Receiver : public pqxx::notification_receiver {
+   public:
+    Receiver(pqxx::connection_base& c, const EventListener& owner) : notification_receiver(c, kChannel), owner_(owner) {}
+    void operator()(const std::string& payload, int) override { owner_.deliver(payload); }
+
+   private:
+    const EventListener& owner_;
+  };
+
+  void deliver(const std::string& payload) const {
+    ClusterEvent e;
+    const std::size_t space = payload.find(' ');
+    if (space == std::string::npos) return;
+    const std::string kind = payload.substr(0, space), rest = payload.substr(space + 1);
+    if (kind == "queued") {
+      e.kind = ClusterEvent::Kind::kPlanQueued;
+      e.id = rest;
+    } else if (kind == "claimed") {
+      e.kind = ClusterEvent::Kind::kPlanClaimed;
+      const std::size_t by = rest.find(' ');
+      e.id = rest.substr(0, by);
+      e.replica = by == std::string::npos ? "" : rest.substr(by + 1);
+    } else if (kind == "done") {
+      e.kind = ClusterEvent::Kind::kPlanDone;
+      e.id = rest;
+    } else if (kind == "scene") {
+      e.kind = ClusterEvent::Kind::kScene;
+      try {
+        e.version = std::stoll(rest);
+      } catch (const std::exception&) {
+        return;
+      }
+    } else {
+      return;
+    }
+    try {
+      handler_(e);
+    } catch (const std::exception& ex) {
+      log()->error("cluster event '{}': {}", payload, ex.what());
+    }
+  }
+
+  void loop() {
+    while (!stop_) {
+      try {
+        pqxx::connection c(uri_);
+        Receiver receiver(c, *this);
+        while (!stop_) c.await_notification(0, 200'000);
+      } catch (const std::exception& e) {
+        log()->warn("cluster events: {}; listening again in 1 s", firstLine(e.what()));
+        for (int i = 0; i < 10 && !stop_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    }
+  }
+
+  std::string uri_;
+  std::function<void(const ClusterEvent&)> handler_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+class PostgresStore final : public Store, public Cluster {
  private:
   // Runs `f` in a transaction and commits; a broken connection is made
-  // again once (the database restarted); any failure is a StoreError.
+  // again once (the database restarted); any failure is a StoreError, but
+  // for the HttpErrors `f` throws itself (429, a taken scene version).
   template <class F>
   std::invoke_result_t<F&, pqxx::work&> run(const char* what, F&& f) const {
     std::lock_guard lock(mutex_);
@@ -92,7 +203,7 @@ class PostgresStore final : public Store {
         if (attempt == 0) continue;
         throw StoreError(std::string(what) + ": the database at " + shown_ +
                          " is not reachable: " + firstLine(e.what()));
-      } catch (const StoreError&) {
+      } catch (const HttpError&) {
         throw;
       } catch (const std::exception& e) {
         // A statement that failed leaves the connection usable; one whose
@@ -104,12 +215,15 @@ class PostgresStore final : public Store {
   }
 
  public:
-  explicit PostgresStore(std::string uri) : uri_(std::move(uri)), shown_(withoutPassword(uri_)) {
+  PostgresStore(std::string uri, StoreOptions options)
+      : uri_(std::move(uri)), shown_(withoutPassword(uri_)), options_(std::move(options)) {
     std::lock_guard lock(mutex_);
     connect();
   }
+  ~PostgresStore() override { listener_.reset(); }
 
   std::string describe() const override { return shown_; }
+  Cluster* cluster() override { return this; }
 
   std::uint64_t next(const std::string& name) override {
     return run("count", [&](pqxx::work& w) {
@@ -123,11 +237,11 @@ class PostgresStore final : public Store {
 
   void putPlan(const StoredRecord& plan) override {
     run("write a plan", [&](pqxx::work& w) {
-      put(w, "plans", plan);
-      if (++plan_writes_ % 256 == 0) {
-        w.exec_params("DELETE FROM plans WHERE seq <= (SELECT seq FROM plans ORDER BY seq DESC LIMIT 1 OFFSET $1)",
-                      static_cast<std::int64_t>(keep_plans));
-      }
+      w.exec_params(
+          "INSERT INTO plans (id, state, body, updated_ms) VALUES ($1, $2, $3, $4) ON CONFLICT (id) DO UPDATE SET "
+          "state = excluded.state, body = excluded.body, updated_ms = excluded.updated_ms",
+          plan.id, plan.state, plan.body, nowMs());
+      prunePlans(w);
       return 0;
     });
   }
@@ -136,20 +250,26 @@ class PostgresStore final : public Store {
 
   void putExecution(const StoredRecord& execution) override {
     run("write an execution", [&](pqxx::work& w) {
-      put(w, "executions", execution);
+      w.exec_params(
+          "INSERT INTO executions (id, state, body, updated_ms, owner) VALUES ($1, $2, $3, $4, $5) "
+          "ON CONFLICT (id) DO UPDATE SET state = excluded.state, body = excluded.body, "
+          "updated_ms = excluded.updated_ms, owner = excluded.owner",
+          execution.id, execution.state, execution.body, nowMs(), options_.replica_id);
       return 0;
     });
   }
   std::optional<StoredRecord> execution(const std::string& id) const override { return get("executions", id); }
   std::vector<StoredRecord> executionsIn(const std::string& state) const override { return in("executions", state); }
 
+  // Versions are never replaced: another replica may have written this one.
   void putScene(std::int64_t version, const std::string& document) override {
     run("write a scene version", [&](pqxx::work& w) {
-      w.exec_params(
-          "INSERT INTO scenes (version, document, saved_ms) VALUES ($1, $2, $3) "
-          "ON CONFLICT (version) DO UPDATE SET document = excluded.document, saved_ms = excluded.saved_ms",
+      pqxx::result r = w.exec_params(
+          "INSERT INTO scenes (version, document, saved_ms) VALUES ($1, $2, $3) ON CONFLICT (version) DO NOTHING",
           version, document, nowMs());
+      if (r.affected_rows() == 0) throw SceneVersionTaken(version);
       w.exec_params("DELETE FROM scenes WHERE version <= $1", version - static_cast<std::int64_t>(keep_scenes));
+      w.exec_params("SELECT pg_notify($1, $2)", kChannel, "scene " + std::to_string(version));
       return 0;
     });
   }
@@ -161,15 +281,176 @@ class PostgresStore final : public Store {
     });
   }
 
+  // --- Cluster ---------------------------------------------------------------
+
+  const std::string& replica() const override { return options_.replica_id; }
+  std::int64_t leaseMs() const override { return options_.lease_ms; }
+
+  void heartbeat(const std::string& address) override {
+    run("renew the replica", [&](pqxx::work& w) {
+      w.exec_params(std::string("INSERT INTO replicas (id, address, started_ms, seen_ms) VALUES ($1, $2, ") + kNow +
+                        ", " + kNow + ") ON CONFLICT (id) DO UPDATE SET address = excluded.address, seen_ms = " +
+                        kNow,
+                    options_.replica_id, address);
+      return 0;
+    });
+  }
+
+  std::vector<ReplicaInfo> replicas() const override {
+    return run("read the replicas", [&](pqxx::work& w) {
+      std::vector<ReplicaInfo> out;
+      for (const pqxx::row& row :
+           w.exec_params(std::string("SELECT id, address, seen_ms, seen_ms > ") + kNow +
+                         " - $1 AS alive FROM replicas ORDER BY alive DESC, id",
+                         options_.lease_ms))
+        out.push_back({row[0].as<std::string>(), row[1].as<std::string>(), row[2].as<std::int64_t>(),
+                       row[3].as<bool>()});
+      return out;
+    });
+  }
+
+  void enqueuePlan(const StoredRecord& queued, const std::string& request, int limit) override {
+    run("queue a plan", [&](pqxx::work& w) {
+      // One count at a time, so that the limit holds across replicas.
+      w.exec_params("SELECT pg_advisory_xact_lock($1)", kQueueLock);
+      const int in_flight = w.exec("SELECT count(*) FROM plans WHERE state IN ('queued', 'running')")[0][0].as<int>();
+      if (in_flight >= limit) {
+        throw HttpError(429, "too_many_requests",
+                        "already " + std::to_string(in_flight) + " plans queued or running in the cluster (the limit is " +
+                            std::to_string(limit) + "); retry later");
+      }
+      w.exec_params("INSERT INTO plans (id, state, body, updated_ms, request) VALUES ($1, 'queued', $2, $3, $4)",
+                    queued.id, queued.body, nowMs(), request);
+      w.exec_params("SELECT pg_notify($1, $2)", kChannel, "queued " + queued.id);
+      prunePlans(w);
+      return 0;
+    });
+  }
+
+  std::optional<ClaimedPlan> claimPlan() override {
+    for (;;) {
+      // A job found cancelled or past its attempts is finished here, and the
+      // next one looked for.
+      bool again = false;
+      std::optional<ClaimedPlan> out = run("claim a plan", [&](pqxx::work& w) -> std::optional<ClaimedPlan> {
+        pqxx::result r = w.exec_params(
+            std::string("WITH next AS (SELECT id FROM plans WHERE request IS NOT NULL AND "
+                        "(state = 'queued' OR (state = 'running' AND lease_until_ms < ") +
+                kNow +
+                ")) ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED) "
+                "UPDATE plans p SET state = 'running', owner = $1, lease_until_ms = " +
+                kNow +
+                " + $2, attempts = p.attempts + 1, updated_ms = $3, "
+                "body = json_build_object('plan_id', p.id, 'state', 'running', 'replica', $1::text)::text "
+                "FROM next WHERE p.id = next.id RETURNING p.id, p.request, p.attempts, p.cancel",
+            options_.replica_id, options_.lease_ms, nowMs());
+        if (r.empty()) return std::nullopt;
+        ClaimedPlan c{r[0][0].as<std::string>(), r[0][1].as<std::string>(), r[0][2].as<int>()};
+        std::string ended;
+        if (r[0][3].as<bool>()) {
+          ended = unplannedBody(c.id, "cancelled");
+        } else if (c.attempt > kMaxPlanAttempts) {
+          ended = unplannedBody(c.id, "error", "interrupted",
+                                "the replicas that planned this were stopped " + std::to_string(kMaxPlanAttempts) +
+                                    " times before it finished; plan again");
+        }
+        if (!ended.empty()) {
+          finish(w, c.id, ended, c.attempt > kMaxPlanAttempts ? 503 : 200);
+          again = true;
+          return std::nullopt;
+        }
+        w.exec_params("SELECT pg_notify($1, $2)", kChannel, "claimed " + c.id + " " + options_.replica_id);
+        return c;
+      });
+      if (!again) return out;
+    }
+  }
+
+  std::vector<std::string> renewPlans(const std::vector<std::string>& ids) override {
+    if (ids.empty()) return {};
+    return run("renew plan leases", [&](pqxx::work& w) {
+      std::vector<std::string> stop;
+      for (const std::string& id : ids) {
+        pqxx::result r = w.exec_params(std::string("UPDATE plans SET lease_until_ms = ") + kNow +
+                                           " + $3 WHERE id = $1 AND owner = $2 AND state = 'running' RETURNING cancel",
+                                       id, options_.replica_id, options_.lease_ms);
+        // Not ours any more (taken over while this replica was cut off), or
+        // asked to stop.
+        if (r.empty() || r[0][0].as<bool>()) stop.push_back(id);
+      }
+      return stop;
+    });
+  }
+
+  bool finishPlan(const StoredRecord& done, int http_status) override {
+    return run("finish a plan", [&](pqxx::work& w) { return finish(w, done.id, done.body, http_status); });
+  }
+
+  std::optional<FinishedPlan> finishedPlan(const std::string& id) const override {
+    return run("read a plan", [&](pqxx::work& w) -> std::optional<FinishedPlan> {
+      pqxx::result r = w.exec_params("SELECT body, http_status FROM plans WHERE id = $1 AND state = 'done'", id);
+      if (r.empty()) return std::nullopt;
+      return FinishedPlan{r[0][0].as<std::string>(), r[0][1].as<int>()};
+    });
+  }
+
+  std::optional<std::string> planRequest(const std::string& id) const override {
+    return run("read a plan's request", [&](pqxx::work& w) -> std::optional<std::string> {
+      pqxx::result r = w.exec_params("SELECT request FROM plans WHERE id = $1 AND request IS NOT NULL", id);
+      if (r.empty()) return std::nullopt;
+      return r[0][0].as<std::string>();
+    });
+  }
+
+  bool cancelPlan(const std::string& id) override {
+    return run("cancel a plan", [&](pqxx::work& w) {
+      pqxx::result r = w.exec_params(
+"UPDATE plans SET cancel = true WHERE id = $1 AND state <> 'done' RETURNING state", id);
+      if (r.empty()) return false;
+      if (r[0][0].as<std::string>() == "queued") finish(w, id, unplannedBody(id, "cancelled"), 200);
+      return true;
+    });
+  }
+
+  int plansInFlight() const override {
+    return run("count plans", [&](pqxx::work& w) {
+      return w.exec("SELECT count(*) FROM plans WHERE state IN ('queued', 'running')")[0][0].as<int>();
+    });
+  }
+
+  std::vector<StoredRecord> adoptOrphanExecutions(bool own_too) override {
+    return run("adopt executions", [&](pqxx::work& w) {
+      std::vector<StoredRecord> out;
+      for (const pqxx::row& row : w.exec_params(
+               std::string("UPDATE executions e SET owner = $1 WHERE e.state = 'running' AND (($2 AND e.owner = $1) "
+                           "OR e.owner IS NULL OR (e.owner <> $1 AND NOT EXISTS (SELECT 1 FROM replicas r WHERE "
+                           "r.id = e.owner AND r.seen_ms > ") +
+                   kNow + " - 2 * $3))) RETURNING e.id, e.state, e.body",
+               options_.replica_id, own_too, options_.lease_ms))
+        out.push_back({row[0].as<std::string>(), row[1].as<std::string>(), row[2].as<std::string>()});
+      return out;
+    });
+  }
+
+  std::int64_t latestSceneVersion() const override {
+    return run("read the scene version",
+               [&](pqxx::work& w) { return w.exec("SELECT coalesce(max(version), 0) FROM scenes")[0][0].as<std::int64_t>(); });
+  }
+
+  void onEvent(std::function<void(const ClusterEvent&)> handler) override {
+    listener_.reset();
+    if (handler) listener_ = std::make_unique<EventListener>(uri_, std::move(handler));
+  }
+
  private:
-  // With mutex_ held: a fresh connection, the one-server lock, the schema.
+  // With mutex_ held: a fresh connection, the replica lock, the schema.
   void connect() const {
     connection_.reset();
     std::unique_ptr<pqxx::connection> c;
     try {
       c = std::make_unique<pqxx::connection>(uri_);
       // libpqxx would reconnect by itself inside a transaction, as a new
-      // session without the one-server lock: the store does it instead.
+      // session without the replica lock: the store does it instead.
       // (Deprecated in libpqxx 6, where reactivation is still the default.)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wdeprecated-declarations"
@@ -179,13 +460,17 @@ class PostgresStore final : public Store {
       throw StoreError("cannot connect to " + shown_ + ": " + firstLine(e.what()));
     }
     try {
-      // A server restarted right after a crash may find the old session
+      // A replica restarted right after a crash may find its old session
       // still holding the lock for a moment (until its backend sees the
       // connection gone): it waits up to kLockWait for it.
       pqxx::nontransaction n(*c);
       const auto until = std::chrono::steady_clock::now() + kLockWait;
-      while (!n.exec_params1("SELECT pg_try_advisory_lock($1)", kServerLock)[0].as<bool>()) {
-        if (std::chrono::steady_clock::now() >= until) throw StoreError(shown_ + " is in use by another kvp-server");
+      while (!n.exec_params1("SELECT pg_try_advisory_lock($1, hashtext($2))", kReplicaLock, options_.replica_id)[0]
+                  .as<bool>()) {
+        if (std::chrono::steady_clock::now() >= until) {
+          throw StoreError(shown_ + " is in use by another kvp-server with replica id '" + options_.replica_id +
+                           "' (give each replica its own replica_id)");
+        }
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
       }
     } catch (const StoreError&) {
@@ -219,12 +504,26 @@ class PostgresStore final : public Store {
     }
   }
 
-  static void put(pqxx::work& w, const std::string& table, const StoredRecord& r) {
-    w.exec_params("INSERT INTO " + table +
-                      " (id, state, body, updated_ms) VALUES ($1, $2, $3, $4) ON CONFLICT (id) DO UPDATE SET "
-                      "state = excluded.state, body = excluded.body, updated_ms = excluded.updated_ms",
-                  r.id, r.state, r.body, nowMs());
+  // Plan `id` done with `body`, unless finished already; tells the replicas.
+  static bool finish(pqxx::work& w, const std::string& id, const std::string& body, int http_status) {
+    pqxx::result r = w.exec_params(
+        "UPDATE plans SET state = 'done', body = $2, http_status = $3, updated_ms = $4, lease_until_ms = NULL "
+        "WHERE id = $1 AND state <> 'done'",
+        id, body, http_status, nowMs());
+    if (r.affected_rows() == 0) return false;
+    w.exec_params("SELECT pg_notify($1, $2)", kChannel, "done " + id);
+    return true;
   }
+
+  // Every 256th plan write: forgets the plans past the newest keep_plans.
+  void prunePlans(pqxx::work& w) {
+    if (++plan_writes_ % 256 != 0) return;
+    w.exec_params(
+        "DELETE FROM plans WHERE state = 'done' AND seq <= (SELECT seq FROM plans ORDER BY seq DESC LIMIT 1 "
+        "OFFSET $1)",
+        static_cast<std::int64_t>(keep_plans));
+  }
+
   std::vector<StoredRecord> in(const std::string& table, const std::string& state) const {
     return run("read", [&](pqxx::work& w) {
       std::vector<StoredRecord> out;
@@ -242,19 +541,18 @@ class PostgresStore final : public Store {
     });
   }
 
-  static std::string firstLine(const std::string& text) {
-    const std::size_t end = text.find('\n');
-    return end == std::string::npos ? text : text.substr(0, end);
-  }
-
   std::string uri_, shown_;
+  StoreOptions options_;
   mutable std::mutex mutex_;
   mutable std::unique_ptr<pqxx::connection> connection_;
-  std::uint64_t plan_writes_ = 0;
+  std::atomic<std::uint64_t> plan_writes_{0};
+  std::unique_ptr<EventListener> listener_;
 };
 
 }  // namespace
 
-std::unique_ptr<Store> openPostgresStore(const std::string& uri) { return std::make_unique<PostgresStore>(uri); }
+std::unique_ptr<Store> openPostgresStore(const std::string& uri, const StoreOptions& options) {
+  return std::make_unique<PostgresStore>(uri, options);
+}
 
 }  // namespace kvp::server

@@ -1,26 +1,21 @@
 // The PostgreSQL store (server/store_postgres.cpp) against a PostgreSQL
-// server of the test's own: initdb in a temporary folder and pg_ctl on a
-// free loopback port (Debian's postgresql, installed by deploy/setup.sh; as
-// the postgres user when the test runs as root, since initdb refuses root).
-// Counts, records and scene versions survive reopening; a second kvp-server
-// on one database is refused; a schema newer than the server's is refused;
+// server of the test's own (postgres_server.h). Counts, records and scene
+// versions survive reopening; a second kvp-server with the same replica id
+// on one database is refused, one with another id is not; a schema newer than the server's is refused;
 // the database going away is a StoreError, and the store works again once
 // it is back; kvp-server itself runs on it and a plan survives a kill.
 
 #include <gtest/gtest.h>
 #include <httplib.h>
-#include <netinet/in.h>
-#include <pwd.h>
-#include <sys/socket.h>
-
-#include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <pqxx/pqxx>
 #include <string>
 
 #include "core/error.h"
+#include "server/cluster.h"
 #include "server/store.h"
+#include "postgres_server.h"
 #include "server_process.h"
 #include "store_contract.h"
 
@@ -29,73 +24,14 @@ namespace {
 
 namespace fs = std::filesystem;
 using test::freshDir;
+using test::havePostgres;
+using test::Postgres;
 using test::ServerProcess;
-
-const std::string kBin = "/usr/lib/postgresql/15/bin/";
-
-int freePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t n = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
-
-// A PostgreSQL server in a folder of its own, user "kvp" trusted on loopback.
-class Postgres {
- public:
-  explicit Postgres(const std::string& name) : dir_(freshDir("pg_" + name)), port_(freePort()) {
-    as_postgres_ = ::geteuid() == 0;
-    if (as_postgres_) {
-      const passwd* pw = ::getpwnam("postgres");
-      if (!pw) throw std::runtime_error("running as root and there is no postgres user to run initdb as");
-      if (::chown(dir_.c_str(), pw->pw_uid, pw->pw_gid) != 0) throw std::runtime_error("cannot chown " + dir_.string());
-    }
-    run(kBin + "initdb -D " + (dir_ / "data").string() + " -A trust -U kvp > " + (dir_ / "initdb.log").string() +
-        " 2>&1");
-    start();
-  }
-  ~Postgres() {
-    stop();
-    fs::remove_all(dir_);
-  }
-  void start() {
-    run(kBin + "pg_ctl -D " + (dir_ / "data").string() + " -l " + (dir_ / "server.log").string() + " -w -o \"-p " +
-        std::to_string(port_) + " -k " + dir_.string() + " -c listen_addresses=127.0.0.1\" start > /dev/null");
-  }
-  void stop() {
-    (void)std::system(
-        command(kBin + "pg_ctl -D " + (dir_ / "data").string() + " -m fast -w stop > /dev/null 2>&1").c_str());
-  }
-  std::string uri(const std::string& db = "postgres") const {
-    return "postgresql://kvp@127.0.0.1:" + std::to_string(port_) + "/" + db;
-  }
-  const fs::path& dir() const { return dir_; }
-
- private:
-  std::string command(const std::string& c) const {
-    return as_postgres_ ? "runuser -u postgres -- sh -c '" + c + "'" : c;
-  }
-  void run(const std::string& c) const {
-    const std::string full = command(c);
-    if (std::system(full.c_str()) != 0) throw std::runtime_error("failed: " + full);
-  }
-  fs::path dir_;
-  int port_;
-  bool as_postgres_ = false;
-};
-
-bool havePostgres() { return fs::exists(kBin + "initdb") && fs::exists(kBin + "pg_ctl"); }
 
 class PostgresStoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (!havePostgres()) GTEST_SKIP() << "no PostgreSQL 15 server binaries in " << kBin << " (deploy/setup.sh)";
+    if (!havePostgres()) GTEST_SKIP() << "no PostgreSQL 15 server binaries in " << test::pg::kBin << " (deploy/setup.sh)";
     pg_ = std::make_unique<Postgres>(::testing::UnitTest::GetInstance()->current_test_info()->name());
   }
   std::unique_ptr<Postgres> pg_;
@@ -118,17 +54,24 @@ TEST_F(PostgresStoreTest, CountsRecordsAndScenesSurviveReopening) {
   EXPECT_EQ(w.exec1("SELECT count(*) FROM scenes")[0].as<int>(), 2);
 }
 
-TEST_F(PostgresStoreTest, ASecondServerOnOneDatabaseIsRefused) {
-  auto first = server::openStore(pg_->uri());
+TEST_F(PostgresStoreTest, ReplicasShareADatabaseButNotAReplicaId) {
+  auto first = server::openStore(pg_->uri(), {"a", 10'000});
   try {
-    server::openStore(pg_->uri());
-    FAIL() << "two kvp-servers on one database";
+    server::openStore(pg_->uri(), {"a", 10'000});
+    FAIL() << "two kvp-servers with one replica id";
   } catch (const server::StoreError& e) {
-    EXPECT_NE(std::string(e.what()).find("is in use by another kvp-server"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("is in use by another kvp-server with replica id 'a'"), std::string::npos)
+        << e.what();
     EXPECT_EQ(e.status(), 503);
   }
+  auto second = server::openStore(pg_->uri(), {"b", 10'000});
+  ASSERT_NE(second->cluster(), nullptr);
+  EXPECT_EQ(second->cluster()->replica(), "b");
+  // One count for both.
+  EXPECT_EQ(first->next("plan"), 1u);
+  EXPECT_EQ(second->next("plan"), 2u);
   first.reset();
-  EXPECT_NO_THROW(server::openStore(pg_->uri()));
+  EXPECT_NO_THROW(server::openStore(pg_->uri(), {"a", 10'000}));
 }
 
 TEST_F(PostgresStoreTest, ASchemaNewerThanTheServerIsRefused) {
@@ -143,7 +86,7 @@ TEST_F(PostgresStoreTest, ASchemaNewerThanTheServerIsRefused) {
     server::openStore(pg_->uri());
     FAIL() << "a newer schema was taken";
   } catch (const server::StoreError& e) {
-    EXPECT_NE(std::string(e.what()).find("has schema version 99; this kvp-server knows 1"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("has schema version 99; this kvp-server knows 2"), std::string::npos)
         << e.what();
   }
 }
@@ -165,7 +108,7 @@ TEST_F(PostgresStoreTest, TheDatabaseGoingAwayIsAStoreErrorUntilItIsBack) {
   EXPECT_EQ(store->next("plan"), 2u);
   store->putPlan({"p1", "queued", "{}"});
   EXPECT_TRUE(store->plan("p1"));
-  // ... with the one-server lock: a second server is still refused.
+  // ... with the replica lock: a second server with the same id is still refused.
   EXPECT_THROW(server::openStore(pg_->uri()), server::StoreError);
 }
 
