@@ -100,6 +100,11 @@ class Cluster {
   // Plans queued or running in the whole cluster.
   virtual int plansInFlight() const = 0;
 
+  // Records `running` (a new execution's first record, state "running")
+  // unless another execution runs in the cluster: one at a time, so that
+  // never two replicas command one robot. @throws HttpError 409 naming the
+  // running execution and its replica.
+  virtual void startExecution(const StoredRecord& running) = 0;
   // Running executions whose replica has not been heard from for two
   // leases (and, with `own_too`, this replica's own from before a restart),
   // each taken over by this one (its row now names this replica). The

@@ -458,9 +458,14 @@ std::string Executions::start(const ExecutionRequest& request) {
   if (store_) {
     // Written before the answer gives the id; a store that cannot write
     // refuses the execution (503) before a robot moves.
+    // In a cluster, only while no other replica runs one.
     nlohmann::ordered_json body = jsonOf(*job);
     body["state"] = "running";
-    store_->putExecution({job->id, "running", body.dump()});
+    if (Cluster* cluster = store_->cluster()) {
+      cluster->startExecution({job->id, "running", body.dump()});
+    } else {
+      store_->putExecution({job->id, "running", body.dump()});
+    }
   }
   jobs_.emplace(job->id, job);
   order_.push_back(job->id);

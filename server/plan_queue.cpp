@@ -145,6 +145,7 @@ void PlanQueue::wait(PlanJob& job) {
   }
   // Planned here, or elsewhere: the store has the answer once an event says
   // so (or, should the event be lost, at the next look, each second).
+  int failed_looks = 0;
   for (bool look = false;; look = true) {
     if (job.state == PlanJob::State::kDone || job.elsewhere) return;
     if (look || done_elsewhere_.count(job.id)) {
@@ -153,8 +154,15 @@ void PlanQueue::wait(PlanJob& job) {
       std::optional<FinishedPlan> done;
       try {
         done = cluster_->finishedPlan(job.id);
-      } catch (const std::exception& e) {
-        log()->warn("plan {}: {}", job.id, e.what());  // the store is away: look again
+        failed_looks = 0;
+      } catch (const StoreError& e) {
+        // The store is away: the job is kept there (or lost with it), and
+        // the request is not held longer than two looks.
+        if (++failed_looks >= 2) {
+          throw HttpError(503, "unavailable",
+                          std::string(e.what()) + " (plan " + job.id + " is queued: GET /v1/plans/" + job.id +
+                              " once the store is back)");
+        }
       }
       lock.lock();
       // Unless it finished here meanwhile (then its own results answer).
@@ -343,6 +351,16 @@ void PlanQueue::clusterEvent(const ClusterEvent& e) {
     }
   }
   cv_.notify_all();
+}
+
+void PlanQueue::keepDone(const std::shared_ptr<PlanJob>& job) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  job->state = PlanJob::State::kDone;
+  job->work = nullptr;
+  jobs_.erase(std::remove_if(jobs_.begin(), jobs_.end(), [&](const auto& p) { return p->id == job->id; }),
+              jobs_.end());
+  jobs_.push_back(job);
+  forgetOldLocked();
 }
 
 std::shared_ptr<PlanJob> PlanQueue::findKept(const std::string& id) const {

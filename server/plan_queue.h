@@ -143,6 +143,13 @@ class PlanQueue {
   // Asks every queued and running job to stop.
   void cancelAll();
 
+  // In a cluster: the request of plan `id` (PlanJob::request), or nullopt.
+  // @throws StoreError.
+  std::optional<std::string> clusterRequest(const std::string& id) const {
+    return cluster_ ? cluster_->planRequest(id) : std::nullopt;
+  }
+  // Keeps `job`, done (planned again here: PlanRoutes::replay), in memory.
+  void keepDone(const std::shared_ptr<PlanJob>& job);
   // True on a store that replicas share.
   bool clustered() const { return cluster_ != nullptr; }
   // In a cluster: asks plan `id` to stop wherever it is queued or runs;

@@ -314,6 +314,32 @@ void PlanRoutes::rebuild(PlanJob& job, const std::string& request) const {
   job.work = scenePlan(pr, state, spr);
 }
 
+std::shared_ptr<PlanJob> PlanRoutes::replay(const std::string& id) {
+  std::optional<std::string> request = plans_.clusterRequest(id);
+  std::optional<StoredRecord> stored = request ? plans_.stored(id) : std::nullopt;
+  if (!stored || stored->state != "done") return nullptr;
+  const json was = json::parse(stored->body, nullptr, false);
+  if (!was.is_object() || was.value("status", "") != "solved" || !was.contains("motions")) return nullptr;
+  auto job = std::make_shared<PlanJob>();
+  job->id = id;
+  job->request = *request;
+  try {
+    rebuild(*job, *request);
+  } catch (const HttpError& e) {
+    throw HttpError(e.status(), e.code(),
+                    "plan '" + id + "' was made by replica " + was.value("replica", std::string("?")) +
+                        ", and cannot be planned again here to execute it: " + e.message());
+  }
+  job->work(*job);
+  if (json(planBody(*job, PlanJob::State::kDone))["plan"] != was["plan"]) {
+    throw HttpError(409, "conflict",
+                    "plan '" + id + "' was made by replica " + was.value("replica", std::string("?")) +
+                        " and came out otherwise when planned again here: plan again");
+  }
+  plans_.keepDone(job);
+  return job;
+}
+
 Response PlanRoutes::get(const Request& req) {
   const std::string& id = req.params.at("id");
   std::string format = req.queryValue("format", "json");

@@ -47,6 +47,13 @@ class PlanRoutes {
   // @throws HttpError 404 (no plan, no such motion), 409 (not a solved scene
   //   plan), 400 (bad frames).
   Response motion(const Request& request);
+  // In a cluster: solved scene plan `id`, planned by another replica, planned
+  // again here (on this thread) from its request, and kept, for executing
+  // it here; nullptr when it is not such a plan (the caller says why).
+  // Planning is deterministic for one request on one scene version: a plan
+  // that comes out otherwise is refused. @throws HttpError 409 (the scene
+  // changed since, or the plan came out otherwise), StoreError.
+  std::shared_ptr<PlanJob> replay(const std::string& id);
   // The newest plan's {"plan_id", "state", "status"}, or null (events).
   nlohmann::ordered_json newest() const;
 

@@ -193,6 +193,9 @@ std::unique_ptr<ExecutionRoutes> Service::makeExecutionRoutes() {
   ExecutionHost host;
   host.scenePlan = [this](const std::string& id) {
     std::shared_ptr<PlanJob> job = plans_.findKept(id);
+    // In a cluster, a plan another replica made is planned again here.
+    if ((!job || job->elsewhere || plans_.state(*job) == PlanJob::State::kQueued) && plans_.clustered())
+      job = plan_routes_.replay(id);
     if (!job && plans_.stored(id)) {
       throw HttpError(
           409, "conflict",

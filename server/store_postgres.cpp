@@ -57,10 +57,12 @@ const char* const kMigrations[] = {
 constexpr int kSchemaVersion = static_cast<int>(sizeof(kMigrations) / sizeof(kMigrations[0]));
 // pg_advisory locks: the migration (per transaction), a replica id (per
 // session, with the id's hash as second key), the plan queue's count (per
-// transaction). Arbitrary, fixed keys ("KVP" in ASCII, then 1, 2, 3).
+// transaction), the one running execution (per transaction). Arbitrary,
+// fixed keys ("KVP" in ASCII, then 1 to 4).
 constexpr std::int64_t kMigrationLock = 0x4b5650'01;
 constexpr int kReplicaLock = 0x4b5650'02;
 constexpr std::int64_t kQueueLock = 0x4b5650'03;
+constexpr std::int64_t kExecutionLock = 0x4b5650'04;
 constexpr std::chrono::seconds kLockWait{3};
 // The channel of the cluster's events. Payloads: "queued ID", "claimed ID
 // REPLICA", "done ID", "scene VERSION".
@@ -250,11 +252,7 @@ class PostgresStore final : public Store, public Cluster {
 
   void putExecution(const StoredRecord& execution) override {
     run("write an execution", [&](pqxx::work& w) {
-      w.exec_params(
-          "INSERT INTO executions (id, state, body, updated_ms, owner) VALUES ($1, $2, $3, $4, $5) "
-          "ON CONFLICT (id) DO UPDATE SET state = excluded.state, body = excluded.body, "
-          "updated_ms = excluded.updated_ms, owner = excluded.owner",
-          execution.id, execution.state, execution.body, nowMs(), options_.replica_id);
+      putExecutionRow(w, execution);
       return 0;
     });
   }
@@ -418,6 +416,22 @@ class PostgresStore final : public Store, public Cluster {
     });
   }
 
+  void startExecution(const StoredRecord& running) override {
+    run("start an execution", [&](pqxx::work& w) {
+      w.exec_params("SELECT pg_advisory_xact_lock($1)", kExecutionLock);
+      pqxx::result r = w.exec_params(
+          "SELECT id, coalesce(owner, '?') FROM executions WHERE state = 'running' AND id <> $1 ORDER BY seq LIMIT 1",
+          running.id);
+      if (!r.empty()) {
+        throw HttpError(409, "conflict",
+                        "execution " + r[0][0].as<std::string>() + " is running on replica " +
+                            r[0][1].as<std::string>() + " (the robots are shared)");
+      }
+      putExecutionRow(w, running);
+      return 0;
+    });
+  }
+
   std::vector<StoredRecord> adoptOrphanExecutions(bool own_too) override {
     return run("adopt executions", [&](pqxx::work& w) {
       std::vector<StoredRecord> out;
@@ -513,6 +527,15 @@ class PostgresStore final : public Store, public Cluster {
     if (r.affected_rows() == 0) return false;
     w.exec_params("SELECT pg_notify($1, $2)", kChannel, "done " + id);
     return true;
+  }
+
+  // An execution's row, owned by this replica.
+  void putExecutionRow(pqxx::work& w, const StoredRecord& r) const {
+    w.exec_params(
+        "INSERT INTO executions (id, state, body, updated_ms, owner) VALUES ($1, $2, $3, $4, $5) "
+        "ON CONFLICT (id) DO UPDATE SET state = excluded.state, body = excluded.body, "
+        "updated_ms = excluded.updated_ms, owner = excluded.owner",
+        r.id, r.state, r.body, nowMs(), options_.replica_id);
   }
 
   // Every 256th plan write: forgets the plans past the newest keep_plans.
