@@ -18,8 +18,10 @@ packages=(
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev libccd-dev
   cyclonedds-dev cyclonedds-tools wrk python3-jsonschema
-  # the PostgreSQL store's tests start their own server (initdb, pg_ctl)
-  postgresql
+  # the PostgreSQL store's and the cluster's tests start their own servers
+  # (initdb, pg_ctl; nginx in front of the replicas); the deployment check
+  # runs haproxy -c and reads the Kubernetes manifests with PyYAML
+  postgresql nginx haproxy python3-yaml
   # the npm tools below (OpenAPI validator, three.js, puppeteer-core), and
   # the browser of the viewer's tests
   npm chromium

@@ -11,7 +11,7 @@ endforeach()
 
 add_subdirectory(layering)
 
-foreach(suite service e2e cluster ui)
+foreach(suite service e2e cluster deploy ui)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
     add_subdirectory(${suite})
   endif()
