@@ -70,9 +70,10 @@ paths:
             application/json:
               schema:
                 type: object
-                required: [ready, scene]
+                required: [ready, replica, scene]
                 properties:
                   ready: {type: boolean}
+                  replica: {type: string, description: "the id of the replica that answers (--replica-id)"}
                   scene:
                     nullable: true
                     type: object
@@ -103,6 +104,38 @@ paths:
                       scene_plans: {type: boolean}
                       checks: {type: boolean}
                       tls: {type: boolean}
+        '401': {$ref: '#/components/responses/Error'}
+  /v1/replicas:
+    get:
+      tags: [service]
+      operationId: getReplicas
+      summary: The replicas sharing this server's store
+      description: |
+        On a PostgreSQL store, every kvp-server that has used it, alive ones
+        first (alive: its heartbeat is younger than lease_ms), and the plans
+        queued or running in the whole cluster. A server on SQLite or memory
+        lists itself alone, with "cluster" false (docs/deploy.md).
+      responses:
+        '200':
+          description: the replicas
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [replicas, cluster]
+                properties:
+                  cluster: {type: boolean}
+                  plans_in_flight: {type: integer}
+                  replicas:
+                    type: array
+                    items:
+                      type: object
+                      required: [id, address, alive]
+                      properties:
+                        id: {type: string}
+                        address: {type: string, description: "what it advertises (--advertise, else --listen)"}
+                        alive: {type: boolean}
+                        seen_ms: {type: integer, nullable: true, description: "its last heartbeat, in ms since the epoch"}
         '401': {$ref: '#/components/responses/Error'}
   /metrics:
     get:
@@ -489,7 +522,12 @@ paths:
       description: |
         The plan must be a solved plan on the scene (`"problem": "scene"`).
         One execution runs at a time (the robots are shared): another one
-        while it runs is a 409, as is a server without DDS.
+        while it runs is a 409, as is a server without DDS. Replicas on one
+        PostgreSQL store count as one: a 409 names the replica whose
+        execution runs. A plan another replica made is planned again here
+        first (the same request on the same scene version gives the same
+        plan); a 409 says when the scene has changed since, or the plan came
+        out otherwise.
       requestBody:
         required: true
         content:
@@ -1038,6 +1076,9 @@ components:
         state:
           type: string
           enum: [queued, running, done]
+        replica:
+          type: string
+          description: on a shared store, the replica that plans (or planned) it
         status:
           type: string
           enum: [solved, unsolvable, limit, cancelled, error]

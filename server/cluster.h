@@ -29,6 +29,14 @@
 
 namespace kvp::server {
 
+// A write to an execution that another replica has adopted (this one was
+// cut off from the database for two leases): the execution must stop here.
+class ExecutionAdopted : public StoreError {
+ public:
+  explicit ExecutionAdopted(const std::string& id)
+      : StoreError("execution " + id + " was adopted by another replica (this one missed its heartbeats)") {}
+};
+
 // A plan job claimed by this replica.
 struct ClaimedPlan {
   std::string id;
@@ -47,8 +55,8 @@ struct FinishedPlan {
 struct ClusterEvent {
   enum class Kind { kPlanQueued, kPlanClaimed, kPlanDone, kScene };
   Kind kind = Kind::kPlanQueued;
-  std::string id;           // the plan (plan events)
-  std::string replica;      // who claimed it (kPlanClaimed)
+  std::string id;            // the plan (plan events)
+  std::string replica;       // who claimed it (kPlanClaimed)
   std::int64_t version = 0;  // the new scene version (kScene)
 };
 

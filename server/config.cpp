@@ -151,10 +151,11 @@ const std::vector<ConfigKey>& configKeys() {
                      &Config::replica_id));
     k.push_back(text("advertise", "the HOST:PORT other replicas and operators reach this one at (default: listen)",
                      &Config::advertise));
-    k.push_back(number("lease_ms",
-                       "replicas on PostgreSQL: how long a plan job's lease and a replica's heartbeat last (ms); a dead "
-                       "replica's plans and executions are taken over after it",
-                       &Config::lease_ms, 500));
+    k.push_back(
+        number("lease_ms",
+               "replicas on PostgreSQL: how long a plan job's lease and a replica's heartbeat last (ms); a dead "
+               "replica's plans and executions are taken over after it",
+               &Config::lease_ms, 500));
     return k;
   }();
   return keys;
@@ -228,8 +229,7 @@ void finishConfig(Config& config) {
     char host[256] = {};
     config.replica_id = ::gethostname(host, sizeof host - 1) == 0 && host[0] ? host : "kvp";
   }
-  if (config.replica_id.size() > 200 ||
-      config.replica_id.find_first_of(" \t\r\n") != std::string::npos) {
+  if (config.replica_id.size() > 200 || config.replica_id.find_first_of(" \t\r\n") != std::string::npos) {
     throw ValidationError("replica_id: expected at most 200 characters without spaces, got '" +
                           config.replica_id.substr(0, 64) + "'");
   }

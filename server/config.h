@@ -43,13 +43,14 @@ struct Config {
   std::string ui_dir;                      // the viewer's files (empty: share/kvp/ui beside bin/)
   std::string dds_profile = "kvp";         // kvp (api/kvp.idl) | ros2 (ROS 2's topics and actions, docs/ros2.md)
   // Replicas sharing a PostgreSQL store (server/cluster.h, docs/deploy.md):
-  std::string replica_id;          // unique per replica (empty: the host name)
-  std::string advertise;           // the address other replicas and operators reach it at (empty: listen)
-  std::int64_t lease_ms = 10'000;  // a plan job's lease and a replica's heartbeat; a dead one's work is taken over after it
+  std::string replica_id;  // unique per replica (empty: the host name)
+  std::string advertise;   // the address other replicas and operators reach it at (empty: listen)
+  std::int64_t lease_ms =
+      10'000;  // a plan job's lease and a replica's heartbeat; a dead one's work is taken over after it
 
-  std::string host() const;       // of listen
-  int port() const;               // of listen
-  std::string storeSpec() const;  // `store`, or its default in the state folder
+  std::string host() const;        // of listen
+  int port() const;                // of listen
+  std::string storeSpec() const;   // `store`, or its default in the state folder
   std::string advertised() const;  // `advertise`, or `listen`
 };
 

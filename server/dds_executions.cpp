@@ -149,11 +149,22 @@ void Executions::keep() {
     std::size_t entries = body.contains("trace") ? body["trace"].size() : 0;
     if (!written.count(id) || written[id] != entries) {
       written[id] = entries;
-      std::lock_guard record_lock(job->record_mutex);
-      try {
-        if (!job->recorded_end) store_->putExecution({id, "running", body.dump()});
-      } catch (const std::exception& e) {
-        log()->error("execution {}: {}", id, e.what());
+      bool adopted = false;
+      {
+        std::lock_guard record_lock(job->record_mutex);
+        try {
+          if (!job->recorded_end) store_->putExecution({id, "running", body.dump()});
+        } catch (const ExecutionAdopted& e) {
+          adopted = true;
+          log()->error("{}: stopping it here", e.what());
+        } catch (const std::exception& e) {
+          log()->error("execution {}: {}", id, e.what());
+        }
+      }
+      // Another replica has its robots now: never two commanding them.
+      if (adopted) {
+        std::lock_guard job_lock(job->mutex);
+        if (!job->ended) job->executor->cancel();
       }
     }
     lock.lock();

@@ -171,9 +171,8 @@ void PlanQueue::wait(PlanJob& job) {
         return;
       }
     }
-    cv_.wait_for(lock, std::chrono::seconds(1), [&] {
-      return job.state == PlanJob::State::kDone || done_elsewhere_.count(job.id) > 0 || stopping_;
-    });
+    cv_.wait_for(lock, std::chrono::seconds(1),
+                 [&] { return job.state == PlanJob::State::kDone || done_elsewhere_.count(job.id) > 0 || stopping_; });
     if (stopping_ && job.state != PlanJob::State::kDone) {
       throw HttpError(503, "unavailable", "the server is shutting down; GET /v1/plans/" + job.id + " answers later");
     }
@@ -357,8 +356,7 @@ void PlanQueue::keepDone(const std::shared_ptr<PlanJob>& job) {
   std::lock_guard<std::mutex> lock(mutex_);
   job->state = PlanJob::State::kDone;
   job->work = nullptr;
-  jobs_.erase(std::remove_if(jobs_.begin(), jobs_.end(), [&](const auto& p) { return p->id == job->id; }),
-              jobs_.end());
+  jobs_.erase(std::remove_if(jobs_.begin(), jobs_.end(), [&](const auto& p) { return p->id == job->id; }), jobs_.end());
   jobs_.push_back(job);
   forgetOldLocked();
 }

@@ -65,8 +65,8 @@ struct PlanJob {
   ScenePlanRequest scene_request;                   // the request
   std::size_t bytes = 0;                            // its JSON answer when done (guarded by the PlanQueue's lock)
   // In a cluster:
-  std::string request;                   // what another replica needs to plan it (JSON text, PlanRoutes)
-  std::string replica;                   // who planned it
+  std::string request;                    // what another replica needs to plan it (JSON text, PlanRoutes)
+  std::string replica;                    // who planned it
   std::optional<FinishedPlan> elsewhere;  // its answer, when another replica planned it (guarded by the lock)
 };
 
@@ -193,7 +193,7 @@ class PlanQueue {
   std::atomic<int> in_flight_{0};
   std::atomic<int> waiting_{0};  // HTTP threads blocked in wait()
   // In a cluster (guarded by mutex_):
-  std::uint64_t wakeups_ = 0;         // events that may have queued a job
+  std::uint64_t wakeups_ = 0;             // events that may have queued a job
   std::set<std::string> done_elsewhere_;  // kept jobs another replica finished, not yet seen by their waiters
   std::thread heartbeat_;
 };

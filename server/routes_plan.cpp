@@ -280,12 +280,8 @@ json PlanRoutes::clusterRequest(json body, const PlanRequest& pr, std::uint64_t 
   // replica's model roots need not hold the same files.
   body["domain"] = pr.domain_text;
   if (pr.problem_text) body["problem"] = *pr.problem_text;
-  return json{{"body", std::move(body)},
-              {"domain_name", pr.domain_name},
-              {"problem_name", pr.problem_name},
-              {"scene_version", scene_version},
-              {"arm_at", spr.problem.arm_at},
-              {"holding", spr.problem.holding}};
+  return json{{"body", std::move(body)},        {"domain_name", pr.domain_name}, {"problem_name", pr.problem_name},
+              {"scene_version", scene_version}, {"arm_at", spr.problem.arm_at},  {"holding", spr.problem.holding}};
 }
 
 void PlanRoutes::rebuild(PlanJob& job, const std::string& request) const {

@@ -20,8 +20,8 @@ using nlohmann::json;
 
 Service::Service(Config config)
     : config_(std::move(config)),
-      store_(openStore(config_.storeSpec(), StoreOptions{config_.replica_id.empty() ? "kvp" : config_.replica_id,
-                                                         config_.lease_ms})),
+      store_(openStore(config_.storeSpec(),
+                       StoreOptions{config_.replica_id.empty() ? "kvp" : config_.replica_id, config_.lease_ms})),
       roots_(config_.model_roots),
       scenes_(config_.cache_folder, *store_),
       plans_(config_, metrics_, *store_),
@@ -83,7 +83,8 @@ Response Service::replicas(const Request&) {
   json out = json::array();
   Cluster* cluster = store_->cluster();
   if (!cluster) {
-    out.push_back({{"id", config_.replica_id}, {"address", config_.advertised()}, {"alive", true}, {"seen_ms", nullptr}});
+    out.push_back(
+        {{"id", config_.replica_id}, {"address", config_.advertised()}, {"alive", true}, {"seen_ms", nullptr}});
     return ok(json{{"replicas", std::move(out)}, {"cluster", false}});
   }
   for (const ReplicaInfo& r : cluster->replicas())

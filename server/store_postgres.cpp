@@ -16,8 +16,8 @@
 // again on the next call; a call that fails is a StoreError (HTTP 503),
 // never a crash, and the replica lock is taken again with the connection.
 
-#include <pqxx/pqxx>
 #include <spdlog/spdlog.h>
+#include <pqxx/pqxx>
 
 #include <atomic>
 #include <chrono>
@@ -126,7 +126,8 @@ class EventListener {
  private:
   class Receiver : public pqxx::notification_receiver {
    public:
-    Receiver(pqxx::connection_base& c, const EventListener& owner) : notification_receiver(c, kChannel), owner_(owner) {}
+    Receiver(pqxx::connection_base& c, const EventListener& owner)
+        : notification_receiver(c, kChannel), owner_(owner) {}
     void operator()(const std::string& payload, int) override { owner_.deliver(payload); }
 
    private:
@@ -287,8 +288,7 @@ class PostgresStore final : public Store, public Cluster {
   void heartbeat(const std::string& address) override {
     run("renew the replica", [&](pqxx::work& w) {
       w.exec_params(std::string("INSERT INTO replicas (id, address, started_ms, seen_ms) VALUES ($1, $2, ") + kNow +
-                        ", " + kNow + ") ON CONFLICT (id) DO UPDATE SET address = excluded.address, seen_ms = " +
-                        kNow,
+                        ", " + kNow + ") ON CONFLICT (id) DO UPDATE SET address = excluded.address, seen_ms = " + kNow,
                     options_.replica_id, address);
       return 0;
     });
@@ -297,12 +297,11 @@ class PostgresStore final : public Store, public Cluster {
   std::vector<ReplicaInfo> replicas() const override {
     return run("read the replicas", [&](pqxx::work& w) {
       std::vector<ReplicaInfo> out;
-      for (const pqxx::row& row :
-           w.exec_params(std::string("SELECT id, address, seen_ms, seen_ms > ") + kNow +
-                         " - $1 AS alive FROM replicas ORDER BY alive DESC, id",
-                         options_.lease_ms))
-        out.push_back({row[0].as<std::string>(), row[1].as<std::string>(), row[2].as<std::int64_t>(),
-                       row[3].as<bool>()});
+      for (const pqxx::row& row : w.exec_params(std::string("SELECT id, address, seen_ms, seen_ms > ") + kNow +
+                                                    " - $1 AS alive FROM replicas ORDER BY alive DESC, id",
+                                                options_.lease_ms))
+        out.push_back(
+            {row[0].as<std::string>(), row[1].as<std::string>(), row[2].as<std::int64_t>(), row[3].as<bool>()});
       return out;
     });
   }
@@ -314,8 +313,9 @@ class PostgresStore final : public Store, public Cluster {
       const int in_flight = w.exec("SELECT count(*) FROM plans WHERE state IN ('queued', 'running')")[0][0].as<int>();
       if (in_flight >= limit) {
         throw HttpError(429, "too_many_requests",
-                        "already " + std::to_string(in_flight) + " plans queued or running in the cluster (the limit is " +
-                            std::to_string(limit) + "); retry later");
+                        "already " + std::to_string(in_flight) +
+                            " plans queued or running in the cluster (the limit is " + std::to_string(limit) +
+                            "); retry later");
       }
       w.exec_params("INSERT INTO plans (id, state, body, updated_ms, request) VALUES ($1, 'queued', $2, $3, $4)",
                     queued.id, queued.body, nowMs(), request);
@@ -402,8 +402,8 @@ class PostgresStore final : public Store, public Cluster {
 
   bool cancelPlan(const std::string& id) override {
     return run("cancel a plan", [&](pqxx::work& w) {
-      pqxx::result r = w.exec_params(
-"UPDATE plans SET cancel = true WHERE id = $1 AND state <> 'done' RETURNING state", id);
+      pqxx::result r =
+          w.exec_params("UPDATE plans SET cancel = true WHERE id = $1 AND state <> 'done' RETURNING state", id);
       if (r.empty()) return false;
       if (r[0][0].as<std::string>() == "queued") finish(w, id, unplannedBody(id, "cancelled"), 200);
       return true;
@@ -447,8 +447,9 @@ class PostgresStore final : public Store, public Cluster {
   }
 
   std::int64_t latestSceneVersion() const override {
-    return run("read the scene version",
-               [&](pqxx::work& w) { return w.exec("SELECT coalesce(max(version), 0) FROM scenes")[0][0].as<std::int64_t>(); });
+    return run("read the scene version", [&](pqxx::work& w) {
+      return w.exec("SELECT coalesce(max(version), 0) FROM scenes")[0][0].as<std::int64_t>();
+    });
   }
 
   void onEvent(std::function<void(const ClusterEvent&)> handler) override {
@@ -529,13 +530,19 @@ class PostgresStore final : public Store, public Cluster {
     return true;
   }
 
-  // An execution's row, owned by this replica.
+  // An execution's row, owned by this replica; unless another replica has
+  // adopted it (this one was cut off for two leases): then ExecutionAdopted,
+  // and the adopter's record stays.
   void putExecutionRow(pqxx::work& w, const StoredRecord& r) const {
-    w.exec_params(
+    pqxx::result put = w.exec_params(
         "INSERT INTO executions (id, state, body, updated_ms, owner) VALUES ($1, $2, $3, $4, $5) "
         "ON CONFLICT (id) DO UPDATE SET state = excluded.state, body = excluded.body, "
-        "updated_ms = excluded.updated_ms, owner = excluded.owner",
+        "updated_ms = excluded.updated_ms, owner = excluded.owner "
+        "WHERE executions.owner IS NULL OR executions.owner = excluded.owner",
         r.id, r.state, r.body, nowMs(), options_.replica_id);
+    if (put.affected_rows() == 0) {
+      throw ExecutionAdopted(r.id);
+    }
   }
 
   // Every 256th plan write: forgets the plans past the newest keep_plans.

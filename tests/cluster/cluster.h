@@ -66,9 +66,14 @@ Answer waitFor(int port, const std::string& path, F ok, std::chrono::millisecond
 // kvp-server as replica `id` of the database at `store`.
 class Replica {
  public:
-  Replica(std::string id, std::string store, fs::path dir, std::vector<std::string> extra = {})
-      : id_(std::move(id)), store_(std::move(store)), dir_(std::move(dir)), extra_(std::move(extra)),
-        port_(test::freePort()) {
+  // `store`: a postgres:// URI (or "memory": a server alone).
+  Replica(std::string id, std::string store, fs::path dir, std::vector<std::string> extra = {}, int plan_threads = 1)
+      : id_(std::move(id)),
+        store_(std::move(store)),
+        dir_(std::move(dir)),
+        extra_(std::move(extra)),
+        port_(test::freePort()),
+        plan_threads_(plan_threads) {
     start();
   }
   void start() {
@@ -88,7 +93,7 @@ class Replica {
                                   "--lease-ms",
                                   "1500",
                                   "--plan-threads",
-                                  "1",
+                                  std::to_string(plan_threads_),
                                   "--max-concurrent-plans",
                                   "400"};
     args.insert(args.end(), extra_.begin(), extra_.end());
@@ -96,7 +101,8 @@ class Replica {
   }
   // Waits for /v1/ready; false (and the log in `why`) if it does not come.
   bool ready(std::string& why, std::chrono::milliseconds timeout = 60s) const {
-    Answer a = waitFor(port_, "/v1/ready", [](const Answer& x) { return x.status == 200; }, timeout);
+    Answer a = waitFor(
+        port_, "/v1/ready", [](const Answer& x) { return x.status == 200; }, timeout);
     if (a.status != 200) why = id_ + " not ready: " + process_->log();
     return a.status == 200;
   }
@@ -113,6 +119,7 @@ class Replica {
   fs::path dir_;
   std::vector<std::string> extra_;
   int port_;
+  int plan_threads_;
   std::unique_ptr<e2e::ChildProcess> process_;
 };
 
@@ -151,7 +158,8 @@ class Nginx {
       why = "deploy/nginx/kvp.conf has no upstream server lines to replace";
       return false;
     }
-    Answer a = waitFor(port_, "/v1/health", [](const Answer& x) { return x.status == 200; }, 20s);
+    Answer a = waitFor(
+        port_, "/v1/health", [](const Answer& x) { return x.status == 200; }, 20s);
     if (a.status != 200) why = "nginx does not answer: " + test::readFile(error_log_) + process_->log();
     return a.status == 200;
   }

@@ -113,8 +113,8 @@ TEST_F(ClusterTest, ASceneThroughOneReplicaIsPlannedOnThroughAnother) {
   EXPECT_NE(actionsOf(after.body).find("bottle0"), std::string::npos) << actionsOf(after.body);
   EXPECT_EQ(after.body["scene"].value("version", 0), version);
   // r3 catches up by itself (its heartbeat), and answers for r2's plan.
-  Answer r3_scene =
-      waitFor(r3.port(), "/v1/scene", [&](const Answer& a) { return a.body.value("version", 0) == version; }, 10s);
+  Answer r3_scene = waitFor(
+      r3.port(), "/v1/scene", [&](const Answer& a) { return a.body.value("version", 0) == version; }, 10s);
   EXPECT_EQ(r3_scene.body.value("version", 0), version) << r3.log();
   Answer got = r3.call("GET", "/v1/plans/" + after.body["plan_id"].get<std::string>());
   ASSERT_EQ(got.status, 200) << got.body.dump();
@@ -209,12 +209,14 @@ TEST_F(ClusterTest, AReplicaKilledMidPlanHasItsJobTakenOverByAnother) {
   Answer next = call(nginx_->port(), "POST", "/v1/plan", kScenePlan);
   ASSERT_EQ(next.status, 200) << next.body.dump();
   EXPECT_NE(next.body.value("replica", first), first);
-  // A cancel reaches a job wherever it runs.
-  Answer another = call(nginx_->port(), "POST", "/v1/plan", slow);
+  // A cancel reaches a job wherever it runs (this one would search for 60 s).
+  json slower = slow;
+  slower["limits"]["timeout_ms"] = 60000;
+  Answer another = call(nginx_->port(), "POST", "/v1/plan", slower);
   ASSERT_EQ(another.status, 202);
   const std::string id2 = another.body["plan_id"];
-  waitFor(nginx_->port(), "/v1/plans/" + id2, [](const Answer& a) { return a.body.value("state", "") == "running"; },
-          10s);
+  waitFor(
+      nginx_->port(), "/v1/plans/" + id2, [](const Answer& a) { return a.body.value("state", "") == "running"; }, 10s);
   for (const auto& r : replicas_) {
     if (r->id() == first) continue;
     Answer cancelled = r->call("DELETE", "/v1/plans/" + id2);
@@ -222,7 +224,7 @@ TEST_F(ClusterTest, AReplicaKilledMidPlanHasItsJobTakenOverByAnother) {
     break;
   }
   Answer ended = waitFor(
-      nginx_->port(), "/v1/plans/" + id2, [](const Answer& a) { return a.body.value("state", "") == "done"; }, 10s);
+      nginx_->port(), "/v1/plans/" + id2, [](const Answer& a) { return a.body.value("state", "") == "done"; }, 30s);
   EXPECT_EQ(ended.body.value("status", ""), "cancelled") << ended.body.dump();
 }
 
@@ -319,8 +321,8 @@ TEST_F(ClusterTest, AReplicaKilledMidExecutionHasItsRobotsStoppedByAnother) {
   // r2 adopts it once r1 has missed two leases (3 s), stops the robots and
   // records it.
   Answer after = waitFor(
-      r2.port(), "/v1/executions/" + id,
-      [](const Answer& a) { return a.body.value("state", "") == "interrupted"; }, 20s);
+      r2.port(), "/v1/executions/" + id, [](const Answer& a) { return a.body.value("state", "") == "interrupted"; },
+      20s);
   EXPECT_EQ(after.body.value("state", ""), "interrupted") << after.body.dump() << r2.log();
   EXPECT_NE(after.body.value("reason", "").find("replica r2 took its robots over"), std::string::npos)
       << after.body.dump();

@@ -13,9 +13,9 @@
 #include <string>
 
 #include "core/error.h"
+#include "postgres_server.h"
 #include "server/cluster.h"
 #include "server/store.h"
-#include "postgres_server.h"
 #include "server_process.h"
 #include "store_contract.h"
 
@@ -31,7 +31,8 @@ using test::ServerProcess;
 class PostgresStoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (!havePostgres()) GTEST_SKIP() << "no PostgreSQL 15 server binaries in " << test::pg::kBin << " (deploy/setup.sh)";
+    if (!havePostgres())
+      GTEST_SKIP() << "no PostgreSQL 15 server binaries in " << test::pg::kBin << " (deploy/setup.sh)";
     pg_ = std::make_unique<Postgres>(::testing::UnitTest::GetInstance()->current_test_info()->name());
   }
   std::unique_ptr<Postgres> pg_;
