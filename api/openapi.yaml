@@ -204,6 +204,87 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
         '413': {$ref: '#/components/responses/Error'}
+  /v1/scenes:
+    get:
+      tags: [scene]
+      operationId: listScenes
+      summary: Every scene by name, with its newest version
+      description: |
+        "default" is the scene of /v1/scene (the robots', executed); the others
+        are named scenes (other cells), planned on with "scene" in a plan
+        request. On a PostgreSQL store, every replica's.
+      responses:
+        '200':
+          description: the scenes, sorted by name
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [scenes]
+                properties:
+                  scenes:
+                    type: array
+                    items:
+                      type: object
+                      required: [name, version]
+                      properties:
+                        name: {type: string}
+                        version: {type: integer, nullable: true, description: "null: none stored yet"}
+        '401': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+  /v1/scenes/{name}:
+    parameters:
+      - name: name
+        in: path
+        required: true
+        description: "1 to 64 letters, digits, '_', '-' or '.' (not first); default: the scene of /v1/scene"
+        schema: {type: string, pattern: '^[A-Za-z0-9_-][A-Za-z0-9_.-]{0,63}$'}
+    get:
+      tags: [scene]
+      operationId: getNamedScene
+      summary: A named scene's document and its version (as GET /v1/scene)
+      responses:
+        '200':
+          description: the scene
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [version, name, scene]
+                properties:
+                  version: {type: integer, minimum: 1}
+                  name: {type: string}
+                  scene: {$ref: '#/components/schemas/SceneDocument'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+    put:
+      tags: [scene]
+      operationId: putNamedScene
+      summary: Make or replace a named scene (as PUT /v1/scene)
+      parameters:
+        - name: base
+          in: query
+          required: false
+          description: folder inside the model roots that relative paths resolve against (default the first root)
+          schema: {type: string}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/SceneDocument'}
+      responses:
+        '200':
+          description: the scene is made (version 1) or replaced
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SceneVersion'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
   /v1/scene/volumes:
     get:
       tags: [scene]
@@ -912,6 +993,12 @@ components:
         problem:
           type: string
           description: problem text or path, or "scene" to plan on the server's scene; absent when the domain text holds the problem
+        scene:
+          type: string
+          description: |
+            scene plans only: the named scene to plan on (/v1/scenes/{name});
+            default: the scene of /v1/scene. Plans on other scenes are not
+            executed here.
         goal:
           type: string
           description: a goal in KVP notation, for a problem that has none

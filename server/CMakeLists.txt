@@ -12,7 +12,8 @@ find_package(SQLite3 REQUIRED)
 pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
 
 add_library(kvp_server_lib STATIC
-  http.cpp http_connection.cpp config.cpp metrics.cpp request_body.cpp model_roots.cpp scene_store.cpp plan_queue.cpp
+  http.cpp http_connection.cpp config.cpp metrics.cpp request_body.cpp model_roots.cpp scene_store.cpp
+  scene_registry.cpp plan_queue.cpp
   routes_plan.cpp routes_scene.cpp routes_check.cpp routes_execution.cpp routes_events.cpp routes_ui.cpp
   volume_json.cpp service.cpp
   store_memory.cpp store_sqlite.cpp store_postgres.cpp)

@@ -119,9 +119,9 @@ class Cluster {
   // caller stops their robots and records them interrupted.
   virtual std::vector<StoredRecord> adoptOrphanExecutions(bool own_too) = 0;
 
-  // The newest scene version in the database (0: none): cheap, for
+  // Scene `name`'s newest version in the database (0: none): cheap, for
   // replicas to catch up with a change another one made.
-  virtual std::int64_t latestSceneVersion() const = 0;
+  virtual std::int64_t latestSceneVersion(const std::string& name) const = 0;
 
   // Calls `handler` with every event, on a thread of the cluster's (one
   // handler; set before the first event matters). Events may be lost while

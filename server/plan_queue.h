@@ -63,6 +63,7 @@ struct PlanJob {
   std::shared_ptr<const Scene> scene;               // the snapshot planned on
   std::shared_ptr<const knowledge::Domain> domain;  // the domain
   ScenePlanRequest scene_request;                   // the request
+  std::string scene_name = kDefaultScene;           // which scene it plans on (SceneRegistry)
   std::size_t bytes = 0;                            // its JSON answer when done (guarded by the PlanQueue's lock)
   // In a cluster:
   std::string request;                    // what another replica needs to plan it (JSON text, PlanRoutes)

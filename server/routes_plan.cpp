@@ -33,6 +33,7 @@ const std::vector<knowledge::SearchKind> kSearches = {knowledge::SearchKind::kAu
 struct PlanRequest {
   std::string domain_text, domain_name;
   bool scene = false;
+  std::string scene_name = kDefaultScene;  // scene plans: which scene (SceneRegistry)
   std::optional<std::string> problem_text;
   std::string problem_name;
   std::string goal;
@@ -99,9 +100,9 @@ Response answer(const nlohmann::ordered_json& body, int status = 200) { return R
 }  // namespace
 
 PlanRequest PlanRoutes::read(const json& body) const {
-  kBodyReader.checkFields(
-      body, "",
-      {"domain", "problem", "goal", "stay_unless", "prior", "search", "limits", "wait", "validate", "arrange"});
+  kBodyReader.checkFields(body, "",
+                          {"domain", "problem", "scene", "goal", "stay_unless", "prior", "search", "limits", "wait",
+                           "validate", "arrange"});
   PlanRequest pr;
   std::string domain = kBodyReader.requiredString(body, "domain", "");
   std::tie(pr.domain_text, pr.domain_name) = roots_.resolveText(domain, "domain", false);
@@ -113,6 +114,11 @@ PlanRequest PlanRoutes::read(const json& body) const {
       pr.problem_text = text;
       pr.problem_name = name;
     }
+  }
+  if (auto scene = kBodyReader.optionalString(body, "scene", "")) {
+    if (!pr.scene) kBodyReader.fail("scene", "applies to plans on the scene (\"problem\": \"scene\")");
+    SceneRegistry::checkName(*scene, "scene");
+    pr.scene_name = *scene;
   }
   if (auto goal = kBodyReader.optionalString(body, "goal", "")) pr.goal = *goal;
   if (auto stay = kBodyReader.optionalString(body, "stay_unless", "")) {
@@ -157,7 +163,7 @@ PlanRequest PlanRoutes::read(const json& body) const {
   return pr;
 }
 
-PlanRoutes::PlanRoutes(const Config& config, const ModelRoots& roots, SceneStore& scenes, PlanQueue& plans)
+PlanRoutes::PlanRoutes(const Config& config, const ModelRoots& roots, SceneRegistry& scenes, PlanQueue& plans)
     : config_(config), roots_(roots), scenes_(scenes), plans_(plans) {
   plans_.setRecorder([](const PlanJob& job, PlanJob::State state) { return planRecord(job, state).dump(); });
   plans_.setRebuilder([this](PlanJob& job, const std::string& request) { rebuild(job, request); });
@@ -184,8 +190,9 @@ PlanRoutes::Work PlanRoutes::scenePlan(const PlanRequest& pr, std::shared_ptr<co
   } catch (const Error& e) {
     throw pointedAt(e, pr);
   }
-  return [state, domain, spr](PlanJob& j) mutable {
+  return [state, domain, spr, name = pr.scene_name](PlanJob& j) mutable {
     spr.limits.cancel = &j.cancel;
+    j.scene_name = name;
     auto result = std::make_shared<const ScenePlanResult>(state->session->plan(*domain, spr));
     j.status = knowledge::toString(result->result.status);
     j.solution = result;
@@ -254,9 +261,11 @@ Response PlanRoutes::post(const Request& req) {
   auto job = plans_.newJob();
   if (pr.scene) {
     ScenePlanRequest spr = sceneRequest(pr);
-    if (start_hook_) start_hook_(spr);
-    scenes_.catchUp();  // in a cluster: the newest version, whoever wrote it
-    std::shared_ptr<const SceneState> state = scenes_.current();
+    // Where the robots stand is known of the default scene's (the executed one).
+    if (start_hook_ && pr.scene_name == kDefaultScene) start_hook_(spr);
+    SceneStore& scenes = scenes_.get(pr.scene_name, "scene");
+    scenes.catchUp();  // in a cluster: the newest version, whoever wrote it
+    std::shared_ptr<const SceneState> state = scenes.current();
     job->work = scenePlan(pr, state, spr);
     if (plans_.clustered()) job->request = clusterRequest(body, pr, state->scene->version(), spr).dump();
   } else {
@@ -296,8 +305,9 @@ void PlanRoutes::rebuild(PlanJob& job, const std::string& request) const {
     job.work = textPlan(pr);
     return;
   }
-  scenes_.catchUp();
-  std::shared_ptr<const SceneState> state = scenes_.current();
+  SceneStore& scenes = scenes_.get(pr.scene_name, "scene");
+  scenes.catchUp();
+  std::shared_ptr<const SceneState> state = scenes.current();
   const auto wanted = r.value("scene_version", std::uint64_t{0});
   if (state->scene->version() != wanted) {
     throw HttpError(409, "conflict",
@@ -420,7 +430,7 @@ Response PlanRoutes::motion(const Request& req) {
   // in the session of the scene as it is now.
   ordered_json swept = ordered_json::array();
   const std::string& place = m.to != job->scene_request.problem.home_location ? m.to : m.from;
-  std::shared_ptr<const SceneState> state = scenes_.current();
+  std::shared_ptr<const SceneState> state = scenes_.get(job->scene_name).current();
   if (state->session && place != job->scene_request.problem.home_location) {
     try {
       swept = hullsJson(state->session->sweptVolume(m.manipulator, place));

@@ -1,12 +1,13 @@
 #pragma once
 // The plan routes of kvp-server (api/openapi.yaml, docs/service.md):
-//   POST   /v1/plan        {domain, problem?, goal?, stay_unless?, search?, limits?, wait?, validate?}
+//   POST   /v1/plan        {domain, problem?, scene?, goal?, stay_unless?, search?, limits?, wait?, validate?}
 //   GET    /v1/plans/{id}  ?format=json|text|dot
 //   DELETE /v1/plans/{id}  -> {plan_id, cancelled}
 // A request is read and checked, and its domain and problem parsed, on the
 // HTTP thread (so a mistake is a 4xx at once); grounding and search run on
 // the PlanQueue's workers. "problem": "scene" plans on the current scene
-// with its kvp::Session (the snapshot is the plan's for as long as it runs).
+// with its kvp::Session (the snapshot is the plan's for as long as it runs);
+// "scene": NAME picks a named scene (server/scene_registry.h).
 
 #include <functional>
 
@@ -14,7 +15,7 @@
 #include "server/http.h"
 #include "server/model_roots.h"
 #include "server/plan_queue.h"
-#include "server/scene_store.h"
+#include "server/scene_registry.h"
 
 namespace kvp::server {
 
@@ -24,7 +25,7 @@ class PlanRoutes {
  public:
   // Sets the plans' recorder (what the store keeps of a plan) and, for a
   // cluster, their rebuilder (another replica's job planned here).
-  PlanRoutes(const Config& config, const ModelRoots& roots, SceneStore& scenes, PlanQueue& plans);
+  PlanRoutes(const Config& config, const ModelRoots& roots, SceneRegistry& scenes, PlanQueue& plans);
 
   // Fills in where a scene plan starts (ScenePlanRequest::problem.arm_at and
   // holding) when the robots are not at home: where the last execution
@@ -80,7 +81,7 @@ class PlanRoutes {
   StartHook start_hook_;
   const Config& config_;
   const ModelRoots& roots_;
-  SceneStore& scenes_;
+  SceneRegistry& scenes_;
   PlanQueue& plans_;
 };
 

@@ -90,22 +90,37 @@ Response SceneRoutes::volumes(const Request&) {
   return Response::json(200, ordered_json{{"version", state->scene->version()}, {"volumes", std::move(out)}}.dump());
 }
 
-Response SceneRoutes::get(const Request&) {
-  auto state = scenes_.current();
+Response SceneRoutes::get(const Request&) { return sceneOf(scenes_); }
+Response SceneRoutes::put(const Request& req) { return replaceIn(scenes_, req); }
+Response SceneRoutes::getNamed(const Request& req) { return sceneOf(registry_.get(req.params.at("name"))); }
+Response SceneRoutes::putNamed(const Request& req) {
+  return replaceIn(registry_.getOrMake(req.params.at("name")), req);
+}
+
+Response SceneRoutes::list(const Request&) {
+  json out = json::array();
+  for (const auto& [name, version] : registry_.versions()) {
+    out.push_back({{"name", name}, {"version", version > 0 ? json(version) : json(nullptr)}});
+  }
+  return ok(json{{"scenes", std::move(out)}});
+}
+
+Response SceneRoutes::sceneOf(SceneStore& scenes) const {
+  auto state = scenes.current();
   const Scene& scene = *state->scene;
   return Response::json(
       200, nlohmann::ordered_json{{"version", scene.version()}, {"name", scene.name()}, {"scene", sceneToJson(scene)}}
                .dump());
 }
 
-Response SceneRoutes::put(const Request& req) {
+Response SceneRoutes::replaceIn(SceneStore& scenes, const Request& req) const {
   json doc = parseBody(req);
   std::string base = req.queryValue("base");
   std::string base_dir = base.empty() ? roots_.first() : roots_.confine(base, roots_.first(), "base");
   confineSceneFiles(roots_, doc, base_dir);
   Scene scene = Scene::fromJson(req.body, "", base_dir);
-  auto state = scenes_.replace(scene);
-  log()->info("scene '{}' replaced (version {})", state->scene->name(), state->scene->version());
+  auto state = scenes.replace(scene);
+  log()->info("scene {} ('{}') replaced (version {})", scenes.name(), state->scene->name(), state->scene->version());
   return ok(json{{"version", state->scene->version()}, {"name", state->scene->name()}});
 }
 

@@ -35,7 +35,7 @@ std::shared_ptr<const SceneState> SceneStore::restored(const std::pair<std::int6
 void SceneStore::startLoading(const std::string& file) {
   std::optional<std::pair<std::int64_t, std::string>> kept;
   try {
-    kept = store_.latestScene();
+    kept = store_.latestScene(name_);
   } catch (const std::exception& e) {
     log()->error("cannot read the stored scene: {}", e.what());
   }
@@ -63,14 +63,14 @@ void SceneStore::startLoading(const std::string& file) {
       if (state || file.empty()) break;
       try {
         state = withSession(Scene::fromFile(file));
-        store_.putScene(static_cast<std::int64_t>(state->scene->version()), sceneToJson(*state->scene).dump());
+        store_.putScene(name_, static_cast<std::int64_t>(state->scene->version()), sceneToJson(*state->scene).dump());
         log()->info("scene '{}' loaded from {} in {:.1f} ms", state->scene->name(), file, millisSince(start));
       } catch (const SceneVersionTaken&) {
         // A replica starting at the same time stored it first: take its.
         state = nullptr;
         log()->info("scene file {}: another replica stored the scene first; restoring its", file);
         try {
-          kept = store_.latestScene();
+          kept = store_.latestScene(name_);
         } catch (const std::exception& e) {
           error = e.what();
           break;
@@ -91,6 +91,23 @@ void SceneStore::startLoading(const std::string& file) {
   });
 }
 
+bool SceneStore::loadStored() {
+  std::lock_guard<std::mutex> edit(edit_mutex_);
+  std::optional<std::pair<std::int64_t, std::string>> kept = store_.latestScene(name_);
+  if (!kept) return false;
+  auto start = Clock::now();
+  std::shared_ptr<const SceneState> state = restored(*kept);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    state_ = state;
+    load_error_.clear();
+  }
+  log()->info("scene '{}' version {} restored from {} in {:.1f} ms", name_, kept->first, store_.describe(),
+              millisSince(start));
+  changed(*state->scene);
+  return true;
+}
+
 void SceneStore::catchUp() {
   if (!store_.cluster()) return;
   std::lock_guard<std::mutex> edit(edit_mutex_);
@@ -107,8 +124,8 @@ void SceneStore::catchUpLocked() {
     if (state_) have = static_cast<std::int64_t>(state_->scene->version());
   }
   try {
-    if (cluster->latestSceneVersion() <= have) return;
-    std::optional<std::pair<std::int64_t, std::string>> kept = store_.latestScene();
+    if (cluster->latestSceneVersion(name_) <= have) return;
+    std::optional<std::pair<std::int64_t, std::string>> kept = store_.latestScene(name_);
     if (!kept || kept->first <= have) return;
     auto start = Clock::now();
     std::shared_ptr<const SceneState> next = restored(*kept);
@@ -158,7 +175,7 @@ SceneStore::Status SceneStore::status() const {
 }
 
 void SceneStore::publish(std::shared_ptr<const SceneState> next) {
-  store_.putScene(static_cast<std::int64_t>(next->scene->version()), sceneToJson(*next->scene).dump());
+  store_.putScene(name_, static_cast<std::int64_t>(next->scene->version()), sceneToJson(*next->scene).dump());
   {
     std::lock_guard<std::mutex> lock(mutex_);
     state_ = next;

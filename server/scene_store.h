@@ -38,8 +38,10 @@ struct SceneState {
 class SceneStore {
  public:
   // `cache_folder`: SessionOptions::cache_folder of the sessions made for a
-  // loaded or replaced scene ("" for none).
-  SceneStore(std::string cache_folder, Store& store) : cache_folder_(std::move(cache_folder)), store_(store) {}
+  // loaded or replaced scene ("" for none). `name`: the scene's name in the
+  // store (kDefaultScene: the one of /v1/scene and of the robots).
+  SceneStore(std::string cache_folder, Store& store, std::string name = kDefaultScene)
+      : cache_folder_(std::move(cache_folder)), store_(store), name_(std::move(name)) {}
   ~SceneStore();  // waits for a background load
   SceneStore(const SceneStore&) = delete;
   SceneStore& operator=(const SceneStore&) = delete;
@@ -77,6 +79,12 @@ class SceneStore {
   // for no change). @throws what current() and `change` throw.
   std::shared_ptr<const SceneState> edit(const std::function<std::optional<Scene>(const Scene&)>& change);
 
+  // Restores the newest stored version on this thread (a named scene's
+  // first use); false when the store has none. @throws StoreError, and
+  // what Scene::fromJson and Session::create throw.
+  bool loadStored();
+  const std::string& name() const { return name_; }
+
   // In a cluster: takes the store's newest version if it is newer than the
   // current one (a new session for it); a failure is logged. No-op on a
   // store of one server, and while loading.
@@ -96,6 +104,7 @@ class SceneStore {
 
   std::string cache_folder_;
   Store& store_;
+  std::string name_;
   mutable std::mutex change_mutex_;  // guards on_change_ and its calls
   std::function<void(const Scene&)> on_change_;
   mutable std::mutex mutex_;  // guards state_, loading_, load_error_

@@ -24,9 +24,10 @@ Service::Service(Config config)
                        StoreOptions{config_.replica_id.empty() ? "kvp" : config_.replica_id, config_.lease_ms})),
       roots_(config_.model_roots),
       scenes_(config_.cache_folder, *store_),
+      registry_(scenes_, config_.cache_folder, *store_),
       plans_(config_, metrics_, *store_),
-      plan_routes_(config_, roots_, scenes_, plans_),
-      scene_routes_(roots_, scenes_),
+      plan_routes_(config_, roots_, registry_, plans_),
+      scene_routes_(roots_, scenes_, registry_),
       check_routes_(scenes_),
       execution_(makeExecutionRoutes()),
       ui_routes_(config_.ui_dir.empty() ? defaultUiFolder() : config_.ui_dir) {
@@ -38,7 +39,10 @@ Service::Service(Config config)
   sources.arms = [this] { return execution_->armsEvent(); };
   events_ = std::make_unique<EventRoutes>(std::move(sources));
   if (Cluster* cluster = store_->cluster()) {
-    plans_.onHeartbeat([this] { scenes_.catchUp(); });
+    plans_.onHeartbeat([this] {
+      scenes_.catchUp();
+      registry_.catchUp();
+    });
     cluster->onEvent([this](const ClusterEvent& e) {
       if (e.kind == ClusterEvent::Kind::kScene) {
         // Not on the listener's thread: a new session can take seconds.
@@ -162,6 +166,9 @@ std::vector<Route> Service::routes() {
       {"POST", "/v1/scene/objects", h(&scene_routes_, &SceneRoutes::addObject), false},
       {"PATCH", "/v1/scene/objects/{id}", h(&scene_routes_, &SceneRoutes::patchObject), false},
       {"DELETE", "/v1/scene/objects/{id}", h(&scene_routes_, &SceneRoutes::deleteObject), false},
+      {"GET", "/v1/scenes", h(&scene_routes_, &SceneRoutes::list), false},
+      {"GET", "/v1/scenes/{name}", h(&scene_routes_, &SceneRoutes::getNamed), false},
+      {"PUT", "/v1/scenes/{name}", h(&scene_routes_, &SceneRoutes::putNamed), false},
       // server/routes_plan.cpp
       {"POST", "/v1/plan", h(&plan_routes_, &PlanRoutes::post), false},
       {"GET", "/v1/plans/{id}", h(&plan_routes_, &PlanRoutes::get), false},
@@ -208,6 +215,12 @@ std::unique_ptr<ExecutionRoutes> Service::makeExecutionRoutes() {
       throw HttpError(409, "conflict", "plan '" + id + "' is still " + stateName(state));
     }
     // Done: the job's results no longer change.
+    if (job->scene_name != kDefaultScene) {
+      throw HttpError(409, "conflict",
+                      "plan '" + id + "' is on scene '" + job->scene_name +
+                          "', whose robots this server does not command: only plans on the default scene "
+                          "(/v1/scene) are executed");
+    }
     if (!job->scene_plan || job->scene_plan->result.status != knowledge::PlanStatus::kSolved) {
       throw HttpError(
           409, "conflict",

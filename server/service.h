@@ -22,6 +22,7 @@
 #include "server/routes_plan.h"
 #include "server/routes_scene.h"
 #include "server/routes_ui.h"
+#include "server/scene_registry.h"
 #include "server/scene_store.h"
 
 namespace kvp::server {
@@ -76,6 +77,7 @@ class Service {
   Metrics metrics_;
   ModelRoots roots_;
   SceneStore scenes_;
+  SceneRegistry registry_;  // scenes_ as "default", and the named scenes
   PlanQueue plans_;
   PlanRoutes plan_routes_;
   SceneRoutes scene_routes_;

@@ -33,6 +33,9 @@ class StoreError : public HttpError {
   explicit StoreError(const std::string& message) : HttpError(503, "unavailable", "the store: " + message) {}
 };
 
+// The name of the scene of /v1/scene (and of kvp-server's robots).
+inline const std::string kDefaultScene = "default";
+
 // A scene version that another replica wrote first (a cluster's store
 // never replaces a version): the change must be made again on the newest.
 class SceneVersionTaken : public HttpError {
@@ -84,11 +87,14 @@ class Store {
   // Executions whose state is `state`, oldest first.
   virtual std::vector<StoredRecord> executionsIn(const std::string& state) const = 0;
 
-  // A scene version (its document, as GET /v1/scene answers it). Versions
-  // past the newest `keep_scenes` are forgotten.
-  virtual void putScene(std::int64_t version, const std::string& document) = 0;
-  // The newest version and its document, or nullopt.
-  virtual std::optional<std::pair<std::int64_t, std::string>> latestScene() const = 0;
+  // A version of scene `name` ("default": the scene of /v1/scene; others:
+  // /v1/scenes/{name}), its document as GET answers it. Versions of a name
+  // past its newest `keep_scenes` are forgotten.
+  virtual void putScene(const std::string& name, std::int64_t version, const std::string& document) = 0;
+  // Scene `name`'s newest version and its document, or nullopt.
+  virtual std::optional<std::pair<std::int64_t, std::string>> latestScene(const std::string& name) const = 0;
+  // The names of the stored scenes, sorted.
+  virtual std::vector<std::string> sceneNames() const = 0;
 
   // What replicas sharing this store coordinate through it (server/cluster.h);
   // nullptr for a store of one server (SQLite, memory).

@@ -48,15 +48,23 @@ class MemoryStore final : public Store {
     return in(executions_, state);
   }
 
-  void putScene(std::int64_t version, const std::string& document) override {
+  void putScene(const std::string& name, std::int64_t version, const std::string& document) override {
     std::lock_guard lock(mutex_);
-    scenes_[version] = document;
-    while (scenes_.size() > keep_scenes) scenes_.erase(scenes_.begin());
+    auto& versions = scenes_[name];
+    versions[version] = document;
+    while (versions.size() > keep_scenes) versions.erase(versions.begin());
   }
-  std::optional<std::pair<std::int64_t, std::string>> latestScene() const override {
+  std::optional<std::pair<std::int64_t, std::string>> latestScene(const std::string& name) const override {
     std::lock_guard lock(mutex_);
-    if (scenes_.empty()) return std::nullopt;
-    return *scenes_.rbegin();
+    auto it = scenes_.find(name);
+    if (it == scenes_.end() || it->second.empty()) return std::nullopt;
+    return *it->second.rbegin();
+  }
+  std::vector<std::string> sceneNames() const override {
+    std::lock_guard lock(mutex_);
+    std::vector<std::string> out;
+    for (const auto& [name, versions] : scenes_) out.push_back(name);
+    return out;
   }
 
  private:
@@ -95,7 +103,7 @@ class MemoryStore final : public Store {
   mutable std::mutex mutex_;
   std::map<std::string, std::uint64_t> counters_;
   Table plans_, executions_;
-  std::map<std::int64_t, std::string> scenes_;
+  std::map<std::string, std::map<std::int64_t, std::string>> scenes_;  // name -> version -> document
 };
 
 }  // namespace

@@ -53,6 +53,10 @@ const char* const kMigrations[] = {
     "ALTER TABLE executions ADD COLUMN owner TEXT;"
     "CREATE TABLE replicas (id TEXT PRIMARY KEY, address TEXT NOT NULL, started_ms BIGINT NOT NULL,"
     "  seen_ms BIGINT NOT NULL);",
+    // 2 -> 3: scenes by name (the one of before is "default").
+    "ALTER TABLE scenes ADD COLUMN name TEXT NOT NULL DEFAULT 'default';"
+    "ALTER TABLE scenes DROP CONSTRAINT scenes_pkey;"
+    "ALTER TABLE scenes ADD PRIMARY KEY (name, version);",
 };
 constexpr int kSchemaVersion = static_cast<int>(sizeof(kMigrations) / sizeof(kMigrations[0]));
 // pg_advisory locks: the migration (per transaction), a replica id (per
@@ -65,7 +69,7 @@ constexpr std::int64_t kQueueLock = 0x4b5650'03;
 constexpr std::int64_t kExecutionLock = 0x4b5650'04;
 constexpr std::chrono::seconds kLockWait{3};
 // The channel of the cluster's events. Payloads: "queued ID", "claimed ID
-// REPLICA", "done ID", "scene VERSION".
+// REPLICA", "done ID", "scene VERSION NAME".
 constexpr const char* kChannel = "kvp_events";
 // The database's clock in ms since the epoch (leases are timed by it).
 constexpr const char* kNow = "(extract(epoch from clock_timestamp()) * 1000)::bigint";
@@ -152,11 +156,13 @@ class EventListener {
       e.id = rest;
     } else if (kind == "scene") {
       e.kind = ClusterEvent::Kind::kScene;
+      const std::size_t named = rest.find(' ');
       try {
-        e.version = std::stoll(rest);
+        e.version = std::stoll(rest.substr(0, named));
       } catch (const std::exception&) {
         return;
       }
+      e.id = named == std::string::npos ? kDefaultScene : rest.substr(named + 1);
     } else {
       return;
     }
@@ -261,22 +267,33 @@ class PostgresStore final : public Store, public Cluster {
   std::vector<StoredRecord> executionsIn(const std::string& state) const override { return in("executions", state); }
 
   // Versions are never replaced: another replica may have written this one.
-  void putScene(std::int64_t version, const std::string& document) override {
+  void putScene(const std::string& name, std::int64_t version, const std::string& document) override {
     run("write a scene version", [&](pqxx::work& w) {
       pqxx::result r = w.exec_params(
-          "INSERT INTO scenes (version, document, saved_ms) VALUES ($1, $2, $3) ON CONFLICT (version) DO NOTHING",
-          version, document, nowMs());
+          "INSERT INTO scenes (name, version, document, saved_ms) VALUES ($1, $2, $3, $4) "
+          "ON CONFLICT (name, version) DO NOTHING",
+          name, version, document, nowMs());
       if (r.affected_rows() == 0) throw SceneVersionTaken(version);
-      w.exec_params("DELETE FROM scenes WHERE version <= $1", version - static_cast<std::int64_t>(keep_scenes));
-      w.exec_params("SELECT pg_notify($1, $2)", kChannel, "scene " + std::to_string(version));
+      w.exec_params("DELETE FROM scenes WHERE name = $1 AND version <= $2", name,
+                    version - static_cast<std::int64_t>(keep_scenes));
+      w.exec_params("SELECT pg_notify($1, $2)", kChannel, "scene " + std::to_string(version) + " " + name);
       return 0;
     });
   }
-  std::optional<std::pair<std::int64_t, std::string>> latestScene() const override {
+  std::optional<std::pair<std::int64_t, std::string>> latestScene(const std::string& name) const override {
     return run("read the scene", [&](pqxx::work& w) -> std::optional<std::pair<std::int64_t, std::string>> {
-      pqxx::result r = w.exec("SELECT version, document FROM scenes ORDER BY version DESC LIMIT 1");
+      pqxx::result r =
+          w.exec_params("SELECT version, document FROM scenes WHERE name = $1 ORDER BY version DESC LIMIT 1", name);
       if (r.empty()) return std::nullopt;
       return std::make_pair(r[0][0].as<std::int64_t>(), r[0][1].as<std::string>());
+    });
+  }
+  std::vector<std::string> sceneNames() const override {
+    return run("read the scene names", [&](pqxx::work& w) {
+      std::vector<std::string> out;
+      for (const pqxx::row& row : w.exec("SELECT DISTINCT name FROM scenes ORDER BY name"))
+        out.push_back(row[0].as<std::string>());
+      return out;
     });
   }
 
@@ -446,9 +463,10 @@ class PostgresStore final : public Store, public Cluster {
     });
   }
 
-  std::int64_t latestSceneVersion() const override {
+  std::int64_t latestSceneVersion(const std::string& name) const override {
     return run("read the scene version", [&](pqxx::work& w) {
-      return w.exec("SELECT coalesce(max(version), 0) FROM scenes")[0][0].as<std::int64_t>();
+      return w.exec_params("SELECT coalesce(max(version), 0) FROM scenes WHERE name = $1", name)[0][0]
+          .as<std::int64_t>();
     });
   }
 

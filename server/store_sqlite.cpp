@@ -31,6 +31,12 @@ const char* const kMigrations[] = {
     "CREATE INDEX executions_by_state ON executions (state);"
     "CREATE INDEX plans_by_state ON plans (state);"
     "CREATE TABLE scenes (version INTEGER PRIMARY KEY, document TEXT NOT NULL, saved_ms INTEGER NOT NULL);",
+    // 1 -> 2: scenes by name (the one of before is "default").
+    "CREATE TABLE named_scenes (name TEXT NOT NULL, version INTEGER NOT NULL, document TEXT NOT NULL,"
+    "  saved_ms INTEGER NOT NULL, PRIMARY KEY (name, version));"
+    "INSERT INTO named_scenes SELECT 'default', version, document, saved_ms FROM scenes;"
+    "DROP TABLE scenes;"
+    "ALTER TABLE named_scenes RENAME TO scenes;",
 };
 constexpr int kSchemaVersion = static_cast<int>(sizeof(kMigrations) / sizeof(kMigrations[0]));
 
@@ -166,15 +172,15 @@ class SqliteStore final : public Store {
     return in("executions", state);
   }
 
-  void putScene(std::int64_t version, const std::string& document) override {
+  void putScene(const std::string& name, std::int64_t version, const std::string& document) override {
     std::lock_guard lock(mutex_);
     exec("BEGIN IMMEDIATE");
     try {
-      Statement put(db_, "INSERT OR REPLACE INTO scenes (version, document, saved_ms) VALUES (?1, ?2, ?3)");
-      put.bind(1, version).bind(2, document).bind(3, nowMs());
+      Statement put(db_, "INSERT OR REPLACE INTO scenes (name, version, document, saved_ms) VALUES (?1, ?2, ?3, ?4)");
+      put.bind(1, name).bind(2, version).bind(3, document).bind(4, nowMs());
       put.step();
-      Statement prune(db_, "DELETE FROM scenes WHERE version <= ?1");
-      prune.bind(1, version - static_cast<std::int64_t>(keep_scenes));
+      Statement prune(db_, "DELETE FROM scenes WHERE name = ?1 AND version <= ?2");
+      prune.bind(1, name).bind(2, version - static_cast<std::int64_t>(keep_scenes));
       prune.step();
       exec("COMMIT");
     } catch (...) {
@@ -182,11 +188,19 @@ class SqliteStore final : public Store {
       throw;
     }
   }
-  std::optional<std::pair<std::int64_t, std::string>> latestScene() const override {
+  std::optional<std::pair<std::int64_t, std::string>> latestScene(const std::string& name) const override {
     std::lock_guard lock(mutex_);
-    Statement s(db_, "SELECT version, document FROM scenes ORDER BY version DESC LIMIT 1");
+    Statement s(db_, "SELECT version, document FROM scenes WHERE name = ?1 ORDER BY version DESC LIMIT 1");
+    s.bind(1, name);
     if (!s.step()) return std::nullopt;
     return std::make_pair(s.integer(0), s.text(1));
+  }
+  std::vector<std::string> sceneNames() const override {
+    std::lock_guard lock(mutex_);
+    Statement s(db_, "SELECT DISTINCT name FROM scenes ORDER BY name");
+    std::vector<std::string> out;
+    while (s.step()) out.push_back(s.text(0));
+    return out;
   }
 
  private:
@@ -200,8 +214,13 @@ class SqliteStore final : public Store {
   }
 
   void migrate() {
-    Statement v(db_, "PRAGMA user_version");
-    int version = v.step() ? static_cast<int>(v.integer(0)) : 0;
+    int version = 0;
+    {
+      // Finalized before the migrations run (an open statement would lock
+      // the tables they drop).
+      Statement v(db_, "PRAGMA user_version");
+      version = v.step() ? static_cast<int>(v.integer(0)) : 0;
+    }
     if (version > kSchemaVersion) {
       throw StoreError("'" + path_ + "' has schema version " + std::to_string(version) + "; this kvp-server knows " +
                        std::to_string(kSchemaVersion) + " (a newer server wrote it)");

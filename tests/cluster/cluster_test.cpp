@@ -4,7 +4,7 @@
 // needs one, nginx with deploy/nginx/kvp.conf in front.
 //
 //   - a scene put through one replica is planned on through another, and
-//     every replica answers for every plan;
+//     every replica answers for every plan; named scenes too;
 //   - 100 plans at once through nginx: each answered once, valid, by
 //     replicas that shared them, none lost or planned twice;
 //   - a replica killed mid-plan: another takes its job over and answers;
@@ -133,6 +133,19 @@ TEST_F(ClusterTest, ASceneThroughOneReplicaIsPlannedOnThroughAnother) {
   for (const json& o : now.body["scene"]["objects"]) names.insert(o["name"].get<std::string>());
   EXPECT_TRUE(names.count("bottle9") && names.count("bottle8")) << now.body["scene"]["objects"].dump();
   EXPECT_EQ(now.body.value("version", 0), version + 2) << last.body.value("version", 0);
+  // A named scene (another cell) put through r3 is planned on through r1,
+  // and listed by r2; the default scene is not touched.
+  json cell = doc;
+  cell["objects"] = json::array({doc["objects"][0]});
+  Answer made = r3.call("PUT", "/v1/scenes/cell2?base=bartender", cell);
+  ASSERT_EQ(made.status, 200) << made.body.dump();
+  Answer on_cell =
+      r1.call("POST", "/v1/plan", {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}, {"scene", "cell2"}});
+  ASSERT_EQ(on_cell.status, 200) << on_cell.body.dump().substr(0, 500);
+  EXPECT_EQ(on_cell.body.value("status", ""), "solved");
+  Answer listed = r2.call("GET", "/v1/scenes");
+  EXPECT_EQ(listed.body["scenes"].size(), 2u) << listed.body.dump();
+  EXPECT_EQ(r2.call("GET", "/v1/scene").body.value("version", 0), version + 2);
   // The replicas know each other.
   Answer replicas = r1.call("GET", "/v1/replicas");
   ASSERT_EQ(replicas.status, 200);

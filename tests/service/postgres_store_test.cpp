@@ -48,11 +48,11 @@ TEST_F(PostgresStoreTest, CountsRecordsAndScenesSurviveReopening) {
   test::expectRecords(*store);
   // Only the newest keep_scenes versions are kept.
   store->keep_scenes = 2;
-  for (int v = 3; v <= 5; ++v) store->putScene(v, "{\"a\":" + std::to_string(v) + "}");
-  EXPECT_EQ(store->latestScene()->first, 5);
+  for (int v = 3; v <= 5; ++v) store->putScene("default", v, "{\"a\":" + std::to_string(v) + "}");
+  EXPECT_EQ(store->latestScene("default")->first, 5);
   pqxx::connection c(pg_->uri());
   pqxx::work w(c);
-  EXPECT_EQ(w.exec1("SELECT count(*) FROM scenes")[0].as<int>(), 2);
+  EXPECT_EQ(w.exec1("SELECT count(*) FROM scenes WHERE name = 'default'")[0].as<int>(), 2);
 }
 
 TEST_F(PostgresStoreTest, ReplicasShareADatabaseButNotAReplicaId) {
@@ -75,6 +75,33 @@ TEST_F(PostgresStoreTest, ReplicasShareADatabaseButNotAReplicaId) {
   EXPECT_NO_THROW(server::openStore(pg_->uri(), {"a", 10'000}));
 }
 
+TEST_F(PostgresStoreTest, ADatabaseOfTheFirstSchemaIsMigrated) {
+  {
+    // Schema version 1, as the first servers made it, with a plan and a scene.
+    pqxx::connection c(pg_->uri());
+    pqxx::work w(c);
+    w.exec(
+        "CREATE TABLE kvp_schema (version INTEGER NOT NULL); INSERT INTO kvp_schema VALUES (1);"
+        "CREATE TABLE counters (name TEXT PRIMARY KEY, value BIGINT NOT NULL);"
+        "CREATE TABLE plans (id TEXT PRIMARY KEY, state TEXT NOT NULL, body TEXT NOT NULL, updated_ms BIGINT NOT NULL,"
+        "  seq BIGSERIAL);"
+        "CREATE TABLE executions (id TEXT PRIMARY KEY, state TEXT NOT NULL, body TEXT NOT NULL,"
+        "  updated_ms BIGINT NOT NULL, seq BIGSERIAL);"
+        "CREATE TABLE scenes (version BIGINT PRIMARY KEY, document TEXT NOT NULL, saved_ms BIGINT NOT NULL);"
+        "INSERT INTO plans (id, state, body, updated_ms) VALUES ('p1', 'done', '{\"old\":1}', 0);"
+        "INSERT INTO scenes VALUES (4, '{\"old\":true}', 0);");
+    w.commit();
+  }
+  auto store = server::openStore(pg_->uri());
+  ASSERT_TRUE(store->plan("p1"));
+  EXPECT_EQ(store->plan("p1")->body, "{\"old\":1}");
+  ASSERT_TRUE(store->latestScene("default"));
+  EXPECT_EQ(store->latestScene("default")->first, 4);
+  store->putScene("cell2", 4, "{}");  // a version number of its own
+  EXPECT_EQ(store->sceneNames(), (std::vector<std::string>{"cell2", "default"}));
+  EXPECT_THROW(store->putScene("default", 4, "{}"), server::SceneVersionTaken);
+}
+
 TEST_F(PostgresStoreTest, ASchemaNewerThanTheServerIsRefused) {
   server::openStore(pg_->uri()).reset();  // made at the current version
   {
@@ -87,7 +114,7 @@ TEST_F(PostgresStoreTest, ASchemaNewerThanTheServerIsRefused) {
     server::openStore(pg_->uri());
     FAIL() << "a newer schema was taken";
   } catch (const server::StoreError& e) {
-    EXPECT_NE(std::string(e.what()).find("has schema version 99; this kvp-server knows 2"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("has schema version 99; this kvp-server knows 3"), std::string::npos)
         << e.what();
   }
 }

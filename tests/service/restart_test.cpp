@@ -164,6 +164,35 @@ TEST(SqliteStore, ASchemaNewerThanTheServerIsRefused) {
   fs::remove_all(dir);
 }
 
+TEST(SqliteStore, AFileOfTheFirstSchemaIsMigratedWithItsSceneAsTheDefaultOne) {
+  auto dir = freshDir("sqlite_migrate");
+  const std::string path = (dir / "kvp.db").string();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  // Schema version 1, as the first servers made it, with one scene version.
+  const char* v1 =
+      "CREATE TABLE counters (name TEXT PRIMARY KEY, value INTEGER NOT NULL);"
+      "CREATE TABLE plans (id TEXT PRIMARY KEY, state TEXT NOT NULL, body TEXT NOT NULL, updated_ms INTEGER NOT NULL);"
+      "CREATE TABLE executions (id TEXT PRIMARY KEY, state TEXT NOT NULL, body TEXT NOT NULL,"
+      "  updated_ms INTEGER NOT NULL);"
+      "CREATE INDEX executions_by_state ON executions (state);"
+      "CREATE INDEX plans_by_state ON plans (state);"
+      "CREATE TABLE scenes (version INTEGER PRIMARY KEY, document TEXT NOT NULL, saved_ms INTEGER NOT NULL);"
+      "INSERT INTO scenes VALUES (7, '{\"old\":true}', 0);"
+      "PRAGMA user_version = 1;";
+  ASSERT_EQ(sqlite3_exec(db, v1, nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  auto store = server::openStore("sqlite:" + path);
+  auto scene = store->latestScene("default");
+  ASSERT_TRUE(scene);
+  EXPECT_EQ(scene->first, 7);
+  EXPECT_EQ(scene->second, "{\"old\":true}");
+  store->putScene("cell2", 1, "{}");
+  EXPECT_EQ(store->sceneNames(), (std::vector<std::string>{"cell2", "default"}));
+  store.reset();
+  fs::remove_all(dir);
+}
+
 TEST(SqliteStore, AWriteThatCannotBeMadeIsAStoreError) {
   // Another connection holds the write lock past the store's 5 s wait: the
   // write fails with a StoreError (503 to a client), and leaves no row.

@@ -780,6 +780,65 @@ class SceneServiceTest : public ServiceTest {
   }
 };
 
+// Named scenes: another cell's scene put and planned on beside the default
+// one, listed, kept apart; bad names and unknown scenes are said so; a plan
+// on a named scene is not executed (its robots are not this server's).
+TEST_F(SceneServiceTest, NamedScenesArePlannedOnBesideTheDefaultOne) {
+  waitReady();
+  httplib::Client c = raw();
+  json doc = json::parse(readFile(sourcePath("models/bartender/scene.json")));
+  json objects = json::array();
+  for (const json& o : doc["objects"])
+    if (o["name"] != "bottle0") objects.push_back(o);
+  doc["objects"] = objects;
+  httplib::Result put = c.Put("/v1/scenes/cell-2?base=bartender", doc.dump(), "application/json");
+  ASSERT_TRUE(put && put->status == 200) << (put ? put->body : "no answer");
+  EXPECT_EQ(json::parse(put->body)["version"], 1);
+  httplib::Result again = c.Put("/v1/scenes/cell-2?base=bartender", doc.dump(), "application/json");
+  ASSERT_TRUE(again && again->status == 200);
+  EXPECT_EQ(json::parse(again->body)["version"], 2);
+
+  auto plan = [&](const json& request) {
+    httplib::Result r = c.Post("/v1/plan", request.dump(), "application/json");
+    return std::make_pair(r ? r->status : 0, r ? json::parse(r->body, nullptr, false) : json());
+  };
+  auto [named_status, named] = plan({{"domain", "bartender/domain.kvp"}, {"problem", "scene"}, {"scene", "cell-2"}});
+  ASSERT_EQ(named_status, 200) << named.dump().substr(0, 300);
+  EXPECT_EQ(named["status"], "solved");
+  EXPECT_EQ(named["plan"].dump().find("bottle0"), std::string::npos);
+  EXPECT_EQ(named["scene"]["version"], 2);
+  auto [default_status, plain] = plan({{"domain", "bartender/domain.kvp"}, {"problem", "scene"}});
+  ASSERT_EQ(default_status, 200);
+  EXPECT_NE(plain["plan"].dump().find("bottle0"), std::string::npos) << "the default scene changed too";
+
+  httplib::Result list = c.Get("/v1/scenes");
+  ASSERT_TRUE(list && list->status == 200);
+  EXPECT_EQ(json::parse(list->body)["scenes"],
+            json::parse(R"([{"name": "cell-2", "version": 2}, {"name": "default", "version": 1}])"));
+  httplib::Result got = c.Get("/v1/scenes/cell-2");
+  ASSERT_TRUE(got && got->status == 200);
+  EXPECT_EQ(json::parse(got->body)["scene"]["objects"].size(), objects.size());
+  httplib::Result def = c.Get("/v1/scenes/default");
+  ASSERT_TRUE(def && def->status == 200);
+  EXPECT_EQ(json::parse(def->body)["version"], 1);
+
+  // Errors: unknown, badly named, a scene name on a text plan.
+  httplib::Result unknown = c.Get("/v1/scenes/cell-9");
+  ASSERT_TRUE(unknown);
+  EXPECT_EQ(unknown->status, 404);
+  auto [bad_status, bad] = plan({{"domain", "bartender/domain.kvp"}, {"problem", "scene"}, {"scene", "../x"}});
+  EXPECT_EQ(bad_status, 400);
+  EXPECT_EQ(bad["error"]["where"]["path"], "scene") << bad.dump();
+  auto [missing_status, missing] =
+      plan({{"domain", "bartender/domain.kvp"}, {"problem", "scene"}, {"scene", "cell-9"}});
+  EXPECT_EQ(missing_status, 404) << missing.dump();
+  auto [text_status, text] = plan({{"domain", "lights"}, {"problem", "domains/lights/p01.kvp"}, {"scene", "cell-2"}});
+  EXPECT_EQ(text_status, 400) << text.dump();
+  httplib::Result badput = c.Put("/v1/scenes/.hidden", doc.dump(), "application/json");
+  ASSERT_TRUE(badput);
+  EXPECT_EQ(badput->status, 400);
+}
+
 // The viewer's routes: the plans list, a motion with its swept volume, bad
 // motion ids, the page (missing files said so in a page), no walking out of
 // its folder, and the event stream's first events.

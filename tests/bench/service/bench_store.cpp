@@ -48,7 +48,7 @@ void BM_PutScene(benchmark::State& state) {
   auto store = open(static_cast<int>(state.range(0)), dir);
   const std::string document(50 << 10, 'x');
   std::int64_t version = 0;
-  for (auto _ : state) store->putScene(++version, document);
+  for (auto _ : state) store->putScene("default", ++version, document);
   state.SetLabel(std::string(kindName(static_cast<int>(state.range(0)))) + ", 50 KiB document, newest 100 kept");
   store.reset();
   if (!dir.empty()) fs::remove_all(dir);
