@@ -16,6 +16,8 @@
 //   executions  a running execution's row names its replica; one whose
 //               replica stopped renewing is an orphan, which another
 //               replica adopts (stops its robots, marks it interrupted)
+//   volumes     the volume cache's decompositions by content key: a mesh
+//               one replica decomposed is read by the others
 //
 // Thread-safe. Every call may throw StoreError (HTTP 503).
 
@@ -26,6 +28,10 @@
 #include <vector>
 
 #include "server/store.h"
+
+namespace kvp::geometry {
+class SharedVolumes;  // geometry/volume_cache.h
+}  // namespace kvp::geometry
 
 namespace kvp::server {
 
@@ -122,6 +128,11 @@ class Cluster {
   // Scene `name`'s newest version in the database (0: none): cheap, for
   // replicas to catch up with a change another one made.
   virtual std::int64_t latestSceneVersion(const std::string& name) const = 0;
+
+  // The volume cache's shared level (geometry::SharedVolumes): every
+  // replica's decompositions, content-addressed, in the database. Owned by
+  // the cluster.
+  virtual geometry::SharedVolumes* sharedVolumes() = 0;
 
   // Calls `handler` with every event, on a thread of the cluster's (one
   // handler; set before the first event matters). Events may be lost while

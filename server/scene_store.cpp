@@ -6,6 +6,7 @@
 
 #include "core/log.h"
 #include "core/timing.h"
+#include "geometry/volume_cache.h"
 #include "kvp/scene_edit.h"
 #include "server/cluster.h"
 #include "server/http.h"
@@ -23,6 +24,10 @@ std::shared_ptr<const SceneState> SceneStore::withSession(Scene scene) const {
   state->scene = std::make_shared<const Scene>(std::move(scene));
   SessionOptions so;
   so.cache_folder = cache_folder_;
+  // In a cluster, decompositions are shared through the database (the
+  // cluster owns them; the store outlives every session).
+  if (Cluster* cluster = store_.cluster())
+    so.shared_volumes = std::shared_ptr<geometry::SharedVolumes>(std::shared_ptr<void>(), cluster->sharedVolumes());
   state->session = Session::create(state->scene, so);
   return state;
 }

@@ -27,6 +27,7 @@
 #include <type_traits>
 
 #include "core/log.h"
+#include "geometry/volume_cache.h"
 #include "server/cluster.h"
 #include "server/store.h"
 
@@ -57,6 +58,8 @@ const char* const kMigrations[] = {
     "ALTER TABLE scenes ADD COLUMN name TEXT NOT NULL DEFAULT 'default';"
     "ALTER TABLE scenes DROP CONSTRAINT scenes_pkey;"
     "ALTER TABLE scenes ADD PRIMARY KEY (name, version);",
+    // 3 -> 4: the volume cache's shared level (geometry::SharedVolumes).
+    "CREATE TABLE volumes (key BIGINT PRIMARY KEY, bytes BYTEA NOT NULL, saved_ms BIGINT NOT NULL);",
 };
 constexpr int kSchemaVersion = static_cast<int>(sizeof(kMigrations) / sizeof(kMigrations[0]));
 // pg_advisory locks: the migration (per transaction), a replica id (per
@@ -192,7 +195,7 @@ class EventListener {
   std::thread thread_;
 };
 
-class PostgresStore final : public Store, public Cluster {
+class PostgresStore final : public Store, public Cluster, public geometry::SharedVolumes {
  private:
   // Runs `f` in a transaction and commits; a broken connection is made
   // again once (the database restarted); any failure is a StoreError, but
@@ -467,6 +470,29 @@ class PostgresStore final : public Store, public Cluster {
     return run("read the scene version", [&](pqxx::work& w) {
       return w.exec_params("SELECT coalesce(max(version), 0) FROM scenes WHERE name = $1", name)[0][0]
           .as<std::int64_t>();
+    });
+  }
+
+  geometry::SharedVolumes* sharedVolumes() override { return this; }
+
+  // --- geometry::SharedVolumes (keys as BIGINT, bit for bit; an entry
+  // written again replaces the one there, which a reader found corrupt) ---
+
+  std::optional<std::vector<char>> get(std::uint64_t key) override {
+    return run("read a volume", [&](pqxx::work& w) -> std::optional<std::vector<char>> {
+      pqxx::result r = w.exec_params("SELECT bytes FROM volumes WHERE key = $1", static_cast<std::int64_t>(key));
+      if (r.empty()) return std::nullopt;
+      const pqxx::binarystring bytes(r[0][0]);
+      return std::vector<char>(bytes.get(), bytes.get() + bytes.size());
+    });
+  }
+  void put(std::uint64_t key, const std::vector<char>& bytes) override {
+    run("write a volume", [&](pqxx::work& w) {
+      w.exec_params(
+          "INSERT INTO volumes (key, bytes, saved_ms) VALUES ($1, $2, $3) "
+          "ON CONFLICT (key) DO UPDATE SET bytes = excluded.bytes, saved_ms = excluded.saved_ms",
+          static_cast<std::int64_t>(key), pqxx::binarystring(bytes.data(), bytes.size()), nowMs());
+      return 0;
     });
   }
 

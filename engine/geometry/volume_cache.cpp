@@ -70,7 +70,7 @@ class Reader {
 
 }  // namespace
 
-void writeVolumeFile(const std::string& path, std::uint64_t key, const Decomposition& d) {
+std::vector<char> volumeBytes(std::uint64_t key, const Decomposition& d) {
   Writer w;
   w.raw(kMagic, sizeof kMagic);
   w.put(kFormatVersion);
@@ -94,7 +94,13 @@ void writeVolumeFile(const std::string& path, std::uint64_t key, const Decomposi
   }
   const std::uint64_t sum = hashBytes(w.bytes().data(), w.bytes().size());
   w.put(sum);
+  return std::move(w.bytes());
+}
 
+namespace {
+
+// `bytes` to `path`: a unique temporary name, then renamed.
+void writeBytes(const std::string& path, const std::vector<char>& bytes) {
   // Unique temporary name, then rename: readers never see a partial file.
   std::ostringstream tmp;
   tmp << path << ".tmp." << std::hash<std::thread::id>{}(std::this_thread::get_id()) << "."
@@ -102,7 +108,7 @@ void writeVolumeFile(const std::string& path, std::uint64_t key, const Decomposi
   {
     std::ofstream out(tmp.str(), std::ios::binary | std::ios::trunc);
     if (!out) throw IoError("cannot write volume file", Location{tmp.str(), 0, 0, {}});
-    out.write(w.bytes().data(), static_cast<std::streamsize>(w.bytes().size()));
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     if (!out) throw IoError("write failed", Location{tmp.str(), 0, 0, {}});
   }
   std::error_code ec;
@@ -113,17 +119,30 @@ void writeVolumeFile(const std::string& path, std::uint64_t key, const Decomposi
   }
 }
 
+}  // namespace
+
+void writeVolumeFile(const std::string& path, std::uint64_t key, const Decomposition& d) {
+  writeBytes(path, volumeBytes(key, d));
+}
+
 Decomposition readVolumeFile(const std::string& path, std::uint64_t expected_key) {
   const Location where{path, 0, 0, {}};
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw IoError("cannot open volume file", where);
   const auto size = static_cast<std::size_t>(in.tellg());
   if (size > kMaxFileBytes) throw ValidationError("volume file larger than the 512 MiB limit", where);
-  if (size < sizeof kMagic + 8) throw ValidationError("volume file too short to be one", where);
   std::vector<char> bytes(size);
   in.seekg(0);
   in.read(bytes.data(), static_cast<std::streamsize>(size));
   if (!in) throw IoError("read failed", where);
+  return parseVolumeBytes(bytes, expected_key, path);
+}
+
+Decomposition parseVolumeBytes(const std::vector<char>& bytes, std::uint64_t expected_key, const std::string& path) {
+  const Location where{path, 0, 0, {}};
+  const std::size_t size = bytes.size();
+  if (size > kMaxFileBytes) throw ValidationError("volume file larger than the 512 MiB limit", where);
+  if (size < sizeof kMagic + 8) throw ValidationError("volume file too short to be one", where);
   if (std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
     throw ValidationError("not a KVP volume file (bad magic)", where);
   std::uint64_t stored_sum;
@@ -186,7 +205,8 @@ Decomposition readVolumeFile(const std::string& path, std::uint64_t expected_key
   return d;
 }
 
-VolumeCache::VolumeCache(std::string folder) : folder_(std::move(folder)) {
+VolumeCache::VolumeCache(std::string folder, std::shared_ptr<SharedVolumes> shared)
+    : folder_(std::move(folder)), shared_(std::move(shared)) {
   std::error_code ec;
   std::filesystem::create_directories(folder_, ec);
   if (ec || !std::filesystem::is_directory(folder_, ec)) {
@@ -208,23 +228,49 @@ std::string VolumeCache::pathFor(std::uint64_t key) const {
 bool VolumeCache::load(std::uint64_t key, Decomposition& out) {
   const std::string path = pathFor(key);
   std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) return false;
+  if (std::filesystem::exists(path, ec)) {
+    try {
+      out = readVolumeFile(path, key);
+      return true;
+    } catch (const Error& e) {
+      rejected_.fetch_add(1);
+      log()->warn("volume cache: ignoring {}: {}", path, e.message());
+    }
+  }
+  if (!shared_) return false;
   try {
-    out = readVolumeFile(path, key);
+    std::optional<std::vector<char>> bytes = shared_->get(key);
+    if (!bytes) return false;
+    out = parseVolumeBytes(*bytes, key, "shared volume " + path);
+    shared_hits_.fetch_add(1);
+    try {
+      writeBytes(path, *bytes);  // next time from the folder
+    } catch (const Error& e) {
+      log()->warn("volume cache: cannot store {}: {}", path, e.what());
+    }
     return true;
   } catch (const Error& e) {
     rejected_.fetch_add(1);
-    log()->warn("volume cache: ignoring {}: {}", path, e.message());
-    return false;
+    log()->warn("volume cache: ignoring the shared entry for {}: {}", path, e.message());
+  } catch (const std::exception& e) {
+    log()->warn("volume cache: the shared level did not answer for {}: {}", path, e.what());
   }
+  return false;
 }
 
 void VolumeCache::store(std::uint64_t key, const Decomposition& d) {
+  const std::vector<char> bytes = volumeBytes(key, d);
   try {
-    writeVolumeFile(pathFor(key), key, d);
+    writeBytes(pathFor(key), bytes);
   } catch (const Error& e) {
     // A read-only or full cache folder costs time, not correctness.
     log()->warn("volume cache: cannot store {}: {}", pathFor(key), e.what());
+  }
+  if (!shared_) return;
+  try {
+    shared_->put(key, bytes);
+  } catch (const std::exception& e) {
+    log()->warn("volume cache: cannot share {}: {}", pathFor(key), e.what());
   }
 }
 

@@ -9,19 +9,38 @@
 // is never trusted blindly and never a reason to fail. Files are written to a
 // temporary name and renamed, so concurrent writers cannot leave half files.
 // File format: docs/volumes.md.
+//
+// Behind the folder there may be a second level that many processes share
+// (SharedVolumes: kvp-server replicas keep it in their database), holding
+// the same bytes as the files: a miss in the folder looks there before it
+// decomposes, and what is decomposed goes to both.
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "geometry/decompose.h"
 
 namespace kvp::geometry {
 
+// Cache entries shared between processes, by key, as the cache file's bytes.
+// Thread-safe. A failure (thrown as any std::exception) costs a lookup or a
+// write, never the decomposition.
+class SharedVolumes {
+ public:
+  virtual ~SharedVolumes() = default;
+  virtual std::optional<std::vector<char>> get(std::uint64_t key) = 0;
+  virtual void put(std::uint64_t key, const std::vector<char>& bytes) = 0;
+};
+
 class VolumeCache {
  public:
   // `folder` is created if missing. Throws kvp::IoError if it cannot be.
-  explicit VolumeCache(std::string folder);
+  // `shared`: the second level (may be null).
+  explicit VolumeCache(std::string folder, std::shared_ptr<SharedVolumes> shared = nullptr);
 
   // The decomposition of the mesh in `mesh_path`, from the cache if present.
   // Errors of the mesh itself (missing, unreadable, no triangles) propagate.
@@ -38,6 +57,8 @@ class VolumeCache {
   std::int64_t misses() const { return misses_.load(); }
   // Files found but rejected (corrupt, foreign or stale).
   std::int64_t rejected() const { return rejected_.load(); }
+  // Of the hits, those found in the shared level (then written to the folder).
+  std::int64_t sharedHits() const { return shared_hits_.load(); }
 
  private:
   bool load(std::uint64_t key, Decomposition& out);
@@ -57,12 +78,16 @@ class VolumeCache {
   }
 
   std::string folder_;
-  std::atomic<std::int64_t> hits_{0}, misses_{0}, rejected_{0};
+  std::shared_ptr<SharedVolumes> shared_;
+  std::atomic<std::int64_t> hits_{0}, misses_{0}, rejected_{0}, shared_hits_{0};
 };
 
-// Reading and writing the cache file format directly. readVolumeFile throws
-// kvp::ValidationError (naming the file and what is wrong) or kvp::IoError.
+// Reading and writing the cache file format directly. readVolumeFile and
+// parseVolumeBytes throw kvp::ValidationError (naming the file, or `where`,
+// and what is wrong) or kvp::IoError.
 void writeVolumeFile(const std::string& path, std::uint64_t key, const Decomposition& d);
 Decomposition readVolumeFile(const std::string& path, std::uint64_t expected_key);
+std::vector<char> volumeBytes(std::uint64_t key, const Decomposition& d);
+Decomposition parseVolumeBytes(const std::vector<char>& bytes, std::uint64_t expected_key, const std::string& where);
 
 }  // namespace kvp::geometry

@@ -38,6 +38,10 @@
 #include "motion/path.h"
 #include "motion/trajectory.h"
 
+namespace kvp::geometry {
+class SharedVolumes;  // geometry/volume_cache.h
+}  // namespace kvp::geometry
+
 namespace kvp {
 
 // A scene shape as convex bodies in its owner's frame: primitives exactly,
@@ -48,6 +52,9 @@ struct SessionOptions {
   // Folder of the on-disk volume cache (decompositions by content hash);
   // empty: decompose in memory every time.
   std::string cache_folder;
+  // The volume cache's shared level behind the folder (with a folder only;
+  // kvp-server replicas share their database's).
+  std::shared_ptr<geometry::SharedVolumes> shared_volumes;
   double clearance = 0.005;        // m, arms keep this far from static obstacles
   double swept_tolerance = 0.004;  // m, swept-volume chord error (motion::SweptVolumeOptions)
   double path_resolution = 0.01;   // m, largest arm displacement between collision checks

@@ -152,7 +152,8 @@ geometry::ConvexSet armVolumeAt(const motion::ArmBody& body, const Eigen::Vector
 std::shared_ptr<Geometry> prepareGeometry(const Scene& scene, const SessionOptions& options, TimingRegistry* timing) {
   auto g = std::make_shared<Geometry>();
   g->options = options;
-  if (!options.cache_folder.empty()) g->volume_cache = std::make_unique<geometry::VolumeCache>(options.cache_folder);
+  if (!options.cache_folder.empty())
+    g->volume_cache = std::make_unique<geometry::VolumeCache>(options.cache_folder, options.shared_volumes);
   kinematics::MeshVolumeLoader decomposing = kinematics::decomposingMeshLoader({}, g->volume_cache.get());
   TimingRegistry scratch;
   TimingRegistry& t = timing ? *timing : scratch;

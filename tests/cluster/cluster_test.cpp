@@ -146,6 +146,8 @@ TEST_F(ClusterTest, ASceneThroughOneReplicaIsPlannedOnThroughAnother) {
   Answer listed = r2.call("GET", "/v1/scenes");
   EXPECT_EQ(listed.body["scenes"].size(), 2u) << listed.body.dump();
   EXPECT_EQ(r2.call("GET", "/v1/scene").body.value("version", 0), version + 2);
+  // The meshes one replica decomposed are shared with the others.
+  EXPECT_GT(scalar("SELECT count(*) FROM volumes"), 0);
   // The replicas know each other.
   Answer replicas = r1.call("GET", "/v1/replicas");
   ASSERT_EQ(replicas.status, 200);

@@ -5,6 +5,9 @@
 // the database going away is a StoreError, and the store works again once
 // it is back; kvp-server itself runs on it and a plan survives a kill.
 
+// Before httplib.h, whose <resolv.h> defines _res, a name Eigen uses.
+#include "geometry/volume_cache.h"
+
 #include <gtest/gtest.h>
 #include <httplib.h>
 #include <filesystem>
@@ -102,6 +105,30 @@ TEST_F(PostgresStoreTest, ADatabaseOfTheFirstSchemaIsMigrated) {
   EXPECT_THROW(store->putScene("default", 4, "{}"), server::SceneVersionTaken);
 }
 
+TEST_F(PostgresStoreTest, DecompositionsAreSharedByEveryReplica) {
+  const std::string mesh = test::sourcePath("models/bartender/meshes/link5.obj");
+  const auto dir = freshDir("pg_volumes");
+  auto a = server::openStore(pg_->uri(), {"a", 10'000});
+  auto b = server::openStore(pg_->uri(), {"b", 10'000});
+  auto shared = [](server::Store& s) {
+    return std::shared_ptr<geometry::SharedVolumes>(std::shared_ptr<void>(), s.cluster()->sharedVolumes());
+  };
+  geometry::VolumeCache first((dir / "a").string(), shared(*a));
+  const geometry::Decomposition cold = first.decomposeFile(mesh);
+  EXPECT_EQ(first.misses(), 1);
+  geometry::VolumeCache second((dir / "b").string(), shared(*b));
+  const geometry::Decomposition found = second.decomposeFile(mesh);
+  EXPECT_EQ(second.misses(), 0);
+  EXPECT_EQ(second.sharedHits(), 1);
+  ASSERT_EQ(found.volume.bodies.size(), cold.volume.bodies.size());
+  for (std::size_t i = 0; i < cold.volume.bodies.size(); ++i)
+    EXPECT_EQ(found.volume.bodies[i].points(), cold.volume.bodies[i].points());
+  pqxx::connection c(pg_->uri());
+  pqxx::work w(c);
+  EXPECT_EQ(w.exec1("SELECT count(*) FROM volumes")[0].as<int>(), 1);
+  fs::remove_all(dir);
+}
+
 TEST_F(PostgresStoreTest, ASchemaNewerThanTheServerIsRefused) {
   server::openStore(pg_->uri()).reset();  // made at the current version
   {
@@ -114,7 +141,7 @@ TEST_F(PostgresStoreTest, ASchemaNewerThanTheServerIsRefused) {
     server::openStore(pg_->uri());
     FAIL() << "a newer schema was taken";
   } catch (const server::StoreError& e) {
-    EXPECT_NE(std::string(e.what()).find("has schema version 99; this kvp-server knows 3"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("has schema version 99; this kvp-server knows 4"), std::string::npos)
         << e.what();
   }
 }

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <thread>
 
 #include "core/error.h"
@@ -56,6 +57,57 @@ TEST_F(Cache, SecondLookupIsAHitAndEqual) {
   auto u2 = u;
   u2.vertices[0].x() -= 0.001;
   EXPECT_FALSE(cache.decompose(u2).report.from_cache);
+}
+
+// A second level in memory, as kvp-server replicas share one in their database.
+class MemoryShared : public SharedVolumes {
+ public:
+  std::optional<std::vector<char>> get(std::uint64_t key) override {
+    ++gets;
+    if (fail) throw std::runtime_error("the database is away");
+    auto it = entries.find(key);
+    if (it == entries.end()) return std::nullopt;
+    return it->second;
+  }
+  void put(std::uint64_t key, const std::vector<char>& bytes) override {
+    if (fail) throw std::runtime_error("the database is away");
+    entries[key] = bytes;
+  }
+  std::map<std::uint64_t, std::vector<char>> entries;
+  int gets = 0;
+  bool fail = false;
+};
+
+TEST_F(Cache, AnotherFolderFindsWhatTheSharedLevelHolds) {
+  auto shared = std::make_shared<MemoryShared>();
+  const std::string mesh = testing::model("ur5/meshes/collision/wrist1.stl");
+  VolumeCache first((dir_ / "a").string(), shared);
+  const Decomposition cold = first.decomposeFile(mesh);
+  EXPECT_EQ(first.misses(), 1);
+  ASSERT_EQ(shared->entries.size(), 1u);
+  // A second process: an empty folder of its own, the same shared level.
+  VolumeCache second((dir_ / "b").string(), shared);
+  const Decomposition found = second.decomposeFile(mesh);
+  EXPECT_EQ(second.misses(), 0);
+  EXPECT_EQ(second.sharedHits(), 1);
+  EXPECT_TRUE(found.report.from_cache);
+  expectSameVolume(cold, found);
+  // ... and it is in its folder now: the shared level is not asked again.
+  const int gets = shared->gets;
+  EXPECT_TRUE(fs::exists(second.pathFor(VolumeCache::keyFor(hashFile(mesh), {}))));
+  second.decomposeFile(mesh);
+  EXPECT_EQ(shared->gets, gets);
+  EXPECT_EQ(second.hits(), 2);
+  // A corrupt shared entry is ignored and decomposed again; a shared level
+  // that fails costs nothing but the lookup.
+  for (auto& [key, bytes] : shared->entries) bytes[bytes.size() / 2] ^= 0x5a;
+  VolumeCache third((dir_ / "c").string(), shared);
+  EXPECT_FALSE(third.decomposeFile(mesh).report.from_cache);
+  EXPECT_EQ(third.rejected(), 1);
+  shared->fail = true;
+  VolumeCache fourth((dir_ / "d").string(), shared);
+  expectSameVolume(cold, fourth.decomposeFile(mesh));
+  EXPECT_EQ(fourth.misses(), 1);
 }
 
 TEST_F(Cache, CorruptTruncatedAndForeignFilesAreRecomputed) {
