@@ -167,16 +167,12 @@ TEST(SqliteStore, ASchemaNewerThanTheServerIsRefused) {
 TEST(SqliteStore, AFileOfTheFirstSchemaIsMigratedWithItsSceneAsTheDefaultOne) {
   auto dir = freshDir("sqlite_migrate");
   const std::string path = (dir / "kvp.db").string();
+  server::openStore("sqlite:" + path).reset();  // made at the current version
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-  // Schema version 1, as the first servers made it, with one scene version.
+  // Back to schema version 1: scenes without names, with one version.
   const char* v1 =
-      "CREATE TABLE counters (name TEXT PRIMARY KEY, value INTEGER NOT NULL);"
-      "CREATE TABLE plans (id TEXT PRIMARY KEY, state TEXT NOT NULL, body TEXT NOT NULL, updated_ms INTEGER NOT NULL);"
-      "CREATE TABLE executions (id TEXT PRIMARY KEY, state TEXT NOT NULL, body TEXT NOT NULL,"
-      "  updated_ms INTEGER NOT NULL);"
-      "CREATE INDEX executions_by_state ON executions (state);"
-      "CREATE INDEX plans_by_state ON plans (state);"
+      "DROP TABLE scenes;"
       "CREATE TABLE scenes (version INTEGER PRIMARY KEY, document TEXT NOT NULL, saved_ms INTEGER NOT NULL);"
       "INSERT INTO scenes VALUES (7, '{\"old\":true}', 0);"
       "PRAGMA user_version = 1;";
