@@ -97,12 +97,20 @@ class Cluster {
   // Claims the oldest queued plan, or one whose lease ran out; nullopt:
   // none. A job past kMaxPlanAttempts is finished as an error instead.
   virtual std::optional<ClaimedPlan> claimPlan() = 0;
-  // Renews the leases of the plans `ids` this replica runs; returns those
-  // of them whose cancel was asked.
-  virtual std::vector<std::string> renewPlans(const std::vector<std::string>& ids) = 0;
-  // Writes plan `done.id`'s result, unless another replica finished it
-  // first (then false).
+  // What renewing the leases of running plans found.
+  struct Renewal {
+    std::vector<std::string> cancelled;  // asked to stop (DELETE on some replica)
+    std::vector<std::string> lost;       // no longer this replica's (taken over while it was cut off)
+  };
+  // Renews the leases of the plans `ids` this replica runs.
+  virtual Renewal renewPlans(const std::vector<std::string>& ids) = 0;
+  // Writes plan `done.id`'s result while this replica holds its lease;
+  // false when it does not (another replica took it over).
   virtual bool finishPlan(const StoredRecord& done, int http_status) = 0;
+  // Puts plan `id`, claimed here, back in the queue for any replica (this
+  // one is stopping, or cannot plan it yet); the claim does not count as an
+  // attempt. False when it is no longer this replica's.
+  virtual bool releasePlan(const std::string& id) = 0;
   // Plan `id`'s result once finished (by any replica), else nullopt.
   virtual std::optional<FinishedPlan> finishedPlan(const std::string& id) const = 0;
   // The request of plan `id` (what a replica replays to execute it), or
@@ -119,11 +127,15 @@ class Cluster {
   // never two replicas command one robot. @throws HttpError 409 naming the
   // running execution and its replica.
   virtual void startExecution(const StoredRecord& running) = 0;
-  // Running executions whose replica has not been heard from for two
-  // leases (and, with `own_too`, this replica's own from before a restart),
-  // each taken over by this one (its row now names this replica). The
-  // caller stops their robots and records them interrupted.
-  virtual std::vector<StoredRecord> adoptOrphanExecutions(bool own_too) = 0;
+  // Running executions nobody runs: those of replicas not heard from for
+  // two leases, and this replica's own but `running_here` (from before a
+  // restart, or whose interrupted record failed to be written), each taken
+  // over by this one (its row now names this replica). The caller stops
+  // their robots and records them interrupted.
+  virtual std::vector<StoredRecord> adoptOrphanExecutions(const std::string& running_here) = 0;
+  // How long ago this replica's last heartbeat reached the database (ms;
+  // a large number before the first).
+  virtual std::int64_t heartbeatAgeMs() const = 0;
 
   // Scene `name`'s newest version in the database (0: none): cheap, for
   // replicas to catch up with a change another one made.

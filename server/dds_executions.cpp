@@ -68,7 +68,7 @@ Executions::Executions(DdsBridge& bridge, execution::ExecutionOptions defaults, 
     // In a cluster, only this replica's own (from before it restarted) and
     // those of replicas no longer heard from; alone, every running one.
     Cluster* cluster = store_->cluster();
-    interrupt(cluster ? cluster->adoptOrphanExecutions(true) : store_->executionsIn("running"),
+    interrupt(cluster ? cluster->adoptOrphanExecutions("") : store_->executionsIn("running"),
               "kvp-server stopped during this execution; its robots are sent a stop when they are heard");
   }
   keeper_ = std::thread([this] { keep(); });
@@ -111,10 +111,11 @@ void Executions::keep() {
     if (stopping_) break;
     if (cluster && Clock::now() >= next_adoption) {
       next_adoption = Clock::now() + std::chrono::milliseconds(cluster->leaseMs());
+      const std::string here = runningLocked();
       lock.unlock();
       std::vector<StoredRecord> orphans;
       try {
-        orphans = cluster->adoptOrphanExecutions(false);
+        orphans = cluster->adoptOrphanExecutions(here);
       } catch (const std::exception& e) {
         log()->warn("cluster: cannot look for orphaned executions: {}", e.what());
       }
@@ -147,7 +148,19 @@ void Executions::keep() {
     lock.unlock();
     nlohmann::ordered_json body = jsonOf(*job);
     std::size_t entries = body.contains("trace") ? body["trace"].size() : 0;
-    if (!written.count(id) || written[id] != entries) {
+    // Cut off from the database for more than a lease: another replica may
+    // adopt this execution after two, so it stops here first.
+    if (cluster && cluster->heartbeatAgeMs() > cluster->leaseMs()) {
+      std::lock_guard job_lock(job->mutex);
+      if (!job->ended && !hasReturned(job->executor->snapshot().result.state)) {
+        log()->error("execution {}: no heartbeat reached the database for {} ms: stopping it here", id,
+                     cluster->heartbeatAgeMs());
+        job->executor->cancel();
+      }
+    }
+    // In a cluster every second (the write fails once another replica has
+    // adopted it); alone when the trace has grown.
+    if (cluster || !written.count(id) || written[id] != entries) {
       written[id] = entries;
       bool adopted = false;
       {

@@ -42,15 +42,22 @@ PlanQueue::PlanQueue(const Config& config, Metrics& metrics, Store& store)
   for (int i = 0; i < config_.plan_threads; ++i) workers_.emplace_back([this] { workerLoop(); });
 }
 
-PlanQueue::~PlanQueue() {
+PlanQueue::~PlanQueue() { stop(); }
+
+void PlanQueue::stop() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stopping_ = true;
-    for (auto& j : jobs_) j->cancel = true;
+    for (auto& j : jobs_) {
+      j->cancel = true;
+      if (cluster_ && j->state == PlanJob::State::kRunning) j->released = true;  // for another replica
+    }
   }
   cv_.notify_all();
   for (auto& w : workers_) w.join();
+  workers_.clear();
   if (heartbeat_.joinable()) heartbeat_.join();
+  if (ticker_.joinable()) ticker_.join();
 }
 
 void PlanQueue::startCluster(const std::string& advertised_address) {
@@ -61,9 +68,14 @@ void PlanQueue::startCluster(const std::string& advertised_address) {
     log()->error("cluster: {}", e.what());
   }
   heartbeat_ = std::thread([this, advertised_address] { heartbeatLoop(advertised_address); });
+  if (tick_) ticker_ = std::thread([this] { tickLoop(); });
   for (int i = 0; i < config_.plan_threads; ++i) workers_.emplace_back([this] { clusterWorkerLoop(); });
   log()->info("replica '{}' ({}) plans jobs of the cluster in {} ({} workers, lease {} ms)", cluster_->replica(),
               advertised_address, store_.describe(), config_.plan_threads, cluster_->leaseMs());
+}
+
+void PlanQueue::eraseLocked(const std::shared_ptr<PlanJob>& job) {
+  jobs_.erase(std::remove(jobs_.begin(), jobs_.end(), job), jobs_.end());
 }
 
 std::shared_ptr<PlanJob> PlanQueue::newJob() {
@@ -103,6 +115,7 @@ void PlanQueue::submit(const std::shared_ptr<PlanJob>& job) {
     // Kept before it is queued, so that a worker here that claims it at
     // once finds its work made.
     jobs_.push_back(job);
+    job->queued_at = Clock::now();
     lock.unlock();
     try {
       StoredRecord r{job->id, "queued", recorder_ ? recorder_(*job, PlanJob::State::kQueued) : "{}"};
@@ -168,6 +181,8 @@ void PlanQueue::wait(PlanJob& job) {
       // Unless it finished here meanwhile (then its own results answer).
       if (done && job.state != PlanJob::State::kDone) {
         job.elsewhere = std::move(done);
+        jobs_.erase(std::remove_if(jobs_.begin(), jobs_.end(), [&](const auto& p) { return p.get() == &job; }),
+                    jobs_.end());  // GET reads the store
         return;
       }
     }
@@ -195,28 +210,54 @@ void PlanQueue::runJob(const std::shared_ptr<PlanJob>& job) {
   }
   metrics_.plan(job->status, millisSince(start));
   std::size_t bytes = 0;
-  try {
-    if (cluster_) {
-      StoredRecord r{job->id, "done", recorder_ ? recorder_(*job, PlanJob::State::kDone) : "{}"};
-      bytes = r.body.size();
-      if (!cluster_->finishPlan(r, job->error_status != 0 ? job->error_status : 200)) {
-        log()->warn("plan {}: another replica finished it first (this one's lease had run out)", job->id);
-      }
-    } else {
-      record(*job, PlanJob::State::kDone, &bytes);
+  // In a cluster, a job whose lease went elsewhere meanwhile, or that is put
+  // back (this replica stops), is not this replica's to answer: its waiter
+  // here reads the store's answer, whoever makes it.
+  bool hand_back = false;
+  if (cluster_) {
+    bool lost = false, released = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      lost = job->lost;
+      released = job->released;
     }
-  } catch (const std::exception& e) {
-    // Still answered from memory; only a restart loses it.
-    log()->error("plan {}: {}", job->id, e.what());
+    try {
+      if (released) {
+        hand_back = true;
+        if (cluster_->releasePlan(job->id)) log()->info("plan {}: put back in the queue for another replica", job->id);
+      } else if (lost) {
+        hand_back = true;
+      } else {
+        StoredRecord r{job->id, "done", recorder_ ? recorder_(*job, PlanJob::State::kDone) : "{}"};
+        bytes = r.body.size();
+        hand_back = !cluster_->finishPlan(r, job->error_status != 0 ? job->error_status : 200);
+      }
+    } catch (const std::exception& e) {
+      // The store is away: answered from memory here; the job's lease runs
+      // out and another replica plans it again for the store.
+      log()->error("plan {}: {}", job->id, e.what());
+    }
+    if (hand_back && !released) log()->warn("plan {}: taken over by another replica while it ran here", job->id);
+  } else {
+    try {
+      record(*job, PlanJob::State::kDone, &bytes);
+    } catch (const std::exception& e) {
+      // Still answered from memory; only a restart loses it.
+      log()->error("plan {}: {}", job->id, e.what());
+    }
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    job->state = PlanJob::State::kDone;
     job->work = nullptr;  // drops the task and its scene snapshot
-    job->bytes = bytes;
-    done_bytes_ += bytes;
     --in_flight_;
-    forgetOldLocked();
+    if (hand_back) {
+      eraseLocked(job);  // stays "running" for its waiter, who reads the store
+    } else {
+      job->state = PlanJob::State::kDone;
+      job->bytes = bytes;
+      done_bytes_ += bytes;
+      forgetOldLocked();
+    }
   }
   cv_.notify_all();
 }
@@ -243,15 +284,19 @@ void PlanQueue::clusterWorkerLoop() {
   std::uint64_t seen = 0;
   for (;;) {
     {
-      std::lock_guard<std::mutex> lock(mutex_);
+      std::unique_lock<std::mutex> lock(mutex_);
+      // A drain stops the claims; the jobs running go on.
+      cv_.wait(lock, [this] { return stopping_ || !draining_; });
       if (stopping_) return;
       seen = wakeups_;
     }
     std::optional<ClaimedPlan> claimed;
-    try {
-      claimed = cluster_->claimPlan();
-    } catch (const std::exception& e) {
-      log()->warn("cluster: cannot claim a plan: {}", e.what());
+    if (!claim_gate_ || claim_gate_()) {
+      try {
+        claimed = cluster_->claimPlan();
+      } catch (const std::exception& e) {
+        log()->warn("cluster: cannot claim a plan: {}", e.what());
+      }
     }
     if (!claimed) {
       std::unique_lock<std::mutex> lock(mutex_);
@@ -259,12 +304,14 @@ void PlanQueue::clusterWorkerLoop() {
       continue;
     }
     std::shared_ptr<PlanJob> job;
+    bool put_back = false;
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      put_back = stopping_ || draining_;  // claimed as the drain began
       for (const auto& p : jobs_) {
         if (p->id == claimed->id && p->work && p->state == PlanJob::State::kQueued) job = p;
       }
-      if (!job) {
+      if (!job && !put_back) {
         job = std::make_shared<PlanJob>();
         job->id = claimed->id;
         job->request = claimed->request;
@@ -272,9 +319,19 @@ void PlanQueue::clusterWorkerLoop() {
                     jobs_.end());
         jobs_.push_back(job);
       }
-      job->state = PlanJob::State::kRunning;
-      job->replica = cluster_->replica();
-      ++in_flight_;
+      if (!put_back) {
+        job->state = PlanJob::State::kRunning;
+        job->replica = cluster_->replica();
+        ++in_flight_;
+      }
+    }
+    if (put_back) {
+      try {
+        cluster_->releasePlan(claimed->id);
+      } catch (const std::exception& e) {
+        log()->warn("plan {}: {}", claimed->id, e.what());  // its lease runs out instead
+      }
+      continue;
     }
     if (!job->work) {
       // Another replica's job (or this one's from before a restart).
@@ -283,6 +340,11 @@ void PlanQueue::clusterWorkerLoop() {
         rebuilder_(*job, claimed->request);
       } catch (...) {
         Response r = responseForCurrentException();
+        if (r.status == 503 && claim_gate_ && !claim_gate_()) {
+          // Not ready after all (its scene is loading again): for another replica.
+          std::lock_guard<std::mutex> lock(mutex_);
+          job->released = true;
+        }
         job->work = [r](PlanJob& j) {
           j.status = "error";
           j.error_status = r.status;
@@ -306,20 +368,63 @@ void PlanQueue::heartbeatLoop(const std::string& address) {
       if (p->state == PlanJob::State::kRunning) running.push_back(p->id);
     }
     lock.unlock();
+    // Only database calls here: the leases must not wait for anything else.
     try {
       cluster_->heartbeat(address);
-      const std::vector<std::string> stop = cluster_->renewPlans(running);
+      const Cluster::Renewal renewal = cluster_->renewPlans(running);
+      auto has = [](const std::vector<std::string>& ids, const std::string& id) {
+        return std::find(ids.begin(), ids.end(), id) != ids.end();
+      };
       lock.lock();
       for (const auto& p : jobs_) {
-        if (std::find(stop.begin(), stop.end(), p->id) != stop.end()) p->cancel = true;
+        if (has(renewal.cancelled, p->id)) p->cancel = true;
+        if (has(renewal.lost, p->id)) {
+          p->lost = true;
+          p->cancel = true;  // its work is another replica's now
+        }
       }
       lock.unlock();
-      if (tick_) tick_();
+      forgetFinishedElsewhere();
     } catch (const std::exception& e) {
       log()->warn("cluster heartbeat: {}", e.what());
     }
     lock.lock();
   }
+}
+
+void PlanQueue::tickLoop() {
+  const auto every = std::chrono::milliseconds(std::max<std::int64_t>(cluster_->leaseMs() / 3, 50));
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stopping_) {
+    cv_.wait_for(lock, every, [this] { return stopping_; });
+    if (stopping_) return;
+    lock.unlock();
+    try {
+      tick_();
+    } catch (const std::exception& e) {
+      log()->warn("cluster: {}", e.what());
+    }
+    lock.lock();
+  }
+}
+
+void PlanQueue::forgetFinishedElsewhere() {
+  std::vector<std::shared_ptr<PlanJob>> old;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto before = Clock::now() - std::chrono::milliseconds(cluster_->leaseMs());
+    for (const auto& p : jobs_) {
+      if (p->state == PlanJob::State::kQueued && p->queued_at < before && old.size() < 8) old.push_back(p);
+    }
+  }
+  for (const auto& job : old) {
+    if (!cluster_->finishedPlan(job->id)) continue;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (job->state != PlanJob::State::kQueued) continue;
+    done_elsewhere_.insert(job->id);
+    eraseLocked(job);
+  }
+  if (!old.empty()) cv_.notify_all();
 }
 
 void PlanQueue::clusterEvent(const ClusterEvent& e) {
@@ -393,11 +498,20 @@ bool PlanQueue::cancel(PlanJob& job) {
 
 void PlanQueue::cancelAll() {
   std::lock_guard<std::mutex> lock(mutex_);
-  for (auto& p : jobs_) p->cancel = true;
+  for (auto& p : jobs_) {
+    p->cancel = true;
+    if (cluster_ && p->state == PlanJob::State::kRunning) p->released = true;  // for another replica
+  }
+}
+
+bool PlanQueue::answeredElsewhere(const PlanJob& job) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return job.elsewhere.has_value();
 }
 
 bool PlanQueue::waitForAll(std::int64_t timeout_ms) {
   std::unique_lock<std::mutex> lock(mutex_);
+  draining_ = cluster_ != nullptr;
   return cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms), [this] { return in_flight_.load() == 0; });
 }
 

@@ -24,6 +24,7 @@
 // Thread-safe.
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -69,6 +70,9 @@ struct PlanJob {
   std::string request;                    // what another replica needs to plan it (JSON text, PlanRoutes)
   std::string replica;                    // who planned it
   std::optional<FinishedPlan> elsewhere;  // its answer, when another replica planned it (guarded by the lock)
+  bool lost = false;                      // its lease went to another replica while it ran here (guarded by the lock)
+  bool released = false;                  // to be put back in the queue when its work returns (guarded by the lock)
+  std::chrono::steady_clock::time_point queued_at{};  // when submit() queued it here
 };
 
 // "queued", "running", "done".
@@ -78,7 +82,11 @@ class PlanQueue {
  public:
   // Starts Config::plan_threads workers; `metrics` counts the finished plans.
   PlanQueue(const Config& config, Metrics& metrics, Store& store);
-  ~PlanQueue();  // cancels what is queued or running and joins the workers
+  ~PlanQueue();  // stop()
+  // Cancels what is queued or running (in a cluster: puts what runs here
+  // back in the database's queue) and joins the workers; idempotent. Call
+  // it before the rebuilder's and recorder's objects go.
+  void stop();
   PlanQueue(const PlanQueue&) = delete;
   PlanQueue& operator=(const PlanQueue&) = delete;
 
@@ -90,8 +98,13 @@ class PlanQueue {
   // another replica's job). @throws HttpError (the job ends as that error).
   using Rebuilder = std::function<void(PlanJob& job, const std::string& request)>;
   void setRebuilder(Rebuilder rebuilder) { rebuilder_ = std::move(rebuilder); }
-  // In a cluster: called on every heartbeat (the scene catches up there).
-  void onHeartbeat(std::function<void()> tick) { tick_ = std::move(tick); }
+  // In a cluster: called every third of a lease on a thread of its own (the
+  // scenes catch up there: a new session can take seconds, which must not
+  // hold up the heartbeat that renews the leases).
+  void onTick(std::function<void()> tick) { tick_ = std::move(tick); }
+  // In a cluster: the workers claim jobs only while `ready` says so (the
+  // scene is loaded). Set before startCluster.
+  void setClaimGate(std::function<bool()> ready) { claim_gate_ = std::move(ready); }
   // In a cluster: starts the workers and the heartbeat, which would
   // otherwise claim jobs before the rebuilder is set. (Alone: no-op, the
   // workers are started by the constructor.)
@@ -141,8 +154,11 @@ class PlanQueue {
   PlanJob::State state(const PlanJob& job) const;
   // Asks `job` to stop; false if it had already finished.
   bool cancel(PlanJob& job);
-  // Asks every queued and running job to stop.
+  // Asks every queued and running job to stop; in a cluster, the jobs
+  // running here are put back in the queue for the other replicas instead.
   void cancelAll();
+  // Whether `job` was answered by another replica (its PlanJob::elsewhere).
+  bool answeredElsewhere(const PlanJob& job) const;
 
   // In a cluster: the request of plan `id` (PlanJob::request), or nullopt.
   // @throws StoreError.
@@ -159,7 +175,8 @@ class PlanQueue {
 
   // Jobs queued or running (in a cluster: running here).
   int inFlight() const { return in_flight_.load(); }
-  // Waits until no job is queued or running, at most `timeout_ms`; true if none is.
+  // Waits until no job is queued or running, at most `timeout_ms`; true if
+  // none is. In a cluster, the workers first stop claiming (a drain).
   bool waitForAll(std::int64_t timeout_ms);
 
  private:
@@ -170,6 +187,13 @@ class PlanQueue {
   void runJob(const std::shared_ptr<PlanJob>& job);
   // Renews the replica and the leases of the jobs running here.
   void heartbeatLoop(const std::string& address);
+  // Calls tick_ every third of a lease.
+  void tickLoop();
+  // Drops kept copies of jobs queued here that another replica finished
+  // (their done event lost); at most a few store reads per call.
+  void forgetFinishedElsewhere();
+  // With mutex_ held: erases `job` from the kept ones.
+  void eraseLocked(const std::shared_ptr<PlanJob>& job);
 
   // Writes `job` to the store; `bytes`, if given: the size of its JSON
   // (set before the write, which may throw).
@@ -184,6 +208,7 @@ class PlanQueue {
   Recorder recorder_;
   Rebuilder rebuilder_;
   std::function<void()> tick_;
+  std::function<bool()> claim_gate_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;  // queue changes, job completion
   std::deque<std::shared_ptr<PlanJob>> queue_;
@@ -196,7 +221,8 @@ class PlanQueue {
   // In a cluster (guarded by mutex_):
   std::uint64_t wakeups_ = 0;             // events that may have queued a job
   std::set<std::string> done_elsewhere_;  // kept jobs another replica finished, not yet seen by their waiters
-  std::thread heartbeat_;
+  bool draining_ = false;                 // stop claiming (waitForAll)
+  std::thread heartbeat_, ticker_;
 };
 
 }  // namespace kvp::server

@@ -39,10 +39,12 @@ Service::Service(Config config)
   sources.arms = [this] { return execution_->armsEvent(); };
   events_ = std::make_unique<EventRoutes>(std::move(sources));
   if (Cluster* cluster = store_->cluster()) {
-    plans_.onHeartbeat([this] {
+    plans_.onTick([this] {
       scenes_.catchUp();
       registry_.catchUp();
     });
+    // Not while the scene loads: a scene plan claimed then would fail.
+    plans_.setClaimGate([this] { return !scenes_.status().loading; });
     cluster->onEvent([this](const ClusterEvent& e) {
       if (e.kind == ClusterEvent::Kind::kScene) {
         // Not on the listener's thread: a new session can take seconds.
@@ -57,6 +59,7 @@ Service::Service(Config config)
 
 Service::~Service() {
   if (Cluster* cluster = store_->cluster()) cluster->onEvent(nullptr);  // its thread calls the plans
+  plans_.stop();  // its workers call the plan routes (the rebuilder), which go before it
   // Members go in reverse order; the execution routes first, explicitly: they
   // stop a running execution and the DDS bridge while the plans and the scene
   // they use are still there. Then the plan workers stop (cancelling what
@@ -202,7 +205,7 @@ std::unique_ptr<ExecutionRoutes> Service::makeExecutionRoutes() {
   host.scenePlan = [this](const std::string& id) {
     std::shared_ptr<PlanJob> job = plans_.findKept(id);
     // In a cluster, a plan another replica made is planned again here.
-    if ((!job || job->elsewhere || plans_.state(*job) == PlanJob::State::kQueued) && plans_.clustered())
+    if ((!job || plans_.answeredElsewhere(*job) || plans_.state(*job) == PlanJob::State::kQueued) && plans_.clustered())
       job = plan_routes_.replay(id);
     if (!job && plans_.stored(id)) {
       throw HttpError(

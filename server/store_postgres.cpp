@@ -21,6 +21,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -98,6 +99,30 @@ std::string withoutPassword(std::string uri) {
     if (uri[p - 1] != '?' && uri[p - 1] != '&') continue;
     const std::size_t value = p + 9, end = uri.find('&', value);
     uri = uri.substr(0, value) + "***" + (end == std::string::npos ? "" : uri.substr(end));
+  }
+  return uri;
+}
+
+// A monotonic clock in ms (for this process's own ages, never for leases).
+std::int64_t steadyMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// `uri` with the connection's timeouts, unless it sets them itself: a
+// database host that stops answering fails a call in seconds (connect 3 s,
+// unacknowledged data 10 s, idle keepalives after 5 s), not after the
+// system's TCP timeouts of minutes.
+std::string withTimeouts(std::string uri) {
+  const char* const defaults[][2] = {{"connect_timeout", "3"},  {"keepalives", "1"},
+                                     {"keepalives_idle", "5"},  {"keepalives_interval", "2"},
+                                     {"keepalives_count", "2"}, {"tcp_user_timeout", "10000"}};
+  for (const auto& [key, value] : defaults) {
+    const std::size_t q = uri.find('?');
+    const bool has = q != std::string::npos && (uri.find(std::string("?") + key + "=", q) != std::string::npos ||
+                                                uri.find(std::string("&") + key + "=", q) != std::string::npos);
+    if (has) continue;
+    uri += (q == std::string::npos ? "?" : "&") + std::string(key) + "=" + value;
   }
   return uri;
 }
@@ -205,7 +230,7 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
     std::lock_guard lock(mutex_);
     for (int attempt = 0;; ++attempt) {
       try {
-        if (!connection_ || !connection_->is_open()) connect();
+        if (!connection_ || !connection_->is_open()) reconnect();
         pqxx::work w(*connection_);
         auto out = f(w);
         w.commit();
@@ -228,7 +253,7 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
 
  public:
   PostgresStore(std::string uri, StoreOptions options)
-      : uri_(std::move(uri)), shown_(withoutPassword(uri_)), options_(std::move(options)) {
+      : uri_(withTimeouts(uri)), shown_(withoutPassword(uri)), options_(std::move(options)) {
     std::lock_guard lock(mutex_);
     connect();
   }
@@ -272,9 +297,10 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
   // Versions are never replaced: another replica may have written this one.
   void putScene(const std::string& name, std::int64_t version, const std::string& document) override {
     run("write a scene version", [&](pqxx::work& w) {
+      // Never at or below the newest version (which may have pruned this one).
       pqxx::result r = w.exec_params(
-          "INSERT INTO scenes (name, version, document, saved_ms) VALUES ($1, $2, $3, $4) "
-          "ON CONFLICT (name, version) DO NOTHING",
+          "INSERT INTO scenes (name, version, document, saved_ms) SELECT $1, $2, $3, $4 WHERE NOT EXISTS "
+          "(SELECT 1 FROM scenes WHERE name = $1 AND version >= $2) ON CONFLICT (name, version) DO NOTHING",
           name, version, document, nowMs());
       if (r.affected_rows() == 0) throw SceneVersionTaken(version);
       w.exec_params("DELETE FROM scenes WHERE name = $1 AND version <= $2", name,
@@ -306,12 +332,14 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
   std::int64_t leaseMs() const override { return options_.lease_ms; }
 
   void heartbeat(const std::string& address) override {
+    const std::int64_t sent = steadyMs();
     run("renew the replica", [&](pqxx::work& w) {
       w.exec_params(std::string("INSERT INTO replicas (id, address, started_ms, seen_ms) VALUES ($1, $2, ") + kNow +
                         ", " + kNow + ") ON CONFLICT (id) DO UPDATE SET address = excluded.address, seen_ms = " + kNow,
                     options_.replica_id, address);
       return 0;
     });
+    last_heartbeat_ms_ = sent;
   }
 
   std::vector<ReplicaInfo> replicas() const override {
@@ -373,7 +401,7 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
                                     " times before it finished; plan again");
         }
         if (!ended.empty()) {
-          finish(w, c.id, ended, c.attempt > kMaxPlanAttempts ? 503 : 200);
+          finish(w, c.id, ended, c.attempt > kMaxPlanAttempts ? 503 : 200, true);
           again = true;
           return std::nullopt;
         }
@@ -384,24 +412,39 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
     }
   }
 
-  std::vector<std::string> renewPlans(const std::vector<std::string>& ids) override {
+  Renewal renewPlans(const std::vector<std::string>& ids) override {
     if (ids.empty()) return {};
     return run("renew plan leases", [&](pqxx::work& w) {
-      std::vector<std::string> stop;
+      Renewal out;
       for (const std::string& id : ids) {
         pqxx::result r = w.exec_params(std::string("UPDATE plans SET lease_until_ms = ") + kNow +
                                            " + $3 WHERE id = $1 AND owner = $2 AND state = 'running' RETURNING cancel",
                                        id, options_.replica_id, options_.lease_ms);
-        // Not ours any more (taken over while this replica was cut off), or
-        // asked to stop.
-        if (r.empty() || r[0][0].as<bool>()) stop.push_back(id);
+        if (r.empty()) {
+          out.lost.push_back(id);  // taken over while this replica was cut off
+        } else if (r[0][0].as<bool>()) {
+          out.cancelled.push_back(id);
+        }
       }
-      return stop;
+      return out;
     });
   }
 
   bool finishPlan(const StoredRecord& done, int http_status) override {
-    return run("finish a plan", [&](pqxx::work& w) { return finish(w, done.id, done.body, http_status); });
+    return run("finish a plan", [&](pqxx::work& w) { return finish(w, done.id, done.body, http_status, true); });
+  }
+
+  bool releasePlan(const std::string& id) override {
+    return run("release a plan", [&](pqxx::work& w) {
+      pqxx::result r = w.exec_params(
+          "UPDATE plans SET state = 'queued', owner = NULL, lease_until_ms = NULL, attempts = attempts - 1, "
+          "body = json_build_object('plan_id', id, 'state', 'queued')::text WHERE id = $1 AND owner = $2 AND "
+          "state = 'running'",
+          id, options_.replica_id);
+      if (r.affected_rows() == 0) return false;
+      w.exec_params("SELECT pg_notify($1, $2)", kChannel, "queued " + id);
+      return true;
+    });
   }
 
   std::optional<FinishedPlan> finishedPlan(const std::string& id) const override {
@@ -425,7 +468,7 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
       pqxx::result r =
           w.exec_params("UPDATE plans SET cancel = true WHERE id = $1 AND state <> 'done' RETURNING state", id);
       if (r.empty()) return false;
-      if (r[0][0].as<std::string>() == "queued") finish(w, id, unplannedBody(id, "cancelled"), 200);
+      if (r[0][0].as<std::string>() == "queued") finish(w, id, unplannedBody(id, "cancelled"), 200, false);
       return true;
     });
   }
@@ -452,18 +495,23 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
     });
   }
 
-  std::vector<StoredRecord> adoptOrphanExecutions(bool own_too) override {
+  std::vector<StoredRecord> adoptOrphanExecutions(const std::string& running_here) override {
     return run("adopt executions", [&](pqxx::work& w) {
       std::vector<StoredRecord> out;
       for (const pqxx::row& row : w.exec_params(
-               std::string("UPDATE executions e SET owner = $1 WHERE e.state = 'running' AND (($2 AND e.owner = $1) "
-                           "OR e.owner IS NULL OR (e.owner <> $1 AND NOT EXISTS (SELECT 1 FROM replicas r WHERE "
-                           "r.id = e.owner AND r.seen_ms > ") +
+               std::string("UPDATE executions e SET owner = $1 WHERE e.state = 'running' AND ((e.owner = $1 AND "
+                           "e.id <> $2) OR e.owner IS NULL OR (e.owner <> $1 AND NOT EXISTS (SELECT 1 FROM "
+                           "replicas r WHERE r.id = e.owner AND r.seen_ms > ") +
                    kNow + " - 2 * $3))) RETURNING e.id, e.state, e.body",
-               options_.replica_id, own_too, options_.lease_ms))
+               options_.replica_id, running_here, options_.lease_ms))
         out.push_back({row[0].as<std::string>(), row[1].as<std::string>(), row[2].as<std::string>()});
       return out;
     });
+  }
+
+  std::int64_t heartbeatAgeMs() const override {
+    const std::int64_t at = last_heartbeat_ms_.load();
+    return at == 0 ? std::numeric_limits<std::int32_t>::max() : steadyMs() - at;
   }
 
   std::int64_t latestSceneVersion(const std::string& name) const override {
@@ -502,6 +550,23 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
   }
 
  private:
+  // With mutex_ held: connect(), but after a failure the same error at once
+  // for as long as the attempt took (at least 200 ms), so that calls do not
+  // queue up behind connection attempts to a database host that does not
+  // answer (each up to connect_timeout).
+  void reconnect() const {
+    if (last_connect_error_ && steadyMs() < retry_after_ms_) throw *last_connect_error_;
+    const std::int64_t start = steadyMs();
+    try {
+      connect();
+      last_connect_error_.reset();
+    } catch (const StoreError& e) {
+      retry_after_ms_ = steadyMs() + std::max<std::int64_t>(200, steadyMs() - start);
+      last_connect_error_ = e;
+      throw;
+    }
+  }
+
   // With mutex_ held: a fresh connection, the replica lock, the schema.
   void connect() const {
     connection_.reset();
@@ -563,12 +628,13 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
     }
   }
 
-  // Plan `id` done with `body`, unless finished already; tells the replicas.
-  static bool finish(pqxx::work& w, const std::string& id, const std::string& body, int http_status) {
+  // Plan `id` done with `body`, unless finished already (or, `owned`, no
+  // longer this replica's); tells the replicas.
+  bool finish(pqxx::work& w, const std::string& id, const std::string& body, int http_status, bool owned) const {
     pqxx::result r = w.exec_params(
         "UPDATE plans SET state = 'done', body = $2, http_status = $3, updated_ms = $4, lease_until_ms = NULL "
-        "WHERE id = $1 AND state <> 'done'",
-        id, body, http_status, nowMs());
+        "WHERE id = $1 AND state <> 'done' AND (NOT $5 OR owner = $6)",
+        id, body, http_status, nowMs(), owned, options_.replica_id);
     if (r.affected_rows() == 0) return false;
     w.exec_params("SELECT pg_notify($1, $2)", kChannel, "done " + id);
     return true;
@@ -620,6 +686,9 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
   mutable std::mutex mutex_;
   mutable std::unique_ptr<pqxx::connection> connection_;
   std::atomic<std::uint64_t> plan_writes_{0};
+  std::atomic<std::int64_t> last_heartbeat_ms_{0};
+  mutable std::int64_t retry_after_ms_ = 0;               // reconnect(): fail at once until then
+  mutable std::optional<StoreError> last_connect_error_;  // steadyMs() when the last heartbeat was sent (0: none yet)
   std::unique_ptr<EventListener> listener_;
 };
 

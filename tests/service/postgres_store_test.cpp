@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <pqxx/pqxx>
 #include <string>
+#include <thread>
 
 #include "core/error.h"
 #include "postgres_server.h"
@@ -105,6 +106,63 @@ TEST_F(PostgresStoreTest, ADatabaseOfTheFirstSchemaIsMigrated) {
   EXPECT_THROW(store->putScene("default", 4, "{}"), server::SceneVersionTaken);
 }
 
+// The plan queue at the store: claims under leases, a lease that ran out
+// taken over, the first owner then neither renewing nor finishing it, a
+// job put back, cancels, the cluster-wide limit.
+TEST_F(PostgresStoreTest, PlanJobsAreClaimedOnceUnderLeases) {
+  auto a = server::openStore(pg_->uri(), {"a", 2000});
+  auto b = server::openStore(pg_->uri(), {"b", 2000});
+  server::Cluster& ca = *a->cluster();
+  server::Cluster& cb = *b->cluster();
+  ca.enqueuePlan({"p1", "queued", "{}"}, "{\"r\":1}", 10);
+  ca.enqueuePlan({"p2", "queued", "{}"}, "{\"r\":2}", 10);
+  EXPECT_EQ(ca.plansInFlight(), 2);
+  try {
+    ca.enqueuePlan({"p3", "queued", "{}"}, "{}", 2);
+    ADD_FAILURE() << "past the limit";
+  } catch (const server::HttpError& e) {
+    EXPECT_EQ(e.status(), 429);
+  }
+  auto first = ca.claimPlan();
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->id, "p1");  // oldest first
+  EXPECT_EQ(first->request, "{\"r\":1}");
+  auto second = cb.claimPlan();
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->id, "p2");  // p1 is a's
+  EXPECT_FALSE(cb.claimPlan());
+  // a stops renewing p1: after the lease, b takes it over.
+  std::this_thread::sleep_for(std::chrono::milliseconds(2300));
+  cb.renewPlans({"p2"});
+  auto taken = cb.claimPlan();
+  ASSERT_TRUE(taken);
+  EXPECT_EQ(taken->id, "p1");
+  EXPECT_EQ(taken->attempt, 2);
+  const server::Cluster::Renewal renewal = ca.renewPlans({"p1"});
+  EXPECT_EQ(renewal.lost, std::vector<std::string>{"p1"});
+  EXPECT_FALSE(ca.finishPlan({"p1", "done", "{\"by\":\"a\"}"}, 200)) << "a finished a job b holds";
+  EXPECT_TRUE(cb.finishPlan({"p1", "done", "{\"by\":\"b\"}"}, 200));
+  EXPECT_EQ(ca.finishedPlan("p1")->body, "{\"by\":\"b\"}");
+  // Put back: queued again, the claim not counted.
+  EXPECT_TRUE(cb.releasePlan("p2"));
+  EXPECT_FALSE(ca.releasePlan("p2"));
+  auto again = ca.claimPlan();
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->id, "p2");
+  EXPECT_EQ(again->attempt, 1);
+  // A cancel is seen by the owner's renewal; a queued job is cancelled at once.
+  EXPECT_TRUE(cb.cancelPlan("p2"));
+  EXPECT_EQ(ca.renewPlans({"p2"}).cancelled, std::vector<std::string>{"p2"});
+  ca.enqueuePlan({"p4", "queued", "{}"}, "{}", 10);
+  EXPECT_TRUE(cb.cancelPlan("p4"));
+  ASSERT_TRUE(ca.finishedPlan("p4"));
+  EXPECT_NE(ca.finishedPlan("p4")->body.find("cancelled"), std::string::npos);
+  EXPECT_FALSE(cb.cancelPlan("p4"));
+  // A scene version at or below the newest is refused, not written.
+  a->putScene("default", 5, "{}");
+  EXPECT_THROW(b->putScene("default", 3, "{}"), server::SceneVersionTaken);
+}
+
 TEST_F(PostgresStoreTest, DecompositionsAreSharedByEveryReplica) {
   const std::string mesh = test::sourcePath("models/bartender/meshes/link5.obj");
   const auto dir = freshDir("pg_volumes");
@@ -159,8 +217,18 @@ TEST_F(PostgresStoreTest, TheDatabaseGoingAwayIsAStoreErrorUntilItIsBack) {
   }
   EXPECT_THROW(store->putPlan({"p1", "queued", "{}"}), server::StoreError);
   pg_->start();
-  // The connection is made again (and the one-server lock taken again).
-  EXPECT_EQ(store->next("plan"), 2u);
+  // The connection is made again (and the replica lock taken again), once
+  // the 200 ms after the last failed attempt are over (in which calls fail
+  // at once rather than queue up behind connection attempts).
+  std::uint64_t next = 0;
+  for (int i = 0; i < 20 && next == 0; ++i) {
+    try {
+      next = store->next("plan");
+    } catch (const server::StoreError&) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+  EXPECT_EQ(next, 2u);
   store->putPlan({"p1", "queued", "{}"});
   EXPECT_TRUE(store->plan("p1"));
   // ... with the replica lock: a second server with the same id is still refused.
