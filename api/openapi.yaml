@@ -993,6 +993,14 @@ components:
         problem:
           type: string
           description: problem text or path, or "scene" to plan on the server's scene; absent when the domain text holds the problem
+        anytime_ms:
+          type: integer
+          minimum: 0
+          default: 0
+          description: |
+            once a plan is found, search on this long (within the plan's
+            timeout) for one whose longest branch is shorter, with the same
+            search bounded one below; the shortest is kept (stats.anytime)
         scene:
           type: string
           description: |

@@ -43,7 +43,8 @@ struct PlanRequest {
   knowledge::SearchLimits limits;
   bool wait = true;
   bool validate = true;
-  bool arrange = true;  // scene plans: ScenePlanRequest::arrange
+  bool arrange = true;          // scene plans: ScenePlanRequest::arrange
+  std::int64_t anytime_ms = 0;  // knowledge::SolveOptions::anytime_ms
 };
 
 namespace {
@@ -102,7 +103,7 @@ Response answer(const nlohmann::ordered_json& body, int status = 200) { return R
 PlanRequest PlanRoutes::read(const json& body) const {
   kBodyReader.checkFields(body, "",
                           {"domain", "problem", "scene", "goal", "stay_unless", "prior", "search", "limits", "wait",
-                           "validate", "arrange"});
+                           "validate", "arrange", "anytime_ms"});
   PlanRequest pr;
   std::string domain = kBodyReader.requiredString(body, "domain", "");
   std::tie(pr.domain_text, pr.domain_name) = roots_.resolveText(domain, "domain", false);
@@ -160,6 +161,8 @@ PlanRequest PlanRoutes::read(const json& body) const {
   if (const json* v = JsonReader::optional(body, "wait")) pr.wait = kBodyReader.boolean(*v, "wait");
   if (const json* v = JsonReader::optional(body, "validate")) pr.validate = kBodyReader.boolean(*v, "validate");
   if (const json* v = JsonReader::optional(body, "arrange")) pr.arrange = kBodyReader.boolean(*v, "arrange");
+  if (const json* v = JsonReader::optional(body, "anytime_ms"))
+    pr.anytime_ms = kBodyReader.integer(*v, "anytime_ms", 0, config_.max_timeout_ms);
   return pr;
 }
 
@@ -178,6 +181,7 @@ ScenePlanRequest PlanRoutes::sceneRequest(const PlanRequest& pr) const {
   spr.prior = pr.prior;
   spr.validate = pr.validate;
   spr.arrange = pr.arrange;
+  spr.anytime_ms = pr.anytime_ms;
   return spr;
 }
 
@@ -228,6 +232,7 @@ PlanRoutes::Work PlanRoutes::textPlan(const PlanRequest& pr) const {
   options.search = pr.search;
   options.limits = pr.limits;
   options.validate = pr.validate;
+  options.anytime_ms = pr.anytime_ms;
   if (knowledge::detectFormat(pr.domain_text) == knowledge::Format::kPddl &&
       (pr.search == knowledge::SearchKind::kAuto || pr.search == knowledge::SearchKind::kWorld)) {
     // PDDL at the world level too: the world search (and auto's fallback) plans over it.

@@ -71,6 +71,7 @@ int runPlan(const PlanOptions& o) {
   SolveOptions so;
   so.search = parseSearchKind(o.search.search);
   so.limits = o.search.limits();
+  so.anytime_ms = o.search.anytime_ms;
   if (o.max_worlds <= 0) throw ValidationError("--max-worlds must be positive");
   so.validate = !o.search.no_validate;
   so.check_worlds = o.worlds;
@@ -159,6 +160,9 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
   plan->add_option("--max-nodes", opts->search.max_nodes, "stop after expanding this many knowledge states");
   plan->add_option("--timeout-ms", opts->search.timeout_ms, "stop after this many milliseconds (0: no limit)");
   plan->add_option("--max-depth", opts->search.max_depth, "most actions on one branch");
+  plan->add_option("--anytime-ms", opts->search.anytime_ms,
+                   "once a plan is found, search on this long for one with a shorter longest branch (0: off)")
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{3'600'000}));
   plan->add_flag("--no-validate", opts->search.no_validate, "skip re-checking the plan found");
   plan->add_flag("--plan-order", scene->plan_order,
                  "with --scene: keep the plan as the search found it, not arranged for the arms at once");

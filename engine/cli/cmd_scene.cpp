@@ -38,6 +38,7 @@ int runScenePlan(const ScenePlanOptions& o) {
   ScenePlanRequest request;
   request.search = knowledge::parseSearchKind(o.search.search);
   request.limits = o.search.limits();
+  request.anytime_ms = o.search.anytime_ms;
   request.validate = !o.search.no_validate;
   request.arrange = !o.plan_order;
   request.problem.goal = o.goal;

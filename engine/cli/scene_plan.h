@@ -18,6 +18,7 @@ struct SearchOptions {
   std::int64_t timeout_ms = 0;
   int max_depth = 1024;
   bool no_validate = false;
+  std::int64_t anytime_ms = 0;  // knowledge::SolveOptions::anytime_ms
 
   // The limits, checked. @throws kvp::ValidationError naming the option.
   knowledge::SearchLimits limits() const;

@@ -39,6 +39,11 @@ ordered_json toJson(const Solution& solution) {
                          {"ms", i.time_ms},
                          {"complete", i.complete}};
   }
+  if (solution.anytime) {
+    const AnytimeStats& a = *solution.anytime;
+    stats["anytime"] = {
+        {"rounds", a.rounds}, {"depth_before", a.depth_before}, {"ms", a.time_ms}, {"complete", a.complete}};
+  }
   if (!result.stats.limit.empty()) stats["limit"] = result.stats.limit;
   ordered_json externs = ordered_json::object();
   for (const ExternCount& e : solution.externs) {

@@ -1,6 +1,7 @@
 #include "knowledge/solve.h"
 
 #include <algorithm>
+#include <chrono>
 
 #include "core/error.h"
 #include "knowledge/search/belief_search.h"
@@ -28,6 +29,49 @@ std::vector<ExternCount> externCounts(const GroundTask& ground, const TimingRegi
     out.push_back({name, counts.first, counts.second, timing.get("planning/externs/" + name).millis()});
   }
   return out;
+}
+
+// With a plan in `out`: rounds of `planner` with the depth bound below its
+// longest branch, within the anytime budget; the shortest kept.
+void anytime(Planner& planner, const GroundTask& ground, const SolveOptions& options, Solution& out) {
+  TimingRegistry& t = *out.timing;
+  ScopedTimer timer(t, "planning/anytime");
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  std::int64_t budget = options.anytime_ms;
+  if (options.limits.timeout_ms > 0) {
+    budget = std::min(budget, options.limits.timeout_ms - static_cast<std::int64_t>(t.get("planning").millis()));
+  }
+  AnytimeStats stats;
+  stats.depth_before = stats.depth_after = out.result.plan.shape().depth;
+  for (;;) {
+    const double spent = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    if (spent >= static_cast<double>(budget) || stats.depth_after <= 1 ||
+        (options.limits.cancel && options.limits.cancel->load()))
+      break;
+    SearchLimits limits = options.limits;
+    limits.max_depth = stats.depth_after - 1;
+    limits.timeout_ms = std::max<std::int64_t>(1, budget - static_cast<std::int64_t>(spent));
+    PlanResult r = planner.solve(ground, limits);
+    ++stats.rounds;
+    const int depth = r.plan.shape().depth;
+    // A plan over worlds would need the world check instead of the replay
+    // the first plan gets: not taken.
+    if (r.status != PlanStatus::kSolved || depth >= stats.depth_after ||
+        r.stats.search == toString(SearchKind::kWorld)) {
+      // None within the bound: the search was exhaustive there.
+      stats.complete =
+          r.status == PlanStatus::kUnsolvable || (r.status == PlanStatus::kLimit && r.stats.limit == "depth");
+      break;
+    }
+    stats.depth_after = depth;
+    r.stats.expanded += out.result.stats.expanded;
+    r.stats.generated += out.result.stats.generated;
+    if (r.stats.search.empty()) r.stats.search = out.result.stats.search;
+    out.result = std::move(r);
+  }
+  stats.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  out.anytime = stats;
 }
 
 }  // namespace
@@ -58,6 +102,7 @@ Solution solveTask(const Task& task, ExternRegistry* externs, const SolveOptions
   // A plan over worlds is checked in every world: the knowledge level may
   // not be able to follow it (that is why it was found over worlds).
   const bool world_search = out.result.stats.search == toString(SearchKind::kWorld);
+  if (options.anytime_ms > 0 && !world_search) anytime(*planner, *ground, options, out);
   if (options.improve.value_or(options.search == SearchKind::kAuto) && !world_search) {
     ScopedTimer improving(t, "planning/improve");
     ImproveOptions io;

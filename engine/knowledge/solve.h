@@ -47,6 +47,12 @@ struct SolveOptions {
   // auto search's knowledge-level plans only.
   std::optional<bool> improve;
   std::int64_t improve_ms = 1000;
+  // Anytime: once a plan is found, search again, with the same search and
+  // its depth bound one below the plan's longest branch, while that finds
+  // one, for up to anytime_ms in all (and what is left of
+  // limits.timeout_ms); the plan with the shortest longest branch is kept
+  // (and then improved). 0: off. Knowledge-level searches only.
+  std::int64_t anytime_ms = 0;
   // Keep the ground model in Solution::ground, for later replays of plans
   // on the same task (a GroundTask over it) without grounding again.
   bool keep_ground = false;
@@ -60,6 +66,15 @@ struct ExternCount {
   double ms = 0;                // time in the registry (0 unless timed)
 };
 
+// What the anytime rounds did (SolveOptions::anytime_ms).
+struct AnytimeStats {
+  int rounds = 0;        // searches after the first
+  int depth_before = 0;  // the first plan's longest branch
+  int depth_after = 0;   // the kept plan's
+  double time_ms = 0;
+  bool complete = false;  // the last round found no shorter plan (rather than running out of time)
+};
+
 // What planning produced, as values; JSON and text only at the edge
 // (report.h: toJson, summary).
 struct Solution {
@@ -71,6 +86,7 @@ struct Solution {
   std::optional<PlanCheck> check;             // the knowledge-level replay, when it ran
   std::optional<WorldCheck> world_check;      // the check in every world, when it ran
   std::optional<ImproveStats> improved;       // what the improvement pass took out, when it ran
+  std::optional<AnytimeStats> anytime;        // the anytime rounds, when they ran
   std::shared_ptr<TimingRegistry> timing;     // "planning", "planning/grounding", "planning/search", ...
   std::shared_ptr<const GroundModel> ground;  // SolveOptions::keep_ground
 };

@@ -289,6 +289,7 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   options.search = request.search;
   options.limits = request.limits;
   options.validate = request.validate;
+  options.anytime_ms = request.anytime_ms;
   options.keep_ground = request.schedule && request.arrange;  // arrangePlan replays on it
   static_cast<knowledge::Solution&>(out) = knowledge::solveTask(task, &externs, options, timing);
   if (task.domain.findFunction(request.problem.arm_location) < 0) {

@@ -108,6 +108,8 @@ struct ScenePlanRequest {
   // outcomes of other branches are equally likely. A value outside [0, 1]
   // (or NaN) is a ValidationError.
   std::map<std::string, double> prior;
+  // knowledge::SolveOptions::anytime_ms: search on for shorter branches (0: off).
+  std::int64_t anytime_ms = 0;
 };
 
 // A plan on a scene: what the plan pipeline produced (knowledge::Solution:

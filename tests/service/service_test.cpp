@@ -176,6 +176,31 @@ TEST_F(ServiceTest, PlanWithDomainAndProblemText) {
   EXPECT_EQ(dot.rfind("digraph", 0), 0u) << dot;
 }
 
+// "anytime_ms": rounds after the first plan for a shorter longest branch
+// (unix p02: dfs's 11 steps become fewer), reported in stats.anytime.
+TEST_F(ServiceTest, AnAnytimePlanHasAShorterLongestBranch) {
+  httplib::Client c = raw();
+  const json request{{"domain", "domains/unix/domain.kvp"},
+                     {"problem", "domains/unix/p02.kvp"},
+                     {"search", "dfs"},
+                     {"anytime_ms", 20000}};
+  httplib::Result r = c.Post("/v1/plan", request.dump(), "application/json");
+  ASSERT_TRUE(r && r->status == 200) << (r ? r->body : "no answer");
+  const json body = json::parse(r->body);
+  ASSERT_EQ(body["status"], "solved");
+  ASSERT_TRUE(body["stats"].contains("anytime")) << body["stats"].dump();
+  EXPECT_EQ(body["stats"]["anytime"]["depth_before"], 11);
+  EXPECT_LT(body["stats"]["depth"].get<int>(), 11);
+  for (const json& bad : {json(-1), json("fast"), json(1e12)}) {
+    json wrong = request;
+    wrong["anytime_ms"] = bad;
+    httplib::Result e = c.Post("/v1/plan", wrong.dump(), "application/json");
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->status, 400) << bad.dump();
+    EXPECT_EQ(json::parse(e->body)["error"]["where"]["path"], "anytime_ms") << e->body;
+  }
+}
+
 TEST_F(ServiceTest, PlanWithDomainByNameAndPathAndGoal) {
   auto c = client();
   PlanRequest r;

@@ -16,7 +16,8 @@ using testing::Fixture;
 std::unique_ptr<Fixture> bartender(int bottles) {
   char name[64];
   std::snprintf(name, sizeof name, "models/domains/bartender-symbolic/p%02d.kvp", bottles);
-  return Fixture::fromFiles(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp"), testing::sourcePath(name));
+  return Fixture::fromFiles(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp"),
+                            testing::sourcePath(name));
 }
 
 class EverySearch : public ::testing::TestWithParam<SearchKind> {};
@@ -57,7 +58,8 @@ TEST_P(EverySearch, ReportsUnsolvable) {
   std::size_t at = problem.find("isReachable(handoff, robotright),");
   ASSERT_NE(at, std::string::npos);
   problem.erase(at, std::string("isReachable(handoff, robotright),").size());
-  auto f = Fixture::fromText(readTextFile(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp")), problem);
+  auto f =
+      Fixture::fromText(readTextFile(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp")), problem);
   PlanResult r = plan(*f->ground, GetParam());
   EXPECT_EQ(r.status, PlanStatus::kUnsolvable);
   EXPECT_TRUE(r.plan.empty());
@@ -115,6 +117,59 @@ TEST(Search, BreadthFirstFindsFewestSteps) {
     EXPECT_EQ(bfs.plan.shape().depth, n + 4 * left + 2 * right) << n << " bottles";
     EXPECT_LE(bfs.plan.shape().depth, dfs.plan.shape().depth);
   }
+}
+
+// The anytime rounds (SolveOptions::anytime_ms): dfs finds an 11-step
+// branch on unix p02; rounds bounded below it shorten it to what bfs finds,
+// and the plan kept still validates. Without a budget, no rounds.
+TEST(Solve, AnytimeRoundsShortenTheLongestBranchWithinTheirBudget) {
+  Task task = loadTask(testing::sourcePath("models/domains/unix/domain.kvp"),
+                       testing::sourcePath("models/domains/unix/p02.kvp"));
+  TableExterns externs = problemExterns(task);
+  SolveOptions o;
+  o.search = SearchKind::kDepthFirst;
+  o.improve = false;
+  const Solution plain = solveTask(task, &externs, o);
+  ASSERT_EQ(plain.result.status, PlanStatus::kSolved);
+  EXPECT_FALSE(plain.anytime);
+  o.anytime_ms = 20'000;
+  const Solution any = solveTask(task, &externs, o);
+  ASSERT_EQ(any.result.status, PlanStatus::kSolved);
+  ASSERT_TRUE(any.anytime);
+  EXPECT_EQ(any.anytime->depth_before, plain.result.plan.shape().depth);
+  EXPECT_LT(any.result.plan.shape().depth, plain.result.plan.shape().depth);
+  EXPECT_EQ(any.anytime->depth_after, any.result.plan.shape().depth);
+  EXPECT_GE(any.anytime->rounds, 2);
+  ASSERT_TRUE(any.check);
+  EXPECT_TRUE(any.check->valid) << any.check->str();
+  // Its rounds ended by finding none shorter: as short as bfs's.
+  EXPECT_TRUE(any.anytime->complete);
+  o.search = SearchKind::kBreadthFirst;
+  o.anytime_ms = 0;
+  const Solution bfs = solveTask(task, &externs, o);
+  ASSERT_EQ(bfs.result.status, PlanStatus::kSolved);
+  EXPECT_EQ(any.result.plan.shape().depth, bfs.result.plan.shape().depth);
+}
+
+// A round that the budget cuts short keeps the plan it had and says so:
+// on bartender-symbolic p05 a round below dfs's plan searches for seconds.
+TEST(Solve, AnAnytimeRoundCutByItsBudgetKeepsThePlanItHad) {
+  Task task = loadTask(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp"),
+                       testing::sourcePath("models/domains/bartender-symbolic/p05.kvp"));
+  TableExterns externs = problemExterns(task);
+  SolveOptions o;
+  o.search = SearchKind::kDepthFirst;
+  o.improve = false;
+  o.anytime_ms = 50;
+  const Solution s = solveTask(task, &externs, o);
+  ASSERT_EQ(s.result.status, PlanStatus::kSolved);
+  ASSERT_TRUE(s.anytime);
+  EXPECT_FALSE(s.anytime->complete);
+  EXPECT_EQ(s.anytime->rounds, 1);
+  EXPECT_EQ(s.anytime->depth_after, s.anytime->depth_before);
+  EXPECT_EQ(s.result.plan.shape().depth, s.anytime->depth_before);
+  ASSERT_TRUE(s.check);
+  EXPECT_TRUE(s.check->valid);
 }
 
 TEST(Search, DepthLimitIsALimitNotUnsolvable) {
