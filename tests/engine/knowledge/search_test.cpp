@@ -122,18 +122,25 @@ TEST(Search, BreadthFirstFindsFewestSteps) {
 // The anytime rounds (SolveOptions::anytime_ms): dfs finds an 11-step
 // branch on unix p02; rounds bounded below it shorten it to what bfs finds,
 // and the plan kept still validates. Without a budget, no rounds.
-TEST(Solve, AnytimeRoundsShortenTheLongestBranchWithinTheirBudget) {
-  Task task = loadTask(testing::sourcePath("models/domains/unix/domain.kvp"),
-                       testing::sourcePath("models/domains/unix/p02.kvp"));
+// models/domains/NAME/PROBLEM planned by solveTask with dfs (no improvement
+// pass) and `anytime_ms`, or by `search`.
+Solution solveDomainFile(const std::string& name, const std::string& problem, std::int64_t anytime_ms,
+                         SearchKind search = SearchKind::kDepthFirst) {
+  Task task = loadTask(testing::sourcePath("models/domains/" + name + "/domain.kvp"),
+                       testing::sourcePath("models/domains/" + name + "/" + problem));
   TableExterns externs = problemExterns(task);
   SolveOptions o;
-  o.search = SearchKind::kDepthFirst;
+  o.search = search;
   o.improve = false;
-  const Solution plain = solveTask(task, &externs, o);
+  o.anytime_ms = anytime_ms;
+  return solveTask(task, &externs, o);
+}
+
+TEST(Solve, AnytimeRoundsShortenTheLongestBranchWithinTheirBudget) {
+  const Solution plain = solveDomainFile("unix", "p02.kvp", 0);
   ASSERT_EQ(plain.result.status, PlanStatus::kSolved);
   EXPECT_FALSE(plain.anytime);
-  o.anytime_ms = 20'000;
-  const Solution any = solveTask(task, &externs, o);
+  const Solution any = solveDomainFile("unix", "p02.kvp", 20'000);
   ASSERT_EQ(any.result.status, PlanStatus::kSolved);
   ASSERT_TRUE(any.anytime);
   EXPECT_EQ(any.anytime->depth_before, plain.result.plan.shape().depth);
@@ -144,9 +151,7 @@ TEST(Solve, AnytimeRoundsShortenTheLongestBranchWithinTheirBudget) {
   EXPECT_TRUE(any.check->valid) << any.check->str();
   // Its rounds ended by finding none shorter: as short as bfs's.
   EXPECT_TRUE(any.anytime->complete);
-  o.search = SearchKind::kBreadthFirst;
-  o.anytime_ms = 0;
-  const Solution bfs = solveTask(task, &externs, o);
+  const Solution bfs = solveDomainFile("unix", "p02.kvp", 0, SearchKind::kBreadthFirst);
   ASSERT_EQ(bfs.result.status, PlanStatus::kSolved);
   EXPECT_EQ(any.result.plan.shape().depth, bfs.result.plan.shape().depth);
 }
@@ -154,14 +159,7 @@ TEST(Solve, AnytimeRoundsShortenTheLongestBranchWithinTheirBudget) {
 // A round that the budget cuts short keeps the plan it had and says so:
 // on bartender-symbolic p05 a round below dfs's plan searches for seconds.
 TEST(Solve, AnAnytimeRoundCutByItsBudgetKeepsThePlanItHad) {
-  Task task = loadTask(testing::sourcePath("models/domains/bartender-symbolic/domain.kvp"),
-                       testing::sourcePath("models/domains/bartender-symbolic/p05.kvp"));
-  TableExterns externs = problemExterns(task);
-  SolveOptions o;
-  o.search = SearchKind::kDepthFirst;
-  o.improve = false;
-  o.anytime_ms = 50;
-  const Solution s = solveTask(task, &externs, o);
+  const Solution s = solveDomainFile("bartender-symbolic", "p05.kvp", 50);
   ASSERT_EQ(s.result.status, PlanStatus::kSolved);
   ASSERT_TRUE(s.anytime);
   EXPECT_FALSE(s.anytime->complete);
