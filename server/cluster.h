@@ -134,7 +134,7 @@ class Cluster {
   // their robots and records them interrupted.
   virtual std::vector<StoredRecord> adoptOrphanExecutions(const std::string& running_here) = 0;
   // How long ago this replica's last heartbeat reached the database (ms;
-  // a large number before the first).
+  // before the first, since the store opened).
   virtual std::int64_t heartbeatAgeMs() const = 0;
 
   // Scene `name`'s newest version in the database (0: none): cheap, for

@@ -120,6 +120,11 @@ void Executions::keep() {
         log()->warn("cluster: cannot look for orphaned executions: {}", e.what());
       }
       lock.lock();
+      // Not this process's own executions: one may have started, or ended
+      // but not yet been recorded, since `here` was read.
+      orphans.erase(std::remove_if(orphans.begin(), orphans.end(),
+                                   [this](const StoredRecord& r) { return jobs_.count(r.id) > 0; }),
+                    orphans.end());
       if (!orphans.empty()) {
         try {
           interrupt(orphans, "the replica running this execution stopped; replica " + cluster->replica() +
@@ -148,9 +153,9 @@ void Executions::keep() {
     lock.unlock();
     nlohmann::ordered_json body = jsonOf(*job);
     std::size_t entries = body.contains("trace") ? body["trace"].size() : 0;
-    // Cut off from the database for more than a lease: another replica may
+    // Cut off from the database for a lease and a half: another replica may
     // adopt this execution after two, so it stops here first.
-    if (cluster && cluster->heartbeatAgeMs() > cluster->leaseMs()) {
+    if (cluster && cluster->heartbeatAgeMs() > cluster->leaseMs() * 3 / 2) {
       std::lock_guard job_lock(job->mutex);
       if (!job->ended && !hasReturned(job->executor->snapshot().result.state)) {
         log()->error("execution {}: no heartbeat reached the database for {} ms: stopping it here", id,

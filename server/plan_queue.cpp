@@ -186,8 +186,17 @@ void PlanQueue::wait(PlanJob& job) {
         return;
       }
     }
-    cv_.wait_for(lock, std::chrono::seconds(1),
-                 [&] { return job.state == PlanJob::State::kDone || done_elsewhere_.count(job.id) > 0 || stopping_; });
+    cv_.wait_for(lock, std::chrono::seconds(1), [&] {
+      return job.state == PlanJob::State::kDone || done_elsewhere_.count(job.id) > 0 || stopping_ ||
+             (draining_ && job.state != PlanJob::State::kRunning);
+    });
+    // Shutting down, or draining while the job is not running here (no
+    // worker here will take it; it stays queued for the other replicas).
+    if ((stopping_ || draining_) && job.state != PlanJob::State::kDone && job.state != PlanJob::State::kRunning) {
+      throw HttpError(
+          503, "unavailable",
+          "the server is shutting down; plan " + job.id + " stays queued: GET /v1/plans/" + job.id + " answers later");
+    }
     if (stopping_ && job.state != PlanJob::State::kDone) {
       throw HttpError(503, "unavailable", "the server is shutting down; GET /v1/plans/" + job.id + " answers later");
     }
@@ -251,7 +260,10 @@ void PlanQueue::runJob(const std::shared_ptr<PlanJob>& job) {
     job->work = nullptr;  // drops the task and its scene snapshot
     --in_flight_;
     if (hand_back) {
-      eraseLocked(job);  // stays "running" for its waiter, who reads the store
+      // Another replica's now (or the queue's): its waiter here reads the
+      // store, or, draining, is told to ask later.
+      job->state = PlanJob::State::kQueued;
+      eraseLocked(job);
     } else {
       job->state = PlanJob::State::kDone;
       job->bytes = bytes;
@@ -512,6 +524,7 @@ bool PlanQueue::answeredElsewhere(const PlanJob& job) const {
 bool PlanQueue::waitForAll(std::int64_t timeout_ms) {
   std::unique_lock<std::mutex> lock(mutex_);
   draining_ = cluster_ != nullptr;
+  cv_.notify_all();  // waiters of jobs no worker here will take
   return cv_.wait_for(lock, std::chrono::milliseconds(timeout_ms), [this] { return in_flight_.load() == 0; });
 }
 

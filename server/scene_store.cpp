@@ -67,7 +67,12 @@ void SceneStore::startLoading(const std::string& file) {
       }
       if (state || file.empty()) break;
       try {
-        state = withSession(Scene::fromFile(file));
+        Scene scene = Scene::fromFile(file);
+        // After a stored version that would not restore, the file's scene
+        // comes after it (a version at or below the newest is refused).
+        if (kept && static_cast<std::int64_t>(scene.version()) <= kept->first)
+          scene = SceneEditor::withVersion(scene, static_cast<std::uint64_t>(kept->first + 1));
+        state = withSession(std::move(scene));
         store_.putScene(name_, static_cast<std::int64_t>(state->scene->version()), sceneToJson(*state->scene).dump());
         log()->info("scene '{}' loaded from {} in {:.1f} ms", state->scene->name(), file, millisSince(start));
       } catch (const SceneVersionTaken&) {

@@ -58,16 +58,19 @@ Service::Service(Config config)
 }
 
 Service::~Service() {
-  if (Cluster* cluster = store_->cluster()) cluster->onEvent(nullptr);  // its thread calls the plans
-  plans_.stop();  // its workers call the plan routes (the rebuilder), which go before it
-  // Members go in reverse order; the execution routes first, explicitly: they
-  // stop a running execution and the DDS bridge while the plans and the scene
-  // they use are still there. Then the plan workers stop (cancelling what
-  // runs), then a scene load is waited for. The scene store stops telling
-  // the execution routes of new scenes first.
+  // The execution routes first, explicitly: they stop a running execution
+  // and the DDS bridge while the plans and the scene they use are still
+  // there (and, in a cluster, while the heartbeat still renews this
+  // replica). Then the plan workers stop, explicitly too: they call the plan
+  // routes (the rebuilder), which as members go before them. Then members
+  // go in reverse order, and a scene load is waited for. The scene store
+  // stops telling the execution routes of new scenes first, and the
+  // cluster's event thread stops calling the plans.
+  if (Cluster* cluster = store_->cluster()) cluster->onEvent(nullptr);
   scenes_.onChange(nullptr);
   events_.reset();  // its streams ask the execution routes
   execution_.reset();
+  plans_.stop();
 }
 
 void Service::startLoading(const std::string& address) {

@@ -65,12 +65,14 @@ const char* const kMigrations[] = {
 constexpr int kSchemaVersion = static_cast<int>(sizeof(kMigrations) / sizeof(kMigrations[0]));
 // pg_advisory locks: the migration (per transaction), a replica id (per
 // session, with the id's hash as second key), the plan queue's count (per
-// transaction), the one running execution (per transaction). Arbitrary,
-// fixed keys ("KVP" in ASCII, then 1 to 4).
+// transaction), the one running execution (per transaction), a scene
+// name's versions (per transaction). Arbitrary, fixed keys ("KVP" in
+// ASCII, then 1 to 5).
 constexpr std::int64_t kMigrationLock = 0x4b5650'01;
 constexpr int kReplicaLock = 0x4b5650'02;
 constexpr std::int64_t kQueueLock = 0x4b5650'03;
 constexpr std::int64_t kExecutionLock = 0x4b5650'04;
+constexpr int kSceneLock = 0x4b5650'05;  // with the scene name's hash
 constexpr std::chrono::seconds kLockWait{3};
 // The channel of the cluster's events. Payloads: "queued ID", "claimed ID
 // REPLICA", "done ID", "scene VERSION NAME".
@@ -297,7 +299,9 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
   // Versions are never replaced: another replica may have written this one.
   void putScene(const std::string& name, std::int64_t version, const std::string& document) override {
     run("write a scene version", [&](pqxx::work& w) {
-      // Never at or below the newest version (which may have pruned this one).
+      // Never at or below the newest version (which may have pruned this
+      // one); one writer per name at a time, so that the check holds.
+      w.exec_params("SELECT pg_advisory_xact_lock($1, hashtext($2))", kSceneLock, name);
       pqxx::result r = w.exec_params(
           "INSERT INTO scenes (name, version, document, saved_ms) SELECT $1, $2, $3, $4 WHERE NOT EXISTS "
           "(SELECT 1 FROM scenes WHERE name = $1 AND version >= $2) ON CONFLICT (name, version) DO NOTHING",
@@ -509,10 +513,7 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
     });
   }
 
-  std::int64_t heartbeatAgeMs() const override {
-    const std::int64_t at = last_heartbeat_ms_.load();
-    return at == 0 ? std::numeric_limits<std::int32_t>::max() : steadyMs() - at;
-  }
+  std::int64_t heartbeatAgeMs() const override { return steadyMs() - last_heartbeat_ms_.load(); }
 
   std::int64_t latestSceneVersion(const std::string& name) const override {
     return run("read the scene version", [&](pqxx::work& w) {
@@ -686,8 +687,8 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
   mutable std::mutex mutex_;
   mutable std::unique_ptr<pqxx::connection> connection_;
   std::atomic<std::uint64_t> plan_writes_{0};
-  std::atomic<std::int64_t> last_heartbeat_ms_{0};
-  mutable std::int64_t retry_after_ms_ = 0;               // reconnect(): fail at once until then
+  std::atomic<std::int64_t> last_heartbeat_ms_{steadyMs()};  // the last heartbeat sent, or the store opened
+  mutable std::int64_t retry_after_ms_ = 0;                  // reconnect(): fail at once until then
   mutable std::optional<StoreError> last_connect_error_;  // steadyMs() when the last heartbeat was sent (0: none yet)
   std::unique_ptr<EventListener> listener_;
 };

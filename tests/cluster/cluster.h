@@ -107,6 +107,8 @@ class Replica {
     return a.status == 200;
   }
   void kill() { process_->killNow(); }
+  // SIGTERM (a drain), up to 3 s to exit, then SIGKILL: the exit status.
+  int terminate() { return process_->stop(); }
   Answer call(const std::string& method, const std::string& path, const json& body = nullptr) const {
     return cluster::call(port_, method, path, body);
   }

@@ -243,6 +243,45 @@ TEST_F(ClusterTest, AReplicaKilledMidPlanHasItsJobTakenOverByAnother) {
   EXPECT_EQ(ended.body.value("status", ""), "cancelled") << ended.body.dump();
 }
 
+// SIGTERM on the only replica while a plan runs and another waits queued:
+// it stops claiming, answers both waiters (503: the job stays queued), puts
+// the running one back at the drain timeout, and exits; a replica started
+// later plans both.
+TEST_F(ClusterTest, ADrainedReplicaLeavesItsJobsQueuedForTheOthers) {
+  Replica& r1 = addReplica("r1", {"--drain-timeout-ms", "500"});
+  if (HasFatalFailure()) return;
+  const json slow{{"domain", test::kSlowDomain}, {"problem", test::slowProblem()}, {"limits", {{"timeout_ms", 3000}}}};
+  std::vector<Answer> answers(2);
+  std::vector<std::thread> clients;
+  for (int i = 0; i < 2; ++i) clients.emplace_back([&, i] { answers[i] = r1.call("POST", "/v1/plan", slow); });
+  // One running, one queued.
+  ASSERT_TRUE(waitFor(
+                  r1.port(), "/v1/replicas",
+                  [&](const Answer&) {
+                    return scalar("SELECT count(*) FROM plans WHERE state = 'running'") == 1 &&
+                           scalar("SELECT count(*) FROM plans WHERE state = 'queued'") == 1;
+                  },
+                  10s)
+                  .status == 200);
+  EXPECT_EQ(r1.terminate(), 0) << r1.log();
+  for (auto& t : clients) t.join();
+  for (const Answer& a : answers) {
+    EXPECT_EQ(a.status, 503) << a.body.dump();
+    EXPECT_NE(a.body["error"].value("message", "").find("stays queued"), std::string::npos) << a.body.dump();
+  }
+  EXPECT_EQ(scalar("SELECT count(*) FROM plans WHERE state = 'queued'"), 2);
+  Replica& r2 = addReplica("r2");
+  if (HasFatalFailure()) return;
+  waitFor(
+      r2.port(), "/v1/replicas",
+      [&](const Answer&) { return scalar("SELECT count(*) FROM plans WHERE state = 'done'") == 2; }, 30s);
+  EXPECT_EQ(scalar("SELECT count(*) FROM plans WHERE state = 'done'"), 2) << r2.log();
+  EXPECT_EQ(scalar("SELECT max(attempts) FROM plans"), 1) << "a put-back claim counted as an attempt";
+  EXPECT_EQ(
+      scalar("SELECT count(*) FROM plans WHERE body LIKE '%\"replica\":\"r2\"%' OR body LIKE '%\"replica\": \"r2\"%'"),
+      2);
+}
+
 TEST_F(ClusterTest, TheDatabaseRestartedUnderLoadFailsCleanlyAndRecovers) {
   startReplicas(2);
   if (HasFatalFailure()) return;
