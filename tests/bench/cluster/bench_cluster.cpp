@@ -35,9 +35,7 @@ using Clock = std::chrono::steady_clock;
 const json kTinyPlan = {{"domain", "domains/lights/domain.kvp"}, {"problem", "domains/lights/p01.kvp"}};
 const json kScenePlan = {{"domain", "bartender/domain.kvp"}, {"problem", "scene"}};
 
-double millisSince(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
+double millisSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 double percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
@@ -105,8 +103,9 @@ int main(int argc, char** argv) {
         replica.insert(replica.end(), y.begin(), y.end());
       }
     }
-    std::printf("\n### Queueing overhead per plan (domains/lights p01, %zu plans each, one at a time, HTTP on loopback)\n\n",
-                alone.size());
+    std::printf(
+        "\n### Queueing overhead per plan (domains/lights p01, %zu plans each, one at a time, HTTP on loopback)\n\n",
+        alone.size());
     std::printf("| server | median ms | p90 ms |\n|---|---|---|\n");
     std::printf("| alone (in-process queue, store memory) | %.2f | %.2f |\n", percentile(alone, 0.5),
                 percentile(alone, 0.9));
