@@ -11,10 +11,15 @@
 
 #include "knowledge/improve.h"
 
+#include <algorithm>
 #include <chrono>
+#include <map>
+#include <set>
+#include <tuple>
 
 #include "core/error.h"
 #include "core/timing.h"
+#include "knowledge/reorder.h"
 #include "knowledge/validate.h"
 
 namespace kvp::knowledge {
@@ -33,16 +38,8 @@ class Improver {
     try {
       computeFootprints();
       if (!validFrom(root_, task_.initial())) return plan_;  // not a valid plan: nothing to improve on
-      for (bool changed = true; changed;) {
-        changed = false;
-        for (int x : order()) {
-          if (nodes_[x].kind != PlanNode::Kind::kAction || removed_[x]) continue;
-          if (tryRemove(x, stats)) {
-            changed = true;
-            replayAll();
-          }
-        }
-      }
+      removeAll(stats);
+      if (options_.reorder && reorderAll(stats)) removeAll(stats);
     } catch (const Stop&) {
       stats.complete = false;
     }
@@ -51,6 +48,7 @@ class Improver {
 
  private:
   struct Node {
+    int source = -1;  // the node of the plan read whose action or branch this is
     PlanNode::Kind kind = PlanNode::Kind::kDone;
     GroundAction action;
     BranchPoint branch;
@@ -69,6 +67,7 @@ class Improver {
   std::vector<char> removed_;
   int root_ = -1;
   std::int64_t replayed_ = 0;
+  std::set<std::pair<int, int>> reorder_tried_;  // (sensing node, the node before it) looked at
 
   bool read() {
     nodes_.resize(plan_.nodes.size());
@@ -78,6 +77,7 @@ class Improver {
       ResolvedNode r = resolveNode(task_, p);
       if (!r.ok) return false;
       Node& n = nodes_[i];
+      n.source = static_cast<int>(i);
       n.kind = p.kind;
       n.action = std::move(r.action);
       n.branch = r.branch;
@@ -240,6 +240,209 @@ class Improver {
     preds_[from].clear();
   }
 
+  void removeAll(ImproveStats& stats) {
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (int x : order()) {
+        if (nodes_[x].kind != PlanNode::Kind::kAction || removed_[x]) continue;
+        if (tryRemove(x, stats)) {
+          changed = true;
+          replayAll();
+        }
+      }
+    }
+  }
+
+  // --- re-ordering (reorder.h) -------------------------------------------
+  // A sensing action and its branch are moved up into the stretch of plan
+  // before them; below each outcome, the rest of the stretch and the
+  // outcome's own stretch then go in one, re-ordered where that takes fewer
+  // steps (an arm picks up the bottle it has just learnt is empty instead of
+  // parking). Outcomes that gain nothing get the rest of the stretch as it
+  // was. Every branch is as long as before or shorter; the plan's nodes grow
+  // by at most ImproveOptions::max_growth. Each change copies a stretch, so
+  // only sensing on a longest branch is moved: the plan's depth is what it
+  // shortens.
+
+  static constexpr std::size_t kMaxStretch = 32;
+
+  bool plainAction(int x) const {
+    return x >= 0 && nodes_[x].kind == PlanNode::Kind::kAction && !nodes_[x].action.sensing;
+  }
+  bool sensesForBranch(int x) const {
+    const Node& n = nodes_[x];
+    return n.kind == PlanNode::Kind::kAction && n.action.sensing && n.next >= 0 &&
+           nodes_[n.next].kind == PlanNode::Kind::kBranch;
+  }
+
+  // The nodes on a longest branch, parents before children.
+  std::vector<int> onLongest() {
+    const std::vector<int> parents_first = order();
+    std::vector<int> down(nodes_.size(), 0), up(nodes_.size(), -1);
+    auto children = [&](int i) {
+      std::vector<int> out;
+      if (nodes_[i].kind == PlanNode::Kind::kAction) out.push_back(nodes_[i].next);
+      for (const auto& [label, child] : nodes_[i].on) out.push_back(child);
+      return out;
+    };
+    auto own = [&](int i) { return nodes_[i].kind == PlanNode::Kind::kAction ? 1 : 0; };
+    for (auto it = parents_first.rbegin(); it != parents_first.rend(); ++it) {
+      for (int c : children(*it)) down[*it] = std::max(down[*it], down[c] + own(*it));
+    }
+    up[root_] = 0;
+    for (int i : parents_first) {
+      for (int c : children(i)) up[c] = std::max(up[c], up[i] + own(i));
+    }
+    std::vector<int> out;
+    for (int i : parents_first) {
+      if (up[i] + down[i] == down[root_]) out.push_back(i);
+    }
+    return out;
+  }
+
+  // True if the plan changed.
+  bool reorderAll(ImproveStats& stats) {
+    const auto budget = static_cast<std::size_t>(options_.max_growth * static_cast<double>(order().size()));
+    bool any = false;
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (int x : onLongest()) {
+        if (sensesForBranch(x) && tryReorder(x, budget, stats)) {
+          changed = any = true;
+          break;  // new nodes: the order again
+        }
+      }
+    }
+    return any;
+  }
+
+  struct Reordering {
+    int gain = 0;       // actions fewer, summed over the outcomes
+    std::size_t k = 0;  // the sensing goes before chain[k]
+    // Per outcome: its label, the nodes whose actions it takes in order, and where it goes on.
+    std::vector<std::tuple<std::string, std::vector<int>, int>> outcomes;
+  };
+
+  // Sensing x before chain[k], as seen from the first state chain[k] is reached with.
+  Reordering reordering(int x, const std::vector<int>& chain, std::size_t k) {
+    Reordering r;
+    r.k = k;
+    const Node& top = nodes_[chain[k]];
+    if (top.entries.empty()) return r;
+    KState sensed;
+    if (!task_.applicable(nodes_[x].action, top.entries.front()) ||
+        !task_.apply(nodes_[x].action, top.entries.front(), sensed))
+      return r;
+    const Node& branch = nodes_[nodes_[x].next];
+    const BranchPoint& b = branch.branch;
+    const bool known =
+        b.on_value ? task_.value(sensed, b.id) >= 0 : (task_.knownTrue(sensed, b.id) || task_.knownFalse(sensed, b.id));
+    if (known) return r;
+    std::vector<std::pair<std::string, KState>> outcomes;
+    task_.branchOutcomes(sensed, b, outcomes);
+    if (outcomes.empty()) return r;
+    const std::vector<int> rest(chain.begin() + static_cast<std::ptrdiff_t>(k), chain.end());
+    for (auto& [label, state] : outcomes) {
+      auto on = std::find_if(branch.on.begin(), branch.on.end(), [&](const auto& e) { return e.first == label; });
+      if (on == branch.on.end()) return Reordering{};
+      std::vector<int> stretch = rest;
+      int cont = on->second;
+      while (plainAction(cont) && stretch.size() < rest.size() + kMaxStretch) {
+        stretch.push_back(cont);
+        cont = nodes_[cont].next;
+      }
+      std::tuple<std::string, std::vector<int>, int> kept{label, rest, on->second};
+      if (stretch.size() > rest.size()) {
+        std::vector<const GroundAction*> actions;
+        for (int i : stretch) actions.push_back(&nodes_[i].action);
+        const auto order = reorderStretch(task_, actions, state, stretch.size() - 1,
+                                          [&](const KState& end) { return validFrom(cont, end); });
+        if (order) {
+          std::vector<int> ids;
+          for (int i : *order) ids.push_back(stretch[static_cast<std::size_t>(i)]);
+          r.gain += static_cast<int>(stretch.size() - ids.size());
+          kept = {label, std::move(ids), cont};
+        }
+      }
+      r.outcomes.push_back(std::move(kept));
+    }
+    return r;
+  }
+
+  // A copy of node `of` (its action or branch) going on to `next`.
+  int copyNode(int of, int next) {
+    Node n;
+    n.source = nodes_[of].source;
+    n.kind = nodes_[of].kind;
+    n.action = nodes_[of].action;
+    n.branch = nodes_[of].branch;
+    n.next = next;
+    nodes_.push_back(std::move(n));
+    removed_.push_back(0);
+    return static_cast<int>(nodes_.size()) - 1;
+  }
+
+  bool tryReorder(int x, std::size_t budget, ImproveStats& stats) {
+    std::vector<int> before = preds_[x];
+    std::sort(before.begin(), before.end());
+    before.erase(std::unique(before.begin(), before.end()), before.end());
+    for (int p : before) {
+      if (!plainAction(p) || nodes_[p].next != x || !reorder_tried_.insert({x, p}).second) continue;
+      // The stretch that leads to x through p alone.
+      std::vector<int> chain{p};
+      while (chain.size() < kMaxStretch && preds_[chain.front()].size() == 1) {
+        const int q = preds_[chain.front()][0];
+        if (!plainAction(q) || nodes_[q].next != chain.front()) break;
+        chain.insert(chain.begin(), q);
+      }
+      Reordering best;
+      for (std::size_t k = 0; k < chain.size(); ++k) {
+        checkLimits();
+        Reordering r = reordering(x, chain, k);
+        if (r.gain > 0 && r.gain >= best.gain) best = std::move(r);  // ties: the later k copies less
+      }
+      if (best.gain <= 0) continue;
+      ++stats.tried;
+      if (applyReordering(x, chain, best, budget)) {
+        stats.reordered += best.gain;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  // Builds the re-ordering and replays the whole plan with it; undone when
+  // it does not hold from every state or makes the plan too big.
+  bool applyReordering(int x, const std::vector<int>& chain, const Reordering& r, std::size_t budget) {
+    const std::size_t count = nodes_.size();
+    std::vector<std::pair<int, std::vector<std::pair<std::string, int>>>> edges;
+    edges.reserve(count);
+    for (const Node& n : nodes_) edges.emplace_back(n.next, n.on);
+    const int root = root_;
+
+    std::vector<std::pair<std::string, int>> on;
+    for (const auto& [label, ids, cont] : r.outcomes) {
+      int next = cont;
+      for (auto it = ids.rbegin(); it != ids.rend(); ++it) next = copyNode(*it, next);
+      on.emplace_back(label, next);
+    }
+    const int branch = copyNode(nodes_[x].next, -1);
+    nodes_[branch].on = std::move(on);
+    const int sense = copyNode(x, branch);
+    preds_.resize(nodes_.size());
+    redirect(chain[r.k], sense);
+    computeFootprints();
+    for (Node& n : nodes_) n.entries.clear();
+    if (order().size() <= budget && validFrom(root_, task_.initial())) return true;
+
+    nodes_.resize(count);
+    removed_.resize(count);
+    for (std::size_t i = 0; i < count; ++i) std::tie(nodes_[i].next, nodes_[i].on) = edges[i];
+    root_ = root;
+    replayAll();
+    return false;
+  }
+
   // Takes out x alone, or x and a later action on its stretch; true if one did.
   bool tryRemove(int x, ImproveStats& stats) {
     const int after = nodes_[x].next;
@@ -309,10 +512,13 @@ class Improver {
   // The plan as it is now: the original nodes with their edges redirected,
   // only what the root reaches.
   Plan write() const {
-    Plan out = plan_;
-    for (std::size_t i = 0; i < nodes_.size(); ++i) {
-      out.nodes[i].next = nodes_[i].next;
-      out.nodes[i].on = nodes_[i].on;
+    Plan out;
+    out.nodes.reserve(nodes_.size());
+    for (const Node& n : nodes_) {
+      PlanNode p = plan_.nodes[static_cast<std::size_t>(n.source)];
+      p.next = n.next;
+      p.on = n.on;
+      out.nodes.push_back(std::move(p));
     }
     out.root = root_;
     return out.compacted();

@@ -21,11 +21,17 @@ struct ImproveOptions {
   int window = 4;                             // the second action of a pair at most this many steps after the first
   std::int64_t max_replayed = 2'000'000;      // (node, state) pairs replayed at most; beyond, stop
   const std::atomic<bool>* cancel = nullptr;  // set to true to stop
+  // Sensing moved up into the stretch before it where what follows an
+  // outcome then goes in fewer steps, with the stretch re-ordered
+  // (reorder.h); the plan's nodes grow by at most `max_growth` times.
+  bool reorder = true;
+  double max_growth = 1.75;
 };
 
 struct ImproveStats {
-  std::int64_t removed = 0;  // action nodes taken out
-  std::int64_t tried = 0;    // changes checked
+  std::int64_t removed = 0;    // action nodes taken out
+  std::int64_t reordered = 0;  // actions fewer by re-ordering, summed over the outcomes of each change
+  std::int64_t tried = 0;      // changes checked
   int depth_before = 0, depth_after = 0;
   std::int64_t actions_before = 0, actions_after = 0;  // PlanShape::actions (as a tree)
   double time_ms = 0;

@@ -32,11 +32,8 @@ ordered_json toJson(const Solution& solution) {
   if (!result.stats.search.empty()) stats["search"] = result.stats.search;
   if (solution.improved) {
     const ImproveStats& i = *solution.improved;
-    stats["improved"] = {{"removed", i.removed},
-                         {"tried", i.tried},
-                         {"depth_before", i.depth_before},
-                         {"actions_before", i.actions_before},
-                         {"ms", i.time_ms},
+    stats["improved"] = {{"removed", i.removed},           {"reordered", i.reordered},           {"tried", i.tried},
+                         {"depth_before", i.depth_before}, {"actions_before", i.actions_before}, {"ms", i.time_ms},
                          {"complete", i.complete}};
   }
   if (solution.anytime) {

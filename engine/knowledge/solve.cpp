@@ -112,6 +112,7 @@ Solution solveTask(const Task& task, ExternRegistry* externs, const SolveOptions
       io.timeout_ms = std::max<std::int64_t>(1, std::min(io.timeout_ms, left));
     }
     io.cancel = options.limits.cancel;
+    io.reorder = options.reorder;
     ImproveStats stats;
     out.result.plan = improvePlan(*ground, out.result.plan, io, &stats);
     out.improved = stats;

@@ -47,6 +47,11 @@ struct SolveOptions {
   // auto search's knowledge-level plans only.
   std::optional<bool> improve;
   std::int64_t improve_ms = 1000;
+  // With improve: also re-order stretches of plan around sensing so that
+  // fewer moves that only reposition an arm are needed
+  // (ImproveOptions::reorder). Fewer actions, the same motion time; a
+  // schedule for the arms at once may be longer without the parks between.
+  bool reorder = true;
   // Anytime: once a plan is found, search again, with the same search and
   // its depth bound one below the plan's longest branch, while that finds
   // one, for up to anytime_ms in all (and what is left of

@@ -290,6 +290,7 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   options.limits = request.limits;
   options.validate = request.validate;
   options.anytime_ms = request.anytime_ms;
+  options.reorder = request.reorder;
   options.keep_ground = request.schedule && request.arrange;  // arrangePlan replays on it
   static_cast<knowledge::Solution&>(out) = knowledge::solveTask(task, &externs, options, timing);
   if (task.domain.findFunction(request.problem.arm_location) < 0) {
