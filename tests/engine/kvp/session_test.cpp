@@ -489,6 +489,56 @@ INSTANTIATE_TEST_SUITE_P(Bartender, GeneratedScene,
                          ::testing::Values(std::make_tuple(4, 2, 4), std::make_tuple(8, 3, 3),
                                            std::make_tuple(12, 4, 2)));
 
+// The improvement pass re-orders around sensing (knowledge/reorder.h): on
+// a 12x4 bar with every bottle unknown, arms pick up the next bottle
+// instead of parking, so the longest branch is shorter; the plan is still
+// valid at the knowledge level and in the motion re-check (plan() runs
+// both), its nodes grow within ImproveOptions::max_growth, and the worst
+// branch's motion time is what it was (a motion goes through home anyway).
+TEST(Session, ReorderingAroundSensingTakesParksOutOfALongBar) {
+  BartenderSceneOptions o;
+  o.bottles = 12;
+  o.arms = 4;
+  o.seed = 4;
+  o.models_dir = test::bartenderDir();
+  auto dir = test::freshDir("generated_reorder");
+  auto s = sessionFor(Scene::fromJson(generateBartenderScene(o, dir.string()), "generated.json", dir.string()));
+  ScenePlanRequest kept;
+  kept.reorder = false;
+  const ScenePlanResult before = s->plan(bartenderDomain(), kept);
+  const ScenePlanResult after = s->plan(bartenderDomain());
+  ASSERT_EQ(before.result.status, knowledge::PlanStatus::kSolved);
+  ASSERT_EQ(after.result.status, knowledge::PlanStatus::kSolved);
+  ASSERT_TRUE(after.improved.has_value());
+  EXPECT_GT(after.improved->reordered, 0);
+  EXPECT_EQ(before.improved->reordered, 0);
+  const int depth_before = before.result.plan.shape().depth, depth_after = after.result.plan.shape().depth;
+  EXPECT_LT(depth_after, depth_before);
+  EXPECT_LT(depth_after, 8 * 12);  // under 8 actions a bottle on its longest branch
+  EXPECT_LE(static_cast<double>(after.result.plan.nodes.size()),
+            1.75 * static_cast<double>(before.result.plan.nodes.size()) + 1);
+  EXPECT_EQ(after.result.plan.shape().leaves, before.result.plan.shape().leaves);
+  // Parks on the branch where every bottle is empty (the longest).
+  auto parksWhenAllEmpty = [](const knowledge::Plan& plan) {
+    int parks = 0;
+    for (int n = plan.root;
+         n >= 0 && plan.nodes[static_cast<std::size_t>(n)].kind != knowledge::PlanNode::Kind::kDone;) {
+      const auto& node = plan.nodes[static_cast<std::size_t>(n)];
+      if (node.kind == knowledge::PlanNode::Kind::kAction) {
+        parks += node.action == "park";
+        n = node.next;
+        continue;
+      }
+      auto t = std::find_if(node.on.begin(), node.on.end(), [](const auto& e) { return e.first == "true"; });
+      n = t == node.on.end() ? -1 : t->second;
+    }
+    return parks;
+  };
+  EXPECT_LT(parksWhenAllEmpty(after.result.plan), parksWhenAllEmpty(before.result.plan));
+  ASSERT_TRUE(before.cost && after.cost);
+  EXPECT_NEAR(after.cost->worst, before.cost->worst, 0.01 * before.cost->worst);
+}
+
 TEST(GenerateScene, RejectsWhatCannotBeBuilt) {
   BartenderSceneOptions o;
   o.models_dir = test::bartenderDir();
