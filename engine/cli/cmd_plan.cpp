@@ -72,7 +72,7 @@ int runPlan(const PlanOptions& o) {
   so.search = parseSearchKind(o.search.search);
   so.limits = o.search.limits();
   so.anytime_ms = o.search.anytime_ms;
-  so.reorder = !o.search.no_reorder;
+  so.reorder = o.search.reorder;
   if (o.max_worlds <= 0) throw ValidationError("--max-worlds must be positive");
   so.validate = !o.search.no_validate;
   so.check_worlds = o.worlds;
@@ -165,9 +165,9 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
                    "once a plan is found, search on this long for one with a shorter longest branch (0: off)")
       ->check(CLI::Range(std::int64_t{0}, std::int64_t{3'600'000}));
   plan->add_flag("--no-validate", opts->search.no_validate, "skip re-checking the plan found");
-  plan->add_flag("--no-reorder", opts->search.no_reorder,
-                 "auto: keep the order of actions the search found (re-ordering around sensing takes out parks; "
-                 "a schedule for the arms at once may gain from them)");
+  plan->add_flag("--reorder", opts->search.reorder,
+                 "auto: also re-order the plan around sensing so that fewer parks are needed (fewer actions, the "
+                 "same motion time, a longer schedule with the arms at once)");
   plan->add_flag("--plan-order", scene->plan_order,
                  "with --scene: keep the plan as the search found it, not arranged for the arms at once");
   plan->add_flag("--worlds", opts->worlds, "PDDL: also run the plan found in every initial world the :init allows");

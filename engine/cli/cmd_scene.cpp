@@ -39,7 +39,7 @@ int runScenePlan(const ScenePlanOptions& o) {
   request.search = knowledge::parseSearchKind(o.search.search);
   request.limits = o.search.limits();
   request.anytime_ms = o.search.anytime_ms;
-  request.reorder = !o.search.no_reorder;
+  request.reorder = o.search.reorder;
   request.validate = !o.search.no_validate;
   request.arrange = !o.plan_order;
   request.problem.goal = o.goal;

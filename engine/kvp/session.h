@@ -110,8 +110,9 @@ struct ScenePlanRequest {
   std::map<std::string, double> prior;
   // knowledge::SolveOptions::anytime_ms: search on for shorter branches (0: off).
   std::int64_t anytime_ms = 0;
-  // knowledge::SolveOptions::reorder: fewer parks, by re-ordering around sensing.
-  bool reorder = true;
+  // knowledge::SolveOptions::reorder: fewer parks, by re-ordering around
+  // sensing (a longer schedule with the arms at once).
+  bool reorder = false;
 };
 
 // A plan on a scene: what the plan pipeline produced (knowledge::Solution:

@@ -122,7 +122,9 @@ TEST_P(ImproveProperty, DetouredPlansComeBackValidAndNoLonger) {
     const PlanCheck check = validatePlan(*f->ground, better);
     EXPECT_TRUE(check.valid) << c.domain << " trial " << trial << ": " << check.str() << "\n" << better.toText();
     EXPECT_LE(better.shape().depth, plan.shape().depth) << c.domain << " trial " << trial;
-    if (inserts == 1) EXPECT_LE(better.shape().depth, found.plan.shape().depth) << c.domain << " trial " << trial;
+    if (inserts == 1) {
+      EXPECT_LE(better.shape().depth, found.plan.shape().depth) << c.domain << " trial " << trial;
+    }
     EXPECT_TRUE(stats.complete);
     EXPECT_GT(stats.removed, 0) << c.domain << " trial " << trial << ": nothing taken out of\n" << plan.toText();
   }

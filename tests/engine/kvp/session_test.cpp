@@ -503,10 +503,10 @@ TEST(Session, ReorderingAroundSensingTakesParksOutOfALongBar) {
   o.models_dir = test::bartenderDir();
   auto dir = test::freshDir("generated_reorder");
   auto s = sessionFor(Scene::fromJson(generateBartenderScene(o, dir.string()), "generated.json", dir.string()));
-  ScenePlanRequest kept;
-  kept.reorder = false;
-  const ScenePlanResult before = s->plan(bartenderDomain(), kept);
-  const ScenePlanResult after = s->plan(bartenderDomain());
+  const ScenePlanResult before = s->plan(bartenderDomain());  // the default keeps the search's order
+  ScenePlanRequest reordered;
+  reordered.reorder = true;
+  const ScenePlanResult after = s->plan(bartenderDomain(), reordered);
   ASSERT_EQ(before.result.status, knowledge::PlanStatus::kSolved);
   ASSERT_EQ(after.result.status, knowledge::PlanStatus::kSolved);
   ASSERT_TRUE(after.improved.has_value());
