@@ -50,6 +50,26 @@ class MotionClock {
   int from(int m) const { return placeOf(g_, motion(m).from); }
   int to(int m) const { return placeOf(g_, motion(m).to); }
 
+  // When a motion from one place to another passes home, in seconds from
+  // its start (it goes back the way it came, then out); -1 for a motion to
+  // or from home. From then on it sweeps only the volume out to its end.
+  double homeTime(int m) {
+    if (from(m) == kHome || to(m) == kHome) return -1;
+    const auto& legs = timedLegs(m);
+    const std::size_t at_home = visit(arm(m), from(m))->path.size() - 1;
+    if (legs.empty() || at_home >= legs.front().second.waypointTimes().size()) return -1;
+    return legs.front().first + legs.front().second.waypointTimes()[at_home];
+  }
+
+  // Does the half of motion m out from home to its end (outward) or back
+  // home from its start meet arm a standing at `place`?
+  bool halfMeetsParked(int m, bool outward, int a, int place) {
+    const int half = outward ? to(m) : from(m);
+    if (half == kHome) return false;
+    return collision::collides(*visitSwept(arm(m), half), Pose::Identity(), *parkedVolume(a, place), Pose::Identity(),
+                               tolerance());
+  }
+
   // Motion m's arm t seconds into it (clamped to its ends).
   Eigen::VectorXd at(int m, double t) {
     const auto& legs = timedLegs(m);
@@ -463,7 +483,13 @@ class BranchScheduler {
         if (overlap(p.start - slack_, p.end + slack_, s, e) && clock_.sweptMeet(m, p.motion) &&
             (!clock_.apartInTime(m, s, p.motion, p.start) || !orderable(m, arm, s, p)))
           return Conflict{p.end + slack_, p.node};
-        if (p.end > e && clock_.sweptMeetsParked(p.motion, arm, rest)) return Conflict{p.end, p.node};
+        // `arm` standing where m ends while p still moves: only until p's
+        // arm has passed home, where p meets it only on the way back.
+        if (p.end > e && clock_.sweptMeetsParked(p.motion, arm, rest)) {
+          const double home = clock_.homeTime(p.motion);
+          if (home < 0 || clock_.halfMeetsParked(p.motion, true, arm, rest)) return Conflict{p.end, p.node};
+          if (p.start + home + slack_ > e) return Conflict{std::min(p.end, p.start + home + slack_), p.node};
+        }
         place = clock_.to(p.motion);
         free_from = p.end;
       }

@@ -537,6 +537,18 @@ TEST(Session, ReorderingAroundSensingTakesParksOutOfALongBar) {
   EXPECT_LT(parksWhenAllEmpty(after.result.plan), parksWhenAllEmpty(before.result.plan));
   ASSERT_TRUE(before.cost && after.cost);
   EXPECT_NEAR(after.cost->worst, before.cost->worst, 0.01 * before.cost->worst);
+  // Both scheduled with the arms at once; the first branch and the slowest
+  // free on their clocks (the dense re-check, about 3 s a branch here),
+  // with arms starting as soon as the one in their way has passed home.
+  ASSERT_TRUE(before.schedule && after.schedule);
+  for (const ScenePlanResult* r : {&before, &after}) {
+    const auto& branches = r->schedule->branches;
+    ASSERT_FALSE(branches.empty());
+    auto slowest = std::max_element(branches.begin(), branches.end(),
+                                    [](const auto& a, const auto& b) { return a.makespan < b.makespan; });
+    EXPECT_EQ(s->recheckSchedule(*r, branches.front()), "");
+    EXPECT_EQ(s->recheckSchedule(*r, *slowest), "");
+  }
 }
 
 TEST(GenerateScene, RejectsWhatCannotBeBuilt) {
