@@ -1051,6 +1051,14 @@ components:
           description: |
             scene plans: arrange the plan for the arms at once (sensing first, an arm's episodes
             reordered where that shortens a branch; docs/schedule.md); false keeps the order found
+        reorder:
+          type: boolean
+          default: false
+          description: |
+            auto search: the improvement pass also re-orders the plan around sensing so that fewer
+            moves that only reposition an arm (parks) are needed: fewer actions, the same motion
+            time, a somewhat longer schedule with the arms at once (docs/language.md 4.5a;
+            stats.improved.reordered counts the actions saved)
     SceneVolumes:
       type: object
       required: [version, volumes]

@@ -45,6 +45,7 @@ struct PlanRequest {
   bool validate = true;
   bool arrange = true;          // scene plans: ScenePlanRequest::arrange
   std::int64_t anytime_ms = 0;  // knowledge::SolveOptions::anytime_ms
+  bool reorder = false;         // knowledge::SolveOptions::reorder
 };
 
 namespace {
@@ -103,7 +104,7 @@ Response answer(const nlohmann::ordered_json& body, int status = 200) { return R
 PlanRequest PlanRoutes::read(const json& body) const {
   kBodyReader.checkFields(body, "",
                           {"domain", "problem", "scene", "goal", "stay_unless", "prior", "search", "limits", "wait",
-                           "validate", "arrange", "anytime_ms"});
+                           "validate", "arrange", "anytime_ms", "reorder"});
   PlanRequest pr;
   std::string domain = kBodyReader.requiredString(body, "domain", "");
   std::tie(pr.domain_text, pr.domain_name) = roots_.resolveText(domain, "domain", false);
@@ -163,6 +164,7 @@ PlanRequest PlanRoutes::read(const json& body) const {
   if (const json* v = JsonReader::optional(body, "arrange")) pr.arrange = kBodyReader.boolean(*v, "arrange");
   if (const json* v = JsonReader::optional(body, "anytime_ms"))
     pr.anytime_ms = kBodyReader.integer(*v, "anytime_ms", 0, config_.max_timeout_ms);
+  if (const json* v = JsonReader::optional(body, "reorder")) pr.reorder = kBodyReader.boolean(*v, "reorder");
   return pr;
 }
 
@@ -182,6 +184,7 @@ ScenePlanRequest PlanRoutes::sceneRequest(const PlanRequest& pr) const {
   spr.validate = pr.validate;
   spr.arrange = pr.arrange;
   spr.anytime_ms = pr.anytime_ms;
+  spr.reorder = pr.reorder;
   return spr;
 }
 
@@ -233,6 +236,7 @@ PlanRoutes::Work PlanRoutes::textPlan(const PlanRequest& pr) const {
   options.limits = pr.limits;
   options.validate = pr.validate;
   options.anytime_ms = pr.anytime_ms;
+  options.reorder = pr.reorder;
   if (knowledge::detectFormat(pr.domain_text) == knowledge::Format::kPddl &&
       (pr.search == knowledge::SearchKind::kAuto || pr.search == knowledge::SearchKind::kWorld)) {
     // PDDL at the world level too: the world search (and auto's fallback) plans over it.

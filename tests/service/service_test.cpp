@@ -808,6 +808,35 @@ class SceneServiceTest : public ServiceTest {
 // Named scenes: another cell's scene put and planned on beside the default
 // one, listed, kept apart; bad names and unknown scenes are said so; a plan
 // on a named scene is not executed (its robots are not this server's).
+// "reorder": the improvement pass re-orders the paper's scene around
+// sensing, one park fewer on the longest branch; anything but a boolean is
+// a 400 naming the field.
+TEST_F(SceneServiceTest, AReorderedScenePlanHasAShorterLongestBranch) {
+  waitReady();
+  httplib::Client c = raw();
+  auto plan = [&](const json& request) {
+    httplib::Result r = c.Post("/v1/plan", request.dump(), "application/json");
+    return std::make_pair(r ? r->status : 0, r ? json::parse(r->body, nullptr, false) : json());
+  };
+  const json request{{"domain", "bartender/domain.kvp"}, {"problem", "scene"}};
+  auto [plain_status, plain] = plan(request);
+  json reordering = request;
+  reordering["reorder"] = true;
+  auto [status, reordered] = plan(reordering);
+  ASSERT_EQ(plain_status, 200) << plain.dump().substr(0, 300);
+  ASSERT_EQ(status, 200) << reordered.dump().substr(0, 300);
+  EXPECT_EQ(plain["stats"]["improved"]["reordered"], 0);
+  EXPECT_GT(reordered["stats"]["improved"]["reordered"].get<int>(), 0) << reordered["stats"].dump();
+  EXPECT_LT(reordered["stats"]["depth"].get<int>(), plain["stats"]["depth"].get<int>());
+  for (const json& bad : {json("yes"), json(1)}) {
+    json wrong = request;
+    wrong["reorder"] = bad;
+    auto [bad_status, error] = plan(wrong);
+    EXPECT_EQ(bad_status, 400) << bad.dump();
+    EXPECT_EQ(error["error"]["where"]["path"], "reorder") << error.dump();
+  }
+}
+
 TEST_F(SceneServiceTest, NamedScenesArePlannedOnBesideTheDefaultOne) {
   waitReady();
   httplib::Client c = raw();
