@@ -128,28 +128,42 @@ void MotionBuilder::walk(const knowledge::Plan& plan, int node, std::vector<int>
   }
 }
 
-void MotionBuilder::action(int node, const knowledge::PlanNode& n, std::vector<int>& at) {
-  int a = domain_.findAction(n.action);
-  if (a < 0) return;
+std::optional<MotionBuilder::Move> MotionBuilder::motionOf(const std::string& name,
+                                                           const std::vector<std::string>& args,
+                                                           const std::vector<int>& at) {
+  int a = domain_.findAction(name);
+  if (a < 0) return std::nullopt;
   const auto& decl = domain_.actions[static_cast<std::size_t>(a)];
   ActionKinematics k = readAction(domain_, decl, o_);
-  if (k.arm_param < 0 || static_cast<std::size_t>(k.arm_param) >= n.args.size()) return;
-  auto ai = g_.arm_index.find(n.args[static_cast<std::size_t>(k.arm_param)]);
-  if (ai == g_.arm_index.end()) return;
+  if (k.arm_param < 0 || static_cast<std::size_t>(k.arm_param) >= args.size()) return std::nullopt;
+  auto ai = g_.arm_index.find(args[static_cast<std::size_t>(k.arm_param)]);
+  if (ai == g_.arm_index.end()) return std::nullopt;
   int r = ai->second;
   int from = at[static_cast<std::size_t>(r)];
   int to = kHome;
   if (!k.to_home) {
-    if (k.target_param < 0 || static_cast<std::size_t>(k.target_param) >= n.args.size()) return;
-    auto li = g_.location_index.find(n.args[static_cast<std::size_t>(k.target_param)]);
-    if (li == g_.location_index.end()) return;
+    if (k.target_param < 0 || static_cast<std::size_t>(k.target_param) >= args.size()) return std::nullopt;
+    auto li = g_.location_index.find(args[static_cast<std::size_t>(k.target_param)]);
+    if (li == g_.location_index.end()) return std::nullopt;
     to = li->second;
   }
-  auto key = std::make_tuple(r, from, to, k.gripper, n.action);
+  auto key = std::make_tuple(r, from, to, k.gripper, name);
   auto it = ids_.find(key);
-  if (it == ids_.end()) it = ids_.emplace(key, make(n.action, r, from, to, k.gripper)).first;
-  out_.node_motion[node] = it->second;
-  at[static_cast<std::size_t>(r)] = to;
+  if (it == ids_.end()) it = ids_.emplace(key, make(name, r, from, to, k.gripper)).first;
+  return Move{r, to, it->second};
+}
+
+void MotionBuilder::action(int node, const knowledge::PlanNode& n, std::vector<int>& at) {
+  const std::optional<Move> m = motionOf(n.action, n.args, at);
+  if (!m) return;
+  out_.node_motion[node] = m->motion;
+  at[static_cast<std::size_t>(m->arm)] = m->to;
+}
+
+double MotionBuilder::secondsOf(const std::string& name, const std::vector<std::string>& args,
+                                const std::vector<int>& at) {
+  const std::optional<Move> m = motionOf(name, args, at);
+  return m ? out_.motions[static_cast<std::size_t>(m->motion)].seconds : 0.0;
 }
 
 int MotionBuilder::make(const std::string& action, int r, int from, int to, int gripper) {

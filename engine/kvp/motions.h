@@ -6,6 +6,7 @@
 // recheckPlan re-checks those motions densely along every branch.
 
 #include <map>
+#include <optional>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -34,9 +35,21 @@ class MotionBuilder {
   void build(const knowledge::Plan& plan);
   const std::string& untimed() const { return untimed_; }
 
+  // The time of the motion that action `name(args)` makes with the arms at
+  // `at` (place indices, as in build), as build() would time it: 0 for an
+  // action without a motion, -1 for one that cannot be timed.
+  double secondsOf(const std::string& name, const std::vector<std::string>& args, const std::vector<int>& at);
+
  private:
   void walk(const knowledge::Plan& plan, int node, std::vector<int> at, std::vector<std::vector<int>>& seen);
   void action(int node, const knowledge::PlanNode& n, std::vector<int>& at);
+  struct Move {
+    int arm, to, motion;
+  };
+  // The motion of `name(args)` with the arms at `at`, made once per arm,
+  // places, gripper and action; nothing for an action without one.
+  std::optional<Move> motionOf(const std::string& name, const std::vector<std::string>& args,
+                               const std::vector<int>& at);
   int make(const std::string& action, int r, int from, int to, int gripper);
 
   const knowledge::Domain& domain_;

@@ -216,6 +216,43 @@ nlohmann::ordered_json pathJson(const motion::JointPath& path) {
 
 // The plan's motion time: each action node costs its motion's seconds;
 // a branch on an atom the prior names is true with its chance.
+// What each action costs for best-first search: the time of the motion it
+// makes from where the arms are (as the plan's motion cost times it), read
+// from the arm-location function of the state. Built for one plan; the
+// search calls it on one thread.
+class MotionCosts {
+ public:
+  MotionCosts(const knowledge::Domain& domain, const Geometry& g, Geometer& geo, const SceneProblemOptions& problem,
+              const motion::TrajectoryOptions& trajectory)
+      : domain_(domain), g_(g), problem_(problem), motions_(domain, g, geo, problem, trajectory, scratch_) {}
+
+  double operator()(const knowledge::GroundTask& task, const knowledge::GroundAction& a, const knowledge::KState& s) {
+    if (arm_fns_.empty()) {
+      for (const auto& arm : g_.arms) {
+        const int c = domain_.findConstant(arm->name);
+        arm_fns_.push_back(c < 0 ? -1 : task.findFunction(problem_.arm_location, {c}));
+      }
+    }
+    std::vector<int> at(g_.arms.size(), kHome);
+    for (std::size_t i = 0; i < arm_fns_.size(); ++i) {
+      const int v = arm_fns_[i] < 0 ? -1 : task.value(s, arm_fns_[i]);
+      if (v >= 0) at[i] = placeOf(g_, task.constantName(v));
+    }
+    std::vector<std::string> args;
+    for (int c : a.args) args.push_back(task.constantName(c));
+    const double seconds = motions_.secondsOf(domain_.actions[static_cast<std::size_t>(a.schema)].name, args, at);
+    return seconds < 0 ? 1.0 : seconds;  // a motion that cannot be timed costs as an action
+  }
+
+ private:
+  const knowledge::Domain& domain_;
+  const Geometry& g_;
+  const SceneProblemOptions& problem_;
+  ScenePlanResult scratch_;
+  MotionBuilder motions_;
+  std::vector<int> arm_fns_;
+};
+
 knowledge::PlanCost motionCost(const ScenePlanResult& r, const std::map<std::string, double>& prior) {
   const knowledge::Plan& plan = r.result.plan;
   auto seconds = [&](int node) {
@@ -292,6 +329,15 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   options.anytime_ms = request.anytime_ms;
   options.reorder = request.reorder;
   options.keep_ground = request.schedule && request.arrange;  // arrangePlan replays on it
+  if (request.search == knowledge::SearchKind::kBestFirst && request.motion_costs) {
+    auto costs = std::make_shared<MotionCosts>(task.domain, *impl_->geometry, externs.geometer(), request.problem,
+                                               impl_->geometry->options.trajectory);
+    auto c = std::make_shared<knowledge::ActionCosts>();
+    c->of = [costs](const knowledge::GroundTask& t, const knowledge::GroundAction& a, const knowledge::KState& s) {
+      return (*costs)(t, a, s);
+    };
+    options.limits.costs = std::move(c);
+  }
   static_cast<knowledge::Solution&>(out) = knowledge::solveTask(task, &externs, options, timing);
   if (task.domain.findFunction(request.problem.arm_location) < 0) {
     // The motions are read from the arm-location function's assignments.

@@ -113,6 +113,10 @@ struct ScenePlanRequest {
   // knowledge::SolveOptions::reorder: fewer parks, by re-ordering around
   // sensing (a longer schedule with the arms at once).
   bool reorder = false;
+  // Best-first search minimises the worst branch's motion time (each
+  // action costs its motion's time, knowledge::ActionCosts) instead of its
+  // number of actions.
+  bool motion_costs = true;
 };
 
 // A plan on a scene: what the plan pipeline produced (knowledge::Solution:

@@ -4,12 +4,16 @@
 // and revises costs back up to the root. Estimates come from the
 // knowledge-level relaxed-plan heuristic; its dead ends are pruned.
 //
-// Cost of a state: 0 at the goal; for an action 1 + cost(successor); for a
-// branch the largest cost of its outcomes (the plan's depth); capped at the
-// depth limit, beyond which a state counts as unsolvable.
+// Cost of a state: 0 at the goal; for an action its cost (1, or
+// SearchLimits::costs) + cost(successor); for a branch the largest cost of
+// its outcomes (the plan's depth, or its costliest branch); capped at the
+// depth limit (times the costliest action seen), beyond which a state
+// counts as unsolvable. Estimates are relaxed-plan lengths times the least
+// action cost.
 
 #include <algorithm>
 #include <deque>
+#include <limits>
 #include <unordered_map>
 
 #include "knowledge/heuristics/evaluator.h"
@@ -23,15 +27,16 @@ using detail::LimitGuard;
 using detail::LimitReached;
 using detail::SolutionGraph;
 
-constexpr int kInf = Evaluator::kDeadEnd;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct Edge : detail::Step {
   std::vector<std::pair<std::string, int>> children;  // label, node
+  double cost = 1;                                    // an action's own cost
 };
 
 struct Node {
   KState state;
-  int cost = 0;
+  double cost = 0;
   bool expanded = false;
   bool solved = false;
   int best = -1;  // marked edge
@@ -42,7 +47,13 @@ struct Node {
 class AoStar {
  public:
   AoStar(const GroundTask& task, const SearchLimits& limits, SearchStats& stats, std::unique_ptr<Evaluator> h)
-      : task_(task), limits_(limits), stats_(stats), guard_(limits, stats), h_(std::move(h)) {}
+      : task_(task),
+        limits_(limits),
+        stats_(stats),
+        guard_(limits, stats),
+        h_(std::move(h)),
+        unit_(limits.costs ? std::max(0.0, limits.costs->least) : 1.0),
+        learn_unit_(limits.costs && limits.costs->of && !(limits.costs->least > 0)) {}
 
   PlanStatus run(Plan& plan) {
     int root = node(task_.initial());
@@ -68,7 +79,10 @@ class AoStar {
   std::vector<Node> nodes_;
   std::unordered_map<KState, int, KStateHash> index_;
   std::size_t bytes_ = 0;
-  bool capped_ = false;  // some cost was cut at the depth limit
+  bool capped_ = false;   // some cost was cut at the depth limit
+  double unit_;           // what one action of the estimate costs
+  bool learn_unit_;       // unit_ from the first expansion's cheapest action
+  double costliest_ = 1;  // the largest action cost seen
 
   // The marked partial plans ran out: costs climbed past the depth limit
   // (around cycles, typically) or only cycles remain. Decide exactly on the
@@ -148,8 +162,8 @@ class AoStar {
       n.expanded = true;
       n.cost = 0;
     } else {
-      int h = h_->evaluate(s);
-      n.cost = h >= limits_.max_depth ? kInf : h;
+      const int h = h_->evaluate(s);
+      n.cost = h >= limits_.max_depth ? kInf : h * unit_;
     }
     int id = static_cast<int>(nodes_.size());
     bytes_ += s.bytes() * 2 + sizeof(Node) + 32;
@@ -170,7 +184,8 @@ class AoStar {
       if (!n.expanded) return at;
       if (n.best < 0) return fallbackTip(root);
       const Edge& e = n.edges[n.best];
-      int pick = -1, worst = -1;
+      int pick = -1;
+      double worst = -1;
       for (const auto& [label, child] : e.children) {
         const Node& c = nodes_[child];
         if (c.solved) continue;
@@ -211,9 +226,22 @@ class AoStar {
     KState s = nodes_[id].state;
     detail::connectors(task_, s, options, stats_, limits_.eager_branching);
     std::vector<Edge> edges;
-    for (Connector& c : options) {
+    std::vector<double> costs(options.size(), 1.0);
+    if (limits_.costs && limits_.costs->of) {
+      for (std::size_t i = 0; i < options.size(); ++i) {
+        if (options[i].is_branch) continue;
+        const GroundAction& a = task_.actions()[static_cast<std::size_t>(options[i].action)];
+        costs[i] = std::max(0.0, limits_.costs->of(task_, a, s));
+        costliest_ = std::max(costliest_, costs[i]);
+        if (learn_unit_ && costs[i] > 0 && (unit_ <= 0 || costs[i] < unit_)) unit_ = costs[i];
+      }
+      learn_unit_ = learn_unit_ && !(unit_ > 0);  // until an action that costs something
+    }
+    for (std::size_t i = 0; i < options.size(); ++i) {
+      Connector& c = options[i];
       Edge e;
       static_cast<detail::Step&>(e) = detail::Step::of(c);
+      if (!e.is_branch) e.cost = costs[i];
       for (auto& [label, child] : c.children) {
         int cid = node(child);
         e.children.emplace_back(label, cid);
@@ -231,12 +259,12 @@ class AoStar {
     }
   }
 
-  int edgeCost(const Edge& e) const {
+  double edgeCost(const Edge& e) const {
     if (!e.is_branch) {
-      int c = nodes_[e.children[0].second].cost;
-      return c >= kInf ? kInf : c + 1;
+      const double c = nodes_[e.children[0].second].cost;
+      return c >= kInf ? kInf : c + e.cost;
     }
-    int worst = 0;
+    double worst = 0;
     for (const auto& [label, child] : e.children) worst = std::max(worst, nodes_[child].cost);
     return worst;
   }
@@ -259,12 +287,13 @@ class AoStar {
       queued[id] = 0;
       Node& n = nodes_[id];
       if (n.solved && id != start) continue;  // solved states keep their plan
-      int best = -1, best_cost = kInf;
+      int best = -1;
+      double best_cost = kInf;
       for (int i = 0; i < static_cast<int>(n.edges.size()); ++i) {
-        int c = edgeCost(n.edges[i]);
+        const double c = edgeCost(n.edges[i]);
         if (c < best_cost) best_cost = c, best = i;
       }
-      if (best_cost != kInf && best_cost > limits_.max_depth) {
+      if (best_cost != kInf && best_cost > limits_.max_depth * (limits_.costs ? costliest_ : 1.0)) {
         best_cost = kInf;
         capped_ = true;
       }

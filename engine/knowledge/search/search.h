@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,6 +34,15 @@ SearchKind parseSearchKind(const std::string& name);
 SearchKind parseSearchKind(const std::string& name, const std::vector<SearchKind>& allowed);
 const char* toString(SearchKind kind);
 
+// What an action costs where it is taken (a motion's time, from geometry).
+// Best-first search minimises the sum of them on the costliest branch; the
+// other searches ignore them. The heuristic's action counts are scaled by
+// `least` (0: by the cheapest cost above 0 among the first state's actions).
+struct ActionCosts {
+  std::function<double(const GroundTask& task, const GroundAction& action, const KState& state)> of;  // >= 0
+  double least = 0;
+};
+
 struct SearchLimits {
   std::int64_t max_nodes = 2'000'000;                   // expanded knowledge states
   int max_depth = 1024;                                 // actions on one branch (doors15 needs 272)
@@ -51,6 +61,9 @@ struct SearchLimits {
   // shared subplans (Footprint) can join. Incomplete on its own: dfs
   // searches again without it when it finds no plan.
   bool focus_goals = true;
+  // Best-first: minimise the worst branch's cost under these instead of its
+  // number of actions (null: every action costs 1).
+  std::shared_ptr<const ActionCosts> costs;
 };
 
 enum class PlanStatus { kSolved, kUnsolvable, kLimit, kCancelled };

@@ -105,6 +105,45 @@ INSTANTIATE_TEST_SUITE_P(Searches, EverySearch,
                          ::testing::Values(SearchKind::kDepthFirst, SearchKind::kBreadthFirst, SearchKind::kBestFirst),
                          [](const auto& info) { return std::string(toString(info.param)); });
 
+// Best-first with action costs (SearchLimits::costs) minimises the
+// costliest branch's sum of them: around the lake in three cheap steps
+// instead of across it in one dear one; without costs, the one step.
+constexpr const char* kLake = R"(
+domain lake
+type place
+predicate at(place)
+predicate road(place, place)
+action go(?a:place, ?b:place)
+preconds: K(at(?a)) & K(road(?a, ?b))
+effects: del(Kf, at(?a)), add(Kf, at(?b))
+)";
+constexpr const char* kLakeProblem = R"(
+problem around for lake
+objects: shore, north, east, far: place
+init: K(at(shore)), K(road(shore, far)), K(road(shore, north)), K(road(north, east)), K(road(east, far))
+goal: K(at(far))
+)";
+
+TEST(Search, BestFirstWithCostsMinimisesTheCostliestBranch) {
+  auto f = testing::Fixture::fromText(kLake, kLakeProblem);
+  const GroundTask& t = *f->ground;
+  PlanResult plain = testing::planChecked(t, SearchKind::kBestFirst);
+  ASSERT_EQ(plain.status, PlanStatus::kSolved);
+  EXPECT_EQ(plain.plan.shape().depth, 1);
+  SearchLimits limits;
+  auto costs = std::make_shared<ActionCosts>();
+  const int shore = t.domain().findConstant("shore"), far = t.domain().findConstant("far");
+  costs->of = [&](const GroundTask&, const GroundAction& a, const KState&) {
+    return a.args == std::vector<int>{shore, far} ? 10.0 : 1.0;
+  };
+  limits.costs = costs;
+  PlanResult cheap = testing::planChecked(t, SearchKind::kBestFirst, limits);
+  ASSERT_EQ(cheap.status, PlanStatus::kSolved);
+  EXPECT_EQ(cheap.plan.shape().depth, 3) << cheap.plan.toText();
+  // The other searches ignore costs.
+  EXPECT_EQ(testing::planChecked(t, SearchKind::kBreadthFirst, limits).plan.shape().depth, 1);
+}
+
 TEST(Search, BreadthFirstFindsFewestSteps) {
   for (int n : {1, 2, 3, 4}) {
     auto f = bartender(n);

@@ -551,6 +551,32 @@ TEST(Session, ReorderingAroundSensingTakesParksOutOfALongBar) {
   }
 }
 
+// Best-first on a scene minimises the worst branch's motion time
+// (ScenePlanRequest::motion_costs): on a 4x3 bar with 2 unknown bottles
+// (seed 1) its worst branch is faster than best-first's by action count.
+TEST(Session, BestFirstMinimisesTheWorstBranchsMotionTime) {
+  BartenderSceneOptions o;
+  o.bottles = 4;
+  o.arms = 3;
+  o.known_full = 2;
+  o.seed = 1;
+  o.models_dir = test::bartenderDir();
+  auto dir = test::freshDir("generated_costs");
+  auto s = sessionFor(Scene::fromJson(generateBartenderScene(o, dir.string()), "generated.json", dir.string()));
+  ScenePlanRequest by_count;
+  by_count.search = knowledge::SearchKind::kBestFirst;
+  by_count.motion_costs = false;
+  ScenePlanRequest by_time = by_count;
+  by_time.motion_costs = true;
+  const ScenePlanResult counted = s->plan(bartenderDomain(), by_count);
+  const ScenePlanResult timed = s->plan(bartenderDomain(), by_time);  // validated and re-checked
+  ASSERT_EQ(counted.result.status, knowledge::PlanStatus::kSolved);
+  ASSERT_EQ(timed.result.status, knowledge::PlanStatus::kSolved);
+  ASSERT_TRUE(counted.cost && timed.cost);
+  EXPECT_LT(timed.cost->worst, counted.cost->worst - 1.0);
+  EXPECT_LE(counted.result.plan.shape().depth, timed.result.plan.shape().depth);
+}
+
 TEST(GenerateScene, RejectsWhatCannotBeBuilt) {
   BartenderSceneOptions o;
   o.models_dir = test::bartenderDir();
