@@ -220,15 +220,61 @@ void barsAtScale(const knowledge::Domain& domain, const std::string& models, con
   }
 }
 
+// A lower bound on the longest branch of any plan for a scene: on the
+// branch where every unknown bottle is empty, each one is sensed and then
+// held by at least as many arms as the shortest chain of arms that reach
+// from where it stands to the rack (one pick-up and one put-down each).
+int longestBranchBound(const std::string& text, const fs::path& base, const std::string& cache) {
+  SessionOptions so;
+  so.cache_folder = cache;
+  auto session = Session::create(std::make_shared<const Scene>(Scene::fromJson(text, "bound.json", base.string())), so);
+  const Scene& scene = session->scene();
+  const auto& locations = scene.locations();
+  std::vector<std::vector<int>> reaches;  // per arm: the locations it reaches
+  for (const auto& robot : scene.robots()) {
+    for (const auto& m : robot.manipulators) {
+      std::vector<int> out;
+      for (int l = 0; l < static_cast<int>(locations.size()); ++l) {
+        if (session->reachable(locations[static_cast<std::size_t>(l)].name, m.name).reachable) out.push_back(l);
+      }
+      reaches.push_back(std::move(out));
+    }
+  }
+  int bound = 0;
+  for (const SceneObject& o : scene.objects()) {
+    if (o.attributes.count("isEmptyBottle") || o.location < 0) continue;
+    std::vector<int> holds(locations.size(), -1);  // breadth-first over hand-overs
+    std::vector<int> queue{o.location};
+    holds[static_cast<std::size_t>(o.location)] = 0;
+    int to_rack = -1;
+    for (std::size_t q = 0; q < queue.size() && to_rack < 0; ++q) {
+      const int at = queue[q];
+      if (locations[static_cast<std::size_t>(at)].rack) to_rack = holds[static_cast<std::size_t>(at)];
+      for (const auto& arm : reaches) {
+        if (std::find(arm.begin(), arm.end(), at) == arm.end()) continue;
+        for (int next : arm) {
+          if (holds[static_cast<std::size_t>(next)] >= 0) continue;
+          holds[static_cast<std::size_t>(next)] = holds[static_cast<std::size_t>(at)] + 1;
+          queue.push_back(next);
+        }
+      }
+    }
+    if (to_rack < 0) return -1;  // no way to the rack: no bound (the plan leaves it, known full or not)
+    bound += 1 + 2 * to_rack;
+  }
+  return bound;
+}
+
 // The default search's longest branch against the shortest one bfs or
 // best-first find (where they finish within 30 s).
 void againstTheShortest(const knowledge::Domain& domain, const std::string& models, const fs::path& work,
                         const std::string& cache, bool quick) {
   std::printf(
       "\nThe default search's longest branch against the shortest (bfs, best; 30 s each), in actions and in\n"
-      "motion time on the worst branch (s)\n");
-  std::printf("%-12s %7s %9s %7s %7s %6s %9s %9s %9s\n", "scene", "auto", "auto ms", "bfs", "best", "ratio", "auto s",
-              "bfs s", "best s");
+      "motion time on the worst branch (s); 'bound': no plan's longest branch is shorter (every unknown\n"
+      "bottle sensed, picked up and put down once per arm on its shortest chain of arms to the rack)\n");
+  std::printf("%-12s %7s %9s %7s %7s %6s %6s %7s %9s %9s %9s\n", "scene", "auto", "auto ms", "bfs", "best", "ratio",
+              "bound", "/bound", "auto s", "bfs s", "best s");
   struct Scene_ {
     std::string name, text;
   };
@@ -263,10 +309,14 @@ void againstTheShortest(const knowledge::Domain& domain, const std::string& mode
       std::snprintf(b, sizeof b, "%.1f", t);
       return t < 0 ? std::string("-") : std::string(b);
     };
-    std::printf("%-12s %7d %9.1f %7s %7s %6s %9s %9s %9s\n", sc.name.c_str(), ours.depth, a.ms, show(bfs.depth).c_str(),
-                show(best.depth).c_str(),
-                shortest > 0 ? std::to_string(static_cast<double>(ours.depth) / shortest).substr(0, 4).c_str() : "-",
-                time(ours.seconds).c_str(), time(bfs.seconds).c_str(), time(best.seconds).c_str());
+    const int bound = longestBranchBound(sc.text, base, cache);
+    auto ratio = [&](int of) {
+      return of > 0 && ours.depth > 0 ? std::to_string(static_cast<double>(ours.depth) / of).substr(0, 4) : "-";
+    };
+    std::printf("%-12s %7d %9.1f %7s %7s %6s %6s %7s %9s %9s %9s\n", sc.name.c_str(), ours.depth, a.ms,
+                show(bfs.depth).c_str(), show(best.depth).c_str(), ratio(shortest).c_str(), show(bound).c_str(),
+                ratio(bound).c_str(), time(ours.seconds).c_str(), time(bfs.seconds).c_str(),
+                time(best.seconds).c_str());
   }
 }
 
