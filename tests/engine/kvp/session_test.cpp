@@ -489,6 +489,19 @@ INSTANTIATE_TEST_SUITE_P(Bartender, GeneratedScene,
                          ::testing::Values(std::make_tuple(4, 2, 4), std::make_tuple(8, 3, 3),
                                            std::make_tuple(12, 4, 2)));
 
+// A session on a generated bar (kvp scene generate), in a fresh folder.
+std::shared_ptr<const Session> generatedBar(int bottles, int arms, int known_full, std::uint64_t seed,
+                                            const std::string& folder) {
+  BartenderSceneOptions o;
+  o.bottles = bottles;
+  o.arms = arms;
+  o.known_full = known_full;
+  o.seed = seed;
+  o.models_dir = test::bartenderDir();
+  auto dir = test::freshDir(folder);
+  return sessionFor(Scene::fromJson(generateBartenderScene(o, dir.string()), "generated.json", dir.string()));
+}
+
 // The improvement pass re-orders around sensing (knowledge/reorder.h): on
 // a 12x4 bar with every bottle unknown, arms pick up the next bottle
 // instead of parking, so the longest branch is shorter; the plan is still
@@ -496,13 +509,7 @@ INSTANTIATE_TEST_SUITE_P(Bartender, GeneratedScene,
 // both), its nodes grow within ImproveOptions::max_growth, and the worst
 // branch's motion time is what it was (a motion goes through home anyway).
 TEST(Session, ReorderingAroundSensingTakesParksOutOfALongBar) {
-  BartenderSceneOptions o;
-  o.bottles = 12;
-  o.arms = 4;
-  o.seed = 4;
-  o.models_dir = test::bartenderDir();
-  auto dir = test::freshDir("generated_reorder");
-  auto s = sessionFor(Scene::fromJson(generateBartenderScene(o, dir.string()), "generated.json", dir.string()));
+  auto s = generatedBar(12, 4, 0, 4, "generated_reorder");
   const ScenePlanResult before = s->plan(bartenderDomain());  // the default keeps the search's order
   ScenePlanRequest reordered;
   reordered.reorder = true;
@@ -555,14 +562,7 @@ TEST(Session, ReorderingAroundSensingTakesParksOutOfALongBar) {
 // (ScenePlanRequest::motion_costs): on a 4x3 bar with 2 unknown bottles
 // (seed 1) its worst branch is faster than best-first's by action count.
 TEST(Session, BestFirstMinimisesTheWorstBranchsMotionTime) {
-  BartenderSceneOptions o;
-  o.bottles = 4;
-  o.arms = 3;
-  o.known_full = 2;
-  o.seed = 1;
-  o.models_dir = test::bartenderDir();
-  auto dir = test::freshDir("generated_costs");
-  auto s = sessionFor(Scene::fromJson(generateBartenderScene(o, dir.string()), "generated.json", dir.string()));
+  auto s = generatedBar(4, 3, 2, 1, "generated_costs");
   ScenePlanRequest by_count;
   by_count.search = knowledge::SearchKind::kBestFirst;
   by_count.motion_costs = false;
