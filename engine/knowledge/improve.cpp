@@ -337,7 +337,8 @@ class Improver {
     const BranchPoint& b = branch.branch;
     const bool known =
         b.on_value ? task_.value(sensed, b.id) >= 0 : (task_.knownTrue(sensed, b.id) || task_.knownFalse(sensed, b.id));
-    if (known) return r;
+    const bool whether = b.on_value ? task_.valueKnownWhether(sensed, b.id) : task_.knownWhether(sensed, b.id);
+    if (known || !whether) return r;
     std::vector<std::pair<std::string, KState>> outcomes;
     task_.branchOutcomes(sensed, b, outcomes);
     if (outcomes.empty()) return r;
@@ -355,8 +356,21 @@ class Improver {
       if (stretch.size() > rest.size()) {
         std::vector<const GroundAction*> actions;
         for (int i : stretch) actions.push_back(&nodes_[i].action);
-        const auto order = reorderStretch(task_, actions, state, stretch.size() - 1,
-                                          [&](const KState& end) { return validFrom(cont, end); });
+        // Where the stretch ends as it is: a continuation that other paths
+        // share must be reached as they reach it (below a shared node a
+        // scene plan's arms stand in one place); one used only here need
+        // only be valid.
+        KState as_is = state, next;
+        for (int i : stretch) {
+          if (!task_.applicable(nodes_[i].action, as_is) || !task_.apply(nodes_[i].action, as_is, next)) {
+            return Reordering{};
+          }
+          as_is = std::move(next);
+        }
+        const bool shared = preds_[cont].size() > 1;
+        const auto order = reorderStretch(task_, actions, state, stretch.size() - 1, [&](const KState& end) {
+          return (!shared || task_.agreeOn(end, as_is, nodes_[cont].footprint)) && validFrom(cont, end);
+        });
         if (order) {
           std::vector<int> ids;
           for (int i : *order) ids.push_back(stretch[static_cast<std::size_t>(i)]);
@@ -431,14 +445,21 @@ class Improver {
     const int sense = copyNode(x, branch);
     preds_.resize(nodes_.size());
     redirect(chain[r.k], sense);
-    computeFootprints();
-    for (Node& n : nodes_) n.entries.clear();
-    if (order().size() <= budget && validFrom(root_, task_.initial())) return true;
-
-    nodes_.resize(count);
-    removed_.resize(count);
-    for (std::size_t i = 0; i < count; ++i) std::tie(nodes_[i].next, nodes_[i].on) = edges[i];
-    root_ = root;
+    auto restore = [&] {
+      nodes_.resize(count);
+      removed_.resize(count);
+      for (std::size_t i = 0; i < count; ++i) std::tie(nodes_[i].next, nodes_[i].on) = edges[i];
+      root_ = root;
+    };
+    try {
+      computeFootprints();
+      for (Node& n : nodes_) n.entries.clear();
+      if (order().size() <= budget && validFrom(root_, task_.initial())) return true;
+    } catch (const Stop&) {
+      restore();  // a limit in the middle of the check: the plan as it was (write() needs only its edges)
+      throw;
+    }
+    restore();
     replayAll();
     return false;
   }

@@ -130,7 +130,7 @@ void MotionBuilder::walk(const knowledge::Plan& plan, int node, std::vector<int>
 
 std::optional<MotionBuilder::Move> MotionBuilder::motionOf(const std::string& name,
                                                            const std::vector<std::string>& args,
-                                                           const std::vector<int>& at) {
+                                                           const std::vector<int>& at, bool* unvisitable) {
   int a = domain_.findAction(name);
   if (a < 0) return std::nullopt;
   const auto& decl = domain_.actions[static_cast<std::size_t>(a)];
@@ -149,7 +149,17 @@ std::optional<MotionBuilder::Move> MotionBuilder::motionOf(const std::string& na
   }
   auto key = std::make_tuple(r, from, to, k.gripper, name);
   auto it = ids_.find(key);
-  if (it == ids_.end()) it = ids_.emplace(key, make(name, r, from, to, k.gripper)).first;
+  if (it == ids_.end()) {
+    // Asked by a search (secondsOf), a place the arm cannot visit is no
+    // motion; in a plan, it is an internal error (make asserts).
+    for (int place : {from, to}) {
+      if (unvisitable && place != kHome && !geo_.visit(r, place)->ok) {
+        *unvisitable = true;
+        return std::nullopt;
+      }
+    }
+    it = ids_.emplace(key, make(name, r, from, to, k.gripper)).first;
+  }
   return Move{r, to, it->second};
 }
 
@@ -160,9 +170,11 @@ void MotionBuilder::action(int node, const knowledge::PlanNode& n, std::vector<i
   at[static_cast<std::size_t>(m->arm)] = m->to;
 }
 
-double MotionBuilder::secondsOf(const std::string& name, const std::vector<std::string>& args,
-                                const std::vector<int>& at) {
-  const std::optional<Move> m = motionOf(name, args, at);
+std::optional<double> MotionBuilder::secondsOf(const std::string& name, const std::vector<std::string>& args,
+                                               const std::vector<int>& at) {
+  bool unvisitable = false;
+  const std::optional<Move> m = motionOf(name, args, at, &unvisitable);
+  if (unvisitable) return std::nullopt;
   return m ? out_.motions[static_cast<std::size_t>(m->motion)].seconds : 0.0;
 }
 

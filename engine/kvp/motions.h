@@ -37,8 +37,10 @@ class MotionBuilder {
 
   // The time of the motion that action `name(args)` makes with the arms at
   // `at` (place indices, as in build), as build() would time it: 0 for an
-  // action without a motion, -1 for one that cannot be timed.
-  double secondsOf(const std::string& name, const std::vector<std::string>& args, const std::vector<int>& at);
+  // action without a motion, -1 for one that cannot be timed, nothing for
+  // one to or from a place the arm cannot visit.
+  std::optional<double> secondsOf(const std::string& name, const std::vector<std::string>& args,
+                                  const std::vector<int>& at);
 
  private:
   void walk(const knowledge::Plan& plan, int node, std::vector<int> at, std::vector<std::vector<int>>& seen);
@@ -47,9 +49,10 @@ class MotionBuilder {
     int arm, to, motion;
   };
   // The motion of `name(args)` with the arms at `at`, made once per arm,
-  // places, gripper and action; nothing for an action without one.
+  // places, gripper and action; nothing for an action without one. With
+  // `unvisitable`, a place the arm cannot visit sets it and is no motion.
   std::optional<Move> motionOf(const std::string& name, const std::vector<std::string>& args,
-                               const std::vector<int>& at);
+                               const std::vector<int>& at, bool* unvisitable = nullptr);
   int make(const std::string& action, int r, int from, int to, int gripper);
 
   const knowledge::Domain& domain_;

@@ -240,8 +240,12 @@ class MotionCosts {
     }
     std::vector<std::string> args;
     for (int c : a.args) args.push_back(task.constantName(c));
-    const double seconds = motions_.secondsOf(domain_.actions[static_cast<std::size_t>(a.schema)].name, args, at);
-    return seconds < 0 ? 1.0 : seconds;  // a motion that cannot be timed costs as an action
+    const std::optional<double> seconds =
+        motions_.secondsOf(domain_.actions[static_cast<std::size_t>(a.schema)].name, args, at);
+    // A motion that cannot be made is never taken; one that cannot be
+    // timed costs a second; an action without a motion (sensing) nothing.
+    if (!seconds) return std::numeric_limits<double>::infinity();
+    return *seconds < 0 ? 1.0 : *seconds;
   }
 
  private:
@@ -329,7 +333,8 @@ ScenePlanResult Session::plan(const knowledge::Domain& domain, const ScenePlanRe
   options.anytime_ms = request.anytime_ms;
   options.reorder = request.reorder;
   options.keep_ground = request.schedule && request.arrange;  // arrangePlan replays on it
-  if (request.search == knowledge::SearchKind::kBestFirst && request.motion_costs) {
+  if (request.search == knowledge::SearchKind::kBestFirst && request.motion_costs &&
+      task.domain.findFunction(request.problem.arm_location) >= 0) {
     auto costs = std::make_shared<MotionCosts>(task.domain, *impl_->geometry, externs.geometer(), request.problem,
                                                impl_->geometry->options.trajectory);
     auto c = std::make_shared<knowledge::ActionCosts>();

@@ -12,6 +12,7 @@
 // action cost.
 
 #include <algorithm>
+#include <cmath>
 #include <deque>
 #include <limits>
 #include <unordered_map>
@@ -66,7 +67,12 @@ class AoStar {
     }
     SolutionGraph graph;
     std::unordered_map<int, int> out;
-    plan = graph.toPlan(task_, extract(root, graph, out));
+    const int top = extract(root, graph, out);
+    if (graph[top].depth > limits_.max_depth) {  // with costs, the cap is on cost, not on actions
+      stats_.limit = "depth";
+      return PlanStatus::kLimit;
+    }
+    plan = graph.toPlan(task_, top);
     return PlanStatus::kSolved;
   }
 
@@ -232,6 +238,10 @@ class AoStar {
         if (options[i].is_branch) continue;
         const GroundAction& a = task_.actions()[static_cast<std::size_t>(options[i].action)];
         costs[i] = std::max(0.0, limits_.costs->of(task_, a, s));
+        if (!std::isfinite(costs[i])) {
+          costs[i] = kInf;  // never taken
+          continue;
+        }
         costliest_ = std::max(costliest_, costs[i]);
         if (learn_unit_ && costs[i] > 0 && (unit_ <= 0 || costs[i] < unit_)) unit_ = costs[i];
       }
@@ -262,7 +272,9 @@ class AoStar {
   double edgeCost(const Edge& e) const {
     if (!e.is_branch) {
       const double c = nodes_[e.children[0].second].cost;
-      return c >= kInf ? kInf : c + e.cost;
+      // With costs, each action also costs a thousandth of the estimate's
+      // unit, so that costs climb around a cycle of free actions.
+      return c >= kInf ? kInf : c + e.cost + (limits_.costs ? 1e-3 * (unit_ > 0 ? unit_ : 1.0) : 0.0);
     }
     double worst = 0;
     for (const auto& [label, child] : e.children) worst = std::max(worst, nodes_[child].cost);
@@ -281,7 +293,8 @@ class AoStar {
     std::deque<int> queue{start};
     std::vector<char> queued(nodes_.size(), 0);
     queued[start] = 1;
-    while (!queue.empty()) {
+    for (std::uint64_t round = 1; !queue.empty(); ++round) {
+      if ((round & 1023) == 0) guard_.tick(bytes_);  // costs can climb a cycle in many small steps
       int id = queue.front();
       queue.pop_front();
       queued[id] = 0;

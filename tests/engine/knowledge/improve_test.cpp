@@ -126,6 +126,15 @@ TEST_P(ImproveProperty, DetouredPlansComeBackValidAndNoLonger) {
       EXPECT_LE(better.shape().depth, found.plan.shape().depth) << c.domain << " trial " << trial;
     }
     EXPECT_TRUE(stats.complete);
+    // Stopped at any point by its replay budget, the pass still returns a
+    // valid plan (what it had improved so far).
+    ImproveOptions cut = options;
+    cut.max_replayed = 1 + static_cast<std::int64_t>(rng() % 200);
+    ImproveStats cut_stats;
+    const Plan partial = improvePlan(*f->ground, plan, cut, &cut_stats);
+    EXPECT_TRUE(validatePlan(*f->ground, partial).valid)
+        << c.domain << " trial " << trial << " cut at " << cut.max_replayed;
+    EXPECT_LE(partial.shape().depth, plan.shape().depth);
     EXPECT_GT(stats.removed, 0) << c.domain << " trial " << trial << ": nothing taken out of\n" << plan.toText();
   }
   EXPECT_GT(detoured, 0) << c.domain << ": no random detour kept the plan valid";
