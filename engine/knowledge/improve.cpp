@@ -13,7 +13,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <map>
 #include <set>
 #include <tuple>
 
@@ -195,6 +194,14 @@ class Improver {
     return true;
   }
 
+  // The nodes node i leads to, in order.
+  std::vector<int> successors(int i) const {
+    std::vector<int> out;
+    if (nodes_[i].kind == PlanNode::Kind::kAction) out.push_back(nodes_[i].next);
+    for (const auto& [label, child] : nodes_[i].on) out.push_back(child);
+    return out;
+  }
+
   // Reachable nodes, parents before children; preds_ of the reachable part.
   std::vector<int> order() {
     preds_.assign(nodes_.size(), {});
@@ -202,15 +209,9 @@ class Improver {
     std::vector<char> state(nodes_.size(), 0);
     std::vector<std::pair<int, std::size_t>> stack{{root_, 0}};
     state[static_cast<std::size_t>(root_)] = 1;
-    auto edges = [&](int i) {
-      std::vector<int> out;
-      if (nodes_[i].kind == PlanNode::Kind::kAction) out.push_back(nodes_[i].next);
-      for (const auto& [label, child] : nodes_[i].on) out.push_back(child);
-      return out;
-    };
     while (!stack.empty()) {
       auto& [i, k] = stack.back();
-      const std::vector<int> out = edges(i);
+      const std::vector<int> out = successors(i);
       if (k == out.size()) {
         post.push_back(i);
         stack.pop_back();
@@ -279,19 +280,13 @@ class Improver {
   std::vector<int> onLongest() {
     const std::vector<int> parents_first = order();
     std::vector<int> down(nodes_.size(), 0), up(nodes_.size(), -1);
-    auto children = [&](int i) {
-      std::vector<int> out;
-      if (nodes_[i].kind == PlanNode::Kind::kAction) out.push_back(nodes_[i].next);
-      for (const auto& [label, child] : nodes_[i].on) out.push_back(child);
-      return out;
-    };
     auto own = [&](int i) { return nodes_[i].kind == PlanNode::Kind::kAction ? 1 : 0; };
     for (auto it = parents_first.rbegin(); it != parents_first.rend(); ++it) {
-      for (int c : children(*it)) down[*it] = std::max(down[*it], down[c] + own(*it));
+      for (int c : successors(*it)) down[*it] = std::max(down[*it], down[c] + own(*it));
     }
     up[root_] = 0;
     for (int i : parents_first) {
-      for (int c : children(i)) up[c] = std::max(up[c], up[i] + own(i));
+      for (int c : successors(i)) up[c] = std::max(up[c], up[i] + own(i));
     }
     std::vector<int> out;
     for (int i : parents_first) {

@@ -214,8 +214,6 @@ nlohmann::ordered_json pathJson(const motion::JointPath& path) {
   return out;
 }
 
-// The plan's motion time: each action node costs its motion's seconds;
-// a branch on an atom the prior names is true with its chance.
 // What each action costs for best-first search: the time of the motion it
 // makes from where the arms are (as the plan's motion cost times it), read
 // from the arm-location function of the state. Built for one plan; the
@@ -257,6 +255,8 @@ class MotionCosts {
   std::vector<int> arm_fns_;
 };
 
+// The plan's motion time: each action node costs its motion's seconds;
+// a branch on an atom the prior names is true with its chance.
 knowledge::PlanCost motionCost(const ScenePlanResult& r, const std::map<std::string, double>& prior) {
   const knowledge::Plan& plan = r.result.plan;
   auto seconds = [&](int node) {
