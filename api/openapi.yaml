@@ -1053,12 +1053,12 @@ components:
             reordered where that shortens a branch; docs/schedule.md); false keeps the order found
         reorder:
           type: boolean
-          default: false
+          default: true
           description: |
             auto search: the improvement pass also re-orders the plan around sensing so that fewer
             moves that only reposition an arm (parks) are needed: fewer actions, the same motion
-            time, a somewhat longer schedule with the arms at once (docs/language.md 4.5a;
-            stats.improved.reordered counts the actions saved)
+            time (docs/language.md 4.5a; stats.improved.reordered counts the actions saved);
+            false keeps the order the search found
     SceneVolumes:
       type: object
       required: [version, volumes]

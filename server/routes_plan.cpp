@@ -45,7 +45,7 @@ struct PlanRequest {
   bool validate = true;
   bool arrange = true;          // scene plans: ScenePlanRequest::arrange
   std::int64_t anytime_ms = 0;  // knowledge::SolveOptions::anytime_ms
-  bool reorder = false;         // knowledge::SolveOptions::reorder
+  bool reorder = true;          // knowledge::SolveOptions::reorder
 };
 
 namespace {

@@ -165,9 +165,9 @@ void addPlanCommands(CLI::App& app, int& exit_code) {
                    "once a plan is found, search on this long for one with a shorter longest branch (0: off)")
       ->check(CLI::Range(std::int64_t{0}, std::int64_t{3'600'000}));
   plan->add_flag("--no-validate", opts->search.no_validate, "skip re-checking the plan found");
-  plan->add_flag("--reorder", opts->search.reorder,
-                 "auto: also re-order the plan around sensing so that fewer parks are needed (fewer actions, the "
-                 "same motion time, a longer schedule with the arms at once)");
+  plan->add_flag("--reorder,!--no-reorder", opts->search.reorder,
+                 "auto: the improvement pass also re-orders the plan around sensing so that fewer parks are needed "
+                 "(fewer actions, the same motion time; the default); --no-reorder keeps the search's order");
   plan->add_flag("--plan-order", scene->plan_order,
                  "with --scene: keep the plan as the search found it, not arranged for the arms at once");
   plan->add_flag("--worlds", opts->worlds, "PDDL: also run the plan found in every initial world the :init allows");

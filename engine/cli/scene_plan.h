@@ -11,7 +11,7 @@
 namespace kvp::cli {
 
 // --search, --format, --max-nodes, --timeout-ms, --max-depth, --no-validate,
-// --anytime-ms, --reorder.
+// --anytime-ms, --reorder / --no-reorder.
 struct SearchOptions {
   std::string search = "auto";
   std::string format = "text";
@@ -20,7 +20,7 @@ struct SearchOptions {
   int max_depth = 1024;
   bool no_validate = false;
   std::int64_t anytime_ms = 0;  // knowledge::SolveOptions::anytime_ms
-  bool reorder = false;         // knowledge::SolveOptions::reorder
+  bool reorder = true;          // knowledge::SolveOptions::reorder
 
   // The limits, checked. @throws kvp::ValidationError naming the option.
   knowledge::SearchLimits limits() const;

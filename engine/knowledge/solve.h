@@ -49,10 +49,9 @@ struct SolveOptions {
   std::int64_t improve_ms = 1000;
   // With improve: also re-order stretches of plan around sensing so that
   // fewer moves that only reposition an arm are needed
-  // (ImproveOptions::reorder). Fewer actions and the same motion time, but
-  // a schedule for the arms at once is longer without the parks between
-  // (docs/language.md 4.5a): off by default.
-  bool reorder = false;
+  // (ImproveOptions::reorder; docs/language.md 4.5a): fewer actions, the
+  // same motion time. false keeps the order the search found.
+  bool reorder = true;
   // Anytime: once a plan is found, search again, with the same search and
   // its depth bound one below the plan's longest branch, while that finds
   // one, for up to anytime_ms in all (and what is left of

@@ -61,6 +61,20 @@ class MotionClock {
     return legs.front().first + legs.front().second.waypointTimes()[at_home];
   }
 
+  // Motion m's stretches in time (seconds from its start), each with the
+  // place whose visit it sweeps: from one place to another, the way back
+  // home from where it starts, then the way out to where it ends; to or from
+  // home, one stretch.
+  struct Stretch {
+    double begin, end;
+    int place;
+  };
+  std::vector<Stretch> stretches(int m) {
+    const double d = seconds(m), h = homeTime(m);
+    if (h < 0) return {{0, d, from(m) == kHome ? to(m) : from(m)}};
+    return {{0, h, from(m)}, {h, d, to(m)}};
+  }
+
   // Does the half of motion m out from home to its end (outward) or back
   // home from its start meet arm a standing at `place`?
   bool halfMeetsParked(int m, bool outward, int a, int place) {
@@ -482,7 +496,7 @@ class BranchScheduler {
         // the other instead: that must be free too.
         if (overlap(p.start - slack_, p.end + slack_, s, e) && clock_.sweptMeet(m, p.motion) &&
             (!clock_.apartInTime(m, s, p.motion, p.start) || !orderable(m, arm, s, p)))
-          return Conflict{p.end + slack_, p.node};
+          return Conflict{clearOf(m, arm, s, p), p.node};
         // `arm` standing where m ends while p still moves: only until p's
         // arm has passed home, where p meets it only on the way back.
         if (p.end > e && clock_.sweptMeetsParked(p.motion, arm, rest)) {
@@ -496,6 +510,31 @@ class BranchScheduler {
       if (auto c = standing(kForever, -1)) return Conflict{kForever, c->node};
     }
     return std::nullopt;
+  }
+
+  // The earliest start after s worth trying for motion m of `arm` that meets
+  // the placed action p of another arm: where m's stretches are clear of
+  // p's stretches whose visits they meet, the slack either way (so m may
+  // enter a place once p's arm has left it and passed home); p's end plus
+  // the slack at the latest. Only a time to try: conflict() checks it.
+  double clearOf(int m, int arm, double s, const Placed& p) {
+    const auto mine = clock_.stretches(m), theirs = clock_.stretches(p.motion);
+    const double last = p.end + slack_;
+    auto clear = [&](double t) {
+      for (const auto& a : mine)
+        for (const auto& b : theirs)
+          if (overlap(p.start + b.begin - slack_, p.start + b.end + slack_, t + a.begin, t + a.end) &&
+              a.place != kHome && b.place != kHome && clock_.visitsMeet(arm, a.place, p.arm, b.place))
+            return false;
+      return true;
+    };
+    std::vector<double> tries;
+    for (const auto& a : mine)
+      for (const auto& b : theirs) tries.push_back(p.start + b.end + slack_ - a.begin);
+    std::sort(tries.begin(), tries.end());
+    for (double t : tries)
+      if (t > s && t < last && clear(t)) return t;
+    return last;
   }
 
   // Motion m of `arm` starting at s and the placed action p of another arm,

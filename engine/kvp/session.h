@@ -111,8 +111,8 @@ struct ScenePlanRequest {
   // knowledge::SolveOptions::anytime_ms: search on for shorter branches (0: off).
   std::int64_t anytime_ms = 0;
   // knowledge::SolveOptions::reorder: fewer parks, by re-ordering around
-  // sensing (a longer schedule with the arms at once).
-  bool reorder = false;
+  // sensing (the same motion time; false keeps the search's order).
+  bool reorder = true;
   // Best-first search minimises the worst branch's motion time (each
   // action costs its motion's time, knowledge::ActionCosts) instead of its
   // number of actions.

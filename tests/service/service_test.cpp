@@ -819,10 +819,10 @@ TEST_F(SceneServiceTest, AReorderedScenePlanHasAShorterLongestBranch) {
     return std::make_pair(r ? r->status : 0, r ? json::parse(r->body, nullptr, false) : json());
   };
   const json request{{"domain", "bartender/domain.kvp"}, {"problem", "scene"}};
-  auto [plain_status, plain] = plan(request);
-  json reordering = request;
-  reordering["reorder"] = true;
-  auto [status, reordered] = plan(reordering);
+  json in_order = request;
+  in_order["reorder"] = false;
+  auto [plain_status, plain] = plan(in_order);
+  auto [status, reordered] = plan(request);  // re-ordered by default
   ASSERT_EQ(plain_status, 200) << plain.dump().substr(0, 300);
   ASSERT_EQ(status, 200) << reordered.dump().substr(0, 300);
   EXPECT_EQ(plain["stats"]["improved"]["reordered"], 0);

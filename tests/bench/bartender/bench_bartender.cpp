@@ -174,7 +174,7 @@ struct Whole {
   double ms = 0;  // session and plan
 };
 Whole planWhole(const std::string& text, const fs::path& work, const knowledge::Domain& domain,
-                knowledge::SearchKind search, const std::string& cache, std::int64_t timeout_ms, bool reorder = false) {
+                knowledge::SearchKind search, const std::string& cache, std::int64_t timeout_ms, bool reorder = true) {
   const auto start = std::chrono::steady_clock::now();
   SessionOptions so;
   so.cache_folder = cache;
@@ -189,33 +189,33 @@ Whole planWhole(const std::string& text, const fs::path& work, const knowledge::
 }
 
 // Bars of a real size, every bottle unknown, on the default search: the
-// plan DAG and its longest branch per bottle, and the whole time; without
-// the improvement pass's re-ordering around sensing (the default) and with
-// it (--reorder), side by side, with the slowest branch's time with the
-// arms at once.
+// plan DAG and its longest branch per bottle, and the whole time; with the
+// improvement pass's re-ordering around sensing (the default) and without
+// it (--no-reorder: the search's order), side by side, with the slowest
+// branch's time with the arms at once.
 void barsAtScale(const knowledge::Domain& domain, const std::string& models, const fs::path& work,
                  const std::string& cache, bool quick) {
   std::printf(
       "\nBars at scale: every bottle unknown, auto, warm volume cache (session + plan + checks);\n"
-      "as the search ordered it (default) and re-ordered around sensing (--reorder)\n");
-  std::printf("%-6s %4s %-7s %8s %7s %7s %9s %9s %9s %9s %8s %8s %9s %9s\n", "scene", "seed", "status", "ms", "nodes",
-              "depth", "nodes/b", "depth/b", "reord n/b", "reord d/b", "saved", "ms reord", "at once s", "reord s");
+      "re-ordered around sensing (the default) and as the search ordered it (--no-reorder)\n");
+  std::printf("%-6s %4s %-7s %8s %7s %7s %9s %9s %8s %9s %9s %9s %9s %9s\n", "scene", "seed", "status", "ms", "nodes",
+              "depth", "nodes/b", "depth/b", "saved", "ms order", "order n/b", "order d/b", "at once s", "order s");
   for (int bottles : {12, 16}) {
     for (std::uint64_t seed = 1; seed <= (quick ? 2u : 5u); ++seed) {
       const std::string text = generated(models, work, bottles, 4, 0, seed);
       Whole w = planWhole(text, work, domain, knowledge::SearchKind::kAuto, cache, 60'000);
-      Whole k = planWhole(text, work, domain, knowledge::SearchKind::kAuto, cache, 60'000, true);
+      Whole k = planWhole(text, work, domain, knowledge::SearchKind::kAuto, cache, 60'000, false);
       const auto& r = w.result.result;
       const auto& rk = k.result.result;
       auto at_once = [](const Whole& x) { return x.result.schedule ? x.result.schedule->worst_makespan : -1.0; };
       const double n = bottles;
-      std::printf("%-6s %4llu %-7s %8.1f %7zu %7d %9.1f %9.2f %9.1f %9.2f %8lld %8.1f %9.1f %9.1f\n",
+      std::printf("%-6s %4llu %-7s %8.1f %7zu %7d %9.1f %9.2f %8lld %9.1f %9.1f %9.2f %9.1f %9.1f\n",
                   (std::to_string(bottles) + "x4").c_str(), static_cast<unsigned long long>(seed),
                   knowledge::toString(r.status), w.ms, r.plan.nodes.size(), r.plan.shape().depth,
                   static_cast<double>(r.plan.nodes.size()) / n, static_cast<double>(r.plan.shape().depth) / n,
+                  static_cast<long long>(w.result.improved ? w.result.improved->reordered : 0), k.ms,
                   static_cast<double>(rk.plan.nodes.size()) / n, static_cast<double>(rk.plan.shape().depth) / n,
-                  static_cast<long long>(k.result.improved ? k.result.improved->reordered : 0), k.ms, at_once(w),
-                  at_once(k));
+                  at_once(w), at_once(k));
     }
   }
 }

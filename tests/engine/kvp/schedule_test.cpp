@@ -5,6 +5,7 @@
 // caught by the re-check.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -131,6 +132,35 @@ TEST(Schedule, ArrangedForTheArmsAtOnceTheRightArmServesAnotherBottleWhileTheHan
     EXPECT_EQ(s->recheckSchedule(arranged, b), "") << key;
   }
   EXPECT_EQ(s->recheck(arranged.result.plan, arranged), "");
+}
+
+// Re-ordered around sensing (the default), the left arm puts bottle0 down
+// at the hand-off and goes straight on for bottle1, through home, without
+// parking. The right arm takes the hand-off once the left one has passed
+// home (plus the slack), not only when it has reached bottle1: the
+// scheduler tries the time at which the stretches of the two motions whose
+// swept volumes meet are apart, and the dense re-check confirms it. So the
+// re-ordered plan's slowest branch is no slower than the search's order.
+TEST(Schedule, AnArmTakesTheHandOffOnceTheOtherHasPassedHomeOnItsWayOut) {
+  const auto s = bartender();
+  ScenePlanRequest in_order;
+  in_order.reorder = false;
+  const ScenePlanResult plain = s->plan(domain(), in_order);
+  const ScenePlanResult r = s->plan(domain());
+  ASSERT_TRUE(r.improved && plain.schedule && r.schedule);
+  EXPECT_GT(r.improved->reordered, 0);
+  int overlapped = 0;
+  for (const BranchSchedule& b : r.schedule->branches) {
+    EXPECT_EQ(s->recheckSchedule(r, b), "");
+    const ScheduledAction* put = find(b, "putDown(robotleft, bottle0, handoff)");
+    const ScheduledAction* next = find(b, "pickUp(robotleft, bottle1, left_back)");
+    const ScheduledAction* take = find(b, "pickUp(robotright, bottle0, handoff)");
+    if (!put || !next || !take || std::abs(next->start - put->end) > 1e-9) continue;
+    EXPECT_GT(take->start, next->start) << toText(*r.schedule);
+    if (take->start < next->end - 1.0) ++overlapped;
+  }
+  EXPECT_GT(overlapped, 0) << toText(*r.schedule);
+  EXPECT_LE(r.schedule->worst_makespan, plain.schedule->worst_makespan + 1e-6);
 }
 
 TEST(Schedule, TheReCheckCatchesAnArmReachingTheHandOffWhileTheOtherStandsThere) {

@@ -510,10 +510,10 @@ std::shared_ptr<const Session> generatedBar(int bottles, int arms, int known_ful
 // branch's motion time is what it was (a motion goes through home anyway).
 TEST(Session, ReorderingAroundSensingTakesParksOutOfALongBar) {
   auto s = generatedBar(12, 4, 0, 4, "generated_reorder");
-  const ScenePlanResult before = s->plan(bartenderDomain());  // the default keeps the search's order
-  ScenePlanRequest reordered;
-  reordered.reorder = true;
-  const ScenePlanResult after = s->plan(bartenderDomain(), reordered);
+  ScenePlanRequest in_order;
+  in_order.reorder = false;
+  const ScenePlanResult before = s->plan(bartenderDomain(), in_order);
+  const ScenePlanResult after = s->plan(bartenderDomain());  // re-ordered by default
   ASSERT_EQ(before.result.status, knowledge::PlanStatus::kSolved);
   ASSERT_EQ(after.result.status, knowledge::PlanStatus::kSolved);
   ASSERT_TRUE(after.improved.has_value());
@@ -548,6 +548,11 @@ TEST(Session, ReorderingAroundSensingTakesParksOutOfALongBar) {
   // free on their clocks (the dense re-check, about 3 s a branch here),
   // with arms starting as soon as the one in their way has passed home.
   ASSERT_TRUE(before.schedule && after.schedule);
+  // Without the parks, an arm waits with its next bottle for the hand-over;
+  // the next arm still takes it there as soon as the first has passed home
+  // on its way out, so the robot is hardly slower (0.5 % here; 4.9 % when
+  // it waited for the whole move).
+  EXPECT_LT(after.schedule->worst_makespan, 1.02 * before.schedule->worst_makespan);
   for (const ScenePlanResult* r : {&before, &after}) {
     const auto& branches = r->schedule->branches;
     ASSERT_FALSE(branches.empty());
