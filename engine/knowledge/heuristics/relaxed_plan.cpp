@@ -19,7 +19,8 @@ int RelaxedPlanHeuristic::factEq(int f, int c) const {
   return off < 0 ? -1 : eq_base_[f] + off;
 }
 
-RelaxedPlanHeuristic::RelaxedPlanHeuristic(const GroundTask& task) : task_(task) {
+RelaxedPlanHeuristic::RelaxedPlanHeuristic(const GroundTask& task, Propagation propagation)
+    : task_(task), propagation_(propagation) {
   atoms_ = task.numAtoms();
   fns_ = task.numFunctions();
   int next = 3 * atoms_ + fns_;
@@ -86,51 +87,142 @@ RelaxedPlanHeuristic::RelaxedPlanHeuristic(const GroundTask& task) : task_(task)
   cost_.assign(facts_, kInf);
   achiever_.assign(facts_, kInitial);
   marked_.assign(facts_, 0);
-  fact_ops_.assign(facts_, {});
+  fact_copy_ops_.assign(facts_, {});
+  fact_conjuncts_.assign(facts_, {});
+  op_needs_.assign(ops_.size(), 0);
+  std::map<std::vector<int>, int> ids;  // a conjunct's structure -> its index
   for (std::size_t i = 0; i < ops_.size(); ++i) {
-    std::vector<int> deps = ops_[i].pre_facts;
-    if (ops_[i].pre) condFacts(*ops_[i].pre, deps);
-    if (ops_[i].cond) condFacts(*ops_[i].cond, deps);
-    for (const auto& [from, to] : ops_[i].copies) deps.push_back(from);
-    std::sort(deps.begin(), deps.end());
-    deps.erase(std::unique(deps.begin(), deps.end()), deps.end());
-    for (int f : deps) fact_ops_[f].push_back(static_cast<int>(i));
+    const int op = static_cast<int>(i);
+    op_terms_begin_.push_back(static_cast<int>(op_terms_.size()));
+    for (int f : ops_[i].pre_facts) addConjunct(op, {nullptr, f, true, true}, {-1, f}, {f}, ids);
+    if (ops_[i].pre) addConjuncts(op, *ops_[i].pre, ops_[i].pre->root, ids);
+    if (ops_[i].cond) addConjuncts(op, *ops_[i].cond, ops_[i].cond->root, ids);
+    std::vector<int> sources;
+    for (const auto& [from, to] : ops_[i].copies) sources.push_back(from);
+    std::sort(sources.begin(), sources.end());
+    sources.erase(std::unique(sources.begin(), sources.end()), sources.end());
+    for (int f : sources) fact_copy_ops_[f].push_back(op);
+  }
+  op_terms_begin_.push_back(static_cast<int>(op_terms_.size()));
+  settled_.assign(facts_, 0);
+  op_cost_.assign(ops_.size(), kInf);
+  conjunct_cost_.assign(conjuncts_.size(), kInf);
+  dead_.assign(ops_.size(), 0);
+}
+
+// The top-level conjuncts of an operator's condition.
+void RelaxedPlanHeuristic::addConjuncts(int op, const GroundCondition& c, int node,
+                                        std::map<std::vector<int>, int>& ids) {
+  const CondNode& n = c.nodes[node];
+  if (n.op == CondNode::Op::kAnd) {
+    for (int i = 0; i < n.count; ++i) addConjuncts(op, c, n.first + i, ids);
+    return;
+  }
+  std::vector<int> facts, key;
+  subtreeFacts(c, node, facts);
+  subtreeKey(c, node, key);
+  addConjunct(op, {&c, node, !facts.empty() && needsFact(c, node), !facts.empty()}, key, facts, ids);
+}
+
+void RelaxedPlanHeuristic::addConjunct(int op, const Conjunct& k, const std::vector<int>& key,
+                                       const std::vector<int>& facts, std::map<std::vector<int>, int>& ids) {
+  auto [it, fresh] = ids.emplace(key, static_cast<int>(conjuncts_.size()));
+  if (fresh) {
+    conjuncts_.push_back(k);
+    conjunct_ops_.emplace_back();
+    std::vector<int> read;
+    for (int f : facts)
+      if (f >= 0) read.push_back(f);  // a value not in the function's type reads nothing
+    std::sort(read.begin(), read.end());
+    read.erase(std::unique(read.begin(), read.end()), read.end());
+    for (int f : read) fact_conjuncts_[f].push_back(it->second);
+  }
+  conjunct_ops_[static_cast<std::size_t>(it->second)].push_back(op);
+  op_terms_.push_back(it->second);
+  op_needs_[static_cast<std::size_t>(op)] += k.needs;
+}
+
+// A subtree written out: the same key, the same relaxed cost.
+void RelaxedPlanHeuristic::subtreeKey(const GroundCondition& c, int node, std::vector<int>& key) const {
+  const CondNode& n = c.nodes[node];
+  key.insert(key.end(), {static_cast<int>(n.op), n.a, n.t1.is_fn, n.t1.id, n.t2.is_fn, n.t2.id, n.count});
+  if (n.op == CondNode::Op::kAnd || n.op == CondNode::Op::kOr)
+    for (int i = 0; i < n.count; ++i) subtreeKey(c, n.first + i, key);
+}
+
+int RelaxedPlanHeuristic::conjunctCost(const Conjunct& k, const KState& s) const {
+  return k.cond ? condCost(*k.cond, k.node, s) : cost_[k.node];
+}
+
+int RelaxedPlanHeuristic::opCost(int op) const {
+  int sum = 0;
+  for (int x = op_terms_begin_[op]; x < op_terms_begin_[op + 1] && sum != kInf; ++x)
+    sum = addCost(sum, conjunct_cost_[op_terms_[x]]);
+  return sum;
+}
+
+// Is the subtree's relaxed cost infinite while every fact it reads is? (It
+// reads some, on every way of making it true.)
+bool RelaxedPlanHeuristic::needsFact(const GroundCondition& c, int node) const {
+  using Op = CondNode::Op;
+  const CondNode& n = c.nodes[node];
+  switch (n.op) {
+    case Op::kAnd:
+      for (int i = 0; i < n.count; ++i)
+        if (needsFact(c, n.first + i)) return true;
+      return false;
+    case Op::kOr:
+      for (int i = 0; i < n.count; ++i)
+        if (!needsFact(c, n.first + i)) return false;
+      return n.count > 0;
+    default: {
+      std::vector<int> facts;
+      subtreeFacts(c, node, facts);
+      return !facts.empty();
+    }
   }
 }
 
-void RelaxedPlanHeuristic::condFacts(const GroundCondition& c, std::vector<int>& out) const {
+void RelaxedPlanHeuristic::subtreeFacts(const GroundCondition& c, int node, std::vector<int>& out) const {
+  const CondNode& n = c.nodes[node];
+  if (n.op == CondNode::Op::kAnd || n.op == CondNode::Op::kOr) {
+    for (int i = 0; i < n.count; ++i) subtreeFacts(c, n.first + i, out);
+    return;
+  }
+  nodeFacts(n, out);
+}
+
+void RelaxedPlanHeuristic::nodeFacts(const CondNode& n, std::vector<int>& out) const {
   using Op = CondNode::Op;
-  for (const CondNode& n : c.nodes) {
-    switch (n.op) {
-      case Op::kPos: out.push_back(factPos(n.a)); break;
-      case Op::kNeg: out.push_back(factNeg(n.a)); break;
-      case Op::kWhether:
-        out.push_back(factWhether(n.a));
-        out.push_back(factPos(n.a));
-        out.push_back(factNeg(n.a));
-        break;
-      case Op::kValue:
-        out.push_back(factValue(n.a));
-        for (int v : task_.valuesOf(n.a)) out.push_back(factEq(n.a, v));
-        break;
-      case Op::kExtern:
-        if (!task_.externIsStatic(n.a)) {
-          const ExternFacts* e = externFacts(n.a);
-          if (!e->optimistic) {
-            out.insert(out.end(), e->facts.begin(), e->facts.end());
-            for (const auto& g : e->groups) out.insert(out.end(), g.begin(), g.end());
-          }
+  switch (n.op) {
+    case Op::kPos: out.push_back(factPos(n.a)); break;
+    case Op::kNeg: out.push_back(factNeg(n.a)); break;
+    case Op::kWhether:
+      out.push_back(factWhether(n.a));
+      out.push_back(factPos(n.a));
+      out.push_back(factNeg(n.a));
+      break;
+    case Op::kValue:
+      out.push_back(factValue(n.a));
+      for (int v : task_.valuesOf(n.a)) out.push_back(factEq(n.a, v));
+      break;
+    case Op::kExtern:
+      if (!task_.externIsStatic(n.a)) {
+        const ExternFacts* e = externFacts(n.a);
+        if (!e->optimistic) {
+          out.insert(out.end(), e->facts.begin(), e->facts.end());
+          for (const auto& g : e->groups) out.insert(out.end(), g.begin(), g.end());
         }
-        break;
-      case Op::kEq:
-      case Op::kNeq:
-        for (const GroundTerm* t : {&n.t1, &n.t2}) {
-          if (!t->is_fn) continue;
-          for (int v : task_.valuesOf(t->id)) out.push_back(factEq(t->id, v));
-        }
-        break;
-      default: break;
-    }
+      }
+      break;
+    case Op::kEq:
+    case Op::kNeq:
+      for (const GroundTerm* t : {&n.t1, &n.t2}) {
+        if (!t->is_fn) continue;
+        for (int v : task_.valuesOf(t->id)) out.push_back(factEq(t->id, v));
+      }
+      break;
+    default: break;
   }
 }
 
@@ -392,60 +484,89 @@ void RelaxedPlanHeuristic::markNeeded(const GroundCondition& c, int node, const 
   }
 }
 
+void RelaxedPlanHeuristic::update(int i, bool again) {
+  const int c = opCost(i);
+  if (c == kInf || (!again && c >= op_cost_[i])) return;
+  op_cost_[i] = c;
+  const Op& op = ops_[i];
+  const int after = op.action >= 0 ? c + 1 : c;
+  for (int f : op.adds) set(f, after, i);
+  for (const auto& [from, to] : op.copies) {
+    if (cost_[from] != kInf) set(to, addCost(after, cost_[from]), i);
+  }
+  propagate();
+}
+
+// A fact at least as cheap as before: kept, and its free derivations queued.
+// Of equally cheap achievers the same one is kept whatever the order they
+// come in: an operator before a free derivation, of operators the one
+// listed last, of derivations the one from the fact listed first; the
+// initial state's facts stay as they are.
+bool RelaxedPlanHeuristic::set(int fact, int cost, int achiever) {
+  if (cost == cost_[fact]) {
+    if (achiever_[fact] != kInitial && achiever > achiever_[fact]) achiever_[fact] = achiever;
+    return false;
+  }
+  if (cost > cost_[fact]) return false;
+  cost_[fact] = cost;
+  achiever_[fact] = achiever;
+  if (const int fn = eq_fn_[static_cast<std::size_t>(fact)]; fn >= 0) ++fn_version_[static_cast<std::size_t>(fn)];
+  work_.push_back(fact);
+  if (static_cast<std::size_t>(cost) >= buckets_.size()) buckets_.resize(static_cast<std::size_t>(cost) + 1);
+  buckets_[static_cast<std::size_t>(cost)].push_back(fact);
+  return true;
+}
+
+// Free derivations: Kw(p) gives both K(p) and K(!p) (branching); Kv(f)
+// gives every K(f = c); LCW gives K(!p) for covered atoms.
+void RelaxedPlanHeuristic::propagate() {
+  while (!work_.empty()) {
+    int f = work_.back();
+    work_.pop_back();
+    int c = cost_[f];
+    // K(p) and K(!p) imply Kw(p) too, but that is read off at query time
+    // (a Kw fact derived from K(p) must not yield K(!p)).
+    if (f < 2 * atoms_) {
+      continue;
+    } else if (f < 3 * atoms_) {
+      int a = f - 2 * atoms_;
+      if (!branchable_atom_[a]) continue;
+      set(factPos(a), c, kDerivedBase - f);
+      set(factNeg(a), c, kDerivedBase - f);
+    } else if (f < 3 * atoms_ + fns_) {
+      int fn = f - 3 * atoms_;
+      if (!branchable_fn_[fn]) continue;
+      for (int v : task_.valuesOf(fn)) set(factEq(fn, v), c, kDerivedBase - f);
+    } else if (f < lcw_base_) {
+      continue;  // K(f = c) implies Kv(f), read off at query time (as for Kw)
+    } else {
+      int p = f - lcw_base_;
+      for (int a = 0; a < atoms_; ++a) {
+        const auto& cov = task_.lcwCovering(a);
+        if (std::find(cov.begin(), cov.end(), p) != cov.end()) set(factNeg(a), c, kDerivedBase - f);
+      }
+    }
+  }
+}
+
+// Every operator again, until no fact gets cheaper and no achiever changes.
+void RelaxedPlanHeuristic::sweep(const KState& s) {
+  for (bool changed = true; changed;) {
+    const std::vector<int> before = achiever_;
+    const std::vector<int> costs = cost_;
+    for (std::size_t k = 0; k < conjuncts_.size(); ++k) conjunct_cost_[k] = conjunctCost(conjuncts_[k], s);
+    for (int i = 0; i < static_cast<int>(ops_.size()); ++i) update(i, true);
+    changed = costs != cost_ || before != achiever_;
+  }
+}
+
 int RelaxedPlanHeuristic::evaluate(const KState& s) {
   std::fill(cost_.begin(), cost_.end(), kInf);
   std::fill(achiever_.begin(), achiever_.end(), kInitial);
-  std::vector<int> work;
-  // Free derivations: Kw(p) gives both K(p) and K(!p) (branching);
-  // Kv(f) gives every K(f = c) and back; LCW gives K(!p) for covered atoms.
-  changed_.clear();
+  for (auto& b : buckets_) b.clear();
+  work_.clear();
   ++evaluation_;
   std::fill(fn_version_.begin(), fn_version_.end(), 0);
-  auto set = [&](int fact, int cost, int achiever) {
-    if (cost == cost_[fact] && achiever > achiever_[fact] && achiever_[fact] >= 0) {
-      // Of equally cheap achievers the one listed last, whatever the order
-      // operators were evaluated in (the relaxed plan, and so the estimate,
-      // depends on the choice).
-      achiever_[fact] = achiever;
-      return false;
-    }
-    if (cost >= cost_[fact]) return false;
-    cost_[fact] = cost;
-    achiever_[fact] = achiever;
-    if (const int fn = eq_fn_[static_cast<std::size_t>(fact)]; fn >= 0) ++fn_version_[static_cast<std::size_t>(fn)];
-    work.push_back(fact);
-    changed_.push_back(fact);
-    return true;
-  };
-  auto propagate = [&] {
-    while (!work.empty()) {
-      int f = work.back();
-      work.pop_back();
-      int c = cost_[f];
-      // K(p) and K(!p) imply Kw(p) too, but that is read off at query time
-      // (a Kw fact derived from K(p) must not yield K(!p)).
-      if (f < 2 * atoms_) {
-        continue;
-      } else if (f < 3 * atoms_) {
-        int a = f - 2 * atoms_;
-        if (!branchable_atom_[a]) continue;
-        set(factPos(a), c, kDerivedBase - f);
-        set(factNeg(a), c, kDerivedBase - f);
-      } else if (f < 3 * atoms_ + fns_) {
-        int fn = f - 3 * atoms_;
-        if (!branchable_fn_[fn]) continue;
-        for (int v : task_.valuesOf(fn)) set(factEq(fn, v), c, kDerivedBase - f);
-      } else if (f < lcw_base_) {
-        continue;  // K(f = c) implies Kv(f), read off at query time (as for Kw)
-      } else {
-        int p = f - lcw_base_;
-        for (int a = 0; a < atoms_; ++a) {
-          const auto& cov = task_.lcwCovering(a);
-          if (std::find(cov.begin(), cov.end(), p) != cov.end()) set(factNeg(a), c, kDerivedBase - f);
-        }
-      }
-    }
-  };
   branchable_atom_.resize(atoms_);
   branchable_fn_.resize(fns_);
   for (int a = 0; a < atoms_; ++a) {
@@ -466,40 +587,67 @@ int RelaxedPlanHeuristic::evaluate(const KState& s) {
     if (task_.lcwActive(s, p)) set(factLcw(p), 0, kInitial);
   }
   propagate();
-  // Operators are (re)evaluated when a fact they depend on gets cheaper, in
-  // first-in first-out order: an operator waits while the facts queued
-  // before it settle, so few facts get cheaper twice (last-in first-out
-  // order ran long chains of dear facts first and re-evaluated every
-  // operator behind them for each cheaper value).
-  std::vector<int> queue;
-  std::vector<char> queued(ops_.size(), 1);
-  queue.reserve(ops_.size());
-  for (int i = 0; i < static_cast<int>(ops_.size()); ++i) queue.push_back(i);
-  auto improved = [&](int fact) {
-    for (int o : fact_ops_[fact]) {
-      if (!queued[o]) {
-        queued[o] = 1;
-        queue.push_back(o);
+  if (!dead_known_) {
+    // What reads no fact has one answer in every state.
+    fixed_cost_.assign(conjuncts_.size(), kInf);
+    for (std::size_t k = 0; k < conjuncts_.size(); ++k)
+      if (!conjuncts_[k].reads) fixed_cost_[k] = conjunctCost(conjuncts_[k], s);
+    for (std::size_t i = 0; i < ops_.size(); ++i)
+      for (int x = op_terms_begin_[i]; x < op_terms_begin_[i + 1]; ++x)
+        if (!conjuncts_[op_terms_[x]].reads && fixed_cost_[op_terms_[x]] == kInf) dead_[i] = 1;
+    dead_known_ = true;
+  }
+  if (propagation_ == Propagation::kSweep) {
+    sweep(s);
+  } else {
+    // Cheapest first (Knuth's generalisation of Dijkstra's algorithm: an
+    // operator costs at least each fact it reads): the fact taken from the
+    // cheapest bucket is settled, nothing can make it cheaper any more. A
+    // conjunct is worked out again only when a fact it reads settles cheaper
+    // than the conjunct's cost (nothing else can make it cheaper), once for
+    // all the operators that share it; an operator's cost is the sum of its
+    // conjuncts', taken once each of its conjuncts that needs a fact has one
+    // settled and again when one of them gets cheaper; copies are made again
+    // when a value they copy settles. (A first-in first-out queue of
+    // operators evaluated each one whole whenever a fact it reads got
+    // cheaper: 3.7 times each on a 12x4 bar.)
+    std::fill(settled_.begin(), settled_.end(), 0);
+    std::fill(op_cost_.begin(), op_cost_.end(), kInf);
+    for (std::size_t k = 0; k < conjuncts_.size(); ++k) {
+      const Conjunct& j = conjuncts_[k];
+      conjunct_cost_[k] = !j.reads ? fixed_cost_[k] : j.needs ? kInf : conjunctCost(j, s);
+    }
+    waiting_ = op_needs_;
+    reached_.assign(conjuncts_.size(), 0);
+    for (int i = 0; i < static_cast<int>(ops_.size()); ++i)
+      if (waiting_[i] == 0 && !dead_[i]) update(i, false);
+    for (std::size_t b = 0; b < buckets_.size(); ++b) {
+      const int c = static_cast<int>(b);
+      for (std::size_t head = 0; head < buckets_[b].size(); ++head) {
+        const int f = buckets_[b][head];
+        if (settled_[f] || cost_[f] != c) continue;  // settled already, or cheaper since
+        settled_[f] = 1;
+        for (int k : fact_conjuncts_[f]) {
+          const Conjunct& j = conjuncts_[k];
+          bool cheaper = false;
+          if (c < conjunct_cost_[k]) {
+            const int now = conjunctCost(j, s);
+            cheaper = now < conjunct_cost_[k];
+            if (cheaper) conjunct_cost_[k] = now;
+          }
+          if (j.needs && !reached_[k]) {
+            reached_[k] = 1;
+            for (int o : conjunct_ops_[k])
+              if (--waiting_[o] == 0 && !dead_[o]) update(o, false);
+          } else if (cheaper) {
+            for (int o : conjunct_ops_[k])
+              if (waiting_[o] == 0 && !dead_[o]) update(o, false);
+          }
+        }
+        for (int o : fact_copy_ops_[f])
+          if (!dead_[o] && waiting_[o] == 0 && op_cost_[o] != kInf) update(o, true);
       }
     }
-  };
-  for (std::size_t head = 0; head < queue.size(); ++head) {
-    const int i = queue[head];
-    queued[i] = 0;
-    const Op& op = ops_[i];
-    int c = 0;
-    for (int f : op.pre_facts) c = addCost(c, cost_[f]);
-    if (c != kInf && op.pre) c = addCost(c, condCost(*op.pre, op.pre->root, s));
-    if (c != kInf && op.cond) c = addCost(c, condCost(*op.cond, op.cond->root, s));
-    if (c == kInf) continue;
-    int after = op.action >= 0 ? c + 1 : c;
-    changed_.clear();
-    for (int f : op.adds) set(f, after, static_cast<int>(i));
-    for (const auto& [from, to] : op.copies) {
-      if (cost_[from] != kInf) set(to, addCost(after, cost_[from]), static_cast<int>(i));
-    }
-    propagate();
-    for (int f : changed_) improved(f);
   }
   const GroundCondition& goal = task_.goal();
   if (condCost(goal, goal.root, s) == kInf) {

@@ -11,6 +11,7 @@
 // number of actions in a relaxed plan — guides best-first search.
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <vector>
 
@@ -21,7 +22,13 @@ namespace kvp::knowledge {
 
 class RelaxedPlanHeuristic final : public Evaluator {
  public:
-  explicit RelaxedPlanHeuristic(const GroundTask& task);
+  // How the costs of facts are worked out (the same costs either way, and
+  // the same relaxed plan: of equally cheap achievers the same one is kept).
+  enum class Propagation {
+    kCheapestFirst,  // facts settled cheapest first, each operator evaluated when it can get cheaper
+    kSweep,          // every operator again until nothing changes (the reference, for tests)
+  };
+  explicit RelaxedPlanHeuristic(const GroundTask& task, Propagation propagation = Propagation::kCheapestFirst);
 
   // Estimated number of actions to the goal from `s`, or kDeadEnd.
   int evaluate(const KState& s) override;
@@ -79,20 +86,71 @@ class RelaxedPlanHeuristic final : public Evaluator {
   int atoms_ = 0, fns_ = 0, facts_ = 0, lcw_base_ = 0;
   std::vector<int> eq_base_;                // per function: first K(f = c) fact
   std::vector<std::vector<int>> eq_index_;  // per function: constant -> offset or -1
-  void condFacts(const GroundCondition& c, std::vector<int>& out) const;
+  void nodeFacts(const CondNode& n, std::vector<int>& out) const;  // a leaf's (kAnd, kOr: none)
 
   // Whether an atom's / function's knowledge can be lost by some action; a
   // known fact that cannot be lost is not made "both ways" by sensing it again.
   std::vector<char> atom_forgettable_, fn_forgettable_;
   std::vector<char> branchable_atom_, branchable_fn_;
 
+  // An operator's precondition as a sum of conjuncts (a fact of pre_facts,
+  // or a top-level conjunct of pre or cond), each shared by the operators
+  // whose conditions have the same one (handsClear(r, armAt(r), s,
+  // armAt(s)) in every move of r): only a conjunct that reads a fact that
+  // settles can get cheaper. A conjunct `needs` a fact when every way of
+  // making it true reads one: an operator is infinite until each such
+  // conjunct of it has a fact settled. One that reads no fact costs the
+  // same in every state (static extern calls have one answer): when that
+  // is infinite, its operators are dead.
+  struct Conjunct {
+    const GroundCondition* cond = nullptr;  // null: the fact `node`
+    int node = 0;
+    bool needs = false;
+    bool reads = false;  // reads some fact
+  };
+  void addConjuncts(int op, const GroundCondition& c, int node, std::map<std::vector<int>, int>& ids);
+  void addConjunct(int op, const Conjunct& k, const std::vector<int>& key, const std::vector<int>& facts,
+                   std::map<std::vector<int>, int>& ids);
+  void subtreeKey(const GroundCondition& c, int node, std::vector<int>& key) const;
+  bool needsFact(const GroundCondition& c, int node) const;
+  void subtreeFacts(const GroundCondition& c, int node, std::vector<int>& out) const;
+  int conjunctCost(const Conjunct& k, const KState& s) const;
+  int opCost(int op) const;  // the sum of its conjuncts' costs
+  bool set(int fact, int cost, int achiever);
+  void propagate();
+  // Operator op's cost from its conjuncts', and its effects set when that is
+  // cheaper than before (or `again`: whatever it is, for copies of values
+  // that got cheaper).
+  void update(int op, bool again);
+  void sweep(const KState& s);
+
+  Propagation propagation_;
   std::vector<Op> ops_;
-  std::vector<std::vector<int>> fact_ops_;  // fact -> operators whose cost depends on it
+  std::vector<Conjunct> conjuncts_;
+  std::vector<std::vector<int>> conjunct_ops_;    // per conjunct: the operators it is in (once per use)
+  std::vector<int> op_terms_, op_terms_begin_;    // per operator: its conjuncts
+  std::vector<int> op_needs_;                     // per operator: its conjuncts that need a fact
+  std::vector<std::vector<int>> fact_conjuncts_;  // fact -> conjuncts that read it
+  std::vector<std::vector<int>> fact_copy_ops_;   // fact -> operators that copy its value
+  std::vector<char> dead_;                        // per operator; worked out at the first evaluation
+  std::vector<int> fixed_cost_;                   // per conjunct that reads no fact: its cost
+  bool dead_known_ = false;
+
   std::vector<int> cost_;
   std::vector<int> achiever_;
   std::vector<char> marked_;
-  std::vector<int> changed_;
-  std::vector<char> used_;  // facts improved by the operator being applied
+  std::vector<char> used_;  // per ground action: in the relaxed plan found
+  // evaluate(): facts by cost (each settled once, cheapest first), whether a
+  // fact is settled, each operator's cost and each conjunct's, each
+  // operator's conjuncts that need a fact and have none settled yet, and
+  // which conjuncts have one.
+  std::vector<std::vector<int>> buckets_;
+  std::vector<char> settled_;
+  std::vector<int> op_cost_;
+  std::vector<int> conjunct_cost_;
+  std::vector<int> waiting_;
+  std::vector<char> reached_;
+  std::vector<int> work_;  // facts whose free derivations are still to be made
 };
 
 }  // namespace kvp::knowledge

@@ -1,7 +1,7 @@
 find_package(nlohmann_json REQUIRED)
 
 kvp_test(knowledge_test
-  SOURCES parser_test.cpp inference_test.cpp search_test.cpp validate_test.cpp improve_test.cpp domains_test.cpp pddl_test.cpp world_test.cpp export_test.cpp shared_test.cpp report_html_test.cpp
+  SOURCES parser_test.cpp inference_test.cpp search_test.cpp validate_test.cpp improve_test.cpp heuristic_test.cpp domains_test.cpp pddl_test.cpp world_test.cpp export_test.cpp shared_test.cpp report_html_test.cpp
   LIBS kvp_knowledge nlohmann_json::nlohmann_json
   LABEL unit)
 

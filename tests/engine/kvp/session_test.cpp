@@ -10,9 +10,11 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "../knowledge/heuristic_check.h"
 #include "knowledge/parser.h"
 #include "knowledge/validate.h"
 #include "kvp/scene_generate.h"
+#include "kvp/scene_problem.h"
 #include "kvp/session.h"
 #include "kvp/timing_table.h"
 #include "test_util.h"
@@ -580,6 +582,18 @@ TEST(Session, BestFirstMinimisesTheWorstBranchsMotionTime) {
   ASSERT_TRUE(counted.cost && timed.cost);
   EXPECT_LT(timed.cost->worst, counted.cost->worst - 1.0);
   EXPECT_LE(counted.result.plan.shape().depth, timed.result.plan.shape().depth);
+}
+
+// The relaxed-plan heuristic on a generated 8x3 bar, its externs answered
+// by the session's geometry (handsClear on two arms' places): the
+// cheapest-first propagation gives what the reference gives, on random
+// walks through the bar's states.
+TEST(Session, TheHeuristicsCheapestFirstPropagationMatchesTheReferenceOnABar) {
+  auto s = generatedBar(8, 3, 4, 3, "generated_heuristic");
+  const knowledge::Task task = sceneTask(s->scene(), bartenderDomain());
+  auto externs = s->externs();
+  const knowledge::GroundTask ground(task.domain, task.problem, externs.get());
+  knowledge::testing::compareOnWalks(ground, "8x3 bar", 6, 40, true);
 }
 
 TEST(GenerateScene, RejectsWhatCannotBeBuilt) {
