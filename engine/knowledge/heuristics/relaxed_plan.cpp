@@ -8,7 +8,12 @@ namespace kvp::knowledge {
 
 namespace {
 constexpr int kInf = RelaxedPlanHeuristic::kDeadEnd;
-int addCost(int a, int b) { return (a == kInf || b == kInf) ? kInf : a + b; }
+// Relaxed costs add up along the plan; a sum too large for an int stays
+// finite (the largest cost below kInf) so that it never reads as a dead end.
+int addCost(int a, int b) {
+  if (a == kInf || b == kInf) return kInf;
+  return static_cast<int>(std::min<long long>(static_cast<long long>(a) + b, kInf - 1));
+}
 constexpr int kInitial = -1;
 // achiever_ < kDerivedBase encodes "derived for free from fact (kDerivedBase - a)".
 constexpr int kDerivedBase = -3;
@@ -94,7 +99,7 @@ RelaxedPlanHeuristic::RelaxedPlanHeuristic(const GroundTask& task, Propagation p
   for (std::size_t i = 0; i < ops_.size(); ++i) {
     const int op = static_cast<int>(i);
     op_terms_begin_.push_back(static_cast<int>(op_terms_.size()));
-    for (int f : ops_[i].pre_facts) addConjunct(op, {nullptr, f, true, true}, {-1, f}, {f}, ids);
+    for (int f : ops_[i].pre_facts) addConjunct(op, {nullptr, f, true, true, false}, {-1, f}, {f}, ids);
     if (ops_[i].pre) addConjuncts(op, *ops_[i].pre, ops_[i].pre->root, ids);
     if (ops_[i].cond) addConjuncts(op, *ops_[i].cond, ops_[i].cond->root, ids);
     std::vector<int> sources;
@@ -121,7 +126,9 @@ void RelaxedPlanHeuristic::addConjuncts(int op, const GroundCondition& c, int no
   std::vector<int> facts, key;
   subtreeFacts(c, node, facts);
   subtreeKey(c, node, key);
-  addConjunct(op, {&c, node, !facts.empty() && needsFact(c, node), !facts.empty()}, key, facts, ids);
+  addConjunct(op,
+              {&c, node, !facts.empty() && needsFact(c, node), !facts.empty(), facts.empty() && !callsExtern(c, node)},
+              key, facts, ids);
 }
 
 void RelaxedPlanHeuristic::addConjunct(int op, const Conjunct& k, const std::vector<int>& key,
@@ -181,6 +188,15 @@ bool RelaxedPlanHeuristic::needsFact(const GroundCondition& c, int node) const {
       return !facts.empty();
     }
   }
+}
+
+bool RelaxedPlanHeuristic::callsExtern(const GroundCondition& c, int node) const {
+  const CondNode& n = c.nodes[node];
+  if (n.op == CondNode::Op::kExtern) return true;
+  if (n.op != CondNode::Op::kAnd && n.op != CondNode::Op::kOr) return false;
+  for (int i = 0; i < n.count; ++i)
+    if (callsExtern(c, n.first + i)) return true;
+  return false;
 }
 
 void RelaxedPlanHeuristic::subtreeFacts(const GroundCondition& c, int node, std::vector<int>& out) const {
@@ -489,7 +505,7 @@ void RelaxedPlanHeuristic::update(int i, bool again) {
   if (c == kInf || (!again && c >= op_cost_[i])) return;
   op_cost_[i] = c;
   const Op& op = ops_[i];
-  const int after = op.action >= 0 ? c + 1 : c;
+  const int after = op.action >= 0 ? addCost(c, 1) : c;
   for (int f : op.adds) set(f, after, i);
   for (const auto& [from, to] : op.copies) {
     if (cost_[from] != kInf) set(to, addCost(after, cost_[from]), i);
@@ -497,14 +513,30 @@ void RelaxedPlanHeuristic::update(int i, bool again) {
   propagate();
 }
 
-// A fact at least as cheap as before: kept, and its free derivations queued.
-// Of equally cheap achievers the same one is kept whatever the order they
-// come in: an operator before a free derivation, of operators the one
-// listed last, of derivations the one from the fact listed first; the
-// initial state's facts stay as they are.
+// Of two equally cheap achievers of a fact: an action's over a free
+// derivation's over a free operator's (an exclusive-or rule), of actions
+// the one listed last, of derivations the one from the fact listed first;
+// of free operators the first that came, and the initial state stays. So a
+// fact is never achieved through a cycle of things that cost nothing (a
+// free operator's inputs had their cost before it offered it), and where no
+// free operator ties, the same one is kept whatever the order offers come
+// in.
+bool RelaxedPlanHeuristic::prefer(int a, int b) const {
+  if (b == kInitial) return false;
+  auto rank = [&](int x) {
+    if (x <= kDerivedBase) return 1;
+    return ops_[static_cast<std::size_t>(x)].action >= 0 ? 2 : 0;
+  };
+  const int ra = rank(a), rb = rank(b);
+  if (ra != rb) return ra > rb;
+  return ra > 0 && a > b;
+}
+
+// A fact at least as cheap as before: kept, queued to be settled, and its
+// free derivations queued; as cheap: the achiever preferred kept.
 bool RelaxedPlanHeuristic::set(int fact, int cost, int achiever) {
   if (cost == cost_[fact]) {
-    if (achiever_[fact] != kInitial && achiever > achiever_[fact]) achiever_[fact] = achiever;
+    if (prefer(achiever, achiever_[fact])) achiever_[fact] = achiever;
     return false;
   }
   if (cost > cost_[fact]) return false;
@@ -512,8 +544,14 @@ bool RelaxedPlanHeuristic::set(int fact, int cost, int achiever) {
   achiever_[fact] = achiever;
   if (const int fn = eq_fn_[static_cast<std::size_t>(fact)]; fn >= 0) ++fn_version_[static_cast<std::size_t>(fn)];
   work_.push_back(fact);
-  if (static_cast<std::size_t>(cost) >= buckets_.size()) buckets_.resize(static_cast<std::size_t>(cost) + 1);
-  buckets_[static_cast<std::size_t>(cost)].push_back(fact);
+  if (propagation_ == Propagation::kSweep) return true;
+  if (cost >= kBuckets) {
+    dear_.emplace_back(cost, fact);
+    std::push_heap(dear_.begin(), dear_.end(), std::greater<>());
+  } else {
+    if (static_cast<std::size_t>(cost) >= buckets_.size()) buckets_.resize(static_cast<std::size_t>(cost) + 1);
+    buckets_[static_cast<std::size_t>(cost)].push_back(fact);
+  }
   return true;
 }
 
@@ -560,10 +598,37 @@ void RelaxedPlanHeuristic::sweep(const KState& s) {
   }
 }
 
+// Fact f taken at cost c: settled, unless it was already or is cheaper
+// since; then the conjuncts that read it, and the operators that copy it.
+void RelaxedPlanHeuristic::settle(int f, int c, const KState& s) {
+  if (settled_[f] || cost_[f] != c) return;
+  settled_[f] = 1;
+  for (int k : fact_conjuncts_[f]) {
+    const Conjunct& j = conjuncts_[k];
+    bool cheaper = false;
+    if (c < conjunct_cost_[k]) {
+      const int now = conjunctCost(j, s);
+      cheaper = now < conjunct_cost_[k];
+      if (cheaper) conjunct_cost_[k] = now;
+    }
+    if (j.needs && !reached_[k]) {
+      reached_[k] = 1;
+      for (int o : conjunct_ops_[k])
+        if (--waiting_[o] == 0 && !dead_[o]) update(o, false);
+    } else if (cheaper) {
+      for (int o : conjunct_ops_[k])
+        if (waiting_[o] == 0 && !dead_[o]) update(o, false);
+    }
+  }
+  for (int o : fact_copy_ops_[f])
+    if (!dead_[o] && waiting_[o] == 0 && op_cost_[o] != kInf) update(o, true);
+}
+
 int RelaxedPlanHeuristic::evaluate(const KState& s) {
   std::fill(cost_.begin(), cost_.end(), kInf);
   std::fill(achiever_.begin(), achiever_.end(), kInitial);
   for (auto& b : buckets_) b.clear();
+  dear_.clear();
   work_.clear();
   ++evaluation_;
   std::fill(fn_version_.begin(), fn_version_.end(), 0);
@@ -588,13 +653,13 @@ int RelaxedPlanHeuristic::evaluate(const KState& s) {
   }
   propagate();
   if (!dead_known_) {
-    // What reads no fact has one answer in every state.
+    // What reads no fact and calls no extern has one answer in every state.
     fixed_cost_.assign(conjuncts_.size(), kInf);
     for (std::size_t k = 0; k < conjuncts_.size(); ++k)
-      if (!conjuncts_[k].reads) fixed_cost_[k] = conjunctCost(conjuncts_[k], s);
+      if (conjuncts_[k].fixed) fixed_cost_[k] = conjunctCost(conjuncts_[k], s);
     for (std::size_t i = 0; i < ops_.size(); ++i)
       for (int x = op_terms_begin_[i]; x < op_terms_begin_[i + 1]; ++x)
-        if (!conjuncts_[op_terms_[x]].reads && fixed_cost_[op_terms_[x]] == kInf) dead_[i] = 1;
+        if (conjuncts_[op_terms_[x]].fixed && fixed_cost_[op_terms_[x]] == kInf) dead_[i] = 1;
     dead_known_ = true;
   }
   if (propagation_ == Propagation::kSweep) {
@@ -615,38 +680,22 @@ int RelaxedPlanHeuristic::evaluate(const KState& s) {
     std::fill(op_cost_.begin(), op_cost_.end(), kInf);
     for (std::size_t k = 0; k < conjuncts_.size(); ++k) {
       const Conjunct& j = conjuncts_[k];
-      conjunct_cost_[k] = !j.reads ? fixed_cost_[k] : j.needs ? kInf : conjunctCost(j, s);
+      conjunct_cost_[k] = j.fixed ? fixed_cost_[k] : j.needs ? kInf : conjunctCost(j, s);
     }
     waiting_ = op_needs_;
     reached_.assign(conjuncts_.size(), 0);
     for (int i = 0; i < static_cast<int>(ops_.size()); ++i)
       if (waiting_[i] == 0 && !dead_[i]) update(i, false);
     for (std::size_t b = 0; b < buckets_.size(); ++b) {
-      const int c = static_cast<int>(b);
-      for (std::size_t head = 0; head < buckets_[b].size(); ++head) {
-        const int f = buckets_[b][head];
-        if (settled_[f] || cost_[f] != c) continue;  // settled already, or cheaper since
-        settled_[f] = 1;
-        for (int k : fact_conjuncts_[f]) {
-          const Conjunct& j = conjuncts_[k];
-          bool cheaper = false;
-          if (c < conjunct_cost_[k]) {
-            const int now = conjunctCost(j, s);
-            cheaper = now < conjunct_cost_[k];
-            if (cheaper) conjunct_cost_[k] = now;
-          }
-          if (j.needs && !reached_[k]) {
-            reached_[k] = 1;
-            for (int o : conjunct_ops_[k])
-              if (--waiting_[o] == 0 && !dead_[o]) update(o, false);
-          } else if (cheaper) {
-            for (int o : conjunct_ops_[k])
-              if (waiting_[o] == 0 && !dead_[o]) update(o, false);
-          }
-        }
-        for (int o : fact_copy_ops_[f])
-          if (!dead_[o] && waiting_[o] == 0 && op_cost_[o] != kInf) update(o, true);
-      }
+      for (std::size_t head = 0; head < buckets_[b].size(); ++head) settle(buckets_[b][head], static_cast<int>(b), s);
+    }
+    // The dearer facts (costs add up, so they can grow with the depth of
+    // the relaxed plan), cheapest first from a heap.
+    while (!dear_.empty()) {
+      std::pop_heap(dear_.begin(), dear_.end(), std::greater<>());
+      const auto [c, f] = dear_.back();
+      dear_.pop_back();
+      settle(f, c, s);
     }
   }
   const GroundCondition& goal = task_.goal();

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "knowledge/heuristics/evaluator.h"
@@ -22,8 +23,8 @@ namespace kvp::knowledge {
 
 class RelaxedPlanHeuristic final : public Evaluator {
  public:
-  // How the costs of facts are worked out (the same costs either way, and
-  // the same relaxed plan: of equally cheap achievers the same one is kept).
+  // How the costs of facts are worked out (the same costs either way; see
+  // factCosts()).
   enum class Propagation {
     kCheapestFirst,  // facts settled cheapest first, each operator evaluated when it can get cheaper
     kSweep,          // every operator again until nothing changes (the reference, for tests)
@@ -35,6 +36,11 @@ class RelaxedPlanHeuristic final : public Evaluator {
   // After evaluate(): whether a ground action is in the relaxed plan found
   // (FF's "helpful" actions, used to break ties).
   bool preferred(int action) const override { return used_[action] != 0; }
+  // After evaluate(): each knowledge fact's relaxed cost (kDeadEnd: not
+  // reached), the same with either propagation. The relaxed plan is the
+  // same too, except where exclusive-or rules tie as achievers of a fact:
+  // of those the first that came is kept.
+  const std::vector<int>& factCosts() const { return cost_; }
 
  private:
   struct Op {
@@ -84,8 +90,8 @@ class RelaxedPlanHeuristic final : public Evaluator {
 
   const GroundTask& task_;
   int atoms_ = 0, fns_ = 0, facts_ = 0, lcw_base_ = 0;
-  std::vector<int> eq_base_;                // per function: first K(f = c) fact
-  std::vector<std::vector<int>> eq_index_;  // per function: constant -> offset or -1
+  std::vector<int> eq_base_;                                       // per function: first K(f = c) fact
+  std::vector<std::vector<int>> eq_index_;                         // per function: constant -> offset or -1
   void nodeFacts(const CondNode& n, std::vector<int>& out) const;  // a leaf's (kAnd, kOr: none)
 
   // Whether an atom's / function's knowledge can be lost by some action; a
@@ -100,23 +106,29 @@ class RelaxedPlanHeuristic final : public Evaluator {
   // settles can get cheaper. A conjunct `needs` a fact when every way of
   // making it true reads one: an operator is infinite until each such
   // conjunct of it has a fact settled. One that reads no fact costs the
-  // same in every state (static extern calls have one answer): when that
-  // is infinite, its operators are dead.
+  // same in every state unless it calls an extern: when that is infinite,
+  // its operators are dead.
   struct Conjunct {
     const GroundCondition* cond = nullptr;  // null: the fact `node`
     int node = 0;
     bool needs = false;
     bool reads = false;  // reads some fact
+    // Reads no fact and calls no extern (an uncached one, with constant
+    // arguments, may answer otherwise each time): its cost is fixed.
+    bool fixed = false;
   };
   void addConjuncts(int op, const GroundCondition& c, int node, std::map<std::vector<int>, int>& ids);
   void addConjunct(int op, const Conjunct& k, const std::vector<int>& key, const std::vector<int>& facts,
                    std::map<std::vector<int>, int>& ids);
   void subtreeKey(const GroundCondition& c, int node, std::vector<int>& key) const;
   bool needsFact(const GroundCondition& c, int node) const;
+  bool callsExtern(const GroundCondition& c, int node) const;
   void subtreeFacts(const GroundCondition& c, int node, std::vector<int>& out) const;
   int conjunctCost(const Conjunct& k, const KState& s) const;
   int opCost(int op) const;  // the sum of its conjuncts' costs
   bool set(int fact, int cost, int achiever);
+  bool prefer(int achiever, int than) const;
+  void settle(int fact, int cost, const KState& s);
   void propagate();
   // Operator op's cost from its conjuncts', and its effects set when that is
   // cheaper than before (or `again`: whatever it is, for copies of values
@@ -133,7 +145,7 @@ class RelaxedPlanHeuristic final : public Evaluator {
   std::vector<std::vector<int>> fact_conjuncts_;  // fact -> conjuncts that read it
   std::vector<std::vector<int>> fact_copy_ops_;   // fact -> operators that copy its value
   std::vector<char> dead_;                        // per operator; worked out at the first evaluation
-  std::vector<int> fixed_cost_;                   // per conjunct that reads no fact: its cost
+  std::vector<int> fixed_cost_;                   // per fixed conjunct: its cost
   bool dead_known_ = false;
 
   std::vector<int> cost_;
@@ -144,7 +156,9 @@ class RelaxedPlanHeuristic final : public Evaluator {
   // fact is settled, each operator's cost and each conjunct's, each
   // operator's conjuncts that need a fact and have none settled yet, and
   // which conjuncts have one.
+  static constexpr int kBuckets = 4096;  // costs below: buckets; from there on: a heap
   std::vector<std::vector<int>> buckets_;
+  std::vector<std::pair<int, int>> dear_;  // (cost, fact), a min-heap
   std::vector<char> settled_;
   std::vector<int> op_cost_;
   std::vector<int> conjunct_cost_;

@@ -320,7 +320,9 @@ void againstTheShortest(const knowledge::Domain& domain, const std::string& mode
   }
 }
 
-// What one relaxed-plan evaluation costs on a 12x4 bar (its initial state).
+// What one relaxed-plan evaluation costs on a 12x4 bar (its initial state):
+// the propagation the searches use (cheapest first) beside the reference
+// (every operator again until nothing changes), with the same estimate.
 void heuristicCost(const knowledge::Domain& domain, const std::string& models, const fs::path& work,
                    const std::string& cache) {
   const std::string text = generated(models, work, 12, 4, 0, 1);
@@ -331,15 +333,20 @@ void heuristicCost(const knowledge::Domain& domain, const std::string& models, c
   knowledge::Task task = sceneTask(*scene, domain);
   auto externs = session->externs();
   knowledge::GroundTask ground(task.domain, task.problem, externs.get());
-  knowledge::RelaxedPlanHeuristic h(ground);
-  h.evaluate(ground.initial());  // answers the externs it needs once
-  const int n = 200;
-  const auto start = std::chrono::steady_clock::now();
-  int value = 0;
-  for (int i = 0; i < n; ++i) value = h.evaluate(ground.initial());
-  const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() / n;
-  std::printf("\nRelaxed-plan heuristic on 12x4 (%zu ground actions): %.1f us per evaluation (h = %d)\n",
-              ground.actions().size(), us, value);
+  auto perEvaluation = [&](knowledge::RelaxedPlanHeuristic::Propagation propagation, int n, int& value) {
+    knowledge::RelaxedPlanHeuristic h(ground, propagation);
+    h.evaluate(ground.initial());  // answers the externs it needs once
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < n; ++i) value = h.evaluate(ground.initial());
+    return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() / n;
+  };
+  int value = 0, reference = 0;
+  const double us = perEvaluation(knowledge::RelaxedPlanHeuristic::Propagation::kCheapestFirst, 1000, value);
+  const double sweep_us = perEvaluation(knowledge::RelaxedPlanHeuristic::Propagation::kSweep, 50, reference);
+  std::printf(
+      "\nRelaxed-plan heuristic on 12x4 (%zu ground actions): %.1f us per evaluation (h = %d); "
+      "the reference propagation %.1f us (h = %d), %.1fx\n",
+      ground.actions().size(), us, value, sweep_us, reference, sweep_us / us);
 }
 
 }  // namespace

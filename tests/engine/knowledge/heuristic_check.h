@@ -15,7 +15,9 @@
 namespace kvp::knowledge::testing {
 
 // Random walks from the initial state: at each state both propagations are
-// compared, then an applicable action is taken, or a sensed outcome.
+// compared (every fact's cost; and where the task has no exclusive-or rules,
+// the estimate and the helpful actions), then an applicable action is
+// taken, or a sensed outcome.
 inline void compareOnWalks(const GroundTask& task, const std::string& name, int walks, int steps, bool some_finite) {
   RelaxedPlanHeuristic fast(task), reference(task, RelaxedPlanHeuristic::Propagation::kSweep);
   std::mt19937 rng(11);
@@ -24,9 +26,13 @@ inline void compareOnWalks(const GroundTask& task, const std::string& name, int 
     KState s = task.initial();
     for (int step = 0; step < steps; ++step) {
       const int h = fast.evaluate(s), expected = reference.evaluate(s);
-      ASSERT_EQ(h, expected) << name << ", walk " << w << " step " << step;
-      for (int a = 0; a < static_cast<int>(task.actions().size()); ++a)
-        ASSERT_EQ(fast.preferred(a), reference.preferred(a)) << name << ": " << task.actionName(task.actions()[a]);
+      ASSERT_EQ(fast.factCosts(), reference.factCosts()) << name << ", walk " << w << " step " << step;
+      ASSERT_EQ(h == RelaxedPlanHeuristic::kDeadEnd, expected == RelaxedPlanHeuristic::kDeadEnd) << name;
+      if (task.clauses().empty()) {  // no exclusive-or rules that tie as achievers: the same relaxed plan
+        ASSERT_EQ(h, expected) << name << ", walk " << w << " step " << step;
+        for (int a = 0; a < static_cast<int>(task.actions().size()); ++a)
+          ASSERT_EQ(fast.preferred(a), reference.preferred(a)) << name << ": " << task.actionName(task.actions()[a]);
+      }
       ++compared;
       finite += h != RelaxedPlanHeuristic::kDeadEnd;
       std::vector<BranchPoint> branches;
