@@ -433,7 +433,12 @@ class BranchScheduler {
       }
       a.start = start;
       a.end = start + duration;
-      a.after = waits;
+      // Only what has ended by then: an action let in once the other arm's
+      // way back home is clear starts before that motion ends (it is timed
+      // with it, ScheduledAction::timed_with).
+      for (int w : waits)
+        for (const Placed& p : placed_)
+          if (p.node == w && p.end <= start + 1e-9) a.after.push_back(w);
       placed_.push_back({node, m, arm, a.start, a.end, touches});
       if (arm >= 0) by_arm_[static_cast<std::size_t>(arm)].push_back(placed_.size() - 1);
       out.sequential += duration;
