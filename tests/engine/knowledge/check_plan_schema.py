@@ -1,6 +1,8 @@
 #!/usr/bin/python3
 """Runs `kvp plan --format json` on sample domains and validates each plan
-against api/schemas/plan.schema.json with python3-jsonschema.
+against api/schemas/plan.schema.json with python3-jsonschema; and checks
+that the paper's scene is re-ordered around sensing by default, not with
+--no-reorder.
 
 usage: check_plan_schema.py KVP_BINARY SOURCE_DIR
 """
@@ -33,6 +35,20 @@ def main(argv):
             print(f"{case}: {'/'.join(map(str, e.path))}: {e.message}")
         if errors:
             return 1
+    # Re-ordering around sensing is the default; --no-reorder keeps the
+    # search's order (the paper's scene: one park fewer on its longest branch).
+    depth = {}
+    for flag in ([], ["--no-reorder"]):
+        out = subprocess.run([kvp, "plan", "--scene", str(src / "models/bartender/scene.json"), *flag,
+                              "--no-cache", "--format", "json"], capture_output=True, text=True, check=False)
+        if out.returncode != 0:
+            print(f"kvp plan --scene {flag} exited {out.returncode}: {out.stderr}")
+            return 1
+        stats = json.loads(out.stdout)["stats"]
+        depth[bool(flag)] = (stats["depth"], stats["improved"]["reordered"])
+    if not (depth[False][1] > 0 and depth[True][1] == 0 and depth[False][0] < depth[True][0]):
+        print(f"re-ordering: default (depth, reordered) {depth[False]}, --no-reorder {depth[True]}")
+        return 1
     # And a plan that breaks the schema is caught (the check can fail).
     bad = {"root": 0, "nodes": [{"action": "a", "args": [1], "next": 0}]}
     if not list(validator.iter_errors(bad)):
