@@ -442,9 +442,9 @@ class PostgresStore final : public Store, public Cluster, public geometry::Share
     return run("release a plan", [&](pqxx::work& w) {
       pqxx::result r = w.exec_params(
           "UPDATE plans SET state = 'queued', owner = NULL, lease_until_ms = NULL, attempts = attempts - 1, "
-          "body = json_build_object('plan_id', id, 'state', 'queued')::text WHERE id = $1 AND owner = $2 AND "
-          "state = 'running'",
-          id, options_.replica_id);
+          "updated_ms = $3, body = json_build_object('plan_id', id, 'state', 'queued')::text WHERE id = $1 AND "
+          "owner = $2 AND state = 'running'",
+          id, options_.replica_id, nowMs());
       if (r.affected_rows() == 0) return false;
       w.exec_params("SELECT pg_notify($1, $2)", kChannel, "queued " + id);
       return true;

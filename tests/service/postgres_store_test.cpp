@@ -143,9 +143,20 @@ TEST_F(PostgresStoreTest, PlanJobsAreClaimedOnceUnderLeases) {
   EXPECT_FALSE(ca.finishPlan({"p1", "done", "{\"by\":\"a\"}"}, 200)) << "a finished a job b holds";
   EXPECT_TRUE(cb.finishPlan({"p1", "done", "{\"by\":\"b\"}"}, 200));
   EXPECT_EQ(ca.finishedPlan("p1")->body, "{\"by\":\"b\"}");
-  // Put back: queued again, the claim not counted.
+  // Put back: queued again, the claim not counted, the time of the change kept.
+  {
+    pqxx::connection c(pg_->uri());
+    pqxx::work w(c);
+    w.exec("UPDATE plans SET updated_ms = 0 WHERE id = 'p2'");
+    w.commit();
+  }
   EXPECT_TRUE(cb.releasePlan("p2"));
   EXPECT_FALSE(ca.releasePlan("p2"));
+  {
+    pqxx::connection c(pg_->uri());
+    pqxx::work w(c);
+    EXPECT_GT(w.exec1("SELECT updated_ms FROM plans WHERE id = 'p2'")[0].as<long long>(), 0);
+  }
   auto again = ca.claimPlan();
   ASSERT_TRUE(again);
   EXPECT_EQ(again->id, "p2");
