@@ -99,7 +99,7 @@ RelaxedPlanHeuristic::RelaxedPlanHeuristic(const GroundTask& task, Propagation p
   for (std::size_t i = 0; i < ops_.size(); ++i) {
     const int op = static_cast<int>(i);
     op_terms_begin_.push_back(static_cast<int>(op_terms_.size()));
-    for (int f : ops_[i].pre_facts) addConjunct(op, {nullptr, f, true, true, false}, {-1, f}, {f}, ids);
+    for (int f : ops_[i].pre_facts) addConjunct(op, {nullptr, f, true, false}, {-1, f}, {f}, ids);
     if (ops_[i].pre) addConjuncts(op, *ops_[i].pre, ops_[i].pre->root, ids);
     if (ops_[i].cond) addConjuncts(op, *ops_[i].cond, ops_[i].cond->root, ids);
     std::vector<int> sources;
@@ -126,9 +126,8 @@ void RelaxedPlanHeuristic::addConjuncts(int op, const GroundCondition& c, int no
   std::vector<int> facts, key;
   subtreeFacts(c, node, facts);
   subtreeKey(c, node, key);
-  addConjunct(op,
-              {&c, node, !facts.empty() && needsFact(c, node), !facts.empty(), facts.empty() && !callsExtern(c, node)},
-              key, facts, ids);
+  addConjunct(op, {&c, node, !facts.empty() && needsFact(c, node), facts.empty() && !callsExtern(c, node)}, key, facts,
+              ids);
 }
 
 void RelaxedPlanHeuristic::addConjunct(int op, const Conjunct& k, const std::vector<int>& key,
@@ -532,19 +531,19 @@ bool RelaxedPlanHeuristic::prefer(int a, int b) const {
   return ra > 0 && a > b;
 }
 
-// A fact at least as cheap as before: kept, queued to be settled, and its
-// free derivations queued; as cheap: the achiever preferred kept.
-bool RelaxedPlanHeuristic::set(int fact, int cost, int achiever) {
+// A fact cheaper than before: kept, queued to be settled, and its free
+// derivations queued; as cheap: the achiever preferred kept.
+void RelaxedPlanHeuristic::set(int fact, int cost, int achiever) {
   if (cost == cost_[fact]) {
     if (prefer(achiever, achiever_[fact])) achiever_[fact] = achiever;
-    return false;
+    return;
   }
-  if (cost > cost_[fact]) return false;
+  if (cost > cost_[fact]) return;
   cost_[fact] = cost;
   achiever_[fact] = achiever;
   if (const int fn = eq_fn_[static_cast<std::size_t>(fact)]; fn >= 0) ++fn_version_[static_cast<std::size_t>(fn)];
   work_.push_back(fact);
-  if (propagation_ == Propagation::kSweep) return true;
+  if (propagation_ == Propagation::kSweep) return;
   if (cost >= kBuckets) {
     dear_.emplace_back(cost, fact);
     std::push_heap(dear_.begin(), dear_.end(), std::greater<>());
@@ -552,7 +551,6 @@ bool RelaxedPlanHeuristic::set(int fact, int cost, int achiever) {
     if (static_cast<std::size_t>(cost) >= buckets_.size()) buckets_.resize(static_cast<std::size_t>(cost) + 1);
     buckets_[static_cast<std::size_t>(cost)].push_back(fact);
   }
-  return true;
 }
 
 // Free derivations: Kw(p) gives both K(p) and K(!p) (branching); Kv(f)

@@ -112,7 +112,6 @@ class RelaxedPlanHeuristic final : public Evaluator {
     const GroundCondition* cond = nullptr;  // null: the fact `node`
     int node = 0;
     bool needs = false;
-    bool reads = false;  // reads some fact
     // Reads no fact and calls no extern (an uncached one, with constant
     // arguments, may answer otherwise each time): its cost is fixed.
     bool fixed = false;
@@ -126,7 +125,7 @@ class RelaxedPlanHeuristic final : public Evaluator {
   void subtreeFacts(const GroundCondition& c, int node, std::vector<int>& out) const;
   int conjunctCost(const Conjunct& k, const KState& s) const;
   int opCost(int op) const;  // the sum of its conjuncts' costs
-  bool set(int fact, int cost, int achiever);
+  void set(int fact, int cost, int achiever);
   bool prefer(int achiever, int than) const;
   void settle(int fact, int cost, const KState& s);
   void propagate();
