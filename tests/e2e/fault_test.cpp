@@ -7,7 +7,7 @@
 //   robot SIGKILLed mid-trajectory, a new one started  domain 160
 //   a robot that stalls (--stall-after)                 domain 161
 //   a robot that drops out (--drop-after)               domain 162
-//   a robot that rejects (--reject 1)                   domain 163
+//   the left arm rejects (--reject 1 --fault-robot)     domain 163
 //   vision silent while the plan senses                 domain 164
 //   a flood of JointState for unknown robot names       domain 165
 //   the store's file size limit, the store read-only    no DDS
@@ -351,8 +351,11 @@ TEST(Fault, ARobotDroppingOutFailsTheExecutionAndTheOtherArmIsStopped) {
 
 TEST(Fault, ARejectedTrajectoryFailsTheExecutionAndBothArmsAreStopped) {
   // (server_e2e_test's KvpctlExecuteOfAFailingExecutionExitsOne checks the
-  // reason through kvpctl; here: the stops and health.)
-  const RobotFaultRun run = runWithRobotFault("reject", 163, {"--reject", "1"}, {"arm_left", "arm_right"});
+  // reason through kvpctl; here: the stops and health.) Both arms move at
+  // once, so which arm's first trajectory comes first is a matter of timing:
+  // the fault is the left arm's.
+  const RobotFaultRun run =
+      runWithRobotFault("reject", 163, {"--reject", "1", "--fault-robot", "arm_left"}, {"arm_left", "arm_right"});
   report("robot rejects", run.ending);
   ASSERT_EQ(str(run.ending.done.body, "state"), "failed") << run.ending.done.body.dump(1) << run.logs;
   EXPECT_TRUE(std::regex_search(

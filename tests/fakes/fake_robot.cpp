@@ -19,7 +19,8 @@
 //
 // Faults (on every robot, or only on --fault-robot):
 //   --drop-after S   S s after the first trajectory: publish nothing more, ignore commands
-//   --reject N       answer the N-th trajectory (1-based, all robots counted) with REJECTED
+//   --reject N       answer the N-th trajectory (1-based, counting those sent to the
+//                    robots with faults, in the order they came) with REJECTED
 //   --stall-after S  S s into each motion: stop moving, keep reporting state and EXECUTING
 //
 // Exit codes: 0 on SIGINT/SIGTERM or after --exit-after; 2 on bad flags or scene.
@@ -167,11 +168,11 @@ class FakeRobot {
       status(r, t.command_id, kvp::dds::CommandState::kSucceeded, 1.0);
       return;
     }
-    ++trajectories_;
+    faulted_trajectories_ += r.fault;
     if (!first_) first_ = Clock::now();
     std::cout << "trajectory " << r.name << " " << t.command_id << " " << t.points.size() << " points "
               << t.points.back().time_from_start << " s" << at() << std::endl;
-    if (r.fault && trajectories_ == o_.reject) {
+    if (r.fault && faulted_trajectories_ == o_.reject) {
       status(r, t.command_id, kvp::dds::CommandState::kRejected, 0.0,
              "fault injection: --reject " + std::to_string(o_.reject));
       return;
@@ -258,7 +259,7 @@ class FakeRobot {
   std::unique_ptr<kvp::driver::Driver> driver_;                                      // --dds-profile kvp
   std::unique_ptr<kvp::dds::Participant> participant_;                               // --dds-profile ros2
   std::map<std::string, std::unique_ptr<kvp::ros2::ControllerServer>> controllers_;  // robot -> its controllers
-  int trajectories_ = 0;
+  int faulted_trajectories_ = 0;  // trajectories sent to the robots with faults
   std::optional<Clock::time_point> first_;
 };
 
@@ -275,7 +276,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 60.0));
   app.add_option("--drop-after", o.drop_after, "s after the first trajectory: stop publishing")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--reject", o.reject, "reject the N-th trajectory (1-based)")->check(CLI::PositiveNumber);
+  app.add_option("--reject", o.reject, "reject the N-th trajectory of the robots with faults (1-based)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--stall-after", o.stall_after, "s into each motion: stop moving")->check(CLI::NonNegativeNumber);
   app.add_option("--fault-robot", o.fault_robot, "apply the faults to this robot only");
   app.add_option("--robot", o.only, "simulate only this robot of the scene (repeatable)");
