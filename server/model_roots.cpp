@@ -1,11 +1,11 @@
 #include "server/model_roots.h"
 
-#include <algorithm>
 #include <cctype>
 #include <filesystem>
 #include <fstream>
 
 #include "core/error.h"
+#include "core/file_roots.h"
 #include "server/http.h"
 
 namespace kvp::server {
@@ -37,13 +37,8 @@ std::string ModelRoots::confine(const std::string& written, const std::string& b
   std::error_code ec;
   fs::path canon = fs::weakly_canonical(p, ec);  // resolves symbolic links of the part that exists
   if (ec) throw HttpError(403, "forbidden", "'" + written + "' cannot be resolved", where);
-  bool inside = false;
-  for (const auto& root : roots_) {
-    auto r = fs::path(root);
-    auto mismatch = std::mismatch(r.begin(), r.end(), canon.begin(), canon.end());
-    inside = inside || mismatch.first == r.end();
-  }
-  if (!inside) throw HttpError(403, "forbidden", "'" + written + "' is outside the server's model roots", where);
+  if (!insideRoots(canon, roots_))
+    throw HttpError(403, "forbidden", "'" + written + "' is outside the server's model roots", where);
   if (fs::is_regular_file(canon, ec)) {
     const std::uintmax_t size = fs::file_size(canon, ec);
     if (!ec && size > max_file_bytes_) tooLarge(written, std::to_string(size) + " bytes", where);

@@ -6,6 +6,8 @@
 // leading out is refused (403) before anything is read; a domain name is
 // resolved to a path and then confined exactly like a path. A file larger
 // than the bound (kMaxModelFileBytes) is refused (413) without being read.
+// The meshes a URDF names are confined as the URDF is read
+// (SceneOptions::file_roots): one outside is a 400 at the robot's "urdf".
 
 #include <cstdint>
 #include <optional>
@@ -28,6 +30,7 @@ class ModelRoots {
 
   // The first root: where a scene document's relative paths resolve by default.
   const std::string& first() const { return roots_.front(); }
+  const std::vector<std::string>& all() const { return roots_; }
 
   // The canonical path of `written` (relative paths resolve against `base`;
   // symbolic links resolved) if it lies inside a model root and, if it is a

@@ -118,7 +118,9 @@ Response SceneRoutes::replaceIn(SceneStore& scenes, const Request& req) const {
   std::string base = req.queryValue("base");
   std::string base_dir = base.empty() ? roots_.first() : roots_.confine(base, roots_.first(), "base");
   confineSceneFiles(roots_, doc, base_dir);
-  Scene scene = Scene::fromJson(req.body, "", base_dir);
+  SceneOptions options;
+  options.file_roots = roots_.all();  // and every mesh the URDFs name
+  Scene scene = Scene::fromJson(req.body, "", base_dir, options);
   auto state = scenes.replace(scene);
   log()->info("scene {} ('{}') replaced (version {})", scenes.name(), state->scene->name(), state->scene->version());
   return ok(json{{"version", state->scene->version()}, {"name", state->scene->name()}});

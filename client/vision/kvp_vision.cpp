@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
   try {
-    const Scene scene = Scene::fromFile(scene_file, SceneOptions{false});
+    const Scene scene = Scene::fromFile(scene_file, SceneOptions::withoutRobots());
     const vision::VisionConfig config =
         config_file.empty() ? vision::VisionConfig{} : vision::VisionConfig::fromFile(config_file);
     if (camera_file.empty() && !frames_dir.empty() && fs::is_regular_file(fs::path(frames_dir) / "camera.json"))

@@ -85,7 +85,7 @@ int runDetect(const DetectOptions& o) {
   const vision::Frame frame = vision::readFrame(o.rgb, o.depth);
   vision::DetectResult r = vision::detect(frame, camera, config);
   if (!o.scene.empty()) {
-    const Scene scene = Scene::fromFile(o.scene, SceneOptions{false});
+    const Scene scene = Scene::fromFile(o.scene, SceneOptions::withoutRobots());
     vision::associate(r.detections, knownObjects(scene, config.object_type), config);
   }
   if (!o.debug_dir.empty()) {

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/file_roots.h"
 
 namespace kvp::kinematics {
 
@@ -226,7 +227,22 @@ class UrdfLoader {
     return s;
   }
 
+  // The canonical path of mesh `uri`, which must lie inside options_.file_roots.
   std::string resolveMesh(const std::string& uri, const std::string& path) {
+    const std::string file = findMesh(uri, path);
+    if (options_.file_roots.empty()) return file;
+    std::error_code ec;
+    const fs::path canonical = fs::canonical(file, ec);
+    if (ec || !insideRoots(canonical, options_.file_roots)) {
+      throw ValidationError("mesh '" + uri + "' (" + (ec ? file : canonical.string()) +
+                                ") is outside the folders models may be read from",
+                            where(source_, path));
+    }
+    return canonical.string();
+  }
+
+  // Where mesh `uri` is (absolute, normalised), by package://, file:// or path.
+  std::string findMesh(const std::string& uri, const std::string& path) {
     if (uri.empty()) throw ValidationError("mesh has no filename", where(source_, path));
     fs::path candidate;
     std::string tried;

@@ -83,6 +83,11 @@ struct UrdfOptions {
   std::vector<std::string> package_paths;
   // Builds link volumes; empty = links get no volume (kinematics only).
   VolumeBuilder volume_builder;
+  // Canonical folders every mesh the URDF names must lie in once resolved
+  // (symbolic links followed; kvp::insideRoots); empty = anywhere. A server
+  // sets its model roots, so that a URDF inside them cannot name a file
+  // outside.
+  std::vector<std::string> file_roots;
 };
 
 class RobotModel {
@@ -90,7 +95,8 @@ class RobotModel {
   // Parses a URDF file. Mesh references are resolved relative to its folder.
   // @throws kvp::NotFoundError (file, mesh), kvp::IoError, kvp::ParseError
   //   (XML or URDF structure, with the urdfdom message), kvp::ValidationError
-  //   (limits, axes, tree), kvp::UnsupportedError (floating/planar joints).
+  //   (limits, axes, tree, a mesh outside options.file_roots),
+  //   kvp::UnsupportedError (floating/planar joints).
   static RobotModel fromUrdfFile(const std::string& path, const UrdfOptions& options = {});
   // As fromUrdfFile, from text; `source` names it in errors, relative mesh
   // paths resolve against `base_dir`.

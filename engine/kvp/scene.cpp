@@ -238,6 +238,7 @@ class SceneReader : private SceneJsonReader {
   void loadRobot(RobotDecl& r) const {
     kinematics::UrdfOptions uo;
     uo.package_paths = r.package_paths;
+    uo.file_roots = options_.file_roots;
     std::shared_ptr<const kinematics::RobotModel> model;
     try {
       model = std::make_shared<const kinematics::RobotModel>(kinematics::RobotModel::fromUrdfFile(r.urdf, uo));

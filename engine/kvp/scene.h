@@ -183,6 +183,18 @@ struct SceneOptions {
   // Parse every URDF (kinematics only) and check manipulator links and home
   // configurations against it.
   bool load_robots = true;
+  // With load_robots: canonical folders every mesh a URDF names must lie in
+  // (kinematics::UrdfOptions::file_roots); empty = anywhere. The server
+  // passes its model roots for scenes that come in requests.
+  std::vector<std::string> file_roots;
+
+  // The scene's declarations only (load_robots false): for tools that need
+  // names and poses, not kinematics.
+  static SceneOptions withoutRobots() {
+    SceneOptions o;
+    o.load_robots = false;
+    return o;
+  }
 };
 
 class Scene {

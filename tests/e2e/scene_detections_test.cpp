@@ -24,7 +24,9 @@ const std::string kScene = KVP_SOURCE_DIR "/models/bartender/scene.json";
 
 class SceneDetections : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() { scene_ = std::make_unique<Scene>(Scene::fromFile(kScene, SceneOptions{false})); }
+  static void SetUpTestSuite() {
+    scene_ = std::make_unique<Scene>(Scene::fromFile(kScene, SceneOptions::withoutRobots()));
+  }
   static void TearDownTestSuite() { scene_.reset(); }
 
   const Scene& scene() const { return *scene_; }

@@ -179,7 +179,7 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
   try {
-    const kvp::Scene scene = kvp::Scene::fromFile(scene_file, kvp::SceneOptions{false});
+    const kvp::Scene scene = kvp::Scene::fromFile(scene_file, kvp::SceneOptions::withoutRobots());
     std::vector<Added> added;
     for (const std::string& a : add) added.push_back(parseAdded(a, scene));
     std::vector<Move> moved;

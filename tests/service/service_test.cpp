@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <set>
@@ -835,6 +836,38 @@ TEST_F(SceneServiceTest, AReorderedScenePlanHasAShorterLongestBranch) {
     EXPECT_EQ(bad_status, 400) << bad.dump();
     EXPECT_EQ(error["error"]["where"]["path"], "reorder") << error.dump();
   }
+}
+
+TEST_F(SceneServiceTest, AUrdfInsideTheModelRootsCannotNameAMeshOutside) {
+  // A copy of the bartender model in the second root: as it is, it is a
+  // scene; with one of its URDF's meshes named outside the roots, it is a
+  // 400 at the robot's "urdf" and the scene stays as it was.
+  waitReady();
+  const fs::path model = root2_ / "outward";
+  fs::copy(sourcePath("models/bartender"), model, fs::copy_options::recursive);
+  const std::string urdf = readFile((model / "arm.urdf").string());
+  const std::string first_mesh = "meshes/link1.obj";
+  ASSERT_NE(urdf.find(first_mesh), std::string::npos);
+  const std::string put_path = "/v1/scenes/outward?base=" + model.string();
+  httplib::Client c = raw();
+  httplib::Result good = c.Put(put_path, readFile((model / "scene.json").string()), "application/json");
+  ASSERT_TRUE(good && good->status == 200) << (good ? good->body : "no answer");
+  for (const std::string outside :
+       {"file:///etc/hostname", "/etc/hostname", "../../../../../../../../etc/hostname", "../escape/hostname"}) {
+    std::string changed = urdf;
+    changed.replace(changed.find(first_mesh), first_mesh.size(), outside);
+    std::ofstream(model / "arm.urdf", std::ios::trunc) << changed;
+    httplib::Result bad = c.Put(put_path, readFile((model / "scene.json").string()), "application/json");
+    ASSERT_TRUE(bad) << outside << ": no answer";
+    EXPECT_EQ(bad->status, 400) << outside << ": " << bad->body;
+    EXPECT_EQ(errorOf(bad->body), std::make_pair(std::string("validation"), std::string("robots[0].urdf")))
+        << outside << ": " << bad->body;
+    EXPECT_NE(bad->body.find("outside the folders models may be read from"), std::string::npos) << bad->body;
+    expectHealthy();
+  }
+  httplib::Result kept = c.Get("/v1/scenes/outward");
+  ASSERT_TRUE(kept && kept->status == 200) << (kept ? kept->body : "no answer");
+  EXPECT_EQ(json::parse(kept->body)["version"], 1) << "a refused scene replaced the stored one";
 }
 
 TEST_F(SceneServiceTest, NamedScenesArePlannedOnBesideTheDefaultOne) {

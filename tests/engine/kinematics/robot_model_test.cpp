@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <filesystem>
+#include <string>
+
+#include <unistd.h>
 
 #include "core/error.h"
 #include "geometry/mesh.h"
@@ -151,6 +154,44 @@ TEST(RobotModel, FileAndTextErrors) {
   } catch (const NotFoundError& e) {
     EXPECT_NE(std::string(e.what()).find("package://testpkg"), std::string::npos) << e.what();
   }
+}
+
+TEST(RobotModel, MeshesOutsideTheFileRootsAreRefused) {
+  namespace fs = std::filesystem;
+  const std::string data = fs::canonical(dataPath("")).string();
+  UrdfOptions inside = toyOptions();
+  inside.file_roots = {data};
+  EXPECT_NO_THROW(RobotModel::fromUrdfFile(dataPath("toy_arm.urdf"), inside));
+  UrdfOptions elsewhere = toyOptions();
+  elsewhere.file_roots = {fs::canonical(fs::temp_directory_path()).string()};
+  EXPECT_THROW(RobotModel::fromUrdfFile(dataPath("toy_arm.urdf"), elsewhere), ValidationError);
+  // A file beside a root's name is not inside it ("/a/data" is not in "/a/dat").
+  UrdfOptions prefix = toyOptions();
+  prefix.file_roots = {data.substr(0, data.size() - 1)};
+  EXPECT_THROW(RobotModel::fromUrdfFile(dataPath("toy_arm.urdf"), prefix), ValidationError);
+
+  // Whichever way the URDF names a file outside: file://, an absolute path,
+  // '..', a symbolic link out of the root.
+  const fs::path root = fs::canonical(fs::temp_directory_path()) / ("kvp_file_roots_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root / "meshes");
+  fs::create_directory_symlink("/etc", root / "escape");
+  UrdfOptions confined;
+  confined.file_roots = {root.string()};
+  for (const std::string uri :
+       {"file:///etc/hostname", "/etc/hostname", "../../../../../../../../etc/hostname", "../escape/hostname"}) {
+    const std::string xml = "<robot name='r'><link name='a'><collision><geometry><mesh filename='" + uri +
+                            "'/></geometry></collision></link></robot>";
+    try {
+      RobotModel::fromUrdfString(xml, "r.urdf", (root / "meshes").string(), confined);
+      ADD_FAILURE() << uri << " was read";
+    } catch (const ValidationError& e) {
+      EXPECT_NE(std::string(e.what()).find("outside the folders models may be read from"), std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find("r.urdf"), std::string::npos) << e.what();
+    }
+  }
+  fs::remove_all(root);
 }
 
 TEST(RobotModel, LookupAndValidation) {

@@ -353,7 +353,7 @@ TEST(Scene, HostileJsonIsAParseErrorWithItsPlace) {
 // Poses that do not come from scene JSON (detections, library callers) are
 // bounded the same way.
 TEST(Scene, EditsRefuseAbsurdPoses) {
-  Scene s = Scene::fromFile(bartenderScene(), SceneOptions{false});
+  Scene s = Scene::fromFile(bartenderScene(), SceneOptions::withoutRobots());
   const std::string name = s.objects()[0].name;
   Pose far = s.objects()[0].pose;
   far.translation().z() = 1e308;
