@@ -14,7 +14,7 @@ packages=(
   libopencv-dev libassimp-dev libspdlog-dev libcli11-dev libyaml-cpp-dev
   nlohmann-json3-dev
   # service and DDS
-  libcpp-httplib-dev libssl-dev libfastrtps-dev libfastcdr-dev fastddsgen libsqlite3-dev libpqxx-dev
+  libcpp-httplib-dev libssl-dev openssl libfastrtps-dev libfastcdr-dev fastddsgen libsqlite3-dev libpqxx-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev libfcl-dev libccd-dev
   cyclonedds-dev cyclonedds-tools wrk python3-jsonschema

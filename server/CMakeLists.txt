@@ -8,6 +8,7 @@ find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(OpenSSL REQUIRED)  # TLS: server/http_connection.cpp
 # libpqxx (the PostgreSQL store): pkg-config only on Debian.
 pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
 
@@ -21,7 +22,7 @@ target_include_directories(kvp_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(kvp_server_lib
   PUBLIC kvp_kvp kvp_dds_bridge  # kvp_dds_bridge: client/CMakeLists.txt (the execution routes over DDS)
   PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json yaml-cpp spdlog::spdlog Threads::Threads SQLite::SQLite3
-          PkgConfig::PQXX)
+          PkgConfig::PQXX OpenSSL::SSL)
 kvp_warnings(kvp_server_lib)
 
 add_executable(kvp_server main.cpp)

@@ -329,22 +329,16 @@ HttpServer::~HttpServer() = default;
 
 void HttpServer::bind() {
   Impl& m = *impl_;
-  if (!m.options.tls_cert.empty() || !m.options.tls_key.empty()) {
-    if (m.options.tls_cert.empty() || m.options.tls_key.empty()) {
-      throw ValidationError("TLS needs both tls_cert and tls_key");
-    }
-    auto ssl = std::make_unique<httplib::SSLServer>(m.options.tls_cert.c_str(), m.options.tls_key.c_str());
-    if (!ssl->is_valid()) {
-      throw IoError("cannot use the TLS certificate '" + m.options.tls_cert + "' and key '" + m.options.tls_key + "'");
-    }
-    m.server = std::move(ssl);
-  } else {
-    ConnectionLimits limits;
-    limits.request_deadline = m.options.request_timeout;
-    // Headers, and the framing of a chunked body, on top of the body.
-    limits.request_bytes = 2 * m.options.max_body_bytes + (std::size_t{1} << 20);
-    m.server = std::make_unique<GuardedServer>(limits);
+  if (m.options.tls_cert.empty() != m.options.tls_key.empty()) {
+    throw ValidationError("TLS needs both tls_cert and tls_key");
   }
+  std::unique_ptr<TlsContext> tls;
+  if (!m.options.tls_cert.empty()) tls = std::make_unique<TlsContext>(m.options.tls_cert, m.options.tls_key);
+  ConnectionLimits limits;
+  limits.request_deadline = m.options.request_timeout;
+  // Headers, and the framing of a chunked body, on top of the body.
+  limits.request_bytes = 2 * m.options.max_body_bytes + (std::size_t{1} << 20);
+  m.server = std::make_unique<GuardedServer>(limits, std::move(tls));
   httplib::Server& s = *m.server;
   auto warm = static_cast<std::size_t>(std::max(1, m.options.threads));
   auto most = static_cast<std::size_t>(std::max(m.options.threads, m.options.max_connections));
@@ -352,7 +346,6 @@ void HttpServer::bind() {
   // The methods with a body apply max_body_bytes themselves (readBody); this
   // bounds what httplib reads for the others, and must not stop readBody.
   s.set_payload_max_length(m.drainCap());
-  s.set_read_timeout(m.options.request_timeout);  // per read: what the TLS server has
   s.set_write_timeout(m.options.request_timeout);
   s.set_keep_alive_max_count(1000);
   s.set_tcp_nodelay(true);  // no Nagle delay between the header and body writes

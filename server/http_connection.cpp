@@ -1,14 +1,21 @@
 #include "server/http_connection.h"
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <netinet/in.h>
+#include <openssl/err.h>
 #include <poll.h>
+#include <spdlog/spdlog.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <string>
+
+#include "core/error.h"
+#include "core/log.h"
 
 namespace kvp::server {
 
@@ -136,12 +143,62 @@ void addressOf(int fd, bool peer, std::string& ip, int& port) {
   ip = text;
 }
 
-// A socket stream whose reads stop at the request's deadline and budget.
-// httplib reads the request line and headers one byte at a time: reads are
-// buffered.
+// What OpenSSL last said on this thread, and the queue cleared.
+std::string tlsError() {
+  std::string out;
+  while (unsigned long e = ERR_get_error()) {
+    char text[256];
+    ERR_error_string_n(e, text, sizeof text);
+    out += (out.empty() ? "" : "; ") + std::string(text);
+  }
+  return out.empty() ? "unknown reason" : out;
+}
+
+// A socket stream whose reads stop at the request's deadline and budget,
+// plain or over TLS. httplib reads the request line and headers one byte at
+// a time: reads are buffered. Over TLS the socket is non-blocking, so that a
+// record that never ends cannot hold a read past the deadline.
 class DeadlineStream final : public httplib::Stream {
  public:
   DeadlineStream(int fd, std::chrono::milliseconds write_timeout) : fd_(fd), write_timeout_(write_timeout) {}
+  ~DeadlineStream() override { endTls(); }
+  DeadlineStream(const DeadlineStream&) = delete;
+  DeadlineStream& operator=(const DeadlineStream&) = delete;
+
+  // TLS with `tls` from here on: the handshake, which must end within
+  // `deadline`; false (logged at debug) if it does not.
+  template <class Running>
+  bool startTls(const TlsContext& tls, std::chrono::milliseconds deadline, Running running) {
+    const int flags = ::fcntl(fd_, F_GETFL);
+    if (flags < 0 || ::fcntl(fd_, F_SETFL, flags | O_NONBLOCK) != 0) return false;
+    ERR_clear_error();
+    ssl_ = SSL_new(tls.get());
+    if (!ssl_ || SSL_set_fd(ssl_, fd_) != 1) return false;
+    deadline_ = Clock::now() + deadline;
+    for (;;) {
+      ERR_clear_error();
+      const int r = SSL_accept(ssl_);
+      if (r == 1) return handshaken_ = true;
+      const short events = wanted(SSL_get_error(ssl_, r));
+      if (events == 0) {
+        log()->debug("TLS handshake failed: {}", tlsError());
+        return false;
+      }
+      if (!running() || left().count() == 0) return false;
+      waitFor(fd_, events, std::min(left(), std::chrono::milliseconds(100)));
+    }
+  }
+
+  // Ends TLS (one close_notify, not waiting for the answer); before the
+  // socket closes, since its number may be reused at once.
+  void endTls() {
+    if (!ssl_) return;
+    ERR_clear_error();
+    if (handshaken_) SSL_shutdown(ssl_);
+    SSL_free(ssl_);
+    ssl_ = nullptr;
+    ERR_clear_error();
+  }
 
   void startRequest(const ConnectionLimits& limits) {
     deadline_ = Clock::now() + limits.request_deadline;
@@ -155,7 +212,7 @@ class DeadlineStream final : public httplib::Stream {
   // `running()` turns false (the server stops).
   template <class Running>
   bool waitForRequest(std::chrono::milliseconds wait, Running running) {
-    if (pos_ < len_) return true;
+    if (buffered()) return true;
     auto end = Clock::now() + wait;
     while (running()) {
       auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
@@ -165,7 +222,7 @@ class DeadlineStream final : public httplib::Stream {
     return false;
   }
 
-  bool is_readable() const override { return pos_ < len_ || waitFor(fd_, POLLIN, left()); }
+  bool is_readable() const override { return buffered() || waitFor(fd_, POLLIN, left()); }
   bool is_writable() const override { return waitFor(fd_, POLLOUT, write_timeout_); }
 
   ssize_t read(char* ptr, size_t size) override {
@@ -175,16 +232,13 @@ class DeadlineStream final : public httplib::Stream {
       pos_ += n;
       return static_cast<ssize_t>(n);
     }
-    if (budget_ == 0 || !waitFor(fd_, POLLIN, left())) {
+    if (budget_ == 0) {
       cut_short_ = true;
       return -1;
     }
     bool direct = size >= sizeof(buffer_);
     std::size_t want = std::min(direct ? size : sizeof(buffer_), budget_);
-    ssize_t n;
-    do {
-      n = ::recv(fd_, direct ? ptr : buffer_, want, 0);
-    } while (n < 0 && errno == EINTR);
+    ssize_t n = receive(direct ? ptr : buffer_, want);
     if (n <= 0) return n;
     budget_ -= static_cast<std::size_t>(n);
     if (direct) return n;
@@ -194,6 +248,7 @@ class DeadlineStream final : public httplib::Stream {
   }
 
   ssize_t write(const char* ptr, size_t size) override {
+    if (ssl_) return sendTls(ptr, size);
     if (!is_writable()) return -1;
     ssize_t n;
     do {
@@ -207,6 +262,53 @@ class DeadlineStream final : public httplib::Stream {
   socket_t socket() const override { return fd_; }
 
  private:
+  // The poll events OpenSSL's `error` waits for; 0 for a real error.
+  static short wanted(int error) {
+    return error == SSL_ERROR_WANT_READ ? POLLIN : error == SSL_ERROR_WANT_WRITE ? POLLOUT : 0;
+  }
+
+  // Bytes read and not handed out yet, here or inside OpenSSL.
+  bool buffered() const { return pos_ < len_ || (ssl_ && SSL_pending(ssl_) > 0); }
+
+  // Up to `want` bytes into `into` before the deadline: > 0 bytes, 0 at the
+  // end of the stream, -1 (cut_short_ at the deadline) otherwise.
+  ssize_t receive(char* into, std::size_t want) {
+    short events = POLLIN;
+    for (;;) {
+      if (!(ssl_ && SSL_pending(ssl_) > 0) && !waitFor(fd_, events, left())) {
+        cut_short_ = true;
+        return -1;
+      }
+      if (!ssl_) {
+        ssize_t n;
+        do {
+          n = ::recv(fd_, into, want, 0);
+        } while (n < 0 && errno == EINTR);
+        return n;
+      }
+      ERR_clear_error();
+      const int n = SSL_read(ssl_, into, static_cast<int>(std::min<std::size_t>(want, 1 << 30)));
+      if (n > 0) return n;
+      const int error = SSL_get_error(ssl_, n);
+      if (error == SSL_ERROR_ZERO_RETURN) return 0;
+      events = wanted(error);
+      if (events == 0) return -1;
+    }
+  }
+
+  ssize_t sendTls(const char* ptr, size_t size) {
+    const int chunk = static_cast<int>(std::min<std::size_t>(size, 1 << 30));
+    const auto end = Clock::now() + write_timeout_;
+    for (;;) {
+      ERR_clear_error();
+      const int n = SSL_write(ssl_, ptr, chunk);
+      if (n > 0) return n;
+      const short events = wanted(SSL_get_error(ssl_, n));
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+      if (events == 0 || left.count() <= 0 || !waitFor(fd_, events, left)) return -1;
+    }
+  }
+
   std::chrono::milliseconds left() const {
     return std::max(std::chrono::milliseconds(0),
                     std::chrono::duration_cast<std::chrono::milliseconds>(deadline_ - Clock::now()));
@@ -214,6 +316,8 @@ class DeadlineStream final : public httplib::Stream {
 
   int fd_;
   std::chrono::milliseconds write_timeout_;
+  SSL* ssl_ = nullptr;  // nullptr: plain
+  bool handshaken_ = false;
   Clock::time_point deadline_ = Clock::now();
   std::size_t budget_ = 0;
   bool cut_short_ = false;
@@ -225,13 +329,39 @@ class DeadlineStream final : public httplib::Stream {
 
 void closeAfterResponse() { t_close_after_response = true; }
 
+TlsContext::TlsContext(const std::string& cert_file, const std::string& key_file) {
+  ERR_clear_error();
+  ctx_ = SSL_CTX_new(TLS_server_method());
+  if (!ctx_) throw IoError("cannot set up TLS: " + tlsError());
+  SSL_CTX_set_min_proto_version(ctx_, TLS1_2_VERSION);
+  SSL_CTX_set_options(ctx_, SSL_OP_NO_COMPRESSION | SSL_OP_NO_RENEGOTIATION);
+  // A write may return having sent part (httplib writes until all is out).
+  SSL_CTX_set_mode(ctx_, SSL_MODE_ENABLE_PARTIAL_WRITE);
+  auto fail = [&](const std::string& what, const std::string& file) {
+    const std::string reason = tlsError();
+    SSL_CTX_free(ctx_);
+    ctx_ = nullptr;
+    throw IoError("cannot use the TLS " + what + " '" + file + "': " + reason);
+  };
+  if (SSL_CTX_use_certificate_chain_file(ctx_, cert_file.c_str()) != 1) fail("certificate", cert_file);
+  if (SSL_CTX_use_PrivateKey_file(ctx_, key_file.c_str(), SSL_FILETYPE_PEM) != 1) fail("key", key_file);
+  if (SSL_CTX_check_private_key(ctx_) != 1) fail("key (it does not match the certificate)", key_file);
+}
+
+TlsContext::~TlsContext() { SSL_CTX_free(ctx_); }
+
 bool GuardedServer::process_and_close_socket(socket_t sock) {
   DeadlineStream stream(
       sock, std::chrono::seconds(write_timeout_sec_) +
                 std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::microseconds(write_timeout_usec_)));
   auto running = [this] { return svr_sock_ != INVALID_SOCKET; };
   bool ok = false;
-  for (std::size_t left = keep_alive_max_count_; left > 0; --left) {
+  // A TLS connection's first bytes are its handshake: they come within the
+  // keep-alive wait, as a first request would, and it ends within the
+  // request deadline.
+  bool ready = !tls_ || (stream.waitForRequest(std::chrono::seconds(keep_alive_timeout_sec_), running) &&
+                         stream.startTls(*tls_, limits_.request_deadline, running));
+  for (std::size_t left = ready ? keep_alive_max_count_ : 0; left > 0; --left) {
     if (!stream.waitForRequest(std::chrono::seconds(keep_alive_timeout_sec_), running)) break;
     stream.startRequest(limits_);
     bool close_connection = left == 1 || !running();
@@ -241,6 +371,7 @@ bool GuardedServer::process_and_close_socket(socket_t sock) {
     if (!ok || connection_closed || close_connection || t_close_after_response || stream.cutShort()) break;
   }
   t_close_after_response = false;
+  stream.endTls();
   ::shutdown(sock, SHUT_RDWR);
   ::close(sock);
   return ok;

@@ -9,12 +9,14 @@
 // - GuardedServer: each request must arrive whole (request line, headers,
 //   body) within a deadline, and may not be longer than a byte budget; a
 //   client that sends one byte every few seconds is cut off at the deadline,
-//   and an endless chunked body at the budget. Plain HTTP only: the TLS
-//   server reads through OpenSSL and keeps httplib's per-read timeout.
+//   and an endless chunked body at the budget. The same holds over TLS
+//   (TlsContext): the handshake must end within the deadline too, and a
+//   client that stops in the middle of a TLS record cannot hold a read.
 // - closeAfterResponse(): a handler that answered without reading the body
 //   (413, 401) asks for the connection to be closed after its answer.
 
 #include <httplib.h>
+#include <openssl/ssl.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -22,7 +24,9 @@
 #include <deque>
 #include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -63,14 +67,32 @@ struct ConnectionLimits {
   std::size_t request_bytes = std::size_t{9} << 20;   // request line + headers + body, at most
 };
 
+// A server certificate (chain) and its private key, for TLS 1.2 and later.
+class TlsContext {
+ public:
+  // PEM files. @throws kvp::IoError naming the file and OpenSSL's reason.
+  TlsContext(const std::string& cert_file, const std::string& key_file);
+  ~TlsContext();
+  TlsContext(const TlsContext&) = delete;
+  TlsContext& operator=(const TlsContext&) = delete;
+
+  SSL_CTX* get() const { return ctx_; }
+
+ private:
+  SSL_CTX* ctx_ = nullptr;
+};
+
 class GuardedServer : public httplib::Server {
  public:
-  explicit GuardedServer(ConnectionLimits limits) : limits_(limits) {}
+  // `tls`: serve HTTPS with it; nullptr: plain HTTP.
+  explicit GuardedServer(ConnectionLimits limits, std::unique_ptr<TlsContext> tls = nullptr)
+      : limits_(limits), tls_(std::move(tls)) {}
 
  private:
   bool process_and_close_socket(socket_t sock) override;
 
   ConnectionLimits limits_;
+  std::unique_ptr<TlsContext> tls_;
 };
 
 // From a handler: close this connection once the answer is written.

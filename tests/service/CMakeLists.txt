@@ -20,7 +20,8 @@ kvp_test(restart_test SOURCES restart_test.cpp LIBS kvp_client kvp_server_lib SQ
 target_compile_definitions(restart_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")
 add_dependencies(restart_test kvp_server)
 
-kvp_test(hostile_http_test SOURCES hostile_http_test.cpp LABEL service)
+find_package(OpenSSL REQUIRED)
+kvp_test(hostile_http_test SOURCES hostile_http_test.cpp LIBS OpenSSL::SSL LABEL service)
 target_compile_definitions(hostile_http_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")
 add_dependencies(hostile_http_test kvp_server)
 

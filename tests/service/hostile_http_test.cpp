@@ -3,14 +3,19 @@
 // declared length past the limit, a body sent to the wrong token. Each test
 // checks the answer the client gets and that /v1/health is still answered
 // meanwhile. Raw sockets: an HTTP library would not misbehave on purpose.
+// Every test runs over plain HTTP and over TLS (OpenSSL in the test, no
+// certificate check); a handshake that trickles in is TLS's own.
 
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <openssl/err.h>
+#include <openssl/ssl.h>
 #include <poll.h>
 #include <sys/socket.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -42,7 +47,7 @@ class Socket {
       throw std::runtime_error("connect failed");
     }
   }
-  ~Socket() { ::close(fd_); }
+  virtual ~Socket() { ::close(fd_); }
   Socket(const Socket&) = delete;
   Socket& operator=(const Socket&) = delete;
 
@@ -50,7 +55,7 @@ class Socket {
   bool send(const std::string& data) {
     std::size_t done = 0;
     while (done < data.size()) {
-      ssize_t n = ::send(fd_, data.data() + done, data.size() - done, MSG_NOSIGNAL);
+      ssize_t n = sendSome(data.data() + done, data.size() - done);
       if (n <= 0) return false;
       done += static_cast<std::size_t>(n);
     }
@@ -73,12 +78,9 @@ class Socket {
     auto end = Clock::now() + timeout;
     for (;;) {
       if (done(in)) return in;
-      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()).count();
-      if (left <= 0) return in;
-      pollfd p{fd_, POLLIN, 0};
-      if (::poll(&p, 1, static_cast<int>(left)) <= 0) return in;
+      if (!readable(end)) return in;
       char buf[4096];
-      ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+      ssize_t n = recvSome(buf, sizeof buf);
       if (n <= 0) return in;
       in.append(buf, static_cast<std::size_t>(n));
     }
@@ -88,32 +90,93 @@ class Socket {
   bool closedWithin(std::chrono::milliseconds timeout) {
     auto end = Clock::now() + timeout;
     for (;;) {
-      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()).count();
-      if (left <= 0) return false;
-      pollfd p{fd_, POLLIN, 0};
-      if (::poll(&p, 1, static_cast<int>(left)) <= 0) return false;
+      if (!readable(end)) return false;
       char buf[4096];
-      if (::recv(fd_, buf, sizeof buf, 0) <= 0) return true;
+      if (recvSome(buf, sizeof buf) <= 0) return true;
     }
   }
 
+ protected:
+  virtual ssize_t sendSome(const char* data, std::size_t size) { return ::send(fd_, data, size, MSG_NOSIGNAL); }
+  virtual ssize_t recvSome(char* into, std::size_t size) { return ::recv(fd_, into, size, 0); }
+  virtual bool pending() const { return false; }  // bytes received and not read yet
+  int fd() const { return fd_; }
+
  private:
+  // Whether there is something to read (or the end) before `end`.
+  bool readable(Clock::time_point end) const {
+    if (pending()) return true;
+    auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()).count();
+    if (left <= 0) return false;
+    pollfd p{fd_, POLLIN, 0};
+    return ::poll(&p, 1, static_cast<int>(left)) > 0;
+  }
+
   int fd_;
+};
+
+// A TLS connection to the server: the handshake in the constructor (the
+// server's certificate is not checked: the tests' own, self-signed).
+class TlsSocket final : public Socket {
+ public:
+  explicit TlsSocket(int port) : Socket(port), ctx_(SSL_CTX_new(TLS_client_method())) {
+    if (!ctx_ || !(ssl_ = SSL_new(ctx_)) || SSL_set_fd(ssl_, fd()) != 1 || SSL_connect(ssl_) != 1) {
+      free();
+      throw std::runtime_error("TLS handshake failed");
+    }
+  }
+  ~TlsSocket() override { free(); }
+
+ protected:
+  ssize_t sendSome(const char* data, std::size_t size) override {
+    return SSL_write(ssl_, data, static_cast<int>(size));
+  }
+  ssize_t recvSome(char* into, std::size_t size) override { return SSL_read(ssl_, into, static_cast<int>(size)); }
+  bool pending() const override { return SSL_pending(ssl_) > 0; }
+
+ private:
+  void free() {
+    if (ssl_) SSL_free(ssl_);
+    if (ctx_) SSL_CTX_free(ctx_);
+    ssl_ = nullptr;
+    ctx_ = nullptr;
+    ERR_clear_error();
+  }
+
+  SSL_CTX* ctx_;
+  SSL* ssl_ = nullptr;
 };
 
 std::string statusLine(const std::string& answer) { return answer.substr(0, answer.find("\r\n")); }
 
-class HostileHttpTest : public ::testing::Test {
+// The parameter: over TLS.
+class HostileHttpTest : public ::testing::TestWithParam<bool> {
  protected:
   void SetUp() override {
+    std::signal(SIGPIPE, SIG_IGN);  // OpenSSL writes to a socket the server may have closed
     dir_ = freshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::ofstream(dir_ / "token") << kToken << "\n";
     // A small body limit and a short request deadline keep the tests short.
-    server_ = std::make_unique<ServerProcess>(
-        std::vector<std::string>{"--model-root", sourcePath("models"), "--token-file", (dir_ / "token").string(),
-                                 "--log-level", "warn", "--max-body-bytes", std::to_string(kLimit),
-                                 "--request-timeout-ms", "2000", "--threads", "4"},
-        dir_);
+    std::vector<std::string> args{"--model-root",
+                                  sourcePath("models"),
+                                  "--token-file",
+                                  (dir_ / "token").string(),
+                                  "--log-level",
+                                  "warn",
+                                  "--max-body-bytes",
+                                  std::to_string(kLimit),
+                                  "--request-timeout-ms",
+                                  "2000",
+                                  "--threads",
+                                  "4"};
+    if (GetParam()) {
+      const std::string key = (dir_ / "key.pem").string(), cert = (dir_ / "cert.pem").string();
+      const std::string make = "openssl req -x509 -newkey rsa:2048 -nodes -subj /CN=localhost -days 1 -keyout " + key +
+                               " -out " + cert + " > /dev/null 2>&1";
+      ASSERT_EQ(std::system(make.c_str()), 0) << "openssl could not make a test certificate";
+      for (const std::string& a : {std::string("--tls-cert"), cert, std::string("--tls-key"), key}) args.push_back(a);
+    }
+    server_ = std::make_unique<ServerProcess>(args, dir_);
   }
   void TearDown() override {
     server_.reset();
@@ -121,12 +184,18 @@ class HostileHttpTest : public ::testing::Test {
     if (!::getenv("KVP_KEEP")) fs::remove_all(dir_, ec);
   }
 
+  // A new connection, plain or TLS as the test runs.
+  std::unique_ptr<Socket> connect() {
+    if (GetParam()) return std::make_unique<TlsSocket>(server_->port());
+    return std::make_unique<Socket>(server_->port());
+  }
+
   // One health probe on a new connection: its status line, or "" when no
   // answer came within `timeout`.
   std::string health(std::chrono::milliseconds timeout = std::chrono::milliseconds(5000)) {
-    Socket s(server_->port());
-    if (!s.send("GET /v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")) return "";
-    return statusLine(s.answer(timeout));
+    auto s = connect();
+    if (!s->send("GET /v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")) return "";
+    return statusLine(s->answer(timeout));
   }
 
   static constexpr std::size_t kLimit = 1u << 20;
@@ -134,7 +203,7 @@ class HostileHttpTest : public ::testing::Test {
   std::unique_ptr<ServerProcess> server_;
 };
 
-TEST_F(HostileHttpTest, SilentConnectionsDoNotStarveHealth) {
+TEST_P(HostileHttpTest, SilentConnectionsDoNotStarveHealth) {
   // 200 connections that never send a byte. Served a thread each, they used
   // to queue the probes behind them for tens of seconds.
   std::vector<std::unique_ptr<Socket>> silent;
@@ -143,19 +212,19 @@ TEST_F(HostileHttpTest, SilentConnectionsDoNotStarveHealth) {
   for (int i = 0; i < 10; ++i) EXPECT_EQ(health(), "HTTP/1.1 200 OK") << "probe " << i;
 }
 
-TEST_F(HostileHttpTest, ARequestTricklingInIsCutAtTheDeadline) {
+TEST_P(HostileHttpTest, ARequestTricklingInIsCutAtTheDeadline) {
   // One byte every 200 ms: each read is quick, the request never ends. The
   // whole request must be in within 2 s (--request-timeout-ms).
-  Socket s(server_->port());
-  ASSERT_TRUE(s.send("GET /v1/health HTTP/1.1\r\n"));
+  auto s = connect();
+  ASSERT_TRUE(s->send("GET /v1/health HTTP/1.1\r\n"));
   auto start = Clock::now();
   bool cut = false;
   while (Clock::now() - start < std::chrono::seconds(20)) {
-    if (!s.send("X")) {
+    if (!s->send("X")) {
       cut = true;
       break;
     }
-    if (s.closedWithin(std::chrono::milliseconds(200))) {
+    if (s->closedWithin(std::chrono::milliseconds(200))) {
       cut = true;
       break;
     }
@@ -164,56 +233,56 @@ TEST_F(HostileHttpTest, ARequestTricklingInIsCutAtTheDeadline) {
   EXPECT_EQ(health(), "HTTP/1.1 200 OK");
 }
 
-TEST_F(HostileHttpTest, AChunkedBodyPastTheLimitIs413) {
-  Socket s(server_->port());
-  ASSERT_TRUE(s.send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + kToken +
-                     "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n"));
+TEST_P(HostileHttpTest, AChunkedBodyPastTheLimitIs413) {
+  auto s = connect();
+  ASSERT_TRUE(s->send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + kToken +
+                      "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n"));
   // 4 MiB in 64 KiB chunks; the server may stop reading (and close) early.
   std::string chunk(64u << 10, ' ');
   char size[32];
   std::snprintf(size, sizeof size, "%zx\r\n", chunk.size());
   for (int i = 0; i < 64; ++i) {
-    if (!s.send(size + chunk + "\r\n")) break;
+    if (!s->send(size + chunk + "\r\n")) break;
   }
-  s.send("0\r\n\r\n");
-  std::string answer = s.answer(std::chrono::seconds(10));
+  s->send("0\r\n\r\n");
+  std::string answer = s->answer(std::chrono::seconds(10));
   EXPECT_EQ(statusLine(answer), "HTTP/1.1 413 Payload Too Large") << answer.substr(0, 300);
   EXPECT_NE(answer.find("too_large"), std::string::npos) << answer.substr(0, 300);
   EXPECT_EQ(health(), "HTTP/1.1 200 OK");
 }
 
-TEST_F(HostileHttpTest, ADeclaredLengthPastTheLimitIs413BeforeTheBody) {
+TEST_P(HostileHttpTest, ADeclaredLengthPastTheLimitIs413BeforeTheBody) {
   // The body never comes: the answer must not wait for it.
-  Socket s(server_->port());
-  ASSERT_TRUE(s.send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + kToken +
-                     "\r\nContent-Type: application/json\r\nContent-Length: 104857600\r\n\r\n{\"dom"));
-  std::string answer = s.answer(std::chrono::seconds(1));
+  auto s = connect();
+  ASSERT_TRUE(s->send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + kToken +
+                      "\r\nContent-Type: application/json\r\nContent-Length: 104857600\r\n\r\n{\"dom"));
+  std::string answer = s->answer(std::chrono::seconds(1));
   EXPECT_EQ(statusLine(answer), "HTTP/1.1 413 Payload Too Large") << answer.substr(0, 300);
-  EXPECT_TRUE(s.closedWithin(std::chrono::seconds(1))) << "the connection stays open with the body unread";
+  EXPECT_TRUE(s->closedWithin(std::chrono::seconds(1))) << "the connection stays open with the body unread";
   EXPECT_EQ(health(), "HTTP/1.1 200 OK");
 }
 
-TEST_F(HostileHttpTest, AWrongTokenIs401BeforeTheBody) {
+TEST_P(HostileHttpTest, AWrongTokenIs401BeforeTheBody) {
   // A body of a few MiB would be read and dropped first (clients that stop
   // at a write error would not see the answer otherwise); 100 MB is not.
-  Socket s(server_->port());
+  auto s = connect();
   ASSERT_TRUE(
-      s.send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer wrong\r\nContent-Type: "
-             "application/json\r\nContent-Length: 104857600\r\n\r\n"));
-  std::string answer = s.answer(std::chrono::seconds(1));
+      s->send("POST /v1/plan HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer wrong\r\nContent-Type: "
+              "application/json\r\nContent-Length: 104857600\r\n\r\n"));
+  std::string answer = s->answer(std::chrono::seconds(1));
   EXPECT_EQ(statusLine(answer), "HTTP/1.1 401 Unauthorized") << answer.substr(0, 300);
-  EXPECT_TRUE(s.closedWithin(std::chrono::seconds(1)));
+  EXPECT_TRUE(s->closedWithin(std::chrono::seconds(1)));
 }
 
-TEST_F(HostileHttpTest, AKeepAliveConnectionServesRequestsInTurn) {
+TEST_P(HostileHttpTest, AKeepAliveConnectionServesRequestsInTurn) {
   // The guarded connection keeps keep-alive and pipelining working: two
   // requests in one write, two answers in order.
-  Socket s(server_->port());
+  auto s = connect();
   ASSERT_TRUE(
-      s.send("GET /v1/health HTTP/1.1\r\nHost: x\r\n\r\nGET /v1/version HTTP/1.1\r\nHost: x\r\nAuthorization: "
-             "Bearer " +
-             kToken + "\r\n\r\n"));
-  std::string both = s.readUntil(std::chrono::seconds(5), [](const std::string& in) {
+      s->send("GET /v1/health HTTP/1.1\r\nHost: x\r\n\r\nGET /v1/version HTTP/1.1\r\nHost: x\r\nAuthorization: "
+              "Bearer " +
+              kToken + "\r\n\r\n"));
+  std::string both = s->readUntil(std::chrono::seconds(5), [](const std::string& in) {
     return in.find("\"status\"") != std::string::npos && in.find("\"version\"") != std::string::npos;
   });
   EXPECT_EQ(statusLine(both), "HTTP/1.1 200 OK");
@@ -223,6 +292,30 @@ TEST_F(HostileHttpTest, AKeepAliveConnectionServesRequestsInTurn) {
   EXPECT_LT(status, version) << "answers out of order: " << both;
   EXPECT_NE(both.find("HTTP/1.1 200 OK", both.find("\r\n\r\n")), std::string::npos) << both;
 }
+
+INSTANTIATE_TEST_SUITE_P(Transport, HostileHttpTest, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& info) { return info.param ? "Tls" : "Plain"; });
+
+// TLS's own: the handshake, which comes before any request.
+class HostileTlsTest : public HostileHttpTest {};
+
+TEST_P(HostileTlsTest, AHandshakeTricklingInIsCutAtTheDeadline) {
+  // A TLS record header announcing a 256-byte handshake message, then its
+  // bytes one every 200 ms: OpenSSL waits for the whole record, and the
+  // handshake, like a request, must be over within 2 s.
+  Socket s(server_->port());
+  ASSERT_TRUE(s.send(std::string("\x16\x03\x01\x01\x00\x01", 6)));
+  auto start = Clock::now();
+  bool cut = false;
+  while (!cut && Clock::now() - start < std::chrono::seconds(20)) {
+    cut = !s.send(std::string(1, '\0')) || s.closedWithin(std::chrono::milliseconds(200));
+  }
+  EXPECT_TRUE(cut) << "the server still reads a handshake that started 20 s ago";
+  EXPECT_EQ(health(), "HTTP/1.1 200 OK");
+}
+
+INSTANTIATE_TEST_SUITE_P(Transport, HostileTlsTest, ::testing::Values(true),
+                         [](const ::testing::TestParamInfo<bool>&) { return "Tls"; });
 
 }  // namespace
 }  // namespace kvp::test

@@ -17,6 +17,7 @@
 #include <memory>
 #include <set>
 #include <thread>
+#include <tuple>
 
 #include "kvp_client.h"
 #include "server_process.h"
@@ -749,6 +750,23 @@ TEST(ServiceConfig, FileThenEnvironmentThenFlags) {
   std::ofstream(dir / "bad.yaml") << "colour: blue\n";
   std::string cmd = std::string(KVP_SERVER_BIN) + " --config " + (dir / "bad.yaml").string() + " 2>/dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 2);
+  fs::remove_all(dir);
+}
+
+TEST(ServiceTls, ACertificateThatCannotBeUsedStopsTheStartWithTheFileAndTheReason) {
+  auto dir = freshDir("tls_bad");
+  std::ofstream(dir / "junk.pem") << "not a certificate\n";
+  const std::string junk = (dir / "junk.pem").string(), out = (dir / "out").string();
+  for (const auto& [cert, key, names] :
+       {std::tuple<std::string, std::string, std::string>{junk, junk, "certificate '" + junk + "'"},
+        {(dir / "none.pem").string(), junk, "certificate '" + (dir / "none.pem").string() + "'"}}) {
+    const std::string cmd = std::string(KVP_SERVER_BIN) + " --model-root " + sourcePath("models") + " --tls-cert " +
+                            cert + " --tls-key " + key + " > " + out + " 2>&1";
+    EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 3) << readFile(out);
+    const std::string said = readFile(out);
+    EXPECT_NE(said.find("cannot use the TLS " + names), std::string::npos) << said;
+    EXPECT_NE(said.find("SSL routines"), std::string::npos) << "OpenSSL's reason: " << said;
+  }
   fs::remove_all(dir);
 }
 
