@@ -163,7 +163,7 @@ TEST(RobotModel, MeshesOutsideTheFileRootsAreRefused) {
   inside.file_roots = {data};
   EXPECT_NO_THROW(RobotModel::fromUrdfFile(dataPath("toy_arm.urdf"), inside));
   UrdfOptions elsewhere = toyOptions();
-  elsewhere.file_roots = {fs::canonical(fs::temp_directory_path()).string()};
+  elsewhere.file_roots = {data + "/elsewhere"};  // a folder the meshes are not in, wherever the tree is
   EXPECT_THROW(RobotModel::fromUrdfFile(dataPath("toy_arm.urdf"), elsewhere), ValidationError);
   // A file beside a root's name is not inside it ("/a/data" is not in "/a/dat").
   UrdfOptions prefix = toyOptions();
