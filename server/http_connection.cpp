@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <openssl/err.h>
+#include <openssl/x509.h>
 #include <poll.h>
 #include <spdlog/spdlog.h>
 #include <sys/socket.h>
@@ -194,7 +195,7 @@ class DeadlineStream final : public httplib::Stream {
   void endTls() {
     if (!ssl_) return;
     ERR_clear_error();
-    if (handshaken_) SSL_shutdown(ssl_);
+    if (handshaken_ && !tls_failed_) SSL_shutdown(ssl_);  // not after a fatal error (OpenSSL's rule)
     SSL_free(ssl_);
     ssl_ = nullptr;
     ERR_clear_error();
@@ -247,13 +248,20 @@ class DeadlineStream final : public httplib::Stream {
     return read(ptr, size);
   }
 
+  // A write that fails (or times out) fails every later one at once:
+  // httplib writes an answer's body even when its headers could not go out.
   ssize_t write(const char* ptr, size_t size) override {
-    if (ssl_) return sendTls(ptr, size);
-    if (!is_writable()) return -1;
-    ssize_t n;
-    do {
-      n = ::send(fd_, ptr, size, MSG_NOSIGNAL);
-    } while (n < 0 && errno == EINTR);
+    if (write_failed_) return -1;
+    if (size == 0) return 0;
+    ssize_t n = -1;
+    if (ssl_) {
+      n = sendTls(ptr, size);
+    } else if (is_writable()) {
+      do {
+        n = ::send(fd_, ptr, size, MSG_NOSIGNAL);
+      } while (n < 0 && errno == EINTR);
+    }
+    write_failed_ = n <= 0;
     return n;
   }
 
@@ -268,14 +276,14 @@ class DeadlineStream final : public httplib::Stream {
   }
 
   // Bytes read and not handed out yet, here or inside OpenSSL.
-  bool buffered() const { return pos_ < len_ || (ssl_ && SSL_pending(ssl_) > 0); }
+  bool buffered() const { return pos_ < len_ || (ssl_ && SSL_has_pending(ssl_)); }
 
   // Up to `want` bytes into `into` before the deadline: > 0 bytes, 0 at the
   // end of the stream, -1 (cut_short_ at the deadline) otherwise.
   ssize_t receive(char* into, std::size_t want) {
     short events = POLLIN;
     for (;;) {
-      if (!(ssl_ && SSL_pending(ssl_) > 0) && !waitFor(fd_, events, left())) {
+      if (!(ssl_ && SSL_has_pending(ssl_)) && !waitFor(fd_, events, left())) {
         cut_short_ = true;
         return -1;
       }
@@ -292,7 +300,10 @@ class DeadlineStream final : public httplib::Stream {
       const int error = SSL_get_error(ssl_, n);
       if (error == SSL_ERROR_ZERO_RETURN) return 0;
       events = wanted(error);
-      if (events == 0) return -1;
+      if (events == 0) {
+        tls_failed_ = true;
+        return -1;
+      }
     }
   }
 
@@ -304,6 +315,7 @@ class DeadlineStream final : public httplib::Stream {
       const int n = SSL_write(ssl_, ptr, chunk);
       if (n > 0) return n;
       const short events = wanted(SSL_get_error(ssl_, n));
+      tls_failed_ = tls_failed_ || events == 0;
       auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
       if (events == 0 || left.count() <= 0 || !waitFor(fd_, events, left)) return -1;
     }
@@ -318,6 +330,8 @@ class DeadlineStream final : public httplib::Stream {
   std::chrono::milliseconds write_timeout_;
   SSL* ssl_ = nullptr;  // nullptr: plain
   bool handshaken_ = false;
+  bool tls_failed_ = false;  // a fatal TLS error: no close_notify
+  bool write_failed_ = false;
   Clock::time_point deadline_ = Clock::now();
   std::size_t budget_ = 0;
   bool cut_short_ = false;
@@ -329,23 +343,52 @@ class DeadlineStream final : public httplib::Stream {
 
 void closeAfterResponse() { t_close_after_response = true; }
 
+// TLS 1.2 suites with forward secrecy and authenticated encryption only
+// (TLS 1.3's are all of that kind and stay OpenSSL's).
+constexpr const char* kTls12Ciphers =
+    "ECDHE-ECDSA-AES128-GCM-SHA256:ECDHE-RSA-AES128-GCM-SHA256:ECDHE-ECDSA-AES256-GCM-SHA384:"
+    "ECDHE-RSA-AES256-GCM-SHA384:ECDHE-ECDSA-CHACHA20-POLY1305:ECDHE-RSA-CHACHA20-POLY1305";
+
 TlsContext::TlsContext(const std::string& cert_file, const std::string& key_file) {
   ERR_clear_error();
   ctx_ = SSL_CTX_new(TLS_server_method());
   if (!ctx_) throw IoError("cannot set up TLS: " + tlsError());
-  SSL_CTX_set_min_proto_version(ctx_, TLS1_2_VERSION);
-  SSL_CTX_set_options(ctx_, SSL_OP_NO_COMPRESSION | SSL_OP_NO_RENEGOTIATION);
-  // A write may return having sent part (httplib writes until all is out).
-  SSL_CTX_set_mode(ctx_, SSL_MODE_ENABLE_PARTIAL_WRITE);
-  auto fail = [&](const std::string& what, const std::string& file) {
+  auto fail = [&](const std::string& what) {
     const std::string reason = tlsError();
     SSL_CTX_free(ctx_);
     ctx_ = nullptr;
-    throw IoError("cannot use the TLS " + what + " '" + file + "': " + reason);
+    throw IoError("cannot use " + what + ": " + reason);
   };
-  if (SSL_CTX_use_certificate_chain_file(ctx_, cert_file.c_str()) != 1) fail("certificate", cert_file);
-  if (SSL_CTX_use_PrivateKey_file(ctx_, key_file.c_str(), SSL_FILETYPE_PEM) != 1) fail("key", key_file);
-  if (SSL_CTX_check_private_key(ctx_) != 1) fail("key (it does not match the certificate)", key_file);
+  if (SSL_CTX_set_min_proto_version(ctx_, TLS1_2_VERSION) != 1 || SSL_CTX_set_cipher_list(ctx_, kTls12Ciphers) != 1)
+    fail("TLS 1.2 with forward secrecy");
+  SSL_CTX_set_options(ctx_, SSL_OP_NO_COMPRESSION | SSL_OP_NO_RENEGOTIATION | SSL_OP_CIPHER_SERVER_PREFERENCE);
+  // A write may return having sent part (httplib writes until all is out);
+  // an idle keep-alive connection gives its buffers back.
+  SSL_CTX_set_mode(ctx_, SSL_MODE_ENABLE_PARTIAL_WRITE | SSL_MODE_RELEASE_BUFFERS);
+  // An encrypted key fails here: OpenSSL would ask for its pass phrase on
+  // the terminal and the server would hang.
+  SSL_CTX_set_default_passwd_cb(ctx_, [](char*, int, int, void*) { return 0; });
+  if (SSL_CTX_use_certificate_chain_file(ctx_, cert_file.c_str()) != 1) fail("the TLS certificate '" + cert_file + "'");
+  if (SSL_CTX_use_PrivateKey_file(ctx_, key_file.c_str(), SSL_FILETYPE_PEM) != 1)
+    fail("the TLS key '" + key_file + "' (a key with a pass phrase is not supported)");
+  if (SSL_CTX_check_private_key(ctx_) != 1) fail("the TLS key '" + key_file + "' (it does not match the certificate)");
+  X509* cert = SSL_CTX_get0_certificate(ctx_);
+  char subject[256] = "?";
+  X509_NAME_oneline(X509_get_subject_name(cert), subject, sizeof subject);
+  const ASN1_TIME* until = X509_get0_notAfter(cert);
+  BIO* text = BIO_new(BIO_s_mem());
+  ASN1_TIME_print(text, until);
+  char* printed = nullptr;
+  const long length = BIO_get_mem_data(text, &printed);
+  const std::string expiry = length > 0 ? std::string(printed, static_cast<std::size_t>(length)) : "?";
+  BIO_free(text);
+  if (X509_cmp_current_time(until) < 0) {
+    log()->warn("the TLS certificate {} ({}) expired on {}: clients that check it will refuse it", subject, cert_file,
+                expiry);
+  } else {
+    log()->info("TLS certificate {} ({}), valid until {}", subject, cert_file, expiry);
+  }
+  ERR_clear_error();
 }
 
 TlsContext::~TlsContext() { SSL_CTX_free(ctx_); }

@@ -23,7 +23,7 @@ add_dependencies(restart_test kvp_server)
 find_package(OpenSSL REQUIRED)
 kvp_test(hostile_http_test SOURCES hostile_http_test.cpp LIBS OpenSSL::SSL LABEL service)
 target_compile_definitions(hostile_http_test PRIVATE KVP_SERVER_BIN="$<TARGET_FILE:kvp_server>")
-add_dependencies(hostile_http_test kvp_server)
+add_dependencies(hostile_http_test kvp_server kvp_ui)  # kvp_ui: /ui/ files the never-reading client asks for
 
 # Mixed traffic for KVP_SOAK_SECONDS (60 by default) with the server's RSS
 # sampled (label soak).

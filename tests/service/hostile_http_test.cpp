@@ -119,7 +119,13 @@ class Socket {
 // server's certificate is not checked: the tests' own, self-signed).
 class TlsSocket final : public Socket {
  public:
-  explicit TlsSocket(int port) : Socket(port), ctx_(SSL_CTX_new(TLS_client_method())) {
+  // With `tls12_ciphers`: TLS 1.2 at most, offering only those suites.
+  explicit TlsSocket(int port, const char* tls12_ciphers = nullptr)
+      : Socket(port), ctx_(SSL_CTX_new(TLS_client_method())) {
+    if (ctx_ && tls12_ciphers) {
+      SSL_CTX_set_max_proto_version(ctx_, TLS1_2_VERSION);
+      SSL_CTX_set_cipher_list(ctx_, tls12_ciphers);
+    }
     if (!ctx_ || !(ssl_ = SSL_new(ctx_)) || SSL_set_fd(ssl_, fd()) != 1 || SSL_connect(ssl_) != 1) {
       free();
       throw std::runtime_error("TLS handshake failed");
@@ -293,6 +299,25 @@ TEST_P(HostileHttpTest, AKeepAliveConnectionServesRequestsInTurn) {
   EXPECT_NE(both.find("HTTP/1.1 200 OK", both.find("\r\n\r\n")), std::string::npos) << both;
 }
 
+TEST_P(HostileHttpTest, AClientThatNeverReadsIsCutAtTheWriteTimeout) {
+  // A thousand requests for the viewer's script in one write (20 MB of
+  // answers, far more than the socket buffers hold), and nothing read for
+  // 8 s: the server's writes stall, and 2 s (--request-timeout-ms) without
+  // progress end the connection before the answers do.
+  auto s = connect();
+  std::string requests;
+  for (int i = 0; i < 1000; ++i) requests += "GET /ui/viewer.js HTTP/1.1\r\nHost: x\r\n\r\n";
+  ASSERT_TRUE(s->send(requests));
+  std::this_thread::sleep_for(std::chrono::seconds(8));
+  EXPECT_EQ(health(), "HTTP/1.1 200 OK");
+  int answers = 0;
+  const std::string all = s->readUntil(std::chrono::seconds(60), [&](const std::string&) { return false; });
+  for (auto at = all.find("HTTP/1.1 200 OK"); at != std::string::npos; at = all.find("HTTP/1.1 200 OK", at + 1))
+    ++answers;
+  EXPECT_GT(answers, 0) << "the viewer's script was not served";
+  EXPECT_LT(answers, 1000) << "every answer went out to a client that read nothing for 8 s";
+}
+
 INSTANTIATE_TEST_SUITE_P(Transport, HostileHttpTest, ::testing::Values(false, true),
                          [](const ::testing::TestParamInfo<bool>& info) { return info.param ? "Tls" : "Plain"; });
 
@@ -312,6 +337,15 @@ TEST_P(HostileTlsTest, AHandshakeTricklingInIsCutAtTheDeadline) {
   }
   EXPECT_TRUE(cut) << "the server still reads a handshake that started 20 s ago";
   EXPECT_EQ(health(), "HTTP/1.1 200 OK");
+}
+
+TEST_P(HostileTlsTest, Tls12WithoutForwardSecrecyIsRefused) {
+  // Static RSA key exchange with CBC and SHA-1 is refused; ECDHE with GCM is
+  // served.
+  EXPECT_THROW(TlsSocket(server_->port(), "AES128-SHA"), std::runtime_error);
+  TlsSocket good(server_->port(), "ECDHE-RSA-AES128-GCM-SHA256");
+  ASSERT_TRUE(good.send("GET /v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n"));
+  EXPECT_EQ(statusLine(good.answer(std::chrono::seconds(5))), "HTTP/1.1 200 OK");
 }
 
 INSTANTIATE_TEST_SUITE_P(Transport, HostileTlsTest, ::testing::Values(true),

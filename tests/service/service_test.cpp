@@ -757,15 +757,23 @@ TEST(ServiceTls, ACertificateThatCannotBeUsedStopsTheStartWithTheFileAndTheReaso
   auto dir = freshDir("tls_bad");
   std::ofstream(dir / "junk.pem") << "not a certificate\n";
   const std::string junk = (dir / "junk.pem").string(), out = (dir / "out").string();
+  // A key with a pass phrase fails at once rather than ask for it on the
+  // terminal (setsid: none to ask on; timeout: a hang fails the test).
+  const std::string locked_key = (dir / "locked.pem").string(), locked_cert = (dir / "locked_cert.pem").string();
+  const std::string make =
+      "openssl req -x509 -newkey rsa:2048 -passout pass:secret -subj /CN=localhost -days 1 -keyout " + locked_key +
+      " -out " + locked_cert + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(make.c_str()), 0) << "openssl could not make a test certificate";
   for (const auto& [cert, key, names] :
        {std::tuple<std::string, std::string, std::string>{junk, junk, "certificate '" + junk + "'"},
-        {(dir / "none.pem").string(), junk, "certificate '" + (dir / "none.pem").string() + "'"}}) {
-    const std::string cmd = std::string(KVP_SERVER_BIN) + " --model-root " + sourcePath("models") + " --tls-cert " +
-                            cert + " --tls-key " + key + " > " + out + " 2>&1";
+        {(dir / "none.pem").string(), junk, "certificate '" + (dir / "none.pem").string() + "'"},
+        {locked_cert, locked_key, "key '" + locked_key + "' (a key with a pass phrase is not supported)"}}) {
+    const std::string cmd = "timeout 30 " + std::string(KVP_SERVER_BIN) + " --model-root " + sourcePath("models") +
+                            " --tls-cert " + cert + " --tls-key " + key + " < /dev/null > " + out + " 2>&1";
     EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 3) << readFile(out);
     const std::string said = readFile(out);
     EXPECT_NE(said.find("cannot use the TLS " + names), std::string::npos) << said;
-    EXPECT_NE(said.find("SSL routines"), std::string::npos) << "OpenSSL's reason: " << said;
+    EXPECT_NE(said.find(" routines::"), std::string::npos) << "OpenSSL's reason: " << said;
   }
   fs::remove_all(dir);
 }
