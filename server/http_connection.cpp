@@ -161,15 +161,17 @@ std::string tlsError() {
 // record that never ends cannot hold a read past the deadline.
 class DeadlineStream final : public httplib::Stream {
  public:
-  DeadlineStream(int fd, std::chrono::milliseconds write_timeout) : fd_(fd), write_timeout_(write_timeout) {}
+  // `running()` turns false when the server stops: waits for the client
+  // end then (within 100 ms).
+  DeadlineStream(int fd, std::chrono::milliseconds write_timeout, std::function<bool()> running)
+      : fd_(fd), write_timeout_(write_timeout), running_(std::move(running)) {}
   ~DeadlineStream() override { endTls(); }
   DeadlineStream(const DeadlineStream&) = delete;
   DeadlineStream& operator=(const DeadlineStream&) = delete;
 
   // TLS with `tls` from here on: the handshake, which must end within
   // `deadline`; false (logged at debug) if it does not.
-  template <class Running>
-  bool startTls(const TlsContext& tls, std::chrono::milliseconds deadline, Running running) {
+  bool startTls(const TlsContext& tls, std::chrono::milliseconds deadline) {
     const int flags = ::fcntl(fd_, F_GETFL);
     if (flags < 0 || ::fcntl(fd_, F_SETFL, flags | O_NONBLOCK) != 0) return false;
     ERR_clear_error();
@@ -185,8 +187,7 @@ class DeadlineStream final : public httplib::Stream {
         log()->debug("TLS handshake failed: {}", tlsError());
         return false;
       }
-      if (!running() || left().count() == 0) return false;
-      waitFor(fd_, events, std::min(left(), std::chrono::milliseconds(100)));
+      if (!waitWhileRunning(events, left())) return false;
     }
   }
 
@@ -209,19 +210,8 @@ class DeadlineStream final : public httplib::Stream {
   // still have answered it, with a 400): the connection is done.
   bool cutShort() const { return cut_short_; }
 
-  // Waits up to `wait` for the first byte of a request; gives up early when
-  // `running()` turns false (the server stops).
-  template <class Running>
-  bool waitForRequest(std::chrono::milliseconds wait, Running running) {
-    if (buffered()) return true;
-    auto end = Clock::now() + wait;
-    while (running()) {
-      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
-      if (left.count() <= 0) return false;
-      if (waitFor(fd_, POLLIN, std::min(left, std::chrono::milliseconds(100)))) return true;
-    }
-    return false;
-  }
+  // Waits up to `wait` for the first byte of a request.
+  bool waitForRequest(std::chrono::milliseconds wait) { return buffered() || waitWhileRunning(POLLIN, wait); }
 
   bool is_readable() const override { return buffered() || waitFor(fd_, POLLIN, left()); }
   bool is_writable() const override { return waitFor(fd_, POLLOUT, write_timeout_); }
@@ -270,6 +260,17 @@ class DeadlineStream final : public httplib::Stream {
   socket_t socket() const override { return fd_; }
 
  private:
+  // Waits up to `wait` for `events`, in slices, while the server runs.
+  bool waitWhileRunning(short events, std::chrono::milliseconds wait) const {
+    const auto end = Clock::now() + wait;
+    while (running_()) {
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+      if (left.count() <= 0) return false;
+      if (waitFor(fd_, events, std::min(left, std::chrono::milliseconds(100)))) return true;
+    }
+    return false;
+  }
+
   // The poll events OpenSSL's `error` waits for; 0 for a real error.
   static short wanted(int error) {
     return error == SSL_ERROR_WANT_READ ? POLLIN : error == SSL_ERROR_WANT_WRITE ? POLLOUT : 0;
@@ -283,7 +284,7 @@ class DeadlineStream final : public httplib::Stream {
   ssize_t receive(char* into, std::size_t want) {
     short events = POLLIN;
     for (;;) {
-      if (!(ssl_ && SSL_has_pending(ssl_)) && !waitFor(fd_, events, left())) {
+      if (!(ssl_ && SSL_has_pending(ssl_)) && !waitWhileRunning(events, left())) {
         cut_short_ = true;
         return -1;
       }
@@ -328,6 +329,7 @@ class DeadlineStream final : public httplib::Stream {
 
   int fd_;
   std::chrono::milliseconds write_timeout_;
+  std::function<bool()> running_;
   SSL* ssl_ = nullptr;  // nullptr: plain
   bool handshaken_ = false;
   bool tls_failed_ = false;  // a fatal TLS error: no close_notify
@@ -394,18 +396,20 @@ TlsContext::TlsContext(const std::string& cert_file, const std::string& key_file
 TlsContext::~TlsContext() { SSL_CTX_free(ctx_); }
 
 bool GuardedServer::process_and_close_socket(socket_t sock) {
-  DeadlineStream stream(
-      sock, std::chrono::seconds(write_timeout_sec_) +
-                std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::microseconds(write_timeout_usec_)));
   auto running = [this] { return svr_sock_ != INVALID_SOCKET; };
+  DeadlineStream stream(
+      sock,
+      std::chrono::seconds(write_timeout_sec_) +
+          std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::microseconds(write_timeout_usec_)),
+      running);
   bool ok = false;
   // A TLS connection's first bytes are its handshake: they come within the
   // keep-alive wait, as a first request would, and it ends within the
   // request deadline.
-  bool ready = !tls_ || (stream.waitForRequest(std::chrono::seconds(keep_alive_timeout_sec_), running) &&
-                         stream.startTls(*tls_, limits_.request_deadline, running));
+  bool ready = !tls_ || (stream.waitForRequest(std::chrono::seconds(keep_alive_timeout_sec_)) &&
+                         stream.startTls(*tls_, limits_.request_deadline));
   for (std::size_t left = ready ? keep_alive_max_count_ : 0; left > 0; --left) {
-    if (!stream.waitForRequest(std::chrono::seconds(keep_alive_timeout_sec_), running)) break;
+    if (!stream.waitForRequest(std::chrono::seconds(keep_alive_timeout_sec_))) break;
     stream.startRequest(limits_);
     bool close_connection = left == 1 || !running();
     bool connection_closed = false;

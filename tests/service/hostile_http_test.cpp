@@ -162,7 +162,16 @@ class HostileHttpTest : public ::testing::TestWithParam<bool> {
     std::signal(SIGPIPE, SIG_IGN);  // OpenSSL writes to a socket the server may have closed
     dir_ = freshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::ofstream(dir_ / "token") << kToken << "\n";
+    if (GetParam()) {
+      const std::string make = "openssl req -x509 -newkey rsa:2048 -nodes -subj /CN=localhost -days 1 -keyout " +
+                               (dir_ / "key.pem").string() + " -out " + (dir_ / "cert.pem").string() +
+                               " > /dev/null 2>&1";
+      ASSERT_EQ(std::system(make.c_str()), 0) << "openssl could not make a test certificate";
+    }
     // A small body limit and a short request deadline keep the tests short.
+    server_ = std::make_unique<ServerProcess>(serverArgs(2000), dir_);
+  }
+  std::vector<std::string> serverArgs(int request_timeout_ms) const {
     std::vector<std::string> args{"--model-root",
                                   sourcePath("models"),
                                   "--token-file",
@@ -172,17 +181,16 @@ class HostileHttpTest : public ::testing::TestWithParam<bool> {
                                   "--max-body-bytes",
                                   std::to_string(kLimit),
                                   "--request-timeout-ms",
-                                  "2000",
+                                  std::to_string(request_timeout_ms),
                                   "--threads",
                                   "4"};
     if (GetParam()) {
-      const std::string key = (dir_ / "key.pem").string(), cert = (dir_ / "cert.pem").string();
-      const std::string make = "openssl req -x509 -newkey rsa:2048 -nodes -subj /CN=localhost -days 1 -keyout " + key +
-                               " -out " + cert + " > /dev/null 2>&1";
-      ASSERT_EQ(std::system(make.c_str()), 0) << "openssl could not make a test certificate";
-      for (const std::string& a : {std::string("--tls-cert"), cert, std::string("--tls-key"), key}) args.push_back(a);
+      for (const char* file : {"cert", "key"}) {
+        args.push_back(std::string("--tls-") + file);
+        args.push_back((dir_ / (std::string(file) + ".pem")).string());
+      }
     }
-    server_ = std::make_unique<ServerProcess>(args, dir_);
+    return args;
   }
   void TearDown() override {
     server_.reset();
@@ -316,6 +324,18 @@ TEST_P(HostileHttpTest, AClientThatNeverReadsIsCutAtTheWriteTimeout) {
     ++answers;
   EXPECT_GT(answers, 0) << "the viewer's script was not served";
   EXPECT_LT(answers, 1000) << "every answer went out to a client that read nothing for 8 s";
+}
+
+TEST_P(HostileHttpTest, AStalledRequestDoesNotHoldUpTheShutdown) {
+  // Half a request line, then nothing, with a request deadline of 120 s: on
+  // SIGTERM the server ends well before it (drain_timeout_ms is 10 s).
+  server_.reset();
+  server_ = std::make_unique<ServerProcess>(serverArgs(120000), dir_);
+  auto s = connect();
+  ASSERT_TRUE(s->send("GET /v1/hea"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  server_->signal(SIGTERM);
+  EXPECT_EQ(server_->wait(60), 0) << "still running 60 s after SIGTERM: " << server_->log();
 }
 
 INSTANTIATE_TEST_SUITE_P(Transport, HostileHttpTest, ::testing::Values(false, true),
