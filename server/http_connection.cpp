@@ -214,7 +214,7 @@ class DeadlineStream final : public httplib::Stream {
   bool waitForRequest(std::chrono::milliseconds wait) { return buffered() || waitWhileRunning(POLLIN, wait); }
 
   bool is_readable() const override { return buffered() || waitFor(fd_, POLLIN, left()); }
-  bool is_writable() const override { return waitFor(fd_, POLLOUT, write_timeout_); }
+  bool is_writable() const override { return waitWhileRunning(POLLOUT, write_timeout_); }
 
   ssize_t read(char* ptr, size_t size) override {
     if (pos_ < len_) {
@@ -318,7 +318,7 @@ class DeadlineStream final : public httplib::Stream {
       const short events = wanted(SSL_get_error(ssl_, n));
       tls_failed_ = tls_failed_ || events == 0;
       auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
-      if (events == 0 || left.count() <= 0 || !waitFor(fd_, events, left)) return -1;
+      if (events == 0 || left.count() <= 0 || !waitWhileRunning(events, left)) return -1;
     }
   }
 

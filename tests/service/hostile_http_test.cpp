@@ -338,6 +338,20 @@ TEST_P(HostileHttpTest, AStalledRequestDoesNotHoldUpTheShutdown) {
   EXPECT_EQ(server_->wait(60), 0) << "still running 60 s after SIGTERM: " << server_->log();
 }
 
+TEST_P(HostileHttpTest, AClientThatNeverReadsDoesNotHoldUpTheShutdown) {
+  // As above, with a write timeout of 120 s: on SIGTERM the stalled write
+  // gives up well before it.
+  server_.reset();
+  server_ = std::make_unique<ServerProcess>(serverArgs(120000), dir_);
+  auto s = connect();
+  std::string requests;
+  for (int i = 0; i < 1000; ++i) requests += "GET /ui/viewer.js HTTP/1.1\r\nHost: x\r\n\r\n";
+  ASSERT_TRUE(s->send(requests));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  server_->signal(SIGTERM);
+  EXPECT_EQ(server_->wait(60), 0) << "still running 60 s after SIGTERM: " << server_->log();
+}
+
 INSTANTIATE_TEST_SUITE_P(Transport, HostileHttpTest, ::testing::Values(false, true),
                          [](const ::testing::TestParamInfo<bool>& info) { return info.param ? "Tls" : "Plain"; });
 
