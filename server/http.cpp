@@ -139,7 +139,7 @@ struct HttpServer::Impl {
   HttpOptions options;
   std::vector<CompiledRoute> routes;
   RequestObserver observer;
-  std::unique_ptr<httplib::Server> server;
+  std::unique_ptr<GuardedServer> server;
 
   // A body that is not read is left on the connection: close it after the
   // answer.
@@ -401,8 +401,8 @@ void HttpServer::serve() {
   impl_->server->listen_after_bind();
 }
 
-void HttpServer::stop() {
-  if (impl_->server) impl_->server->stop();
+void HttpServer::stop(std::chrono::milliseconds grace) {
+  if (impl_->server) impl_->server->stopWithin(grace);
 }
 
 }  // namespace kvp::server

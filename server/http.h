@@ -110,8 +110,10 @@ class HttpServer {
   // Serves until stop(); returns when the listening loop has ended and the
   // requests in flight have been answered.
   void serve();
-  // Stops accepting connections; safe from any thread (not from a signal handler).
-  void stop();
+  // Stops accepting connections; safe from any thread (not from a signal
+  // handler). Requests under way have `grace` to arrive and be answered;
+  // idle keep-alive connections end at once.
+  void stop(std::chrono::milliseconds grace = std::chrono::milliseconds(0));
 
  private:
   struct Impl;

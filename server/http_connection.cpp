@@ -161,10 +161,12 @@ std::string tlsError() {
 // record that never ends cannot hold a read past the deadline.
 class DeadlineStream final : public httplib::Stream {
  public:
-  // `running()` turns false when the server stops: waits for the client
-  // end then (within 100 ms).
-  DeadlineStream(int fd, std::chrono::milliseconds write_timeout, std::function<bool()> running)
-      : fd_(fd), write_timeout_(write_timeout), running_(std::move(running)) {}
+  // `listening()` turns false when the server stops accepting: waits
+  // between requests end then (within 100 ms). `hard_stop()`: when waits
+  // within a request end, whatever their deadline (the drain's end).
+  DeadlineStream(int fd, std::chrono::milliseconds write_timeout, std::function<bool()> listening,
+                 std::function<Clock::time_point()> hard_stop)
+      : fd_(fd), write_timeout_(write_timeout), listening_(std::move(listening)), hard_stop_(std::move(hard_stop)) {}
   ~DeadlineStream() override { endTls(); }
   DeadlineStream(const DeadlineStream&) = delete;
   DeadlineStream& operator=(const DeadlineStream&) = delete;
@@ -187,7 +189,7 @@ class DeadlineStream final : public httplib::Stream {
         log()->debug("TLS handshake failed: {}", tlsError());
         return false;
       }
-      if (!waitWhileRunning(events, left())) return false;
+      if (!waitSliced(events, left(), false)) return false;
     }
   }
 
@@ -211,10 +213,10 @@ class DeadlineStream final : public httplib::Stream {
   bool cutShort() const { return cut_short_; }
 
   // Waits up to `wait` for the first byte of a request.
-  bool waitForRequest(std::chrono::milliseconds wait) { return buffered() || waitWhileRunning(POLLIN, wait); }
+  bool waitForRequest(std::chrono::milliseconds wait) { return buffered() || waitSliced(POLLIN, wait, false); }
 
   bool is_readable() const override { return buffered() || waitFor(fd_, POLLIN, left()); }
-  bool is_writable() const override { return waitWhileRunning(POLLOUT, write_timeout_); }
+  bool is_writable() const override { return waitSliced(POLLOUT, write_timeout_, true); }
 
   ssize_t read(char* ptr, size_t size) override {
     if (pos_ < len_) {
@@ -260,10 +262,12 @@ class DeadlineStream final : public httplib::Stream {
   socket_t socket() const override { return fd_; }
 
  private:
-  // Waits up to `wait` for `events`, in slices, while the server runs.
-  bool waitWhileRunning(short events, std::chrono::milliseconds wait) const {
+  // Waits up to `wait` for `events`, in slices: between requests
+  // (`in_request` false) while the server listens, within one until the
+  // hard stop.
+  bool waitSliced(short events, std::chrono::milliseconds wait, bool in_request) const {
     const auto end = Clock::now() + wait;
-    while (running_()) {
+    while (in_request ? Clock::now() < hard_stop_() : listening_()) {
       auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
       if (left.count() <= 0) return false;
       if (waitFor(fd_, events, std::min(left, std::chrono::milliseconds(100)))) return true;
@@ -284,7 +288,7 @@ class DeadlineStream final : public httplib::Stream {
   ssize_t receive(char* into, std::size_t want) {
     short events = POLLIN;
     for (;;) {
-      if (!(ssl_ && SSL_has_pending(ssl_)) && !waitWhileRunning(events, left())) {
+      if (!(ssl_ && SSL_has_pending(ssl_)) && !waitSliced(events, left(), true)) {
         cut_short_ = true;
         return -1;
       }
@@ -318,7 +322,7 @@ class DeadlineStream final : public httplib::Stream {
       const short events = wanted(SSL_get_error(ssl_, n));
       tls_failed_ = tls_failed_ || events == 0;
       auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
-      if (events == 0 || left.count() <= 0 || !waitWhileRunning(events, left)) return -1;
+      if (events == 0 || left.count() <= 0 || !waitSliced(events, left, true)) return -1;
     }
   }
 
@@ -329,7 +333,8 @@ class DeadlineStream final : public httplib::Stream {
 
   int fd_;
   std::chrono::milliseconds write_timeout_;
-  std::function<bool()> running_;
+  std::function<bool()> listening_;
+  std::function<Clock::time_point()> hard_stop_;
   SSL* ssl_ = nullptr;  // nullptr: plain
   bool handshaken_ = false;
   bool tls_failed_ = false;  // a fatal TLS error: no close_notify
@@ -395,13 +400,20 @@ TlsContext::TlsContext(const std::string& cert_file, const std::string& key_file
 
 TlsContext::~TlsContext() { SSL_CTX_free(ctx_); }
 
+void GuardedServer::stopWithin(std::chrono::milliseconds grace) {
+  const auto at = std::chrono::steady_clock::now() + grace;
+  hard_stop_.store(at.time_since_epoch().count());
+  stop();
+}
+
 bool GuardedServer::process_and_close_socket(socket_t sock) {
   auto running = [this] { return svr_sock_ != INVALID_SOCKET; };
+  auto hard_stop = [this] { return Clock::time_point(Clock::duration(hard_stop_.load())); };
   DeadlineStream stream(
       sock,
       std::chrono::seconds(write_timeout_sec_) +
           std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::microseconds(write_timeout_usec_)),
-      running);
+      running, hard_stop);
   bool ok = false;
   // A TLS connection's first bytes are its handshake: they come within the
   // keep-alive wait, as a first request would, and it ends within the

@@ -18,6 +18,7 @@
 #include <httplib.h>
 #include <openssl/ssl.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstddef>
@@ -88,11 +89,19 @@ class GuardedServer : public httplib::Server {
   explicit GuardedServer(ConnectionLimits limits, std::unique_ptr<TlsContext> tls = nullptr)
       : limits_(limits), tls_(std::move(tls)) {}
 
+  // Stops accepting. A connection between requests ends at once (within
+  // 100 ms); one within a request has up to `grace` more to read it and
+  // write its answer (the drain), then its waits end.
+  void stopWithin(std::chrono::milliseconds grace);
+
  private:
   bool process_and_close_socket(socket_t sock) override;
 
   ConnectionLimits limits_;
   std::unique_ptr<TlsContext> tls_;
+  // steady_clock ticks: until stopWithin, never.
+  std::atomic<std::chrono::steady_clock::rep> hard_stop_{
+      std::chrono::steady_clock::time_point::max().time_since_epoch().count()};
 };
 
 // From a handler: close this connection once the answer is written.

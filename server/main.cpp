@@ -156,7 +156,10 @@ int run(int argc, char** argv) {
     sigwait(&signals, &sig);
     kvp::log()->info("signal {}: draining ({} plans in flight)", sig, service.plansInFlight());
     service.stopEvents();
-    http.stop();
+    // Requests under way have the drain, and kAnswerGrace more for the
+    // answers of plans cancelled at its end, to be read and answered.
+    constexpr std::int64_t kAnswerGrace = 5'000;
+    http.stop(std::chrono::milliseconds(config.drain_timeout_ms + kAnswerGrace));
     if (!service.waitForPlans(config.drain_timeout_ms)) {
       kvp::log()->warn("drain timeout ({} ms): cancelling {} plans", config.drain_timeout_ms, service.plansInFlight());
       service.cancelAll();

@@ -171,6 +171,12 @@ class HostileHttpTest : public ::testing::TestWithParam<bool> {
     // A small body limit and a short request deadline keep the tests short.
     server_ = std::make_unique<ServerProcess>(serverArgs(2000), dir_);
   }
+  // A request deadline (and write timeout) of 120 s and a drain of 1 s.
+  std::vector<std::string> slowServerArgs() const {
+    std::vector<std::string> args = serverArgs(120000);
+    args.insert(args.end(), {"--drain-timeout-ms", "1000"});
+    return args;
+  }
   std::vector<std::string> serverArgs(int request_timeout_ms) const {
     std::vector<std::string> args{"--model-root",
                                   sourcePath("models"),
@@ -328,9 +334,10 @@ TEST_P(HostileHttpTest, AClientThatNeverReadsIsCutAtTheWriteTimeout) {
 
 TEST_P(HostileHttpTest, AStalledRequestDoesNotHoldUpTheShutdown) {
   // Half a request line, then nothing, with a request deadline of 120 s: on
-  // SIGTERM the server ends well before it (drain_timeout_ms is 10 s).
+  // SIGTERM a request under way has the drain (1 s here) and 5 s more, and
+  // the server ends well before the deadline.
   server_.reset();
-  server_ = std::make_unique<ServerProcess>(serverArgs(120000), dir_);
+  server_ = std::make_unique<ServerProcess>(slowServerArgs(), dir_);
   auto s = connect();
   ASSERT_TRUE(s->send("GET /v1/hea"));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -340,9 +347,9 @@ TEST_P(HostileHttpTest, AStalledRequestDoesNotHoldUpTheShutdown) {
 
 TEST_P(HostileHttpTest, AClientThatNeverReadsDoesNotHoldUpTheShutdown) {
   // As above, with a write timeout of 120 s: on SIGTERM the stalled write
-  // gives up well before it.
+  // gives up at the end of the drain and its 5 s, well before the timeout.
   server_.reset();
-  server_ = std::make_unique<ServerProcess>(serverArgs(120000), dir_);
+  server_ = std::make_unique<ServerProcess>(slowServerArgs(), dir_);
   auto s = connect();
   std::string requests;
   for (int i = 0; i < 1000; ++i) requests += "GET /ui/viewer.js HTTP/1.1\r\nHost: x\r\n\r\n";
