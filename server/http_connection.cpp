@@ -108,6 +108,10 @@ namespace {
 
 thread_local bool t_close_after_response = false;
 
+// How long a connection reads and drops what a client still sends after an
+// answer given before its request was read whole (DeadlineStream::linger).
+constexpr std::chrono::milliseconds kLinger{2000};
+
 using Clock = std::chrono::steady_clock;
 
 // Waits for `events` on `fd` for at most `ms` (0: just look); true when ready.
@@ -190,6 +194,26 @@ class DeadlineStream final : public httplib::Stream {
         return false;
       }
       if (!waitSliced(events, left(), false)) return false;
+    }
+  }
+
+  // After an answer given before its request was read whole (413, 401, a
+  // request cut short): ends our side (FIN after the answer) and reads and
+  // drops what the client still sends, until it stops or for `most`.
+  // Closing with unread bytes would send a reset, which can make the
+  // client's system drop the answer before the client reads it.
+  void linger(std::chrono::milliseconds most) {
+    ::shutdown(fd_, SHUT_WR);
+    const auto end = Clock::now() + most;
+    char sink[16384];
+    for (;;) {
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+      if (left.count() <= 0 || !waitSliced(POLLIN, left, false)) return;
+      ssize_t n;
+      do {
+        n = ::recv(fd_, sink, sizeof sink, 0);
+      } while (n < 0 && errno == EINTR);
+      if (n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK)) return;
     }
   }
 
@@ -418,6 +442,7 @@ bool GuardedServer::process_and_close_socket(socket_t sock) {
   // A TLS connection's first bytes are its handshake: they come within the
   // keep-alive wait, as a first request would, and it ends within the
   // request deadline.
+  bool unread = false;  // the last answer went out before its request was read whole
   bool ready = !tls_ || (stream.waitForRequest(std::chrono::seconds(keep_alive_timeout_sec_)) &&
                          stream.startTls(*tls_, limits_.request_deadline));
   for (std::size_t left = ready ? keep_alive_max_count_ : 0; left > 0; --left) {
@@ -427,10 +452,12 @@ bool GuardedServer::process_and_close_socket(socket_t sock) {
     bool connection_closed = false;
     t_close_after_response = false;
     ok = process_request(stream, close_connection, connection_closed, nullptr);
-    if (!ok || connection_closed || close_connection || t_close_after_response || stream.cutShort()) break;
+    unread = t_close_after_response || stream.cutShort();
+    if (!ok || connection_closed || close_connection || unread) break;
   }
   t_close_after_response = false;
   stream.endTls();
+  if (unread) stream.linger(kLinger);
   ::shutdown(sock, SHUT_RDWR);
   ::close(sock);
   return ok;
