@@ -239,7 +239,7 @@ class DeadlineStream final : public httplib::Stream {
   // Waits up to `wait` for the first byte of a request.
   bool waitForRequest(std::chrono::milliseconds wait) { return buffered() || waitSliced(POLLIN, wait, false); }
 
-  bool is_readable() const override { return buffered() || waitFor(fd_, POLLIN, left()); }
+  bool is_readable() const override { return buffered() || waitSliced(POLLIN, left(), true); }
   bool is_writable() const override { return waitSliced(POLLOUT, write_timeout_, true); }
 
   ssize_t read(char* ptr, size_t size) override {
@@ -269,14 +269,7 @@ class DeadlineStream final : public httplib::Stream {
   ssize_t write(const char* ptr, size_t size) override {
     if (write_failed_) return -1;
     if (size == 0) return 0;
-    ssize_t n = -1;
-    if (ssl_) {
-      n = sendTls(ptr, size);
-    } else if (is_writable()) {
-      do {
-        n = ::send(fd_, ptr, size, MSG_NOSIGNAL);
-      } while (n < 0 && errno == EINTR);
-    }
+    const ssize_t n = ssl_ ? sendTls(ptr, size) : sendPlain(ptr, size);
     write_failed_ = n <= 0;
     return n;
   }
@@ -333,6 +326,18 @@ class DeadlineStream final : public httplib::Stream {
         tls_failed_ = true;
         return -1;
       }
+    }
+  }
+
+  // Some of `size` bytes, without blocking past the write timeout or the
+  // hard stop (a blocking send would wait for room for all of them).
+  ssize_t sendPlain(const char* ptr, size_t size) {
+    const auto end = Clock::now() + write_timeout_;
+    for (;;) {
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+      if (left.count() <= 0 || !waitSliced(POLLOUT, left, true)) return -1;
+      const ssize_t n = ::send(fd_, ptr, size, MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (n >= 0 || (errno != EINTR && errno != EAGAIN && errno != EWOULDBLOCK)) return n;
     }
   }
 
